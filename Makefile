@@ -1,0 +1,37 @@
+# Set-up and checks on a fresh Debian machine with Python 3.11: `make run` and `make test`.
+PYTHON ?= python3
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+OUT    ?= out
+
+.PHONY: run test install lint typecheck pytest clean
+
+$(BIN)/python:
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+
+# A strict editable install: build/__editable__.* holds a link farm of the mapped packages
+# (powerhead.robot -> robot/ ...), which mypy reads; refreshed on every run so new files count.
+install: $(BIN)/python
+	$(BIN)/python -m pip install -q "setuptools>=68" wheel
+	$(BIN)/python -m pip install -q --no-build-isolation -e '.[dev]' --config-settings editable_mode=strict
+
+run: install
+	$(BIN)/powerhead ik --z-tool 1.1687 --theta-deg 30 --psi-deg 0
+	$(BIN)/powerhead fk --legs examples/data/paper_table4_experiment_legs.csv --out $(OUT)/experiment_poses.csv
+	$(BIN)/powerhead fk --q 0.6269 0.8121 0.8123
+
+lint: install
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+
+typecheck: install
+	$(BIN)/mypy build/__editable__.powerhead-*/powerhead
+
+pytest: install
+	$(BIN)/python -m pytest
+
+test: lint typecheck pytest
+
+clean:
+	rm -rf build *.egg-info .mypy_cache .pytest_cache .ruff_cache

@@ -1,0 +1,188 @@
+"""Analytic forward kinematics: the pose from three leg lengths, by a vectorised Newton iteration.
+
+The unknowns are the tilt coordinates x = (z_platform, u, v) of ``leg_model``; the equations
+are q_i(x) = q_i measured. The start is closed-form: with a = b the legs' z components are
+z + a·(u·sin φ_i − v·cos φ_i), so the mean leg gives z and the leg deviations give (u, v) by
+least squares. Newton then converges quadratically (4 to 6 steps over the workspace).
+
+The working mode is the assembly with the platform below the base (z > 0) and θ < 90°. A
+sample is ``converged`` only when every leg matches to ``tol`` (default 1e-12 m) inside that
+mode; nothing else is ever reported as a solution.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from powerhead.kinematics.attitude import FloatArray, nutation_from_tilt
+from powerhead.kinematics.inverse import InverseSolution, solution_from_tilt
+from powerhead.kinematics.leg_model import leg_directions, leg_lengths_and_jacobian
+from powerhead.robot.head import Head
+
+from powerhead.exceptions import ConvergenceError, InputError, UnreachableError
+
+#: Default residual tolerance on each leg, in m.
+FK_TOLERANCE = 1e-12
+#: Largest |s| = sin θ a Newton step may reach (θ ≈ 84°).
+_MAX_TILT = 0.995
+
+NDArrayBool = NDArray[np.bool_]
+
+
+@dataclass(frozen=True)
+class ForwardSolution:
+    """Result of :func:`forward_kinematics` for N samples.
+
+    Attributes:
+        z_platform: (N,) height of O', in m.
+        u, v: (N,) tilt vector sin θ·[cos ψ, sin ψ].
+        theta, psi: (N,) nutation θ ∈ [0, π/2) and precession ψ ∈ [0, 2π), in rad.
+        converged: (N,) True where the solution meets the tolerance in the working mode.
+        residual: (N,) largest |q_i(pose) − q_i| over the legs, in m (inf where it diverged).
+        iterations: Newton steps taken by the slowest sample.
+    """
+
+    z_platform: FloatArray
+    u: FloatArray
+    v: FloatArray
+    theta: FloatArray
+    psi: FloatArray
+    converged: NDArrayBool
+    residual: FloatArray
+    iterations: int
+
+    def inverse(self, head: Head) -> InverseSolution:
+        """The full pose (tool point, joint angles...) of every sample, NaN where not converged."""
+        ok = self.converged
+        nan = np.where(ok, 0.0, np.nan)
+        return solution_from_tilt(
+            head,
+            self.z_platform + nan,
+            self.u + nan,
+            self.v + nan,
+            self.theta + nan,
+            self.psi + nan,
+        )
+
+
+def _solve3(jac: FloatArray, rhs: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Solve jac[:, :, n] @ x = rhs[:, n] by Cramer's rule; returns (x (3, N), det (N,))."""
+    (a, b, c), (d, e, f), (g, h, i) = jac
+    co0 = e * i - f * h
+    co1 = f * g - d * i
+    co2 = d * h - e * g
+    det = a * co0 + b * co1 + c * co2
+    inv = 1.0 / np.where(det == 0.0, np.nan, det)
+    r0, r1, r2 = rhs
+    x0 = (r0 * co0 + r1 * (c * h - b * i) + r2 * (b * f - c * e)) * inv
+    x1 = (r0 * co1 + r1 * (a * i - c * g) + r2 * (c * d - a * f)) * inv
+    x2 = (r0 * co2 + r1 * (b * g - a * h) + r2 * (a * e - b * d)) * inv
+    return np.stack([x0, x1, x2]), det
+
+
+def initial_estimate(head: Head, q: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Closed-form start (z, u, v) from leg lengths q of shape (3, N)."""
+    rx, ry = leg_directions(head)
+    mean = q.mean(axis=0)
+    dev = q - mean
+    scale = 2.0 / (3.0 * head.a)
+    u = scale * (dev * ry).sum(axis=0)
+    v = -scale * (dev * rx).sum(axis=0)
+    s = np.hypot(u, v)
+    shrink = np.where(s > 0.9, 0.9 / np.maximum(s, 1e-300), 1.0)
+    u, v = u * shrink, v * shrink
+    z = np.sqrt(np.maximum(mean * mean - (head.a - head.b) ** 2, 1e-6))
+    return z, u, v
+
+
+def _as_legs(q: ArrayLike) -> FloatArray:
+    arr = np.asarray(q, dtype=float)
+    if arr.ndim == 1:
+        arr = arr[None, :]
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise InputError("q", arr.shape, "must have shape (3,) or (N, 3): three leg lengths")
+    return arr
+
+
+def forward_kinematics(
+    head: Head, q: ArrayLike, *, tol: float = FK_TOLERANCE, max_iter: int = 30
+) -> ForwardSolution:
+    """Pose of each sample from its leg lengths ``q`` (N, 3) in m.
+
+    Never raises for unreachable or non-finite samples: they come back with
+    ``converged = False`` and NaN pose. Use :func:`forward_pose` for a raising scalar call.
+    """
+    legs = _as_legs(q).T.copy()  # (3, N)
+    n = legs.shape[1]
+    finite = np.isfinite(legs).all(axis=0) & (legs > 0.0).all(axis=0)
+    safe = np.where(finite, legs, 1.0)
+    z, u, v = initial_estimate(head, safe)
+    residual = np.full(n, np.inf)
+    active = np.flatnonzero(finite)
+    iterations = 0
+    for iterations in range(1, max_iter + 1):  # noqa: B007 - the count is reported
+        if active.size == 0:
+            break
+        za, ua, va = z[active], u[active], v[active]
+        qa, jac = leg_lengths_and_jacobian(head, za, ua, va)
+        r = qa - safe[:, active]
+        res = np.abs(r).max(axis=0)
+        residual[active] = res
+        done = res <= tol
+        step, _ = _solve3(jac, r)
+        zn, un, vn = za - step[0], ua - step[1], va - step[2]
+        # Keep the tilt inside the unit disc (|s| = sin θ < 1): a step that leaves it is pulled
+        # back radially to halfway between the old tilt and the edge.
+        s_new = np.hypot(un, vn)
+        over = ~(s_new < _MAX_TILT)
+        if over.any():
+            target = 0.5 * (np.hypot(ua, va) + _MAX_TILT)
+            shrink = np.where(over, target / np.where(over, s_new, 1.0), 1.0)
+            un, vn = un * shrink, vn * shrink
+        keep = ~done & np.isfinite(zn) & np.isfinite(un) & np.isfinite(vn)
+        idx = active[keep]
+        z[idx], u[idx], v[idx] = zn[keep], un[keep], vn[keep]
+        active = idx
+    if active.size:
+        qa, _ = leg_lengths_and_jacobian(head, z[active], u[active], v[active])
+        residual[active] = np.abs(qa - safe[:, active]).max(axis=0)
+    residual = np.where(np.isfinite(residual), residual, np.inf)
+    converged = finite & (residual <= tol) & (z > 0.0) & (np.hypot(u, v) < 1.0)
+    theta, psi = nutation_from_tilt(u, v)
+    return ForwardSolution(
+        z_platform=z,
+        u=u,
+        v=v,
+        theta=theta,
+        psi=psi,
+        converged=converged,
+        residual=residual,
+        iterations=iterations,
+    )
+
+
+def forward_pose(
+    head: Head, q1: float, q2: float, q3: float, *, tol: float = FK_TOLERANCE
+) -> InverseSolution:
+    """Scalar forward kinematics: the full pose of one set of leg lengths (m).
+
+    Raises:
+        InputError: a leg length is not finite or not > 0.
+        UnreachableError: no assembly of the head has these leg lengths.
+        ConvergenceError: Newton stopped above ``tol``.
+    """
+    for name, value in (("q1", q1), ("q2", q2), ("q3", q3)):
+        if not np.isfinite(value) or value <= 0.0:
+            raise InputError(name, value, "must be a finite leg length > 0 m")
+    sol = forward_kinematics(head, [q1, q2, q3], tol=tol)
+    if not sol.converged[0]:
+        res = float(sol.residual[0])
+        if res > 1e-6 or not np.isfinite(res):
+            raise UnreachableError(
+                f"legs ({q1!r}, {q2!r}, {q3!r}) m: no assembly of head {head.name!r} has these "
+                f"lengths (closest found is {res:.3g} m off)"
+            )
+        raise ConvergenceError("forward kinematics", res, tol)
+    return sol.inverse(head)

@@ -1,0 +1,1 @@
+"""The subcommands of the ``powerhead`` console script, one module each."""

@@ -1,0 +1,71 @@
+"""Every error powerhead raises, under one root.
+
+Each error keeps the offending values as attributes and its message says what would be valid,
+on one line, so that the CLI can print it as it is.
+"""
+
+from __future__ import annotations
+
+
+def _describe(name: str, value: object, requirement: str) -> str:
+    if value is None:
+        return f"{name}: {requirement}"
+    return f"{name} = {value!r}: {requirement}"
+
+
+class PowerheadError(Exception):
+    """Root of every error raised by powerhead."""
+
+
+class HeadDescriptionError(PowerheadError, ValueError):
+    """A head description (TOML file, URDF or constructor arguments) is invalid.
+
+    Attributes:
+        key: the offending key, e.g. ``"limits.q_min"``.
+        value: the offending value (may be None for a missing key).
+    """
+
+    def __init__(self, key: str, value: object, requirement: str) -> None:
+        self.key = key
+        self.value = value
+        self.requirement = requirement
+        super().__init__(_describe(key, value, requirement))
+
+
+class UrdfError(PowerheadError, ValueError):
+    """A URDF file cannot describe a powerhead head (missing loop joints, unknown links...)."""
+
+
+class InputError(PowerheadError, ValueError):
+    """A user-supplied value (pose, leg length, file, column) is unusable.
+
+    Attributes:
+        name: what the value is, e.g. ``"q2"`` or ``"column z_tool"``.
+        value: the offending value.
+    """
+
+    def __init__(self, name: str, value: object, requirement: str) -> None:
+        self.name = name
+        self.value = value
+        self.requirement = requirement
+        super().__init__(_describe(name, value, requirement))
+
+
+class UnreachableError(PowerheadError, ValueError):
+    """A pose or set of leg lengths that no assembly of the head can realise."""
+
+
+class ConvergenceError(PowerheadError, RuntimeError):
+    """An iterative solver stopped without meeting its tolerance.
+
+    Attributes:
+        residual: the final residual, in m.
+        tolerance: the tolerance it had to meet, in m.
+    """
+
+    def __init__(self, what: str, residual: float, tolerance: float) -> None:
+        self.residual = residual
+        self.tolerance = tolerance
+        super().__init__(
+            f"{what} did not converge: residual {residual:.3e} m > tolerance {tolerance:.1e} m"
+        )

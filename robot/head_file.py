@@ -1,0 +1,182 @@
+"""TOML reading and writing of a :class:`~powerhead.robot.head.Head`.
+
+The file has a top-level ``name`` and three tables, every key required::
+
+    name = "paper"
+    [geometry]      # a, b, e, l in m; phi_deg = [-90.0, 30.0, 150.0]
+    [limits]        # q_min, q_max, delta_min, z_tool_max in m; *_deg angles in degrees
+    [collision]     # radii and lengths in m
+
+An angle may be given as ``<key>_deg`` or ``<key>_rad`` (never both). The writer uses degrees
+whenever they convert back to the same radians bit for bit, so ``loads(dumps(head)) == head``.
+Reading validates the whole file before it makes a Head: an error names the key and the range.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+from dataclasses import fields
+from pathlib import Path
+from typing import Any
+
+from powerhead.robot.head import PAPER_PHI, CollisionSizes, Head, Limits
+
+from powerhead._atomic import write_text_atomic
+from powerhead.exceptions import HeadDescriptionError
+
+_GEOMETRY_LENGTHS = ("a", "b", "e", "l")
+_LIMIT_ANGLES = ("theta_i_min", "theta_i_max", "alpha_max", "beta_max")
+_LIMIT_LENGTHS = ("q_min", "q_max", "delta_min", "z_tool_max")
+
+
+def _number(key: str, value: object) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise HeadDescriptionError(key, value, "must be a number")
+    out = float(value)
+    if not math.isfinite(out):
+        raise HeadDescriptionError(key, value, "must be finite")
+    return out
+
+
+def _take_table(doc: dict[str, Any], name: str) -> dict[str, Any]:
+    if name not in doc:
+        raise HeadDescriptionError(name, None, f"missing table [{name}]")
+    table = doc.pop(name)
+    if not isinstance(table, dict):
+        raise HeadDescriptionError(name, table, f"must be a table [{name}]")
+    return dict(table)
+
+
+def _take_length(table: dict[str, Any], section: str, key: str) -> float:
+    if key not in table:
+        raise HeadDescriptionError(f"{section}.{key}", None, "missing key (a length in m)")
+    return _number(f"{section}.{key}", table.pop(key))
+
+
+def _take_angle(table: dict[str, Any], section: str, key: str) -> float:
+    deg, rad = f"{key}_deg", f"{key}_rad"
+    if deg in table and rad in table:
+        raise HeadDescriptionError(f"{section}.{key}", None, f"give {deg} or {rad}, not both")
+    if deg in table:
+        return math.radians(_number(f"{section}.{deg}", table.pop(deg)))
+    if rad in table:
+        return _number(f"{section}.{rad}", table.pop(rad))
+    raise HeadDescriptionError(f"{section}.{deg}", None, "missing key (an angle in degrees)")
+
+
+def _reject_unknown(table: dict[str, Any], section: str) -> None:
+    if table:
+        key = sorted(table)[0]
+        raise HeadDescriptionError(
+            f"{section}.{key}" if section else key, table[key], "unknown key"
+        )
+
+
+def head_from_mapping(doc: dict[str, Any]) -> Head:
+    """Build a Head from a parsed TOML document; raises HeadDescriptionError on any defect."""
+    doc = dict(doc)
+    name = doc.pop("name", None)
+    if name is None:
+        raise HeadDescriptionError("name", None, "missing key (a label such as 'paper')")
+    geometry = _take_table(doc, "geometry")
+    limits_t = _take_table(doc, "limits")
+    collision_t = _take_table(doc, "collision")
+    _reject_unknown(doc, "")
+
+    lengths = {k: _take_length(geometry, "geometry", k) for k in _GEOMETRY_LENGTHS}
+    if "phi_deg" not in geometry:
+        raise HeadDescriptionError("geometry.phi_deg", None, "missing key ([-90.0, 30.0, 150.0])")
+    phi_raw = geometry.pop("phi_deg")
+    if not isinstance(phi_raw, list) or len(phi_raw) != 3:
+        raise HeadDescriptionError("geometry.phi_deg", phi_raw, "must be a list of three angles")
+    phi = tuple(math.radians(_number("geometry.phi_deg", p)) for p in phi_raw)
+    # Only the paper's arrangement is supported; snap to it bit for bit when it is the one meant.
+    if all(abs(p - q) < 1e-9 for p, q in zip(phi, PAPER_PHI, strict=True)):
+        phi = PAPER_PHI
+    _reject_unknown(geometry, "geometry")
+
+    limit_values: dict[str, float] = {}
+    for key in _LIMIT_LENGTHS:
+        limit_values[key] = _take_length(limits_t, "limits", key)
+    for key in _LIMIT_ANGLES:
+        limit_values[key] = _take_angle(limits_t, "limits", key)
+    _reject_unknown(limits_t, "limits")
+
+    collision_values = {
+        f.name: _take_length(collision_t, "collision", f.name) for f in fields(CollisionSizes)
+    }
+    _reject_unknown(collision_t, "collision")
+
+    return Head(
+        name=name,
+        phi=phi,  # type: ignore[arg-type]
+        limits=Limits(**limit_values),
+        collision=CollisionSizes(**collision_values),
+        **lengths,
+    )
+
+
+def loads(text: str) -> Head:
+    """Parse a head description from TOML text."""
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise HeadDescriptionError("file", "<toml>", f"is not valid TOML ({exc})") from exc
+    return head_from_mapping(doc)
+
+
+def load(path: str | Path) -> Head:
+    """Read a head description from a TOML file."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise HeadDescriptionError("file", str(path), f"cannot be read ({exc.strerror})") from exc
+    except UnicodeDecodeError as exc:
+        raise HeadDescriptionError("file", str(path), "is not UTF-8 text") from exc
+    try:
+        return loads(text)
+    except HeadDescriptionError as exc:
+        raise HeadDescriptionError(exc.key, exc.value, f"{exc.requirement} (in {path})") from exc
+
+
+def _angle_line(key: str, value: float) -> str:
+    deg = math.degrees(value)
+    for candidate in (round(deg, 9), deg):
+        if math.radians(candidate) == value:
+            return f"{key}_deg = {candidate!r}"
+    return f"{key}_rad = {value!r}"
+
+
+def dumps(head: Head) -> str:
+    """Render a head description as TOML; ``loads(dumps(h)) == h`` exactly."""
+    lim = head.limits
+    lines = [
+        "# powerhead head description. Lengths in m, angles in degrees (or *_rad in radians).",
+        f"name = {_toml_string(head.name)}",
+        "",
+        "[geometry]",
+        *(f"{k} = {getattr(head, k)!r}" for k in _GEOMETRY_LENGTHS),
+        "phi_deg = [" + ", ".join(repr(round(math.degrees(p), 9)) for p in head.phi) + "]",
+        "",
+        "[limits]",
+        *(f"{k} = {getattr(lim, k)!r}" for k in _LIMIT_LENGTHS),
+        *(_angle_line(k, getattr(lim, k)) for k in _LIMIT_ANGLES),
+        "",
+        "[collision]",
+        *(f"{f.name} = {getattr(head.collision, f.name)!r}" for f in fields(CollisionSizes)),
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def _toml_string(text: str) -> str:
+    # A JSON string (with \uXXXX escapes) is a valid TOML basic string.
+    return json.dumps(text)
+
+
+def save(head: Head, path: str | Path) -> None:
+    """Write a head description to a TOML file, atomically."""
+    write_text_atomic(Path(path), dumps(head))

@@ -1,0 +1,38 @@
+"""Shared fixtures: the paper's head, seeded random poses, the paper's tables."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+import pytest
+from powerhead.robot.head import Head
+
+DATA = Path(__file__).parent / "data"
+
+
+def read_table(name: str) -> list[dict[str, float]]:
+    """Rows of a CSV in tests/data (comment lines start with #), values as floats."""
+    with (DATA / name).open(encoding="utf-8") as fh:
+        lines = [ln for ln in fh if ln.strip() and not ln.startswith("#")]
+    return [{k: float(v) for k, v in row.items()} for row in csv.DictReader(lines)]
+
+
+@pytest.fixture(scope="session")
+def head() -> Head:
+    return Head()
+
+
+@pytest.fixture(scope="session")
+def random_poses() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """10^4 seeded poses: z_platform 0.55-0.80 m, θ 0-45°, ψ 0-360° (m, rad)."""
+    rng = np.random.default_rng(20240611)
+    n = 10_000
+    z = rng.uniform(0.55, 0.80, n)
+    theta = np.radians(rng.uniform(0.0, 45.0, n))
+    psi = rng.uniform(0.0, 2.0 * np.pi, n)
+    # A few exact special cases: θ = 0 and ψ on the axes.
+    theta[:10] = 0.0
+    psi[10:20] = np.radians([0, 90, 180, 270, 360 - 1e-9, 30, 150, 210, 330, 45])
+    return z, theta, psi

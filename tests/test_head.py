@@ -1,0 +1,119 @@
+"""The head description: defaults, validation, TOML round trip and its errors."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import pytest
+from powerhead.robot import head_file
+from powerhead.robot.head import PAPER_PHI, CollisionSizes, Head, Limits
+
+from powerhead.exceptions import HeadDescriptionError
+
+
+def test_paper_head_defaults() -> None:
+    h = Head()
+    assert (h.a, h.b, h.e, h.l) == (0.25, 0.25, 0.4835, 0.10)
+    assert h.limits.q_min == 0.4 and h.limits.q_max == 0.915
+    assert math.degrees(h.limits.theta_i_min) == pytest.approx(-12.0, abs=1e-12)
+    assert math.degrees(h.limits.theta_i_max) == pytest.approx(3.0, abs=1e-12)
+    assert math.degrees(h.limits.alpha_max) == pytest.approx(45.0, abs=1e-12)
+    assert math.degrees(h.limits.beta_max) == pytest.approx(90.0, abs=1e-12)
+    assert h.limits.delta_min == 0.15 and h.limits.z_tool_max == 1.25
+    assert [round(math.degrees(p), 9) for p in h.phi] == [-90.0, 30.0, 150.0]
+
+
+def test_head_is_frozen() -> None:
+    h = Head()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        h.a = 0.3  # type: ignore[misc]
+
+
+def test_round_trip_exact(tmp_path: Path) -> None:
+    h = Head(
+        a=0.2375,
+        b=0.26,
+        e=0.51,
+        l=0.12,
+        name='my "head"',
+        limits=Limits(theta_i_min=-0.2093, alpha_max=math.radians(40.0), q_max=0.95),
+        collision=CollisionSizes(spindle_radius=0.07),
+    )
+    assert head_file.loads(head_file.dumps(h)) == h
+    path = tmp_path / "h.toml"
+    head_file.save(h, path)
+    assert head_file.load(path) == h
+    assert head_file.loads(head_file.dumps(Head())) == Head()
+    assert head_file.loads(head_file.dumps(Head())).phi == PAPER_PHI
+
+
+def _paper_text() -> str:
+    return head_file.dumps(Head())
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "key"),
+    [
+        ("a = 0.25", "a = -0.25", "geometry.a"),
+        ("b = 0.25", "b = 0.0", "geometry.b"),
+        ("e = 0.4835", "e = nan", "geometry.e"),
+        ("q_min = 0.4", "q_min = 0.95", "limits.q_min"),
+        ("q_max = 0.915", "q_max = inf", "limits.q_max"),
+        ("delta_min = 0.15", "delta_min = -1.0", "limits.delta_min"),
+        ("l = 0.1", "l = 'x'", "geometry.l"),
+        ("a = 0.25", "a = 0.25\nfoo = 1.0", "geometry.foo"),
+        ("a = 0.25\n", "", "geometry.a"),
+        ("theta_i_max_deg = 3.0", "theta_i_max_deg = -20.0", "limits.theta_i_min"),
+        ("alpha_max_deg = 45.0", "alpha_max_deg = 95.0", "limits.alpha_max"),
+        ("phi_deg = [-90.0, 30.0, 150.0]", "phi_deg = [-90.0, 30.0, 160.0]", "geometry.phi"),
+        ("spindle_radius = 0.06", "spindle_radius = 0", "collision.spindle_radius"),
+    ],
+)
+def test_bad_file_names_key(old: str, new: str, key: str) -> None:
+    text = _paper_text()
+    assert old in text
+    with pytest.raises(HeadDescriptionError) as info:
+        head_file.loads(text.replace(old, new, 1))
+    assert info.value.key == key
+    assert key in str(info.value)
+    assert "\n" not in str(info.value)
+
+
+def test_missing_table_and_unknown_top_level() -> None:
+    text = _paper_text()
+    with pytest.raises(HeadDescriptionError, match=r"collision"):
+        head_file.loads(text.split("[collision]")[0])
+    with pytest.raises(HeadDescriptionError, match=r"unknown key"):
+        head_file.loads("extra = 1\n" + text)
+    with pytest.raises(HeadDescriptionError, match=r"not valid TOML"):
+        head_file.loads("[geometry\n")
+
+
+def test_angle_given_twice_is_rejected() -> None:
+    text = _paper_text().replace(
+        "alpha_max_deg = 45.0", "alpha_max_deg = 45.0\nalpha_max_rad = 0.7"
+    )
+    with pytest.raises(HeadDescriptionError, match="not both"):
+        head_file.loads(text)
+
+
+def test_load_missing_file(tmp_path: Path) -> None:
+    with pytest.raises(HeadDescriptionError, match="cannot be read"):
+        head_file.load(tmp_path / "none.toml")
+
+
+def test_save_is_atomic_on_failure(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    path = tmp_path / "h.toml"
+    head_file.save(Head(), path)
+    before = path.read_text()
+
+    def boom(self: Path, *args: object, **kwargs: object) -> None:
+        raise OSError("disk full")
+
+    monkeypatch.setattr(Path, "write_text", boom)
+    with pytest.raises(OSError, match="disk full"):
+        head_file.save(Head(a=0.3, b=0.3), path)
+    assert path.read_text() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["h.toml"]
