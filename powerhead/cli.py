@@ -13,10 +13,10 @@ from collections.abc import Sequence
 from typing import NoReturn
 
 from powerhead import __version__
-from powerhead.commands import fk, head_template, ik
+from powerhead.commands import fk, head_template, ik, urdf, validate
 from powerhead.exceptions import PowerheadError
 
-_COMMANDS = (ik, fk, head_template)
+_COMMANDS = (ik, fk, head_template, urdf, validate)
 
 
 class UsageError(Exception):

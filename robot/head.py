@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields
+from pathlib import Path
 
 from powerhead.exceptions import HeadDescriptionError
 
@@ -104,13 +105,18 @@ class CollisionSizes:
         leg_rod_radius: radius of each leg's moving rod (towards A_i).
         leg_cylinder_radius: radius of each leg's cylinder (housing, from B_i).
         leg_cylinder_length: length of each leg's cylinder from B_i along the leg.
+        leg_rod_length: length of each leg's rod, back from A_i along the leg.
         platform_thickness: thickness of the static and moving platform plates.
+
+    The cylinder and the rod together must cover the leg's axis from B_i to A_i at every
+    stroke (rod ≤ q_min, cylinder + rod ≥ q_max); :class:`Head` checks it.
     """
 
     spindle_radius: float = 0.06
     leg_rod_radius: float = 0.025
     leg_cylinder_radius: float = 0.045
-    leg_cylinder_length: float = 0.35
+    leg_cylinder_length: float = 0.55
+    leg_rod_length: float = 0.40
     platform_thickness: float = 0.03
 
     def __post_init__(self) -> None:
@@ -162,6 +168,34 @@ class Head:
             raise HeadDescriptionError("limits", self.limits, "must be a Limits")
         if not isinstance(self.collision, CollisionSizes):
             raise HeadDescriptionError("collision", self.collision, "must be a CollisionSizes")
+        col, lim = self.collision, self.limits
+        if col.leg_rod_length > lim.q_min:
+            raise HeadDescriptionError(
+                "collision.leg_rod_length",
+                col.leg_rod_length,
+                f"must be <= limits.q_min = {lim.q_min!r} m (the rod may not pass B_i)",
+            )
+        if col.leg_cylinder_length + col.leg_rod_length < lim.q_max:
+            raise HeadDescriptionError(
+                "collision.leg_cylinder_length",
+                col.leg_cylinder_length,
+                f"plus leg_rod_length = {col.leg_rod_length!r} m must reach limits.q_max = "
+                f"{lim.q_max!r} m (cylinder and rod cover the leg from B_i to A_i)",
+            )
+
+    @classmethod
+    def from_urdf(cls, path: str | Path) -> Head:
+        """The head a powerhead URDF describes, recovered exactly, after checking that the URDF
+        assembles (its loop joints close). Raises :class:`~powerhead.exceptions.UrdfError`."""
+        from powerhead.kinematics.reference import ReferenceModel
+
+        return ReferenceModel.from_urdf(path).head
+
+    def to_urdf(self) -> str:
+        """The closed-loop URDF of this head, as text."""
+        from powerhead.robot.urdf_writer import urdf_string
+
+        return urdf_string(self)
 
 
 def paper_head() -> Head:
