@@ -20,6 +20,7 @@ from powerhead.kinematics.attitude import (
 )
 from powerhead.kinematics.leg_model import (
     cos_tilt,
+    joint_angles,
     leg_directions,
     leg_vectors,
     platform_center,
@@ -165,23 +166,8 @@ def solution_from_tilt(
     q = legs.lengths()  # (3, N)
     rx, ry = leg_directions(head)
     c = cos_tilt(u, v)
-    k = 1.0 / (1.0 + c)
-
-    # Revolute angle θ_i: atan2(L·r_i, L·ez).
-    radial = legs.x * rx + legs.y * ry
-    theta_i = np.arctan2(radial, legs.z)
-
-    # Spherical angles from w_i against the platform's own axes at A_i (R·t_i, R·r_i, w).
+    theta_i, alpha_i, beta_i = joint_angles(head, legs, q, u, v)
     wx, wy, wz = legs.x / q, legs.y / q, legs.z / q
-    d = u * rx + v * ry
-    g = u * ry - v * rx
-    rt = (-c * ry - k * u * g, c * rx - k * v * g, d)  # R·t_i
-    rr = (c * rx + k * u * d, c * ry + k * v * d, g)  # R·r_i
-    w_dot_t = wx * rt[0] + wy * rt[1] + wz * rt[2]
-    w_dot_r = wx * rr[0] + wy * rr[1] + wz * rr[2]
-    w_dot_n = wx * v - wy * u + wz * c
-    alpha_i = np.arcsin(np.clip(w_dot_t, -1.0, 1.0))
-    beta_i = np.arctan2(w_dot_r, w_dot_n)
 
     center = platform_center(head, z, u, v)
     axis = np.stack([v, -u, c], axis=-1)

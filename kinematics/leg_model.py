@@ -121,3 +121,29 @@ def rotation(u: FloatArray, v: FloatArray) -> FloatArray:
     out[..., 2, 1] = u
     out[..., 2, 2] = c
     return out
+
+
+def joint_angles(
+    head: Head, legs: LegVectors, q: FloatArray, u: FloatArray, v: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Revolute angles θ_i and spherical angles α_i, β_i, each (3, N), in rad.
+
+    θ_i = atan2(L_i·r_i, L_i·ez), positive outward. α_i and β_i describe the leg direction w_i
+    against the platform's own axes at A_i (R·t_i, R·r_i, w): α_i = asin(w_i·R·t_i) is its tilt
+    towards the platform tangent, β_i = atan2(w_i·R·r_i, w_i·w) its tilt towards the radius.
+    """
+    rx, ry = leg_directions(head)
+    c = cos_tilt(u, v)
+    k = 1.0 / (1.0 + c)
+    theta_i = np.arctan2(legs.x * rx + legs.y * ry, legs.z)
+    inv_q = 1.0 / q
+    wx, wy, wz = legs.x * inv_q, legs.y * inv_q, legs.z * inv_q
+    d = u * rx + v * ry
+    g = u * ry - v * rx
+    # R·t_i = (−c·ry − k·u·g, c·rx − k·v·g, d) and R·r_i = (c·rx + k·u·d, c·ry + k·v·d, g).
+    w_dot_t = wx * (-c * ry - k * u * g) + wy * (c * rx - k * v * g) + wz * d
+    w_dot_r = wx * (c * rx + k * u * d) + wy * (c * ry + k * v * d) + wz * g
+    w_dot_n = wx * v - wy * u + wz * c
+    alpha_i = np.arcsin(np.clip(w_dot_t, -1.0, 1.0))
+    beta_i = np.arctan2(w_dot_r, w_dot_n)
+    return theta_i, alpha_i, beta_i

@@ -13,10 +13,10 @@ from collections.abc import Sequence
 from typing import NoReturn
 
 from powerhead import __version__
-from powerhead.commands import fk, head_template, ik, urdf, validate
+from powerhead.commands import fk, head_template, ik, urdf, validate, workspace
 from powerhead.exceptions import PowerheadError
 
-_COMMANDS = (ik, fk, head_template, urdf, validate)
+_COMMANDS = (ik, fk, head_template, urdf, validate, workspace)
 
 
 class UsageError(Exception):

@@ -108,8 +108,7 @@ class CollisionSizes:
         leg_rod_length: length of each leg's rod, back from A_i along the leg.
         platform_thickness: thickness of the static and moving platform plates.
 
-    The cylinder and the rod together must cover the leg's axis from B_i to A_i at every
-    stroke (rod ≤ q_min, cylinder + rod ≥ q_max); :class:`Head` checks it.
+    The rod may not pass B_i at full retraction (rod ≤ q_min); :class:`Head` checks it.
     """
 
     spindle_radius: float = 0.06
@@ -174,13 +173,6 @@ class Head:
                 "collision.leg_rod_length",
                 col.leg_rod_length,
                 f"must be <= limits.q_min = {lim.q_min!r} m (the rod may not pass B_i)",
-            )
-        if col.leg_cylinder_length + col.leg_rod_length < lim.q_max:
-            raise HeadDescriptionError(
-                "collision.leg_cylinder_length",
-                col.leg_cylinder_length,
-                f"plus leg_rod_length = {col.leg_rod_length!r} m must reach limits.q_max = "
-                f"{lim.q_max!r} m (cylinder and rod cover the leg from B_i to A_i)",
             )
 
     @classmethod

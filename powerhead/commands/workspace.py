@@ -1,0 +1,79 @@
+"""``powerhead workspace``: reachable and dexterous workspace, exports and plots."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from powerhead import plots
+from powerhead.commands.common import add_head_option, load_head
+from powerhead.limits.workspace import RESOLUTIONS, Workspace, compute_workspace
+from powerhead.paper_tables import reproduce_table2, reproduce_table3
+from powerhead.progress import progress_bar
+from powerhead.workspace_export import envelope_mesh, summary, write_workspace
+
+
+def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    p = sub.add_parser(
+        "workspace",
+        help="compute the workspace and write its exports and plots",
+        description="Reachable and dexterous workspace by discretisation and bisection along θ "
+        "rays; writes summary.json, workspace.npz, boundary.csv, tool_points.ply, envelope.stl, "
+        "envelope.ply and PNG plots into --out DIR.",
+    )
+    add_head_option(p)
+    p.add_argument("--resolution", choices=sorted(RESOLUTIONS), default="default")
+    p.add_argument("--out", type=Path, metavar="DIR", required=True, help="output folder")
+    p.add_argument("--quiet", action="store_true", help="no progress bar and no summary text")
+    p.set_defaults(func=run)
+
+
+def write_all(ws: Workspace, out: Path, seconds: float) -> dict[str, Path]:
+    """Exports and plots of a workspace into ``out``; returns the files by role."""
+    files = write_workspace(ws, out, seconds)
+    mesh = envelope_mesh(ws)
+    figures = {
+        "plot_envelope": ("envelope.png", lambda p: plots.plot_envelope(ws, mesh, p)),
+        "plot_polar": ("theta_max_polar.png", lambda p: plots.plot_polar(ws, p)),
+        "plot_dexterous": ("dexterous_theta_max.png", lambda p: plots.plot_dexterous(ws, p)),
+        "plot_table2": (
+            "table2_leg_sum.png",
+            lambda p: plots.plot_table2(ws.head, reproduce_table2(ws.head), p),
+        ),
+        "plot_table3": (
+            "table3_leg_difference.png",
+            lambda p: plots.plot_table3(ws.head, reproduce_table3(ws.head), p),
+        ),
+    }
+    for role, (name, draw) in figures.items():
+        draw(out / name)
+        files[role] = out / name
+    return files
+
+
+def run(args: argparse.Namespace) -> int:
+    head = load_head(args)
+    start = time.perf_counter()
+    with progress_bar(4, f"workspace ({args.resolution})", quiet=args.quiet) as bar:
+        ws = compute_workspace(head, args.resolution, progress=bar.update)
+        seconds = time.perf_counter() - start
+        files = write_all(ws, args.out, seconds)
+        bar.update(1)
+    if not args.quiet:
+        s = summary(ws, seconds)
+        rate = ws.n_evaluated / seconds
+        print(
+            f"workspace of head {head.name!r} ({args.resolution}): "
+            f"{ws.n_evaluated} poses in {seconds:.1f} s ({rate:.3g} poses/s)"
+        )
+        zr = s["z_platform_range"]
+        print(
+            f"  z_platform {zr[0]:.4f} .. {zr[1]:.4f} m; "
+            f"reachable θ_max {s['theta_max_reachable_deg']:.2f}°; "
+            f"dexterous θ_max {s['theta_max_dexterous_deg']:.2f}° at z_platform "
+            f"{s['theta_max_dexterous_at_z_platform']:.4f} m; "
+            f"tool volume {s['volume_tool_m3'] * 1e3:.2f} L"
+        )
+        print(f"  wrote {len(files)} files to {args.out}")
+    return 0
