@@ -107,9 +107,17 @@ def _as_legs(q: ArrayLike) -> FloatArray:
 
 
 def forward_kinematics(
-    head: Head, q: ArrayLike, *, tol: float = FK_TOLERANCE, max_iter: int = 30
+    head: Head,
+    q: ArrayLike,
+    *,
+    tol: float = FK_TOLERANCE,
+    max_iter: int = 30,
+    theta_max: float = 0.5 * np.pi,
 ) -> ForwardSolution:
     """Pose of each sample from its leg lengths ``q`` (N, 3) in m.
+
+    ``theta_max`` (rad) bounds the working mode: a solution with θ ≥ theta_max (the other
+    assembly, with the platform nearly flipped) is reported as not converged.
 
     Never raises for unreachable or non-finite samples: they come back with
     ``converged = False`` and NaN pose. Use :func:`forward_pose` for a raising scalar call.
@@ -149,7 +157,9 @@ def forward_kinematics(
         qa, _ = leg_lengths_and_jacobian(head, z[active], u[active], v[active])
         residual[active] = np.abs(qa - safe[:, active]).max(axis=0)
     residual = np.where(np.isfinite(residual), residual, np.inf)
-    converged = finite & (residual <= tol) & (z > 0.0) & (np.hypot(u, v) < 1.0)
+    converged = (
+        finite & (residual <= tol) & (z > 0.0) & (np.hypot(u, v) < min(1.0, np.sin(theta_max)))
+    )
     theta, psi = nutation_from_tilt(u, v)
     return ForwardSolution(
         z_platform=z,

@@ -13,10 +13,20 @@ from collections.abc import Sequence
 from typing import NoReturn
 
 from powerhead import __version__
-from powerhead.commands import fk, head_template, ik, urdf, validate, workspace
+from powerhead.commands import (
+    check,
+    evaluate,
+    fk,
+    head_template,
+    ik,
+    thresholds,
+    urdf,
+    validate,
+    workspace,
+)
 from powerhead.exceptions import PowerheadError
 
-_COMMANDS = (ik, fk, head_template, urdf, validate, workspace)
+_COMMANDS = (ik, fk, head_template, urdf, validate, workspace, thresholds, check, evaluate)
 
 
 class UsageError(Exception):

@@ -101,3 +101,22 @@ def print_json(data: dict[str, Any]) -> None:
     """Print ``data`` as indented JSON on stdout."""
     json.dump(to_jsonable(data), sys.stdout, indent=2)
     sys.stdout.write("\n")
+
+
+def add_box_options(parser: argparse.ArgumentParser) -> None:
+    """``--z-platform-range A B`` and ``--theta-max-deg D``: the operating box to protect."""
+    parser.add_argument(
+        "--z-platform-range", type=float, nargs=2, metavar=("A", "B"), help="z_platform range, m"
+    )
+    parser.add_argument("--theta-max-deg", type=float, metavar="D", help="largest θ, degrees")
+
+
+def box_from_args(args: argparse.Namespace) -> Any:
+    """The OperatingBox of the box options (the whole workspace when none is given)."""
+    from powerhead.limits.box import OperatingBox
+
+    z = args.z_platform_range
+    theta = None if args.theta_max_deg is None else math.radians(args.theta_max_deg)
+    if z is None:
+        return OperatingBox(theta_max=theta)
+    return OperatingBox(z[0], z[1], theta)

@@ -1,0 +1,79 @@
+"""The paper's simplified check (Section 4), replicated faithfully.
+
+Inside when the active limit Q_min ≤ q1 + q2 + q3 ≤ Q_max holds and the preventive limit
+|q_i − q_j| ≤ Q'_max holds for every pair. That is all the paper's PLC program does; it says
+nothing about each leg's stroke, the joint angles or the spindle-leg distance, and Q'_max is a
+maximum over ψ, so at a favourable ψ it lets θ go past the box (see ``powerhead evaluate``).
+A NaN leg is outside.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from powerhead.kinematics.attitude import FloatArray
+from powerhead.limits.box import PAPER_BOX, OperatingBox
+from powerhead.limits.thresholds import (
+    PAPER_THRESHOLDS,
+    Thresholds,
+    derive_thresholds,
+    is_paper_head,
+)
+from powerhead.robot.head import Head
+
+
+@dataclass(frozen=True)
+class PaperCheck:
+    """Q/Q' check with the given thresholds (m)."""
+
+    thresholds: Thresholds
+    name: str = "paper"
+
+    @classmethod
+    def for_head(
+        cls, head: Head, box: OperatingBox | None = None, thresholds: Thresholds | None = None
+    ) -> PaperCheck:
+        """The paper's published thresholds for the paper's head and box, unless others are
+        given; derived thresholds for any other head or box."""
+        if thresholds is not None:
+            return cls(thresholds)
+        if is_paper_head(head) and (box is None or box == PAPER_BOX):
+            return cls(PAPER_THRESHOLDS)
+        return cls(derive_thresholds(head, box or PAPER_BOX))
+
+    def inside(self, q: ArrayLike) -> NDArray[np.bool_]:
+        """(N,) decision for legs ``q`` (N, 3) in m."""
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        t = self.thresholds
+        total = q[:, 0] + q[:, 1] + q[:, 2]
+        d12 = np.abs(q[:, 0] - q[:, 1])
+        d23 = np.abs(q[:, 1] - q[:, 2])
+        d31 = np.abs(q[:, 2] - q[:, 0])
+        return (
+            (total >= t.Q_min)
+            & (total <= t.Q_max)
+            & (d12 <= t.Qp_max)
+            & (d23 <= t.Qp_max)
+            & (d31 <= t.Qp_max)
+        )
+
+    def inside_one(self, q1: float, q2: float, q3: float) -> bool:
+        """Scalar decision (the form a PLC runs); NaN gives False."""
+        t = self.thresholds
+        total = q1 + q2 + q3
+        return bool(
+            t.Q_min <= total <= t.Q_max
+            and abs(q1 - q2) <= t.Qp_max
+            and abs(q2 - q3) <= t.Qp_max
+            and abs(q3 - q1) <= t.Qp_max
+        )
+
+    def margins(self, q: ArrayLike) -> dict[str, FloatArray]:
+        """Signed margins of the paper's three conditions, (N,) each, in m."""
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        t = self.thresholds
+        total = q.sum(axis=1)
+        diff = np.abs(q - np.roll(q, 1, axis=1)).max(axis=1)
+        return {"Q_min": total - t.Q_min, "Q_max": t.Q_max - total, "Qp_max": t.Qp_max - diff}
