@@ -54,7 +54,7 @@ from powerhead.limits.certified_check import CertifiedCheck
 from powerhead.limits.exact_check import WORKING_MODE_THETA_MAX, ExactCheck
 from powerhead.limits.margins import spindle_leg_distance
 from powerhead.robot.head import Head
-from scipy.optimize import linprog
+from scipy.optimize import linprog  # type: ignore[import-untyped]
 
 from powerhead.chunks import CHUNK
 from powerhead.exceptions import PowerheadError
@@ -92,8 +92,8 @@ def sample_boundary(
     exact: ExactCheck, s_knots: FloatArray, gammas: FloatArray, fit: FitSettings
 ) -> tuple[FloatArray, FloatArray]:
     """First feasible interval [r_in, r_out] of every (knot, γ) ray; NaN where none. (K, G)."""
-    ks, gs = np.meshgrid(np.arange(s_knots.size), np.arange(gammas.size), indexing="ij")
-    ks, gs = ks.ravel(), gs.ravel()
+    grid_k, grid_g = np.meshgrid(np.arange(s_knots.size), np.arange(gammas.size), indexing="ij")
+    ks, gs = grid_k.ravel(), grid_g.ravel()
     r_grid = np.linspace(0.0, fit.r_max, fit.n_r)
     s_all = np.repeat(s_knots[ks], fit.n_r)
     g_all = np.repeat(gammas[gs], fit.n_r)
@@ -224,7 +224,7 @@ def _cell_bounds(
         feas &= np.all(np.abs(beta_i) + b_beta <= lim.beta_max, axis=0)
         feas &= np.all(delta - (np.maximum(eps_s, eps_p) + eps_a) >= lim.delta_min, axis=0)
         feas &= z_tool + hz + e * sin_t * ht <= lim.z_tool_max
-        if box.z_min is not None:
+        if box.z_min is not None and box.z_max is not None:
             feas &= (z - hz >= box.z_min) & (z + hz <= box.z_max)
         if box.theta_max is not None:
             feas &= th + ht <= box.theta_max

@@ -16,9 +16,12 @@ from powerhead import __version__
 from powerhead.commands import (
     check,
     evaluate,
+    export_check,
     fk,
     head_template,
     ik,
+    path,
+    replay,
     thresholds,
     urdf,
     validate,
@@ -26,7 +29,20 @@ from powerhead.commands import (
 )
 from powerhead.exceptions import PowerheadError
 
-_COMMANDS = (ik, fk, head_template, urdf, validate, workspace, thresholds, check, evaluate)
+_COMMANDS = (
+    ik,
+    fk,
+    head_template,
+    urdf,
+    validate,
+    workspace,
+    thresholds,
+    check,
+    evaluate,
+    replay,
+    path,
+    export_check,
+)
 
 
 class UsageError(Exception):

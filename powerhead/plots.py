@@ -168,3 +168,56 @@ def plot_table3(head: Head, table: dict[str, np.ndarray], path: Path) -> None:
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
     save(fig, path)
+
+
+def _state_colors(states: list[str]) -> list[str]:
+    colors = {"OK": "tab:green", "WARN": "tab:orange", "LIMIT": "tab:red", "FAULT": "k"}
+    return [colors[s] for s in states]
+
+
+def plot_replay_legs(t: np.ndarray, q: np.ndarray, states: list[str], path: Path) -> None:
+    """Fig. 10: the leg lengths over time, samples coloured by the guard's state."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for i in range(3):
+        ax.plot(np.arange(len(t)), q[:, i], "-", lw=1, label=f"q{i + 1}")
+    ax.scatter(
+        np.arange(len(t)), q.max(axis=1), s=8, c=_state_colors(states), label="state (max leg)"
+    )
+    ax.set_xlabel("sample")
+    ax.set_ylabel("leg length [m]")
+    ax.set_title("Leg lengths (cf. the paper's Fig. 10)")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    save(fig, path)
+
+
+def plot_replay_sum(t: np.ndarray, q: np.ndarray, thresholds: object, path: Path) -> None:
+    """Fig. 11: Q = q1 + q2 + q3 against the active limit [Q_min, Q_max]."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    total = q.sum(axis=1)
+    ax.plot(np.arange(len(t)), total, "o-", ms=3, label="Q = q1 + q2 + q3")
+    ax.axhline(thresholds.Q_min, color="tab:red", ls="--", label="Q_min")  # type: ignore[attr-defined]
+    ax.axhline(thresholds.Q_max, color="tab:red", ls="-", label="Q_max")  # type: ignore[attr-defined]
+    ax.set_xlabel("sample")
+    ax.set_ylabel("Q [m]")
+    ax.set_title("Leg sum against the active limit (cf. Fig. 11)")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    save(fig, path)
+
+
+def plot_replay_differences(t: np.ndarray, q: np.ndarray, thresholds: object, path: Path) -> None:
+    """Fig. 12: the pairwise leg differences against the preventive limit ±Q'_max."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    n = np.arange(len(t))
+    for i, j in ((0, 1), (1, 2), (2, 0)):
+        ax.plot(n, q[:, i] - q[:, j], "-", lw=1, label=f"q{i + 1} − q{j + 1}")
+    qp = thresholds.Qp_max  # type: ignore[attr-defined]
+    ax.axhline(qp, color="tab:red", label="±Q'_max")
+    ax.axhline(-qp, color="tab:red")
+    ax.set_xlabel("sample")
+    ax.set_ylabel("difference [m]")
+    ax.set_title("Leg differences against the preventive limit (cf. Fig. 12)")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    save(fig, path)

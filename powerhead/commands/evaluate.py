@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
 from powerhead.commands.common import (
     add_box_options,
@@ -50,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def render(report: dict) -> str:  # type: ignore[type-arg]
+def render(report: dict[str, Any]) -> str:
     """The evaluation as text, with a plain verdict on the paper's check."""
     lines = [
         f"{report['samples']} poses (seed {report['seed']}), {report['feasible_samples']} feasible; "

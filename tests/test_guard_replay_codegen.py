@@ -1,0 +1,227 @@
+"""The guard's states and faults, replay, dense path checks and the generated controller code."""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import struct
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import DATA
+from powerhead.kinematics.inverse import leg_lengths
+from powerhead.limits.check_store import certified_check_for
+from powerhead.limits.codegen import certified_program, paper_program, render_c, render_st
+from powerhead.limits.exact_check import ExactCheck
+from powerhead.limits.guard import GuardConfig, LimitGuard
+from powerhead.limits.paper_check import PaperCheck
+from powerhead.limits.path_check import check_path
+from powerhead.robot.head import Head
+
+from powerhead.cli import main
+
+HEAD = Head()
+
+
+@pytest.fixture(scope="module")
+def guard() -> LimitGuard:
+    return LimitGuard(certified_check_for(HEAD), HEAD.limits.q_min, HEAD.limits.q_max)
+
+
+def _legs(z: float, theta_deg: float, psi_deg: float) -> tuple[float, float, float]:
+    q = leg_lengths(HEAD, z, math.radians(theta_deg), math.radians(psi_deg))[0]
+    return float(q[0]), float(q[1]), float(q[2])
+
+
+def test_ok_warn_limit(guard: LimitGuard) -> None:
+    guard.reset()
+    assert guard.step(0.0, *_legs(0.7, 20, 0)).state == "OK"
+    guard.reset()
+    # The certified boundary at z = 0.7 lies a little inside the dexterous θ ≈ 40°.
+    thetas = np.linspace(30, 48, 400)
+    states = []
+    for k, th in enumerate(thetas):
+        guard.reset()
+        states.append(guard.step(float(k), *_legs(0.7, float(th), 0)).state)
+    assert "WARN" in states and "LIMIT" in states
+    assert states.index("WARN") < states.index("LIMIT")
+
+
+def test_braking_distance_limit(guard: LimitGuard) -> None:
+    guard.reset()
+    q = _legs(0.7, 36, 0)
+    assert guard.step(0.0, *q, v=(0.0, 0.0, 0.0)).state in ("OK", "WARN")
+    fast = guard.step(0.001, *q, v=(-0.4, 0.4, 0.4))
+    assert fast.state == "LIMIT" and "braking" in fast.reason
+
+
+@pytest.mark.parametrize(
+    ("samples", "needle"),
+    [
+        ([(0.0, float("nan"), 0.7, 0.7)], "non-finite"),
+        ([(0.0, 0.7, float("inf"), 0.7)], "non-finite"),
+        ([(0.0, 0.7, 0.7, 0.99)], "physical"),
+        ([(0.0, 0.7, 0.7, 0.7), (0.01, 0.75, 0.7, 0.7)], "jumped"),
+        ([(1.0, 0.7, 0.7, 0.7), (0.5, 0.7, 0.7, 0.7)], "backwards"),
+        ([(1.0, 0.7, 0.7, 0.7), (1.0, 0.7, 0.7, 0.7)], "stale"),
+    ],
+)
+def test_faults(guard: LimitGuard, samples: list[tuple[float, ...]], needle: str) -> None:
+    guard.reset()
+    results = [guard.step(*s) for s in samples]
+    assert results[-1].state == "FAULT" and needle in results[-1].reason
+    assert math.isnan(results[-1].margin)
+
+
+def test_fk_failure_is_a_fault() -> None:
+    g = LimitGuard(ExactCheck(HEAD), HEAD.limits.q_min, HEAD.limits.q_max)
+    r = g.step(0.0, 0.4, 0.915, 0.915)
+    assert r.state == "FAULT" and "forward kinematics" in r.reason
+    assert g.step(1.0, 0.7, 0.7, 0.7).state == "OK"
+
+
+def test_directions_lead_back_inside(guard: LimitGuard) -> None:
+    guard.reset()
+    q = _legs(0.7, 46, 0)
+    r = guard.step(0.0, *q)
+    assert r.state == "LIMIT"
+    assert any(r.directions.values())
+    moved = list(q)
+    for i in range(3):
+        for sign in r.directions[f"q{i + 1}"]:
+            moved[i] += (1 if sign == "+" else -1) * 1e-3
+            break
+    guard.reset()
+    assert guard.step(1.0, *moved).margin > r.margin
+
+
+def test_replay_of_the_experiment(tmp_path: Path) -> None:
+    out = tmp_path / "replay"
+    assert main(["replay", str(DATA / "paper_table4_experiment_legs.csv"), "--out", str(out)]) == 0
+    rows = (out / "states.csv").read_text().splitlines()
+    header = rows[0].split(",")
+    states = [r.split(",")[header.index("state")] for r in rows[1:]]
+    assert len(states) == 23 and set(states) == {"OK"}
+    for name in (
+        "fig10_legs.png",
+        "fig11_leg_sum.png",
+        "fig12_leg_differences.png",
+        "summary.json",
+    ):
+        assert (out / name).stat().st_size > 1000 or name.endswith(".json")
+    assert json.loads((out / "summary.json").read_text())["counts"]["OK"] == 23
+
+
+def test_path_violation_between_waypoints(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # Both ends lie in the z_tool annulus at z = 0.80 m; the slerp passes θ = 0, under the table.
+    z = np.array([0.80, 0.80])
+    theta = np.radians([25.0, 25.0])
+    psi = np.radians([0.0, 180.0])
+    ends = check_path(HEAD, z[:1], theta[:1], psi[:1])
+    assert ends.violation is None
+    res = check_path(HEAD, z, theta, psi, step=0.001)
+    assert res.violation is not None and res.violation.constraint == "z_tool"
+    assert 0.0 < res.violation.fraction < 0.5  # it enters the hole at θ ≈ 21.7°
+    path = tmp_path / "p.csv"
+    path.write_text("z_platform,theta_deg,psi_deg\n0.80,25,0\n0.80,25,180\n")
+    assert main(["path", str(path), "--json"]) == 1
+    data = json.loads(capsys.readouterr().out)
+    assert data["first_violation"]["constraint"] == "z_tool"
+    path.write_text("z_platform,theta_deg,psi_deg\n0.65,0,0\n0.70,30,90\n0.60,20,200\n")
+    assert main(["path", str(path)]) == 0
+
+
+def _compile(tmp_path: Path, source: str) -> Path:
+    gcc = shutil.which("gcc")
+    assert gcc, "gcc is required for the controller-code test"
+    (tmp_path / "check.c").write_text(source)
+    (tmp_path / "main.c").write_text(
+        "#include <stdio.h>\n"
+        "int powerhead_check(double, double, double);\n"
+        "int main(void) { double q[3];\n"
+        "  while (fread(q, sizeof(double), 3, stdin) == 3) putchar('0' + powerhead_check(q[0], q[1], q[2]));\n"
+        "  return 0; }\n"
+    )
+    exe = tmp_path / "check"
+    subprocess.run(
+        [
+            gcc,
+            "-std=c99",
+            "-O2",
+            "-Wall",
+            "-Werror",
+            str(tmp_path / "check.c"),
+            str(tmp_path / "main.c"),
+            "-lm",
+            "-o",
+            str(exe),
+        ],
+        check=True,
+    )
+    return exe
+
+
+def _run(exe: Path, q: np.ndarray) -> np.ndarray:
+    data = b"".join(struct.pack("<3d", *row) for row in q)
+    out = subprocess.run([str(exe)], input=data, capture_output=True, check=True).stdout
+    return np.frombuffer(out, dtype=np.uint8) == ord("1")
+
+
+def _test_legs(n: int) -> np.ndarray:
+    rng = np.random.default_rng(11)
+    z = rng.uniform(0.35, 0.95, n)
+    th = np.radians(rng.uniform(0, 60, n))
+    ps = rng.uniform(0, 2 * np.pi, n)
+    q = leg_lengths(HEAD, z, th, ps)
+    q[:50] = np.nan
+    q[50:100, 1] = np.inf
+    return q
+
+
+def test_c_certified_equals_python(tmp_path: Path) -> None:
+    check = certified_check_for(HEAD)
+    exe = _compile(tmp_path, render_c(certified_program(check)))
+    q = _test_legs(120_000)
+    c = _run(exe, q)
+    py = check.inside(q)
+    assert c.shape == py.shape and (c == py).all()
+    assert 0.2 < py.mean() < 0.8 and not c[:100].any()
+
+
+def test_c_paper_equals_python(tmp_path: Path) -> None:
+    check = PaperCheck.for_head(HEAD)
+    exe = _compile(tmp_path, render_c(paper_program(check)))
+    q = _test_legs(100_000)
+    assert (_run(exe, q) == check.inside(q)).all()
+
+
+def test_structured_text_golden_files() -> None:
+    assert (
+        render_st(certified_program(certified_check_for(HEAD)))
+        == (DATA / "golden_certified_paper.st").read_text()
+    )
+    assert (
+        render_st(paper_program(PaperCheck.for_head(HEAD)))
+        == (DATA / "golden_paper.st").read_text()
+    )
+
+
+def test_export_check_cli(tmp_path: Path) -> None:
+    out = tmp_path / "check.st"
+    assert main(["export-check", "--lang", "st", "--method", "certified", "--out", str(out)]) == 0
+    assert out.read_text() == (DATA / "golden_certified_paper.st").read_text()
+    assert (
+        main(["export-check", "--lang", "c", "--method", "paper", "--out", str(tmp_path / "p.c")])
+        == 0
+    )
+    assert "int powerhead_check(double q1, double q2, double q3)" in (tmp_path / "p.c").read_text()
+
+
+def test_guard_config_defaults_are_sane() -> None:
+    cfg = GuardConfig()
+    assert cfg.probe < cfg.warn_band and cfg.max_leg_speed > 0 and cfg.deceleration > 0

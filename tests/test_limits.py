@@ -1,0 +1,172 @@
+"""Limit protection: thresholds, the three checks, the certificate, evaluation."""
+
+from __future__ import annotations
+
+import json
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import pytest
+from powerhead.kinematics.inverse import leg_lengths
+from powerhead.limits.box import PAPER_BOX, OperatingBox
+from powerhead.limits.certificate import FitSettings, derive_certified_check, prove
+from powerhead.limits.certified_check import CertifiedCheck
+from powerhead.limits.check_store import SHIPPED, certified_check_for, stored_form
+from powerhead.limits.evaluation import evaluate
+from powerhead.limits.exact_check import ExactCheck
+from powerhead.limits.paper_check import PaperCheck
+from powerhead.limits.thresholds import PAPER_THRESHOLDS, derive_thresholds
+from powerhead.limits.workspace import compute_workspace
+from powerhead.robot.head import Head
+
+from powerhead.cli import main
+from powerhead.paper_tables import read_paper_table
+
+
+@pytest.fixture(scope="module")
+def certified() -> CertifiedCheck:
+    return certified_check_for(Head())
+
+
+def _samples(n: int, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    z = rng.uniform(0.35, 0.95, n)
+    th = np.radians(rng.uniform(0, 70, n))
+    ps = rng.uniform(0, 2 * np.pi, n)
+    return leg_lengths(Head(), z, th, ps)
+
+
+def _near_boundary(n_per: int = 3, seed: int = 4) -> np.ndarray:
+    """Legs of poses within ±0.5° of the workspace boundary along θ rays."""
+    ws = compute_workspace(Head(), "coarse")
+    rng = np.random.default_rng(seed)
+    z = np.repeat(ws.boundary_z, n_per)
+    ps = np.repeat(ws.boundary_psi, n_per)
+    th = np.repeat(ws.boundary_theta, n_per) + np.radians(rng.uniform(-0.5, 0.5, z.size))
+    return leg_lengths(Head(), z, np.clip(th, 0, None), ps)
+
+
+def test_paper_thresholds_derived_within_2e6() -> None:
+    t = derive_thresholds(Head(), PAPER_BOX)
+    assert abs(t.Q_min - 1.872000) <= 2e-6
+    assert abs(t.Q_max - 2.267824) <= 2e-6
+    assert abs(t.Qp_max - 0.272134) <= 2e-6
+    # The paper's fits, re-made from the model: within the paper's own coarse-table error.
+    assert t.eq26_slope_per_deg == pytest.approx(PAPER_THRESHOLDS.eq26_slope_per_deg, abs=2e-5)
+    assert t.eq25_slope == pytest.approx(PAPER_THRESHOLDS.eq25_slope, abs=1e-4)
+
+
+def test_thresholds_cli_json(capsys: pytest.CaptureFixture[str]) -> None:
+    argv = ["thresholds", "--z-platform-range", "0.624", "0.754", "--theta-max-deg", "39", "--json"]
+    assert main(argv) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert abs(data["Q_min"] - 1.872) <= 2e-6 and abs(data["Q_max"] - 2.267824) <= 2e-6
+    assert abs(data["Qp_max"] - 0.272134) <= 2e-6
+
+
+def test_paper_check_is_the_papers(certified: CertifiedCheck) -> None:
+    check = PaperCheck.for_head(Head())
+    assert check.thresholds == PAPER_THRESHOLDS
+    q = _samples(20_000, 1)
+    total = q.sum(axis=1)
+    diff = np.abs(q - np.roll(q, 1, axis=1)).max(axis=1)
+    expected = (total >= 1.872) & (total <= 2.267824) & (diff <= 0.272134)
+    assert (check.inside(q) == expected).all()
+    assert all(
+        check.inside_one(*row) == e for row, e in zip(q[:2000], expected[:2000], strict=True)
+    )
+    assert not check.inside_one(float("nan"), 0.7, 0.7)
+    # Another head gets derived thresholds.
+    other = PaperCheck.for_head(Head(a=0.24, b=0.24))
+    assert other.thresholds.source == "derived"
+
+
+def test_exact_check_experiment_and_bad_input() -> None:
+    t4 = read_paper_table("table4")
+    q = np.stack([t4["q1"], t4["q2"], t4["q3"]], axis=1)
+    exact = ExactCheck(Head())
+    assert exact.inside(q).all()
+    res = exact.inside(
+        np.array([[np.nan, 0.7, 0.7], [0.4, 0.915, 0.915], [0.7, 0.7, 1.2], [0.7, 0.7, 0.7]])
+    )
+    assert res.tolist() == [False, False, False, True]
+    boxed = ExactCheck(Head(), PAPER_BOX)
+    assert not boxed.inside_one(0.45, 0.45, 0.45)  # feasible, but below the box
+
+
+def test_certified_never_accepts_what_exact_rejects(certified: CertifiedCheck) -> None:
+    q = np.vstack([_samples(300_000, 2), _near_boundary()])
+    exact = ExactCheck(Head()).inside(q)
+    cert = certified.inside(q)
+    assert not (cert & ~exact).any()
+    # It accepts most of the workspace: false rejects are reported, not hidden.
+    assert (cert & exact).sum() > 0.85 * exact.sum()
+
+
+def test_certified_scalar_equals_vector(certified: CertifiedCheck) -> None:
+    q = np.vstack([_samples(60_000, 3), [[np.nan, 0.7, 0.7], [0.7, 0.7, 0.7]]])
+    vec = certified.inside(q)
+    assert [certified.inside_one(*row) for row in q] == vec.tolist()
+
+
+def test_shipped_checks_are_current_and_proven() -> None:
+    for name, box in (("whole", OperatingBox()), ("paper_box", PAPER_BOX)):
+        fresh = derive_certified_check(Head(), box)
+        assert fresh.certificate["proven"] is True
+        text = resources.files("powerhead").joinpath("data", SHIPPED[name]).read_text()
+        shipped = CertifiedCheck.from_dict(json.loads(text)["check"])
+        assert shipped == fresh, f"powerhead/data/{SHIPPED[name]} is stale"
+        assert json.loads(json.dumps(stored_form(fresh)))["check"]["coef"] == [
+            list(c) for c in fresh.coef
+        ]
+
+
+def test_proof_fails_for_a_check_that_is_too_generous(certified: CertifiedCheck) -> None:
+    # Raise the outer bound by 5 mm: the proof must find the unsafe cells and refuse.
+    bad = CertifiedCheck(
+        q_min=certified.q_min,
+        q_max=certified.q_max,
+        s_knots=certified.s_knots,
+        coef=tuple((c[0] + 0.005, *c[1:]) for c in certified.coef),
+        r_in=certified.r_in,
+        slack=certified.slack,
+    )
+    summary = prove(Head(), bad, OperatingBox(), FitSettings(max_level=14, max_cells=2_000_000))
+    assert summary["proven"] is False and summary["unsettled"] > 0
+
+
+def test_evaluation_reports_paper_false_accepts(certified: CertifiedCheck) -> None:
+    head = Head()
+    report = evaluate(
+        head,
+        {"paper": PaperCheck.for_head(head), "certified": certified},
+        OperatingBox(),
+        n=50_000,
+        seed=7,
+        repeat=1,
+    )
+    assert report["certified"]["false_accepts"] == 0
+    paper = report["paper"]
+    assert paper["false_accepts"] > 0
+    worst = paper["worst_false_accept"]
+    assert worst["margin"] < 0 and worst["constraint"]
+    assert paper["max_theta_accepted_deg"] > 39.0  # a favourable ψ lets θ past the box
+    for name in ("paper", "certified"):
+        for key in ("false_accepts", "false_rejects", "max_theta_accepted_deg", "samples_per_s"):
+            assert key in report[name]
+
+
+def test_check_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["check", "--q", "0.6269", "0.8121", "0.8123", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["inside"] is True and data["method"] == "exact" and "delta1" in data["margins"]
+    assert main(["check", "--q", "0.4", "0.915", "0.915", "--method", "certified"]) == 1
+    assert main(["check", "--q", "nan", "0.7", "0.7"]) == 2
+    legs = tmp_path / "legs.csv"
+    legs.write_text("q1,q2,q3\n0.6269,0.8121,0.8123\n0.4,0.915,0.915\n")
+    out = tmp_path / "out.csv"
+    capsys.readouterr()
+    assert main(["check", "--legs", str(legs), "--out", str(out), "--method", "paper"]) == 0
+    rows = out.read_text().splitlines()
+    assert rows[0].endswith(",inside") and rows[1].endswith(",1") and rows[2].endswith(",0")
