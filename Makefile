@@ -4,7 +4,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 OUT    ?= out
 
-.PHONY: run test install lint typecheck pytest clean
+.PHONY: run test install lint typecheck pytest clean browser
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -28,7 +28,15 @@ lint: install
 typecheck: install
 	$(BIN)/mypy build/__editable__.powerhead-*/powerhead
 
-pytest: install
+# The browser test renders the viewer in Debian's Chromium: install it when it is missing.
+SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
+browser:
+	@if [ ! -x /usr/bin/chromium ]; then \
+		echo "installing Debian's chromium for the browser test"; \
+		$(SUDO) apt-get update -qq && DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq chromium; \
+	fi
+
+pytest: install browser
 	$(BIN)/python -m pytest
 
 test: lint typecheck pytest

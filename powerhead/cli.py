@@ -25,6 +25,7 @@ from powerhead.commands import (
     thresholds,
     urdf,
     validate,
+    view,
     workspace,
 )
 from powerhead.exceptions import PowerheadError
@@ -42,6 +43,7 @@ _COMMANDS = (
     replay,
     path,
     export_check,
+    view,
 )
 
 
