@@ -26,7 +26,7 @@ HOST = "127.0.0.1"
 def _serve() -> None:  # pragma: no cover - runs in the child process
     from meshcat.servers.zmqserver import ZMQWebSocketBridge
 
-    class LoopbackBridge(ZMQWebSocketBridge):  # type: ignore[misc]
+    class LoopbackBridge(ZMQWebSocketBridge):
         def make_app(self) -> Any:
             app = super().make_app()
             listen = app.listen

@@ -75,11 +75,9 @@ def _frames(head: Head, args: argparse.Namespace) -> list[PoseFrame]:
             return pose_frames(head, z, theta, psi, band)
         _, _, zi, th, ps = interpolate(head, z, theta, psi, 0.005)
         return pose_frames(head, zi, th, ps, band)
-    if has_pose(args):
-        zp, th, ps = pose_from_args(head, args)
-    else:
-        zp, th, ps = 0.75, np.radians(30.0), 0.0  # the paper's experiment
-    return pose_frames(head, np.array([zp]), np.array([th]), np.array([ps]), band)
+    # Without a pose: the paper's experiment (z_platform 0.75 m, θ = 30°, ψ = 0).
+    pose = pose_from_args(head, args) if has_pose(args) else (0.75, float(np.radians(30.0)), 0.0)
+    return pose_frames(head, np.array([pose[0]]), np.array([pose[1]]), np.array([pose[2]]), band)
 
 
 def run(args: argparse.Namespace) -> int:
