@@ -17,9 +17,7 @@ install: $(BIN)/python
 	$(BIN)/python -m pip install -q --no-build-isolation -e '.[dev]' --config-settings editable_mode=strict
 
 run: install
-	$(BIN)/powerhead ik --z-tool 1.1687 --theta-deg 30 --psi-deg 0
-	$(BIN)/powerhead fk --legs examples/data/paper_table4_experiment_legs.csv --out $(OUT)/experiment_poses.csv
-	$(BIN)/powerhead fk --q 0.6269 0.8121 0.8123
+	$(BIN)/powerhead report --out $(OUT)/report
 
 lint: install
 	$(BIN)/ruff check .

@@ -22,6 +22,7 @@ from powerhead.commands import (
     ik,
     path,
     replay,
+    report,
     thresholds,
     urdf,
     validate,
@@ -44,6 +45,7 @@ _COMMANDS = (
     path,
     export_check,
     view,
+    report,
 )
 
 

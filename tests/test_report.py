@@ -1,0 +1,121 @@
+"""The main job: powerhead report, its files, its verdict and its failure path."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from powerhead.robot.head import Head
+
+from powerhead.cli import main
+from powerhead.report import build_report, render_markdown
+
+
+@pytest.fixture(scope="module")
+def report_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("report")
+    assert (
+        main(
+            [
+                "report",
+                "--out",
+                str(out),
+                "--samples",
+                "100000",
+                "--resolution",
+                "coarse",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
+    return out
+
+
+def test_report_files(report_dir: Path) -> None:
+    summary = json.loads((report_dir / "summary.json").read_text())
+    for rel in summary["files"].values():
+        assert (report_dir / rel).is_file(), rel
+    for name in (
+        "index.html",
+        "summary.md",
+        "head.urdf",
+        "view.html",
+        "controller/check_certified.c",
+        "workspace/envelope.stl",
+        "replay/states.csv",
+        "evaluation.json",
+    ):
+        assert (report_dir / name).is_file(), name
+    index = (report_dir / "index.html").read_text()
+    for rel in summary["files"].values():
+        assert f'href="{rel}"' in index
+
+
+def test_report_key_numbers(report_dir: Path) -> None:
+    s = json.loads((report_dir / "summary.json").read_text())
+    assert s["cross_validation_passed"] is True
+    th = s["thresholds"]["derived"]
+    assert abs(th["Q_max"] - 2.267824) <= 2e-6
+    ev = s["evaluation"]["whole_workspace"]
+    assert ev["certified"]["false_accepts"] == 0 and ev["paper"]["false_accepts"] > 0
+    assert s["replay"]["counts"]["OK"] == 23
+    md = (report_dir / "summary.md").read_text()
+    assert md.index("Cross-validation passed") < md.index("## Key numbers")
+    assert "false accepts" in md
+
+
+def _evaluation() -> dict[str, object]:
+    check = {"false_accepts": 0, "false_reject_rate_of_feasible": 0.0, "samples_per_s": 1.0}
+    return {
+        "samples": 1,
+        "paper": {**check, "speedup_vs_exact_percent": 1.0},
+        "certified": check,
+        "exact": {"samples_per_s": 1.0},
+    }
+
+
+def test_failed_cross_validation_is_said_first() -> None:
+    summary = {
+        "head": "x",
+        "cross_validation_passed": False,
+        "cross_validation": {"analytic delta vs Coal": {"largest_error_m": 1e-3, "bound_m": 1e-9, "passed": False}},
+        "workspace": {"z_platform_range": [0.4, 0.8], "theta_max_reachable_deg": 1.0, "theta_max_dexterous_deg": 1.0,
+                      "theta_max_dexterous_at_z_platform": 0.5, "volume_tool_m3": 0.1},
+        "thresholds": {"box": "b", "derived": {"Q_min": 1.0, "Q_max": 2.0, "Qp_max": 0.1}, "paper": None},
+        "evaluation": {k: _evaluation() for k in ("whole_workspace", "paper_box")},
+        "certificate": {"proven": True},
+        "replay": {"samples": 1, "counts": {}},
+        "files": {},
+        "seconds": 1.0,
+    }  # fmt: skip
+    md = render_markdown(summary)
+    first = md.splitlines()[2]
+    assert first.startswith("**CROSS-VALIDATION FAILED") and "Coal" in first
+
+
+def test_report_exit_status_follows_the_cross_validation(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import powerhead.report as report
+
+    monkeypatch.setattr(report, "COAL_BOUND", 0.0)  # an impossible bound: the comparison fails
+    assert (
+        main(
+            [
+                "report",
+                "--out",
+                str(tmp_path),
+                "--samples",
+                "20000",
+                "--resolution",
+                "coarse",
+                "--quiet",
+            ]
+        )
+        == 1
+    )
+    assert "CROSS-VALIDATION FAILED" in (tmp_path / "summary.md").read_text()
+    assert build_report  # the function is the command's engine
+    assert Head()
