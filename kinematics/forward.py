@@ -21,6 +21,7 @@ from powerhead.kinematics.inverse import InverseSolution, solution_from_tilt
 from powerhead.kinematics.leg_model import leg_directions, leg_lengths_and_jacobian
 from powerhead.robot.head import Head
 
+from powerhead.chunks import CHUNK
 from powerhead.exceptions import ConvergenceError, InputError, UnreachableError
 
 #: Default residual tolerance on each leg, in m.
@@ -114,7 +115,7 @@ def forward_kinematics(
     max_iter: int = 30,
     theta_max: float = 0.5 * np.pi,
 ) -> ForwardSolution:
-    """Pose of each sample from its leg lengths ``q`` (N, 3) in m.
+    """Pose of each sample from its leg lengths ``q`` (N, 3) in m, processed in chunks.
 
     ``theta_max`` (rad) bounds the working mode: a solution with θ ≥ theta_max (the other
     assembly, with the platform nearly flipped) is reported as not converged.
@@ -122,7 +123,24 @@ def forward_kinematics(
     Never raises for unreachable or non-finite samples: they come back with
     ``converged = False`` and NaN pose. Use :func:`forward_pose` for a raising scalar call.
     """
-    legs = _as_legs(q).T.copy()  # (3, N)
+    all_legs = _as_legs(q)
+    if all_legs.shape[0] > CHUNK:
+        parts = [
+            _forward_chunk(head, all_legs[i : i + CHUNK], tol, max_iter, theta_max)
+            for i in range(0, all_legs.shape[0], CHUNK)
+        ]
+        joined = {f: np.concatenate([getattr(part, f) for part in parts]) for f in _ARRAY_FIELDS}
+        return ForwardSolution(**joined, iterations=max(part.iterations for part in parts))
+    return _forward_chunk(head, all_legs, tol, max_iter, theta_max)
+
+
+_ARRAY_FIELDS = ("z_platform", "u", "v", "theta", "psi", "converged", "residual")
+
+
+def _forward_chunk(
+    head: Head, q: FloatArray, tol: float, max_iter: int, theta_max: float
+) -> ForwardSolution:
+    legs = q.T.copy()  # (3, N)
     n = legs.shape[1]
     finite = np.isfinite(legs).all(axis=0) & (legs > 0.0).all(axis=0)
     safe = np.where(finite, legs, 1.0)

@@ -171,9 +171,16 @@ class CertifiedCheck:
         return ok, r, bound, ri
 
     def inside(self, q: ArrayLike) -> NDArray[np.bool_]:
-        """(N,) decision for legs ``q`` (N, 3) in m; equal to :meth:`inside_one` sample by sample."""
-        ok, r, bound, _ = self.score(q)
-        return ok & (r <= bound)
+        """(N,) decision for legs ``q`` (N, 3) in m; equal to :meth:`inside_one` sample by sample.
+
+        Processed in chunks that stay in cache."""
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        out = np.empty(q.shape[0], dtype=bool)
+        step = 8192
+        for i in range(0, q.shape[0], step):
+            ok, r, bound, _ = self.score(q[i : i + step])
+            out[i : i + step] = ok & (r <= bound)
+        return out
 
     def to_dict(self) -> dict[str, Any]:
         return {

@@ -9,6 +9,7 @@ an FK that does not converge is outside.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -83,10 +84,30 @@ class ExactCheck:
             z[sl], th[sl], ps[sl] = fk.z_platform, fk.theta, fk.psi
         return ExactResult(values, conv, z, th, ps)
 
+    @cached_property
+    def _params(self) -> FloatArray:
+        from powerhead.limits.exact_kernel import kernel_params
+
+        return kernel_params(self.head, self.box, float(WORKING_MODE_THETA_MAX))
+
     def inside(self, q: ArrayLike) -> NDArray[np.bool_]:
-        """(N,) decision for legs ``q`` (N, 3) in m."""
-        return self.evaluate(q).inside
+        """(N,) decision for legs ``q`` (N, 3) in m, by the compiled kernel on both cores."""
+        from powerhead.limits.exact_kernel import exact_batch
+
+        q = np.ascontiguousarray(np.atleast_2d(np.asarray(q, dtype=float)))
+        out = np.empty(q.shape[0], dtype=np.bool_)
+        exact_batch(self._params, q, out)
+        return out
+
+    def evaluate_one(self, q1: float, q2: float, q3: float) -> tuple[bool, bool, dict[str, float]]:
+        """(converged, inside, margins by name) of one sample, by the compiled kernel."""
+        from powerhead.limits.exact_kernel import N_MARGINS, exact_one
+
+        out = np.empty(N_MARGINS)
+        converged, inside = exact_one(self._params, float(q1), float(q2), float(q3), out)
+        names = (*MARGIN_NAMES, *BOX_NAMES)
+        return bool(converged), bool(inside), dict(zip(names, out.tolist(), strict=True))
 
     def inside_one(self, q1: float, q2: float, q3: float) -> bool:
         """Scalar decision."""
-        return bool(self.evaluate([[q1, q2, q3]]).inside[0])
+        return self.evaluate_one(q1, q2, q3)[1]

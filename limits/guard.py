@@ -94,10 +94,10 @@ class LimitGuard:
         if isinstance(self.check, CertifiedCheck):
             inside, m = self.check.evaluate_one(q1, q2, q3)
             return m, inside
-        res = self.check.evaluate([[q1, q2, q3]])
-        if not res.converged[0]:
+        converged, inside, margins = self.check.evaluate_one(q1, q2, q3)
+        if not converged:
             return {}, False
-        return res.margins(0), bool(res.inside[0])
+        return margins, inside
 
     def _fault(self, reason: str) -> GuardResult:
         return GuardResult("FAULT", reason, math.nan)

@@ -14,6 +14,7 @@ from typing import NoReturn
 
 from powerhead import __version__
 from powerhead.commands import (
+    bench,
     check,
     evaluate,
     export_check,
@@ -46,6 +47,7 @@ _COMMANDS = (
     export_check,
     view,
     report,
+    bench,
 )
 
 

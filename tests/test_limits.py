@@ -170,3 +170,21 @@ def test_check_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["check", "--legs", str(legs), "--out", str(out), "--method", "paper"]) == 0
     rows = out.read_text().splitlines()
     assert rows[0].endswith(",inside") and rows[1].endswith(",1") and rows[2].endswith(",0")
+
+
+def test_compiled_exact_kernel_equals_numpy() -> None:
+    exact = ExactCheck(Head(), PAPER_BOX)
+    q = np.vstack(
+        [_samples(100_000, 9), _near_boundary(2, 5), [[np.nan, 0.7, 0.7], [0.4, 0.915, 0.915]]]
+    )
+    numpy_result = exact.evaluate(q)
+    assert (exact.inside(q) == numpy_result.inside).all()
+    for i in range(0, 2000, 97):
+        converged, inside, margins = exact.evaluate_one(*q[i])
+        assert converged == bool(numpy_result.converged[i]) and inside == bool(
+            numpy_result.inside[i]
+        )
+        if converged:
+            np.testing.assert_allclose(
+                list(margins.values()), numpy_result.values[:, i], rtol=0, atol=1e-12
+            )
