@@ -10,6 +10,7 @@ import math
 import time
 
 import numpy as np
+
 from powerhead.kinematics.cross_validation import random_poses
 from powerhead.kinematics.reference import ReferenceModel
 from powerhead.robot.head import Head

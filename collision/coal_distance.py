@@ -13,6 +13,7 @@ from __future__ import annotations
 import coal
 import numpy as np
 import pinocchio as pin
+
 from powerhead.kinematics.attitude import FloatArray
 from powerhead.kinematics.reference import ReferenceModel
 from powerhead.robot import urdf_writer as w

@@ -8,6 +8,7 @@ legs), in m.
 from __future__ import annotations
 
 import numpy as np
+
 from powerhead.kinematics.attitude import FloatArray
 
 Vec = tuple[FloatArray, FloatArray, FloatArray]

@@ -8,10 +8,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from powerhead.limits.check_store import certified_check_for
-from powerhead.limits.guard import LimitGuard
 
 import powerhead as ph
+from powerhead.limits.check_store import certified_check_for
+from powerhead.limits.guard import LimitGuard
 
 
 def main() -> None:

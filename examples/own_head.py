@@ -10,12 +10,11 @@ import sys
 import tempfile
 from pathlib import Path
 
+import powerhead as ph
 from powerhead.limits.box import OperatingBox
 from powerhead.limits.thresholds import derive_thresholds
 from powerhead.limits.workspace import compute_workspace
 from powerhead.robot.urdf_writer import write_urdf
-
-import powerhead as ph
 
 
 def main(out: Path) -> None:

@@ -16,13 +16,13 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from powerhead.chunks import CHUNK
+from powerhead.exceptions import ConvergenceError, InputError, UnreachableError
 from powerhead.kinematics.attitude import FloatArray, nutation_from_tilt
 from powerhead.kinematics.inverse import InverseSolution, solution_from_tilt
 from powerhead.kinematics.leg_model import leg_directions, leg_lengths_and_jacobian
 from powerhead.robot.head import Head
-
-from powerhead.chunks import CHUNK
-from powerhead.exceptions import ConvergenceError, InputError, UnreachableError
 
 #: Default residual tolerance on each leg, in m.
 FK_TOLERANCE = 1e-12

@@ -12,6 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
+
+from powerhead.chunks import map_chunks
+from powerhead.exceptions import InputError
 from powerhead.kinematics.attitude import (
     FloatArray,
     nutation_from_attitude,
@@ -27,8 +30,6 @@ from powerhead.kinematics.leg_model import (
     rotation,
 )
 from powerhead.robot.head import Head
-
-from powerhead.exceptions import InputError
 
 
 @dataclass(frozen=True)
@@ -129,10 +130,24 @@ def resolve_pose(
 
 
 def leg_lengths(head: Head, z_platform: ArrayLike, theta: ArrayLike, psi: ArrayLike) -> FloatArray:
-    """The fast path of Eq. (7): q_i only, shape (N, 3), in m. Inputs in m and rad, unchecked."""
-    u, v = tilt_from_nutation(theta, psi)
-    z = np.asarray(z_platform, dtype=float)
-    return leg_vectors(head, *np.broadcast_arrays(z, u, v)).lengths().T
+    """The fast path of Eq. (7): q_i only, shape (N, 3), in m. Inputs in m and rad, unchecked.
+
+    Large inputs are processed in cache-sized chunks (see :mod:`powerhead.chunks`).
+    """
+    z, th, ps = (
+        np.ascontiguousarray(x, dtype=float)
+        for x in np.broadcast_arrays(
+            np.atleast_1d(np.asarray(z_platform, dtype=float)),
+            np.atleast_1d(np.asarray(theta, dtype=float)),
+            np.atleast_1d(np.asarray(psi, dtype=float)),
+        )
+    )
+
+    def legs(zc: FloatArray, tc: FloatArray, pc: FloatArray) -> FloatArray:
+        u, v = tilt_from_nutation(tc, pc)
+        return leg_vectors(head, zc, u, v).lengths()
+
+    return map_chunks(legs, z, th, ps, rows=3).T
 
 
 def inverse_kinematics(

@@ -19,6 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from powerhead.kinematics.attitude import FloatArray
 from powerhead.robot.head import Head
 

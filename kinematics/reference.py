@@ -25,12 +25,12 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+
+from powerhead.exceptions import ConvergenceError, InputError, UrdfError
 from powerhead.kinematics.attitude import FloatArray
 from powerhead.robot import urdf_writer as w
 from powerhead.robot.head import Head
 from powerhead.robot.urdf_reader import LoopJoint, read_loop_joints
-
-from powerhead.exceptions import ConvergenceError, InputError, UrdfError
 
 #: Residual tolerance of the reference solvers, in m (and dimensionless for the tool axis).
 REFERENCE_TOLERANCE = 1e-12

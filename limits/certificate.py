@@ -47,6 +47,10 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from scipy.optimize import linprog  # type: ignore[import-untyped]
+
+from powerhead.chunks import CHUNK
+from powerhead.exceptions import PowerheadError
 from powerhead.kinematics.attitude import FloatArray
 from powerhead.kinematics.leg_model import cos_tilt, joint_angles, leg_vectors
 from powerhead.limits.box import OperatingBox
@@ -54,10 +58,6 @@ from powerhead.limits.certified_check import CertifiedCheck
 from powerhead.limits.exact_check import WORKING_MODE_THETA_MAX, ExactCheck
 from powerhead.limits.margins import spindle_leg_distance
 from powerhead.robot.head import Head
-from scipy.optimize import linprog  # type: ignore[import-untyped]
-
-from powerhead.chunks import CHUNK
-from powerhead.exceptions import PowerheadError
 
 #: Largest nutation of the proof's domain, rad: the exact check's working mode.
 THETA_DOMAIN = float(WORKING_MODE_THETA_MAX)

@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
 from powerhead.kinematics.attitude import FloatArray
 
 SQRT_3_2 = math.sqrt(1.5)
@@ -170,16 +171,22 @@ class CertifiedCheck:
                 bound = (cc[:, j] + t * dc[:, j]) + c3 * bound
         return ok, r, bound, ri
 
+    @cached_property
+    def _tables(self) -> tuple[FloatArray, ...]:
+        from powerhead.limits.check_kernels import certified_tables
+
+        return certified_tables(self)
+
     def inside(self, q: ArrayLike) -> NDArray[np.bool_]:
         """(N,) decision for legs ``q`` (N, 3) in m; equal to :meth:`inside_one` sample by sample.
 
-        Processed in chunks that stay in cache."""
-        q = np.atleast_2d(np.asarray(q, dtype=float))
-        out = np.empty(q.shape[0], dtype=bool)
-        step = 8192
-        for i in range(0, q.shape[0], step):
-            ok, r, bound, _ = self.score(q[i : i + step])
-            out[i : i + step] = ok & (r <= bound)
+        Runs the compiled kernel (:mod:`powerhead.limits.check_kernels`) on both cores;
+        :meth:`score` is the numpy form of the same arithmetic."""
+        from powerhead.limits.check_kernels import certified_batch
+
+        q = np.ascontiguousarray(np.atleast_2d(np.asarray(q, dtype=float)))
+        out = np.empty(q.shape[0], dtype=np.bool_)
+        certified_batch(q, self.q_min, self.q_max, *self._tables, out)  # type: ignore[call-arg]
         return out
 
     def to_dict(self) -> dict[str, Any]:

@@ -15,14 +15,13 @@ from collections.abc import Callable
 from importlib import resources
 from pathlib import Path
 
+from powerhead._atomic import write_text_atomic
 from powerhead.limits.box import PAPER_BOX, OperatingBox
 from powerhead.limits.certificate import derive_certified_check
 from powerhead.limits.certified_check import CertifiedCheck
 from powerhead.limits.thresholds import is_paper_head
 from powerhead.robot import head_file
 from powerhead.robot.head import Head
-
-from powerhead._atomic import write_text_atomic
 
 #: Bump when the fit or the proof changes, so that stale caches are not used.
 CHECK_VERSION = "1"

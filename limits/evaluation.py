@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+
 from powerhead.kinematics.inverse import leg_lengths
 from powerhead.limits.box import OperatingBox
 from powerhead.limits.exact_check import BOX_NAMES, ExactCheck

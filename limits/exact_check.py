@@ -13,13 +13,13 @@ from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from powerhead.chunks import CHUNK
 from powerhead.kinematics.attitude import FloatArray
 from powerhead.kinematics.forward import forward_kinematics
 from powerhead.limits.box import OperatingBox
 from powerhead.limits.margins import MARGIN_NAMES, margins_from_tilt
 from powerhead.robot.head import Head
-
-from powerhead.chunks import CHUNK
 
 #: The working mode the exact check accepts: θ below 75° (rad). The head's other assembly
 #: with the same legs has its platform nearly flipped (θ > 80° for the paper's head).

@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 from numba import njit, prange
+
 from powerhead.kinematics.attitude import FloatArray
 from powerhead.kinematics.forward import _MAX_TILT, FK_TOLERANCE
 from powerhead.limits.box import OperatingBox

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
 from powerhead.collision.segment_distance import point_line_distance, segment_distance
 from powerhead.kinematics.attitude import FloatArray, tilt_from_nutation
 from powerhead.kinematics.leg_model import cos_tilt, joint_angles, leg_directions, leg_vectors

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
 from powerhead.kinematics.attitude import FloatArray
 from powerhead.limits.box import PAPER_BOX, OperatingBox
 from powerhead.limits.thresholds import (
@@ -44,20 +45,14 @@ class PaperCheck:
         return cls(derive_thresholds(head, box or PAPER_BOX))
 
     def inside(self, q: ArrayLike) -> NDArray[np.bool_]:
-        """(N,) decision for legs ``q`` (N, 3) in m."""
-        q = np.atleast_2d(np.asarray(q, dtype=float))
+        """(N,) decision for legs ``q`` (N, 3) in m, by the compiled kernel on both cores."""
+        from powerhead.limits.check_kernels import paper_batch
+
+        q = np.ascontiguousarray(np.atleast_2d(np.asarray(q, dtype=float)))
         t = self.thresholds
-        total = q[:, 0] + q[:, 1] + q[:, 2]
-        d12 = np.abs(q[:, 0] - q[:, 1])
-        d23 = np.abs(q[:, 1] - q[:, 2])
-        d31 = np.abs(q[:, 2] - q[:, 0])
-        return (
-            (total >= t.Q_min)
-            & (total <= t.Q_max)
-            & (d12 <= t.Qp_max)
-            & (d23 <= t.Qp_max)
-            & (d31 <= t.Qp_max)
-        )
+        out = np.empty(q.shape[0], dtype=np.bool_)
+        paper_batch(q, t.Q_min, t.Q_max, t.Qp_max, out)
+        return out
 
     def inside_one(self, q1: float, q2: float, q3: float) -> bool:
         """Scalar decision (the form a PLC runs); NaN gives False."""

@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
 from powerhead.kinematics.attitude import FloatArray, nutation_from_tilt, tool_axis
 from powerhead.limits.box import OperatingBox
 from powerhead.limits.margins import MARGIN_NAMES, constraint_margins

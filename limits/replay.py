@@ -6,6 +6,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+
 from powerhead.kinematics.attitude import FloatArray
 from powerhead.limits.guard import GuardResult, LimitGuard
 

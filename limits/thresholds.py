@@ -16,10 +16,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from powerhead.limits.box import PAPER_BOX, OperatingBox
-from powerhead.robot.head import Head
 
+from powerhead.limits.box import PAPER_BOX, OperatingBox
 from powerhead.paper_tables import leg_difference_max, leg_sum_extrema
+from powerhead.robot.head import Head
 
 
 @dataclass(frozen=True)

@@ -25,12 +25,12 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from powerhead.kinematics.attitude import FloatArray
-from powerhead.limits.margins import MARGIN_FAMILY, MARGIN_NAMES, margins_from_tilt
-from powerhead.robot.head import Head
 
 from powerhead.chunks import map_chunks
 from powerhead.exceptions import UnreachableError
+from powerhead.kinematics.attitude import FloatArray
+from powerhead.limits.margins import MARGIN_FAMILY, MARGIN_NAMES, margins_from_tilt
+from powerhead.robot.head import Head
 
 IntArray = NDArray[np.intp]
 BoolArray = NDArray[np.bool_]

@@ -21,10 +21,9 @@ from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
-from powerhead.robot.head import PAPER_PHI, CollisionSizes, Head, Limits
-
 from powerhead._atomic import write_text_atomic
 from powerhead.exceptions import HeadDescriptionError
+from powerhead.robot.head import PAPER_PHI, CollisionSizes, Head, Limits
 
 _GEOMETRY_LENGTHS = ("a", "b", "e", "l")
 _LIMIT_ANGLES = ("theta_i_min", "theta_i_max", "alpha_max", "beta_max")

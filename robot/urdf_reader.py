@@ -11,10 +11,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from lxml import etree
-from powerhead.robot import urdf_writer as w
-from powerhead.robot.head import PAPER_PHI, CollisionSizes, Head, Limits
 
 from powerhead.exceptions import HeadDescriptionError, UrdfError
+from powerhead.robot import urdf_writer as w
+from powerhead.robot.head import PAPER_PHI, CollisionSizes, Head, Limits
 
 #: Loop joint types the reference model can close.
 LOOP_TYPES = ("spherical", "fixed")

@@ -33,9 +33,9 @@ import math
 from pathlib import Path
 
 from lxml import etree
-from powerhead.robot.head import Head
 
 from powerhead._atomic import write_bytes_atomic
+from powerhead.robot.head import Head
 
 #: Names shared by the writer, the reader and the reference model.
 BASE_LINK = "static_platform"

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from powerhead.robot.head import Head
 
 DATA = Path(__file__).parent / "data"

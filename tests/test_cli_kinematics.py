@@ -8,11 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import DATA
+
+from powerhead.cli import main
 from powerhead.kinematics.inverse import inverse_kinematics
 from powerhead.robot import head_file
 from powerhead.robot.head import Head
-
-from powerhead.cli import main
 
 
 def _run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:

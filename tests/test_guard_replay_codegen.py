@@ -12,6 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import DATA
+
+from powerhead.cli import main
 from powerhead.kinematics.inverse import leg_lengths
 from powerhead.limits.check_store import certified_check_for
 from powerhead.limits.codegen import certified_program, paper_program, render_c, render_st
@@ -20,8 +22,6 @@ from powerhead.limits.guard import GuardConfig, LimitGuard
 from powerhead.limits.paper_check import PaperCheck
 from powerhead.limits.path_check import check_path
 from powerhead.robot.head import Head
-
-from powerhead.cli import main
 
 HEAD = Head()
 

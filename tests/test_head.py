@@ -7,10 +7,10 @@ import math
 from pathlib import Path
 
 import pytest
-from powerhead.robot import head_file
-from powerhead.robot.head import PAPER_PHI, CollisionSizes, Head, Limits
 
 from powerhead.exceptions import HeadDescriptionError
+from powerhead.robot import head_file
+from powerhead.robot.head import PAPER_PHI, CollisionSizes, Head, Limits
 
 
 def test_paper_head_defaults() -> None:

@@ -6,13 +6,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import read_table
+
+from powerhead.exceptions import ConvergenceError, InputError, UnreachableError
 from powerhead.kinematics.attitude import attitude_from_nutation, nutation_from_attitude
 from powerhead.kinematics.forward import forward_kinematics, forward_pose
 from powerhead.kinematics.inverse import inverse_kinematics, leg_lengths
 from powerhead.kinematics.jacobian import leg_jacobian
 from powerhead.robot.head import Head
-
-from powerhead.exceptions import ConvergenceError, InputError, UnreachableError
 
 PSI_GRID = np.linspace(0.0, 2.0 * np.pi, 72_001)
 

@@ -8,6 +8,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
+from powerhead.cli import main
 from powerhead.kinematics.inverse import leg_lengths
 from powerhead.limits.box import PAPER_BOX, OperatingBox
 from powerhead.limits.certificate import FitSettings, derive_certified_check, prove
@@ -18,10 +20,8 @@ from powerhead.limits.exact_check import ExactCheck
 from powerhead.limits.paper_check import PaperCheck
 from powerhead.limits.thresholds import PAPER_THRESHOLDS, derive_thresholds
 from powerhead.limits.workspace import compute_workspace
-from powerhead.robot.head import Head
-
-from powerhead.cli import main
 from powerhead.paper_tables import read_paper_table
+from powerhead.robot.head import Head
 
 
 @pytest.fixture(scope="module")

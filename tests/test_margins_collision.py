@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+
 from powerhead.collision.coal_distance import CoalDelta
 from powerhead.collision.segment_distance import segment_distance
 from powerhead.kinematics.attitude import tilt_from_nutation

@@ -10,14 +10,14 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import yourdfpy
+
+from powerhead.cli import main
+from powerhead.exceptions import ConvergenceError, UrdfError
 from powerhead.kinematics.cross_validation import BOUNDS, cross_validate
 from powerhead.kinematics.inverse import inverse_kinematics
 from powerhead.kinematics.reference import ReferenceModel
 from powerhead.robot.head import CollisionSizes, Head, Limits
 from powerhead.robot.urdf_writer import urdf_string, write_urdf
-
-from powerhead.cli import main
-from powerhead.exceptions import ConvergenceError, UrdfError
 
 ROOT = Path(__file__).resolve().parent.parent
 COMMITTED = ROOT / "urdf" / "powerhead.urdf"

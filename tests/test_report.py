@@ -6,10 +6,10 @@ import json
 from pathlib import Path
 
 import pytest
-from powerhead.robot.head import Head
 
 from powerhead.cli import main
 from powerhead.report import build_report, render_markdown
+from powerhead.robot.head import Head
 
 
 @pytest.fixture(scope="module")

@@ -13,10 +13,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from powerhead.kinematics.inverse import inverse_kinematics
-from powerhead.robot.head import Head
 
 from powerhead.cli import main
+from powerhead.kinematics.inverse import inverse_kinematics
+from powerhead.robot.head import Head
 
 CHROMIUM = "/usr/bin/chromium"
 FLAGS = [

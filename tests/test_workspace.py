@@ -10,12 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
+
+from powerhead.cli import main
 from powerhead.limits.margins import MARGIN_FAMILY, MARGIN_NAMES, constraint_margins
 from powerhead.limits.workspace import compute_workspace
 from powerhead.robot import head_file
 from powerhead.robot.head import Head, Limits
-
-from powerhead.cli import main
 
 EXPECTED_FILES = {
     "summary.json",
