@@ -74,7 +74,7 @@ def machine() -> dict[str, Any]:
         pass
     threads: Any = None
     try:
-        from threadpoolctl import threadpool_info  # type: ignore[import-not-found]
+        from threadpoolctl import threadpool_info  # type: ignore[import-untyped]
 
         threads = [(i.get("internal_api"), i.get("num_threads")) for i in threadpool_info()]
     except ImportError:
@@ -240,8 +240,7 @@ def _scaling_row(head: Head, exact: ExactCheck, size: int) -> dict[str, float]:
     row = {"n": float(size)}
     row["ik_s"] = _best(lambda: leg_lengths(head, s.z_platform, s.theta, s.psi), 1)
     row["fk_s"] = _best(lambda: forward_kinematics(head, s.q), 1)
-    if size <= 10**6:
-        row["exact_s"] = _best(lambda: exact.inside(s.q), 1)
+    row["exact_s"] = _best(lambda: exact.inside(s.q), 1)
     return row
 
 
