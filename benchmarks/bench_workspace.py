@@ -1,25 +1,16 @@
-"""Time of the workspace computation per resolution (targets: coarse < 10 s, default < 60 s).
+"""Time and peak memory of the workspace per resolution (targets: coarse < 10 s, default < 60 s).
 
 Run: .venv/bin/python benchmarks/bench_workspace.py [--resolution coarse default fine]
+(also part of `powerhead bench`). Each run is a fresh process, so the peak memory is its own.
 """
 
 from __future__ import annotations
 
 import argparse
-import time
 
-from powerhead.limits.workspace import compute_workspace
-from powerhead.robot.head import Head
+from powerhead.bench import workspace_timing
 
 TARGETS_S = {"coarse": 10.0, "default": 60.0}
-
-
-def measure(resolution: str) -> dict[str, float]:
-    """Seconds and poses per second of one workspace computation of the paper's head."""
-    start = time.perf_counter()
-    ws = compute_workspace(Head(), resolution)
-    seconds = time.perf_counter() - start
-    return {"seconds": seconds, "poses": ws.n_evaluated, "poses_per_s": ws.n_evaluated / seconds}
 
 
 def main() -> None:
@@ -27,16 +18,13 @@ def main() -> None:
     parser.add_argument("--resolution", nargs="+", default=["coarse", "default"])
     args = parser.parse_args()
     for name in args.resolution:
-        r = measure(name)
+        seconds, peak, poses = workspace_timing(name)
         target = TARGETS_S.get(name)
         verdict = (
-            ""
-            if target is None
-            else (" (target met)" if r["seconds"] <= target else " (target MISSED)")
+            "" if target is None else (" (target met)" if seconds <= target else " (target MISSED)")
         )
         print(
-            f"{name:>8}: {r['seconds']:7.2f} s, {r['poses']:>10.0f} poses, "
-            f"{r['poses_per_s']:.3g} poses/s{verdict}"
+            f"{name:>8}: {seconds:7.2f} s, {poses} poses, {poses / seconds:.3g} poses/s, peak {peak:.0f} MB{verdict}"
         )
 
 

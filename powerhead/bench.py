@@ -124,22 +124,38 @@ def _c_check_ns(program: Any, q: np.ndarray, tmp: Path) -> float:
     return float(out.split()[0])
 
 
-def _workspace_child(resolution: str) -> tuple[float, float]:
-    """Seconds and peak RSS (MB) of one workspace run, measured in a fresh process."""
+def reference_timing(n: int, seed: int = 3) -> dict[str, float]:
+    """Mean time per Pinocchio reference IK and FK solve, in ms, over n seeded poses."""
+    from powerhead.kinematics.cross_validation import random_poses
+    from powerhead.kinematics.reference import ReferenceModel
+
+    ref = ReferenceModel.from_head(Head())
+    z, th, ps = random_poses(n, seed)
+    t0 = time.perf_counter()
+    sols = [ref.inverse(float(z[k]), float(th[k]), float(ps[k])) for k in range(n)]
+    t1 = time.perf_counter()
+    for sol in sols:
+        ref.forward(sol.q)
+    t2 = time.perf_counter()
+    return {"reference_ik_ms": (t1 - t0) / n * 1e3, "reference_fk_ms": (t2 - t1) / n * 1e3}
+
+
+def workspace_timing(resolution: str) -> tuple[float, float, int]:
+    """Seconds, peak RSS (MB) and poses evaluated of one workspace run, in a fresh process."""
+    import sys
+
     code = (
         "import time, resource\n"
         "from powerhead.limits.workspace import compute_workspace\n"
         "from powerhead.robot.head import Head\n"
-        f"t = time.perf_counter(); compute_workspace(Head(), {resolution!r}); dt = time.perf_counter() - t\n"
-        "print(dt, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)\n"
+        f"t = time.perf_counter(); ws = compute_workspace(Head(), {resolution!r}); dt = time.perf_counter() - t\n"
+        "print(dt, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, ws.n_evaluated)\n"
     )
-    import sys
-
     out = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, check=True
     ).stdout
-    seconds, peak = (float(x) for x in out.split())
-    return seconds, peak
+    seconds, peak, poses = out.split()
+    return float(seconds), float(peak), int(poses)
 
 
 def run_bench(quick: bool = False, tiny: bool = False) -> dict[str, Any]:
@@ -198,22 +214,11 @@ def run_bench(quick: bool = False, tiny: bool = False) -> dict[str, Any]:
         )
     res["ratio_certified_paper_c"] = res["c_check_ns"] / res["c_paper_check_ns"]
 
-    from powerhead.kinematics.cross_validation import random_poses
-    from powerhead.kinematics.reference import ReferenceModel
+    res.update(reference_timing(20 if tiny else 500))
 
-    ref = ReferenceModel.from_head(head)
-    m = 20 if tiny else 500
-    z, th, ps = random_poses(m, 3)
-    t0 = time.perf_counter()
-    sols = [ref.inverse(float(z[k]), float(th[k]), float(ps[k])) for k in range(m)]
-    t1 = time.perf_counter()
-    for sol in sols:
-        ref.forward(sol.q)
-    t2 = time.perf_counter()
-    res["reference_ik_ms"] = (t1 - t0) / m * 1e3
-    res["reference_fk_ms"] = (t2 - t1) / m * 1e3
-
-    res["workspace_s"], res["workspace_peak_mb"] = _workspace_child("coarse" if tiny else "default")
+    res["workspace_s"], res["workspace_peak_mb"], res["workspace_poses"] = workspace_timing(
+        "coarse" if tiny else "default"
+    )
 
     # Scaling with N (IK, FK, exact) and with the workspace resolution.
     sizes = (
@@ -227,7 +232,7 @@ def run_bench(quick: bool = False, tiny: bool = False) -> dict[str, Any]:
     res["scaling"] = scaling
     if not (quick or tiny):
         res["workspace_scaling"] = {
-            r: _workspace_child(r)[0] for r in ("coarse", "default", "fine")
+            r: workspace_timing(r)[0] for r in ("coarse", "default", "fine")
         }
     res["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     res["verdicts"] = verdicts(res)
