@@ -17,9 +17,13 @@ Table 1 limit (and the box). It needs no FK uniqueness. Pose space is covered by
 - the check is proven to reject the whole cell: its inequalities fail at the centre by more than
   their change over the cell.
 
-Unsettled cells are split in 8 and retried, down to a finest level; the proof succeeds when no
-cell is left. The change bounds come from bounds of the partial derivatives of every joint
-point over the cell (θ⁺ = the cell's largest θ; h the half-widths):
+The exact check's FK matches the measured legs to 1e-12 m, not exactly, so the check's side
+is proven for every leg triple within 1e-11 m of the pose's legs, and the check's stroke is
+Table 1's narrowed by 1e-9 m. Unsettled cells are halved along the coordinate that adds most
+to their bounds and retried; the proof succeeds when no cell is left.
+
+The change bounds come from bounds of the partial derivatives of every joint point over the
+cell (θ⁺ = the cell's largest θ; h the half-widths):
 
 - |∂A_i/∂z| = 1, |∂A_i/∂θ| ≤ a/2·sin θ⁺ + a, |∂A_i/∂ψ| ≤ a(1 − cos θ⁺) + 4a·sin(θ⁺/2)
   (R = Rz(ψ)Rx(θ)Rz(−ψ): ∂R/∂θ is a unit-rate rotation, ∂R/∂ψ = [ez]×E − E[ez]× with
@@ -58,6 +62,12 @@ from powerhead.limits.certified_check import CertifiedCheck
 from powerhead.limits.exact_check import WORKING_MODE_THETA_MAX, ExactCheck
 from powerhead.limits.margins import spindle_leg_distance
 from powerhead.robot.head import Head
+
+#: The check's stroke is Table 1's, narrowed by this much (m), so that the legs of the exact
+#: check's FK pose (within FK_TOLERANCE of the measured ones) are inside the stroke too.
+STROKE_GUARD = 1e-9
+#: How far (m) the measured legs may differ from the legs of the pose the proof speaks of.
+LEG_SLOP = 1e-11
 
 #: Largest nutation of the proof's domain, rad: the exact check's working mode.
 THETA_DOMAIN = float(WORKING_MODE_THETA_MAX)
@@ -169,8 +179,8 @@ def fit_check(
         )
     lo, hi = good[0], good[-1] + 1
     return CertifiedCheck(
-        q_min=head.limits.q_min,
-        q_max=head.limits.q_max,
+        q_min=head.limits.q_min + STROKE_GUARD,
+        q_max=head.limits.q_max - STROKE_GUARD,
         s_knots=tuple(float(x) for x in s_knots[lo:hi]),
         coef=tuple(tuple(float(x) for x in row) for row in coef[lo:hi]),
         r_in=tuple(float(x) for x in ri[lo:hi]),
@@ -233,7 +243,10 @@ def _cell_bounds(
         # The check's side: legs move by at most eps_a; their differential part (which moves r)
         # gets from z only the spread of ∂q_i/∂z = cos(leg angle from ez) ∈ [cos Θ, 1].
         leg_tilt = np.minimum(np.max(np.abs(theta_i), axis=0) + np.max(phi_w, axis=0), 0.5 * np.pi)
-        eps_diff = eps_a - hz * np.cos(leg_tilt)
+        # The FK's solution matches the measured legs to FK_TOLERANCE, not exactly: the check
+        # side is proven for every leg triple within LEG_SLOP of the pose's legs.
+        eps_diff = eps_a - hz * np.cos(leg_tilt) + LEG_SLOP
+        eps_a = eps_a + LEG_SLOP
         qt = q.T
         rej = ((qt + eps_a[:, None] < check.q_min) | (qt - eps_a[:, None] > check.q_max)).any(
             axis=1

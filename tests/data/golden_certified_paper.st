@@ -8,7 +8,7 @@ VAR
     s, s0, inv_w, ri0, dri, c0, c1, c2, dc0, dc1, dc2, t, ri, d1, d2, d3, rho2, r2, rho, c3, x, bound : LREAL;
 END_VAR
 powerhead_check := FALSE;
-IF NOT ((0.4 <= q1) AND (q1 <= 0.915) AND (0.4 <= q2) AND (q2 <= 0.915) AND (0.4 <= q3) AND (q3 <= 0.915)) THEN
+IF NOT ((0.40000000100000005 <= q1) AND (q1 <= 0.9149999990000001) AND (0.40000000100000005 <= q2) AND (q2 <= 0.9149999990000001) AND (0.40000000100000005 <= q3) AND (q3 <= 0.9149999990000001)) THEN
     powerhead_check := FALSE;
     RETURN;
 END_IF;
