@@ -4,8 +4,8 @@
 q_i = s + r·cos(γ − 2π(i−1)/3) are judged by the exact check (FK, then every margin) along r,
 and the first feasible interval [r_in, r_out] of each ray is found by grid and bisection. At each
 knot the polynomial R(s_k, ·) in cos 3γ is chosen by a linear programme to maximise its mean over
-γ subject to R ≤ r_out − slack for every γ of the knot and its two neighbours; R_in is the
-largest r_in there plus the slack.
+γ subject to R ≤ r_out − slack for every γ of the knot; R_in is the largest r_in of the knot
+and its neighbours plus the slack. The fit only proposes: the proof decides.
 
 **Proof.** The claim is: every pose x = (z_platform, θ, ψ) of the working mode (z > 0, θ < 85°,
 which contains every converged FK solution) whose legs q(x) the check accepts satisfies every
@@ -81,7 +81,7 @@ class CertificationError(PowerheadError):
 class FitSettings:
     """Sampling of the fit: knots, phases, radial grid, bisection steps; first slack in m."""
 
-    n_knots: int = 64
+    n_knots: int = 96
     n_gamma: int = 180
     n_r: int = 96
     r_max: float = 0.35
@@ -149,7 +149,9 @@ def fit_check(
     """The table C_j, R_in at the knots (see the module docstring).
 
     At each knot a linear programme maximises the mean over γ of R(s_k, cos 3γ) subject to
-    R ≤ r_out − slack at every sampled γ of the knot and its two neighbours.
+    R ≤ r_out − slack at every sampled γ of the knot. Between knots the table is linear; the
+    proof, not the fit, guarantees that it stays inside (a fit that does not is refused and
+    redone with a larger slack).
     """
     c3 = np.cos(3.0 * gammas)
     powers = c3[:, None] ** np.arange(degree + 1)[None, :]
@@ -160,10 +162,13 @@ def fit_check(
     ri = np.zeros(k_n)
     for k in range(k_n):
         nb = slice(max(0, k - 1), min(k_n, k + 2))
-        outer = np.min(r_out[nb], axis=0)  # NaN where a neighbour has no feasible ray
-        if np.isnan(outer).any():
+        # A phase with no feasible ray gets R ≤ −slack there: it is rejected.
+        outer = np.where(np.isnan(r_out[k]), 0.0, r_out[k])
+        if not (outer > slack).any():
             continue
-        inner = np.nanmax(np.where(np.isnan(r_in[nb]), np.inf, r_in[nb]))
+        # The inner radius: the largest entry of the knot and its neighbours (the hole grows
+        # like a square root in s, faster than a chord), among the phases that have a ray.
+        inner = float(np.nanmax(r_in[nb]))
         res = linprog(
             objective, A_ub=powers, b_ub=outer - slack, bounds=(None, None), method="highs"
         )
@@ -171,8 +176,9 @@ def fit_check(
             continue
         coef[k] = res.x
         ri[k] = 0.0 if inner <= 0.0 else inner + slack
-    lowest = np.array([np.min(powers @ row) for row in coef])
-    good = np.flatnonzero((lowest > ri) & (lowest > 0.0))
+    # Keep every knot where some phase has room between R_in and R.
+    highest = np.array([np.max(powers @ row) for row in coef])
+    good = np.flatnonzero((highest > ri) & (highest > 0.0))
     if good.size < 2:
         raise CertificationError(
             f"head {head.name!r}: too few leg-space slices are feasible to fit a check"

@@ -64,9 +64,9 @@ def test_workspace_thresholds_and_checks(
     )
     inside = ["--q", "0.74", "0.75", "0.76"]
     assert main(["check", *h, *inside, "--method", "exact"]) == 0
-    assert main(["check", *h, *inside, "--method", "certified"]) == 0
+    assert main(["check", *h, *box, *inside, "--method", "certified"]) == 0
     assert any((tmp_path / "cache").glob("certified_*.json"))  # derived once, then cached
-    assert main(["check", *h, "--q", "0.42", "0.95", "0.95", "--method", "certified"]) == 1
+    assert main(["check", *h, *box, "--q", "0.42", "0.95", "0.95", "--method", "certified"]) == 1
     legs = tmp_path / "legs.csv"
     legs.write_text("t,q1,q2,q3\n0,0.74,0.75,0.76\n0.01,0.7401,0.7501,0.7601\n")
     assert main(["replay", *h, str(legs), "--out", str(tmp_path / "rp"), "--method", "exact"]) == 0
