@@ -178,8 +178,8 @@ def _states(f: PoseFrame) -> dict[str, str]:
 
 
 def _label_png(text: str) -> bytes:
-    fig = plt.figure(figsize=(4.0, 0.9), dpi=100)
-    fig.text(0.02, 0.5, text, fontsize=11, va="center", family="monospace")
+    fig = plt.figure(figsize=(4.5, 1.0), dpi=160)
+    fig.text(0.03, 0.5, text, fontsize=11, va="center", family="monospace")
     buf = io.BytesIO()
     fig.savefig(buf, format="png", facecolor="white")
     plt.close(fig)
@@ -242,11 +242,12 @@ def build_scene(
     text = f"binding: {worst.binding}  margin {worst.margin:+.4g}\ngreen inside · amber warning · red outside"
     label = root["label"]
     label.set_object(
-        g.Box([0.6, 0.135, 0.001]),
+        g.Box([0.9, 0.002, 0.2]),
         g.MeshBasicMaterial(map=g.ImageTexture(image=g.PngImage(_label_png(text)))),
     )
     lt = np.eye(4)
-    lt[:3, 3] = [0.0, -0.55, 0.1]
+    # Upright in the world (the root is turned by π about x), between the head and the camera.
+    lt[:3, 3] = [-0.2, 0.5, 0.0]
     lt[:3, :3] = np.diag([1.0, -1.0, -1.0])
     label.set_transform(lt)
     # Look at the head from the side, slightly from below the base.
