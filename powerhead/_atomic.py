@@ -8,9 +8,8 @@ from __future__ import annotations
 import contextlib
 import os
 import tempfile
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from pathlib import Path
-from typing import IO
 
 _UMASK = os.umask(0)
 os.umask(_UMASK)
@@ -37,12 +36,6 @@ def atomic_path(path: Path, suffix: str = "") -> Iterator[Path]:
         with contextlib.suppress(FileNotFoundError):
             tmp.unlink()
         raise
-
-
-def write_with(path: Path, writer: Callable[[IO[str]], None]) -> None:
-    """Write text to ``path`` atomically through ``writer(stream)``."""
-    with atomic_path(path) as tmp, tmp.open("w", encoding="utf-8", newline="") as stream:
-        writer(stream)
 
 
 def write_text_atomic(path: Path, text: str) -> None:

@@ -264,14 +264,6 @@ def build_scene(
         vis.set_animation(anim, play=True, repetitions=0)
 
 
-def frames_from_poses(
-    head: Head, z_platform: FloatArray, theta: FloatArray, psi: FloatArray, warn_band: float
-) -> list[PoseFrame]:
-    return pose_frames(
-        head, np.atleast_1d(z_platform), np.atleast_1d(theta), np.atleast_1d(psi), warn_band
-    )
-
-
 def load_envelope(workspace_dir: Path) -> trimesh.Trimesh:
     """The envelope mesh written by ``powerhead workspace`` (envelope.stl)."""
     path = Path(workspace_dir) / "envelope.stl"

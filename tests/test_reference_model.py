@@ -29,6 +29,7 @@ def ref() -> ReferenceModel:
 
 
 def test_committed_urdf_is_fresh() -> None:
+    assert Head().to_urdf() == urdf_string(Head())
     assert COMMITTED.read_text(encoding="utf-8") == urdf_string(Head()), (
         "urdf/powerhead.urdf is stale: run `powerhead urdf --out urdf/powerhead.urdf`"
     )
