@@ -92,8 +92,8 @@ def test_analytic_delta_matches_coal_on_10k_poses(head: Head, coal_delta: CoalDe
     assert worst <= 1e-9
 
 
-def test_eq10_equals_exact_where_nearest_point_is_s(head: Head) -> None:
-    z, theta, psi = _random(20_000, 12)
+def _spindle_leg_segments(head: Head, z: np.ndarray, theta: np.ndarray, psi: np.ndarray):  # type: ignore[no-untyped-def]
+    """Exact δ, the closest-point parameters on spindle and leg, and Eq. (10), each (N, 3)."""
     u, v = tilt_from_nutation(theta, psi)
     sol = inverse_kinematics(head, z_platform=z, theta=theta, psi=psi)
     s_pt = sol.platform_center - head.l * sol.tool_axis
@@ -102,7 +102,12 @@ def test_eq10_equals_exact_where_nearest_point_is_s(head: Head) -> None:
         for x in (s_pt[:, None], sol.tool_point[:, None], sol.b_points, sol.a_points)
     ]
     exact, s_par, t_par = segment_distance(*comps)
-    paper = delta_paper(head, z, u, v).T
+    return exact, s_par, t_par, delta_paper(head, z, u, v).T
+
+
+def test_eq10_equals_exact_where_nearest_point_is_s(head: Head) -> None:
+    z, theta, psi = _random(20_000, 12)
+    exact, s_par, t_par, paper = _spindle_leg_segments(head, z, theta, psi)
     at_s = (s_par == 0.0) & (t_par > 0.0) & (t_par < 1.0)
     assert at_s.sum() > 1000
     np.testing.assert_allclose(paper[at_s], exact[at_s], rtol=0, atol=1e-12)
@@ -112,15 +117,7 @@ def test_eq10_equals_exact_where_nearest_point_is_s(head: Head) -> None:
 
 def test_coal_matches_delta_paper_where_it_should(head: Head, coal_delta: CoalDelta) -> None:
     z, theta, psi = _random(300, 13)
-    u, v = tilt_from_nutation(theta, psi)
-    sol = inverse_kinematics(head, z_platform=z, theta=theta, psi=psi)
-    s_pt = sol.platform_center - head.l * sol.tool_axis
-    comps = [
-        tuple(np.moveaxis(x, -1, 0))
-        for x in (s_pt[:, None], sol.tool_point[:, None], sol.b_points, sol.a_points)
-    ]
-    _, s_par, t_par = segment_distance(*comps)
-    paper = delta_paper(head, z, u, v).T
+    _, s_par, t_par, paper = _spindle_leg_segments(head, z, theta, psi)
     checked = 0
     for k in range(z.size):
         for i in range(3):
