@@ -24,7 +24,7 @@ import numpy as np
 
 from powerhead._atomic import write_text_atomic
 from powerhead.collision.coal_distance import CoalDelta
-from powerhead.commands.common import to_jsonable
+from powerhead.json_io import write_json
 from powerhead.kinematics.attitude import tilt_from_nutation
 from powerhead.kinematics.cross_validation import cross_validate, random_poses
 from powerhead.kinematics.reference import ReferenceModel
@@ -43,6 +43,7 @@ from powerhead.paper_tables import read_paper_table, reproduce_table2, reproduce
 from powerhead.robot.head import Head
 from powerhead.robot.urdf_writer import write_urdf
 from powerhead.table_io import write_columns
+from powerhead.workspace_export import write_workspace
 
 #: Bounds of the report's own checks against the paper's tables (m).
 TABLE2_BOUND = 1e-6
@@ -74,7 +75,6 @@ def build_report(
 ) -> dict[str, Any]:
     """Run every step into ``out``; returns the summary (also written as summary.json)."""
     from powerhead import plots
-    from powerhead.commands.workspace import write_all
 
     def mark(name: str) -> None:
         if step is not None:
@@ -135,16 +135,14 @@ def build_report(
         files["Table 3 reproduction"] = "table3_reproduction.csv"
     summary["cross_validation"] = checks
     summary["cross_validation_passed"] = all(c["passed"] for c in checks.values())
-    write_text_atomic(
-        out / "cross_validation.json", json.dumps(to_jsonable(checks), indent=2) + "\n"
-    )
+    write_json(out / "cross_validation.json", checks)
     files["Cross-validation"] = "cross_validation.json"
     mark("cross-validation")
 
     # 3. Workspace
     t0 = time.perf_counter()
     ws = compute_workspace(head, resolution)
-    ws_files = write_all(ws, out / "workspace", time.perf_counter() - t0)
+    ws_files = write_workspace(ws, out / "workspace", time.perf_counter() - t0)
     for path in ws_files.values():
         files[f"workspace: {path.name}"] = f"workspace/{path.name}"
     ws_summary = json.loads((out / "workspace" / "summary.json").read_text())
@@ -161,9 +159,7 @@ def build_report(
         "derived": asdict(derived),
         "paper": asdict(PAPER_THRESHOLDS) if is_paper_head(head) else None,
     }
-    write_text_atomic(
-        out / "thresholds.json", json.dumps(to_jsonable(summary["thresholds"]), indent=2) + "\n"
-    )
+    write_json(out / "thresholds.json", summary["thresholds"])
     files["Thresholds"] = "thresholds.json"
     mark("thresholds")
 
@@ -183,9 +179,7 @@ def build_report(
     )
     summary["evaluation"] = {"whole_workspace": evaluation, "paper_box": evaluation_box}
     summary["certificate"] = {k: v for k, v in certified.certificate.items() if k != "rounds"}
-    write_text_atomic(
-        out / "evaluation.json", json.dumps(to_jsonable(summary["evaluation"]), indent=2) + "\n"
-    )
+    write_json(out / "evaluation.json", summary["evaluation"])
     files["Evaluation of the checks"] = "evaluation.json"
     mark("evaluation")
 
@@ -232,7 +226,7 @@ def build_report(
 
     summary["seconds"] = time.perf_counter() - start
     summary["files"] = files
-    write_text_atomic(out / "summary.json", json.dumps(to_jsonable(summary), indent=2) + "\n")
+    write_json(out / "summary.json", summary)
     write_text_atomic(out / "summary.md", render_markdown(summary))
     write_text_atomic(out / "index.html", render_html(summary))
     mark("summary")
@@ -253,21 +247,11 @@ def _coal_check(head: Head, ref: ReferenceModel, n: int) -> float:
 
 
 def _write_view(head: Head, ws_files: dict[str, Path], path: Path) -> None:
-    import contextlib
-    import io
-
-    import meshcat
-
-    from powerhead.meshcat_server import LoopbackServer
-    from powerhead.viewer import build_scene, html_page, load_envelope, pose_frames
+    """The static visual-check page: the paper's experiment pose inside the envelope."""
+    from powerhead.viewer import load_envelope, pose_frames, write_page
 
     frames = pose_frames(head, np.array([0.75]), np.array([math.radians(30.0)]), np.array([0.0]))
-    envelope = load_envelope(ws_files["stl"].parent)
-    with LoopbackServer() as server:
-        with contextlib.redirect_stdout(io.StringIO()):
-            vis = meshcat.Visualizer(zmq_url=server.zmq_url)
-        build_scene(vis, head, frames, envelope)
-        write_text_atomic(path, html_page(vis))
+    write_page(head, frames, load_envelope(ws_files["stl"].parent), path)
 
 
 def _key_numbers(s: dict[str, Any]) -> list[str]:

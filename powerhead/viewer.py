@@ -18,6 +18,7 @@ Live mode serves on 127.0.0.1 only (:mod:`powerhead.meshcat_server`) and always 
 
 from __future__ import annotations
 
+import contextlib
 import io
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,9 +33,11 @@ import numpy as np
 import trimesh
 from meshcat.animation import Animation
 
+from powerhead._atomic import write_text_atomic
 from powerhead.kinematics.attitude import FloatArray
 from powerhead.kinematics.inverse import inverse_kinematics
 from powerhead.limits.margins import MARGIN_NAMES, constraint_margins
+from powerhead.meshcat_server import LoopbackServer
 from powerhead.robot.head import Head
 
 COLORS = {"green": 0x2CA02C, "amber": 0xFF9F1A, "red": 0xD62728}
@@ -273,6 +276,20 @@ def load_envelope(workspace_dir: Path) -> trimesh.Trimesh:
     return mesh
 
 
-def html_page(vis: meshcat.Visualizer) -> str:
-    """The self-contained static page of the current scene."""
-    return str(vis.static_html())
+def open_visualizer(server: LoopbackServer) -> meshcat.Visualizer:
+    """A meshcat Visualizer connected to ``server`` (meshcat's own URL banner is swallowed)."""
+    with contextlib.redirect_stdout(io.StringIO()):
+        return meshcat.Visualizer(zmq_url=server.zmq_url)
+
+
+def write_page(
+    head: Head, frames: list[PoseFrame], envelope: trimesh.Trimesh | None, path: Path
+) -> None:
+    """Write the self-contained static page of a scene to ``path`` (atomically).
+
+    meshcat renders the page from its server's scene tree, so a loopback server runs for the
+    time it takes, and is always stopped."""
+    with LoopbackServer() as server:
+        vis = open_visualizer(server)
+        build_scene(vis, head, frames, envelope)
+        write_text_atomic(Path(path), str(vis.static_html()))

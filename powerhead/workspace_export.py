@@ -20,7 +20,6 @@ bisection tolerance).
 from __future__ import annotations
 
 import io
-import json
 import math
 from pathlib import Path
 from typing import Any
@@ -30,7 +29,7 @@ import numpy as np
 import trimesh
 
 from powerhead._atomic import atomic_path, write_bytes_atomic, write_text_atomic
-from powerhead.commands.common import to_jsonable
+from powerhead.json_io import write_json
 from powerhead.kinematics.attitude import FloatArray
 from powerhead.kinematics.leg_model import cos_tilt, platform_center
 from powerhead.limits.margins import MARGIN_FAMILY, MARGIN_NAMES
@@ -147,13 +146,13 @@ def envelope_mesh(ws: Workspace, n_uv: int | None = None) -> trimesh.Trimesh:
 
 
 def write_workspace(ws: Workspace, out_dir: Path, seconds: float | None = None) -> dict[str, Path]:
-    """Write every export of ``ws`` into ``out_dir``; returns the files by role."""
+    """Write every export of ``ws`` (and its plots) into ``out_dir``; returns the files by role."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     files: dict[str, Path] = {}
     summ = summary(ws, seconds)
     files["summary"] = out_dir / "summary.json"
-    write_text_atomic(files["summary"], json.dumps(to_jsonable(summ), indent=2) + "\n")
+    write_json(files["summary"], summ)
 
     files["npz"] = out_dir / "workspace.npz"
     buf = io.BytesIO()
@@ -208,6 +207,32 @@ def write_workspace(ws: Workspace, out_dir: Path, seconds: float | None = None) 
     files["ply"] = out_dir / "envelope.ply"
     _export(mesh, files["stl"], "stl")
     _export(mesh, files["ply"], "ply")
+    files.update(_write_plots(ws, mesh, out_dir))
+    return files
+
+
+def _write_plots(ws: Workspace, mesh: trimesh.Trimesh, out_dir: Path) -> dict[str, Path]:
+    """The workspace's PNG plots, and the reproductions of the paper's Tables 2 and 3."""
+    from powerhead import plots
+    from powerhead.paper_tables import reproduce_table2, reproduce_table3
+
+    figures = {
+        "plot_envelope": ("envelope.png", lambda p: plots.plot_envelope(ws, mesh, p)),
+        "plot_polar": ("theta_max_polar.png", lambda p: plots.plot_polar(ws, p)),
+        "plot_dexterous": ("dexterous_theta_max.png", lambda p: plots.plot_dexterous(ws, p)),
+        "plot_table2": (
+            "table2_leg_sum.png",
+            lambda p: plots.plot_table2(ws.head, reproduce_table2(ws.head), p),
+        ),
+        "plot_table3": (
+            "table3_leg_difference.png",
+            lambda p: plots.plot_table3(ws.head, reproduce_table3(ws.head), p),
+        ),
+    }
+    files = {}
+    for role, (name, draw) in figures.items():
+        draw(out_dir / name)
+        files[role] = out_dir / name
     return files
 
 

@@ -9,9 +9,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from powerhead.exceptions import InputError
+from powerhead.json_io import to_jsonable
 from powerhead.kinematics.inverse import resolve_pose
 from powerhead.robot import head_file
 from powerhead.robot.head import Head
@@ -77,24 +76,6 @@ def pose_from_args(head: Head, args: argparse.Namespace) -> tuple[float, float, 
         kwargs["beta"] = math.radians(args.beta_deg)
     zp, th, ps = resolve_pose(head, **kwargs)
     return float(zp[0]), float(th[0]), float(ps[0])
-
-
-def to_jsonable(value: Any) -> Any:
-    """numpy values → plain Python for json.dumps; non-finite floats → None."""
-    if isinstance(value, dict):
-        return {k: to_jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [to_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return to_jsonable(value.tolist())
-    if isinstance(value, np.bool_ | bool):
-        return bool(value)
-    if isinstance(value, np.integer):
-        return int(value)
-    if isinstance(value, np.floating | float):
-        f = float(value)
-        return f if math.isfinite(f) else None
-    return value
 
 
 def print_json(data: dict[str, Any]) -> None:

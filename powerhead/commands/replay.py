@@ -3,21 +3,19 @@
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 import numpy as np
 
 from powerhead import plots
-from powerhead._atomic import write_text_atomic
 from powerhead.commands.common import (
     add_box_options,
     add_head_option,
     box_from_args,
     load_head,
-    to_jsonable,
 )
 from powerhead.exceptions import InputError
+from powerhead.json_io import write_json
 from powerhead.limits.check_store import certified_check_for
 from powerhead.limits.exact_check import ExactCheck
 from powerhead.limits.guard import GuardConfig, LimitGuard
@@ -91,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
             None,
         ),
     }
-    write_text_atomic(out / "summary.json", json.dumps(to_jsonable(summary), indent=2) + "\n")
+    write_json(out / "summary.json", summary)
     print(
         f"replayed {len(result.results)} samples ({args.method}): "
         + ", ".join(f"{k} {v}" for k, v in counts.items())

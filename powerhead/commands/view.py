@@ -3,15 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import contextlib
-import io
 import time
 from pathlib import Path
 
-import meshcat
 import numpy as np
 
-from powerhead._atomic import write_text_atomic
 from powerhead.commands.common import (
     add_head_option,
     add_pose_options,
@@ -27,7 +23,14 @@ from powerhead.limits.path_check import interpolate
 from powerhead.meshcat_server import LoopbackServer
 from powerhead.robot.head import Head
 from powerhead.table_io import read_columns
-from powerhead.viewer import PoseFrame, build_scene, html_page, load_envelope, pose_frames
+from powerhead.viewer import (
+    PoseFrame,
+    build_scene,
+    load_envelope,
+    open_visualizer,
+    pose_frames,
+    write_page,
+)
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -86,14 +89,12 @@ def run(args: argparse.Namespace) -> int:
     envelope = load_envelope(args.workspace) if args.workspace is not None else None
     if args.port is not None and not 1024 <= args.port <= 65535:
         raise InputError("--port", args.port, "must be in 1024..65535")
-    with LoopbackServer(port=None if args.html else args.port) as server:
-        with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its URL itself
-            vis = meshcat.Visualizer(zmq_url=server.zmq_url)
-        build_scene(vis, head, frames, envelope)
-        if args.html is not None:
-            write_text_atomic(args.html, html_page(vis))
-            print(f"wrote the static view ({len(frames)} frame(s)) to {args.html}")
-            return 0
+    if args.html is not None:
+        write_page(head, frames, envelope, args.html)
+        print(f"wrote the static view ({len(frames)} frame(s)) to {args.html}")
+        return 0
+    with LoopbackServer(port=args.port) as server:
+        build_scene(open_visualizer(server), head, frames, envelope)
         print(
             f"meshcat viewer of head {head.name!r}: {server.web_url}  (Ctrl-C to stop)", flush=True
         )

@@ -6,12 +6,10 @@ import argparse
 import time
 from pathlib import Path
 
-from powerhead import plots
 from powerhead.commands.common import add_head_option, load_head
-from powerhead.limits.workspace import RESOLUTIONS, Workspace, compute_workspace
-from powerhead.paper_tables import reproduce_table2, reproduce_table3
+from powerhead.limits.workspace import RESOLUTIONS, compute_workspace
 from powerhead.progress import progress_bar
-from powerhead.workspace_export import envelope_mesh, summary, write_workspace
+from powerhead.workspace_export import summary, write_workspace
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -29,36 +27,13 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p.set_defaults(func=run)
 
 
-def write_all(ws: Workspace, out: Path, seconds: float) -> dict[str, Path]:
-    """Exports and plots of a workspace into ``out``; returns the files by role."""
-    files = write_workspace(ws, out, seconds)
-    mesh = envelope_mesh(ws)
-    figures = {
-        "plot_envelope": ("envelope.png", lambda p: plots.plot_envelope(ws, mesh, p)),
-        "plot_polar": ("theta_max_polar.png", lambda p: plots.plot_polar(ws, p)),
-        "plot_dexterous": ("dexterous_theta_max.png", lambda p: plots.plot_dexterous(ws, p)),
-        "plot_table2": (
-            "table2_leg_sum.png",
-            lambda p: plots.plot_table2(ws.head, reproduce_table2(ws.head), p),
-        ),
-        "plot_table3": (
-            "table3_leg_difference.png",
-            lambda p: plots.plot_table3(ws.head, reproduce_table3(ws.head), p),
-        ),
-    }
-    for role, (name, draw) in figures.items():
-        draw(out / name)
-        files[role] = out / name
-    return files
-
-
 def run(args: argparse.Namespace) -> int:
     head = load_head(args)
     start = time.perf_counter()
     with progress_bar(4, f"workspace ({args.resolution})", quiet=args.quiet) as bar:
         ws = compute_workspace(head, args.resolution, progress=bar.update)
         seconds = time.perf_counter() - start
-        files = write_all(ws, args.out, seconds)
+        files = write_workspace(ws, args.out, seconds)
         bar.update(1)
     if not args.quiet:
         s = summary(ws, seconds)
