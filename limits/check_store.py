@@ -17,7 +17,6 @@ from pathlib import Path
 
 from powerhead._atomic import write_text_atomic
 from powerhead.limits.box import PAPER_BOX, OperatingBox
-from powerhead.limits.certificate import derive_certified_check
 from powerhead.limits.certified_check import CertifiedCheck
 from powerhead.limits.thresholds import is_paper_head
 from powerhead.robot import head_file
@@ -77,6 +76,8 @@ def certified_check_for(
         except (ValueError, KeyError):
             check = None
     if check is None:
+        from powerhead.limits.certificate import derive_certified_check  # scipy: only here
+
         check = derive_certified_check(head, box, progress=progress)
         try:
             write_text_atomic(cached, json.dumps(stored_form(check)))

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 
-from powerhead.bench import render, run_bench
 from powerhead.commands.common import print_json
 
 
@@ -22,6 +21,8 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
 
 def run(args: argparse.Namespace) -> int:
+    from powerhead.bench import render, run_bench
+
     res = run_bench(quick=args.quick, tiny=args.tiny)
     if args.json:
         print_json(res)

@@ -7,7 +7,6 @@ from pathlib import Path
 
 import numpy as np
 
-from powerhead import plots
 from powerhead.commands.common import (
     add_box_options,
     add_head_option,
@@ -71,6 +70,8 @@ def run(args: argparse.Namespace) -> int:
             "reason": [r.reason for r in result.results],
         },
     )
+    from powerhead import plots  # matplotlib: only when drawing
+
     paper = PaperCheck.for_head(head, None if box.is_whole_workspace else box)
     plots.plot_replay_legs(cols["t"], q, result.states, out / "fig10_legs.png")
     plots.plot_replay_sum(cols["t"], q, paper.thresholds, out / "fig11_leg_sum.png")

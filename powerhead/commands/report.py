@@ -7,7 +7,6 @@ from pathlib import Path
 
 from powerhead.commands.common import add_head_option, load_head
 from powerhead.progress import progress_bar
-from powerhead.report import STEPS, build_report
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -27,6 +26,8 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
 
 def run(args: argparse.Namespace) -> int:
+    from powerhead.report import STEPS, build_report
+
     head = load_head(args)
     with progress_bar(len(STEPS), "report", quiet=args.quiet) as bar:
 

@@ -8,8 +8,6 @@ from pathlib import Path
 
 from powerhead.commands.common import add_head_option, load_head, print_json
 from powerhead.exceptions import InputError
-from powerhead.kinematics.cross_validation import BOUNDS, cross_validate
-from powerhead.kinematics.reference import ReferenceModel
 from powerhead.progress import progress_bar
 
 
@@ -31,6 +29,10 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
 
 def run(args: argparse.Namespace) -> int:
+    # Pinocchio, yourdfpy and trimesh load only for this command.
+    from powerhead.kinematics.cross_validation import BOUNDS, cross_validate
+    from powerhead.kinematics.reference import ReferenceModel
+
     if args.poses < 1:
         raise InputError("--poses", args.poses, "must be >= 1")
     if args.urdf is not None:

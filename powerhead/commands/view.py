@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -20,17 +21,11 @@ from powerhead.kinematics.attitude import z_platform_from_tool
 from powerhead.kinematics.forward import forward_kinematics
 from powerhead.limits.guard import GuardConfig
 from powerhead.limits.path_check import interpolate
-from powerhead.meshcat_server import LoopbackServer
 from powerhead.robot.head import Head
 from powerhead.table_io import read_columns
-from powerhead.viewer import (
-    PoseFrame,
-    build_scene,
-    load_envelope,
-    open_visualizer,
-    pose_frames,
-    write_page,
-)
+
+if TYPE_CHECKING:
+    from powerhead.viewer import PoseFrame
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -54,6 +49,8 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
 
 def _frames(head: Head, args: argparse.Namespace) -> list[PoseFrame]:
+    from powerhead.viewer import pose_frames
+
     given = [has_pose(args), args.replay is not None, args.path is not None]
     if sum(given) > 1:
         raise InputError("view", None, "give one of POSE, --replay IN.csv, --path IN.csv")
@@ -84,6 +81,10 @@ def _frames(head: Head, args: argparse.Namespace) -> list[PoseFrame]:
 
 
 def run(args: argparse.Namespace) -> int:
+    # meshcat, matplotlib and trimesh load only for this command.
+    from powerhead.meshcat_server import LoopbackServer
+    from powerhead.viewer import build_scene, load_envelope, open_visualizer, write_page
+
     head = load_head(args)
     frames = _frames(head, args)
     envelope = load_envelope(args.workspace) if args.workspace is not None else None

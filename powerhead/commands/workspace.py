@@ -9,7 +9,6 @@ from pathlib import Path
 from powerhead.commands.common import add_head_option, load_head
 from powerhead.limits.workspace import RESOLUTIONS, compute_workspace
 from powerhead.progress import progress_bar
-from powerhead.workspace_export import summary, write_workspace
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -28,6 +27,9 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
 
 def run(args: argparse.Namespace) -> int:
+    # trimesh, PyMCubes and matplotlib load only for this command.
+    from powerhead.workspace_export import summary, write_workspace
+
     head = load_head(args)
     start = time.perf_counter()
     with progress_bar(4, f"workspace ({args.resolution})", quiet=args.quiet) as bar:
