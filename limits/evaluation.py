@@ -8,8 +8,6 @@ largest θ it accepts, and its speed in samples per second, all in the same run 
 
 from __future__ import annotations
 
-import math
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -22,6 +20,7 @@ from powerhead.limits.box import OperatingBox
 from powerhead.limits.exact_check import BOX_NAMES, ExactCheck
 from powerhead.limits.margins import MARGIN_NAMES, constraint_margins
 from powerhead.robot.head import Head
+from powerhead.timing import best_seconds
 
 SAMPLE_BOX = {"z_platform": (0.50, 0.85), "theta_deg": (0.0, 55.0), "psi_deg": (0.0, 360.0)}
 
@@ -47,13 +46,8 @@ def draw(head: Head, n: int, seed: int) -> Samples:
 def _timed(
     fn: Callable[[np.ndarray], NDArray[np.bool_]], q: np.ndarray, repeat: int = 3
 ) -> tuple[NDArray[np.bool_], float]:
-    best = math.inf
-    out = fn(q)
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn(q)
-        best = min(best, time.perf_counter() - t0)
-    return out, q.shape[0] / best
+    """The decisions of ``fn`` on ``q`` and its speed in samples per second."""
+    return fn(q), q.shape[0] / best_seconds(lambda: fn(q), repeat)
 
 
 def evaluate(

@@ -15,7 +15,6 @@ import shutil
 import subprocess
 import tempfile
 import time
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -31,6 +30,7 @@ from powerhead.limits.exact_check import ExactCheck
 from powerhead.limits.guard import LimitGuard
 from powerhead.limits.paper_check import PaperCheck
 from powerhead.robot.head import Head
+from powerhead.timing import best_seconds
 
 #: (key, comparison, target, unit)
 TARGETS: list[tuple[str, str, float, str]] = [
@@ -51,15 +51,6 @@ TARGETS: list[tuple[str, str, float, str]] = [
     ("workspace_s", "<=", 60.0, "s"),
     ("workspace_peak_mb", "<=", 2000.0, "MB"),
 ]
-
-
-def _best(fn: Callable[[], object], repeat: int) -> float:
-    best = math.inf
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
 
 
 def machine() -> dict[str, Any]:
@@ -167,9 +158,11 @@ def run_bench(quick: bool = False, tiny: bool = False) -> dict[str, Any]:
     q = samples.q
     res: dict[str, Any] = {"machine": machine(), "samples": n}
 
-    t = _best(lambda: leg_lengths(head, samples.z_platform, samples.theta, samples.psi), repeat)
+    t = best_seconds(
+        lambda: leg_lengths(head, samples.z_platform, samples.theta, samples.psi), repeat
+    )
     res["ik_poses_per_s"] = n / t
-    t = _best(lambda: forward_kinematics(head, q), repeat)
+    t = best_seconds(lambda: forward_kinematics(head, q), repeat)
     fk = forward_kinematics(head, q)
     res["fk_solves_per_s"] = n / t
     res["fk_converged_fraction"] = float(fk.converged.mean())
@@ -178,10 +171,10 @@ def run_bench(quick: bool = False, tiny: bool = False) -> dict[str, Any]:
     paper = PaperCheck.for_head(head)
     certified = certified_check_for(head, OperatingBox())
     exact = ExactCheck(head)
-    res["paper_samples_per_s"] = n / _best(lambda: paper.inside(q), repeat)
-    res["certified_samples_per_s"] = n / _best(lambda: certified.inside(q), repeat)
+    res["paper_samples_per_s"] = n / best_seconds(lambda: paper.inside(q), repeat)
+    res["certified_samples_per_s"] = n / best_seconds(lambda: certified.inside(q), repeat)
     n_exact = min(n, 1_000_000)
-    res["exact_samples_per_s"] = n_exact / _best(lambda: exact.inside(q[:n_exact]), repeat)
+    res["exact_samples_per_s"] = n_exact / best_seconds(lambda: exact.inside(q[:n_exact]), repeat)
     res["ratio_certified_paper"] = res["paper_samples_per_s"] / res["certified_samples_per_s"]
     res["ratio_exact_paper"] = res["paper_samples_per_s"] / res["exact_samples_per_s"]
 
@@ -198,11 +191,11 @@ def run_bench(quick: bool = False, tiny: bool = False) -> dict[str, Any]:
             if r.state == "FAULT":
                 raise RuntimeError(f"benchmark trajectory faulted: {r.reason}")
 
-    res["guard_step_us"] = _best(lambda: guard_run(guard, steps), repeat) / steps * 1e6
+    res["guard_step_us"] = best_seconds(lambda: guard_run(guard, steps), repeat) / steps * 1e6
     g_exact = LimitGuard(exact, head.limits.q_min, head.limits.q_max)
     steps_exact = 50 if tiny else 500
     res["guard_step_exact_us"] = (
-        _best(lambda: guard_run(g_exact, steps_exact), repeat) / steps_exact * 1e6
+        best_seconds(lambda: guard_run(g_exact, steps_exact), repeat) / steps_exact * 1e6
     )
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -243,9 +236,9 @@ def _scaling_row(head: Head, exact: ExactCheck, size: int) -> dict[str, float]:
     """Seconds of IK, FK and the exact check on ``size`` fresh samples."""
     s = draw(head, size, seed=1)
     row = {"n": float(size)}
-    row["ik_s"] = _best(lambda: leg_lengths(head, s.z_platform, s.theta, s.psi), 1)
-    row["fk_s"] = _best(lambda: forward_kinematics(head, s.q), 1)
-    row["exact_s"] = _best(lambda: exact.inside(s.q), 1)
+    row["ik_s"] = best_seconds(lambda: leg_lengths(head, s.z_platform, s.theta, s.psi), 1)
+    row["fk_s"] = best_seconds(lambda: forward_kinematics(head, s.q), 1)
+    row["exact_s"] = best_seconds(lambda: exact.inside(s.q), 1)
     return row
 
 
