@@ -37,9 +37,12 @@ class PaperCheck:
         cls, head: Head, box: OperatingBox | None = None, thresholds: Thresholds | None = None
     ) -> PaperCheck:
         """The paper's published thresholds for the paper's head and box, unless others are
-        given; derived thresholds for any other head or box."""
+        given; derived thresholds for any other head or box. No box, or the whole workspace,
+        means the paper's box: the paper check has no thresholds for a workspace without one."""
         if thresholds is not None:
             return cls(thresholds)
+        if box is not None and box.is_whole_workspace:
+            box = None
         if is_paper_head(head) and (box is None or box == PAPER_BOX):
             return cls(PAPER_THRESHOLDS)
         return cls(derive_thresholds(head, box or PAPER_BOX))

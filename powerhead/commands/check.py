@@ -47,7 +47,7 @@ def make_check(head: Head, box: OperatingBox, method: str):  # type: ignore[no-u
     if method == "exact":
         return ExactCheck(head, box)
     if method == "paper":
-        return PaperCheck.for_head(head, None if box.is_whole_workspace else box)
+        return PaperCheck.for_head(head, box)
     return certified_check_for(head, box)
 
 

@@ -40,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
     head = load_head(args)
     box = box_from_args(args)
     checks = {
-        "paper": PaperCheck.for_head(head, None if box.is_whole_workspace else box),
+        "paper": PaperCheck.for_head(head, box),
         "certified": certified_check_for(head, box),
     }
     report = evaluate(head, checks, box, n=args.samples, seed=args.seed)

@@ -31,7 +31,7 @@ def run(args: argparse.Namespace) -> int:
     head = load_head(args)
     box = box_from_args(args)
     if args.method == "paper":
-        program = paper_program(PaperCheck.for_head(head, None if box.is_whole_workspace else box))
+        program = paper_program(PaperCheck.for_head(head, box))
     else:
         program = certified_program(certified_check_for(head, box))
     text = render_c(program) if args.lang == "c" else render_st(program)

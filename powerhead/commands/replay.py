@@ -72,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
     )
     from powerhead import plots  # matplotlib: only when drawing
 
-    paper = PaperCheck.for_head(head, None if box.is_whole_workspace else box)
+    paper = PaperCheck.for_head(head, box)
     plots.plot_replay_legs(cols["t"], q, result.states, out / "fig10_legs.png")
     plots.plot_replay_sum(cols["t"], q, paper.thresholds, out / "fig11_leg_sum.png")
     plots.plot_replay_differences(cols["t"], q, paper.thresholds, out / "fig12_leg_differences.png")
