@@ -14,9 +14,9 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from powerhead.kinematics.attitude import FloatArray
 from powerhead.kinematics.reference import ReferenceModel
 from powerhead.robot import urdf_writer as w
+from powerhead.types import FloatArray
 
 
 class CoalDelta:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from powerhead.kinematics.attitude import FloatArray
+from powerhead.types import FloatArray
 
 Vec = tuple[FloatArray, FloatArray, FloatArray]
 

@@ -10,13 +10,11 @@ import math
 import numpy as np
 
 import powerhead as ph
-from powerhead.limits.check_store import certified_check_for
-from powerhead.limits.guard import LimitGuard
 
 
 def main() -> None:
     head = ph.Head()
-    guard = LimitGuard(certified_check_for(head), head.limits.q_min, head.limits.q_max)
+    guard = ph.LimitGuard(ph.certified_check_for(head), head.limits.q_min, head.limits.q_max)
     dt = 0.001  # a 1 kHz servo cycle
     # Tilt the tool at ψ = 0 from 30° towards 50°, 10°/s, at z_platform = 0.70 m.
     announced = False

@@ -11,10 +11,6 @@ import tempfile
 from pathlib import Path
 
 import powerhead as ph
-from powerhead.limits.box import OperatingBox
-from powerhead.limits.thresholds import derive_thresholds
-from powerhead.limits.workspace import compute_workspace
-from powerhead.robot.urdf_writer import write_urdf
 
 
 def main(out: Path) -> None:
@@ -29,16 +25,16 @@ def main(out: Path) -> None:
     )
     ph.save_head(head, out / "my_head.toml")
     assert ph.load_head(out / "my_head.toml") == head
-    write_urdf(head, out / "my_head.urdf")
-    assert ph.Head.from_urdf(out / "my_head.urdf") == head
+    ph.write_urdf(head, out / "my_head.urdf")
+    assert ph.head_from_urdf(out / "my_head.urdf") == head
 
-    ws = compute_workspace(head, "coarse")
+    ws = ph.compute_workspace(head, "coarse")
     print(
         f"z_platform {ws.z[0]:.3f}..{ws.z[-1]:.3f} m, dexterous θ_max "
         f"{math.degrees(float(max(t for t in ws.dexterous_theta_max if t == t))):.1f}°"
     )
-    box = OperatingBox(0.65, 0.78, math.radians(35.0))
-    t = derive_thresholds(head, box)
+    box = ph.OperatingBox(0.65, 0.78, math.radians(35.0))
+    t = ph.derive_thresholds(head, box)
     print(
         f"Q_min {t.Q_min:.6f} m, Q_max {t.Q_max:.6f} m, Q'_max {t.Qp_max:.6f} m over {box.describe()}"
     )

@@ -13,9 +13,9 @@ Three descriptions of the same attitude, all in rad and all vectorised over ``(N
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
-FloatArray = NDArray[np.float64]
+from powerhead.types import FloatArray
 
 
 def tilt_from_nutation(theta: ArrayLike, psi: ArrayLike) -> tuple[FloatArray, FloatArray]:

@@ -19,15 +19,18 @@ from numpy.typing import ArrayLike, NDArray
 
 from powerhead.chunks import CHUNK
 from powerhead.exceptions import ConvergenceError, InputError, UnreachableError
-from powerhead.kinematics.attitude import FloatArray, nutation_from_tilt
+from powerhead.kinematics.attitude import nutation_from_tilt
 from powerhead.kinematics.inverse import InverseSolution, solution_from_tilt
 from powerhead.kinematics.leg_model import leg_directions, leg_lengths_and_jacobian
 from powerhead.robot.head import Head
+from powerhead.types import FloatArray
 
 #: Default residual tolerance on each leg, in m.
 FK_TOLERANCE = 1e-12
 #: Largest |s| = sin θ a Newton step may reach (θ ≈ 84°).
-_MAX_TILT = 0.995
+MAX_TILT = 0.995
+#: Newton iterations before the FK gives up (it needs 4-6 from the closed-form start).
+FK_MAX_ITER = 30
 
 NDArrayBool = NDArray[np.bool_]
 
@@ -112,7 +115,7 @@ def forward_kinematics(
     q: ArrayLike,
     *,
     tol: float = FK_TOLERANCE,
-    max_iter: int = 30,
+    max_iter: int = FK_MAX_ITER,
     theta_max: float = 0.5 * np.pi,
 ) -> ForwardSolution:
     """Pose of each sample from its leg lengths ``q`` (N, 3) in m, processed in chunks.
@@ -162,9 +165,9 @@ def _forward_chunk(
         # Keep the tilt inside the unit disc (|s| = sin θ < 1): a step that leaves it is pulled
         # back radially to halfway between the old tilt and the edge.
         s_new = np.hypot(un, vn)
-        over = ~(s_new < _MAX_TILT)
+        over = ~(s_new < MAX_TILT)
         if over.any():
-            target = 0.5 * (np.hypot(ua, va) + _MAX_TILT)
+            target = 0.5 * (np.hypot(ua, va) + MAX_TILT)
             shrink = np.where(over, target / np.where(over, s_new, 1.0), 1.0)
             un, vn = un * shrink, vn * shrink
         keep = ~done & np.isfinite(zn) & np.isfinite(un) & np.isfinite(vn)

@@ -16,7 +16,6 @@ from numpy.typing import ArrayLike
 from powerhead.chunks import map_chunks
 from powerhead.exceptions import InputError
 from powerhead.kinematics.attitude import (
-    FloatArray,
     nutation_from_attitude,
     tilt_from_nutation,
     z_platform_from_tool,
@@ -27,9 +26,10 @@ from powerhead.kinematics.leg_model import (
     leg_directions,
     leg_vectors,
     platform_center,
-    rotation,
+    static_R_platform,
 )
 from powerhead.robot.head import Head
+from powerhead.types import FloatArray
 
 
 @dataclass(frozen=True)
@@ -200,7 +200,7 @@ def solution_from_tilt(
         a_points=a_pts.transpose(1, 0, 2).copy(),
         b_points=np.broadcast_to(b_pts[:, 0, :], (z.shape[0], 3, 3)).copy(),
         platform_center=center,
-        static_R_platform=rotation(u, v),
+        static_R_platform=static_R_platform(u, v),
         tool_axis=axis,
         tool_point=center + head.e * axis,
         theta_i=theta_i.T.copy(),

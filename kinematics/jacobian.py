@@ -10,9 +10,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from powerhead.kinematics.attitude import FloatArray
 from powerhead.kinematics.leg_model import leg_lengths_and_jacobian
 from powerhead.robot.head import Head
+from powerhead.types import FloatArray
 
 
 def leg_jacobian(head: Head, z_platform: ArrayLike, theta: ArrayLike, psi: ArrayLike) -> FloatArray:

@@ -20,8 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from powerhead.kinematics.attitude import FloatArray
 from powerhead.robot.head import Head
+from powerhead.types import FloatArray
 
 
 def leg_directions(head: Head) -> tuple[FloatArray, FloatArray]:
@@ -107,7 +107,7 @@ def platform_center(head: Head, z: FloatArray, u: FloatArray, v: FloatArray) -> 
     return np.stack([head.a * k * u * v, 0.5 * head.a * k * (u * u - v * v), z], axis=-1)
 
 
-def rotation(u: FloatArray, v: FloatArray) -> FloatArray:
+def static_R_platform(u: FloatArray, v: FloatArray) -> FloatArray:
     """static_R_platform = c·I + [s]× + k·s·sᵀ of Eq. (1) with ϕ = −ψ, shape (N, 3, 3)."""
     c = cos_tilt(u, v)
     k = 1.0 / (1.0 + c)

@@ -27,10 +27,10 @@ import numpy as np
 import pinocchio as pin
 
 from powerhead.exceptions import ConvergenceError, InputError, UrdfError
-from powerhead.kinematics.attitude import FloatArray
 from powerhead.robot import urdf_writer as w
 from powerhead.robot.head import Head
 from powerhead.robot.urdf_reader import LoopJoint, read_loop_joints
+from powerhead.types import FloatArray
 
 #: Residual tolerance of the reference solvers, in m (and dimensionless for the tool axis).
 REFERENCE_TOLERANCE = 1e-12
@@ -304,14 +304,16 @@ class _Task:
     axis: FloatArray
 
     def residual(self, ref: ReferenceModel) -> tuple[FloatArray, FloatArray]:
-        oMp = ref.data.oMf[ref.frame_platform]
+        static_M_platform = ref.data.oMf[ref.frame_platform]
         jac = pin.getFrameJacobian(
             ref.model, ref.data, ref.frame_platform, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         )
-        w_now = np.asarray(oMp.rotation[:, 2])
+        w_now = np.asarray(static_M_platform.rotation[:, 2])
         # d(w) = ω × w = −[w]× ω, with ω the platform's angular velocity in the static frame.
         dw = -pin.skew(w_now) @ jac[3:6]
-        err = np.array([oMp.translation[2] - self.z_platform, *(w_now[:2] - self.axis[:2])])
+        err = np.array(
+            [static_M_platform.translation[2] - self.z_platform, *(w_now[:2] - self.axis[:2])]
+        )
         return err, np.vstack([jac[2:3], dw[:2]])
 
 

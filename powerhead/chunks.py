@@ -11,7 +11,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from powerhead.kinematics.attitude import FloatArray
+from powerhead.types import FloatArray
 
 #: Samples per chunk.
 CHUNK = 16384

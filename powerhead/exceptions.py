@@ -69,3 +69,15 @@ class ConvergenceError(PowerheadError, RuntimeError):
         super().__init__(
             f"{what} did not converge: residual {residual:.3e} m > tolerance {tolerance:.1e} m"
         )
+
+
+class CertificationError(PowerheadError):
+    """The certified check could not be proven for a head and box.
+
+    Attributes:
+        reason: why, in one line (e.g. "its workspace is empty", or the proof's unsettled cells).
+    """
+
+    def __init__(self, reason: str) -> None:
+        self.reason = reason
+        super().__init__(reason)

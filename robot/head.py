@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields
-from pathlib import Path
 
 from powerhead.exceptions import HeadDescriptionError
 
@@ -174,20 +173,6 @@ class Head:
                 col.leg_rod_length,
                 f"must be <= limits.q_min = {lim.q_min!r} m (the rod may not pass B_i)",
             )
-
-    @classmethod
-    def from_urdf(cls, path: str | Path) -> Head:
-        """The head a powerhead URDF describes, recovered exactly, after checking that the URDF
-        assembles (its loop joints close). Raises :class:`~powerhead.exceptions.UrdfError`."""
-        from powerhead.kinematics.reference import ReferenceModel
-
-        return ReferenceModel.from_urdf(path).head
-
-    def to_urdf(self) -> str:
-        """The closed-loop URDF of this head, as text."""
-        from powerhead.robot.urdf_writer import urdf_string
-
-        return urdf_string(self)
 
 
 def paper_head() -> Head:

@@ -168,6 +168,14 @@ def head_from_urdf(path: str | Path) -> Head:
     by_name = {loop.name: loop for loop in loops}
     if sorted(by_name) != ["S2", "S3"]:
         raise UrdfError(f"URDF: expected loop joints S2 and S3, found {sorted(by_name)}")
+    for i in (2, 3):
+        loop = by_name[f"S{i}"]
+        ends = (w.rod_link(i), w.anchor_link(i))
+        if (loop.link1, loop.link2) != ends:
+            raise UrdfError(
+                f"loop joint S{i} joins {loop.link1} and {loop.link2}: it cannot close leg {i} "
+                f"(a 3-RPS head's cut joint S{i} joins {ends[0]} and {ends[1]})"
+            )
 
     b = _same(
         [_origin(_find(root, "joint", w.revolute_joint(i)), "xyz")[0] for i in (1, 2, 3)], "b"

@@ -6,8 +6,8 @@ import json
 
 import pytest
 
-from powerhead.bench import TARGETS
-from powerhead.cli import main
+from powerhead.app.bench import TARGETS
+from powerhead.app.cli import main
 
 
 def test_bench_smoke(capsys: pytest.CaptureFixture[str]) -> None:

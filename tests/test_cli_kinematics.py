@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from conftest import DATA
 
-from powerhead.cli import main
+from powerhead.app.cli import main
 from powerhead.kinematics.inverse import inverse_kinematics
 from powerhead.robot import head_file
 from powerhead.robot.head import Head

@@ -7,9 +7,10 @@ from pathlib import Path
 
 import pytest
 
-from powerhead.cli import main
+from powerhead.app.cli import main
 from powerhead.robot import head_file
 from powerhead.robot.head import Head, Limits
+from powerhead.robot.urdf_reader import head_from_urdf
 
 OTHER = Head(
     name="other", a=0.24, b=0.26, e=0.50, limits=Limits(q_min=0.42, q_max=0.95, z_tool_max=1.30)
@@ -38,7 +39,7 @@ def test_kinematics_and_urdf(
     assert back["theta_deg"] == pytest.approx(20.0, abs=1e-8)
     urdf = tmp_path / "other.urdf"
     assert main(["urdf", *h, "--out", str(urdf)]) == 0
-    assert Head.from_urdf(urdf) == OTHER
+    assert head_from_urdf(urdf) == OTHER
     assert main(["validate", "--urdf", str(urdf), "--poses", "30", "--quiet"]) == 0
 
 

@@ -13,14 +13,20 @@ import numpy as np
 import pytest
 from conftest import DATA
 
-from powerhead.cli import main
+from powerhead.app.check_store import certified_check_for
+from powerhead.app.cli import main
+from powerhead.exceptions import InputError
 from powerhead.kinematics.inverse import leg_lengths
-from powerhead.limits.check_store import certified_check_for
-from powerhead.limits.codegen import certified_program, paper_program, render_c, render_st
-from powerhead.limits.exact_check import ExactCheck
-from powerhead.limits.guard import GuardConfig, LimitGuard
-from powerhead.limits.paper_check import PaperCheck
-from powerhead.limits.path_check import check_path
+from powerhead.limits.checks.exact_check import ExactCheck
+from powerhead.limits.checks.paper_check import PaperCheck
+from powerhead.limits.controller.codegen import (
+    certified_program,
+    paper_program,
+    render_c,
+    render_st,
+)
+from powerhead.limits.guard.limit_guard import GuardConfig, LimitGuard
+from powerhead.limits.paths.path_check import check_path
 from powerhead.robot.head import Head
 
 HEAD = Head()
@@ -105,13 +111,9 @@ def test_replay_of_the_experiment(tmp_path: Path) -> None:
     header = rows[0].split(",")
     states = [r.split(",")[header.index("state")] for r in rows[1:]]
     assert len(states) == 23 and set(states) == {"OK"}
-    for name in (
-        "fig10_legs.png",
-        "fig11_leg_sum.png",
-        "fig12_leg_differences.png",
-        "summary.json",
-    ):
-        assert (out / name).stat().st_size > 1000 or name.endswith(".json")
+    for name in ("fig10_legs.png", "fig11_leg_sum.png", "fig12_leg_differences.png"):
+        assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
+        assert (out / name).stat().st_size > 1000, name  # a drawn figure, not an empty canvas
     assert json.loads((out / "summary.json").read_text())["counts"]["OK"] == 23
 
 
@@ -222,6 +224,16 @@ def test_export_check_cli(tmp_path: Path) -> None:
     assert "int powerhead_check(double q1, double q2, double q3)" in (tmp_path / "p.c").read_text()
 
 
-def test_guard_config_defaults_are_sane() -> None:
-    cfg = GuardConfig()
-    assert cfg.probe < cfg.warn_band and cfg.max_leg_speed > 0 and cfg.deceleration > 0
+@pytest.mark.parametrize(
+    ("kwargs", "needle"),
+    [
+        ({"warn_band": -1.0}, "warn_band"),
+        ({"warn_band": float("nan")}, "warn_band"),
+        ({"max_leg_speed": 0.0}, "max_leg_speed"),
+        ({"deceleration": float("inf")}, "deceleration"),
+        ({"probe": 0.01}, "probe"),  # as wide as the band: directions would be judged outside it
+    ],
+)
+def test_guard_config_refuses_bad_settings(kwargs: dict[str, float], needle: str) -> None:
+    with pytest.raises(InputError, match=needle):
+        GuardConfig(**kwargs)

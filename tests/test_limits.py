@@ -9,19 +9,19 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from powerhead.cli import main
+from powerhead.app.check_store import SHIPPED, certified_check_for, stored_form
+from powerhead.app.cli import main
+from powerhead.app.paper_tables import read_paper_table
 from powerhead.kinematics.inverse import leg_lengths
-from powerhead.limits.box import PAPER_BOX, OperatingBox
-from powerhead.limits.certificate import FitSettings, derive_certified_check, prove
-from powerhead.limits.certified_check import CertifiedCheck
-from powerhead.limits.check_store import SHIPPED, certified_check_for, stored_form
-from powerhead.limits.evaluation import evaluate
-from powerhead.limits.exact_check import ExactCheck
-from powerhead.limits.paper_check import PaperCheck
-from powerhead.limits.thresholds import PAPER_THRESHOLDS, derive_thresholds
-from powerhead.limits.workspace import compute_workspace
-from powerhead.paper_tables import read_paper_table
+from powerhead.limits.certificate.proof import FitSettings, derive_certified_check, prove
+from powerhead.limits.checks.box import PAPER_BOX, OperatingBox
+from powerhead.limits.checks.certified_check import CertifiedCheck
+from powerhead.limits.checks.evaluation import evaluate
+from powerhead.limits.checks.exact_check import ExactCheck
+from powerhead.limits.checks.paper_check import PaperCheck
+from powerhead.limits.checks.thresholds import PAPER_THRESHOLDS, derive_thresholds
 from powerhead.robot.head import Head
+from powerhead.workspace.boundary_search import compute_workspace
 
 
 @pytest.fixture(scope="module")
@@ -74,9 +74,9 @@ def test_paper_check_is_the_papers(certified: CertifiedCheck) -> None:
     expected = (total >= 1.872) & (total <= 2.267824) & (diff <= 0.272134)
     assert (check.inside(q) == expected).all()
     assert all(
-        check.inside_one(*row) == e for row, e in zip(q[:2000], expected[:2000], strict=True)
+        check.evaluate(*row).inside == e for row, e in zip(q[:2000], expected[:2000], strict=True)
     )
-    assert not check.inside_one(float("nan"), 0.7, 0.7)
+    assert not check.evaluate(float("nan"), 0.7, 0.7).inside
     # Another head gets derived thresholds.
     other = PaperCheck.for_head(Head(a=0.24, b=0.24))
     assert other.thresholds.source == "derived"
@@ -92,7 +92,7 @@ def test_exact_check_experiment_and_bad_input() -> None:
     )
     assert res.tolist() == [False, False, False, True]
     boxed = ExactCheck(Head(), PAPER_BOX)
-    assert not boxed.inside_one(0.45, 0.45, 0.45)  # feasible, but below the box
+    assert not boxed.evaluate(0.45, 0.45, 0.45).inside  # feasible, but below the box
 
 
 def test_certified_never_accepts_what_exact_rejects(certified: CertifiedCheck) -> None:
@@ -100,14 +100,15 @@ def test_certified_never_accepts_what_exact_rejects(certified: CertifiedCheck) -
     exact = ExactCheck(Head()).inside(q)
     cert = certified.inside(q)
     assert not (cert & ~exact).any()
-    # It accepts most of the workspace: false rejects are reported, not hidden.
+    # It accepts most of the workspace: false rejects are reported, not hidden. The measured
+    # false-reject rate is 5.3 % (docs/limit_protection.md); 85 % leaves room for this sample.
     assert (cert & exact).sum() > 0.85 * exact.sum()
 
 
 def test_certified_scalar_equals_vector(certified: CertifiedCheck) -> None:
     q = np.vstack([_samples(60_000, 3), [[np.nan, 0.7, 0.7], [0.7, 0.7, 0.7]]])
     vec = certified.inside(q)
-    assert [certified.inside_one(*row) for row in q] == vec.tolist()
+    assert [certified.evaluate(*row).inside for row in q] == vec.tolist()
 
 
 def test_shipped_checks_are_current_and_proven() -> None:
@@ -177,14 +178,17 @@ def test_compiled_exact_kernel_equals_numpy() -> None:
     q = np.vstack(
         [_samples(100_000, 9), _near_boundary(2, 5), [[np.nan, 0.7, 0.7], [0.4, 0.915, 0.915]]]
     )
-    numpy_result = exact.evaluate(q)
+    numpy_result = exact.margins(q)
     assert (exact.inside(q) == numpy_result.inside).all()
-    for i in range(0, 2000, 97):
-        converged, inside, margins = exact.evaluate_one(*q[i])
-        assert converged == bool(numpy_result.converged[i]) and inside == bool(
-            numpy_result.inside[i]
-        )
-        if converged:
+    for i in [*range(0, 2000, 97), len(q) - 2, len(q) - 1]:
+        result = exact.evaluate(*q[i])
+        assert result.converged == bool(numpy_result.converged[i])
+        assert result.inside == bool(numpy_result.inside[i])
+        if result.converged:
             np.testing.assert_allclose(
-                list(margins.values()), numpy_result.values[:, i], rtol=0, atol=1e-12
+                list(result.margins.values()), numpy_result.values[:, i], rtol=0, atol=1e-12
             )
+            assert abs(result.pose["z_platform"] - numpy_result.z_platform[i]) <= 1e-12
+            assert abs(result.pose["theta"] - numpy_result.theta[i]) <= 1e-12
+        else:
+            assert result.margins == {} and not result.inside

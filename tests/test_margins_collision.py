@@ -9,15 +9,14 @@ import pytest
 
 from powerhead.collision.coal_distance import CoalDelta
 from powerhead.collision.segment_distance import segment_distance
-from powerhead.kinematics.attitude import tilt_from_nutation
-from powerhead.kinematics.inverse import inverse_kinematics, leg_lengths
-from powerhead.kinematics.reference import ReferenceModel
-from powerhead.limits.margins import (
+from powerhead.constraints.margins import (
     MARGIN_NAMES,
     constraint_margins,
     delta_paper,
     spindle_leg_distance,
 )
+from powerhead.kinematics.inverse import inverse_kinematics, leg_lengths
+from powerhead.kinematics.reference import ReferenceModel
 from powerhead.robot.head import Head
 
 
@@ -50,8 +49,7 @@ def test_theta_zero_hand_derived(head: Head) -> None:
     # θ = 0: the legs are vertical and parallel to the spindle, b from its axis.
     sol = inverse_kinematics(head, z_platform=0.7, theta=0.0, psi=0.0)
     assert np.all(sol.theta_i == 0.0) and np.all(sol.alpha_i == 0.0) and np.all(sol.beta_i == 0.0)
-    u, v = np.zeros(1), np.zeros(1)
-    delta = spindle_leg_distance(head, np.array([0.7]), u, v)
+    delta = spindle_leg_distance(head, sol)
     np.testing.assert_allclose(delta[:, 0], head.b, rtol=0, atol=1e-15)
     m = constraint_margins(head, 0.7, 0.0, 0.0)
     assert m.feasible()[0]
@@ -82,8 +80,7 @@ def _random(n: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def test_analytic_delta_matches_coal_on_10k_poses(head: Head, coal_delta: CoalDelta) -> None:
     z, theta, psi = _random(10_000, 11)
-    u, v = tilt_from_nutation(theta, psi)
-    fast = spindle_leg_distance(head, z, u, v)
+    fast = spindle_leg_distance(head, inverse_kinematics(head, z_platform=z, theta=theta, psi=psi))
     ref = coal_delta.ref
     worst = 0.0
     for k in range(z.size):
@@ -94,7 +91,6 @@ def test_analytic_delta_matches_coal_on_10k_poses(head: Head, coal_delta: CoalDe
 
 def _spindle_leg_segments(head: Head, z: np.ndarray, theta: np.ndarray, psi: np.ndarray):  # type: ignore[no-untyped-def]
     """Exact δ, the closest-point parameters on spindle and leg, and Eq. (10), each (N, 3)."""
-    u, v = tilt_from_nutation(theta, psi)
     sol = inverse_kinematics(head, z_platform=z, theta=theta, psi=psi)
     s_pt = sol.platform_center - head.l * sol.tool_axis
     comps = [
@@ -102,7 +98,7 @@ def _spindle_leg_segments(head: Head, z: np.ndarray, theta: np.ndarray, psi: np.
         for x in (s_pt[:, None], sol.tool_point[:, None], sol.b_points, sol.a_points)
     ]
     exact, s_par, t_par = segment_distance(*comps)
-    return exact, s_par, t_par, delta_paper(head, z, u, v).T
+    return exact, s_par, t_par, delta_paper(head, sol).T
 
 
 def test_eq10_equals_exact_where_nearest_point_is_s(head: Head) -> None:

@@ -11,12 +11,13 @@ import pinocchio as pin
 import pytest
 import yourdfpy
 
-from powerhead.cli import main
+from powerhead.app.cli import main
 from powerhead.exceptions import ConvergenceError, UrdfError
 from powerhead.kinematics.cross_validation import BOUNDS, cross_validate
 from powerhead.kinematics.inverse import inverse_kinematics
 from powerhead.kinematics.reference import ReferenceModel
 from powerhead.robot.head import CollisionSizes, Head, Limits
+from powerhead.robot.urdf_reader import head_from_urdf
 from powerhead.robot.urdf_writer import urdf_string, write_urdf
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -29,7 +30,6 @@ def ref() -> ReferenceModel:
 
 
 def test_committed_urdf_is_fresh() -> None:
-    assert Head().to_urdf() == urdf_string(Head())
     assert COMMITTED.read_text(encoding="utf-8") == urdf_string(Head()), (
         "urdf/powerhead.urdf is stale: run `powerhead urdf --out urdf/powerhead.urdf`"
     )
@@ -70,7 +70,7 @@ def test_constraint_jacobian_matches_finite_differences(ref: ReferenceModel) -> 
 
 
 def test_head_from_urdf_round_trip(tmp_path: Path) -> None:
-    assert Head.from_urdf(COMMITTED) == Head()
+    assert head_from_urdf(COMMITTED) == Head()
     custom = Head(
         a=0.21,
         b=0.27,
@@ -83,7 +83,7 @@ def test_head_from_urdf_round_trip(tmp_path: Path) -> None:
     path = tmp_path / "custom.urdf"
     assert main(["head", "--out", str(tmp_path / "c.toml")]) == 0
     write_urdf(custom, path)
-    assert Head.from_urdf(path) == custom
+    assert head_from_urdf(path) == custom
 
 
 def _edited(tmp_path: Path, old: str, new: str) -> Path:
@@ -108,7 +108,7 @@ def _edited(tmp_path: Path, old: str, new: str) -> Path:
 )
 def test_bad_urdf_errors(tmp_path: Path, old: str, new: str, match: str) -> None:
     with pytest.raises(UrdfError, match=match):
-        Head.from_urdf(_edited(tmp_path, old, new))
+        head_from_urdf(_edited(tmp_path, old, new))
 
 
 def test_urdf_without_loop_joints(tmp_path: Path) -> None:
@@ -117,13 +117,13 @@ def test_urdf_without_loop_joints(tmp_path: Path) -> None:
     path = tmp_path / "open.urdf"
     path.write_text(text[:start] + text[end:])
     with pytest.raises(UrdfError, match="no <loop_joint>"):
-        Head.from_urdf(path)
+        head_from_urdf(path)
 
 
 def test_fixed_loop_joint_is_read_but_not_a_3rps_head(tmp_path: Path) -> None:
     path = _edited(tmp_path, 'name="S3" type="spherical"', 'name="S3" type="fixed"')
     with pytest.raises(UrdfError, match="spherical"):
-        Head.from_urdf(path)
+        head_from_urdf(path)
 
 
 def test_reference_ik_finds_parasitic_motion(ref: ReferenceModel) -> None:

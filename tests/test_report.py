@@ -7,9 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from powerhead.cli import main
-from powerhead.report import build_report, render_markdown
-from powerhead.robot.head import Head
+from powerhead.app.cli import main
+from powerhead.app.report import render_markdown
 
 
 @pytest.fixture(scope="module")
@@ -98,7 +97,7 @@ def test_failed_cross_validation_is_said_first() -> None:
 def test_report_exit_status_follows_the_cross_validation(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    import powerhead.report as report
+    import powerhead.app.report as report
 
     monkeypatch.setattr(report, "COAL_BOUND", 0.0)  # an impossible bound: the comparison fails
     assert (
@@ -117,5 +116,3 @@ def test_report_exit_status_follows_the_cross_validation(
         == 1
     )
     assert "CROSS-VALIDATION FAILED" in (tmp_path / "summary.md").read_text()
-    assert build_report  # the function is the command's engine
-    assert Head()

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from powerhead.cli import main
+from powerhead.app.cli import main
 from powerhead.kinematics.inverse import inverse_kinematics
 from powerhead.robot.head import Head
 
@@ -124,6 +124,7 @@ def test_screenshot_has_rendered_pixels(outside_page) -> None:  # type: ignore[n
     # The head's colours (red leg, green legs) are nowhere in meshcat's blue background.
     red = (img[..., 0] > 0.6) & (img[..., 1] < 0.3) & (img[..., 2] < 0.3)
     green = (img[..., 1] > 0.45) & (img[..., 0] < 0.35) & (img[..., 2] < 0.35)
+    # 200 px: a leg at the default camera covers a few thousand; meshcat's background has none.
     assert red.sum() > 200 and green.sum() > 200
 
 
@@ -173,7 +174,7 @@ def test_live_mode_binds_loopback_and_cleans_up(stop: str) -> None:
     cmd = [
         sys.executable,
         "-m",
-        "powerhead.cli_entry",
+        "powerhead.app.cli_entry",
         "view",
         "--seconds",
         "30" if stop != "timeout" else "3",
@@ -206,7 +207,7 @@ def test_live_mode_binds_loopback_and_cleans_up(stop: str) -> None:
 
 def _is_meshcat_server(pid: int) -> bool:
     try:
-        return "powerhead.meshcat_server" in Path(f"/proc/{pid}/cmdline").read_bytes().decode(
+        return "powerhead.app.meshcat_server" in Path(f"/proc/{pid}/cmdline").read_bytes().decode(
             errors="replace"
         )
     except OSError:

@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 import trimesh
 
-from powerhead.cli import main
-from powerhead.limits.margins import MARGIN_FAMILY, MARGIN_NAMES, constraint_margins
-from powerhead.limits.workspace import compute_workspace
+from powerhead.app.cli import main
+from powerhead.constraints.margins import MARGIN_FAMILY, MARGIN_NAMES, constraint_margins
 from powerhead.robot import head_file
 from powerhead.robot.head import Head, Limits
+from powerhead.workspace.boundary_search import compute_workspace, tool_xy_jacobian_det
 
 EXPECTED_FILES = {
     "summary.json",
@@ -84,7 +84,16 @@ def test_boundary_points_feasible_inside_infeasible_outside(ws) -> None:
 
 def test_summary_values(ws) -> None:
     assert ws.z[0] == pytest.approx(0.4, abs=1e-6)
-    assert 0.05 < ws.volume_tool < 0.2
+    # The volume against an independent integration: Monte Carlo over (z_platform, θ, ψ) of
+    # |∂(x_P, y_P)/∂(θ, ψ)| (z_tool = z_platform + e·cos θ moves one to one with z_platform).
+    rng = np.random.default_rng(3)
+    n = 400_000
+    z_lo, z_hi, th_hi = 0.35, 1.0, math.radians(60)
+    z, th, ps = rng.uniform(z_lo, z_hi, n), rng.uniform(0, th_hi, n), rng.uniform(0, 2 * np.pi, n)
+    ok = constraint_margins(Head(), z, th, ps).feasible()
+    weight = tool_xy_jacobian_det(Head(), th, ps) * ok * (z_hi - z_lo) * th_hi * 2 * np.pi
+    mc, err = weight.mean(), weight.std() / math.sqrt(n)
+    assert abs(ws.volume_tool - mc) <= 4 * err + 0.01 * mc, (ws.volume_tool, mc, err)
     assert 40.0 < math.degrees(np.nanmax(ws.dexterous_theta_max)) < 42.0
 
 

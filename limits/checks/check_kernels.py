@@ -1,0 +1,119 @@
+"""Compiled kernels of the two cheap checks, so that their costs compare like for like.
+
+The certified check's arithmetic is written here once for both the scalar path
+(:func:`certified_one`, behind ``CertifiedCheck.evaluate``, one sample per servo cycle) and the
+batch (:func:`certified_batch`, a parallel loop on both cores). The numpy form the proof scores
+(``CertifiedCheck.score``) and the generated C (:mod:`powerhead.limits.controller.codegen`)
+follow the same operations in the same order; the tests compare all three decision for
+decision, including samples within 1e-9 m of the boundary.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit, prange
+
+from powerhead.limits.checks.leg_space import INV_SQRT_3_2, SQRT_3_2
+
+
+@njit(cache=True, parallel=True)
+def paper_batch(q, q_min, q_max, qp_max, out):  # type: ignore[no-untyped-def]
+    for k in prange(q.shape[0]):
+        q1, q2, q3 = q[k, 0], q[k, 1], q[k, 2]
+        total = q1 + q2 + q3
+        out[k] = (
+            q_min <= total
+            and total <= q_max
+            and abs(q1 - q2) <= qp_max
+            and abs(q2 - q3) <= qp_max
+            and abs(q3 - q1) <= qp_max
+        )
+
+
+@njit(cache=True, inline="always")
+def _certified_pieces(q1, q2, q3, knots, s0, inv_w, ri0, dri, cc, dc):  # type: ignore[no-untyped-def]
+    """(r, r² , R(s, cos 3γ), R_in(s)) of one sample, with s clamped to the knots for the bounds.
+
+    The knot interval comes from an index guess (the knots are near-uniform), corrected by the
+    comparison chain's own comparisons, so it is the interval the chain of the generated code
+    finds."""
+    n_seg = s0.shape[0]
+    degree = cc.shape[1] - 1
+    s = (q1 + q2 + q3) / 3.0
+    s_in = min(max(s, knots[0]), knots[-1])
+    j = min(max(int((s_in - knots[0]) * (n_seg / (knots[-1] - knots[0]))), 0), n_seg - 1)
+    while j > 0 and s_in < knots[j]:
+        j -= 1
+    while j < n_seg - 1 and s_in >= knots[j + 1]:
+        j += 1
+    t = (s_in - s0[j]) * inv_w[j]
+    ri = ri0[j] + t * dri[j]
+    d1, d2, d3 = q1 - s, q2 - s, q3 - s
+    rho2 = d1 * d1 + d2 * d2 + d3 * d3
+    r2 = rho2 / 1.5
+    rho = math.sqrt(rho2)
+    c3 = 0.0
+    if rho > 0.0:
+        x = SQRT_3_2 * d1
+        c3 = x * (4.0 * x * x - 3.0 * rho2) / (rho2 * rho)
+    bound = cc[j, degree] + t * dc[j, degree]
+    for m in range(degree - 1, -1, -1):
+        bound = (cc[j, m] + t * dc[j, m]) + c3 * bound
+    return rho * INV_SQRT_3_2, r2, bound, ri
+
+
+@njit(cache=True)
+def certified_one(q, q_min, q_max, knots, s0, inv_w, ri0, dri, cc, dc, margins):  # type: ignore[no-untyped-def]
+    """Decision of one sample ``q`` (3,) in m; margins (m) into ``margins`` (4,): stroke,
+    s range, outer (R − r) and inner (r − R_in, NaN where R_in ≤ 0). NaN legs are outside."""
+    q1, q2, q3 = q[0], q[1], q[2]
+    s = (q1 + q2 + q3) / 3.0
+    margins[0] = min(q1 - q_min, q2 - q_min, q3 - q_min, q_max - q1, q_max - q2, q_max - q3)
+    margins[1] = min(s - knots[0], knots[-1] - s)
+    if not math.isfinite(s):
+        margins[2] = math.nan
+        margins[3] = math.nan
+        return False
+    r, r2, bound, ri = _certified_pieces(q1, q2, q3, knots, s0, inv_w, ri0, dri, cc, dc)
+    margins[2] = bound - r
+    margins[3] = r - ri if ri > 0.0 else math.nan
+    inside = (
+        q_min <= q1
+        and q1 <= q_max
+        and q_min <= q2
+        and q2 <= q_max
+        and q_min <= q3
+        and q3 <= q_max
+        and knots[0] <= s
+        and s <= knots[-1]
+    )
+    if ri > 0.0 and r2 < ri * ri:
+        inside = False
+    return inside and r <= bound
+
+
+@njit(cache=True, parallel=True)
+def certified_batch(q, q_min, q_max, knots, s0, inv_w, ri0, dri, cc, dc, out):  # type: ignore[no-untyped-def]
+    """Decisions of N samples (N, 3) into ``out`` (N,): :func:`certified_one`'s, with early exits."""
+    for k in prange(q.shape[0]):
+        q1, q2, q3 = q[k, 0], q[k, 1], q[k, 2]
+        if not (
+            q_min <= q1
+            and q1 <= q_max
+            and q_min <= q2
+            and q2 <= q_max
+            and q_min <= q3
+            and q3 <= q_max
+        ):
+            out[k] = False
+            continue
+        s = (q1 + q2 + q3) / 3.0
+        if not (knots[0] <= s and s <= knots[-1]):
+            out[k] = False
+            continue
+        r, r2, bound, ri = _certified_pieces(q1, q2, q3, knots, s0, inv_w, ri0, dri, cc, dc)
+        if ri > 0.0 and r2 < ri * ri:
+            out[k] = False
+            continue
+        out[k] = r <= bound

@@ -1,0 +1,117 @@
+"""The paper's claims, measured: each cheap check judged against the exact one.
+
+Poses are drawn uniformly over and around the workspace (z_platform 0.50-0.85 m, θ 0-55°,
+ψ 0-360°); their legs go to every check. For each cheap check: true/false accepts and rejects,
+the worst false accept (its pose, how far outside it is and the constraint it breaks), the
+largest θ it accepts, and its speed in samples per second, all in the same run on the same legs.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from powerhead.constraints.margins import MARGIN_NAMES, constraint_margins
+from powerhead.kinematics.inverse import leg_lengths
+from powerhead.limits.checks.box import BOX_NAMES, OperatingBox
+from powerhead.limits.checks.check import Check, angle_unit
+from powerhead.limits.checks.exact_check import ExactCheck
+from powerhead.robot.head import Head
+from powerhead.timing import best_seconds
+
+SAMPLE_BOX = {"z_platform": (0.50, 0.85), "theta_deg": (0.0, 55.0), "psi_deg": (0.0, 360.0)}
+
+
+@dataclass(frozen=True)
+class Samples:
+    """Seeded poses (m, rad) and their legs (N, 3)."""
+
+    z_platform: np.ndarray
+    theta: np.ndarray
+    psi: np.ndarray
+    q: np.ndarray
+
+
+def draw(head: Head, n: int, seed: int) -> Samples:
+    rng = np.random.default_rng(seed)
+    z = rng.uniform(*SAMPLE_BOX["z_platform"], n)
+    theta = np.radians(rng.uniform(*SAMPLE_BOX["theta_deg"], n))
+    psi = np.radians(rng.uniform(*SAMPLE_BOX["psi_deg"], n))
+    return Samples(z, theta, psi, leg_lengths(head, z, theta, psi))
+
+
+def _timed(
+    fn: Callable[[np.ndarray], NDArray[np.bool_]], q: np.ndarray, repeat: int = 3
+) -> tuple[NDArray[np.bool_], float]:
+    """The decisions of ``fn`` on ``q`` and its speed in samples per second."""
+    return fn(q), q.shape[0] / best_seconds(lambda: fn(q), repeat)
+
+
+def evaluate(
+    head: Head,
+    checks: dict[str, Check],
+    box: OperatingBox,
+    n: int = 1_000_000,
+    seed: int = 0,
+    repeat: int = 3,
+) -> dict[str, Any]:
+    """Confusion counts, worst false accept, θ reach and speed of each check (see module)."""
+    samples = draw(head, n, seed)
+    exact = ExactCheck(head, box)
+    truth, exact_rate = _timed(exact.inside, samples.q, repeat=1)
+    # How far outside each sample is: its most negative margin (Table 1 rows and the box).
+    margins = constraint_margins(head, samples.z_platform, samples.theta, samples.psi).values
+    all_margins = np.vstack([margins, box.margins(samples.z_platform, samples.theta)])
+    names = (*MARGIN_NAMES, *BOX_NAMES)
+    report: dict[str, Any] = {
+        "samples": n,
+        "seed": seed,
+        "sample_box": SAMPLE_BOX,
+        "protected_set": box.describe(),
+        "feasible_samples": int(truth.sum()),
+        "exact": {
+            "samples_per_s": exact_rate,
+            "max_theta_accepted_deg": float(np.degrees(samples.theta[truth].max()))
+            if truth.any()
+            else None,
+        },
+    }
+    for name, check in checks.items():
+        decided, rate = _timed(check.inside, samples.q, repeat=repeat)
+        fa = decided & ~truth
+        entry: dict[str, Any] = {
+            "true_accepts": int((decided & truth).sum()),
+            "false_accepts": int(fa.sum()),
+            "true_rejects": int((~decided & ~truth).sum()),
+            "false_rejects": int((~decided & truth).sum()),
+            "false_reject_rate_of_feasible": float((~decided & truth).sum() / max(1, truth.sum())),
+            "max_theta_accepted_deg": float(np.degrees(samples.theta[decided].max()))
+            if decided.any()
+            else None,
+            "samples_per_s": rate,
+            "exact_cost_ratio": rate / exact_rate,
+        }
+        if fa.any():
+            worst_margin = all_margins[:, fa].min(axis=0)
+            k = int(np.argmin(worst_margin))
+            i = int(np.flatnonzero(fa)[k])
+            row = int(np.argmin(all_margins[:, i]))
+            entry["worst_false_accept"] = {
+                "z_platform": float(samples.z_platform[i]),
+                "theta_deg": float(np.degrees(samples.theta[i])),
+                "psi_deg": float(np.degrees(samples.psi[i])),
+                "q": samples.q[i].tolist(),
+                "constraint": names[row],
+                "margin": float(all_margins[row, i]),
+                "units": angle_unit(names[row]),
+            }
+        report[name] = entry
+    if "paper" in report:
+        paper = report["paper"]
+        paper["speedup_vs_exact_percent"] = 100.0 * (1.0 - 1.0 / paper["exact_cost_ratio"])
+        paper["paper_claim_percent"] = 99.42
+    return report

@@ -1,0 +1,122 @@
+"""The exact check: forward kinematics of the measured legs, then every Table 1 margin.
+
+This is the truth the cheap checks are judged by. A sample is inside only when the FK converged
+in the working mode (θ < 75°) and every margin is >= 0 (and, when an operating box is set, the pose lies
+in it). It never answers inside when it does not know: a NaN leg, a leg outside the stroke or
+an FK that does not converge is outside.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from powerhead.chunks import CHUNK
+from powerhead.constraints.margins import MARGIN_NAMES, margins_of
+from powerhead.kinematics.attitude import nutation_from_tilt
+from powerhead.kinematics.forward import forward_kinematics
+from powerhead.limits.checks.box import BOX_NAMES, OperatingBox
+from powerhead.limits.checks.check import CheckResult, angle_unit
+from powerhead.robot.head import Head
+from powerhead.types import FloatArray
+
+#: The working mode the exact check accepts: θ below 75° (rad). The head's other assembly
+#: with the same legs has its platform nearly flipped (θ > 80° for the paper's head).
+WORKING_MODE_THETA_MAX = np.radians(75.0)
+
+
+@dataclass(frozen=True)
+class ExactMargins:
+    """Margins of N samples by the numpy reference: (25, N) rows MARGIN_NAMES + BOX_NAMES,
+    NaN where the FK failed, and the FK poses (z_platform [m], θ, ψ [rad], (N,) each)."""
+
+    values: FloatArray
+    converged: NDArray[np.bool_]
+    z_platform: FloatArray
+    theta: FloatArray
+    psi: FloatArray
+
+    @property
+    def inside(self) -> NDArray[np.bool_]:
+        return self.converged & np.all(self.values >= 0.0, axis=0)
+
+    def margins(self, i: int = 0) -> dict[str, float]:
+        return {n: float(self.values[k, i]) for k, n in enumerate(EXACT_NAMES)}
+
+
+#: Names of the exact check's 25 margins, in row order.
+EXACT_NAMES: tuple[str, ...] = (*MARGIN_NAMES, *BOX_NAMES)
+
+
+@dataclass(frozen=True)
+class ExactCheck:
+    """FK + margins check of a head, optionally narrowed to an operating box.
+
+    ``inside`` and ``evaluate`` run the compiled kernel (:mod:`.exact_kernel`); ``margins`` is
+    the numpy reference (:func:`~powerhead.kinematics.forward.forward_kinematics` and
+    :func:`~powerhead.constraints.margins.margins_of`) that the tests hold the kernel to.
+    """
+
+    head: Head
+    box: OperatingBox = field(default_factory=OperatingBox)
+    name: str = "exact"
+
+    def margins(self, q: ArrayLike) -> ExactMargins:
+        """Margins and decision of legs ``q`` (N, 3) in m by numpy, processed in chunks."""
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        n = q.shape[0]
+        values = np.full((len(EXACT_NAMES), n), np.nan)
+        conv = np.zeros(n, dtype=bool)
+        z = np.full(n, np.nan)
+        th = np.full(n, np.nan)
+        ps = np.full(n, np.nan)
+        for start in range(0, n, CHUNK):
+            sl = slice(start, min(start + CHUNK, n))
+            fk = forward_kinematics(self.head, q[sl], theta_max=WORKING_MODE_THETA_MAX)
+            m = margins_of(self.head, fk.inverse(self.head)).values
+            ok = fk.converged
+            rows = np.vstack([m, self.box.margins(fk.z_platform, fk.theta)])
+            values[:, sl] = np.where(ok, rows, np.nan)
+            conv[sl] = ok
+            z[sl], th[sl], ps[sl] = fk.z_platform, fk.theta, fk.psi
+        return ExactMargins(values, conv, z, th, ps)
+
+    @cached_property
+    def _params(self) -> FloatArray:
+        from powerhead.limits.checks.exact_kernel import kernel_params
+
+        return kernel_params(self.head, self.box, float(WORKING_MODE_THETA_MAX))
+
+    def inside(self, q: ArrayLike) -> NDArray[np.bool_]:
+        """(N,) decision for legs ``q`` (N, 3) in m, by the compiled kernel on both cores."""
+        from powerhead.limits.checks.exact_kernel import exact_batch
+
+        q = np.ascontiguousarray(np.atleast_2d(np.asarray(q, dtype=float)))
+        out = np.empty(q.shape[0], dtype=np.bool_)
+        exact_batch(self._params, q, out)
+        return out
+
+    def evaluate(self, q1: float, q2: float, q3: float) -> CheckResult:
+        """One sample's decision, its 25 margins (m or rad) and FK pose, by the compiled kernel.
+
+        When the FK does not converge, ``converged`` is False, the sample is outside and it has
+        no margins."""
+        from powerhead.limits.checks.exact_kernel import N_OUT, exact_one
+
+        out = np.empty(N_OUT)
+        converged, inside = exact_one(self._params, float(q1), float(q2), float(q3), out)
+        if not converged:
+            return CheckResult(False, False)
+        margins = dict(zip(EXACT_NAMES, out[: len(EXACT_NAMES)].tolist(), strict=True))
+        return CheckResult(
+            bool(inside), True, margins, {k: angle_unit(k) for k in margins}, pose_of(out)
+        )
+
+
+def pose_of(out: FloatArray) -> dict[str, float]:
+    """The FK pose the kernel leaves after the margins: z_platform (m), θ and ψ (rad)."""
+    theta, psi = nutation_from_tilt(out[-2:-1], out[-1:])
+    return {"z_platform": float(out[-3]), "theta": float(theta[0]), "psi": float(psi[0])}

@@ -1,0 +1,89 @@
+"""The paper's simplified check (Section 4), replicated faithfully.
+
+Inside when the active limit Q_min ≤ q1 + q2 + q3 ≤ Q_max holds and the preventive limit
+|q_i − q_j| ≤ Q'_max holds for every pair. That is all the paper's PLC program does; it says
+nothing about each leg's stroke, the joint angles or the spindle-leg distance, and Q'_max is a
+maximum over ψ, so at a favourable ψ it lets θ go past the box (see ``powerhead evaluate``).
+A NaN leg is outside.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from powerhead.limits.checks.box import PAPER_BOX, OperatingBox
+from powerhead.limits.checks.check import CheckResult
+from powerhead.limits.checks.thresholds import (
+    PAPER_THRESHOLDS,
+    Thresholds,
+    derive_thresholds,
+    is_paper_head,
+)
+from powerhead.robot.head import Head
+from powerhead.types import FloatArray
+
+
+@dataclass(frozen=True)
+class PaperCheck:
+    """Q/Q' check with the given thresholds (m)."""
+
+    thresholds: Thresholds
+    box: OperatingBox = PAPER_BOX
+    name: str = "paper"
+
+    def describe(self) -> str:
+        """What the check judges against: its thresholds' operating box."""
+        return f"the Q/Q' thresholds of {self.box.describe()}"
+
+    @classmethod
+    def for_head(
+        cls, head: Head, box: OperatingBox | None = None, thresholds: Thresholds | None = None
+    ) -> PaperCheck:
+        """The paper's published thresholds for the paper's head and box, unless others are
+        given; derived thresholds for any other head or box. No box, or the whole workspace,
+        means the paper's box: the paper check has no thresholds for a workspace without one."""
+        if box is None or box.is_whole_workspace:
+            box = PAPER_BOX
+        if thresholds is not None:
+            return cls(thresholds, box)
+        if is_paper_head(head) and box == PAPER_BOX:
+            return cls(PAPER_THRESHOLDS, box)
+        return cls(derive_thresholds(head, box), box)
+
+    def inside(self, q: ArrayLike) -> NDArray[np.bool_]:
+        """(N,) decision for legs ``q`` (N, 3) in m, by the compiled kernel on both cores."""
+        from powerhead.limits.checks.check_kernels import paper_batch
+
+        q = np.ascontiguousarray(np.atleast_2d(np.asarray(q, dtype=float)))
+        t = self.thresholds
+        out = np.empty(q.shape[0], dtype=np.bool_)
+        paper_batch(q, t.Q_min, t.Q_max, t.Qp_max, out)
+        return out
+
+    def evaluate(self, q1: float, q2: float, q3: float) -> CheckResult:
+        """One sample's decision (the form a PLC runs) and its three margins (m); NaN is outside."""
+        th = self.thresholds
+        total = q1 + q2 + q3
+        inside = bool(
+            th.Q_min <= total <= th.Q_max
+            and abs(q1 - q2) <= th.Qp_max
+            and abs(q2 - q3) <= th.Qp_max
+            and abs(q3 - q1) <= th.Qp_max
+        )
+        margins = {
+            "Q_min": total - th.Q_min,
+            "Q_max": th.Q_max - total,
+            "Qp_max": th.Qp_max - max(abs(q1 - q2), abs(q2 - q3), abs(q3 - q1)),
+        }
+        return CheckResult(inside, True, margins, dict.fromkeys(margins, "m"))
+
+    def margins(self, q: ArrayLike) -> dict[str, FloatArray]:
+        """Signed margins of the paper's three conditions, (N,) each, in m."""
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        t = self.thresholds
+        total = q.sum(axis=1)
+        diff = np.abs(q - np.roll(q, 1, axis=1)).max(axis=1)
+        return {"Q_min": total - t.Q_min, "Q_max": t.Q_max - total, "Qp_max": t.Qp_max - diff}

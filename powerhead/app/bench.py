@@ -1,0 +1,278 @@
+"""``powerhead bench``: measured speed, in one run on the same seeded samples, against targets.
+
+Each figure is the best of a few repeats (wall clock, ``time.perf_counter``). Targets are for
+the 2-core machine of the project; ``--quick`` shrinks the sizes so that the run takes well
+under a minute. Timed assertions stay out of the tests: a smoke test runs this at tiny sizes.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import platform
+import resource
+import shutil
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from powerhead.app.check_store import certified_check_for
+from powerhead.kinematics.forward import forward_kinematics
+from powerhead.kinematics.inverse import leg_lengths
+from powerhead.limits.checks.box import OperatingBox
+from powerhead.limits.checks.evaluation import draw
+from powerhead.limits.checks.exact_check import ExactCheck
+from powerhead.limits.checks.paper_check import PaperCheck
+from powerhead.limits.controller.codegen import certified_program, paper_program, render_c
+from powerhead.limits.guard.limit_guard import LimitGuard
+from powerhead.robot.head import Head
+from powerhead.timing import best_seconds
+
+#: (key, comparison, target, unit)
+TARGETS: list[tuple[str, str, float, str]] = [
+    ("ik_poses_per_s", ">=", 10e6, "poses/s"),
+    ("fk_solves_per_s", ">=", 1e6, "solves/s"),
+    ("paper_samples_per_s", "", math.nan, "samples/s"),
+    ("certified_samples_per_s", "", math.nan, "samples/s"),
+    ("exact_samples_per_s", "", math.nan, "samples/s"),
+    ("ratio_certified_paper", "<=", 2.0, "x"),
+    ("ratio_exact_paper", "<=", 20.0, "x (paper: 172)"),
+    ("guard_step_us", "<=", 20.0, "µs"),
+    ("guard_step_exact_us", "<=", 100.0, "µs"),
+    ("c_check_ns", "<=", 50.0, "ns/sample"),
+    ("c_paper_check_ns", "", math.nan, "ns/sample"),
+    ("ratio_certified_paper_c", "", math.nan, "x, in C"),
+    ("reference_ik_ms", "<=", 0.2, "ms"),
+    ("reference_fk_ms", "<=", 0.2, "ms"),
+    ("workspace_s", "<=", 60.0, "s"),
+    ("workspace_peak_mb", "<=", 2000.0, "MB"),
+]
+
+
+def machine() -> dict[str, Any]:
+    """CPU model, cores, numpy version and BLAS threads."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    threads: Any = None
+    try:
+        from threadpoolctl import threadpool_info  # type: ignore[import-untyped]
+
+        threads = [(i.get("internal_api"), i.get("num_threads")) for i in threadpool_info()]
+    except ImportError:
+        threads = os.environ.get("OPENBLAS_NUM_THREADS", "default")
+    return {
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "blas_threads": threads,
+    }
+
+
+def _c_check_ns(program: Any, q: np.ndarray, tmp: Path) -> float:
+    """Best time per sample (ns) of the generated C over ``q``, compiled with gcc -O2."""
+    gcc = shutil.which("gcc")
+    if gcc is None:
+        return math.nan
+    (tmp / "check.c").write_text(render_c(program))
+    (tmp / "bench.c").write_text(
+        "#define _POSIX_C_SOURCE 199309L\n#include <stdio.h>\n#include <stdlib.h>\n#include <time.h>\n"
+        "int powerhead_check(double, double, double);\n"
+        "int main(int argc, char **argv) {\n"
+        "  long n = atol(argv[1]); double *q = malloc(sizeof(double) * 3 * n);\n"
+        "  if (fread(q, sizeof(double), 3 * n, stdin) != (size_t)(3 * n)) return 1;\n"
+        "  struct timespec a, b; long hits = 0; double best = 1e30;\n"
+        "  for (int rep = 0; rep < 5; ++rep) {\n"
+        "    clock_gettime(CLOCK_MONOTONIC, &a);\n"
+        "    for (long i = 0; i < n; ++i) hits += powerhead_check(q[3*i], q[3*i+1], q[3*i+2]);\n"
+        "    clock_gettime(CLOCK_MONOTONIC, &b);\n"
+        "    double ns = ((b.tv_sec - a.tv_sec) * 1e9 + (b.tv_nsec - a.tv_nsec)) / n;\n"
+        "    if (ns < best) best = ns; }\n"
+        '  printf("%f %ld\\n", best, hits); return 0; }\n'
+    )
+    exe = tmp / "bench"
+    subprocess.run(
+        [gcc, "-std=c99", "-O2", str(tmp / "check.c"), str(tmp / "bench.c"), "-lm", "-o", str(exe)],
+        check=True,
+        capture_output=True,
+    )
+    out = subprocess.run(
+        [str(exe), str(len(q))],
+        input=np.ascontiguousarray(q, dtype="<f8").tobytes(),
+        capture_output=True,
+        check=True,
+    ).stdout.decode()
+    return float(out.split()[0])
+
+
+def reference_timing(n: int, seed: int = 3) -> dict[str, float]:
+    """Mean time per Pinocchio reference IK and FK solve, in ms, over n seeded poses."""
+    from powerhead.kinematics.cross_validation import random_poses
+    from powerhead.kinematics.reference import ReferenceModel
+
+    ref = ReferenceModel.from_head(Head())
+    z, th, ps = random_poses(n, seed)
+    t0 = time.perf_counter()
+    sols = [ref.inverse(float(z[k]), float(th[k]), float(ps[k])) for k in range(n)]
+    t1 = time.perf_counter()
+    for sol in sols:
+        ref.forward(sol.q)
+    t2 = time.perf_counter()
+    return {"reference_ik_ms": (t1 - t0) / n * 1e3, "reference_fk_ms": (t2 - t1) / n * 1e3}
+
+
+def workspace_timing(resolution: str) -> tuple[float, float, int]:
+    """Seconds, peak RSS (MB) and poses evaluated of one workspace run, in a fresh process."""
+    import sys
+
+    code = (
+        "import time, resource\n"
+        "from powerhead.workspace.boundary_search import compute_workspace\n"
+        "from powerhead.robot.head import Head\n"
+        f"t = time.perf_counter(); ws = compute_workspace(Head(), {resolution!r}); dt = time.perf_counter() - t\n"
+        "print(dt, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, ws.n_evaluated)\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    ).stdout
+    seconds, peak, poses = out.split()
+    return float(seconds), float(peak), int(poses)
+
+
+def run_bench(quick: bool = False, tiny: bool = False) -> dict[str, Any]:
+    """Every figure of the table (see TARGETS), plus scaling."""
+    head = Head()
+    n = 20_000 if tiny else (1_000_000 if quick else 4_000_000)
+    repeat = 1 if tiny else 3
+    samples = draw(head, n, seed=0)
+    q = samples.q
+    res: dict[str, Any] = {"machine": machine(), "samples": n}
+
+    t = best_seconds(
+        lambda: leg_lengths(head, samples.z_platform, samples.theta, samples.psi), repeat
+    )
+    res["ik_poses_per_s"] = n / t
+    t = best_seconds(lambda: forward_kinematics(head, q), repeat)
+    fk = forward_kinematics(head, q)
+    res["fk_solves_per_s"] = n / t
+    res["fk_converged_fraction"] = float(fk.converged.mean())
+    res["fk_max_residual_m"] = float(fk.residual[fk.converged].max())
+
+    paper = PaperCheck.for_head(head)
+    certified = certified_check_for(head, OperatingBox())
+    exact = ExactCheck(head)
+    res["paper_samples_per_s"] = n / best_seconds(lambda: paper.inside(q), repeat)
+    res["certified_samples_per_s"] = n / best_seconds(lambda: certified.inside(q), repeat)
+    n_exact = min(n, 1_000_000)
+    res["exact_samples_per_s"] = n_exact / best_seconds(lambda: exact.inside(q[:n_exact]), repeat)
+    res["ratio_certified_paper"] = res["paper_samples_per_s"] / res["certified_samples_per_s"]
+    res["ratio_exact_paper"] = res["paper_samples_per_s"] / res["exact_samples_per_s"]
+
+    steps = 200 if tiny else 5000
+    guard = LimitGuard(certified, head.limits.q_min, head.limits.q_max)
+    # A smooth servo trajectory inside the workspace: the experiment's circle at 1 kHz.
+    circle = leg_lengths(head, 0.75, math.radians(30.0), np.linspace(0.0, 2.0 * math.pi, steps))
+
+    def guard_run(g: LimitGuard, k_max: int) -> None:
+        g.reset()
+        for k in range(k_max):
+            row = circle[k]
+            r = g.step(k * 1e-2, float(row[0]), float(row[1]), float(row[2]))
+            if r.state == "FAULT":
+                raise RuntimeError(f"benchmark trajectory faulted: {r.reason}")
+
+    res["guard_step_us"] = best_seconds(lambda: guard_run(guard, steps), repeat) / steps * 1e6
+    g_exact = LimitGuard(exact, head.limits.q_min, head.limits.q_max)
+    steps_exact = 50 if tiny else 500
+    res["guard_step_exact_us"] = (
+        best_seconds(lambda: guard_run(g_exact, steps_exact), repeat) / steps_exact * 1e6
+    )
+
+    with tempfile.TemporaryDirectory() as tmp:
+        res["c_check_ns"] = _c_check_ns(
+            certified_program(certified), q[: min(n, 1_000_000)], Path(tmp)
+        )
+        res["c_paper_check_ns"] = _c_check_ns(
+            paper_program(paper), q[: min(n, 1_000_000)], Path(tmp)
+        )
+    res["ratio_certified_paper_c"] = res["c_check_ns"] / res["c_paper_check_ns"]
+
+    res.update(reference_timing(20 if tiny else 500))
+
+    res["workspace_s"], res["workspace_peak_mb"], res["workspace_poses"] = workspace_timing(
+        "coarse" if tiny else "default"
+    )
+
+    # Scaling with N (IK, FK, exact) and with the workspace resolution.
+    sizes = (
+        [1_000, 10_000]
+        if tiny
+        else ([10**3, 10**4, 10**5, 10**6] if quick else [10**3, 10**4, 10**5, 10**6, 10**7])
+    )
+    scaling = []
+    for size in sizes:
+        scaling.append(_scaling_row(head, exact, size))
+    res["scaling"] = scaling
+    if not (quick or tiny):
+        res["workspace_scaling"] = {
+            r: workspace_timing(r)[0] for r in ("coarse", "default", "fine")
+        }
+    res["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    res["verdicts"] = verdicts(res)
+    return res
+
+
+def _scaling_row(head: Head, exact: ExactCheck, size: int) -> dict[str, float]:
+    """Seconds of IK, FK and the exact check on ``size`` fresh samples."""
+    s = draw(head, size, seed=1)
+    row = {"n": float(size)}
+    row["ik_s"] = best_seconds(lambda: leg_lengths(head, s.z_platform, s.theta, s.psi), 1)
+    row["fk_s"] = best_seconds(lambda: forward_kinematics(head, s.q), 1)
+    row["exact_s"] = best_seconds(lambda: exact.inside(s.q), 1)
+    return row
+
+
+def verdicts(res: dict[str, Any]) -> dict[str, str]:
+    out = {}
+    for key, op, target, _ in TARGETS:
+        value = res.get(key, math.nan)
+        if not op:
+            out[key] = "reference"
+        elif not math.isfinite(value):
+            out[key] = "not measured"
+        else:
+            met = value >= target if op == ">=" else value <= target
+            out[key] = "met" if met else "MISSED"
+    return out
+
+
+def render(res: dict[str, Any]) -> str:
+    m = res["machine"]
+    lines = [
+        f"machine: {m['cpu']}, {m['cores']} cores; Python {m['python']}, numpy {m['numpy']}, "
+        f"BLAS threads {m['blas_threads']}; {res['samples']} seeded samples",
+        f"{'figure':<26} {'value':>14}  {'target':<22} verdict",
+    ]
+    for key, op, target, unit in TARGETS:
+        value = res.get(key, math.nan)
+        tgt = f"{op} {target:.3g} {unit}" if op else f"({unit})"
+        lines.append(f"{key:<26} {value:>14.4g}  {tgt:<22} {res['verdicts'][key]}")
+    lines.append("scaling (seconds):")
+    for row in res["scaling"]:
+        lines.append("  " + ", ".join(f"{k} {v:.3g}" for k, v in row.items()))
+    if "workspace_scaling" in res:
+        lines.append(
+            "workspace by resolution (s): "
+            + ", ".join(f"{k} {v:.2f}" for k, v in res["workspace_scaling"].items())
+        )
+    return "\n".join(lines)

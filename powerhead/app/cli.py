@@ -1,0 +1,101 @@
+"""The ``powerhead`` console script: ``main(argv) -> int`` behind it, so tests call it in-process.
+
+Exit status: 0 success, 2 user error (one line on stderr, no traceback); some commands use 1
+for a negative answer (outside a limit, a failed validation).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from collections.abc import Sequence
+from typing import NoReturn
+
+from powerhead import __version__
+from powerhead.app.commands import (
+    bench,
+    check,
+    evaluate,
+    export_check,
+    fk,
+    head_template,
+    ik,
+    path,
+    replay,
+    report,
+    thresholds,
+    urdf,
+    validate,
+    view,
+    workspace,
+)
+from powerhead.exceptions import PowerheadError
+
+_COMMANDS = (
+    ik,
+    fk,
+    head_template,
+    urdf,
+    validate,
+    workspace,
+    thresholds,
+    check,
+    evaluate,
+    replay,
+    path,
+    export_check,
+    view,
+    report,
+    bench,
+)
+
+
+class UsageError(Exception):
+    """An argparse usage error, reported as one line."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        raise UsageError(f"{self.prog}: {message}")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every subcommand."""
+    parser = _Parser(
+        prog="powerhead",
+        description="Kinematics, workspace and limit protection of the 1T2R parallel power head.",
+    )
+    parser.add_argument("--version", action="version", version=f"powerhead {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub.required = True
+    for module in _COMMANDS:
+        module.add_parser(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI with ``argv`` (default: sys.argv[1:]); returns the exit status."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+        status: int = args.func(args)
+    except UsageError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except PowerheadError as exc:
+        print(f"powerhead: error: {exc}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:
+        # The reader went away (e.g. `| head`); silence the flush at exit too.
+        sys.stdout = open(os.devnull, "w")
+        return 0
+    except KeyboardInterrupt:
+        print("powerhead: interrupted", file=sys.stderr)
+        return 130
+    return status
+
+
+def run() -> None:
+    """Console-script entry point."""
+    sys.exit(main())

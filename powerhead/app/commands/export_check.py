@@ -1,0 +1,47 @@
+"""``powerhead export-check``: the paper or certified check as C or Structured Text."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from powerhead._atomic import write_text_atomic
+from powerhead.app.check_store import certified_check_for
+from powerhead.app.commands.common import add_box_options, add_head_option, box_from_args, load_head
+from powerhead.limits.checks.paper_check import PaperCheck
+from powerhead.limits.controller.codegen import (
+    certified_program,
+    paper_program,
+    render_c,
+    render_st,
+)
+
+
+def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    p = sub.add_parser(
+        "export-check",
+        help="generate controller code (C99 or IEC 61131-3 ST) of a check",
+        description="Render the paper check or the certified check, with this head's thresholds "
+        "or table, as C (int powerhead_check(double, double, double)) or Structured Text.",
+    )
+    add_head_option(p)
+    add_box_options(p)
+    p.add_argument("--lang", choices=("c", "st"), required=True)
+    p.add_argument("--method", choices=("paper", "certified"), required=True)
+    p.add_argument("--out", type=Path, metavar="FILE", required=True)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    head = load_head(args)
+    box = box_from_args(args)
+    if args.method == "paper":
+        program = paper_program(PaperCheck.for_head(head, box))
+    else:
+        program = certified_program(certified_check_for(head, box))
+    text = render_c(program) if args.lang == "c" else render_st(program)
+    write_text_atomic(args.out, text)
+    print(
+        f"wrote the {args.method} check of head {head.name!r} as {args.lang.upper()} to {args.out}"
+    )
+    return 0

@@ -1,0 +1,31 @@
+"""``powerhead head``: write a head description (the paper's, or a checked copy of one)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from powerhead.app.commands.common import add_head_option, load_head
+from powerhead.robot import head_file
+
+
+def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    p = sub.add_parser(
+        "head",
+        help="write a head description TOML to start from",
+        description="Validate a head description and write it as TOML (default: the paper's "
+        "head), or print it when --out is not given.",
+    )
+    add_head_option(p)
+    p.add_argument("--out", type=Path, metavar="FILE", help="where to write the TOML")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    head = load_head(args)
+    if args.out is None:
+        print(head_file.dumps(head), end="")
+    else:
+        head_file.save(head, args.out)
+        print(f"wrote head {head.name!r} to {args.out}")
+    return 0

@@ -1,0 +1,223 @@
+"""matplotlib PNG plots of a workspace and of the paper's tables (Agg backend, atomic writes)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+import trimesh
+from matplotlib.figure import Figure
+from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+from powerhead._atomic import atomic_path
+from powerhead.constraints.margins import LEG_FAMILIES, MARGIN_FAMILY
+from powerhead.robot.head import Head
+from powerhead.workspace.boundary_search import Workspace
+
+FAMILY_COLORS = dict(
+    zip(
+        [*LEG_FAMILIES, "z_tool", "none"],
+        [plt.get_cmap("tab10")(k) for k in range(10)],
+        strict=False,
+    )
+)
+
+
+def save(fig: Figure, path: Path) -> None:
+    """Save a figure as PNG atomically and close it."""
+    with atomic_path(path, suffix=".png") as tmp:
+        fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight")
+    plt.close(fig)
+
+
+def plot_envelope(ws: Workspace, mesh: trimesh.Trimesh, path: Path) -> None:
+    """Fig. 4-like view of the tool-point envelope (static frame, z down as in the machine)."""
+    fig = plt.figure(figsize=(7, 6))
+    ax = fig.add_subplot(projection="3d")
+    tris = mesh.vertices[mesh.faces]
+    step = max(1, len(tris) // 20000)
+    coll = Poly3DCollection(tris[::step], alpha=0.35, facecolor="tab:blue", edgecolor="none")
+    ax.add_collection3d(coll)
+    v = mesh.vertices
+    ax.set_xlim(v[:, 0].min(), v[:, 0].max())
+    ax.set_ylim(v[:, 1].min(), v[:, 1].max())
+    ax.set_zlim(v[:, 2].max(), v[:, 2].min())
+    ax.set_xlabel("x_tool [m]")
+    ax.set_ylabel("y_tool [m]")
+    ax.set_zlabel("z_tool [m] (towards the table)")
+    ax.set_title(
+        f"Reachable tool-point workspace, head {ws.head.name!r}\n"
+        f"volume {ws.volume_tool * 1e3:.1f} L"
+    )
+    save(fig, path)
+
+
+def plot_polar(ws: Workspace, path: Path, n_curves: int = 7) -> None:
+    """θ_max(ψ) of the reachable workspace, one polar curve per selected z slice."""
+    fig = plt.figure(figsize=(6.5, 6))
+    ax = fig.add_subplot(projection="polar")
+    picks = np.unique(np.linspace(0, ws.z.size - 1, n_curves).round().astype(int))
+    cmap = plt.get_cmap("viridis")
+    for n, k in enumerate(picks):
+        r = np.degrees(ws.reachable_theta_max[k])
+        if np.all(np.isnan(r)):
+            continue
+        ax.plot(
+            np.append(ws.psi, ws.psi[0]),
+            np.append(r, r[0]),
+            color=cmap(n / max(1, len(picks) - 1)),
+            label=f"z = {ws.z[k]:.3f} m",
+        )
+    ax.set_title("reachable θ_max [deg] against ψ")
+    ax.legend(loc="lower left", bbox_to_anchor=(1.02, 0.0), fontsize=8)
+    save(fig, path)
+
+
+def plot_dexterous(ws: Workspace, path: Path) -> None:
+    """Dexterous θ_max(z) coloured by the binding constraint, with the reachable maximum."""
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    reach = np.degrees(
+        np.nanmax(
+            np.where(np.isnan(ws.reachable_theta_max), -np.inf, ws.reachable_theta_max), axis=1
+        )
+    )
+    ax.plot(
+        ws.z,
+        np.where(np.isfinite(reach), reach, np.nan),
+        color="0.6",
+        label="reachable θ_max (some ψ)",
+    )
+    fams = [MARGIN_FAMILY[int(i)] if i >= 0 else "none" for i in ws.dexterous_binding]
+    for fam in dict.fromkeys(fams):
+        sel = np.array([f == fam for f in fams]) & np.isfinite(ws.dexterous_theta_max)
+        if sel.any():
+            ax.scatter(
+                ws.z[sel],
+                np.degrees(ws.dexterous_theta_max[sel]),
+                s=14,
+                color=FAMILY_COLORS.get(fam, "k"),
+                label=f"dexterous θ_max, bound by {fam}",
+            )
+    sel = np.isfinite(ws.dexterous_theta_min) & (ws.dexterous_theta_min > 0)
+    if sel.any():
+        ax.plot(
+            ws.z[sel],
+            np.degrees(ws.dexterous_theta_min[sel]),
+            "k--",
+            lw=1,
+            label="dexterous θ_min (z_tool hole)",
+        )
+    ax.set_xlabel("z_platform [m]")
+    ax.set_ylabel("θ [deg]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(f"Workspace of head {ws.head.name!r}")
+    save(fig, path)
+
+
+def plot_table2(head: Head, table: dict[str, np.ndarray], path: Path) -> None:
+    """Table 2 reproduction: Q max/min over ψ against the paper's values."""
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for t in np.unique(table["theta_deg"]):
+        sel = table["theta_deg"] == t
+        z = table["z_platform"][sel]
+        line = ax.plot(
+            z, table["Q_max_powerhead"][sel] - 3 * z, "-", label=f"θ = {t:g}° (powerhead)"
+        )[0]
+        ax.plot(z, table["Q_max"][sel] - 3 * z, "o", color=line.get_color(), mfc="none")
+        ax.plot(z, table["Q_min_powerhead"][sel] - 3 * z, "--", color=line.get_color())
+        ax.plot(z, table["Q_min"][sel] - 3 * z, "x", color=line.get_color())
+    err = max(
+        np.abs(table["Q_max_powerhead"] - table["Q_max"]).max(),
+        np.abs(table["Q_min_powerhead"] - table["Q_min"]).max(),
+    )
+    ax.set_xlabel("z_platform [m]")
+    ax.set_ylabel("Q − 3·z_platform [m]")
+    ax.set_title(
+        "Table 2: leg sum max (o paper, — ours) and min (x paper, -- ours); "
+        f"largest gap {err:.1e} m"
+    )
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    save(fig, path)
+
+
+def plot_table3(head: Head, table: dict[str, np.ndarray], path: Path) -> None:
+    """Table 3 reproduction: Q'_max over ψ against the paper's values, and Eq. (26)."""
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for z in np.unique(table["z_platform"]):
+        sel = table["z_platform"] == z
+        line = ax.plot(
+            table["theta_deg"][sel], table["Qp_max_powerhead"][sel], "-", label=f"z = {z:.4f} m"
+        )[0]
+        ax.plot(
+            table["theta_deg"][sel], table["Qp_max"][sel], "o", mfc="none", color=line.get_color()
+        )
+    t = np.linspace(0, 40, 50)
+    ax.plot(t, 0.006997 * t + 0.003748, "k:", label="Eq. (26) fit")
+    ax.plot(t, math.sqrt(3) * head.a * np.sin(np.radians(t)), "k--", lw=0.8, label="√3·a·sin θ")
+    err = np.abs(table["Qp_max_powerhead"] - table["Qp_max"]).max()
+    ax.set_xlabel("θ [deg]")
+    ax.set_ylabel("Q'_max [m]")
+    ax.set_title(f"Table 3: largest leg difference (o paper, — ours); largest gap {err:.1e} m")
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    save(fig, path)
+
+
+def _state_colors(states: list[str]) -> list[str]:
+    colors = {"OK": "tab:green", "WARN": "tab:orange", "LIMIT": "tab:red", "FAULT": "k"}
+    return [colors[s] for s in states]
+
+
+def plot_replay_legs(t: np.ndarray, q: np.ndarray, states: list[str], path: Path) -> None:
+    """Fig. 10: the leg lengths over time, samples coloured by the guard's state."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for i in range(3):
+        ax.plot(np.arange(len(t)), q[:, i], "-", lw=1, label=f"q{i + 1}")
+    ax.scatter(
+        np.arange(len(t)), q.max(axis=1), s=8, c=_state_colors(states), label="state (max leg)"
+    )
+    ax.set_xlabel("sample")
+    ax.set_ylabel("leg length [m]")
+    ax.set_title("Leg lengths (cf. the paper's Fig. 10)")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    save(fig, path)
+
+
+def plot_replay_sum(t: np.ndarray, q: np.ndarray, thresholds: object, path: Path) -> None:
+    """Fig. 11: Q = q1 + q2 + q3 against the active limit [Q_min, Q_max]."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    total = q.sum(axis=1)
+    ax.plot(np.arange(len(t)), total, "o-", ms=3, label="Q = q1 + q2 + q3")
+    ax.axhline(thresholds.Q_min, color="tab:red", ls="--", label="Q_min")  # type: ignore[attr-defined]
+    ax.axhline(thresholds.Q_max, color="tab:red", ls="-", label="Q_max")  # type: ignore[attr-defined]
+    ax.set_xlabel("sample")
+    ax.set_ylabel("Q [m]")
+    ax.set_title("Leg sum against the active limit (cf. Fig. 11)")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    save(fig, path)
+
+
+def plot_replay_differences(t: np.ndarray, q: np.ndarray, thresholds: object, path: Path) -> None:
+    """Fig. 12: the pairwise leg differences against the preventive limit ±Q'_max."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    n = np.arange(len(t))
+    for i, j in ((0, 1), (1, 2), (2, 0)):
+        ax.plot(n, q[:, i] - q[:, j], "-", lw=1, label=f"q{i + 1} − q{j + 1}")
+    qp = thresholds.Qp_max  # type: ignore[attr-defined]
+    ax.axhline(qp, color="tab:red", label="±Q'_max")
+    ax.axhline(-qp, color="tab:red")
+    ax.set_xlabel("sample")
+    ax.set_ylabel("difference [m]")
+    ax.set_title("Leg differences against the preventive limit (cf. Fig. 12)")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    save(fig, path)

@@ -1,0 +1,383 @@
+"""``powerhead report``: the whole analysis of one head in one folder.
+
+Steps (each writes its files, every one atomically): the URDF; the cross-validation (analytic
+against Pinocchio and yourdfpy, analytic δ against Coal, the model against the paper's Tables
+2 and 3); the workspace with its exports and plots; the paper's thresholds beside the derived
+ones; the evaluation of the three checks; the replay of the paper's experiment; the controller
+code; the static visual-check page; and ``summary.md`` and ``index.html`` leading with the key
+numbers and linking every file. A failed cross-validation is stated at the top of both and
+makes the command exit non-zero.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import math
+import time
+from collections.abc import Callable
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from powerhead._atomic import write_text_atomic
+from powerhead.app.check_store import certified_check_for
+from powerhead.app.json_io import write_json
+from powerhead.app.paper_tables import read_paper_table, reproduce_table2, reproduce_table3
+from powerhead.app.table_io import write_columns
+from powerhead.app.workspace_export import write_workspace
+from powerhead.collision.coal_distance import CoalDelta
+from powerhead.constraints.margins import spindle_leg_distance
+from powerhead.kinematics.cross_validation import cross_validate, random_poses
+from powerhead.kinematics.inverse import inverse_kinematics
+from powerhead.kinematics.reference import ReferenceModel
+from powerhead.limits.checks.box import PAPER_BOX, OperatingBox
+from powerhead.limits.checks.evaluation import evaluate
+from powerhead.limits.checks.exact_check import ExactCheck
+from powerhead.limits.checks.paper_check import PaperCheck
+from powerhead.limits.checks.thresholds import PAPER_THRESHOLDS, derive_thresholds, is_paper_head
+from powerhead.limits.controller.codegen import (
+    certified_program,
+    paper_program,
+    render_c,
+    render_st,
+)
+from powerhead.limits.guard.limit_guard import LimitGuard
+from powerhead.limits.paths.replay import replay
+from powerhead.robot.head import Head
+from powerhead.robot.urdf_writer import write_urdf
+from powerhead.workspace.boundary_search import compute_workspace
+
+#: Bounds of the report's own checks against the paper's tables (m).
+TABLE2_BOUND = 1e-6
+TABLE3_BOUND = 2e-5
+COAL_BOUND = 1e-9
+
+STEPS = (
+    "urdf",
+    "cross-validation",
+    "workspace",
+    "thresholds",
+    "evaluation",
+    "replay",
+    "controller code",
+    "visual check",
+    "summary",
+)
+
+
+def build_report(
+    head: Head,
+    out: Path,
+    *,
+    validate_poses: int = 300,
+    coal_poses: int = 1000,
+    samples: int = 1_000_000,
+    resolution: str = "default",
+    step: Callable[[str], None] | None = None,
+) -> dict[str, Any]:
+    """Run every step into ``out``; returns the summary (also written as summary.json)."""
+    from powerhead.app import plots
+
+    def mark(name: str) -> None:
+        if step is not None:
+            step(name)
+
+    out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    files: dict[str, str] = {}
+    summary: dict[str, Any] = {"head": head.name, "paper_head": is_paper_head(head)}
+
+    # 1. URDF
+    write_urdf(head, out / "head.urdf")
+    files["URDF of the head"] = "head.urdf"
+    mark("urdf")
+
+    # 2. Cross-validation
+    ref = ReferenceModel.from_head(head)
+    cv = cross_validate(ref, n_poses=validate_poses, seed=0)
+    coal_err = _coal_check(head, ref, coal_poses)
+    checks: dict[str, dict[str, Any]] = {
+        "analytic vs Pinocchio and yourdfpy": {
+            "largest_errors": asdict(cv),
+            "failures": cv.failures(),
+            "passed": cv.passed,
+        },
+        "analytic delta vs Coal": {
+            "largest_error_m": coal_err,
+            "bound_m": COAL_BOUND,
+            "passed": coal_err <= COAL_BOUND,
+        },
+    }
+    if is_paper_head(head):
+        t2 = reproduce_table2(head)
+        t3 = reproduce_table3(head)
+        e2 = float(
+            max(
+                np.abs(t2["Q_max_powerhead"] - t2["Q_max"]).max(),
+                np.abs(t2["Q_min_powerhead"] - t2["Q_min"]).max(),
+            )
+        )
+        gap3 = t3["Qp_max_powerhead"] - t3["Qp_max"]
+        e3 = float(np.abs(gap3).max())
+        ok3 = bool((gap3 >= -5e-7).all() and (gap3 <= TABLE3_BOUND).all())
+        checks["model vs the paper's Table 2"] = {
+            "largest_error_m": e2,
+            "bound_m": TABLE2_BOUND,
+            "passed": e2 <= TABLE2_BOUND,
+        }
+        checks["model vs the paper's Table 3"] = {
+            "largest_error_m": e3,
+            "bound_m": TABLE3_BOUND,
+            "note": "the paper's maxima are low (a coarse ψ grid): ours must be >= theirs and within the bound",
+            "passed": ok3,
+        }
+        write_columns(out / "table2_reproduction.csv", t2)
+        write_columns(out / "table3_reproduction.csv", t3)
+        files["Table 2 reproduction"] = "table2_reproduction.csv"
+        files["Table 3 reproduction"] = "table3_reproduction.csv"
+    summary["cross_validation"] = checks
+    summary["cross_validation_passed"] = all(c["passed"] for c in checks.values())
+    write_json(out / "cross_validation.json", checks)
+    files["Cross-validation"] = "cross_validation.json"
+    mark("cross-validation")
+
+    # 3. Workspace
+    t0 = time.perf_counter()
+    ws = compute_workspace(head, resolution)
+    ws_files = write_workspace(ws, out / "workspace", time.perf_counter() - t0)
+    for path in ws_files.values():
+        files[f"workspace: {path.name}"] = f"workspace/{path.name}"
+    ws_summary = json.loads((out / "workspace" / "summary.json").read_text())
+    summary["workspace"] = {k: ws_summary[k] for k in (
+        "z_platform_range", "theta_max_reachable_deg", "theta_max_dexterous_deg",
+        "theta_max_dexterous_at_z_platform", "volume_tool_m3", "bounds",
+    )}  # fmt: skip
+    mark("workspace")
+
+    # 4. Thresholds
+    derived = derive_thresholds(head, PAPER_BOX)
+    summary["thresholds"] = {
+        "box": PAPER_BOX.describe(),
+        "derived": asdict(derived),
+        "paper": asdict(PAPER_THRESHOLDS) if is_paper_head(head) else None,
+    }
+    write_json(out / "thresholds.json", summary["thresholds"])
+    files["Thresholds"] = "thresholds.json"
+    mark("thresholds")
+
+    # 5. Evaluation
+    whole = OperatingBox()
+    certified = certified_check_for(head, whole)
+    paper_check = PaperCheck.for_head(head)
+    evaluation = evaluate(
+        head, {"paper": paper_check, "certified": certified}, whole, n=samples, seed=0
+    )
+    evaluation_box = evaluate(
+        head,
+        {"paper": paper_check, "certified": certified_check_for(head, PAPER_BOX)},
+        PAPER_BOX,
+        n=max(10_000, samples // 4),
+        seed=1,
+    )
+    summary["evaluation"] = {"whole_workspace": evaluation, "paper_box": evaluation_box}
+    summary["certificate"] = {k: v for k, v in certified.certificate.items() if k != "rounds"}
+    write_json(out / "evaluation.json", summary["evaluation"])
+    files["Evaluation of the checks"] = "evaluation.json"
+    mark("evaluation")
+
+    # 6. Replay of the paper's experiment
+    t4 = read_paper_table("table4")
+    q4 = np.stack([t4["q1"], t4["q2"], t4["q3"]], axis=1)
+    guard = LimitGuard(certified, head.limits.q_min, head.limits.q_max)
+    rep = replay(guard, t4["t"], q4)
+    rdir = out / "replay"
+    rdir.mkdir(exist_ok=True)
+    write_columns(
+        rdir / "states.csv",
+        {"t": t4["t"], "q1": q4[:, 0], "q2": q4[:, 1], "q3": q4[:, 2], "state": rep.states,
+         "min_margin": [r.margin for r in rep.results]},
+    )  # fmt: skip
+    plots.plot_replay_legs(t4["t"], q4, rep.states, rdir / "fig10_legs.png")
+    plots.plot_replay_sum(t4["t"], q4, paper_check.thresholds, rdir / "fig11_leg_sum.png")
+    plots.plot_replay_differences(
+        t4["t"], q4, paper_check.thresholds, rdir / "fig12_leg_differences.png"
+    )
+    for name in ("states.csv", "fig10_legs.png", "fig11_leg_sum.png", "fig12_leg_differences.png"):
+        files[f"replay: {name}"] = f"replay/{name}"
+    summary["replay"] = {"samples": len(rep.results), "counts": rep.counts(),
+                         "exact_inside": int(ExactCheck(head).inside(q4).sum())}  # fmt: skip
+    mark("replay")
+
+    # 7. Controller code
+    cdir = out / "controller"
+    cdir.mkdir(exist_ok=True)
+    for method, program in (
+        ("certified", certified_program(certified)),
+        ("paper", paper_program(paper_check)),
+    ):
+        write_text_atomic(cdir / f"check_{method}.c", render_c(program))
+        write_text_atomic(cdir / f"check_{method}.st", render_st(program))
+        files[f"controller: {method} check (C)"] = f"controller/check_{method}.c"
+        files[f"controller: {method} check (Structured Text)"] = f"controller/check_{method}.st"
+    mark("controller code")
+
+    # 8. Static visual check
+    _write_view(head, ws_files, out / "view.html")
+    files["Visual check (Meshcat, static page)"] = "view.html"
+    mark("visual check")
+
+    summary["seconds"] = time.perf_counter() - start
+    summary["files"] = files
+    write_json(out / "summary.json", summary)
+    write_text_atomic(out / "summary.md", render_markdown(summary))
+    write_text_atomic(out / "index.html", render_html(summary))
+    mark("summary")
+    return summary
+
+
+def _coal_check(head: Head, ref: ReferenceModel, n: int) -> float:
+    """Largest |analytic δ − Coal δ| over n seeded poses, in m."""
+    coal = CoalDelta(ref)
+    z, theta, psi = random_poses(n, seed=5)
+    fast = spindle_leg_distance(head, inverse_kinematics(head, z_platform=z, theta=theta, psi=psi))
+    worst = 0.0
+    for k in range(n):
+        conf = ref.inverse(float(z[k]), float(theta[k]), float(psi[k])).configuration
+        worst = max(worst, float(np.abs(coal.delta(conf) - fast[:, k]).max()))
+    return worst
+
+
+def _write_view(head: Head, ws_files: dict[str, Path], path: Path) -> None:
+    """The static visual-check page: the paper's experiment pose inside the envelope."""
+    from powerhead.app.viewer import load_envelope, pose_frames, write_page
+
+    frames = pose_frames(head, np.array([0.75]), np.array([math.radians(30.0)]), np.array([0.0]))
+    write_page(head, frames, load_envelope(ws_files["stl"].parent), path)
+
+
+def _key_numbers(s: dict[str, Any]) -> list[str]:
+    ws = s["workspace"]
+    ev = s["evaluation"]["whole_workspace"]
+    evb = s["evaluation"]["paper_box"]
+    th = s["thresholds"]["derived"]
+    lines = [
+        f"Workspace: z_platform {ws['z_platform_range'][0]:.4f}–{ws['z_platform_range'][1]:.4f} m; "
+        f"reachable θ_max {ws['theta_max_reachable_deg']:.2f}°; dexterous θ_max "
+        f"{ws['theta_max_dexterous_deg']:.2f}° at z_platform {ws['theta_max_dexterous_at_z_platform']:.4f} m; "
+        f"tool-point volume {ws['volume_tool_m3'] * 1e3:.1f} L.",
+        f"Thresholds over {s['thresholds']['box']}: Q_min = {th['Q_min']:.6f} m, Q_max = {th['Q_max']:.6f} m, "
+        f"Q'_max = {th['Qp_max']:.6f} m"
+        + (
+            " (the paper prints 1.872000, 2.267824, 0.272134)." if s["thresholds"]["paper"] else "."
+        ),
+    ]
+    for label, e in (("whole Table 1 workspace", ev), ("paper's box", evb)):
+        p, c = e["paper"], e["certified"]
+        lines.append(
+            f"Against the {label} ({e['samples']} poses): the paper's check makes {p['false_accepts']} false "
+            f"accepts (worst: {_worst(p)}) and {100 * p['false_reject_rate_of_feasible']:.1f} % false rejects; "
+            f"the certified check makes {c['false_accepts']} false accepts and "
+            f"{100 * c['false_reject_rate_of_feasible']:.1f} % false rejects."
+        )
+    p = ev["paper"]
+    lines.append(
+        f"Speed (same run): paper check {p['samples_per_s']:.3g}/s, "
+        f"certified {ev['certified']['samples_per_s']:.3g}/s, "
+        f"exact {ev['exact']['samples_per_s']:.3g}/s: the paper's check is {p['speedup_vs_exact_percent']:.2f} % "
+        f"faster than the exact check (the paper claims 99.42 %)."
+    )
+    cert = s["certificate"]
+    lines.append(
+        f"Certificate: {'PROVEN' if cert.get('proven') else 'NOT PROVEN'} — {cert.get('statement', '')} "
+        f"({cert.get('cells_checked', 0)} pose-space cells, slack {cert.get('slack_m', 0) * 1e3:.1f} mm)."
+    )
+    r = s["replay"]
+    lines.append(f"Replay of the paper's experiment: {r['samples']} samples, states {r['counts']}.")
+    return lines
+
+
+def _worst(entry: dict[str, Any]) -> str:
+    w = entry.get("worst_false_accept")
+    if not w:
+        return "none"
+    return (
+        f"z_platform {w['z_platform']:.3f} m, θ {w['theta_deg']:.1f}°, ψ {w['psi_deg']:.0f}°, "
+        f"{w['constraint']} broken by {-w['margin']:.3g} {w['units']}"
+    )
+
+
+def _verdict(s: dict[str, Any]) -> str:
+    if s["cross_validation_passed"]:
+        return "Cross-validation passed: every comparison is within its bound."
+    failed = [name for name, c in s["cross_validation"].items() if not c["passed"]]
+    return "CROSS-VALIDATION FAILED: " + "; ".join(failed) + ". Do not trust the numbers below."
+
+
+def render_markdown(s: dict[str, Any]) -> str:
+    """summary.md: verdict, key numbers, cross-validation table, file list."""
+    lines = [
+        f"# powerhead report: head {s['head']!r}",
+        "",
+        f"**{_verdict(s)}**",
+        "",
+        "## Key numbers",
+        "",
+    ]
+    lines += [f"- {x}" for x in _key_numbers(s)]
+    lines += [
+        "",
+        "## Cross-validation",
+        "",
+        "| comparison | largest error | bound | result |",
+        "|---|---|---|---|",
+    ]
+    for name, c in s["cross_validation"].items():
+        if "largest_errors" in c:
+            errs = c["largest_errors"]
+            worst = ", ".join(f"{k} {v:.2e}" for k, v in errs.items() if k != "n_poses")
+            lines.append(
+                f"| {name} ({errs['n_poses']} poses) | {worst} | see docs | {'ok' if c['passed'] else 'FAIL'} |"
+            )
+        else:
+            lines.append(
+                f"| {name} | {c['largest_error_m']:.2e} m | {c['bound_m']:.0e} m | {'ok' if c['passed'] else 'FAIL'} |"
+            )
+    lines += ["", "## Files", ""]
+    lines += [f"- [{label}]({path})" for label, path in s["files"].items()]
+    lines += ["", f"Made in {s['seconds']:.1f} s.", ""]
+    return "\n".join(lines)
+
+
+def render_html(s: dict[str, Any]) -> str:
+    """index.html: the same content as summary.md, as a page."""
+    esc = html.escape
+    verdict_color = "#1a7f37" if s["cross_validation_passed"] else "#b42318"
+    items = "".join(f"<li>{esc(x)}</li>" for x in _key_numbers(s))
+    rows = "".join(
+        f"<tr><td>{esc(name)}</td><td>{'ok' if c['passed'] else 'FAIL'}</td></tr>"
+        for name, c in s["cross_validation"].items()
+    )
+    links = "".join(
+        f'<li><a href="{esc(p)}">{esc(label)}</a></li>' for label, p in s["files"].items()
+    )
+    images = "".join(
+        f'<figure><img src="{esc(p)}" alt="{esc(label)}" style="max-width:640px">'
+        f"<figcaption>{esc(label)}</figcaption></figure>"
+        for label, p in s["files"].items()
+        if p.endswith(".png")
+    )
+    return f"""<!doctype html>
+<html lang="en"><head><meta charset="utf-8"><title>powerhead report: {esc(s["head"])}</title>
+<style>body{{font-family:sans-serif;max-width:960px;margin:2em auto;line-height:1.45}}
+table{{border-collapse:collapse}}td{{border:1px solid #ccc;padding:4px 8px}}</style></head>
+<body><h1>powerhead report: head {esc(s["head"])}</h1>
+<p style="color:{verdict_color};font-weight:bold">{esc(_verdict(s))}</p>
+<h2>Key numbers</h2><ul>{items}</ul>
+<h2>Cross-validation</h2><table>{rows}</table>
+<h2>Files</h2><ul>{links}</ul>
+<h2>Plots</h2>{images}
+<p>Made in {s["seconds"]:.1f} s.</p></body></html>
+"""

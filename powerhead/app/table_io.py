@@ -1,0 +1,120 @@
+"""CSV tables of numbers: reading with clear errors, writing atomically.
+
+Lines starting with ``#`` are comments (the paper's tables carry their units there). The first
+other line is the header. Every value in a required column must be a finite number.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from powerhead._atomic import write_text_atomic
+from powerhead.exceptions import InputError
+from powerhead.types import FloatArray
+
+
+def read_columns(
+    path: str | Path,
+    required: Sequence[str],
+    optional: Sequence[str] = (),
+    *,
+    any_of: Sequence[Sequence[str]] = (),
+) -> dict[str, FloatArray]:
+    """Read the named numeric columns of a CSV file into (N,) float arrays, in file order.
+
+    Args:
+        path: the file.
+        required: columns that must be present.
+        optional: columns read when present.
+        any_of: groups of which exactly one column must be present (e.g. z_platform/z_tool).
+
+    Raises:
+        InputError: missing or unreadable file, missing column, empty table, non-numeric or
+            non-finite value (the message names the row, counted from 1 after the header).
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError as exc:
+        raise InputError("file", str(path), "does not exist") from exc
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError("file", str(path), f"cannot be read as UTF-8 text ({exc})") from exc
+    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    if not lines:
+        raise InputError("file", str(path), "has no header line")
+    reader = csv.reader(io.StringIO("\n".join(lines)))
+    header = [h.strip() for h in next(reader)]
+    rows = list(reader)
+    if not rows:
+        raise InputError("file", str(path), "has a header but no data rows")
+    wanted = list(required)
+    for col in required:
+        if col not in header:
+            raise InputError(f"column {col}", None, f"is missing from {path} (has {header})")
+    for group in any_of:
+        present = [c for c in group if c in header]
+        if len(present) != 1:
+            raise InputError(
+                "columns " + "/".join(group),
+                present or None,
+                f"exactly one must be present in {path} (has {header})",
+            )
+        wanted.append(present[0])
+    wanted += [c for c in optional if c in header]
+    wanted.sort(key=header.index)  # keep the file's column order
+    out: dict[str, FloatArray] = {}
+    for col in wanted:
+        j = header.index(col)
+        cells = [row[j].strip() if j < len(row) else "" for row in rows]
+        try:
+            values = np.asarray(cells, dtype=float)
+        except ValueError:
+            i = next(i for i, cell in enumerate(cells) if not _is_number(cell))
+            raise InputError(
+                f"{path.name} row {i + 1} column {col}", cells[i], "must be a number"
+            ) from None
+        bad = ~np.isfinite(values)
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise InputError(f"{path.name} row {i + 1} column {col}", cells[i], "must be finite")
+        out[col] = values
+    return out
+
+
+def _is_number(cell: str) -> bool:
+    try:
+        float(cell)
+    except ValueError:
+        return False
+    return True
+
+
+def format_csv(columns: Mapping[str, Sequence[object] | FloatArray]) -> str:
+    """Render columns of equal length as CSV text; floats with 15 significant digits."""
+    names = list(columns)
+    n = len(next(iter(columns.values()))) if columns else 0
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(names)
+    cols = [list(columns[name]) for name in names]
+    for i in range(n):
+        writer.writerow([_cell(col[i]) for col in cols])
+    return buf.getvalue()
+
+
+def _cell(value: object) -> str:
+    if isinstance(value, bool | np.bool_):
+        return "1" if value else "0"
+    if isinstance(value, float | np.floating):
+        return format(float(value), ".15g")
+    return str(value)
+
+
+def write_columns(path: str | Path, columns: Mapping[str, Sequence[object] | FloatArray]) -> None:
+    """Write columns to a CSV file atomically (see :func:`format_csv`)."""
+    write_text_atomic(Path(path), format_csv(columns))

@@ -1,0 +1,301 @@
+"""The Meshcat visual check: the head in a pose or along a path, coloured by its margins.
+
+Scene (under ``/meshcat/powerhead``, whose transform turns the static frame so that the head
+hangs from its base as on the machine):
+
+- ``static_platform``, ``moving_platform``, ``spindle`` (S to P), ``tool`` (a sphere at P);
+- ``leg{i}/cylinder`` and ``leg{i}/rod``, the bodies of the URDF, and the joint markers
+  ``joint_B{i}`` (revolute) and ``joint_A{i}`` (spherical); each exists in three colours
+  (``green``, ``amber``, ``red`` children) of which one is visible: green inside, amber within
+  the guard's warning band of a limit, red outside. The leg takes the worst of its stroke,
+  revolute, spherical and δ rows; B_i its revolute rows; A_i its spherical rows;
+- ``label``: a panel naming the binding constraint and its margin;
+- ``workspace``: the envelope of ``powerhead workspace`` (translucent), when given;
+- ``tool_path``: the tool point's path, for replays and paths, which are animated.
+
+Live mode serves on 127.0.0.1 only (:mod:`powerhead.app.meshcat_server`) and always stops the server.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import meshcat
+import meshcat.geometry as g
+import numpy as np
+import trimesh
+from meshcat.animation import Animation
+
+from powerhead._atomic import write_text_atomic
+from powerhead.app.meshcat_server import LoopbackServer
+from powerhead.constraints.margins import MARGIN_NAMES, constraint_margins
+from powerhead.exceptions import InputError
+from powerhead.kinematics.inverse import inverse_kinematics
+from powerhead.robot.head import Head
+from powerhead.types import FloatArray
+
+COLORS = {"green": 0x2CA02C, "amber": 0xFF9F1A, "red": 0xD62728}
+ROOT = "powerhead"
+#: The root's transform: the static frame's z (towards the tool) points down on screen.
+ROOT_TRANSFORM = np.diag([1.0, -1.0, -1.0, 1.0])
+
+
+@dataclass(frozen=True)
+class PoseFrame:
+    """What the scene shows for one pose (static frame, m)."""
+
+    a_points: FloatArray  # (3, 3)
+    b_points: FloatArray  # (3, 3)
+    leg_axes: FloatArray  # (3, 3)
+    center: FloatArray  # (3,)
+    static_R_platform: FloatArray  # (3, 3)
+    spindle_back: FloatArray  # (3,)
+    tool: FloatArray  # (3,)
+    leg_state: tuple[str, str, str]
+    b_state: tuple[str, str, str]
+    a_state: tuple[str, str, str]
+    tool_state: str
+    binding: str
+    margin: float
+
+
+def _state(margin: float, band: float) -> str:
+    if not margin >= 0.0:
+        return "red"
+    return "amber" if margin < band else "green"
+
+
+def pose_frames(
+    head: Head, z_platform: FloatArray, theta: FloatArray, psi: FloatArray, warn_band: float = 0.005
+) -> list[PoseFrame]:
+    """The scene content of N poses (m, rad), with their margin colours."""
+    sol = inverse_kinematics(head, z_platform=z_platform, theta=theta, psi=psi)
+    m = constraint_margins(head, sol.z_platform, sol.theta, sol.psi)
+    values = m.as_dict()
+    binding = m.binding()
+    frames = []
+    for k in range(sol.q.shape[0]):
+        leg_state, b_state, a_state = [], [], []
+        for i in (1, 2, 3):
+            rows = [
+                f"q{i}_min",
+                f"q{i}_max",
+                f"theta{i}_min",
+                f"theta{i}_max",
+                f"alpha{i}",
+                f"beta{i}",
+                f"delta{i}",
+            ]
+            leg_state.append(_state(min(float(values[r][k]) for r in rows), warn_band))
+            b_state.append(
+                _state(
+                    min(float(values[f"theta{i}_min"][k]), float(values[f"theta{i}_max"][k])),
+                    warn_band,
+                )
+            )
+            a_state.append(
+                _state(min(float(values[f"alpha{i}"][k]), float(values[f"beta{i}"][k])), warn_band)
+            )
+        frames.append(
+            PoseFrame(
+                a_points=sol.a_points[k],
+                b_points=sol.b_points[k],
+                leg_axes=sol.leg_axes[k],
+                center=sol.platform_center[k],
+                static_R_platform=sol.static_R_platform[k],
+                spindle_back=sol.platform_center[k] - head.l * sol.tool_axis[k],
+                tool=sol.tool_point[k],
+                leg_state=tuple(leg_state),  # type: ignore[arg-type]
+                b_state=tuple(b_state),  # type: ignore[arg-type]
+                a_state=tuple(a_state),  # type: ignore[arg-type]
+                tool_state=_state(float(values["z_tool"][k]), warn_band),
+                binding=binding[k],
+                margin=float(m.values[MARGIN_NAMES.index(binding[k]), k]),
+            )
+        )
+    return frames
+
+
+def _align_y(axis: FloatArray) -> FloatArray:
+    """A rotation taking the local y axis (meshcat cylinders) to ``axis``."""
+    y = np.array([0.0, 1.0, 0.0])
+    a = axis / np.linalg.norm(axis)
+    v = np.cross(y, a)
+    c = float(y @ a)
+    if np.linalg.norm(v) < 1e-12:
+        return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
+    vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+    return np.eye(3) + vx + vx @ vx / (1.0 + c)
+
+
+def _segment_transform(start: FloatArray, end: FloatArray) -> FloatArray:
+    """Transform of a unit-free cylinder placed from ``start`` to ``end`` (its length fixed)."""
+    out = np.eye(4)
+    out[:3, :3] = _align_y(end - start)
+    out[:3, 3] = 0.5 * (start + end)
+    return out
+
+
+def _body_transforms(head: Head, f: PoseFrame) -> dict[str, FloatArray]:
+    col = head.collision
+    out: dict[str, FloatArray] = {}
+    for i in range(3):
+        b, a, w = f.b_points[i], f.a_points[i], f.leg_axes[i]
+        out[f"leg{i + 1}/cylinder"] = _segment_transform(b, b + col.leg_cylinder_length * w)
+        out[f"leg{i + 1}/rod"] = _segment_transform(a - col.leg_rod_length * w, a)
+        tb, ta = np.eye(4), np.eye(4)
+        tb[:3, 3], ta[:3, 3] = b, a
+        out[f"joint_B{i + 1}"] = tb
+        out[f"joint_A{i + 1}"] = ta
+    plat = np.eye(4)
+    plat[:3, :3] = f.static_R_platform @ _align_y(np.array([0.0, 0.0, 1.0]))
+    plat[:3, 3] = f.center
+    out["moving_platform"] = plat
+    out["spindle"] = _segment_transform(f.spindle_back, f.tool)
+    tool = np.eye(4)
+    tool[:3, 3] = f.tool
+    out["tool"] = tool
+    return out
+
+
+def _colored(vis: meshcat.Visualizer, geometry: g.Geometry, opacity: float = 1.0) -> None:
+    for name, color in COLORS.items():
+        vis[name].set_object(geometry, g.MeshLambertMaterial(color=color, opacity=opacity))
+
+
+def _states(f: PoseFrame) -> dict[str, str]:
+    out = {}
+    for i in range(3):
+        out[f"leg{i + 1}/cylinder"] = f.leg_state[i]
+        out[f"leg{i + 1}/rod"] = f.leg_state[i]
+        out[f"joint_B{i + 1}"] = f.b_state[i]
+        out[f"joint_A{i + 1}"] = f.a_state[i]
+    out["tool"] = f.tool_state
+    return out
+
+
+def _label_png(text: str) -> bytes:
+    fig = plt.figure(figsize=(4.5, 1.0), dpi=160)
+    fig.text(0.03, 0.5, text, fontsize=11, va="center", family="monospace")
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", facecolor="white")
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def build_scene(
+    vis: meshcat.Visualizer,
+    head: Head,
+    frames: list[PoseFrame],
+    envelope: trimesh.Trimesh | None = None,
+    fps: int = 20,
+) -> None:
+    """Draw the head (first frame), the envelope and the path; animate when several frames."""
+    root = vis[ROOT]
+    root.delete()
+    root.set_transform(ROOT_TRANSFORM)
+    col = head.collision
+    base = root["static_platform"]
+    base.set_object(
+        g.Cylinder(col.platform_thickness, head.b + col.leg_cylinder_radius),
+        g.MeshLambertMaterial(color=0x8C8F94),
+    )
+    t = np.eye(4)
+    t[:3, :3] = _align_y(np.array([0.0, 0.0, 1.0]))
+    t[2, 3] = -0.5 * col.platform_thickness
+    base.set_transform(t)
+    root["moving_platform"].set_object(
+        g.Cylinder(col.platform_thickness, head.a + col.leg_rod_radius),
+        g.MeshLambertMaterial(color=0xB38C4D),
+    )
+    root["spindle"].set_object(
+        g.Cylinder(head.e + head.l, col.spindle_radius), g.MeshLambertMaterial(color=0x4D4D52)
+    )
+    _colored(root["tool"], g.Sphere(0.015))
+    for i in (1, 2, 3):
+        _colored(
+            root[f"leg{i}/cylinder"], g.Cylinder(col.leg_cylinder_length, col.leg_cylinder_radius)
+        )
+        _colored(root[f"leg{i}/rod"], g.Cylinder(col.leg_rod_length, col.leg_rod_radius))
+        _colored(root[f"joint_B{i}"], g.Sphere(1.2 * col.leg_cylinder_radius))
+        _colored(root[f"joint_A{i}"], g.Sphere(1.4 * col.leg_rod_radius))
+    if envelope is not None:
+        root["workspace"].set_object(
+            g.TriangularMeshGeometry(np.asarray(envelope.vertices), np.asarray(envelope.faces)),
+            g.MeshLambertMaterial(color=0x3D7DD8, opacity=0.22, transparent=True),
+        )
+    if len(frames) > 1:
+        pts = np.array([f.tool for f in frames]).T.astype(np.float32)
+        root["tool_path"].set_object(
+            g.Line(g.PointsGeometry(pts), g.LineBasicMaterial(color=0x111111))
+        )
+    first = frames[0]
+    for path, tr in _body_transforms(head, first).items():
+        root[path].set_transform(tr)
+    for path, state in _states(first).items():
+        for name in COLORS:
+            root[path][name].set_property("visible", name == state)
+    worst = min(frames, key=lambda f: f.margin)
+    text = f"binding: {worst.binding}  margin {worst.margin:+.4g}\ngreen inside · amber warning · red outside"
+    label = root["label"]
+    label.set_object(
+        g.Box([0.9, 0.002, 0.2]),
+        g.MeshBasicMaterial(map=g.ImageTexture(image=g.PngImage(_label_png(text)))),
+    )
+    lt = np.eye(4)
+    # Upright in the world (the root is turned by π about x), between the head and the camera.
+    lt[:3, 3] = [-0.2, 0.5, 0.0]
+    lt[:3, :3] = np.diag([1.0, -1.0, -1.0])
+    label.set_transform(lt)
+    # Look at the head from the side, slightly from below the base.
+    vis["/Cameras/default/rotated/<object>"].set_property("position", [1.6, -0.2, 1.2])
+    if len(frames) > 1:
+        anim = Animation(default_framerate=fps)
+        for k, f in enumerate(frames):
+            with anim.at_frame(root, k) as frame:
+                for path, tr in _body_transforms(head, f).items():
+                    frame[path].set_transform(tr)
+                for path, state in _states(f).items():
+                    for name in COLORS:
+                        frame[path][name].set_property("visible", "boolean", name == state)
+        vis.set_animation(anim, play=True, repetitions=0)
+
+
+def load_envelope(workspace_dir: Path) -> trimesh.Trimesh:
+    """The envelope mesh written by ``powerhead workspace`` (envelope.stl)."""
+    path = Path(workspace_dir) / "envelope.stl"
+    if not path.is_file():
+        raise InputError(str(path), None, "not found: run `powerhead workspace --out DIR` first")
+    try:
+        mesh = trimesh.load(path)
+    except Exception as exc:  # trimesh raises many kinds on a damaged file
+        raise InputError(str(path), None, f"cannot be read as STL ({exc})") from exc
+    if not isinstance(mesh, trimesh.Trimesh):
+        raise InputError(str(path), None, "is not a triangle mesh")
+    return mesh
+
+
+def open_visualizer(server: LoopbackServer) -> meshcat.Visualizer:
+    """A meshcat Visualizer connected to ``server`` (meshcat's own URL banner is swallowed)."""
+    with contextlib.redirect_stdout(io.StringIO()):
+        return meshcat.Visualizer(zmq_url=server.zmq_url)
+
+
+def write_page(
+    head: Head, frames: list[PoseFrame], envelope: trimesh.Trimesh | None, path: Path
+) -> None:
+    """Write the self-contained static page of a scene to ``path`` (atomically).
+
+    meshcat renders the page from its server's scene tree, so a loopback server runs for the
+    time it takes, and is always stopped."""
+    with LoopbackServer() as server:
+        vis = open_visualizer(server)
+        build_scene(vis, head, frames, envelope)
+        write_text_atomic(Path(path), str(vis.static_html()))

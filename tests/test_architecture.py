@@ -1,0 +1,151 @@
+"""The layers of docs/architecture.md, enforced by reading every import of every module.
+
+A module may import modules of its own layer or of a lower one, never of a higher one, and the
+module graph (imports inside functions included) has no cycle.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+import powerhead as ph
+
+ROOT = Path(__file__).resolve().parent.parent
+
+#: Source folder of each mapped package (pyproject's package-dir).
+SOURCES = {
+    "powerhead": ROOT / "powerhead",
+    "powerhead.robot": ROOT / "robot",
+    "powerhead.kinematics": ROOT / "kinematics",
+    "powerhead.collision": ROOT / "collision",
+    "powerhead.constraints": ROOT / "constraints",
+    "powerhead.workspace": ROOT / "workspace",
+    "powerhead.limits": ROOT / "limits",
+}
+
+#: The layers, lowest first: (name, module prefixes). Kept in step with docs/architecture.md.
+LAYERS: list[tuple[str, tuple[str, ...]]] = [
+    (
+        "base",
+        (
+            "powerhead.exceptions",
+            "powerhead.types",
+            "powerhead.chunks",
+            "powerhead.timing",
+            "powerhead._atomic",
+        ),
+    ),
+    ("robot", ("powerhead.robot",)),
+    ("kinematics", ("powerhead.kinematics",)),
+    ("collision", ("powerhead.collision",)),
+    ("constraints", ("powerhead.constraints",)),
+    ("workspace", ("powerhead.workspace",)),
+    ("checks", ("powerhead.limits.checks",)),
+    ("certificate", ("powerhead.limits.certificate",)),
+    ("guard", ("powerhead.limits.guard",)),
+    ("paths", ("powerhead.limits.paths",)),
+    ("controller", ("powerhead.limits.controller",)),
+    ("app", ("powerhead.app", "powerhead.limits", "powerhead")),
+]
+
+
+def _modules() -> dict[str, Path]:
+    out: dict[str, Path] = {}
+    for package, folder in SOURCES.items():
+        for path in folder.rglob("*.py"):
+            rel = path.relative_to(folder).with_suffix("")
+            parts = [p for p in rel.parts if p != "__init__"]
+            out[".".join([package, *parts])] = path
+    return out
+
+
+MODULES = _modules()
+
+
+def _layer(module: str) -> int:
+    best, rank = -1, -1
+    for k, (_, prefixes) in enumerate(LAYERS):
+        for prefix in prefixes:
+            if (module == prefix or module.startswith(prefix + ".")) and len(prefix) > best:
+                best, rank = len(prefix), k
+    assert rank >= 0, f"{module} belongs to no layer"
+    return rank
+
+
+def _imports(module: str, path: Path) -> set[str]:
+    """powerhead modules imported by ``module`` anywhere in its file."""
+    found: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names = [node.module] + [f"{node.module}.{a.name}" for a in node.names]
+        else:
+            continue
+        for name in names:
+            if name in MODULES and name != module:
+                found.add(name)
+    return found
+
+
+GRAPH = {m: _imports(m, p) for m, p in MODULES.items()}
+
+
+def test_every_module_has_a_layer_and_the_layers_are_documented() -> None:
+    doc = (ROOT / "docs" / "architecture.md").read_text(encoding="utf-8")
+    for name, prefixes in LAYERS:
+        assert f"**{name}**" in doc, name
+        for prefix in prefixes:
+            assert f"`{prefix}`" in doc, prefix
+    assert len(MODULES) > 50
+    for module in MODULES:
+        _layer(module)
+
+
+@pytest.mark.parametrize("module", sorted(MODULES))
+def test_imports_point_down(module: str) -> None:
+    mine = _layer(module)
+    up = sorted(m for m in GRAPH[module] if _layer(m) > mine)
+    assert not up, f"{module} ({LAYERS[mine][0]}) imports a higher layer: {up}"
+
+
+def test_no_import_cycles() -> None:
+    # The facade (powerhead/__init__) imports everything for type checkers only; a module
+    # importing a name from it (the version) is no cycle through the layers.
+    graph = {m: {d for d in deps if d != "powerhead"} for m, deps in GRAPH.items()}
+    state: dict[str, int] = {}
+    stack: list[str] = []
+
+    def visit(m: str) -> None:
+        state[m] = 1
+        stack.append(m)
+        for d in sorted(graph[m]):
+            if state.get(d) == 1:
+                cycle = [*stack[stack.index(d) :], d]
+                raise AssertionError("import cycle: " + " -> ".join(cycle))
+            if d not in state:
+                visit(d)
+        stack.pop()
+        state[m] = 2
+
+    for m in sorted(graph):
+        if m not in state:
+            visit(m)
+
+
+def test_the_rule_catches_a_back_edge(tmp_path: Path) -> None:
+    # The reader sees an import inside a function as well as at the top.
+    bad = tmp_path / "bad.py"
+    bad.write_text("def f():\n    from powerhead.app.report import build_report\n")
+    assert _imports("powerhead.robot.bad", bad) == {"powerhead.app.report"}
+    assert _layer("powerhead.app.report") > _layer("powerhead.robot.head")
+
+
+def test_public_api_names_exist() -> None:
+    assert sorted(set(ph.__all__)) == sorted(ph.__all__)
+    for name in ph.__all__:
+        assert getattr(ph, name) is not None, name
+    assert not hasattr(ph, "no_such_name")
