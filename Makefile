@@ -4,7 +4,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 OUT    ?= out
 
-.PHONY: run test install lint typecheck pytest clean browser
+.PHONY: run test install lint typecheck pytest clean browser nc-interpreter
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -34,7 +34,15 @@ browser:
 		$(SUDO) apt-get update -qq && DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq chromium; \
 	fi
 
-pytest: install browser
+# The NC-program check reads G-code with LinuxCNC's own interpreter, rs274, from Debian's
+# linuxcnc-uspace (without its recommends: the interpreter and its libraries, no GUI).
+nc-interpreter:
+	@if ! command -v rs274 >/dev/null 2>&1; then \
+		echo "installing Debian's linuxcnc-uspace for LinuxCNC's rs274 interpreter"; \
+		$(SUDO) apt-get update -qq && DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq --no-install-recommends linuxcnc-uspace; \
+	fi
+
+pytest: install browser nc-interpreter
 	$(BIN)/python -m pytest
 
 test: lint typecheck pytest

@@ -6,6 +6,7 @@ The file has a top-level ``name`` and three tables, every key required::
     [geometry]      # a, b, e, l in m; phi_deg = [-90.0, 30.0, 150.0]
     [limits]        # q_min, q_max, delta_min, z_tool_max in m; *_deg angles in degrees
     [collision]     # radii and lengths in m
+    [machine]       # optional: the 5-axis machine around the head (table, leg speeds, rapids)
 
 An angle may be given as ``<key>_deg`` or ``<key>_rad`` (never both). The writer uses degrees
 whenever they convert back to the same radians bit for bit, so ``loads(dumps(head)) == head``.
@@ -24,6 +25,7 @@ from typing import Any
 from powerhead._atomic import write_text_atomic
 from powerhead.exceptions import HeadDescriptionError
 from powerhead.robot.head import PAPER_PHI, CollisionSizes, Head, Limits
+from powerhead.robot.machine import Machine
 
 _GEOMETRY_LENGTHS = ("a", "b", "e", "l")
 _LIMIT_ANGLES = ("theta_i_min", "theta_i_max", "alpha_max", "beta_max")
@@ -82,6 +84,7 @@ def head_from_mapping(doc: dict[str, Any]) -> Head:
     geometry = _take_table(doc, "geometry")
     limits_t = _take_table(doc, "limits")
     collision_t = _take_table(doc, "collision")
+    doc.pop("machine", None)  # the machine around the head: see machine_from_mapping
     _reject_unknown(doc, "")
 
     lengths = {k: _take_length(geometry, "geometry", k) for k in _GEOMETRY_LENGTHS}
@@ -117,6 +120,31 @@ def head_from_mapping(doc: dict[str, Any]) -> Head:
     )
 
 
+def machine_from_mapping(doc: dict[str, Any]) -> Machine:
+    """The optional ``[machine]`` table of a head file; every key is optional (see
+    :class:`~powerhead.robot.machine.Machine` for the defaults, in m, m/s and m/s²)."""
+    table = doc.get("machine", {})
+    if not isinstance(table, dict):
+        raise HeadDescriptionError("machine", table, "must be a table [machine]")
+    table = dict(table)
+    values = {
+        f.name: _number(f"machine.{f.name}", table.pop(f.name))
+        for f in fields(Machine)
+        if f.name in table
+    }
+    _reject_unknown(table, "machine")
+    return Machine(**values)
+
+
+def load_machine(path: str | Path | None) -> Machine:
+    """The machine of a head file (its ``[machine]`` table), or the defaults when ``path`` is
+    None."""
+    if path is None:
+        return Machine()
+    load(path)  # the whole file must be a valid head description first
+    return machine_from_mapping(tomllib.loads(Path(path).read_text(encoding="utf-8")))
+
+
 def loads(text: str) -> Head:
     """Parse a head description from TOML text."""
     try:
@@ -149,8 +177,8 @@ def _angle_line(key: str, value: float) -> str:
     return f"{key}_rad = {value!r}"
 
 
-def dumps(head: Head) -> str:
-    """Render a head description as TOML; ``loads(dumps(h)) == h`` exactly."""
+def dumps(head: Head, machine: Machine | None = None) -> str:
+    """Render a head description (and its machine) as TOML; ``loads(dumps(h)) == h`` exactly."""
     lim = head.limits
     lines = [
         "# powerhead head description. Lengths in m, angles in degrees (or *_rad in radians).",
@@ -168,6 +196,13 @@ def dumps(head: Head) -> str:
         *(f"{f.name} = {getattr(head.collision, f.name)!r}" for f in fields(CollisionSizes)),
         "",
     ]
+    if machine is not None:
+        lines += [
+            "[machine]  # z_zero and the table's travel in m, leg speed m/s, acceleration m/s²,"
+            " rapid feed m/s",
+            *(f"{f.name} = {getattr(machine, f.name)!r}" for f in fields(Machine)),
+            "",
+        ]
     return "\n".join(lines)
 
 

@@ -221,3 +221,28 @@ def plot_replay_differences(t: np.ndarray, q: np.ndarray, thresholds: object, pa
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     save(fig, path)
+
+
+def plot_nc_program(
+    t: np.ndarray, line: np.ndarray, joints: np.ndarray, min_margin: np.ndarray, path: Path
+) -> None:
+    """An NC program over time: the legs (mm) and the smallest margin, marked with lines."""
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for i in range(3):
+        ax1.plot(t, joints[:, 2 + i], lw=1, label=f"q{i + 1}")
+    ax1.set_ylabel("leg length [mm]")
+    ax1.legend(fontsize=8)
+    ax1.grid(alpha=0.3)
+    m = np.where(np.isfinite(min_margin), min_margin, np.nan)
+    ax2.plot(t, m, lw=1, color="tab:blue")
+    ax2.axhline(0.0, color="tab:red", lw=1)
+    bad = ~(min_margin >= 0)
+    ax2.scatter(t[bad], np.nan_to_num(m[bad], nan=0.0), s=6, color="tab:red", label="outside")
+    ax2.set_ylabel("smallest margin [m or rad]")
+    ax2.set_xlabel("time [s]")
+    ax2.grid(alpha=0.3)
+    starts = np.flatnonzero(np.concatenate([[True], line[1:] != line[:-1]]))
+    for k in starts[:: max(1, len(starts) // 20)]:
+        ax2.annotate(f"N{int(line[k])}", (t[k], 0.0), fontsize=6, rotation=90, alpha=0.7)
+    fig.suptitle("NC program: legs and smallest margin (labels: source lines)")
+    save(fig, path)

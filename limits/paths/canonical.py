@@ -1,0 +1,219 @@
+"""Canonical machining calls (LinuxCNC's canonical interface) → the moves of a program.
+
+An interpreter adapter (``powerhead.app.rs274``) yields :class:`CanonicalCall` values; this module
+turns them into :class:`Move` values in the world coordinates of the machine (X, Y, Z in mm of
+the work frame, A, B in degrees), as LinuxCNC moves them:
+
+- positions are program coordinates in the current length units (``USE_LENGTH_UNITS``), to which
+  the G5x and G92 offsets (``SET_G5X_OFFSET``, ``SET_G92_OFFSET``) are added;
+- ``STRAIGHT_TRAVERSE`` (G0) and ``STRAIGHT_FEED`` (G1) are straight in world coordinates;
+- ``ARC_FEED(first_end, second_end, first_axis, second_axis, rotation, axis_end, a, b, c)`` is
+  an arc (a helix with the axis move) in the selected plane: XY (first X, second Y, axis Z),
+  XZ (first Z, second X, axis Y) or YZ (first Y, second Z, axis X); rotation > 0 turns from the
+  first axis towards the second, |rotation| − 1 extra full turns;
+- ``SET_FEED_RATE`` is in length units per minute, ``USE_TOOL_LENGTH_OFFSET`` gives the tool
+  length (its z), which moves the tip along the tool axis.
+
+Every other call is listed in :attr:`Program.unmodelled`, never dropped silently.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from powerhead.exceptions import InputError
+
+#: Calls that change nothing the check models (bookkeeping, spindle, coolant, comments...).
+_NEUTRAL = frozenset(
+    {
+        "COMMENT",
+        "ON_RESET",
+        "PROGRAM_END",
+        "PROGRAM_STOP",
+        "SET_FEED_REFERENCE",
+        "SELECT_TOOL",
+        "START_CHANGE",
+        "CHANGE_TOOL",
+        "CHANGE_TOOL_NUMBER",
+        "START_SPINDLE_CLOCKWISE",
+        "START_SPINDLE_COUNTERCLOCKWISE",
+        "STOP_SPINDLE_TURNING",
+        "SET_SPINDLE_SPEED",
+        "SET_SPINDLE_MODE",
+        "FLOOD_ON",
+        "FLOOD_OFF",
+        "MIST_ON",
+        "MIST_OFF",
+        "MESSAGE",
+        "DWELL",
+        "SET_MOTION_CONTROL_MODE",
+        "SET_NAIVECAM_TOLERANCE",
+        "ENABLE_FEED_OVERRIDE",
+        "ENABLE_SPEED_OVERRIDE",
+        "ENABLE_ADAPTIVE_FEED",
+        "ENABLE_FEED_HOLD",
+        "DISABLE_FEED_OVERRIDE",
+        "DISABLE_SPEED_OVERRIDE",
+        "DISABLE_ADAPTIVE_FEED",
+        "DISABLE_FEED_HOLD",
+    }
+)
+_INCH = 25.4
+
+
+@dataclass(frozen=True)
+class CanonicalCall:
+    """One canonical call: its source line (0 for the interpreter's own set-up), name, args."""
+
+    line: int
+    name: str
+    args: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class Move:
+    """One motion of the program, in world coordinates (mm, deg).
+
+    Attributes:
+        line: source line.
+        kind: "rapid", "feed" or "arc".
+        start, end: (5,) X, Y, Z, A, B.
+        feed: programmed speed, mm/min (rapids: None, the machine's rapid feed applies).
+        tool_length: the active tool-length offset, mm.
+        arc: for arcs, (plane axes i, j, k as indices into X Y Z; centre (ci, cj); signed sweep
+            in rad; start and end radius), else None.
+    """
+
+    line: int
+    kind: str
+    start: tuple[float, ...]
+    end: tuple[float, ...]
+    feed: float | None
+    tool_length: float
+    arc: tuple[int, int, int, float, float, float, float, float] | None = None
+
+
+@dataclass(frozen=True)
+class Program:
+    """The moves of a program and the calls that were not modelled (name → first line)."""
+
+    moves: tuple[Move, ...]
+    unmodelled: dict[str, int] = field(default_factory=dict)
+    units: str = "mm"
+
+
+def _floats(call: CanonicalCall, n: int) -> list[float]:
+    try:
+        values = [float(x) for x in call.args[:n]]
+    except ValueError as exc:
+        raise InputError(
+            f"line {call.line} {call.name}", call.args, "has a non-numeric argument"
+        ) from exc
+    if len(values) < n:
+        raise InputError(f"line {call.line} {call.name}", call.args, f"needs {n} arguments")
+    return values
+
+
+#: Plane → (first, second, axis) indices into X, Y, Z.
+_PLANES = {"CANON_PLANE_XY": (0, 1, 2), "CANON_PLANE_XZ": (2, 0, 1), "CANON_PLANE_YZ": (1, 2, 0)}
+
+
+def program_from_calls(calls: list[CanonicalCall]) -> Program:
+    """The moves of a list of canonical calls (see the module docstring)."""
+    scale = 1.0  # mm per program unit
+    units = "mm"
+    g5x = [0.0] * 5
+    g92 = [0.0] * 5
+    feed = 0.0  # mm/min
+    tool = 0.0  # mm
+    plane = _PLANES["CANON_PLANE_XY"]
+    pos: list[float] | None = None  # world, mm and deg
+    moves: list[Move] = []
+    unmodelled: dict[str, int] = {}
+
+    def world(prog: list[float]) -> list[float]:
+        lin = [scale * prog[k] + scale * (g5x[k] + g92[k]) for k in range(3)]
+        ang = [prog[k] + g5x[k] + g92[k] for k in (3, 4)]
+        return lin + ang
+
+    for call in calls:
+        name = call.name
+        if name == "USE_LENGTH_UNITS":
+            inch = call.args and "INCH" in call.args[0]
+            scale, units = (_INCH, "inch") if inch else (1.0, "mm")
+        elif name in ("SET_G5X_OFFSET", "SET_G92_OFFSET"):
+            values = _floats(call, 7 if name == "SET_G5X_OFFSET" else 6)
+            off = values[1:6] if name == "SET_G5X_OFFSET" else values[:5]
+            (g5x if name == "SET_G5X_OFFSET" else g92)[:] = off
+        elif name == "SET_FEED_RATE":
+            feed = _floats(call, 1)[0] * scale
+        elif name == "USE_TOOL_LENGTH_OFFSET":
+            tool = _floats(call, 3)[2] * scale
+        elif name == "SELECT_PLANE":
+            if not call.args or call.args[0] not in _PLANES:
+                unmodelled.setdefault(f"SELECT_PLANE({', '.join(call.args)})", call.line)
+            else:
+                plane = _PLANES[call.args[0]]
+        elif name in ("STRAIGHT_TRAVERSE", "STRAIGHT_FEED"):
+            values = _floats(call, 6)
+            end = world(values[:5])
+            start = pos if pos is not None else end
+            if values[5] != 0.0:
+                unmodelled.setdefault("C axis (the head has no spin axis)", call.line)
+            kind = "rapid" if name == "STRAIGHT_TRAVERSE" else "feed"
+            moves.append(
+                Move(
+                    call.line,
+                    kind,
+                    tuple(start),
+                    tuple(end),
+                    None if kind == "rapid" else feed,
+                    tool,
+                )
+            )
+            pos = end
+        elif name == "ARC_FEED":
+            v = _floats(call, 9)
+            i, j, k = plane
+            prog_end = [0.0] * 5
+            prog_end[i], prog_end[j], prog_end[k] = v[0], v[1], v[5]
+            prog_end[3], prog_end[4] = v[6], v[7]
+            end = world(prog_end)
+            start = pos if pos is not None else end
+            off = [scale * (g5x[m] + g92[m]) for m in range(3)]
+            ci, cj = scale * v[2] + off[i], scale * v[3] + off[j]
+            a0 = math.atan2(start[j] - cj, start[i] - ci)
+            a1 = math.atan2(end[j] - cj, end[i] - ci)
+            turns = int(v[4])
+            if turns == 0:
+                raise InputError(f"line {call.line} ARC_FEED", call.args, "rotation must not be 0")
+            if turns > 0:
+                sweep = (a1 - a0) % (2 * math.pi) or 2 * math.pi
+                sweep += 2 * math.pi * (turns - 1)
+            else:
+                sweep = -((a0 - a1) % (2 * math.pi) or 2 * math.pi)
+                sweep -= 2 * math.pi * (-turns - 1)
+            r0 = math.hypot(start[i] - ci, start[j] - cj)
+            r1 = math.hypot(end[i] - ci, end[j] - cj)
+            moves.append(
+                Move(
+                    call.line,
+                    "arc",
+                    tuple(start),
+                    tuple(end),
+                    feed,
+                    tool,
+                    (i, j, k, ci, cj, sweep, r0, r1),
+                )
+            )
+            pos = end
+        elif name == "SET_XY_ROTATION":
+            if _floats(call, 1)[0] != 0.0:
+                unmodelled.setdefault("SET_XY_ROTATION (G10 L2 R)", call.line)
+        elif name == "SET_FEED_MODE":
+            if any(a not in ("0",) for a in call.args):
+                unmodelled.setdefault("SET_FEED_MODE (inverse time or per revolution)", call.line)
+        elif name not in _NEUTRAL:
+            unmodelled.setdefault(name, call.line)
+    return Program(tuple(moves), unmodelled, units)

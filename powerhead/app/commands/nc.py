@@ -1,0 +1,167 @@
+"""``powerhead nc``: check a whole NC program before it runs, through LinuxCNC's interpreter."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from powerhead.app.check_store import METHODS, check_for
+from powerhead.app.commands.common import add_head_option, load_head, print_json
+from powerhead.exceptions import InputError
+from powerhead.limits.checks.check import Check
+
+
+def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    p = sub.add_parser(
+        "nc",
+        help="check an NC program (G-code) densely: exit 0 inside, 1 if it leaves",
+        description="Interpret PROGRAM.ngc with LinuxCNC's rs274, sample every move (arcs on "
+        "the arc) and check the machine's IK, every Table 1 limit, the table's travel and the "
+        "legs' speed and acceleration at the programmed feed.",
+    )
+    add_head_option(p)
+    p.add_argument("program", type=Path, metavar="PROGRAM.ngc")
+    p.add_argument("--out", type=Path, metavar="DIR", help="write samples.csv, summary.json, plots")
+    p.add_argument("--step-mm", type=float, default=1.0, metavar="S", help="tool-tip step, mm")
+    p.add_argument("--step-deg", type=float, default=0.5, metavar="D", help="A/B step, degrees")
+    p.add_argument(
+        "--method",
+        choices=METHODS,
+        action="append",
+        help="also say what this leg-length check decides along the program (repeatable)",
+    )
+    p.add_argument(
+        "--tool",
+        action="append",
+        default=[],
+        metavar="T:LEN",
+        help="a tool's length in mm for G43 (e.g. 2:50.0); repeatable",
+    )
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.set_defaults(func=run)
+
+
+def _tools(specs: list[str]) -> dict[int, float]:
+    out: dict[int, float] = {}
+    for spec in specs:
+        try:
+            number, length = spec.split(":")
+            t, value = int(number), float(length)
+        except ValueError as exc:
+            raise InputError("--tool", spec, "must be T:LEN, e.g. 2:50.0 (tool 2, 50 mm)") from exc
+        if not (t > 0 and math.isfinite(value) and abs(value) < 1e4):
+            raise InputError("--tool", spec, "needs a tool number > 0 and a length below 10 m")
+        out[t] = value
+    return out
+
+
+def summary_of(result: Any, program: Path, methods: list[str]) -> dict[str, Any]:
+    first = result.first_violation
+    return {
+        "program": str(program),
+        "inside": first is None,
+        "samples": int(result.samples.t.size),
+        "duration_s": result.duration,
+        "first_violation": first,
+        "worst": result.worst,
+        "per_line": {str(k): v for k, v in sorted(result.per_line.items())},
+        "checks": result.checks,
+        "unmodelled": result.unmodelled,
+        "corners": "exact stop (G61); leg speed and acceleration at the programmed feed inside "
+        "each move",
+    }
+
+
+def run(args: argparse.Namespace) -> int:
+    from powerhead.app.rs274 import interpret
+    from powerhead.limits.paths.canonical import program_from_calls
+    from powerhead.limits.paths.nc_program import check_program, unit_of
+    from powerhead.robot.head_file import load_machine
+
+    head = load_head(args)
+    machine = load_machine(args.head)
+    out: Path | None = args.out
+    if out is not None and out.exists() and not out.is_dir():
+        raise InputError("--out", str(out), "is a file; give a directory")
+    program = program_from_calls(interpret(args.program, _tools(args.tool)))
+    methods = list(dict.fromkeys(args.method or []))
+    checks: dict[str, Check] = {m: check_for(m, head) for m in methods}
+    result = check_program(head, machine, program, args.step_mm, args.step_deg, checks)
+    summary = summary_of(result, args.program, methods)
+    if out is not None:
+        _write(out, result, summary)
+    if args.json:
+        print_json(summary)
+    else:
+        first = result.first_violation
+        if first is None:
+            worst = min(result.worst.items(), key=lambda kv: kv[1]["margin"])
+            print(
+                f"inside: {summary['samples']} samples over {result.duration:.2f} s; smallest "
+                f"margin {worst[0]} = {_fmt(worst[1]['margin'], unit_of(worst[0]))} on line "
+                f"{worst[1]['line']}"
+            )
+        else:
+            where = ", ".join(f"{k} {v:.4g}" for k, v in first["world"].items())
+            how = (
+                "unreachable"
+                if first["margin"] is None
+                else f"{first['constraint']} = {_fmt(first['margin'], first['unit'])}"
+            )
+            print(
+                f"LEAVES the workspace on line {first['line']} at t = {first['t']:.3f} s ({where}): {how}"
+            )
+        for name, c in result.checks.items():
+            print(
+                f"  {name} check: accepts {c['accepted']} samples, of which {c['false_accepts']} "
+                f"are outside; rejects {c['false_rejects']} inside ones"
+            )
+        if result.unmodelled:
+            listed = ", ".join(f"{k} (line {v})" for k, v in result.unmodelled.items())
+            print(f"  not modelled: {listed}")
+    return 0 if result.first_violation is None else 1
+
+
+def _fmt(value: float, unit: str) -> str:
+    if unit == "rad":
+        return f"{math.degrees(value):.3f} deg"
+    if unit == "m":
+        return f"{1e3 * value:.3f} mm"
+    if unit == "m/s":
+        return f"{1e3 * value:.1f} mm/s"
+    return f"{value:.3f} m/s2"
+
+
+def _write(out: Path, result: Any, summary: dict[str, Any]) -> None:
+    from powerhead.app import plots
+    from powerhead.app.json_io import write_json
+    from powerhead.app.table_io import write_columns
+
+    out.mkdir(parents=True, exist_ok=True)
+    s, j = result.samples, result.joints
+    write_columns(
+        out / "samples.csv",
+        {
+            "t": s.t,
+            "line": s.line,
+            "X": s.world[:, 0],
+            "Y": s.world[:, 1],
+            "Z": s.world[:, 2],
+            "A": s.world[:, 3],
+            "B": s.world[:, 4],
+            "tx": j[:, 0],
+            "ty": j[:, 1],
+            "q1": j[:, 2],
+            "q2": j[:, 3],
+            "q3": j[:, 4],
+            "min_margin": result.min_margin,
+            "binding": result.binding,
+            "state": np.where(result.inside, "inside", "outside"),
+        },
+    )
+    plots.plot_nc_program(s.t, s.line, j, result.min_margin, out / "legs_and_margins.png")
+    write_json(out / "summary.json", summary)

@@ -1,0 +1,134 @@
+"""LinuxCNC's RS274/NGC interpreter (``rs274``, Debian's ``linuxcnc-uspace``) as a subprocess.
+
+powerhead numbers every block of the program with ``N<line>`` so that each canonical call the
+interpreter prints names its source line, writes a tool table and an empty parameter file, runs
+``rs274 -t tool.tbl -v params.var -g program.ngc`` and returns the canonical calls. This is the
+only module that knows the interpreter; another dialect needs only another adapter that yields
+:class:`~powerhead.limits.paths.canonical.CanonicalCall` values.
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+from powerhead.exceptions import InputError
+from powerhead.limits.paths.canonical import CanonicalCall
+
+#: How to get the interpreter on Debian.
+INSTALL_HINT = (
+    "LinuxCNC's G-code interpreter rs274 is not installed: run "
+    "`sudo apt-get install --no-install-recommends linuxcnc-uspace`"
+)
+#: The longest a program may take to interpret, s.
+TIMEOUT = 120.0
+#: The largest program powerhead reads, bytes.
+MAX_PROGRAM_BYTES = 64 * 1024 * 1024
+
+_CALL = re.compile(r"^\s*\d+\s+N(\S+)\s+([A-Z_0-9]+)\((.*)\)\s*$")
+_BLOCK_NUMBER = re.compile(r"^(\s*/?\s*)[Nn]\s*\d+\s*", re.ASCII)
+
+
+def find_rs274() -> str:
+    """The path of ``rs274``; InputError with the install line when it is missing."""
+    exe = shutil.which("rs274")
+    if exe is None:
+        raise InputError("rs274", None, INSTALL_HINT)
+    return exe
+
+
+def numbered(text: str) -> str:
+    """The program with each block numbered ``N<source line>`` (an existing N word replaced)."""
+    out = []
+    for k, line in enumerate(text.splitlines(), start=1):
+        stripped = line.strip()
+        if not stripped or stripped.startswith("%"):
+            out.append(line)
+            continue
+        m = _BLOCK_NUMBER.match(line)
+        if m:
+            line = m.group(1) + line[m.end() :]
+        slash = "/" if line.lstrip().startswith("/") else ""
+        body = line.lstrip()[1:] if slash else line.lstrip()
+        out.append(f"{slash}N{k} {body}")
+    return "\n".join(out) + "\n"
+
+
+def tool_table(lengths_mm: dict[int, float]) -> str:
+    """A LinuxCNC tool table; the standalone interpreter reads its Z offsets in inches."""
+    lines = [
+        f"T{t} P{t} Z{length / 25.4!r} D0 ;powerhead" for t, length in sorted(lengths_mm.items())
+    ]
+    return "\n".join(lines or ["T1 P1 Z0 D0 ;powerhead"]) + "\n"
+
+
+def _args(text: str) -> tuple[str, ...]:
+    # Arguments are comma-separated; USE_TOOL_LENGTH_OFFSET separates xyz by spaces too.
+    parts = [p.strip() for p in re.split(r"[,\s]+", text.strip()) if p.strip()]
+    return tuple(parts)
+
+
+def interpret(
+    program: Path, tool_lengths_mm: dict[int, float] | None = None
+) -> list[CanonicalCall]:
+    """The canonical calls of ``program``, each with its source line (0 for set-up calls).
+
+    Raises:
+        InputError: the file is missing or unreadable, the interpreter is missing, or the
+            interpreter stops on an error (its message and line are in the error).
+    """
+    exe = find_rs274()
+    program = Path(program)
+    if not program.is_file():
+        raise InputError(str(program), None, "no such NC program file")
+    if program.stat().st_size > MAX_PROGRAM_BYTES:
+        raise InputError(str(program), program.stat().st_size, f"is over {MAX_PROGRAM_BYTES} bytes")
+    try:
+        text = program.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(str(program), None, "is not UTF-8 text") from exc
+    with tempfile.TemporaryDirectory(prefix="powerhead-rs274-") as tmp:
+        work = Path(tmp)
+        (work / "program.ngc").write_text(numbered(text), encoding="utf-8")
+        (work / "tool.tbl").write_text(tool_table(tool_lengths_mm or {}), encoding="utf-8")
+        (work / "params.var").write_text("", encoding="utf-8")
+        try:
+            run = subprocess.run(
+                [exe, "-t", "tool.tbl", "-v", "params.var", "-g", "program.ngc"],
+                cwd=work,
+                capture_output=True,
+                text=True,
+                timeout=TIMEOUT,
+                stdin=subprocess.DEVNULL,
+            )
+        except subprocess.TimeoutExpired as exc:
+            raise InputError(
+                str(program), None, f"the interpreter took over {TIMEOUT:g} s"
+            ) from exc
+    calls: list[CanonicalCall] = []
+    for raw in run.stdout.splitlines():
+        m = _CALL.match(raw)
+        if m:
+            number, name, args = m.groups()
+            line = int(number) if number.isdigit() else 0
+            calls.append(CanonicalCall(line, name, _args(args)))
+    if run.returncode != 0:
+        raise InputError(str(program), None, _error_line(run.stdout + run.stderr, text))
+    return calls
+
+
+def _error_line(output: str, source: str) -> str:
+    """ "line 5: <the interpreter's message>" from the interpreter's output."""
+    lines = [ln.strip() for ln in output.splitlines() if ln.strip()]
+    lines = [ln for ln in lines if not _CALL.match(ln) and ln != "executing"]
+    message = lines[0] if lines else "the interpreter stopped without a message"
+    where = ""
+    for ln in reversed(lines):
+        m = re.match(r"^/?N(\d+)\b", ln)
+        if m:
+            where = f"line {m.group(1)}: "
+            break
+    return f"interpreter error, {where}{message}"

@@ -1,0 +1,188 @@
+"""NC programs through LinuxCNC's real rs274 interpreter, and the machine's kinematics."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import DATA
+
+from powerhead.app.cli import main
+from powerhead.app.rs274 import interpret, numbered
+from powerhead.kinematics.forward import forward_kinematics
+from powerhead.kinematics.machine_kinematics import machine_forward, machine_inverse
+from powerhead.limits.paths.canonical import program_from_calls
+from powerhead.limits.paths.nc_program import check_program
+from powerhead.robot.head import Head
+from powerhead.robot.machine import Machine
+
+NC = DATA / "nc"
+HEAD, MACHINE = Head(), Machine()
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _rs274() -> None:
+    assert shutil.which("rs274"), "LinuxCNC's rs274 is needed: make test installs linuxcnc-uspace"
+
+
+def _run(name: str, *extra: str, tools: dict[int, float] | None = None):  # type: ignore[no-untyped-def]
+    program = program_from_calls(interpret(NC / f"{name}.ngc", tools))
+    return program, check_program(HEAD, MACHINE, program, *extra)  # type: ignore[arg-type]
+
+
+def test_numbering_gives_source_lines() -> None:
+    assert numbered("G0 X1\n\nN20 G1 X2\n/G1 X3\n") == "N1 G0 X1\n\nN3 G1 X2\n/N4 G1 X3\n"
+
+
+def test_paper_experiment_is_inside(capsys: pytest.CaptureFixture[str]) -> None:
+    _, res = _run("experiment")
+    assert res.first_violation is None and res.inside.all()
+    # The tool tip holds the work zero while the axis turns at θ = 30°.
+    np.testing.assert_allclose(res.samples.world[:, :3], 0.0, atol=1e-12)
+    theta = np.degrees(
+        np.arccos(
+            np.cos(np.radians(res.samples.world[1:, 3]))
+            * np.cos(np.radians(res.samples.world[1:, 4]))
+        )
+    )
+    assert np.abs(theta[-300:] - 30.0).max() < 0.2  # chords of a 5° polyline
+    assert main(["nc", str(NC / "experiment.ngc")]) == 0
+    assert capsys.readouterr().out.startswith("inside:")
+
+
+def test_arc_middle_leaves_and_names_its_line() -> None:
+    program, res = _run("arc_xz")
+    arc = next(m for m in program.moves if m.kind == "arc")
+    assert arc.line == 5 and arc.arc is not None and abs(abs(arc.arc[5]) - math.pi) < 1e-9
+    first = res.first_violation
+    assert first is not None and first["line"] == 5 and first["constraint"] == "z_tool"
+    # The arc's two ends are inside: the violation is in its middle.
+    on_arc = np.flatnonzero(res.samples.line == 5)
+    assert res.inside[on_arc[0] - 1] and res.inside[on_arc[-1]]
+    assert -100.0 - 1e-6 < first["world"]["Z"] < 0.0
+
+
+def test_tilt_the_paper_accepts_breaks_a_joint(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "out"
+    argv = [
+        "nc",
+        str(NC / "tilt_paper_accepts.ngc"),
+        "--method",
+        "paper",
+        "--out",
+        str(out),
+        "--json",
+    ]
+    assert main(argv) == 1
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["first_violation"]["line"] == 6
+    assert summary["first_violation"]["constraint"].startswith("theta")
+    assert summary["checks"]["paper"]["false_accepts"] > 0
+    rows = list(csv.DictReader((out / "samples.csv").open()))
+    assert rows[-1]["binding"] == "theta3_min" and rows[-1]["state"] == "outside"
+    assert json.loads((out / "summary.json").read_text()) == summary
+    assert (out / "legs_and_margins.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_inch_program_is_converted_to_mm() -> None:
+    program, res = _run("inch")
+    assert program.units == "inch"
+    assert res.samples.world[:, 0].max() == pytest.approx(25.4, abs=1e-9)
+    assert res.duration == pytest.approx(4 * 25.4 / (40 * 25.4 / 60), rel=1e-9)  # 4 in at 40 in/min
+
+
+def test_g54_and_g92_offsets_shift_the_work_frame() -> None:
+    _, res = _run("offsets")
+    # G54 X10, then G92 makes the current X0 read X-5: G1 X0 ends at 10 + 5 mm.
+    assert res.samples.world[0, 0] == pytest.approx(10.0, abs=1e-9)
+    assert res.samples.world[-1, 0] == pytest.approx(15.0, abs=1e-9)
+
+
+def test_helix_stays_on_its_circle() -> None:
+    _, res = _run("helix")
+    w = res.samples.world[res.samples.line == 5]
+    np.testing.assert_allclose(np.hypot(w[:, 0], w[:, 1]), 10.0, atol=1e-9)
+    assert w[-1, 2] == pytest.approx(-5.0, abs=1e-9)
+    angle = np.unwrap(np.arctan2(w[:, 1], w[:, 0]))
+    assert angle[-1] - angle[0] == pytest.approx(2 * math.pi * (1 - 1 / len(w)), abs=1e-6)
+    # Z goes down linearly with the angle.
+    np.testing.assert_allclose(
+        w[:, 2], -5.0 * (angle - angle[0] + 2 * math.pi / len(w)) / (2 * math.pi), atol=1e-6
+    )
+
+
+def test_tool_length_offset_moves_the_tip_along_the_axis() -> None:
+    _, res = _run("tool_length", tools={2: 50.0})
+    assert np.all(res.samples.tool_length == pytest.approx(50.0))
+    world, ok = machine_forward(HEAD, MACHINE, res.joints, res.samples.tool_length)
+    assert ok.all()
+    np.testing.assert_allclose(world, res.samples.world, atol=1e-7)
+    # Without the offset the same program needs other legs: the gauge point moves 50 mm.
+    _, bare = _run("tool_length", tools={2: 0.0})
+    assert np.abs(bare.joints[:, 2:] - res.joints[:, 2:]).max() > 40.0
+
+
+def test_interpreter_error_is_one_line(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["nc", str(NC / "error.ngc")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "line 3" in err[0] and "interpreter error" in err[0]
+
+
+@pytest.mark.parametrize(
+    "extra", [["--step-mm", "0"], ["--step-mm", "1e-9"], ["--step-deg", "nan"]]
+)
+def test_bad_steps_are_refused(extra: list[str], capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["nc", str(NC / "helix.ngc"), *extra]) == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
+
+
+def test_missing_program(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["nc", str(tmp_path / "none.ngc")]) == 2
+    assert "no such NC program" in capsys.readouterr().err
+
+
+def _random_world(n: int, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    return np.column_stack(
+        [
+            rng.uniform(-100, 100, n),
+            rng.uniform(-100, 100, n),
+            rng.uniform(-100, 150, n),
+            rng.uniform(-35, 35, n),
+            rng.uniform(-35, 35, n),
+        ]
+    )
+
+
+def test_machine_forward_after_inverse_is_the_identity() -> None:
+    world = _random_world(20_000, 1)
+    length = np.random.default_rng(2).uniform(0, 80, len(world))
+    inv = machine_inverse(HEAD, MACHINE, world, length)
+    assert inv.reachable.all()
+    back, ok = machine_forward(HEAD, MACHINE, inv.joints, length)
+    assert ok.all()
+    np.testing.assert_allclose(back[:, :3], world[:, :3], rtol=0, atol=1e-9)  # mm
+    np.testing.assert_allclose(back[:, 3:], world[:, 3:], rtol=0, atol=1e-9)  # deg
+
+
+def test_table_cancels_the_parasitic_motion() -> None:
+    # A and B change at fixed X, Y, Z: the tool tip computed from the legs and the table stays.
+    a = np.linspace(-30, 30, 61)
+    world = np.column_stack(
+        [np.full(61, 12.0), np.full(61, -7.0), np.full(61, 20.0), a, 0.5 * a[::-1]]
+    )
+    joints = machine_inverse(HEAD, MACHINE, world).joints
+    fk = forward_kinematics(HEAD, joints[:, 2:] * 1e-3).inverse(HEAD)
+    tip_x = fk.tool_point[:, 0] * 1e3 - joints[:, 0]  # tool point over the table, mm
+    tip_y = joints[:, 1] - fk.tool_point[:, 1] * 1e3
+    np.testing.assert_allclose(tip_x, 12.0, atol=1e-9)
+    np.testing.assert_allclose(tip_y, -7.0, atol=1e-9)
+    np.testing.assert_allclose((MACHINE.z_zero - fk.tool_point[:, 2]) * 1e3, 20.0, atol=1e-9)
+    assert np.ptp(joints[:, 0]) > 50.0  # the table really moves
