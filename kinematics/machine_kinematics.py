@@ -43,7 +43,7 @@ class MachineInverse:
     reachable: NDArray[np.bool_]
 
 
-def _column(name: str, value: ArrayLike, n: int | None = None) -> FloatArray:
+def _column(name: str, value: ArrayLike) -> FloatArray:
     arr = np.atleast_1d(np.asarray(value, dtype=float))
     if arr.ndim != 1:
         raise InputError(name, arr.shape, "must be a scalar or a 1-D array")

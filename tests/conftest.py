@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import csv
+import shutil
+import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -37,3 +39,41 @@ def random_poses() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     theta[:10] = 0.0
     psi[10:20] = np.radians([0, 90, 180, 270, 360 - 1e-9, 30, 150, 210, 330, 45])
     return z, theta, psi
+
+
+def compile_c_check(tmp_path: Path, source: str) -> Path:
+    """Build a generated check with a main that reads (q1, q2, q3) doubles and prints 0/1."""
+    gcc = shutil.which("gcc")
+    assert gcc, "gcc is required for the controller-code test"
+    (tmp_path / "check.c").write_text(source)
+    (tmp_path / "main.c").write_text(
+        "#include <stdio.h>\n"
+        "int powerhead_check(double, double, double);\n"
+        "int main(void) { double q[3];\n"
+        "  while (fread(q, sizeof(double), 3, stdin) == 3) putchar('0' + powerhead_check(q[0], q[1], q[2]));\n"
+        "  return 0; }\n"
+    )
+    exe = tmp_path / "check"
+    subprocess.run(
+        [
+            gcc,
+            "-std=c99",
+            "-O2",
+            "-Wall",
+            "-Werror",
+            str(tmp_path / "check.c"),
+            str(tmp_path / "main.c"),
+            "-lm",
+            "-o",
+            str(exe),
+        ],
+        check=True,
+    )
+    return exe
+
+
+def run_c_check(exe: Path, q: np.ndarray) -> np.ndarray:
+    """The built check's decisions on legs ``q`` (N, 3) in m."""
+    data = np.ascontiguousarray(q, dtype="<f8").tobytes()
+    out = subprocess.run([str(exe)], input=data, capture_output=True, check=True).stdout
+    return np.frombuffer(out, dtype=np.uint8) == ord("1")

@@ -3,12 +3,11 @@ decide alike on 10⁶ samples, a third of them within 1e-9 m of the check's own 
 
 from __future__ import annotations
 
-import shutil
-import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import compile_c_check, run_c_check
 
 from powerhead.app.check_store import certified_check_for
 from powerhead.kinematics.inverse import leg_lengths
@@ -96,32 +95,5 @@ def test_score_kernel_scalar_and_c_decide_alike(samples: np.ndarray, tmp_path: P
     every = samples[::50]
     scalar = np.array([check.evaluate(*row).inside for row in every])
     assert (scalar == batch[::50]).all()
-    gcc = shutil.which("gcc")
-    assert gcc, "gcc is needed to test the generated C"
-    (tmp_path / "check.c").write_text(render_c(certified_program(check)))
-    (tmp_path / "main.c").write_text(
-        "#include <stdio.h>\n"
-        "int powerhead_check(double, double, double);\n"
-        "int main(void) { double q[3];\n"
-        "  while (fread(q, sizeof(double), 3, stdin) == 3) putchar('0' + powerhead_check(q[0], q[1], q[2]));\n"
-        "  return 0; }\n"
-    )
-    exe = tmp_path / "check"
-    subprocess.run(
-        [
-            gcc,
-            "-std=c99",
-            "-O2",
-            str(tmp_path / "check.c"),
-            str(tmp_path / "main.c"),
-            "-lm",
-            "-o",
-            str(exe),
-        ],
-        check=True,
-    )
-    out = subprocess.run(
-        [str(exe)], input=samples.astype("<f8").tobytes(), capture_output=True, check=True
-    ).stdout
-    c = np.frombuffer(out, dtype=np.uint8) == ord("1")
+    c = run_c_check(compile_c_check(tmp_path, render_c(certified_program(check))), samples)
     assert c.shape == batch.shape and (c == batch).all(), np.flatnonzero(c != batch)[:10]

@@ -4,14 +4,11 @@ from __future__ import annotations
 
 import json
 import math
-import shutil
-import struct
-import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import DATA
+from conftest import DATA, compile_c_check, run_c_check
 
 from powerhead.app.check_store import certified_check_for
 from powerhead.app.cli import main
@@ -138,42 +135,6 @@ def test_path_violation_between_waypoints(
     assert main(["path", str(path)]) == 0
 
 
-def _compile(tmp_path: Path, source: str) -> Path:
-    gcc = shutil.which("gcc")
-    assert gcc, "gcc is required for the controller-code test"
-    (tmp_path / "check.c").write_text(source)
-    (tmp_path / "main.c").write_text(
-        "#include <stdio.h>\n"
-        "int powerhead_check(double, double, double);\n"
-        "int main(void) { double q[3];\n"
-        "  while (fread(q, sizeof(double), 3, stdin) == 3) putchar('0' + powerhead_check(q[0], q[1], q[2]));\n"
-        "  return 0; }\n"
-    )
-    exe = tmp_path / "check"
-    subprocess.run(
-        [
-            gcc,
-            "-std=c99",
-            "-O2",
-            "-Wall",
-            "-Werror",
-            str(tmp_path / "check.c"),
-            str(tmp_path / "main.c"),
-            "-lm",
-            "-o",
-            str(exe),
-        ],
-        check=True,
-    )
-    return exe
-
-
-def _run(exe: Path, q: np.ndarray) -> np.ndarray:
-    data = b"".join(struct.pack("<3d", *row) for row in q)
-    out = subprocess.run([str(exe)], input=data, capture_output=True, check=True).stdout
-    return np.frombuffer(out, dtype=np.uint8) == ord("1")
-
-
 def _test_legs(n: int) -> np.ndarray:
     rng = np.random.default_rng(11)
     z = rng.uniform(0.35, 0.95, n)
@@ -187,9 +148,9 @@ def _test_legs(n: int) -> np.ndarray:
 
 def test_c_certified_equals_python(tmp_path: Path) -> None:
     check = certified_check_for(HEAD)
-    exe = _compile(tmp_path, render_c(certified_program(check)))
+    exe = compile_c_check(tmp_path, render_c(certified_program(check)))
     q = _test_legs(120_000)
-    c = _run(exe, q)
+    c = run_c_check(exe, q)
     py = check.inside(q)
     assert c.shape == py.shape and (c == py).all()
     assert 0.2 < py.mean() < 0.8 and not c[:100].any()
@@ -197,9 +158,9 @@ def test_c_certified_equals_python(tmp_path: Path) -> None:
 
 def test_c_paper_equals_python(tmp_path: Path) -> None:
     check = PaperCheck.for_head(HEAD)
-    exe = _compile(tmp_path, render_c(paper_program(check)))
+    exe = compile_c_check(tmp_path, render_c(paper_program(check)))
     q = _test_legs(100_000)
-    assert (_run(exe, q) == check.inside(q)).all()
+    assert (run_c_check(exe, q) == check.inside(q)).all()
 
 
 def test_structured_text_golden_files() -> None:

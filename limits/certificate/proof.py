@@ -47,7 +47,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -424,7 +424,7 @@ def derive_certified_check(
             }
         )
         if summary["proven"]:
-            return CertifiedCheck(**{**check.__dict__, "certificate": summary})
+            return replace(check, certificate=summary)
         summary.pop("unsettled_cells", None)
         slack *= 2.0
     raise CertificationError(

@@ -111,20 +111,16 @@ class CertifiedCheck:
         with np.errstate(invalid="ignore", divide="ignore"):
             ok = (lo <= q1) & (q1 <= hi) & (lo <= q2) & (q2 <= hi) & (lo <= q3) & (q3 <= hi)
             s = (q1 + q2 + q3) / 3.0
-            knots = np.asarray(self.s_knots)
+            knots, s0_k, inv_w_k, ri_k, dri_k, cc_k, dc_k = self._tables
             ok &= (knots[0] <= s) & (s <= knots[-1])
-            seg = self.segments()
             # The comparison chain: k = number of interior knots <= s, capped at K - 2.
             s_in = np.where(np.isnan(s), knots[0], np.clip(s, knots[0], knots[-1]))
-            k = np.clip(np.searchsorted(knots[1:-1], s_in, side="right"), 0, len(seg) - 1)
-            s0 = np.array([g["s0"] for g in seg])[k]
-            inv_w = np.array([g["inv_w"] for g in seg])[k]
-            cc = np.array([g["c"] for g in seg])[k]
-            dc = np.array([g["dc"] for g in seg])[k]
+            k = np.clip(np.searchsorted(knots[1:-1], s_in, side="right"), 0, len(s0_k) - 1)
+            cc, dc = cc_k[k], dc_k[k]
             # Outside [s_lo, s_hi] the decision is already False; the bounds are then
             # those of the nearest end (the certificate relies on it).
-            t = (s_in - s0) * inv_w
-            ri = np.array([g["ri"] for g in seg])[k] + t * np.array([g["dri"] for g in seg])[k]
+            t = (s_in - s0_k[k]) * inv_w_k[k]
+            ri = ri_k[k] + t * dri_k[k]
             d1, d2, d3 = q1 - s, q2 - s, q3 - s
             rho2 = d1 * d1 + d2 * d2 + d3 * d3
             r2 = rho2 / 1.5

@@ -23,7 +23,7 @@ from typing import Literal, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-Unit = Literal["m", "rad"]
+Unit = Literal["m", "rad", "m/s", "m/s2"]
 
 
 @dataclass(frozen=True)
@@ -35,7 +35,7 @@ class CheckResult:
         converged: False when the check needed a forward kinematics that did not converge (its
             margins are then empty); True for checks that need none.
         margins: each margin by name, >= 0 inside its limit, in SI units (see ``units``).
-        units: the unit of each margin, "m" or "rad".
+        units: the unit of each margin: "m" or "rad" (or "m/s", "m/s2" for speed rows).
         pose: the pose the check found, where it computes one (the exact check's FK):
             z_platform (m), theta and psi (rad); empty otherwise.
     """
@@ -61,21 +61,15 @@ class CheckResult:
         """One margin for people: "delta1 = 12.345 mm" or "theta2_max = 1.234 deg"."""
         return f"{name} = {format_margin(self.margins[name], self.units.get(name, 'm'))}"
 
-    def margins_with_units(self) -> dict[str, dict[str, float | str]]:
-        """Margins for export: {name: {"value": v, "unit": "mm" | "deg"}} in mm and degrees."""
-        out: dict[str, dict[str, float | str]] = {}
-        for k, v in self.margins.items():
-            if self.units.get(k, "m") == "rad":
-                out[k] = {"value": math.degrees(v), "unit": "deg"}
-            else:
-                out[k] = {"value": 1000.0 * v, "unit": "mm"}
-        return out
-
 
 def format_margin(value: float, unit: Unit) -> str:
-    """A margin in SI units as text in mm or degrees, e.g. "-3.210 mm", "0.052 deg"."""
+    """A margin in SI units as text for people: "-3.210 mm", "0.052 deg", "12.5 mm/s"."""
     if unit == "rad":
         return f"{math.degrees(value):.3f} deg"
+    if unit == "m/s":
+        return f"{1000.0 * value:.1f} mm/s"
+    if unit == "m/s2":
+        return f"{value:.3f} m/s2"
     return f"{1000.0 * value:.3f} mm"
 
 

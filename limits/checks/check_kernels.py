@@ -32,17 +32,28 @@ def paper_batch(q, q_min, q_max, qp_max, out):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, inline="always")
-def _certified_pieces(q1, q2, q3, knots, s0, inv_w, ri0, dri, cc, dc):  # type: ignore[no-untyped-def]
+def _in_range(q1, q2, q3, q_min, q_max, knots):  # type: ignore[no-untyped-def]
+    """Conditions 1 and 2: every leg in the stroke and s in the knots' span (NaN: False)."""
+    if not (
+        q_min <= q1 and q1 <= q_max and q_min <= q2 and q2 <= q_max and q_min <= q3 and q3 <= q_max
+    ):
+        return False
+    s = (q1 + q2 + q3) / 3.0
+    return knots[0] <= s and s <= knots[-1]
+
+
+@njit(cache=True, inline="always")
+def _certified_pieces(q1, q2, q3, inv_step, knots, s0, inv_w, ri0, dri, cc, dc):  # type: ignore[no-untyped-def]
     """(r, r² , R(s, cos 3γ), R_in(s)) of one sample, with s clamped to the knots for the bounds.
 
     The knot interval comes from an index guess (the knots are near-uniform), corrected by the
     comparison chain's own comparisons, so it is the interval the chain of the generated code
-    finds."""
+    finds; ``inv_step`` = segments / (s_hi − s_lo) makes the guess."""
     n_seg = s0.shape[0]
     degree = cc.shape[1] - 1
     s = (q1 + q2 + q3) / 3.0
     s_in = min(max(s, knots[0]), knots[-1])
-    j = min(max(int((s_in - knots[0]) * (n_seg / (knots[-1] - knots[0]))), 0), n_seg - 1)
+    j = min(max(int((s_in - knots[0]) * inv_step), 0), n_seg - 1)
     while j > 0 and s_in < knots[j]:
         j -= 1
     while j < n_seg - 1 and s_in >= knots[j + 1]:
@@ -75,19 +86,11 @@ def certified_one(q, q_min, q_max, knots, s0, inv_w, ri0, dri, cc, dc, margins):
         margins[2] = math.nan
         margins[3] = math.nan
         return False
-    r, r2, bound, ri = _certified_pieces(q1, q2, q3, knots, s0, inv_w, ri0, dri, cc, dc)
+    inv_step = s0.shape[0] / (knots[-1] - knots[0])
+    r, r2, bound, ri = _certified_pieces(q1, q2, q3, inv_step, knots, s0, inv_w, ri0, dri, cc, dc)
     margins[2] = bound - r
     margins[3] = r - ri if ri > 0.0 else math.nan
-    inside = (
-        q_min <= q1
-        and q1 <= q_max
-        and q_min <= q2
-        and q2 <= q_max
-        and q_min <= q3
-        and q3 <= q_max
-        and knots[0] <= s
-        and s <= knots[-1]
-    )
+    inside = _in_range(q1, q2, q3, q_min, q_max, knots)
     if ri > 0.0 and r2 < ri * ri:
         inside = False
     return inside and r <= bound
@@ -96,23 +99,15 @@ def certified_one(q, q_min, q_max, knots, s0, inv_w, ri0, dri, cc, dc, margins):
 @njit(cache=True, parallel=True)
 def certified_batch(q, q_min, q_max, knots, s0, inv_w, ri0, dri, cc, dc, out):  # type: ignore[no-untyped-def]
     """Decisions of N samples (N, 3) into ``out`` (N,): :func:`certified_one`'s, with early exits."""
+    inv_step = s0.shape[0] / (knots[-1] - knots[0])
     for k in prange(q.shape[0]):
         q1, q2, q3 = q[k, 0], q[k, 1], q[k, 2]
-        if not (
-            q_min <= q1
-            and q1 <= q_max
-            and q_min <= q2
-            and q2 <= q_max
-            and q_min <= q3
-            and q3 <= q_max
-        ):
+        if not _in_range(q1, q2, q3, q_min, q_max, knots):
             out[k] = False
             continue
-        s = (q1 + q2 + q3) / 3.0
-        if not (knots[0] <= s and s <= knots[-1]):
-            out[k] = False
-            continue
-        r, r2, bound, ri = _certified_pieces(q1, q2, q3, knots, s0, inv_w, ri0, dri, cc, dc)
+        r, r2, bound, ri = _certified_pieces(
+            q1, q2, q3, inv_step, knots, s0, inv_w, ri0, dri, cc, dc
+        )
         if ri > 0.0 and r2 < ri * ri:
             out[k] = False
             continue

@@ -15,11 +15,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from powerhead.constraints.margins import MARGIN_NAMES, constraint_margins
+from powerhead.constraints.margins import constraint_margins
 from powerhead.kinematics.inverse import leg_lengths
-from powerhead.limits.checks.box import BOX_NAMES, OperatingBox
+from powerhead.limits.checks.box import OperatingBox
 from powerhead.limits.checks.check import Check, angle_unit
-from powerhead.limits.checks.exact_check import ExactCheck
+from powerhead.limits.checks.exact_check import EXACT_NAMES, ExactCheck
 from powerhead.robot.head import Head
 from powerhead.timing import best_seconds
 
@@ -66,7 +66,7 @@ def evaluate(
     # How far outside each sample is: its most negative margin (Table 1 rows and the box).
     margins = constraint_margins(head, samples.z_platform, samples.theta, samples.psi).values
     all_margins = np.vstack([margins, box.margins(samples.z_platform, samples.theta)])
-    names = (*MARGIN_NAMES, *BOX_NAMES)
+    names = EXACT_NAMES
     report: dict[str, Any] = {
         "samples": n,
         "seed": seed,

@@ -19,16 +19,16 @@ move's start and end, which a real trajectory planner shapes, are not modelled.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from powerhead.chunks import CHUNK
 from powerhead.constraints.margins import MARGIN_NAMES, margins_of
 from powerhead.exceptions import InputError
 from powerhead.kinematics.machine_kinematics import machine_inverse
-from powerhead.limits.checks.check import Check
+from powerhead.limits.checks.check import Check, Unit, angle_unit
 from powerhead.limits.paths.canonical import Move, Program
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine
@@ -50,13 +50,13 @@ MIN_STEP_DEG = 1e-3
 MAX_SAMPLES = 20_000_000
 
 
-def unit_of(name: str) -> str:
+def unit_of(name: str) -> Unit:
     """The unit of an NC margin: m, rad, m/s or m/s²."""
     if name.endswith("_speed"):
         return "m/s"
     if name.endswith("_accel"):
         return "m/s2"
-    return "rad" if name.startswith(("theta", "alpha", "beta")) else "m"
+    return angle_unit(name)
 
 
 @dataclass(frozen=True)
@@ -190,11 +190,6 @@ class ProgramResult:
     unmodelled: dict[str, int] = field(default_factory=dict)
 
 
-def _chunks(n: int, size: int = 200_000) -> Iterator[slice]:
-    for start in range(0, n, size):
-        yield slice(start, min(start + size, n))
-
-
 def check_program(
     head: Head,
     machine: Machine,
@@ -209,7 +204,8 @@ def check_program(
     joints = np.empty((n, 5))
     reachable = np.empty(n, dtype=bool)
     table_rows = np.empty((n, 22 + 4))
-    for sl in _chunks(n):
+    for start in range(0, n, CHUNK):
+        sl = slice(start, min(start + CHUNK, n))
         inv = machine_inverse(head, machine, smp.world[sl], smp.tool_length[sl])
         joints[sl] = inv.joints
         reachable[sl] = inv.reachable

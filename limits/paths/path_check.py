@@ -13,11 +13,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from powerhead.constraints.margins import MARGIN_NAMES, constraint_margins
+from powerhead.constraints.margins import constraint_margins
 from powerhead.kinematics.attitude import nutation_from_tilt, tool_axis
 from powerhead.kinematics.inverse import leg_lengths
-from powerhead.limits.checks.box import BOX_NAMES, OperatingBox
+from powerhead.limits.checks.box import OperatingBox
 from powerhead.limits.checks.check import Check
+from powerhead.limits.checks.exact_check import EXACT_NAMES
 from powerhead.robot.head import Head
 from powerhead.types import FloatArray
 
@@ -108,7 +109,7 @@ def check_path(
     else:
         sidx, f, zi, th, ps = interpolate(head, z, theta, psi, step)
     m = np.vstack([constraint_margins(head, zi, th, ps).values, box.margins(zi, th)])
-    names = [*MARGIN_NAMES, *BOX_NAMES]
+    names = EXACT_NAMES
     worst = np.min(np.where(np.isnan(m), -np.inf, m), axis=0)
     bad = np.flatnonzero(worst < 0.0)
     violation = None

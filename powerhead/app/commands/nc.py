@@ -12,7 +12,7 @@ import numpy as np
 from powerhead.app.check_store import METHODS, check_for
 from powerhead.app.commands.common import add_head_option, load_head, print_json
 from powerhead.exceptions import InputError
-from powerhead.limits.checks.check import Check
+from powerhead.limits.checks.check import Check, format_margin
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -59,7 +59,8 @@ def _tools(specs: list[str]) -> dict[int, float]:
     return out
 
 
-def summary_of(result: Any, program: Path, methods: list[str]) -> dict[str, Any]:
+def summary_of(result: Any, program: Path) -> dict[str, Any]:
+    """The JSON summary of a checked program."""
     first = result.first_violation
     return {
         "program": str(program),
@@ -91,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
     methods = list(dict.fromkeys(args.method or []))
     checks: dict[str, Check] = {m: check_for(m, head) for m in methods}
     result = check_program(head, machine, program, args.step_mm, args.step_deg, checks)
-    summary = summary_of(result, args.program, methods)
+    summary = summary_of(result, args.program)
     if out is not None:
         _write(out, result, summary)
     if args.json:
@@ -102,7 +103,7 @@ def run(args: argparse.Namespace) -> int:
             worst = min(result.worst.items(), key=lambda kv: kv[1]["margin"])
             print(
                 f"inside: {summary['samples']} samples over {result.duration:.2f} s; smallest "
-                f"margin {worst[0]} = {_fmt(worst[1]['margin'], unit_of(worst[0]))} on line "
+                f"margin {worst[0]} = {format_margin(worst[1]['margin'], unit_of(worst[0]))} on line "
                 f"{worst[1]['line']}"
             )
         else:
@@ -110,7 +111,7 @@ def run(args: argparse.Namespace) -> int:
             how = (
                 "unreachable"
                 if first["margin"] is None
-                else f"{first['constraint']} = {_fmt(first['margin'], first['unit'])}"
+                else f"{first['constraint']} = {format_margin(first['margin'], first['unit'])}"
             )
             print(
                 f"LEAVES the workspace on line {first['line']} at t = {first['t']:.3f} s ({where}): {how}"
@@ -124,16 +125,6 @@ def run(args: argparse.Namespace) -> int:
             listed = ", ".join(f"{k} (line {v})" for k, v in result.unmodelled.items())
             print(f"  not modelled: {listed}")
     return 0 if result.first_violation is None else 1
-
-
-def _fmt(value: float, unit: str) -> str:
-    if unit == "rad":
-        return f"{math.degrees(value):.3f} deg"
-    if unit == "m":
-        return f"{1e3 * value:.3f} mm"
-    if unit == "m/s":
-        return f"{1e3 * value:.1f} mm/s"
-    return f"{value:.3f} m/s2"
 
 
 def _write(out: Path, result: Any, summary: dict[str, Any]) -> None:
