@@ -211,6 +211,6 @@ def _toml_string(text: str) -> str:
     return json.dumps(text)
 
 
-def save(head: Head, path: str | Path) -> None:
-    """Write a head description to a TOML file, atomically."""
-    write_text_atomic(Path(path), dumps(head))
+def save(head: Head, path: str | Path, machine: Machine | None = None) -> None:
+    """Write a head description (and its machine) to a TOML file, atomically."""
+    write_text_atomic(Path(path), dumps(head, machine))

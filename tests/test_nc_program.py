@@ -14,6 +14,7 @@ from conftest import DATA
 
 from powerhead.app.cli import main
 from powerhead.app.rs274 import interpret, numbered
+from powerhead.exceptions import HeadDescriptionError
 from powerhead.kinematics.forward import forward_kinematics
 from powerhead.kinematics.machine_kinematics import machine_forward, machine_inverse
 from powerhead.limits.paths.canonical import program_from_calls
@@ -186,3 +187,104 @@ def test_table_cancels_the_parasitic_motion() -> None:
     np.testing.assert_allclose(tip_y, -7.0, atol=1e-9)
     np.testing.assert_allclose((MACHINE.z_zero - fk.tool_point[:, 2]) * 1e3, 20.0, atol=1e-9)
     assert np.ptp(joints[:, 0]) > 50.0  # the table really moves
+
+
+def test_legs_too_slow_for_the_feed() -> None:
+    _, res = _run("fast_tilt")
+    first = res.first_violation
+    assert first is not None and first["line"] == 5 and first["constraint"].endswith("_speed")
+    assert np.abs(res.leg_speed).max() > MACHINE.leg_speed_max
+    # Speed is the change of the legs over time: integrating it gives the legs back.
+    dq = np.diff(res.joints[:, 2:], axis=0) * 1e-3
+    np.testing.assert_allclose(dq, res.leg_speed[1:] * np.diff(res.samples.t)[:, None], atol=1e-12)
+
+
+def test_compiled_machine_kernel_equals_numpy() -> None:
+    from powerhead.constraints.margins import margins_of
+    from powerhead.limits.paths.machine_kernel import N_TABLE1, machine_batch, machine_params
+
+    world = _random_world(50_000, 7)
+    world[:10, 3] = 95.0  # θ past 90°: no head pose
+    world[10:20, 2] = np.nan
+    length = np.random.default_rng(8).uniform(0, 80, len(world))
+    n = len(world)
+    joints, margins = np.empty((n, 5)), np.empty((N_TABLE1, n))
+    reachable, smallest, row = np.empty(n, dtype=bool), np.empty(n), np.empty(n, dtype=np.intp)
+    machine_batch(
+        machine_params(HEAD), HEAD.a, HEAD.e, HEAD.limits.q_min, MACHINE.z_zero,
+        world, length, joints, margins, reachable, smallest, row,
+    )  # fmt: skip
+    inv = machine_inverse(HEAD, MACHINE, world, length)
+    assert (reachable == inv.reachable).all() and not reachable[:20].any()
+    ok = inv.reachable
+    np.testing.assert_allclose(joints[ok], inv.joints[ok], rtol=0, atol=1e-9)  # mm
+    ref = margins_of(HEAD, inv.head_pose).values
+    np.testing.assert_allclose(margins[:, ok], ref[:, ok], rtol=0, atol=1e-12)
+    assert (margins[:, ~ok] == -np.inf).all()
+    np.testing.assert_array_equal(smallest, margins.min(axis=0))
+    np.testing.assert_array_equal(row[ok], margins[:, ok].argmin(axis=0))
+
+
+def test_out_dir_has_samples_summary_plot_and_animation(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    assert main(["nc", str(NC / "helix.ngc"), "--out", str(out)]) == 0
+    rows = list(csv.DictReader((out / "samples.csv").open()))
+    assert rows[0].keys() >= {
+        "t",
+        "line",
+        "X",
+        "tx",
+        "q1",
+        "v1_mm_s",
+        "min_margin",
+        "binding",
+        "state",
+    }
+    assert {r["state"] for r in rows} == {"inside"}
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["inside"] is True and summary["per_line"]["5"]["margin"] > 0
+    page = (out / "program.html").read_text()
+    assert "<html" in page.lower() and "animation" in page.lower()
+
+
+def test_machine_table_round_trip(tmp_path: Path) -> None:
+    from powerhead.robot import head_file
+
+    path = tmp_path / "h.toml"
+    machine = Machine(z_zero=1.2, tx_min=-0.3, leg_speed_max=0.4)
+    head_file.save(HEAD, path, machine)
+    assert head_file.load(path) == HEAD and head_file.load_machine(path) == machine
+    assert head_file.load_machine(None) == Machine()
+    assert main(["head", "--head", str(path), "--out", str(tmp_path / "copy.toml")]) == 0
+    assert head_file.load_machine(tmp_path / "copy.toml") == machine
+    text = path.read_text()
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace("tx_min = -0.3", "tx_min = 0.7"))
+    with pytest.raises(HeadDescriptionError, match=r"machine\.tx_min"):
+        head_file.load_machine(bad)
+    bad.write_text(text + "spindle_rpm = 3\n")
+    with pytest.raises(HeadDescriptionError, match=r"machine\.spindle_rpm"):
+        head_file.load_machine(bad)
+
+
+def test_full_turns_and_unmodelled_calls_are_listed() -> None:
+    program, res = _run("full_turns")
+    arc = next(m for m in program.moves if m.kind == "arc")
+    assert arc.arc is not None and arc.arc[5] == pytest.approx(-4 * math.pi, abs=1e-12)
+    w = res.samples.world[res.samples.line == 6]
+    assert len(w) >= 2 * math.ceil(2 * math.pi * 10)  # two turns at 1 mm
+    turned = np.unwrap(np.arctan2(w[:, 1], w[:, 0]))
+    assert turned[-1] - turned[0] == pytest.approx(-4 * math.pi * (1 - 1 / len(w)), abs=1e-6)
+    assert "SET_XY_ROTATION (G10 L2 R)" in res.unmodelled
+    assert res.unmodelled["SET_XY_ROTATION (G10 L2 R)"] == 7
+
+
+def test_without_the_interpreter_nc_says_how_to_install_it(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.setenv("PATH", "/nonexistent")
+    assert main(["nc", str(NC / "helix.ngc")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "apt-get install" in err[0] and "linuxcnc-uspace" in err[0]
+    # The rest of powerhead works without it.
+    assert main(["check", "--q", "0.6269", "0.8121", "0.8123"]) == 0

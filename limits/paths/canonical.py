@@ -21,6 +21,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
 
 from powerhead.exceptions import InputError
 
@@ -101,6 +104,28 @@ class Program:
     moves: tuple[Move, ...]
     unmodelled: dict[str, int] = field(default_factory=dict)
     units: str = "mm"
+
+    @cached_property
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The moves as arrays: start, end (M, 5), rapid (M,), feed, tool, line, and the arcs'
+        plane indices (M, 3) and (centre i, centre j, sweep, r0, r1) (M, 5), NaN for lines."""
+        moves = self.moves
+        arc = np.full((len(moves), 5), np.nan)
+        plane = np.zeros((len(moves), 3), dtype=np.intp)
+        for k, m in enumerate(moves):
+            if m.arc is not None:
+                plane[k] = m.arc[:3]
+                arc[k] = m.arc[3:]
+        return {
+            "start": np.array([m.start for m in moves], dtype=float).reshape(-1, 5),
+            "end": np.array([m.end for m in moves], dtype=float).reshape(-1, 5),
+            "rapid": np.array([m.kind == "rapid" for m in moves], dtype=bool),
+            "feed": np.array([m.feed or 0.0 for m in moves], dtype=float),
+            "tool": np.array([m.tool_length for m in moves], dtype=float),
+            "line": np.array([m.line for m in moves], dtype=np.int64),
+            "plane": plane,
+            "arc": arc,
+        }
 
 
 def _floats(call: CanonicalCall, n: int) -> list[float]:
@@ -216,4 +241,6 @@ def program_from_calls(calls: list[CanonicalCall]) -> Program:
                 unmodelled.setdefault("SET_FEED_MODE (inverse time or per revolution)", call.line)
         elif name not in _NEUTRAL:
             unmodelled.setdefault(name, call.line)
-    return Program(tuple(moves), unmodelled, units)
+    program = Program(tuple(moves), unmodelled, units)
+    _ = program.arrays  # built once, with the moves: the check's hot path reads arrays only
+    return program

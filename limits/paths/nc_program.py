@@ -12,8 +12,10 @@ legs) and these margins, >= 0 inside:
 
 Time: each move runs at its programmed feed (rapids at the machine's rapid feed), along the
 tool tip's path, or along A/B in deg/min when the tip does not move. Corners are exact stops
-(G61): speeds and accelerations are those inside each move at constant feed; the ramps at a
-move's start and end, which a real trajectory planner shapes, are not modelled.
+(G61): a leg's speed at a sample is the mean over the step that ends there, its acceleration the
+change of that speed inside one move at constant feed; the ramps at a move's start and end,
+which a real trajectory planner shapes, are not modelled (see
+:func:`~powerhead.limits.paths.machine_kernel.machine_rows`).
 """
 
 from __future__ import annotations
@@ -24,12 +26,16 @@ from typing import Any
 
 import numpy as np
 
-from powerhead.chunks import CHUNK
-from powerhead.constraints.margins import MARGIN_NAMES, margins_of
+from powerhead.constraints.margins import MARGIN_NAMES
 from powerhead.exceptions import InputError
-from powerhead.kinematics.machine_kinematics import machine_inverse
 from powerhead.limits.checks.check import Check, Unit, angle_unit
-from powerhead.limits.paths.canonical import Move, Program
+from powerhead.limits.paths.canonical import Program
+from powerhead.limits.paths.machine_kernel import (
+    N_TABLE1,
+    machine_batch,
+    machine_params,
+    machine_rows,
+)
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine
 from powerhead.types import FloatArray
@@ -47,7 +53,9 @@ NC_NAMES = (*MARGIN_NAMES, *MACHINE_NAMES)
 #: Smallest step accepted (mm and deg) and most samples in one program.
 MIN_STEP_MM = 1e-3
 MIN_STEP_DEG = 1e-3
-MAX_SAMPLES = 20_000_000
+MAX_SAMPLES = 4_000_000
+#: Samples per block of the compiled kernel (bounded memory for the margins).
+_BLOCK = 262_144
 
 
 def unit_of(name: str) -> Unit:
@@ -70,32 +78,6 @@ class Samples:
     move: np.ndarray
 
 
-def _move_samples(m: Move, step_mm: float, step_deg: float) -> tuple[FloatArray, float, float]:
-    """(fractions (n,), tip path length mm, attitude path deg) of one move, 0 excluded."""
-    s, e = np.asarray(m.start), np.asarray(m.end)
-    ang = float(np.abs(e[3:] - s[3:]).max())
-    if m.arc is None:
-        length = float(np.linalg.norm(e[:3] - s[:3]))
-    else:
-        _, _, k, _, _, sweep, r0, r1 = m.arc
-        length = math.hypot(0.5 * (r0 + r1) * abs(sweep), e[k] - s[k])
-    n = max(1, math.ceil(length / step_mm), math.ceil(ang / step_deg))
-    return np.arange(1, n + 1) / n, length, ang
-
-
-def _points(m: Move, f: FloatArray) -> FloatArray:
-    s, e = np.asarray(m.start), np.asarray(m.end)
-    out = s[None, :] + f[:, None] * (e - s)[None, :]
-    if m.arc is not None:
-        i, j, _, ci, cj, sweep, r0, r1 = m.arc
-        a0 = math.atan2(s[j] - cj, s[i] - ci)
-        ang = a0 + f * sweep
-        r = r0 + f * (r1 - r0)
-        out[:, i] = ci + r * np.cos(ang)
-        out[:, j] = cj + r * np.sin(ang)
-    return out
-
-
 def sample_program(
     program: Program, machine: Machine, step_mm: float = 1.0, step_deg: float = 0.5
 ) -> Samples:
@@ -104,60 +86,79 @@ def sample_program(
         raise InputError("--step-mm", step_mm, f"must be a number >= {MIN_STEP_MM} mm")
     if not (math.isfinite(step_deg) and step_deg >= MIN_STEP_DEG):
         raise InputError("--step-deg", step_deg, f"must be a number >= {MIN_STEP_DEG} deg")
-    plans = []
-    total = 1
-    for m in program.moves:
-        f, length, ang = _move_samples(m, step_mm, step_deg)
-        total += f.size
-        if total > MAX_SAMPLES:
-            raise InputError(
-                "--step-mm", step_mm, f"gives over {MAX_SAMPLES} samples: choose a larger step"
-            )
-        plans.append((m, f, length, ang))
-    if not plans:
+    if not program.moves:
         raise InputError("program", None, "has no motion to check")
-    ts, lines, worlds, tools, moves = [], [], [], [], []
-    first = plans[0][0]
-    ts.append(np.zeros(1))
-    lines.append(np.array([first.line]))
-    worlds.append(np.asarray(first.start)[None, :])
-    tools.append(np.array([first.tool_length]))
-    moves.append(np.array([-1]))
-    clock = 0.0
-    for k, (m, f, length, ang) in enumerate(plans):
-        speed = machine.rapid_feed * 1e3 if m.kind == "rapid" else (m.feed or 0.0) / 60.0
-        if speed <= 0.0 and (length > 0 or ang > 0):
-            raise InputError(f"line {m.line}", m.kind, "moves with no feed rate (give an F word)")
-        duration = (length if length > 1e-9 else ang) / speed if speed > 0 else 0.0
-        ts.append(clock + f * duration)
-        clock += duration
-        lines.append(np.full(f.size, m.line))
-        worlds.append(_points(m, f))
-        tools.append(np.full(f.size, m.tool_length))
-        moves.append(np.full(f.size, k))
+    mv = program.arrays
+    start, end, arc, plane = mv["start"], mv["end"], mv["arc"], mv["plane"]
+    is_arc = ~np.isnan(arc[:, 2])
+    delta = end - start
+    ang = np.abs(delta[:, 3:]).max(axis=1)
+    axis_move = np.take_along_axis(delta, plane[:, 2:3], axis=1)[:, 0]
+    length = np.where(
+        is_arc,
+        np.hypot(0.5 * (arc[:, 3] + arc[:, 4]) * np.abs(arc[:, 2]), axis_move),
+        np.linalg.norm(delta[:, :3], axis=1),
+    )
+    if not (np.isfinite(length).all() and np.isfinite(ang).all()):
+        k = int(np.flatnonzero(~np.isfinite(length + ang))[0])
+        raise InputError(f"line {int(mv['line'][k])}", None, "moves to a non-finite position")
+    per_move = np.maximum(1.0, np.maximum(np.ceil(length / step_mm), np.ceil(ang / step_deg)))
+    if 1 + per_move.sum() > MAX_SAMPLES:
+        raise InputError(
+            "--step-mm", step_mm, f"gives over {MAX_SAMPLES} samples: choose a larger step"
+        )
+    n_move = per_move.astype(np.int64)
+    speed = np.where(mv["rapid"], machine.rapid_feed * 1e3, mv["feed"] / 60.0)  # mm/s or deg/s
+    travel = np.where(length > 1e-9, length, ang)
+    still = speed <= 0.0
+    if (still & (travel > 0.0)).any():
+        k = int(np.flatnonzero(still & (travel > 0.0))[0])
+        raise InputError(
+            f"line {int(mv['line'][k])}", "feed", "moves with no feed rate (give an F word)"
+        )
+    duration = np.where(still, 0.0, travel / np.where(still, 1.0, speed))
+    t0 = np.concatenate([[0.0], np.cumsum(duration)[:-1]])
+    # Sample k of move m sits at fraction (k + 1) / n_m of it.
+    idx = np.repeat(np.arange(len(n_move)), n_move)
+    first = np.concatenate([[0], np.cumsum(n_move)[:-1]])
+    f = (np.arange(idx.size) - first[idx] + 1) / n_move[idx]
+    world = start[idx] + f[:, None] * delta[idx]
+    arc_rows = np.flatnonzero(is_arc[idx])
+    if arc_rows.size:
+        m = idx[arc_rows]
+        i, j = plane[m, 0], plane[m, 1]
+        ci, cj, sweep, r0, r1 = arc[m].T
+        s_i, s_j = start[m, i], start[m, j]
+        a0 = np.arctan2(s_j - cj, s_i - ci)
+        fa = f[arc_rows]
+        r = r0 + fa * (r1 - r0)
+        world[arc_rows, i] = ci + r * np.cos(a0 + fa * sweep)
+        world[arc_rows, j] = cj + r * np.sin(a0 + fa * sweep)
     return Samples(
-        np.concatenate(ts),
-        np.concatenate(lines),
-        np.concatenate(worlds),
-        np.concatenate(tools),
-        np.concatenate(moves),
+        np.concatenate([[0.0], t0[idx] + f * duration[idx]]),
+        np.concatenate([mv["line"][:1], mv["line"][idx]]),
+        np.vstack([start[:1], world]),
+        np.concatenate([mv["tool"][:1], mv["tool"][idx]]),
+        np.concatenate([[-1], idx]),
     )
 
 
-def _derivative(x: FloatArray, t: FloatArray, move: np.ndarray) -> FloatArray:
-    """dx/dt (N, k) inside each move by differences; 0 where a sample has no neighbour."""
-    out = np.zeros_like(x)
-    dt = np.diff(t)
-    same = (move[1:] == move[:-1]) & (dt > 0)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        d = np.diff(x, axis=0) / dt[:, None]
-    d = np.where(same[:, None], d, 0.0)
-    out[1:] = d
-    # A move's first sample takes its move's first difference (it starts at that speed).
-    start = np.flatnonzero(~np.concatenate([[True], same])) + 1
-    start = start[start < len(t) - 1]
-    out[start] = d[start]
-    return out
+@dataclass(frozen=True)
+class PerLine:
+    """Each source line's smallest margin: lines (L,), margins (L,), their rows' names (L,)."""
+
+    line: np.ndarray
+    margin: FloatArray
+    constraint: np.ndarray
+
+    def as_dict(self) -> dict[int, dict[str, Any]]:
+        """{line: {"margin": m, "constraint": name}}, lines in order."""
+        return {
+            ln: {"margin": m, "constraint": b}
+            for ln, m, b in zip(
+                self.line.tolist(), self.margin.tolist(), self.constraint.tolist(), strict=True
+            )
+        }
 
 
 @dataclass(frozen=True)
@@ -167,7 +168,9 @@ class ProgramResult:
     Attributes:
         samples: the dense samples.
         joints: (N, 5) tx, ty, q1, q2, q3 in mm.
-        min_margin, binding: (N,) each sample's smallest margin and its row name.
+        leg_speed, leg_accel: (N, 3) each leg's speed (m/s) and acceleration (m/s²).
+        min_margin, binding: (N,) each sample's smallest margin and its row name
+            ("unreachable" where the pose has no head pose).
         inside: (N,) every margin >= 0 and the pose reachable.
         worst: per row name, its smallest margin and the line where it occurs.
         per_line: per source line, its smallest margin and row.
@@ -179,11 +182,13 @@ class ProgramResult:
 
     samples: Samples
     joints: FloatArray
+    leg_speed: FloatArray
+    leg_accel: FloatArray
     min_margin: FloatArray
-    binding: list[str]
+    binding: np.ndarray
     inside: np.ndarray
     worst: dict[str, dict[str, Any]]
-    per_line: dict[int, dict[str, Any]]
+    per_line: PerLine
     first_violation: dict[str, Any] | None
     duration: float
     checks: dict[str, dict[str, int]] = field(default_factory=dict)
@@ -203,43 +208,69 @@ def check_program(
     n = smp.t.size
     joints = np.empty((n, 5))
     reachable = np.empty(n, dtype=bool)
-    table_rows = np.empty((n, 22 + 4))
-    for start in range(0, n, CHUNK):
-        sl = slice(start, min(start + CHUNK, n))
-        inv = machine_inverse(head, machine, smp.world[sl], smp.tool_length[sl])
-        joints[sl] = inv.joints
-        reachable[sl] = inv.reachable
-        tx, ty = inv.joints[:, 0] * 1e-3, inv.joints[:, 1] * 1e-3
-        table_rows[sl] = np.column_stack(
-            [
-                margins_of(head, inv.head_pose).values.T,
-                tx - machine.tx_min,
-                machine.tx_max - tx,
-                ty - machine.ty_min,
-                machine.ty_max - ty,
-            ]
+    min_margin = np.empty(n)
+    row = np.empty(n, dtype=np.intp)
+    col_min = np.full(len(NC_NAMES), np.inf)
+    col_at = np.zeros(len(NC_NAMES), dtype=np.intp)
+
+    def fold_rows(sl: slice, safe: FloatArray, offset: int) -> None:
+        """Keep, per margin row of ``safe`` (k, n), its smallest value so far and its sample."""
+        at = np.argmin(safe, axis=1)
+        got = safe[np.arange(safe.shape[0]), at]
+        cols = slice(offset, offset + safe.shape[0])
+        improve = got < col_min[cols]
+        col_min[cols] = np.where(improve, got, col_min[cols])
+        col_at[cols] = np.where(improve, at + sl.start, col_at[cols])
+
+    params = machine_params(head)
+    margins = np.empty((N_TABLE1, min(n, _BLOCK)))
+    for start in range(0, n, _BLOCK):
+        sl = slice(start, min(start + _BLOCK, n))
+        c = sl.stop - sl.start
+        machine_batch(
+            params,
+            head.a,
+            head.e,
+            head.limits.q_min,
+            machine.z_zero,
+            np.ascontiguousarray(smp.world[sl]),
+            np.ascontiguousarray(smp.tool_length[sl]),
+            joints[sl],
+            margins[:, :c],
+            reachable[sl],
+            min_margin[sl],
+            row[sl],
         )
+        fold_rows(sl, margins[:, :c], 0)
     q = joints[:, 2:] * 1e-3
-    v = _derivative(q, smp.t, smp.move)
-    acc = _derivative(v, smp.t, smp.move)
-    values = np.column_stack(
-        [table_rows, machine.leg_speed_max - np.abs(v), machine.leg_accel_max - np.abs(acc)]
+    v, acc = np.empty((n, 3)), np.empty((n, 3))
+    limits = np.array(
+        [
+            machine.tx_min,
+            machine.tx_max,
+            machine.ty_min,
+            machine.ty_max,
+            machine.leg_speed_max,
+            machine.leg_accel_max,
+        ]
     )
-    safe = np.where(np.isnan(values), -np.inf, values)
-    row = np.argmin(safe, axis=1)
-    min_margin = safe[np.arange(n), row]
+    machine_rows(
+        joints, smp.t, smp.move, limits, min_margin, row, col_min, col_at, N_TABLE1, v, acc
+    )
     inside = reachable & (min_margin >= 0.0)
-    binding = [NC_NAMES[r] if reachable[k] else "unreachable" for k, r in enumerate(row)]
-    worst = {}
-    for c, name in enumerate(NC_NAMES):
-        k = int(np.argmin(safe[:, c]))
-        worst[name] = {"margin": float(safe[k, c]), "unit": unit_of(name), "line": int(smp.line[k])}
-    per_line: dict[int, dict[str, Any]] = {}
+    binding = np.where(reachable, np.asarray(NC_NAMES)[row], "unreachable")
+    worst = {
+        name: {
+            "margin": float(col_min[c]),
+            "unit": unit_of(name),
+            "line": int(smp.line[col_at[c]]),
+        }
+        for c, name in enumerate(NC_NAMES)
+    }
     order = np.lexsort((min_margin, smp.line))
     lines_sorted = smp.line[order]
     firsts = order[np.concatenate([[True], lines_sorted[1:] != lines_sorted[:-1]])]
-    for k in firsts:
-        per_line[int(smp.line[k])] = {"margin": float(min_margin[k]), "constraint": binding[k]}
+    per_line = PerLine(smp.line[firsts], min_margin[firsts], binding[firsts])
     first = None
     bad = np.flatnonzero(~inside)
     if bad.size:
@@ -248,9 +279,9 @@ def check_program(
             "line": int(smp.line[k]),
             "t": float(smp.t[k]),
             "world": dict(zip(("X", "Y", "Z", "A", "B"), smp.world[k].tolist(), strict=True)),
-            "constraint": binding[k],
+            "constraint": str(binding[k]),
             "margin": float(min_margin[k]) if reachable[k] else None,
-            "unit": unit_of(binding[k]) if reachable[k] else None,
+            "unit": unit_of(str(binding[k])) if reachable[k] else None,
         }
     check_counts: dict[str, dict[str, int]] = {}
     for name, check in (checks or {}).items():
@@ -264,6 +295,8 @@ def check_program(
     return ProgramResult(
         smp,
         joints,
+        v,
+        acc,
         min_margin,
         binding,
         inside,

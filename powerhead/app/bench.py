@@ -50,6 +50,8 @@ TARGETS: list[tuple[str, str, float, str]] = [
     ("reference_fk_ms", "<=", 0.2, "ms"),
     ("workspace_s", "<=", 60.0, "s"),
     ("workspace_peak_mb", "<=", 2000.0, "MB"),
+    ("nc_samples_per_s", ">=", 1e6, "samples/s, after rs274"),
+    ("nc_program_s", "<=", 30.0, "s, 1e5 lines, end to end"),
 ]
 
 
@@ -149,6 +151,43 @@ def workspace_timing(resolution: str) -> tuple[float, float, int]:
     return float(seconds), float(peak), int(poses)
 
 
+def nc_program_text(lines: int) -> str:
+    """A G-code program of ``lines`` feed moves: a raster in X, Y, Z with A and B turning."""
+    out = ["G21 G90 G94", "G0 X0 Y0 Z0 A0 B0", "F3000"]
+    k = np.arange(lines)
+    x, y = 50.0 * np.sin(k / 50.0), (k % 200) - 100.0
+    z, a, b = 5.0 * np.cos(k / 30.0), 20.0 * np.sin(k / 400.0), 20.0 * np.cos(k / 300.0)
+    out += [
+        f"G1 X{x_:.3f} Y{y_:.3f} Z{z_:.3f} A{a_:.3f} B{b_:.3f}"
+        for x_, y_, z_, a_, b_ in zip(x, y, z, a, b, strict=True)
+    ]
+    return "\n".join([*out, "M2", ""])
+
+
+def nc_timing(lines: int, repeat: int) -> tuple[float, float, int]:
+    """(checked samples per second after interpreting, seconds end to end from the file,
+    samples) of :func:`nc_program_text` at the default steps; NaN without rs274."""
+    import shutil
+
+    from powerhead.app.rs274 import interpret
+    from powerhead.limits.paths.canonical import program_from_calls
+    from powerhead.limits.paths.nc_program import check_program
+    from powerhead.robot.machine import Machine
+
+    if shutil.which("rs274") is None:
+        return math.nan, math.nan, 0
+    head, mach = Head(), Machine()
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "raster.ngc"
+        path.write_text(nc_program_text(lines), encoding="utf-8")
+        start = time.perf_counter()
+        program = program_from_calls(interpret(path))
+        result = check_program(head, mach, program)
+        end_to_end = time.perf_counter() - start
+    n = int(result.samples.t.size)
+    return n / best_seconds(lambda: check_program(head, mach, program), repeat), end_to_end, n
+
+
 def run_bench(quick: bool = False, tiny: bool = False) -> dict[str, Any]:
     """Every figure of the table (see TARGETS), plus scaling."""
     head = Head()
@@ -211,6 +250,10 @@ def run_bench(quick: bool = False, tiny: bool = False) -> dict[str, Any]:
 
     res["workspace_s"], res["workspace_peak_mb"], res["workspace_poses"] = workspace_timing(
         "coarse" if tiny else "default"
+    )
+
+    res["nc_samples_per_s"], res["nc_program_s"], res["nc_samples"] = nc_timing(
+        1_000 if tiny else 100_000, repeat
     )
 
     # Scaling with N (IK, FK, exact) and with the workspace resolution.

@@ -224,25 +224,38 @@ def plot_replay_differences(t: np.ndarray, q: np.ndarray, thresholds: object, pa
 
 
 def plot_nc_program(
-    t: np.ndarray, line: np.ndarray, joints: np.ndarray, min_margin: np.ndarray, path: Path
+    t: np.ndarray,
+    line: np.ndarray,
+    joints: np.ndarray,
+    leg_speed: np.ndarray,
+    speed_max: float,
+    min_margin: np.ndarray,
+    path: Path,
 ) -> None:
-    """An NC program over time: the legs (mm) and the smallest margin, marked with lines."""
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    """An NC program over time: the legs (mm), their speeds against the limit (mm/s) and the
+    smallest margin, marked with source lines."""
+    fig, (ax1, ax2, ax3) = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
     for i in range(3):
         ax1.plot(t, joints[:, 2 + i], lw=1, label=f"q{i + 1}")
+        ax2.plot(t, 1e3 * leg_speed[:, i], lw=1, label=f"dq{i + 1}/dt")
     ax1.set_ylabel("leg length [mm]")
     ax1.legend(fontsize=8)
     ax1.grid(alpha=0.3)
-    m = np.where(np.isfinite(min_margin), min_margin, np.nan)
-    ax2.plot(t, m, lw=1, color="tab:blue")
-    ax2.axhline(0.0, color="tab:red", lw=1)
-    bad = ~(min_margin >= 0)
-    ax2.scatter(t[bad], np.nan_to_num(m[bad], nan=0.0), s=6, color="tab:red", label="outside")
-    ax2.set_ylabel("smallest margin [m or rad]")
-    ax2.set_xlabel("time [s]")
+    for sign in (1.0, -1.0):
+        ax2.axhline(sign * 1e3 * speed_max, color="tab:red", lw=1, ls="--")
+    ax2.set_ylabel("leg speed [mm/s]")
+    ax2.legend(fontsize=8)
     ax2.grid(alpha=0.3)
+    m = np.where(np.isfinite(min_margin), min_margin, np.nan)
+    ax3.plot(t, m, lw=1, color="tab:blue")
+    ax3.axhline(0.0, color="tab:red", lw=1)
+    bad = ~(min_margin >= 0)
+    ax3.scatter(t[bad], np.nan_to_num(m[bad], nan=0.0), s=6, color="tab:red", label="outside")
+    ax3.set_ylabel("smallest margin [m or rad]")
+    ax3.set_xlabel("time [s]")
+    ax3.grid(alpha=0.3)
     starts = np.flatnonzero(np.concatenate([[True], line[1:] != line[:-1]]))
     for k in starts[:: max(1, len(starts) // 20)]:
-        ax2.annotate(f"N{int(line[k])}", (t[k], 0.0), fontsize=6, rotation=90, alpha=0.7)
-    fig.suptitle("NC program: legs and smallest margin (labels: source lines)")
+        ax3.annotate(f"N{int(line[k])}", (t[k], 0.0), fontsize=6, rotation=90, alpha=0.7)
+    fig.suptitle("NC program: legs, leg speeds and smallest margin (labels: source lines)")
     save(fig, path)

@@ -14,7 +14,8 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         "head",
         help="write a head description TOML to start from",
         description="Validate a head description and write it as TOML (default: the paper's "
-        "head), or print it when --out is not given.",
+        "head), with its [machine] table (the defaults when the file has none), or print it "
+        "when --out is not given.",
     )
     add_head_option(p)
     p.add_argument("--out", type=Path, metavar="FILE", help="where to write the TOML")
@@ -23,9 +24,10 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
 def run(args: argparse.Namespace) -> int:
     head = load_head(args)
+    machine = head_file.load_machine(args.head)
     if args.out is None:
-        print(head_file.dumps(head), end="")
+        print(head_file.dumps(head, machine), end="")
     else:
-        head_file.save(head, args.out)
+        head_file.save(head, args.out, machine)
         print(f"wrote head {head.name!r} to {args.out}")
     return 0

@@ -9,10 +9,15 @@ from typing import Any
 
 import numpy as np
 
-from powerhead.app.check_store import METHODS, check_for
+from powerhead.app.check_store import METHODS
 from powerhead.app.commands.common import add_head_option, load_head, print_json
 from powerhead.exceptions import InputError
-from powerhead.limits.checks.check import Check, format_margin
+from powerhead.limits.checks.check import format_margin
+from powerhead.robot.head import Head
+from powerhead.robot.machine import Machine
+
+#: Most poses in the program's Meshcat animation.
+FRAMES = 200
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -69,7 +74,7 @@ def summary_of(result: Any, program: Path) -> dict[str, Any]:
         "duration_s": result.duration,
         "first_violation": first,
         "worst": result.worst,
-        "per_line": {str(k): v for k, v in sorted(result.per_line.items())},
+        "per_line": {str(k): v for k, v in result.per_line.as_dict().items()},
         "checks": result.checks,
         "unmodelled": result.unmodelled,
         "corners": "exact stop (G61); leg speed and acceleration at the programmed feed inside "
@@ -78,9 +83,8 @@ def summary_of(result: Any, program: Path) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from powerhead.app.rs274 import interpret
-    from powerhead.limits.paths.canonical import program_from_calls
-    from powerhead.limits.paths.nc_program import check_program, unit_of
+    from powerhead.app.nc_check import check_nc_file
+    from powerhead.limits.paths.nc_program import unit_of
     from powerhead.robot.head_file import load_machine
 
     head = load_head(args)
@@ -88,13 +92,18 @@ def run(args: argparse.Namespace) -> int:
     out: Path | None = args.out
     if out is not None and out.exists() and not out.is_dir():
         raise InputError("--out", str(out), "is a file; give a directory")
-    program = program_from_calls(interpret(args.program, _tools(args.tool)))
-    methods = list(dict.fromkeys(args.method or []))
-    checks: dict[str, Check] = {m: check_for(m, head) for m in methods}
-    result = check_program(head, machine, program, args.step_mm, args.step_deg, checks)
+    result = check_nc_file(
+        args.program,
+        head,
+        machine,
+        step_mm=args.step_mm,
+        step_deg=args.step_deg,
+        methods=args.method or (),
+        tool_lengths_mm=_tools(args.tool),
+    )
     summary = summary_of(result, args.program)
     if out is not None:
-        _write(out, result, summary)
+        _write(out, head, machine, result, summary)
     if args.json:
         print_json(summary)
     else:
@@ -127,7 +136,23 @@ def run(args: argparse.Namespace) -> int:
     return 0 if result.first_violation is None else 1
 
 
-def _write(out: Path, result: Any, summary: dict[str, Any]) -> None:
+def _write_view(head: Head, machine: Machine, result: Any, path: Path) -> None:
+    """The program as a static Meshcat animation (at most FRAMES poses, evenly in time)."""
+    from powerhead.app.viewer import pose_frames, write_page
+    from powerhead.kinematics.machine_kinematics import machine_inverse
+
+    s = result.samples
+    keep = np.unique(np.linspace(0, s.t.size - 1, min(FRAMES, s.t.size)).astype(int))
+    pose = machine_inverse(head, machine, s.world[keep], s.tool_length[keep])
+    ok = pose.reachable
+    if not ok.any():
+        return
+    sol = pose.head_pose
+    frames = pose_frames(head, sol.z_platform[ok], sol.theta[ok], sol.psi[ok])
+    write_page(head, frames, None, path)
+
+
+def _write(out: Path, head: Head, machine: Machine, result: Any, summary: dict[str, Any]) -> None:
     from powerhead.app import plots
     from powerhead.app.json_io import write_json
     from powerhead.app.table_io import write_columns
@@ -149,10 +174,22 @@ def _write(out: Path, result: Any, summary: dict[str, Any]) -> None:
             "q1": j[:, 2],
             "q2": j[:, 3],
             "q3": j[:, 4],
+            "v1_mm_s": 1e3 * result.leg_speed[:, 0],
+            "v2_mm_s": 1e3 * result.leg_speed[:, 1],
+            "v3_mm_s": 1e3 * result.leg_speed[:, 2],
             "min_margin": result.min_margin,
             "binding": result.binding,
             "state": np.where(result.inside, "inside", "outside"),
         },
     )
-    plots.plot_nc_program(s.t, s.line, j, result.min_margin, out / "legs_and_margins.png")
+    plots.plot_nc_program(
+        s.t,
+        s.line,
+        j,
+        result.leg_speed,
+        machine.leg_speed_max,
+        result.min_margin,
+        out / "legs_and_margins.png",
+    )
+    _write_view(head, machine, result, out / "program.html")
     write_json(out / "summary.json", summary)

@@ -1,0 +1,116 @@
+"""Compiled machine inverse kinematics and Table 1 margins, per NC sample, on both cores.
+
+It follows :func:`powerhead.kinematics.machine_kinematics.machine_inverse` step for step (the
+tool axis w = (cos A sin B, −sin A, cos A cos B) = (v, −u, c), the gauge point and the tip along
+it, the table under the tip) and takes the margins from the exact check's kernel
+(:func:`powerhead.limits.checks.exact_kernel.margins_one`); the tests compare it with the numpy
+form on random samples.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from powerhead.limits.checks.box import OperatingBox
+from powerhead.limits.checks.exact_kernel import N_MARGINS, kernel_params, margins_one
+from powerhead.robot.head import Head
+from powerhead.types import FloatArray
+
+#: The Table 1 rows of the kernel's margins (the box rows after them are not used here).
+N_TABLE1 = 22
+
+
+def machine_params(head: Head) -> FloatArray:
+    """The exact kernel's parameter vector for a head, with no box and no working-mode bound."""
+    return kernel_params(head, OperatingBox(), 0.5 * math.pi)
+
+
+@njit(cache=True, parallel=True)
+def machine_batch(  # type: ignore[no-untyped-def]
+    p, a, e, q_min, z_zero, world, tool_mm, joints, margins, reachable, smallest, row
+):
+    """For N samples ``world`` (N, 5) (mm, deg) with tool lengths (N,) in mm: ``joints`` (N, 5)
+    in mm, the 22 Table 1 ``margins`` (22, N), ``reachable`` (N,), and each sample's
+    ``smallest`` margin (N,) and its ``row`` (N,). Where the pose has no head pose (θ ≥ 90°, the
+    platform above the base, or a non-finite input) the joints are NaN and the margins −inf:
+    nothing there is known to hold. A NaN margin also counts as −inf. ``p`` is
+    :func:`machine_params`; a, e (m) and q_min (m) are the head's."""
+    for k in prange(world.shape[0]):
+        out_k = np.empty(N_MARGINS)
+        alpha = math.radians(world[k, 3])
+        beta = math.radians(world[k, 4])
+        u = math.sin(alpha)
+        v = math.cos(alpha) * math.sin(beta)
+        c = math.cos(alpha) * math.cos(beta)
+        reach = 1e-3 * tool_mm[k] + e
+        zp = z_zero - 1e-3 * world[k, 2] - reach * c
+        ok = c > 0.0 and zp > 0.0 and math.isfinite(zp + u + v + world[k, 0] + world[k, 1])
+        reachable[k] = ok
+        if not ok:
+            for j in range(5):
+                joints[k, j] = math.nan
+            for j in range(N_TABLE1):
+                margins[j, k] = -math.inf
+            smallest[k] = -math.inf
+            row[k] = 0
+            continue
+        margins_one(p, zp, u, v, out_k)
+        kk = 1.0 / (1.0 + c)
+        tip_x = a * kk * u * v + reach * v
+        tip_y = 0.5 * a * kk * (u * u - v * v) - reach * u
+        joints[k, 0] = 1e3 * tip_x - world[k, 0]
+        joints[k, 1] = 1e3 * tip_y + world[k, 1]
+        for i in range(3):
+            joints[k, 2 + i] = 1e3 * (out_k[i] + q_min)
+        best, at = math.inf, 0
+        for j in range(N_TABLE1):
+            m = out_k[j] if out_k[j] == out_k[j] else -math.inf
+            margins[j, k] = m
+            if m < best:
+                best, at = m, j
+        smallest[k] = best
+        row[k] = at
+
+
+@njit(cache=True)
+def machine_rows(joints, t, move, limits, smallest, row, col_min, col_at, offset, v, acc):  # type: ignore[no-untyped-def]
+    """The machine's 10 margin rows of N samples, folded into ``smallest``/``row`` (N,) and the
+    per-row minima ``col_min``/``col_at`` (rows ``offset`` on); leg speeds ``v`` and
+    accelerations ``acc`` (N, 3), m/s and m/s², are written too.
+
+    ``limits`` = (tx_min, tx_max, ty_min, ty_max, leg_speed_max, leg_accel_max) in m, m/s, m/s².
+    The speed of sample k is the backward difference over the step that ends at it (the step
+    lies in sample k's move, which starts where the previous sample is); its acceleration is
+    the backward difference of the speeds inside one move, 0 at a move's first sample (corners
+    are exact stops whose ramps are not modelled). A step of no duration has speed 0."""
+    n = joints.shape[0]
+    rows = np.empty(10)
+    for k in range(n):
+        for c in range(3):
+            vk = 0.0
+            if k > 0 and t[k] > t[k - 1]:
+                vk = 1e-3 * (joints[k, 2 + c] - joints[k - 1, 2 + c]) / (t[k] - t[k - 1])
+            v[k, c] = vk
+            ak = 0.0
+            if k > 0 and move[k] == move[k - 1] and t[k] > t[k - 1]:
+                ak = (vk - v[k - 1, c]) / (t[k] - t[k - 1])
+            acc[k, c] = ak
+        tx, ty = 1e-3 * joints[k, 0], 1e-3 * joints[k, 1]
+        rows[0] = tx - limits[0]
+        rows[1] = limits[1] - tx
+        rows[2] = ty - limits[2]
+        rows[3] = limits[3] - ty
+        for c in range(3):
+            rows[4 + c] = limits[4] - abs(v[k, c])
+            rows[7 + c] = limits[5] - abs(acc[k, c])
+        for j in range(10):
+            m = rows[j] if rows[j] == rows[j] else -math.inf
+            if m < smallest[k]:
+                smallest[k] = m
+                row[k] = offset + j
+            if m < col_min[offset + j]:
+                col_min[offset + j] = m
+                col_at[offset + j] = k

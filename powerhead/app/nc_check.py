@@ -1,0 +1,39 @@
+"""An NC program file, checked: LinuxCNC's interpreter, then the dense check of every move."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+from powerhead.app.check_store import check_for
+from powerhead.app.rs274 import interpret
+from powerhead.limits.checks.check import Check
+from powerhead.limits.paths.canonical import program_from_calls
+from powerhead.limits.paths.nc_program import ProgramResult, check_program
+from powerhead.robot.head import Head
+from powerhead.robot.machine import Machine
+
+
+def check_nc_file(
+    program: str | Path,
+    head: Head | None = None,
+    machine: Machine | None = None,
+    *,
+    step_mm: float = 1.0,
+    step_deg: float = 0.5,
+    methods: Sequence[str] = (),
+    tool_lengths_mm: dict[int, float] | None = None,
+) -> ProgramResult:
+    """Check the G-code file ``program`` on ``head`` (default: the paper's) and ``machine``
+    (default: :class:`~powerhead.robot.machine.Machine`); ``methods`` names leg-length checks
+    ("paper", "certified", "exact") whose verdicts along the program are reported too.
+
+    Raises:
+        InputError: a missing file, the interpreter missing or stopping on an error, a step
+            that is not positive or is absurdly small.
+    """
+    head = head or Head()
+    machine = machine or Machine()
+    moves = program_from_calls(interpret(Path(program), tool_lengths_mm))
+    checks: dict[str, Check] = {m: check_for(m, head) for m in dict.fromkeys(methods)}
+    return check_program(head, machine, moves, step_mm, step_deg, checks)
