@@ -35,25 +35,105 @@ def save(fig: Figure, path: Path) -> None:
     plt.close(fig)
 
 
+def _shade(mesh: trimesh.Trimesh, light: np.ndarray) -> np.ndarray:
+    """Face colours: the height (z_tool) through a colour map, dimmed by Lambert shading."""
+    z = mesh.triangles_center[:, 2]
+    base = plt.get_cmap("viridis")((z - z.min()) / max(np.ptp(z), 1e-12))
+    lam = np.abs(mesh.face_normals @ (light / np.linalg.norm(light)))
+    base[:, :3] *= (0.3 + 0.7 * lam)[:, None]
+    return base
+
+
+def _coarsened(mesh: trimesh.Trimesh, cell: float) -> trimesh.Trimesh:
+    """The mesh with its vertices snapped to a ``cell`` (m) grid and merged: a closed surface
+    of a few ten thousand faces that matplotlib draws in seconds (for pictures only)."""
+    out = mesh.copy()
+    out.vertices = np.round(out.vertices / cell) * cell
+    out.merge_vertices()
+    out.update_faces(out.nondegenerate_faces())
+    out.update_faces(out.unique_faces())
+    out.remove_unreferenced_vertices()
+    return out
+
+
+#: The envelope's viewpoints: (elevation, azimuth) in degrees, and a name.
+ENVELOPE_VIEWS = ((20.0, -60.0, "oblique"), (0.0, -90.0, "side (x-z)"), (89.0, -90.0, "top (x-y)"))
+
+
 def plot_envelope(ws: Workspace, mesh: trimesh.Trimesh, path: Path) -> None:
-    """Fig. 4-like view of the tool-point envelope (static frame, z down as in the machine)."""
-    fig = plt.figure(figsize=(7, 6))
-    ax = fig.add_subplot(projection="3d")
-    tris = mesh.vertices[mesh.faces]
-    step = max(1, len(tris) // 20000)
-    coll = Poly3DCollection(tris[::step], alpha=0.35, facecolor="tab:blue", edgecolor="none")
-    ax.add_collection3d(coll)
+    """The tool-point envelope as a shaded surface coloured by height, from three viewpoints
+    (static frame, z_tool drawn downwards as in the machine)."""
+    fig = plt.figure(figsize=(15, 5.4))
+    sub = _coarsened(mesh, cell=0.007)
+    colors = _shade(sub, np.array([0.4, -0.6, -0.7]))
     v = mesh.vertices
-    ax.set_xlim(v[:, 0].min(), v[:, 0].max())
-    ax.set_ylim(v[:, 1].min(), v[:, 1].max())
-    ax.set_zlim(v[:, 2].max(), v[:, 2].min())
-    ax.set_xlabel("x_tool [m]")
-    ax.set_ylabel("y_tool [m]")
-    ax.set_zlabel("z_tool [m] (towards the table)")
-    ax.set_title(
-        f"Reachable tool-point workspace, head {ws.head.name!r}\n"
-        f"volume {ws.volume_tool * 1e3:.1f} L"
+    for k, (elev, azim, name) in enumerate(ENVELOPE_VIEWS):
+        ax = fig.add_subplot(1, 3, k + 1, projection="3d")
+        coll = Poly3DCollection(sub.triangles, facecolors=colors, edgecolor="none")
+        ax.add_collection3d(coll)
+        ax.set_xlim(v[:, 0].min(), v[:, 0].max())
+        ax.set_ylim(v[:, 1].min(), v[:, 1].max())
+        ax.set_zlim(v[:, 2].max(), v[:, 2].min())
+        ax.view_init(elev=elev, azim=azim)
+        ax.set_proj_type("ortho")
+        ax.set_box_aspect((np.ptp(v[:, 0]), np.ptp(v[:, 1]), np.ptp(v[:, 2])))
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.set_zlabel("z_tool [m]")
+        # In the side and top views one axis points at the viewer: hide its ticks.
+        depth = {1: ax.yaxis, 2: ax.zaxis}.get(k)
+        if depth is not None:
+            depth.set_ticks([])
+            depth.label.set_visible(False)
+        ax.set_title(name, fontsize=10)
+    sm = plt.cm.ScalarMappable(cmap="viridis", norm=plt.Normalize(v[:, 2].min(), v[:, 2].max()))
+    fig.colorbar(sm, ax=fig.axes, shrink=0.6, label="z_tool [m]")
+    fig.suptitle(
+        f"Reachable tool-point workspace of head {ws.head.name!r} "
+        f"(volume {ws.volume_tool * 1e3:.1f} L), coloured by height"
     )
+    save(fig, path)
+
+
+def envelope_sections(mesh: trimesh.Trimesh, levels: np.ndarray) -> dict[str, np.ndarray]:
+    """Sections of the envelope at the z_tool ``levels`` (m), as columns z_tool, loop, x, y:
+    each closed outline is a loop, its points in order (the last repeats the first)."""
+    cols: dict[str, list[float]] = {"z_tool": [], "loop": [], "x": [], "y": []}
+    loop = 0
+    for z in levels:
+        section = mesh.section(plane_origin=[0.0, 0.0, float(z)], plane_normal=[0.0, 0.0, 1.0])
+        if section is None:
+            continue
+        for pts in section.discrete:
+            pts = np.asarray(pts)
+            cols["z_tool"] += [float(z)] * len(pts)
+            cols["loop"] += [loop] * len(pts)
+            cols["x"] += pts[:, 0].tolist()
+            cols["y"] += pts[:, 1].tolist()
+            loop += 1
+    return {k: np.asarray(v) for k, v in cols.items()}
+
+
+def plot_sections(ws: Workspace, sections: dict[str, np.ndarray], path: Path) -> None:
+    """The tool-point workspace cut at several z_tool, like the paper's Fig. 4 stereogram."""
+    levels = np.unique(sections["z_tool"])
+    fig, ax = plt.subplots(figsize=(7, 6.5))
+    cmap = plt.get_cmap("viridis")
+    span = max(np.ptp(levels), 1e-12) if levels.size else 1.0
+    for z in levels:
+        color = cmap((z - levels.min()) / span)
+        first = True
+        for loop in np.unique(sections["loop"][sections["z_tool"] == z]):
+            sel = sections["loop"] == loop
+            ax.plot(sections["x"][sel], sections["y"][sel], color=color, lw=1.4,
+                    label=f"z_tool = {z:.3f} m" if first else None)  # fmt: skip
+            first = False
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.02, 0.5))
+    ax.set_title(f"Sections of the tool-point workspace, head {ws.head.name!r}")
     save(fig, path)
 
 
@@ -186,6 +266,23 @@ def plot_replay_legs(t: np.ndarray, q: np.ndarray, states: list[str], path: Path
     ax.set_xlabel("sample")
     ax.set_ylabel("leg length [m]")
     ax.set_title("Leg lengths (cf. the paper's Fig. 10)")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    save(fig, path)
+
+
+def plot_replay_speeds(t: np.ndarray, q: np.ndarray, speed_max: float, path: Path) -> None:
+    """The legs' speeds between samples (mm/s), with the guard's largest credible speed."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        v = np.diff(q, axis=0) / np.diff(t)[:, None]
+    for i in range(3):
+        ax.plot(t[1:], 1e3 * v[:, i], ".-", ms=3, lw=1, label=f"dq{i + 1}/dt")
+    for sign in (1.0, -1.0):
+        ax.axhline(sign * 1e3 * speed_max, color="tab:red", ls="--", lw=1)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("leg speed [mm/s]")
+    ax.set_title(f"Leg speeds between samples (limit ±{1e3 * speed_max:.0f} mm/s)")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     save(fig, path)

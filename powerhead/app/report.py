@@ -24,6 +24,8 @@ import numpy as np
 
 from powerhead._atomic import write_text_atomic
 from powerhead.app.check_store import certified_check_for
+from powerhead.app.experiment import write_experiment
+from powerhead.app.flaw_figures import map_counts, write_flaw_figures
 from powerhead.app.json_io import write_json
 from powerhead.app.paper_tables import read_paper_table, reproduce_table2, reproduce_table3
 from powerhead.app.table_io import write_columns
@@ -33,7 +35,9 @@ from powerhead.constraints.margins import spindle_leg_distance
 from powerhead.kinematics.cross_validation import cross_validate, random_poses
 from powerhead.kinematics.inverse import inverse_kinematics
 from powerhead.kinematics.reference import ReferenceModel
+from powerhead.limits.checks.attitude_map import attitude_map, theta_reach
 from powerhead.limits.checks.box import PAPER_BOX, OperatingBox
+from powerhead.limits.checks.check import Check
 from powerhead.limits.checks.evaluation import evaluate
 from powerhead.limits.checks.exact_check import ExactCheck
 from powerhead.limits.checks.paper_check import PaperCheck
@@ -61,6 +65,7 @@ STEPS = (
     "workspace",
     "thresholds",
     "evaluation",
+    "figures",
     "replay",
     "controller code",
     "visual check",
@@ -188,6 +193,27 @@ def build_report(
     files["Evaluation of the checks"] = "evaluation.json"
     mark("evaluation")
 
+    # 5b. The flaw in pictures: attitude maps and the θ each check accepts.
+    figure_checks: dict[str, Check] = {"paper": paper_check, "certified": certified}
+    heights = _map_heights(ws.z)
+    maps = [attitude_map(head, figure_checks, z) for z in heights]
+    z_reach = np.linspace(float(ws.z[0]), float(ws.z[-1]), 45)
+    reach = theta_reach(head, figure_checks, z_reach)
+    lo, hi, th_max = (
+        float(x or 0.0) for x in (PAPER_BOX.z_min, PAPER_BOX.z_max, PAPER_BOX.theta_max)
+    )
+    flaw_files = write_flaw_figures(
+        maps, z_reach, reach, out / "figures", box=(lo, hi, math.degrees(th_max))
+    )
+    for path in flaw_files.values():
+        files[f"figures: {path.name}"] = f"figures/{path.name}"
+    summary["figures"] = {
+        "heights_m": heights,
+        "counts": map_counts(maps),
+        "theta_reach_deg": {k: _nanmax_deg(v) for k, v in reach.items()},
+    }
+    mark("figures")
+
     # 6. Replay of the paper's experiment
     t4 = read_paper_table("table4")
     q4 = np.stack([t4["q1"], t4["q2"], t4["q3"]], axis=1)
@@ -205,10 +231,21 @@ def build_report(
     plots.plot_replay_differences(
         t4["t"], q4, paper_check.thresholds, rdir / "fig12_leg_differences.png"
     )
-    for name in ("states.csv", "fig10_legs.png", "fig11_leg_sum.png", "fig12_leg_differences.png"):
+    plots.plot_replay_speeds(t4["t"], q4, guard.config.max_leg_speed, rdir / "leg_speeds.png")
+    for name in (
+        "states.csv", "fig10_legs.png", "fig11_leg_sum.png", "fig12_leg_differences.png",
+        "leg_speeds.png",
+    ):  # fmt: skip
         files[f"replay: {name}"] = f"replay/{name}"
     summary["replay"] = {"samples": len(rep.results), "counts": rep.counts(),
                          "exact_inside": int(ExactCheck(head).inside(q4).sum())}  # fmt: skip
+    if is_paper_head(head):
+        exp = write_experiment(
+            head, out / "experiment", paper_check.thresholds, guard.config.max_leg_speed
+        )
+        for name in exp["files"]:
+            files[f"experiment: {name}"] = f"experiment/{name}"
+        summary["experiment"] = {k: v for k, v in exp.items() if k != "files"}
     mark("replay")
 
     # 7. Controller code
@@ -248,6 +285,22 @@ def _coal_check(head: Head, ref: ReferenceModel, n: int) -> float:
         conf = ref.inverse(float(z[k]), float(theta[k]), float(psi[k])).configuration
         worst = max(worst, float(np.abs(coal.delta(conf) - fast[:, k]).max()))
     return worst
+
+
+def _map_heights(z: np.ndarray) -> list[float]:
+    """The attitude maps' heights: the paper box's bottom, middle and top, and one above it
+    where the z_tool limit cuts a hole around θ = 0 (when the workspace reaches there)."""
+    lo, hi = float(PAPER_BOX.z_min or 0.0), float(PAPER_BOX.z_max or 0.0)
+    out = [lo, round(0.5 * (lo + hi), 4), hi]
+    above = round(hi + 0.046, 3)
+    if above < float(z[-1]):
+        out.append(above)
+    return out
+
+
+def _nanmax_deg(values: np.ndarray) -> float | None:
+    finite = values[np.isfinite(values)]
+    return float(np.degrees(finite.max())) if finite.size else None
 
 
 def _write_view(head: Head, ws_files: dict[str, Path], path: Path) -> None:
@@ -299,6 +352,37 @@ def _key_numbers(s: dict[str, Any]) -> list[str]:
     return lines
 
 
+def _flaw_caption(s: dict[str, Any]) -> list[str]:
+    """Two lines under the flaw figures, with the counts."""
+    c = s["figures"]["counts"]
+    ev = s["evaluation"]["whole_workspace"]
+    heights = ", ".join(f"{z:.3f}" for z in s["figures"]["heights_m"])
+    return [
+        f"Attitude maps at z_platform = {heights} m ({c['cells']} grid poses, {c['feasible']} "
+        f"feasible): the paper's check accepts {c['paper_false_accepts']} poses that break a "
+        f"Table 1 limit (red, marked by the limit), the certified check "
+        f"{c['certified_false_accepts']}; it rejects {c['certified_false_rejects']} feasible "
+        "ones (orange).",
+        f"Over {ev['samples']} random poses: the paper's check makes "
+        f"{ev['paper']['false_accepts']} false accepts and accepts θ up to "
+        f"{ev['paper']['max_theta_accepted_deg']:.1f}°; the certified check makes "
+        f"{ev['certified']['false_accepts']} and rejects "
+        f"{100 * ev['certified']['false_reject_rate_of_feasible']:.1f} % of the feasible poses.",
+    ]
+
+
+def _theta_note(s: dict[str, Any]) -> str:
+    ws = s["workspace"]
+    return (
+        "The paper states the reachable attitudes as θ up to 40°. powerhead finds the reachable "
+        f"θ_max (feasible at some ψ) {ws['theta_max_reachable_deg']:.1f}° and the dexterous "
+        f"θ_max (feasible at every ψ) {ws['theta_max_dexterous_deg']:.1f}° at z_platform "
+        f"{ws['theta_max_dexterous_at_z_platform']:.3f} m: 40° is about the dexterous limit over "
+        "the paper's box, where the revolute joints and the stroke bind at unfavourable ψ, "
+        "while at favourable ψ the head tilts about 10° further (the θ-reach figure)."
+    )
+
+
 def _worst(entry: dict[str, Any]) -> str:
     w = entry.get("worst_false_accept")
     if not w:
@@ -326,7 +410,30 @@ def render_markdown(s: dict[str, Any]) -> str:
         "## Key numbers",
         "",
     ]
+    if "figures" in s:
+        lines[5:5] = [
+            "## The paper's check, pictured",
+            "",
+            "![attitude maps](figures/attitude_maps.png)",
+            "",
+            "![largest θ accepted](figures/theta_reach.png)",
+            "",
+            *(f"{x}  " for x in _flaw_caption(s)),
+            "",
+        ]
     lines += [f"- {x}" for x in _key_numbers(s)]
+    lines += ["", _theta_note(s)]
+    if "experiment" in s:
+        lines += [
+            "",
+            "## The experiment of Section 5, in full",
+            "",
+            "![experiment](experiment/experiment.png)",
+            "",
+            "![Fig. 5 analogue](experiment/fig5_legs_vs_psi.png)",
+            "",
+            s["experiment"]["explanation"],
+        ]
     lines += [
         "",
         "## Cross-validation",
@@ -363,19 +470,48 @@ def render_html(s: dict[str, Any]) -> str:
     links = "".join(
         f'<li><a href="{esc(p)}">{esc(label)}</a></li>' for label, p in s["files"].items()
     )
+    top = {"figures/attitude_maps.png", "figures/theta_reach.png"}
     images = "".join(
         f'<figure><img src="{esc(p)}" alt="{esc(label)}" style="max-width:640px">'
         f"<figcaption>{esc(label)}</figcaption></figure>"
         for label, p in s["files"].items()
-        if p.endswith(".png")
+        if p.endswith(".png") and p not in top
     )
+    flaw = ""
+    if "figures" in s:
+        caption = "<br>".join(esc(x) for x in _flaw_caption(s))
+        flaw = (
+            '<section id="flaw"><h2>The paper\'s check, pictured</h2>'
+            '<figure><img src="figures/attitude_maps.png" alt="attitude maps" style="max-width:100%">'
+            '<img src="figures/theta_reach.png" alt="largest theta accepted" style="max-width:100%">'
+            f"<figcaption>{caption}</figcaption></figure></section>"
+        )
+    experiment = ""
+    if "experiment" in s:
+        experiment = (
+            "<h2>The experiment of Section 5, in full</h2>"
+            '<figure><img src="experiment/experiment.png" alt="experiment" style="max-width:100%">'
+            '<img src="experiment/fig5_legs_vs_psi.png" alt="Fig. 5 analogue" style="max-width:640px">'
+            f"<figcaption>{esc(s['experiment']['explanation'])}</figcaption></figure>"
+        )
+    view = ""
+    if "view.html" in s["files"].values():
+        view = (
+            "<h2>Visual check</h2>"
+            '<iframe id="visual-check" src="view.html" title="Meshcat visual check" '
+            'style="width:100%;height:560px;border:1px solid #ccc"></iframe>'
+        )
     return f"""<!doctype html>
 <html lang="en"><head><meta charset="utf-8"><title>powerhead report: {esc(s["head"])}</title>
 <style>body{{font-family:sans-serif;max-width:960px;margin:2em auto;line-height:1.45}}
 table{{border-collapse:collapse}}td{{border:1px solid #ccc;padding:4px 8px}}</style></head>
 <body><h1>powerhead report: head {esc(s["head"])}</h1>
 <p style="color:{verdict_color};font-weight:bold">{esc(_verdict(s))}</p>
+{flaw}
 <h2>Key numbers</h2><ul>{items}</ul>
+<p>{esc(_theta_note(s))}</p>
+{experiment}
+{view}
 <h2>Cross-validation</h2><table>{rows}</table>
 <h2>Files</h2><ul>{links}</ul>
 <h2>Plots</h2>{images}

@@ -45,6 +45,22 @@ COLORS = {"green": 0x2CA02C, "amber": 0xFF9F1A, "red": 0xD62728}
 ROOT = "powerhead"
 #: The root's transform: the static frame's z (towards the tool) points down on screen.
 ROOT_TRANSFORM = np.diag([1.0, -1.0, -1.0, 1.0])
+#: What the colours mean, for the page's legend.
+LEGEND = (
+    ("#2ca02c", "inside: every margin beyond the warning band"),
+    ("#ff9f1a", "warning: inside, within the band of a limit"),
+    ("#d62728", "outside: a Table 1 limit is broken"),
+    ("#3d7dd8", "reachable tool-point workspace (envelope)"),
+    ("#8c8f94", "static platform; bronze: moving platform; dark: spindle"),
+)
+
+
+def root_transform(head: Head) -> FloatArray:
+    """The root's placement: z down on screen, and the head's middle (half way from the base
+    to the tool at mid-stroke) on the camera's orbit target, the world origin."""
+    out = ROOT_TRANSFORM.copy()
+    out[2, 3] = 0.5 * (0.5 * (head.limits.q_min + head.limits.q_max) + head.e)
+    return out
 
 
 @dataclass(frozen=True)
@@ -182,8 +198,8 @@ def _states(f: PoseFrame) -> dict[str, str]:
 
 
 def _label_png(text: str) -> bytes:
-    fig = plt.figure(figsize=(4.5, 1.0), dpi=160)
-    fig.text(0.03, 0.5, text, fontsize=11, va="center", family="monospace")
+    fig = plt.figure(figsize=(4.5, 1.0), dpi=200)
+    fig.text(0.03, 0.5, text, fontsize=11, va="center", weight="bold")
     buf = io.BytesIO()
     fig.savefig(buf, format="png", facecolor="white")
     plt.close(fig)
@@ -200,7 +216,7 @@ def build_scene(
     """Draw the head (first frame), the envelope and the path; animate when several frames."""
     root = vis[ROOT]
     root.delete()
-    root.set_transform(ROOT_TRANSFORM)
+    root.set_transform(root_transform(head))
     col = head.collision
     base = root["static_platform"]
     base.set_object(
@@ -242,8 +258,7 @@ def build_scene(
     for path, state in _states(first).items():
         for name in COLORS:
             root[path][name].set_property("visible", name == state)
-    worst = min(frames, key=lambda f: f.margin)
-    text = f"binding: {worst.binding}  margin {worst.margin:+.4g}\ngreen inside · amber warning · red outside"
+    text = label_text(frames)
     label = root["label"]
     label.set_object(
         g.Box([0.9, 0.002, 0.2]),
@@ -251,11 +266,11 @@ def build_scene(
     )
     lt = np.eye(4)
     # Upright in the world (the root is turned by π about x), between the head and the camera.
-    lt[:3, 3] = [-0.2, 0.5, 0.0]
+    lt[:3, 3] = [-0.55, 0.45, -0.15]
     lt[:3, :3] = np.diag([1.0, -1.0, -1.0])
     label.set_transform(lt)
-    # Look at the head from the side, slightly from below the base.
-    vis["/Cameras/default/rotated/<object>"].set_property("position", [1.6, -0.2, 1.2])
+    # Look at the head from the side and a little from above, close enough to fill the view.
+    vis["/Cameras/default/rotated/<object>"].set_property("position", [1.1, 0.35, 1.25])
     if len(frames) > 1:
         anim = Animation(default_framerate=fps)
         for k, f in enumerate(frames):
@@ -266,6 +281,36 @@ def build_scene(
                     for name in COLORS:
                         frame[path][name].set_property("visible", "boolean", name == state)
         vis.set_animation(anim, play=True, repetitions=0)
+
+
+def label_text(frames: list[PoseFrame]) -> str:
+    """The binding constraint of the scene's worst pose and its margin, with units."""
+    from powerhead.limits.checks.check import angle_unit, format_margin
+
+    worst = min(frames, key=lambda f: f.margin)
+    margin = format_margin(worst.margin, angle_unit(worst.binding))
+    state = "OUTSIDE" if worst.margin < 0 else "inside"
+    return f"{state}: binding {worst.binding}, margin {margin}"
+
+
+def overlay_html(frames: list[PoseFrame]) -> str:
+    """The page's legend and binding-constraint label, as HTML over the 3-D view."""
+    import html
+
+    rows = "".join(
+        f'<div><span style="display:inline-block;width:12px;height:12px;background:{c};'
+        f'margin-right:6px;border:1px solid #333"></span>{html.escape(text)}</div>'
+        for c, text in LEGEND
+    )
+    box = (
+        "position:absolute;left:10px;background:rgba(255,255,255,0.92);padding:8px 10px;"
+        "font:14px sans-serif;border-radius:4px;z-index:10"
+    )
+    return (
+        f'<div id="powerhead-label" style="{box};top:10px;font-weight:bold;font-size:16px">'
+        f"{html.escape(label_text(frames))}</div>"
+        f'<div id="powerhead-legend" style="{box};bottom:10px">{rows}</div>'
+    )
 
 
 def load_envelope(workspace_dir: Path) -> trimesh.Trimesh:
@@ -298,4 +343,8 @@ def write_page(
     with LoopbackServer() as server:
         vis = open_visualizer(server)
         build_scene(vis, head, frames, envelope)
-        write_text_atomic(Path(path), str(vis.static_html()))
+        page = str(vis.static_html())
+    body = page.rfind("</body>")
+    if body < 0:
+        raise InputError("meshcat page", None, "has no </body> to put the legend before")
+    write_text_atomic(Path(path), page[:body] + overlay_html(frames) + page[body:])

@@ -30,7 +30,7 @@ import trimesh
 
 from powerhead._atomic import atomic_path, write_bytes_atomic, write_text_atomic
 from powerhead.app.json_io import write_json
-from powerhead.app.table_io import format_csv
+from powerhead.app.table_io import format_csv, write_columns
 from powerhead.constraints.margins import MARGIN_FAMILY, MARGIN_NAMES
 from powerhead.kinematics.leg_model import cos_tilt, platform_center
 from powerhead.types import FloatArray
@@ -229,7 +229,11 @@ def _write_plots(ws: Workspace, mesh: trimesh.Trimesh, out_dir: Path) -> dict[st
             lambda p: plots.plot_table3(ws.head, reproduce_table3(ws.head), p),
         ),
     }
-    files = {}
+    z = mesh.vertices[:, 2]
+    sections = plots.envelope_sections(mesh, np.linspace(z.min(), z.max(), 8)[1:-1])
+    files = {"sections": out_dir / "sections.csv"}
+    write_columns(files["sections"], sections)
+    figures["plot_sections"] = ("sections.png", lambda p: plots.plot_sections(ws, sections, p))
     for role, (name, draw) in figures.items():
         draw(out_dir / name)
         files[role] = out_dir / name

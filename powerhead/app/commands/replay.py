@@ -38,6 +38,12 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p.add_argument("--warn-band", type=float, default=GuardConfig.warn_band, metavar="M")
     p.add_argument("--max-leg-speed", type=float, default=GuardConfig.max_leg_speed, metavar="M/S")
     p.add_argument("--deceleration", type=float, default=GuardConfig.deceleration, metavar="M/S2")
+    p.add_argument(
+        "--experiment",
+        action="store_true",
+        help="also write the model's reconstruction of the paper's whole Section 5 run "
+        "(DIR/experiment/: the 36 s circle with Table 4's samples over it, Fig. 5 analogue)",
+    )
     p.set_defaults(func=run)
 
 
@@ -75,6 +81,14 @@ def run(args: argparse.Namespace) -> int:
     plots.plot_replay_legs(cols["t"], q, result.states, out / "fig10_legs.png")
     plots.plot_replay_sum(cols["t"], q, paper.thresholds, out / "fig11_leg_sum.png")
     plots.plot_replay_differences(cols["t"], q, paper.thresholds, out / "fig12_leg_differences.png")
+    plots.plot_replay_speeds(cols["t"], q, config.max_leg_speed, out / "leg_speeds.png")
+    experiment = None
+    if args.experiment:
+        from powerhead.app.experiment import write_experiment
+
+        experiment = write_experiment(
+            head, out / "experiment", paper.thresholds, config.max_leg_speed
+        )
     counts = result.counts()
     summary = {
         "samples": len(result.results),
@@ -89,9 +103,13 @@ def run(args: argparse.Namespace) -> int:
             None,
         ),
     }
+    if experiment is not None:
+        summary["experiment"] = {k: v for k, v in experiment.items() if k != "files"}
     write_json(out / "summary.json", summary)
     print(
         f"replayed {len(result.results)} samples ({args.method}): "
         + ", ".join(f"{k} {v}" for k, v in counts.items())
     )
+    if experiment is not None:
+        print(experiment["explanation"])
     return 0
