@@ -384,6 +384,23 @@ def _volume(
     return float(np.trapezoid(per_slice, z))
 
 
+def dexterous_volume(ws: Workspace) -> float:
+    """Volume (m³) of the tool points of the dexterous workspace: at each height every ψ over
+    θ ∈ [dexterous_theta_min, dexterous_theta_max], ∫ |det| dθ dψ dz (Gauss-Legendre in θ,
+    uniform ψ, trapezoid in z; 0 where a slice has no dexterous range)."""
+    lo, hi = ws.dexterous_theta_min, ws.dexterous_theta_max
+    ok = np.isfinite(lo) & np.isfinite(hi) & (hi > lo)
+    if ws.z.size < 2 or not ok.any():
+        return 0.0
+    half = np.where(ok, 0.5 * (hi - lo), 0.0)
+    mid = np.where(ok, 0.5 * (hi + lo), 0.0)
+    th = mid[:, None, None] + half[:, None, None] * _GL_X[None, None, :]
+    ps = np.broadcast_to(ws.psi[None, :, None], (ws.z.size, ws.psi.size, _GL_X.size))
+    det = tool_xy_jacobian_det(ws.head, th, ps)
+    per_slice = (det * _GL_W).sum(axis=2).mean(axis=1) * 2.0 * math.pi * half
+    return float(np.trapezoid(per_slice, ws.z))
+
+
 def binding_name(index: int) -> str:
     """Name of a margin row, or "none" for −1."""
     return MARGIN_NAMES[index] if index >= 0 else "none"

@@ -16,6 +16,7 @@ from powerhead import __version__
 from powerhead.app.commands import (
     bench,
     check,
+    design,
     evaluate,
     export_check,
     fk,
@@ -49,6 +50,7 @@ _COMMANDS = (
     export_check,
     view,
     report,
+    design,
     bench,
 )
 
