@@ -80,6 +80,11 @@ def _as_1d(name: str, value: ArrayLike) -> FloatArray:
     return arr
 
 
+#: The largest platform height a pose may have, m: far beyond any machine, and small enough
+#: that the leg lengths stay finite.
+MAX_HEIGHT = 1000.0
+
+
 def resolve_pose(
     head: Head,
     *,
@@ -125,6 +130,12 @@ def resolve_pose(
         i = int(np.flatnonzero(bad)[0])
         raise InputError(
             f"z_platform[{i}]", float(zp[i]), "must be > 0 m (the platform lies below the base)"
+        )
+    far = zp > MAX_HEIGHT
+    if far.any():
+        i = int(np.flatnonzero(far)[0])
+        raise InputError(
+            f"z_platform[{i}]", float(zp[i]), f"is beyond any head: give at most {MAX_HEIGHT:g} m"
         )
     return zp, th, ps
 

@@ -13,6 +13,19 @@ from pathlib import Path
 
 _UMASK = os.umask(0)
 os.umask(_UMASK)
+#: Every temporary file powerhead writes starts with this, so a later run can find and remove
+#: the ones a killed run left (see :func:`remove_stale_temporaries`).
+TEMP_PREFIX = ".powerhead-tmp."
+
+
+def remove_stale_temporaries(folder: Path) -> int:
+    """Remove the temporary files an interrupted run left under ``folder``; how many."""
+    removed = 0
+    for path in Path(folder).rglob(f"{TEMP_PREFIX}*"):
+        with contextlib.suppress(OSError):
+            path.unlink()
+            removed += 1
+    return removed
 
 
 @contextlib.contextmanager
@@ -24,7 +37,7 @@ def atomic_path(path: Path, suffix: str = "") -> Iterator[Path]:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp_name = tempfile.mkstemp(
-        prefix=f".{path.name}.", suffix=suffix or ".tmp", dir=path.parent
+        prefix=f"{TEMP_PREFIX}{path.name}.", suffix=suffix or ".tmp", dir=path.parent
     )
     os.close(fd)
     tmp = Path(tmp_name)

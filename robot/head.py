@@ -151,6 +151,12 @@ class Head:
             _check_positive(f"geometry.{key}", getattr(self, key))
         if not isinstance(self.name, str) or not self.name.strip():
             raise HeadDescriptionError("name", self.name, "must be a non-empty string")
+        if not self.name.isprintable() or len(self.name) > 200:
+            raise HeadDescriptionError(
+                "name",
+                self.name,
+                "must be printable text (no control characters), at most 200 long",
+            )
         if len(self.phi) != 3:
             raise HeadDescriptionError("geometry.phi", self.phi, "must hold three angles")
         for i, (got, want) in enumerate(zip(self.phi, PAPER_PHI, strict=True)):

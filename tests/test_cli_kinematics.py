@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import json
 from pathlib import Path
 
@@ -148,7 +149,6 @@ def test_user_errors_exit_2_with_one_line(
         ("q1,q2\n0.7,0.7\n", "column q3"),
         ("q1,q2,q3\n0.7,nan,0.7\n", "row 1 column q2"),
         ("q1,q2,q3\n0.7,0.7,0.7\n0.7,abc,0.7\n", "row 2 column q2"),
-        ("q1,q2,q3\n0.7,0.7,0.7\n0.3,0.7,0.7\n", "row 2 q1"),
         ("q1,q2,q3\n0.4,0.915,0.915\n", "row 1"),
         ("q1,q2,q3\n", "no data rows"),
     ],
@@ -162,6 +162,18 @@ def test_bad_legs_file_writes_nothing(
     assert needle in err and err.count("\n") == 1
     assert not out.exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["legs.csv"]
+
+
+def test_rows_outside_the_stroke_are_marked_and_the_batch_finishes(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    legs = _bad_legs(tmp_path, "q1,q2,q3\n0.7,0.7,0.7\n0.3,0.7,0.7\n")
+    out = tmp_path / "out.csv"
+    status, printed, _ = _run(capsys, "fk", "--legs", legs, "--out", str(out))
+    assert status == 0 and "1 outside the stroke" in printed
+    rows = list(csv.DictReader(out.open()))
+    assert [r["converged"] for r in rows] == ["1", "0"]
+    assert rows[0]["reason"] == "" and "outside the stroke" in rows[1]["reason"]
 
 
 def test_unreachable_rows_allowed_on_request(

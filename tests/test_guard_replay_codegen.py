@@ -198,3 +198,22 @@ def test_export_check_cli(tmp_path: Path) -> None:
 def test_guard_config_refuses_bad_settings(kwargs: dict[str, float], needle: str) -> None:
     with pytest.raises(InputError, match=needle):
         GuardConfig(**kwargs)
+
+
+def test_two_leg_speeds_are_a_fault(guard: LimitGuard) -> None:
+    guard.reset()
+    r = guard.step(0.0, *_legs(0.7, 20, 0), v=(0.0, 0.0))  # type: ignore[arg-type]
+    assert r.state == "FAULT" and "three" in r.reason
+
+
+def test_frozen_sensor_is_a_fault_only_when_asked() -> None:
+    check = certified_check_for(HEAD)
+    q = _legs(0.7, 20, 0)
+    off = LimitGuard(check, HEAD.limits.q_min, HEAD.limits.q_max)
+    assert all(off.step(k * 1e-3, *q).state == "OK" for k in range(1000))  # a head at rest
+    on = LimitGuard(check, HEAD.limits.q_min, HEAD.limits.q_max, GuardConfig(stuck_samples=5))
+    states = [on.step(k * 1e-3, *q).state for k in range(8)]
+    assert states[:5] == ["OK"] * 5 and states[5] == "FAULT"
+    moving = LimitGuard(check, HEAD.limits.q_min, HEAD.limits.q_max, GuardConfig(stuck_samples=5))
+    path = [_legs(0.7, 20 + 0.001 * k, 0) for k in range(50)]
+    assert all(moving.step(k * 1e-3, *p).state == "OK" for k, p in enumerate(path))

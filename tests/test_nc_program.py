@@ -146,7 +146,7 @@ def test_bad_steps_are_refused(extra: list[str], capsys: pytest.CaptureFixture[s
 
 def test_missing_program(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["nc", str(tmp_path / "none.ngc")]) == 2
-    assert "no such NC program" in capsys.readouterr().err
+    assert "does not exist" in capsys.readouterr().err
 
 
 def _random_world(n: int, seed: int) -> np.ndarray:

@@ -169,7 +169,7 @@ def _children_of_session(sid: int) -> list[int]:
 
 
 @pytest.mark.skipif(shutil.which("ss") is None, reason="needs ss (iproute2)")
-@pytest.mark.parametrize("stop", ["timeout", "sigterm", "sigint"])
+@pytest.mark.parametrize("stop", ["timeout", "sigterm", "sigint", "sigkill", "sighup"])
 def test_live_mode_binds_loopback_and_cleans_up(stop: str) -> None:
     cmd = [
         sys.executable,
@@ -195,10 +195,21 @@ def test_live_mode_binds_loopback_and_cleans_up(stop: str) -> None:
             proc.send_signal(signal.SIGTERM)
         elif stop == "sigint":
             proc.send_signal(signal.SIGINT)
+        elif stop == "sigkill":  # no handler runs: the server must die with its parent anyway
+            proc.send_signal(signal.SIGKILL)
+        elif stop == "sighup":
+            proc.send_signal(signal.SIGHUP)
         proc.wait(timeout=30)
-        time.sleep(0.2)
+        deadline = time.monotonic() + 5
+        while (
+            time.monotonic() < deadline
+            and Path(f"/proc/{server}").exists()
+            and not _is_zombie(server)
+        ):
+            time.sleep(0.1)
         assert not Path(f"/proc/{server}").exists() or _is_zombie(server)
-        assert not _children_of_session(server)
+        # Dead (a zombie until whoever inherits it reaps it), and nothing left in its session.
+        assert not [p for p in _children_of_session(server) if not _is_zombie(p)]
     finally:
         if proc.poll() is None:
             proc.kill()

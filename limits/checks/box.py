@@ -10,6 +10,9 @@ import numpy as np
 from powerhead.exceptions import InputError
 from powerhead.types import FloatArray
 
+#: The smallest θ_max (rad) and z span (m) of a box: below them the box is degenerate.
+MIN_THETA = math.radians(0.1)
+MIN_SPAN = 1e-4
 #: Names of the box's three margins: z_platform above z_min, below z_max, θ below θ_max.
 BOX_NAMES = ("box_z_min", "box_z_max", "box_theta_max")
 
@@ -37,9 +40,15 @@ class OperatingBox:
             raise InputError(
                 "z_platform range", (self.z_min, self.z_max), "must satisfy 0 < A < B (m)"
             )
-        if self.theta_max is not None and not 0.0 < self.theta_max < math.pi / 2:
+        if self.theta_max is not None and not MIN_THETA <= self.theta_max < math.pi / 2:
             raise InputError(
-                "theta_max", f"{math.degrees(self.theta_max):g} deg", "must lie in (0, 90) deg"
+                "theta_max",
+                f"{math.degrees(self.theta_max):g} deg",
+                f"must lie in [{math.degrees(MIN_THETA):g}, 90) deg",
+            )
+        if self.z_min is not None and self.z_max is not None and self.z_max - self.z_min < MIN_SPAN:
+            raise InputError(
+                "z_platform range", (self.z_min, self.z_max), f"must span at least {MIN_SPAN} m"
             )
 
     def margins(self, z_platform: FloatArray, theta: FloatArray) -> FloatArray:

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from powerhead.exceptions import InputError
 from powerhead.limits.checks.box import PAPER_BOX, OperatingBox
 from powerhead.robot.head import Head
 from powerhead.workspace.leg_tables import leg_difference_max, leg_sum_extrema
@@ -58,25 +59,73 @@ PAPER_THRESHOLDS = Thresholds(
 
 
 def box_for(head: Head, box: OperatingBox) -> tuple[float, float, float]:
-    """(A, B, θ_max) of a box; an unbounded box takes the dexterous workspace's z range and
-    the smallest dexterous θ_max over it."""
-    if box.z_min is not None and box.theta_max is not None:
-        return box.z_min, box.z_max, box.theta_max  # type: ignore[return-value]
+    """(A, B, θ_max) of a box. Where the box leaves z or θ open, it is taken from the dexterous
+    workspace (every ψ feasible from θ = 0 up): θ_max is 90 % of the largest dexterous θ_max
+    (unless given), and [A, B] the run of heights around it whose dexterous θ_max reaches that
+    θ_max (unless given). InputError when the head has no such box."""
+    if box.z_min is not None and box.z_max is not None and box.theta_max is not None:
+        return box.z_min, box.z_max, box.theta_max
     from powerhead.workspace.boundary_search import compute_workspace
 
     ws = compute_workspace(head, "coarse")
-    ok = np.isfinite(ws.dexterous_theta_max) & (ws.dexterous_theta_min == 0.0)
-    z_ok = ws.z[ok]
-    a = box.z_min if box.z_min is not None else float(z_ok.min())
-    b = box.z_max if box.z_max is not None else float(z_ok.max())
-    sel = ok & (ws.z >= a) & (ws.z <= b)
-    theta = box.theta_max if box.theta_max is not None else float(ws.dexterous_theta_max[sel].min())
-    return a, b, theta
+    dex = np.where(
+        np.isfinite(ws.dexterous_theta_max) & (ws.dexterous_theta_min == 0.0),
+        ws.dexterous_theta_max,
+        -np.inf,
+    )
+    if box.z_min is not None and box.z_max is not None:
+        inside = (ws.z >= box.z_min) & (ws.z <= box.z_max)
+        if not (inside & np.isfinite(dex)).any():
+            raise InputError("box", box.describe(), "holds no height with a dexterous workspace")
+        return (
+            box.z_min,
+            box.z_max,
+            float(dex[inside].min()) if box.theta_max is None else box.theta_max,
+        )
+    if not np.isfinite(dex).any() or dex.max() <= 0.0:
+        raise InputError("head", head.name, "has no dexterous workspace to take a box from")
+    theta = 0.9 * float(dex.max()) if box.theta_max is None else box.theta_max
+    k = int(np.argmax(dex))
+    if dex[k] < theta:
+        raise InputError(
+            "theta_max", f"{np.degrees(theta):g} deg", "is beyond every height's dexterous θ_max"
+        )
+    lo = hi = k
+    while lo > 0 and dex[lo - 1] >= theta:
+        lo -= 1
+    while hi < ws.z.size - 1 and dex[hi + 1] >= theta:
+        hi += 1
+    if hi == lo:
+        raise InputError(
+            "theta_max", f"{np.degrees(theta):g} deg", "leaves a single height: no box"
+        )
+    return float(ws.z[lo]), float(ws.z[hi]), theta
+
+
+def require_feasible(head: Head, box: OperatingBox | tuple[float, float, float]) -> None:
+    """InputError unless some pose in the box meets every Table 1 limit: a check for a box that
+    holds no pose would accept poses for nothing."""
+    from powerhead.constraints.margins import constraint_margins
+
+    a, b, theta_max = box if isinstance(box, tuple) else box_for(head, box)
+    z, th, ps = np.meshgrid(
+        np.linspace(a, b, 9), np.linspace(0.0, theta_max, 9), np.radians(np.arange(0, 360, 10)),
+        indexing="ij",
+    )  # fmt: skip
+    feasible = constraint_margins(head, z.ravel(), th.ravel(), ps.ravel()).feasible()
+    if not feasible.any():
+        described = OperatingBox(a, b, theta_max).describe()
+        raise InputError(
+            "protected set",
+            described,
+            f"holds no pose of head {head.name!r} that meets every Table 1 limit",
+        )
 
 
 def derive_thresholds(head: Head, box: OperatingBox = PAPER_BOX, n_rows: int = 5) -> Thresholds:
     """Q_min, Q_max, Q'_max and the Eq. (25)-(26) fits for ``head`` over ``box``."""
     a, b, theta_max = box_for(head, box)
+    require_feasible(head, (a, b, theta_max))
     q_max, _ = leg_sum_extrema(head, b, theta_max)
     _, q_min = leg_sum_extrema(head, a, 0.0)
     qp_max = leg_difference_max(head, b, theta_max)

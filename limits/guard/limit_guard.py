@@ -40,6 +40,11 @@ class GuardConfig:
         stroke_tolerance: how far outside [q_min, q_max] a reading may be before it is not a
             physical length any more (FAULT rather than LIMIT), m.
         probe: leg displacement used to find the directions back inside, m.
+        stuck_samples: when the legs repeat the previous reading bit for bit this many times in
+            a row while time advances, the sensor is taken as frozen (FAULT). 0, the default, never does: a head
+            at rest reads identical legs too, and only the machine knows whether it should be
+            moving, so a controller that commands motion should set it (e.g. to the samples of
+            the longest legitimate dwell without motion plus one).
     """
 
     warn_band: float = 0.005
@@ -47,8 +52,17 @@ class GuardConfig:
     deceleration: float = 2.0
     stroke_tolerance: float = 0.002
     probe: float = 1e-4
+    stuck_samples: int = 0
 
     def __post_init__(self) -> None:
+        if (
+            isinstance(self.stuck_samples, bool)
+            or not isinstance(self.stuck_samples, int)
+            or self.stuck_samples < 0
+        ):
+            raise InputError(
+                "stuck_samples", self.stuck_samples, "must be a whole number >= 0 (0: off)"
+            )
         for name in ("warn_band", "max_leg_speed", "deceleration", "stroke_tolerance", "probe"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
@@ -95,11 +109,13 @@ class LimitGuard:
         self.config = config or GuardConfig()
         self._last_t: float | None = None
         self._last_q: tuple[float, float, float] | None = None
+        self._repeats = 0
 
     def reset(self) -> None:
         """Forget the previous sample (e.g. after a deliberate stop)."""
         self._last_t = None
         self._last_q = None
+        self._repeats = 0
 
     def _margins(self, q1: float, q2: float, q3: float) -> tuple[dict[str, float], bool]:
         """(margins, inside) of one sample; no margins when the check could not judge it."""
@@ -122,6 +138,8 @@ class LimitGuard:
         """Judge one sample at time ``t`` (s) with legs (m) and optional leg speeds (m/s)."""
         cfg = self.config
         q = (q1, q2, q3)
+        if v is not None and len(v) != 3:
+            return self._fault(f"leg speeds {v!r}: give three, one per leg (m/s)")
         values = (t, *q, *(v or ()))
         if not all(isinstance(x, int | float) and math.isfinite(x) for x in values):
             return self._fault(f"non-finite input {values}")
@@ -143,6 +161,12 @@ class LimitGuard:
             if jump > cfg.max_leg_speed * dt + 1e-9:
                 return self._fault(
                     f"legs jumped {jump:.4g} m in {dt:.4g} s (max {cfg.max_leg_speed} m/s)"
+                )
+            self._repeats = self._repeats + 1 if q == last_q else 0
+            if cfg.stuck_samples and self._repeats >= cfg.stuck_samples:
+                self._last_t = t
+                return self._fault(
+                    f"legs repeated {self._repeats} times unchanged: the sensor looks frozen"
                 )
             if v is None:
                 v = tuple((a - b) / dt for a, b in zip(q, last_q, strict=True))  # type: ignore[assignment]

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from powerhead.constraints.margins import constraint_margins
+from powerhead.exceptions import InputError
 from powerhead.kinematics.attitude import nutation_from_tilt, tool_axis
 from powerhead.kinematics.inverse import leg_lengths
 from powerhead.limits.checks.box import OperatingBox
@@ -60,17 +61,29 @@ class PathResult:
     check_false_accepts: int = 0
 
 
+#: The most poses a path check interpolates (bounded time and memory).
+MAX_PATH_POSES = 5_000_000
+
+
 def interpolate(
     head: Head, z: FloatArray, theta: FloatArray, psi: FloatArray, step: float
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
     """Dense poses along a path: (segment index, fraction, z, θ, ψ), each (M,)."""
     w = tool_axis(theta, psi)
+    cos_ang = np.clip(np.einsum("ij,ij->i", w[:-1], w[1:]), -1.0, 1.0)
+    # The tool point moves by at most |Δz| + (e + a)·angle along a segment.
+    length = np.abs(np.diff(z)) + (head.e + head.a) * np.arccos(cos_ang)
+    with np.errstate(over="ignore", invalid="ignore"):
+        counts = np.ceil(length / step)
+    total = float(counts.sum()) if np.isfinite(counts).all() else math.inf
+    if not total <= MAX_PATH_POSES:
+        raise InputError(
+            "--step-mm", step * 1e3,
+            f"gives over {MAX_PATH_POSES} poses along this path: choose a larger step",
+        )  # fmt: skip
     seg_idx, frac = [], []
-    for k in range(len(z) - 1):
-        ang = math.acos(max(-1.0, min(1.0, float(w[k] @ w[k + 1]))))
-        # The tool point moves by at most |Δz| + (e + a)·angle along a segment.
-        length = abs(z[k + 1] - z[k]) + (head.e + head.a) * ang
-        n = max(1, math.ceil(length / step))
+    for k, c in enumerate(counts):
+        n = max(1, int(c))
         seg_idx.append(np.full(n, k))
         frac.append(np.arange(n) / n)
     seg_idx.append(np.array([len(z) - 2]))

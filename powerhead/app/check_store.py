@@ -61,6 +61,10 @@ def certified_check_for(
 ) -> CertifiedCheck:
     """The certified check of ``head`` over ``box`` (default: the whole workspace)."""
     box = box or OperatingBox()
+    if not box.is_whole_workspace:
+        from powerhead.limits.checks.thresholds import require_feasible
+
+        require_feasible(head, box)
     key = cache_key(head, box)
     if key in _MEMO:
         return _MEMO[key]

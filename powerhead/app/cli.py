@@ -94,6 +94,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         # The reader went away (e.g. `| head`); silence the flush at exit too.
         sys.stdout = open(os.devnull, "w")
         return 0
+    except OSError as exc:
+        # A file the command reads or writes failed under it (a full disk, a folder removed,
+        # permissions changed): say which and why. Every write is atomic, so nothing is left
+        # half-written.
+        where = f" {exc.filename!r}" if exc.filename else ""
+        print(f"powerhead: error: cannot use{where}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("powerhead: interrupted", file=sys.stderr)
         return 130

@@ -20,10 +20,27 @@ import time
 from types import FrameType
 from typing import Any
 
+from powerhead.exceptions import InputError
+
 HOST = "127.0.0.1"
 
 
+def _die_with_parent() -> None:  # pragma: no cover - runs in the child process
+    """Ask Linux to SIGKILL this process when its parent dies, whatever kills the parent
+    (SIGKILL and SIGHUP included); exit now if the parent is already gone."""
+    parent = int(os.environ.get("POWERHEAD_PARENT_PID", "0"))
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        pr_set_pdeathsig = 1
+        libc.prctl(pr_set_pdeathsig, signal.SIGKILL, 0, 0, 0)
+    if parent and os.getppid() != parent:
+        os._exit(0)
+
+
 def _serve() -> None:  # pragma: no cover - runs in the child process
+    _die_with_parent()
     from meshcat.servers.zmqserver import ZMQWebSocketBridge
 
     class LoopbackBridge(ZMQWebSocketBridge):
@@ -51,7 +68,9 @@ class LoopbackServer:
     """Start the loopback meshcat server as a subprocess; ``close()`` always stops it."""
 
     def __init__(self, timeout: float = 20.0, port: int | None = None) -> None:
+        self._previous: dict[int, Any] = {}
         env = dict(os.environ)
+        env["POWERHEAD_PARENT_PID"] = str(os.getpid())
         if port is not None:
             env["POWERHEAD_MESHCAT_PORT"] = str(port)
         self.proc = subprocess.Popen(
@@ -68,14 +87,18 @@ class LoopbackServer:
         while not (self.zmq_url and self.web_url):
             if time.monotonic() > deadline or self.proc.poll() is not None:
                 self.close()
-                raise RuntimeError("the meshcat server did not start")
+                where = f"127.0.0.1:{port}" if port is not None else "127.0.0.1"
+                raise InputError(
+                    "meshcat server",
+                    where,
+                    "did not start (is the port in use by another program?)",
+                )
             line = self.proc.stdout.readline().decode("utf-8").strip()
             if m := re.match(r"zmq_url=(\S+)", line):
                 self.zmq_url = m.group(1)
             elif m := re.match(r"web_url=(\S+)", line):
                 self.web_url = m.group(1)
         atexit.register(self.close)
-        self._previous: dict[int, Any] = {}
         for sig in (signal.SIGTERM, signal.SIGINT):
             try:
                 self._previous[sig] = signal.signal(sig, self._on_signal)

@@ -255,8 +255,16 @@ def _state_colors(states: list[str]) -> list[str]:
     return [colors[s] for s in states]
 
 
+def _plottable(q: np.ndarray) -> np.ndarray:
+    """Leg readings with the ones that are no length at all (NaN, inf, beyond 1 km: the guard
+    FAULTs them) left out of the drawing, which they would otherwise break."""
+    q = np.asarray(q, dtype=float)
+    return np.where(np.isfinite(q) & (np.abs(q) < 1e3), q, np.nan)
+
+
 def plot_replay_legs(t: np.ndarray, q: np.ndarray, states: list[str], path: Path) -> None:
     """Fig. 10: the leg lengths over time, samples coloured by the guard's state."""
+    q = _plottable(q)
     fig, ax = plt.subplots(figsize=(7, 4))
     for i in range(3):
         ax.plot(np.arange(len(t)), q[:, i], "-", lw=1, label=f"q{i + 1}")
@@ -273,6 +281,7 @@ def plot_replay_legs(t: np.ndarray, q: np.ndarray, states: list[str], path: Path
 
 def plot_replay_speeds(t: np.ndarray, q: np.ndarray, speed_max: float, path: Path) -> None:
     """The legs' speeds between samples (mm/s), with the guard's largest credible speed."""
+    q = _plottable(q)
     fig, ax = plt.subplots(figsize=(7, 4))
     with np.errstate(invalid="ignore", divide="ignore"):
         v = np.diff(q, axis=0) / np.diff(t)[:, None]
@@ -290,6 +299,7 @@ def plot_replay_speeds(t: np.ndarray, q: np.ndarray, speed_max: float, path: Pat
 
 def plot_replay_sum(t: np.ndarray, q: np.ndarray, thresholds: object, path: Path) -> None:
     """Fig. 11: Q = q1 + q2 + q3 against the active limit [Q_min, Q_max]."""
+    q = _plottable(q)
     fig, ax = plt.subplots(figsize=(7, 4))
     total = q.sum(axis=1)
     ax.plot(np.arange(len(t)), total, "o-", ms=3, label="Q = q1 + q2 + q3")
@@ -305,6 +315,7 @@ def plot_replay_sum(t: np.ndarray, q: np.ndarray, thresholds: object, path: Path
 
 def plot_replay_differences(t: np.ndarray, q: np.ndarray, thresholds: object, path: Path) -> None:
     """Fig. 12: the pairwise leg differences against the preventive limit ±Q'_max."""
+    q = _plottable(q)
     fig, ax = plt.subplots(figsize=(7, 4))
     n = np.arange(len(t))
     for i, j in ((0, 1), (1, 2), (2, 0)):

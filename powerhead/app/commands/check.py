@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import math
-from pathlib import Path
 
 import numpy as np
 
@@ -16,6 +15,7 @@ from powerhead.app.commands.common import (
     load_head,
     print_json,
 )
+from powerhead.app.paths import input_file, output_file
 from powerhead.app.table_io import read_columns, write_columns
 from powerhead.exceptions import InputError
 
@@ -30,8 +30,10 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     add_head_option(p)
     add_box_options(p)
     p.add_argument("--q", type=float, nargs=3, metavar=("Q1", "Q2", "Q3"), help="leg lengths, m")
-    p.add_argument("--legs", type=Path, metavar="IN.csv", help="batch input (columns q1,q2,q3)")
-    p.add_argument("--out", type=Path, metavar="OUT.csv", help="batch output")
+    p.add_argument(
+        "--legs", type=input_file, metavar="IN.csv", help="batch input (columns q1,q2,q3)"
+    )
+    p.add_argument("--out", type=output_file, metavar="OUT.csv", help="batch output")
     p.add_argument("--method", choices=METHODS, default="exact")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=run)

@@ -6,10 +6,10 @@ import argparse
 import json
 import math
 import sys
-from pathlib import Path
 from typing import Any
 
 from powerhead.app.json_io import to_jsonable
+from powerhead.app.paths import input_file
 from powerhead.exceptions import InputError
 from powerhead.kinematics.inverse import resolve_pose
 from powerhead.robot import head_file
@@ -20,7 +20,7 @@ def add_head_option(parser: argparse.ArgumentParser) -> None:
     """``--head FILE``: a TOML head description (default: the paper's head)."""
     parser.add_argument(
         "--head",
-        type=Path,
+        type=input_file,
         metavar="FILE",
         help="head description (TOML); default: the paper's head",
     )

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from powerhead.app.commands.common import print_json
+from powerhead.app.paths import input_file, output_dir
 from powerhead.exceptions import InputError
 
 
@@ -17,8 +18,8 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         "by default) and write results.csv (a row per design, as results arrive), pareto.csv, "
         "plots, summary.md and the best designs as head files into --out DIR.",
     )
-    p.add_argument("spec", type=Path, metavar="SPEC.toml")
-    p.add_argument("--out", type=Path, metavar="DIR", required=True)
+    p.add_argument("spec", type=input_file, metavar="SPEC.toml")
+    p.add_argument("--out", type=output_dir, metavar="DIR", required=True)
     p.add_argument(
         "--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, tcp://HOST:PORT"
     )

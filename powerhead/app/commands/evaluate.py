@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from powerhead.app.arguments import SAMPLES, SEED
 from powerhead.app.check_store import certified_check_for
 from powerhead.app.commands.common import (
     add_box_options,
@@ -29,8 +30,8 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     )
     add_head_option(p)
     add_box_options(p)
-    p.add_argument("--samples", type=int, default=1_000_000, metavar="N")
-    p.add_argument("--seed", type=int, default=0, metavar="S")
+    p.add_argument("--samples", type=SAMPLES, default=1_000_000, metavar="N")
+    p.add_argument("--seed", type=SEED, default=0, metavar="S")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=run)
 

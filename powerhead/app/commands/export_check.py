@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from powerhead._atomic import write_text_atomic
 from powerhead.app.check_store import certified_check_for
 from powerhead.app.commands.common import add_box_options, add_head_option, box_from_args, load_head
+from powerhead.app.paths import output_file
 from powerhead.limits.checks.paper_check import PaperCheck
 from powerhead.limits.controller.codegen import (
     certified_program,
@@ -28,7 +28,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     add_box_options(p)
     p.add_argument("--lang", choices=("c", "st"), required=True)
     p.add_argument("--method", choices=("paper", "certified"), required=True)
-    p.add_argument("--out", type=Path, metavar="FILE", required=True)
+    p.add_argument("--out", type=output_file, metavar="FILE", required=True)
     p.set_defaults(func=run)
 
 

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from powerhead.app.commands.common import add_head_option, load_head, print_json
+from powerhead.app.paths import input_file, output_file
 from powerhead.app.table_io import read_columns, write_columns
 from powerhead.exceptions import InputError, UnreachableError
 from powerhead.kinematics.forward import forward_kinematics, forward_pose
@@ -25,8 +26,8 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     )
     add_head_option(p)
     p.add_argument("--q", type=float, nargs=3, metavar=("Q1", "Q2", "Q3"), help="leg lengths, m")
-    p.add_argument("--legs", type=Path, metavar="IN.csv", help="batch input")
-    p.add_argument("--out", type=Path, metavar="OUT.csv", help="batch output")
+    p.add_argument("--legs", type=input_file, metavar="IN.csv", help="batch input")
+    p.add_argument("--out", type=output_file, metavar="OUT.csv", help="batch output")
     p.add_argument(
         "--allow-unreachable",
         action="store_true",
@@ -93,31 +94,45 @@ def run(args: argparse.Namespace) -> int:
 def _run_batch(head: Head, path: Path, out: Path, allow_unreachable: bool) -> int:
     cols = read_columns(path, ["q1", "q2", "q3"], optional=["t"])
     q = np.stack([cols["q1"], cols["q2"], cols["q3"]], axis=1)
-    check_stroke(head, q, where=f"{path.name} ")
-    fk = forward_kinematics(head, q)
-    if not fk.converged.all() and not allow_unreachable:
-        i = int(np.flatnonzero(~fk.converged)[0])
+    # Rows outside the stroke (or not finite) are no legs of this head: marked, not solved.
+    lim = head.limits
+    in_stroke = np.all(np.isfinite(q) & (q >= lim.q_min) & (q <= lim.q_max), axis=1)
+    fk = forward_kinematics(head, np.where(in_stroke[:, None], q, 0.5 * (lim.q_min + lim.q_max)))
+    converged = fk.converged & in_stroke
+    unreachable = in_stroke & ~fk.converged
+    if unreachable.any() and not allow_unreachable:
+        i = int(np.flatnonzero(unreachable)[0])
+        legs = ", ".join(f"{float(x):.6g}" for x in q[i])
         raise UnreachableError(
-            f"{path.name} row {i + 1}: legs ({q[i, 0]!r}, {q[i, 1]!r}, {q[i, 2]!r}) m have no "
-            f"working-mode pose (residual {fk.residual[i]:.3g} m); --allow-unreachable writes "
-            "such rows with converged = 0"
+            f"{path.name} row {i + 1}: legs ({legs}) m have no working-mode pose (residual "
+            f"{float(fk.residual[i]):.3g} m); --allow-unreachable writes such rows with converged = 0"
         )
+    reason = np.where(
+        ~in_stroke,
+        f"outside the stroke [{lim.q_min}, {lim.q_max}] m",
+        np.where(unreachable, "no working-mode pose", ""),
+    )
     sol = fk.inverse(head)
+    nan = np.where(converged, 0.0, np.nan)
     table: dict[str, object] = dict(cols)
     table.update(
         {
-            "z_platform": sol.z_platform,
-            "z_tool": sol.z_tool,
-            "theta_deg": np.degrees(sol.theta),
-            "psi_deg": np.degrees(sol.psi),
-            "x_platform": sol.platform_center[:, 0],
-            "y_platform": sol.platform_center[:, 1],
-            "x_tool": sol.tool_point[:, 0],
-            "y_tool": sol.tool_point[:, 1],
-            "converged": fk.converged,
-            "residual_m": fk.residual,
+            "z_platform": sol.z_platform + nan,
+            "z_tool": sol.z_tool + nan,
+            "theta_deg": np.degrees(sol.theta) + nan,
+            "psi_deg": np.degrees(sol.psi) + nan,
+            "x_platform": sol.platform_center[:, 0] + nan,
+            "y_platform": sol.platform_center[:, 1] + nan,
+            "x_tool": sol.tool_point[:, 0] + nan,
+            "y_tool": sol.tool_point[:, 1] + nan,
+            "converged": converged,
+            "residual_m": np.where(in_stroke, fk.residual, np.nan),
+            "reason": reason,
         }
     )
     write_columns(out, table)  # type: ignore[arg-type]
-    print(f"wrote {len(q)} poses to {out} ({int(fk.converged.sum())} converged)")
+    print(
+        f"wrote {len(q)} poses to {out} ({int(converged.sum())} converged, "
+        f"{int((~in_stroke).sum())} outside the stroke)"
+    )
     return 0

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from powerhead.app.commands.common import add_head_option, load_head
+from powerhead.app.paths import output_file
 from powerhead.robot import head_file
 
 
@@ -18,7 +18,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         "when --out is not given.",
     )
     add_head_option(p)
-    p.add_argument("--out", type=Path, metavar="FILE", help="where to write the TOML")
+    p.add_argument("--out", type=output_file, metavar="FILE", help="where to write the TOML")
     p.set_defaults(func=run)
 
 

@@ -16,6 +16,7 @@ from powerhead.app.commands.common import (
     pose_from_args,
     print_json,
 )
+from powerhead.app.paths import input_file, output_file
 from powerhead.app.table_io import read_columns, write_columns
 from powerhead.exceptions import InputError
 from powerhead.kinematics.inverse import InverseSolution, inverse_kinematics
@@ -32,8 +33,8 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     )
     add_head_option(p)
     add_pose_options(p)
-    p.add_argument("--poses", type=Path, metavar="IN.csv", help="batch input")
-    p.add_argument("--out", type=Path, metavar="OUT.csv", help="batch output")
+    p.add_argument("--poses", type=input_file, metavar="IN.csv", help="batch input")
+    p.add_argument("--out", type=output_file, metavar="OUT.csv", help="batch output")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=run)
 

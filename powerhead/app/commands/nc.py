@@ -11,6 +11,7 @@ import numpy as np
 
 from powerhead.app.check_store import METHODS
 from powerhead.app.commands.common import add_head_option, load_head, print_json
+from powerhead.app.paths import input_file, output_dir
 from powerhead.exceptions import InputError
 from powerhead.limits.checks.check import format_margin
 from powerhead.robot.head import Head
@@ -29,8 +30,10 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         "legs' speed and acceleration at the programmed feed.",
     )
     add_head_option(p)
-    p.add_argument("program", type=Path, metavar="PROGRAM.ngc")
-    p.add_argument("--out", type=Path, metavar="DIR", help="write samples.csv, summary.json, plots")
+    p.add_argument("program", type=input_file, metavar="PROGRAM.ngc")
+    p.add_argument(
+        "--out", type=output_dir, metavar="DIR", help="write samples.csv, summary.json, plots"
+    )
     p.add_argument("--step-mm", type=float, default=1.0, metavar="S", help="tool-tip step, mm")
     p.add_argument("--step-deg", type=float, default=0.5, metavar="D", help="A/B step, degrees")
     p.add_argument(
@@ -153,11 +156,20 @@ def _write_view(head: Head, machine: Machine, result: Any, path: Path) -> None:
 
 
 def _write(out: Path, head: Head, machine: Machine, result: Any, summary: dict[str, Any]) -> None:
+
+    from powerhead.app.output_dir import output_directory
+
+    with output_directory(out):
+        _write_files(out, head, machine, result, summary)
+
+
+def _write_files(
+    out: Path, head: Head, machine: Machine, result: Any, summary: dict[str, Any]
+) -> None:
     from powerhead.app import plots
     from powerhead.app.json_io import write_json
     from powerhead.app.table_io import write_columns
 
-    out.mkdir(parents=True, exist_ok=True)
     s, j = result.samples, result.joints
     write_columns(
         out / "samples.csv",

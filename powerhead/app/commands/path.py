@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import argparse
 import math
-from pathlib import Path
 
 import numpy as np
 
+from powerhead.app.arguments import float_in
 from powerhead.app.check_store import METHODS, check_for
 from powerhead.app.commands.common import (
     add_box_options,
@@ -16,9 +16,11 @@ from powerhead.app.commands.common import (
     load_head,
     print_json,
 )
+from powerhead.app.paths import input_file
 from powerhead.app.table_io import read_columns
 from powerhead.exceptions import InputError
 from powerhead.kinematics.attitude import z_platform_from_tool
+from powerhead.kinematics.inverse import MAX_HEIGHT
 from powerhead.limits.checks.check import angle_unit, format_margin
 from powerhead.limits.paths.path_check import check_path
 
@@ -33,8 +35,8 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     )
     add_head_option(p)
     add_box_options(p)
-    p.add_argument("poses", type=Path, metavar="IN.csv")
-    p.add_argument("--step-mm", type=float, default=1.0, metavar="S")
+    p.add_argument("poses", type=input_file, metavar="IN.csv")
+    p.add_argument("--step-mm", type=float_in(1e-3, 1e4), default=1.0, metavar="S")
     p.add_argument(
         "--method",
         choices=METHODS,
@@ -63,6 +65,12 @@ def run(args: argparse.Namespace) -> int:
         if "z_platform" in cols
         else z_platform_from_tool(cols["z_tool"], theta, head.e)
     )
+    off = ~((z > 0.0) & (z <= MAX_HEIGHT))
+    if off.any():
+        i = int(np.flatnonzero(off)[0])
+        raise InputError(
+            f"row {i + 1} z_platform", float(z[i]), f"must lie in (0, {MAX_HEIGHT:g}] m"
+        )
     check = None if args.method is None else check_for(args.method, head, box)
     result = check_path(head, z, theta, psi, step=args.step_mm * 1e-3, box=box, check=check)
     v = result.violation

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from powerhead.app.arguments import float_in
 from powerhead.app.check_store import check_for
 from powerhead.app.commands.common import (
     add_box_options,
@@ -15,6 +16,7 @@ from powerhead.app.commands.common import (
     load_head,
 )
 from powerhead.app.json_io import write_json
+from powerhead.app.paths import input_file, output_dir
 from powerhead.app.table_io import read_columns, write_columns
 from powerhead.exceptions import InputError
 from powerhead.limits.checks.paper_check import PaperCheck
@@ -32,12 +34,27 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     )
     add_head_option(p)
     add_box_options(p)
-    p.add_argument("legs", type=Path, metavar="IN.csv")
-    p.add_argument("--out", type=Path, metavar="DIR", required=True)
+    p.add_argument("legs", type=input_file, metavar="IN.csv")
+    p.add_argument("--out", type=output_dir, metavar="DIR", required=True)
     p.add_argument("--method", choices=("certified", "exact"), default="certified")
-    p.add_argument("--warn-band", type=float, default=GuardConfig.warn_band, metavar="M")
-    p.add_argument("--max-leg-speed", type=float, default=GuardConfig.max_leg_speed, metavar="M/S")
-    p.add_argument("--deceleration", type=float, default=GuardConfig.deceleration, metavar="M/S2")
+    p.add_argument(
+        "--warn-band",
+        type=float_in(0.0, 1.0, low_open=True),
+        default=GuardConfig.warn_band,
+        metavar="M",
+    )
+    p.add_argument(
+        "--max-leg-speed",
+        type=float_in(0.0, 100.0, low_open=True),
+        default=GuardConfig.max_leg_speed,
+        metavar="M/S",
+    )
+    p.add_argument(
+        "--deceleration",
+        type=float_in(0.0, 1000.0, low_open=True),
+        default=GuardConfig.deceleration,
+        metavar="M/S2",
+    )
     p.add_argument(
         "--experiment",
         action="store_true",
@@ -48,6 +65,13 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
 
 def run(args: argparse.Namespace) -> int:
+    from powerhead.app.output_dir import output_directory
+
+    with output_directory(args.out):
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
     head = load_head(args)
     box = box_from_args(args)
     for name in ("warn_band", "max_leg_speed", "deceleration"):

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
+from powerhead.app.arguments import SAMPLES
 from powerhead.app.commands.common import add_head_option, load_head
+from powerhead.app.paths import output_dir
 from powerhead.app.progress import progress_bar
 
 
@@ -18,18 +19,21 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         "plots, summary.md and index.html. Exits 1 when a cross-validation fails.",
     )
     add_head_option(p)
-    p.add_argument("--out", type=Path, metavar="DIR", required=True)
-    p.add_argument("--samples", type=int, default=1_000_000, metavar="N", help="evaluation poses")
+    p.add_argument("--out", type=output_dir, metavar="DIR", required=True)
+    p.add_argument(
+        "--samples", type=SAMPLES, default=1_000_000, metavar="N", help="evaluation poses"
+    )
     p.add_argument("--resolution", choices=("coarse", "default", "fine"), default="default")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    from powerhead.app.output_dir import output_directory
     from powerhead.app.report import STEPS, build_report
 
     head = load_head(args)
-    with progress_bar(len(STEPS), "report", quiet=args.quiet) as bar:
+    with output_directory(args.out), progress_bar(len(STEPS), "report", quiet=args.quiet) as bar:
 
         def step(name: str) -> None:
             bar.set_postfix_str(name)

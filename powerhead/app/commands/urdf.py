@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from powerhead.app.commands.common import add_head_option, load_head
+from powerhead.app.paths import output_file
 from powerhead.robot.urdf_writer import write_urdf
 
 
@@ -17,7 +17,9 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         "a head description.",
     )
     add_head_option(p)
-    p.add_argument("--out", type=Path, metavar="FILE", required=True, help="URDF file to write")
+    p.add_argument(
+        "--out", type=output_file, metavar="FILE", required=True, help="URDF file to write"
+    )
     p.set_defaults(func=run)
 
 

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import asdict
-from pathlib import Path
 
+from powerhead.app.arguments import SEED, int_in
 from powerhead.app.commands.common import add_head_option, load_head, print_json
+from powerhead.app.paths import input_file
 from powerhead.app.progress import progress_bar
 from powerhead.exceptions import InputError
 
@@ -20,9 +21,13 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         "Exits 1 when any bound is missed.",
     )
     add_head_option(p)
-    p.add_argument("--urdf", type=Path, metavar="FILE", help="validate this URDF (not --head)")
-    p.add_argument("--poses", type=int, default=1000, metavar="N", help="poses (default 1000)")
-    p.add_argument("--seed", type=int, default=0, metavar="S", help="random seed (default 0)")
+    p.add_argument(
+        "--urdf", type=input_file, metavar="FILE", help="validate this URDF (not --head)"
+    )
+    p.add_argument(
+        "--poses", type=int_in(1, 100_000), default=1000, metavar="N", help="poses (default 1000)"
+    )
+    p.add_argument("--seed", type=SEED, default=0, metavar="S", help="random seed (default 0)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)

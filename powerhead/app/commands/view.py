@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import argparse
 import time
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from powerhead.app.arguments import float_in, int_in
 from powerhead.app.commands.common import (
     add_head_option,
     add_pose_options,
@@ -16,6 +16,7 @@ from powerhead.app.commands.common import (
     load_head,
     pose_from_args,
 )
+from powerhead.app.paths import input_dir, input_file, output_file
 from powerhead.app.table_io import read_columns
 from powerhead.exceptions import InputError, UnreachableError
 from powerhead.kinematics.attitude import z_platform_from_tool
@@ -38,14 +39,37 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     )
     add_head_option(p)
     add_pose_options(p)
-    p.add_argument("--replay", type=Path, metavar="IN.csv", help="legs t,q1,q2,q3 to animate")
-    p.add_argument("--path", type=Path, metavar="IN.csv", help="poses to interpolate and animate")
-    p.add_argument("--workspace", type=Path, metavar="DIR", help="output of powerhead workspace")
-    p.add_argument("--html", type=Path, metavar="FILE", help="write a static page and exit")
-    p.add_argument("--port", type=int, metavar="N", help="web port of the live viewer")
-    p.add_argument("--seconds", type=float, metavar="S", help="serve S seconds, then stop")
-    p.add_argument("--warn-band", type=float, default=GuardConfig.warn_band, metavar="M")
+    p.add_argument("--replay", type=input_file, metavar="IN.csv", help="legs t,q1,q2,q3 to animate")
+    p.add_argument(
+        "--path", type=input_file, metavar="IN.csv", help="poses to interpolate and animate"
+    )
+    p.add_argument(
+        "--workspace", type=input_dir, metavar="DIR", help="output of powerhead workspace"
+    )
+    p.add_argument("--html", type=output_file, metavar="FILE", help="write a static page and exit")
+    p.add_argument("--port", type=int_in(1, 65535), metavar="N", help="web port of the live viewer")
+    p.add_argument(
+        "--seconds",
+        type=float_in(0.0, 86400.0, low_open=True),
+        metavar="S",
+        help="serve S seconds, then stop",
+    )
+    p.add_argument(
+        "--warn-band",
+        type=float_in(0.0, 1.0, low_open=True),
+        default=GuardConfig.warn_band,
+        metavar="M",
+    )
     p.set_defaults(func=run)
+
+
+#: The most poses an animation holds (a long recording is shown evenly in time).
+MAX_FRAMES = 1000
+
+
+def _evenly(n: int) -> np.ndarray:
+    """Indices of at most MAX_FRAMES of ``n`` samples, evenly spread, first and last kept."""
+    return np.unique(np.linspace(0, n - 1, min(n, MAX_FRAMES)).round().astype(int))
 
 
 def _frames(head: Head, args: argparse.Namespace) -> list[PoseFrame]:
@@ -61,7 +85,8 @@ def _frames(head: Head, args: argparse.Namespace) -> list[PoseFrame]:
         fk = forward_kinematics(head, q)
         if not fk.converged.any():
             raise UnreachableError(f"{args.replay}: no sample has a working-mode pose")
-        ok = fk.converged
+        ok = np.flatnonzero(fk.converged)
+        ok = ok[_evenly(ok.size)]
         return pose_frames(head, fk.z_platform[ok], fk.theta[ok], fk.psi[ok], band)
     if args.path is not None:
         cols = read_columns(args.path, ["theta_deg", "psi_deg"], any_of=[("z_platform", "z_tool")])
@@ -74,7 +99,8 @@ def _frames(head: Head, args: argparse.Namespace) -> list[PoseFrame]:
         if len(z) < 2:
             return pose_frames(head, z, theta, psi, band)
         _, _, zi, th, ps = interpolate(head, z, theta, psi, 0.005)
-        return pose_frames(head, zi, th, ps, band)
+        keep = _evenly(zi.size)
+        return pose_frames(head, zi[keep], th[keep], ps[keep], band)
     # Without a pose: the paper's experiment (z_platform 0.75 m, θ = 30°, ψ = 0).
     pose = pose_from_args(head, args) if has_pose(args) else (0.75, float(np.radians(30.0)), 0.0)
     return pose_frames(head, np.array([pose[0]]), np.array([pose[1]]), np.array([pose[2]]), band)

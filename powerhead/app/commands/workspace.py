@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import argparse
 import time
-from pathlib import Path
 
 from powerhead.app.commands.common import add_head_option, load_head
+from powerhead.app.paths import output_dir
 from powerhead.app.progress import progress_bar
 from powerhead.workspace.boundary_search import RESOLUTIONS, compute_workspace
 
@@ -21,18 +21,22 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     )
     add_head_option(p)
     p.add_argument("--resolution", choices=sorted(RESOLUTIONS), default="default")
-    p.add_argument("--out", type=Path, metavar="DIR", required=True, help="output folder")
+    p.add_argument("--out", type=output_dir, metavar="DIR", required=True, help="output folder")
     p.add_argument("--quiet", action="store_true", help="no progress bar and no summary text")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     # trimesh, PyMCubes and matplotlib load only for this command.
+    from powerhead.app.output_dir import output_directory
     from powerhead.app.workspace_export import summary, write_workspace
 
     head = load_head(args)
     start = time.perf_counter()
-    with progress_bar(4, f"workspace ({args.resolution})", quiet=args.quiet) as bar:
+    with (
+        output_directory(args.out),
+        progress_bar(4, f"workspace ({args.resolution})", quiet=args.quiet) as bar,
+    ):
         ws = compute_workspace(head, args.resolution, progress=bar.update)
         seconds = time.perf_counter() - start
         files = write_workspace(ws, args.out, seconds)

@@ -259,7 +259,7 @@ def spec_from_mapping(doc: dict[str, Any], root: Path = Path(".")) -> DesignSpec
         raise InputError(
             "metrics.resolution", resolution, f"must be one of {', '.join(RESOLUTIONS)}"
         )
-    samples = _integer("metrics.samples", metrics_t.pop("samples", 20_000), 1_000, 10_000_000)
+    samples = _integer("metrics.samples", metrics_t.pop("samples", 20_000), 1_000, 2_000_000)
     certified = metrics_t.pop("certified", False)
     if not isinstance(certified, bool):
         raise InputError("metrics.certified", certified, "must be true or false")

@@ -1,0 +1,75 @@
+"""SIGKILL at random moments of `workspace` and `report`, then a rerun: no truncated file, no
+stray temporary file after the rerun, and no folder that claims to be complete when it is not."""
+
+from __future__ import annotations
+
+import json
+import random
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from powerhead._atomic import TEMP_PREFIX
+from powerhead.app.output_dir import MANIFEST, verify
+
+COMMANDS = {
+    "workspace": ["workspace", "--resolution", "coarse", "--quiet"],
+    "report": ["report", "--resolution", "coarse", "--samples", "20000", "--quiet"],
+}
+
+
+def _cli(argv: list[str]) -> subprocess.Popen[bytes]:
+    return subprocess.Popen(
+        [sys.executable, "-m", "powerhead.app.cli_entry", *argv],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
+    )  # fmt: skip
+
+
+def _files_are_whole(folder: Path) -> None:
+    """Every file that is not a temporary one is a complete file of its kind."""
+    for path in folder.rglob("*"):
+        if not path.is_file() or path.name.startswith(TEMP_PREFIX):
+            continue
+        data = path.read_bytes()
+        assert data, f"{path} is empty"
+        if path.suffix == ".png":
+            assert data[:8] == b"\x89PNG\r\n\x1a\n" and data.rstrip().endswith(b"IEND\xaeB`\x82"), (
+                path
+            )
+        elif path.suffix == ".json":
+            json.loads(data)
+        elif path.suffix in (".csv", ".md", ".html", ".urdf", ".c", ".st"):
+            assert data.endswith(b"\n") or path.suffix == ".html", path
+
+
+@pytest.mark.parametrize("name", list(COMMANDS))
+def test_killed_runs_leave_no_lie(tmp_path: Path, name: str) -> None:
+    rng = random.Random(7 if name == "workspace" else 11)
+    out = tmp_path / name
+    argv = [*COMMANDS[name], "--out", str(out)]
+    # A complete run first, then runs killed at random moments over the same folder.
+    assert (
+        subprocess.run(
+            [sys.executable, "-m", "powerhead.app.cli_entry", *argv], capture_output=True
+        ).returncode
+        == 0
+    )
+    assert verify(out)
+    for delay in (rng.uniform(0.5, 2.0), rng.uniform(2.0, 5.0), rng.uniform(5.0, 9.0)):
+        proc = _cli(argv)
+        time.sleep(delay)
+        proc.kill()
+        proc.wait()
+        _files_are_whole(out)
+        # Either the run finished (and its manifest holds) or the folder makes no claim.
+        assert verify(out) or not (out / MANIFEST).exists()
+    rerun = subprocess.run(
+        [sys.executable, "-m", "powerhead.app.cli_entry", *argv], capture_output=True
+    )
+    assert rerun.returncode == 0, rerun.stderr[-400:]
+    assert verify(out)
+    assert not list(out.rglob(f"{TEMP_PREFIX}*")), "temporary files left after the rerun"
+    _files_are_whole(out)
