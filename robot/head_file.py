@@ -141,8 +141,13 @@ def load_machine(path: str | Path | None) -> Machine:
     None."""
     if path is None:
         return Machine()
-    load(path)  # the whole file must be a valid head description first
-    return machine_from_mapping(tomllib.loads(Path(path).read_text(encoding="utf-8")))
+    path = Path(path)
+    doc = _read_document(path)
+    try:
+        head_from_mapping(doc)  # the whole file must be a valid head description first
+        return machine_from_mapping(doc)
+    except HeadDescriptionError as exc:
+        raise _in_file(path, exc) from exc
 
 
 def loads(text: str) -> Head:
@@ -154,9 +159,8 @@ def loads(text: str) -> Head:
     return head_from_mapping(doc)
 
 
-def load(path: str | Path) -> Head:
-    """Read a head description from a TOML file."""
-    path = Path(path)
+def _read_document(path: Path) -> dict[str, Any]:
+    """The parsed TOML of a head file; HeadDescriptionError when it cannot be read or parsed."""
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
@@ -164,9 +168,23 @@ def load(path: str | Path) -> Head:
     except UnicodeDecodeError as exc:
         raise HeadDescriptionError("file", str(path), "is not UTF-8 text") from exc
     try:
-        return loads(text)
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise HeadDescriptionError("file", str(path), f"is not valid TOML ({exc})") from exc
+
+
+def _in_file(path: Path, exc: HeadDescriptionError) -> HeadDescriptionError:
+    return HeadDescriptionError(exc.key, exc.value, f"{exc.requirement} (in {path})")
+
+
+def load(path: str | Path) -> Head:
+    """Read a head description from a TOML file."""
+    path = Path(path)
+    doc = _read_document(path)
+    try:
+        return head_from_mapping(doc)
     except HeadDescriptionError as exc:
-        raise HeadDescriptionError(exc.key, exc.value, f"{exc.requirement} (in {path})") from exc
+        raise _in_file(path, exc) from exc
 
 
 def _angle_line(key: str, value: float) -> str:
