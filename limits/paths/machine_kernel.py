@@ -3,7 +3,7 @@
 It follows :func:`powerhead.kinematics.machine_kinematics.machine_inverse` step for step (the
 tool axis w = (cos A sin B, −sin A, cos A cos B) = (v, −u, c), the gauge point and the tip along
 it, the table under the tip) and takes the margins from the exact check's kernel
-(:func:`powerhead.limits.checks.exact_kernel.margins_one`); the tests compare it with the numpy
+(:func:`powerhead.limits.checks.exact_kernel.margins_into`); the tests compare it with the numpy
 form on random samples.
 """
 
@@ -14,8 +14,18 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from powerhead.kinematics.forward import FK_MAX_ITER
 from powerhead.limits.checks.box import OperatingBox
-from powerhead.limits.checks.exact_kernel import N_MARGINS, kernel_params, margins_one
+from powerhead.limits.checks.exact_kernel import (
+    _A,
+    _E,
+    N_MARGINS,
+    N_WORK,
+    fk_solve,
+    kernel_params,
+    legs_into,
+    margins_into,
+)
 from powerhead.robot.head import Head
 from powerhead.types import FloatArray
 
@@ -40,6 +50,7 @@ def machine_batch(  # type: ignore[no-untyped-def]
     :func:`machine_params`; a, e (m) and q_min (m) are the head's."""
     for k in prange(world.shape[0]):
         out_k = np.empty(N_MARGINS)
+        wk = np.empty(N_WORK)
         alpha = math.radians(world[k, 3])
         beta = math.radians(world[k, 4])
         u = math.sin(alpha)
@@ -57,7 +68,8 @@ def machine_batch(  # type: ignore[no-untyped-def]
             smallest[k] = -math.inf
             row[k] = 0
             continue
-        margins_one(p, zp, u, v, out_k)
+        legs_into(p, zp, u, v, wk)
+        margins_into(p, zp, u, v, wk, out_k)
         kk = 1.0 / (1.0 + c)
         tip_x = a * kk * u * v + reach * v
         tip_y = 0.5 * a * kk * (u * u - v * v) - reach * u
@@ -114,3 +126,88 @@ def machine_rows(joints, t, move, limits, smallest, row, col_min, col_at, offset
             if m < col_min[offset + j]:
                 col_min[offset + j] = m
                 col_at[offset + j] = k
+
+
+# -- one sample, in the core subset (see powerhead.limits.controller.core) -------------------
+
+#: The machine's parameter vector: z_zero (m) and the tool length (m, along the tool axis).
+_MZ0, _MTOOL = 0, 1
+N_MACHINE_PARAMS = 2
+#: Degrees per radian and radians per degree.
+_DEG = 180.0 / math.pi
+_RAD = math.pi / 180.0
+
+
+def machine_vector(z_zero: float, tool_length: float = 0.0) -> FloatArray:
+    """The machine's parameter vector: z_zero and the tool length, both in m."""
+    return np.array([z_zero, tool_length], dtype=float)
+
+
+@njit(cache=True)
+def machine_inverse_into(p, mc, world, joints, wk):  # type: ignore[no-untyped-def]
+    """Joints (mm) of a world sample X, Y, Z (mm), A, B (deg): 0, or -1 when the pose has no
+    head pose (θ ≥ 90°, the platform above the base, or a non-finite input; joints NaN).
+    ``p`` is the exact kernel's parameter vector, ``mc`` :func:`machine_vector`'s."""
+    alpha = world[3] * _RAD
+    beta = world[4] * _RAD
+    u = math.sin(alpha)
+    ca = math.cos(alpha)
+    v = ca * math.sin(beta)
+    c = ca * math.cos(beta)
+    reach = mc[_MTOOL] + p[_E]
+    zp = mc[_MZ0] - 1e-3 * world[2] - reach * c
+    ok = 1
+    # θ < 90°, as atan2(|s|, cos θ) in double precision (c > 0 alone takes θ = 90° − 1e-17).
+    if not (math.atan2(math.sqrt(u * u + v * v), c) < 0.5 * math.pi and zp > 0.0):
+        ok = 0
+    if not math.isfinite(zp + u + v + world[0] + world[1]):
+        ok = 0
+    if ok == 0:
+        for j in range(5):
+            joints[j] = math.nan
+        return -1
+    legs_into(p, zp, u, v, wk)
+    a = p[_A]
+    kk = 1.0 / (1.0 + c)
+    tip_x = a * kk * u * v + reach * v
+    tip_y = 0.5 * a * kk * (u * u - v * v) - reach * u
+    joints[0] = 1e3 * tip_x - world[0]
+    joints[1] = 1e3 * tip_y + world[1]
+    for i in range(3):
+        joints[2 + i] = 1e3 * wk[i]
+    return 0
+
+
+@njit(cache=True)
+def machine_forward_into(p, mc, joints, world, wk, x):  # type: ignore[no-untyped-def]
+    """World X, Y, Z (mm), A, B (deg) of joints tx, ty, q1..q3 (mm) by the Newton FK (legs to
+    1e-14 m, θ < 90°): 0, or -1 when it did not converge (world NaN). x gets the FK result
+    (z, u, v, residual, iterations)."""
+    ok = fk_solve(
+        p, 1e-3 * joints[2], 1e-3 * joints[3], 1e-3 * joints[4], 1e-14, FK_MAX_ITER, 1.0, wk, x
+    )
+    if ok == 0:
+        for j in range(5):
+            world[j] = math.nan
+        return -1
+    z = x[0]
+    u = x[1]
+    v = x[2]
+    c = math.sqrt(1.0 - u * u - v * v)
+    k = 1.0 / (1.0 + c)
+    a = p[_A]
+    reach = mc[_MTOOL] + p[_E]
+    tip_x = a * k * u * v + reach * v
+    tip_y = 0.5 * a * k * (u * u - v * v) - reach * u
+    tip_z = z + reach * c
+    world[0] = 1e3 * tip_x - joints[0]
+    world[1] = joints[1] - 1e3 * tip_y
+    world[2] = 1e3 * (mc[_MZ0] - tip_z)
+    su = u
+    if su > 1.0:
+        su = 1.0
+    if su < -1.0:
+        su = -1.0
+    world[3] = math.asin(su) * _DEG
+    world[4] = math.atan2(v, c) * _DEG
+    return 0

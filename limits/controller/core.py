@@ -1,0 +1,1025 @@
+"""The controller core: one Python source, rendered as C99 and as IEC 61131-3 Structured Text.
+
+The exact check (:mod:`powerhead.limits.checks.exact_kernel`), the machine kinematics
+(:mod:`powerhead.limits.paths.machine_kernel`), the guard step
+(:mod:`powerhead.limits.guard.guard_kernel`) and the public functions
+(:mod:`powerhead.limits.controller.core_api`) are written in the *core subset* of Python, which
+numba compiles for Python and which this module translates, function by function, into C and
+ST. The subset is:
+
+- scalars are doubles, except loop variables, the parameters named in :data:`INT_PARAMS` and
+  locals first assigned an int expression (int literals, ints combined by + − ×, int results);
+- arrays are function parameters (pointers in C, ``VAR_IN_OUT ARRAY[*] OF LREAL`` in ST) or
+  locals made by ``np.empty(N)`` with a constant N; the parameter vectors named in
+  :data:`TABLES` become constant tables of the generated code, so they leave the signatures;
+  the parameter ``st`` is the guard's state record (a C struct, an ST ``STRUCT``), indexed by
+  constants;
+- statements: assignment to a name or an element, ``if``/``elif``/``else``, ``for v in
+  range(...)`` with ``break``, ``return`` of a value, and calls of core functions;
+- expressions: + − × ÷, unary minus, comparisons, ``and``/``or``/``not``, ``a if c else b``,
+  module constants, ``math.sqrt``, ``math.sin``, ``math.cos``, ``math.asin``, ``math.atan2``,
+  ``math.isfinite``, ``math.inf``, ``math.nan``, ``abs`` and ``int``.
+
+Anything else is refused with the function and line, so a core function cannot silently mean
+one thing in Python and another in C. Every operation is printed parenthesised in the order
+Python evaluates it; the C must be compiled without contracting a·b + c into an FMA (GCC:
+``-std=c99``, or ``-ffp-contract=off``).
+
+Structured Text has no literal for infinity or NaN and no ``isfinite``: the ST renders ±inf as
+±1.0E308, NaN as the sentinel −1.0E308 and ``isfinite(x)`` as ``ABS(x) < 1.0E308``, so a
+non-finite input, or a sentinel, is never taken for a finite number; ``atan2`` is the helper
+function ``ph_atan2`` built on ``ATAN``.
+"""
+
+from __future__ import annotations
+
+import ast
+import inspect
+import math
+import textwrap
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from powerhead.exceptions import InputError
+
+#: Parameter vectors that become constant tables of the generated code.
+TABLES = ("p", "mc", "g")
+#: Scalar parameters that are ints.
+INT_PARAMS = frozenset({"max_iter", "status", "has_v", "state", "reason"})
+#: Int array parameters (pointers to int in C).
+INT_ARRAYS = frozenset({"iters"})
+#: The struct parameter: name, C/ST type name.
+STRUCT_PARAM = "st"
+STRUCT_TYPE = "powerhead_guard_state"
+
+_MATH_C = {"sqrt": "sqrt", "sin": "sin", "cos": "cos", "asin": "asin", "atan2": "atan2"}
+_MATH_ST = {"sqrt": "SQRT", "sin": "SIN", "cos": "COS", "asin": "ASIN", "atan2": "ph_atan2"}
+_ST_RESERVED = frozenset(
+    """abs and any array at bool by byte case constant date do dint dword else elsif end exit
+    false for function if int lreal mod not of or real repeat return sint step struct then time
+    to transition true type uint until var while word xor""".split()
+)
+ST_BIG = "1.0E308"
+
+
+class CoreSubsetError(InputError):
+    """A core function uses Python outside the core subset."""
+
+
+@dataclass
+class _Fn:
+    """One parsed core function."""
+
+    name: str
+    cname: str
+    node: ast.FunctionDef
+    glb: dict[str, Any]
+    params: list[str]
+    kinds: dict[str, str] = field(
+        default_factory=dict
+    )  # param -> double|int|array|iarray|struct|table
+    local_types: dict[str, str] = field(default_factory=dict)  # name -> double|int
+    local_arrays: dict[str, int] = field(default_factory=dict)
+    ret: str = "int"
+    written: set[str] = field(default_factory=set)
+    doc: str = ""
+
+    def fail(self, node: ast.AST, what: str) -> CoreSubsetError:
+        line = getattr(node, "lineno", 0) - 1 + self.node.lineno
+        return CoreSubsetError(f"core function {self.name}", f"line {line}", what)
+
+
+def _py_func(obj: Any) -> Callable[..., Any] | None:
+    fn = getattr(obj, "py_func", None)
+    return fn if callable(fn) else None
+
+
+class CoreProgram:
+    """The core functions reachable from some public roots, parsed and typed."""
+
+    def __init__(self, roots: Sequence[Any], tables: dict[str, np.ndarray]) -> None:
+        self.tables = {k: np.asarray(v, dtype=float) for k, v in tables.items()}
+        self.roots = [self._key(r) for r in roots]
+        self.fns: dict[str, _Fn] = {}
+        self.order: list[str] = []
+        for r in roots:
+            self._load(r)
+        self._infer_kinds()
+        # Callees first, so that a local assigned a call's result gets the callee's type.
+        done: set[str] = set()
+        for name in self.order:
+            self._type_function(self.fns[name], done)
+        self._infer_written()
+        # Render every function once, so that anything outside the subset is refused here.
+        for name in self.order:
+            _CPrinter(self, self.fns[name]).body()
+            _STPrinter(self, self.fns[name]).function()
+
+    # -- loading -----------------------------------------------------------------------------
+
+    @staticmethod
+    def _key(obj: Any) -> str:
+        fn = _py_func(obj) or obj
+        return str(fn.__name__)
+
+    def _load(self, obj: Any) -> None:
+        fn = _py_func(obj)
+        if fn is None:
+            raise CoreSubsetError("core root", obj, "must be a numba-compiled core function")
+        name = fn.__name__
+        if name in self.fns:
+            return
+        tree = ast.parse(textwrap.dedent(inspect.getsource(fn)))
+        node = tree.body[0]
+        assert isinstance(node, ast.FunctionDef)
+        cname = name if name.startswith("powerhead_") else "ph_" + name.lstrip("_")
+        doc = ast.get_docstring(node) or ""
+        f = _Fn(name, cname, node, fn.__globals__, [a.arg for a in node.args.args], doc=doc)
+        self.fns[name] = f
+        self.order.append(name)
+        for sub in ast.walk(node):
+            if isinstance(sub, ast.Call) and isinstance(sub.func, ast.Name):
+                target = f.glb.get(sub.func.id)
+                if _py_func(target) is not None:
+                    self._load(target)
+
+    def callee(self, f: _Fn, call: ast.Call) -> _Fn | None:
+        if isinstance(call.func, ast.Name):
+            target = f.glb.get(call.func.id)
+            py = _py_func(target)
+            if py is not None:
+                return self.fns[py.__name__]
+        return None
+
+    # -- typing ------------------------------------------------------------------------------
+
+    def _infer_kinds(self) -> None:
+        for f in self.fns.values():
+            for prm in f.params:
+                if prm in TABLES:
+                    f.kinds[prm] = "table"
+                elif prm == STRUCT_PARAM:
+                    f.kinds[prm] = "struct"
+                elif prm in INT_ARRAYS:
+                    f.kinds[prm] = "iarray"
+                elif prm in INT_PARAMS:
+                    f.kinds[prm] = "int"
+                else:
+                    f.kinds[prm] = "double"
+            for sub in ast.walk(f.node):
+                if isinstance(sub, ast.Subscript) and isinstance(sub.value, ast.Name):
+                    if f.kinds.get(sub.value.id) == "double":
+                        f.kinds[sub.value.id] = "array"
+        changed = True
+        while changed:
+            changed = False
+            for f in self.fns.values():
+                for sub in ast.walk(f.node):
+                    if not isinstance(sub, ast.Call):
+                        continue
+                    g = self.callee(f, sub)
+                    if g is None:
+                        continue
+                    for prm, arg in zip(g.params, sub.args, strict=False):
+                        if g.kinds[prm] == "array" and isinstance(arg, ast.Name):
+                            if f.kinds.get(arg.id) == "double":
+                                f.kinds[arg.id] = "array"
+                                changed = True
+
+    def const(self, f: _Fn, node: ast.expr) -> Any:
+        """The value of a constant expression (module constants, literals, + − × //)."""
+        if isinstance(node, ast.Constant) and isinstance(node.value, int | float):
+            return node.value
+        if isinstance(node, ast.Name) and node.id in f.glb and node.id not in f.kinds:
+            value = f.glb[node.id]
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise f.fail(node, f"{node.id} is not a numeric constant")
+            return value
+        if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
+            return -self.const(f, node.operand)
+        if isinstance(node, ast.BinOp):
+            a, b = self.const(f, node.left), self.const(f, node.right)
+            ops = {ast.Add: a + b, ast.Sub: a - b, ast.Mult: a * b}
+            if type(node.op) in ops:
+                return ops[type(node.op)]
+        raise f.fail(node, "is not a constant expression")
+
+    def _is_const(self, f: _Fn, node: ast.expr) -> bool:
+        try:
+            self.const(f, node)
+        except CoreSubsetError:
+            return False
+        return True
+
+    def type_of(self, f: _Fn, node: ast.expr) -> str:
+        if isinstance(node, ast.Constant):
+            if isinstance(node.value, bool):
+                raise f.fail(node, "booleans are not in the core subset; use 0 and 1")
+            if isinstance(node.value, int):
+                return "int"
+            if isinstance(node.value, float):
+                return "double"
+            raise f.fail(node, f"constant {node.value!r} is not a number")
+        if isinstance(node, ast.Name):
+            if node.id in f.local_arrays or f.kinds.get(node.id) in ("array", "iarray", "table"):
+                return "array"
+            if node.id in f.local_types:
+                return f.local_types[node.id]
+            if node.id in f.kinds:
+                return "int" if f.kinds[node.id] == "int" else "double"
+            value = self.const(f, node)
+            return "int" if isinstance(value, int) else "double"
+        if isinstance(node, ast.Attribute):
+            return "double"
+        if isinstance(node, ast.BinOp):
+            a, b = self.type_of(f, node.left), self.type_of(f, node.right)
+            if isinstance(node.op, ast.Div):
+                return "double"
+            return "int" if a == b == "int" else "double"
+        if isinstance(node, ast.UnaryOp):
+            return "bool" if isinstance(node.op, ast.Not) else self.type_of(f, node.operand)
+        if isinstance(node, ast.Compare | ast.BoolOp):
+            return "bool"
+        if isinstance(node, ast.IfExp):
+            a, b = self.type_of(f, node.body), self.type_of(f, node.orelse)
+            return "int" if a == b == "int" else "double"
+        if isinstance(node, ast.Subscript):
+            assert isinstance(node.value, ast.Name)
+            return "int" if f.kinds.get(node.value.id) == "iarray" else "double"
+        if isinstance(node, ast.Call):
+            g = self.callee(f, node)
+            if g is not None:
+                return g.ret
+            if isinstance(node.func, ast.Name) and node.func.id == "int":
+                return "int"
+            if isinstance(node.func, ast.Name) and node.func.id == "abs":
+                return self.type_of(f, node.args[0])
+            if isinstance(node.func, ast.Attribute) and node.func.attr == "isfinite":
+                return "bool"
+            return "double"
+        raise f.fail(node, f"{type(node).__name__} is not in the core subset")
+
+    def _type_function(self, f: _Fn, done: set[str]) -> None:
+        if f.name in done:
+            return
+        done.add(f.name)
+        for sub in ast.walk(f.node):
+            if isinstance(sub, ast.Call) and (g := self.callee(f, sub)) is not None:
+                self._type_function(g, done)
+        self._infer_locals(f)
+        self._infer_return(f, set())
+
+    def _infer_locals(self, f: _Fn) -> None:
+        def visit(stmts: list[ast.stmt]) -> None:
+            for st in stmts:
+                if isinstance(st, ast.Assign):
+                    if len(st.targets) != 1 or not isinstance(
+                        st.targets[0], ast.Name | ast.Subscript
+                    ):
+                        raise f.fail(st, "assign one name or one element at a time")
+                    tgt = st.targets[0]
+                    if isinstance(tgt, ast.Name) and tgt.id not in f.kinds:
+                        v = st.value
+                        if (
+                            isinstance(v, ast.Call)
+                            and isinstance(v.func, ast.Attribute)
+                            and v.func.attr == "empty"
+                        ):
+                            f.local_arrays[tgt.id] = int(self.const(f, v.args[0]))
+                        elif tgt.id not in f.local_types:
+                            kind = self.type_of(f, v)
+                            if kind == "bool":
+                                raise f.fail(
+                                    st, f"{tgt.id}: boolean variables are not in the subset"
+                                )
+                            f.local_types[tgt.id] = kind
+                elif isinstance(st, ast.AugAssign):
+                    if isinstance(st.target, ast.Name) and st.target.id not in f.local_types:
+                        raise f.fail(st, f"{st.target.id} is updated before it is assigned")
+                elif isinstance(st, ast.AnnAssign):
+                    assert isinstance(st.target, ast.Name)
+                    ann = st.annotation
+                    f.local_types[st.target.id] = (
+                        "int" if isinstance(ann, ast.Name) and ann.id == "int" else "double"
+                    )
+                elif isinstance(st, ast.If):
+                    visit(st.body)
+                    visit(st.orelse)
+                elif isinstance(st, ast.For):
+                    if not isinstance(st.target, ast.Name):
+                        raise f.fail(st, "loop over one name")
+                    f.local_types[st.target.id] = "int"
+                    if st.orelse:
+                        raise f.fail(st, "for ... else is not in the subset")
+                    visit(st.body)
+
+        visit(f.node.body)
+
+    def _infer_return(self, f: _Fn, seen: set[str]) -> str:
+        if f.name in seen:
+            return f.ret
+        seen.add(f.name)
+        for sub in ast.walk(f.node):
+            if isinstance(sub, ast.Return):
+                if sub.value is None:
+                    raise f.fail(sub, "return a value (an int status)")
+                f.ret = self.type_of(f, sub.value)
+                if f.ret == "bool":
+                    raise f.fail(sub, "return 0 or 1, not a boolean")
+                return f.ret
+        raise f.fail(f.node, "a core function returns a value")
+
+    def _infer_written(self) -> None:
+        for f in self.fns.values():
+            for sub in ast.walk(f.node):
+                if isinstance(sub, ast.Assign | ast.AugAssign):
+                    tgts = sub.targets if isinstance(sub, ast.Assign) else [sub.target]
+                    for t in tgts:
+                        if isinstance(t, ast.Subscript) and isinstance(t.value, ast.Name):
+                            f.written.add(t.value.id)
+        changed = True
+        while changed:
+            changed = False
+            for f in self.fns.values():
+                for sub in ast.walk(f.node):
+                    if isinstance(sub, ast.Call) and (g := self.callee(f, sub)) is not None:
+                        for prm, arg in zip(g.params, sub.args, strict=False):
+                            if isinstance(arg, ast.Name) and prm in g.written:
+                                if arg.id not in f.written:
+                                    f.written.add(arg.id)
+                                    changed = True
+
+
+# -- printing --------------------------------------------------------------------------------
+
+
+def _c_float(x: float) -> str:
+    if math.isnan(x):
+        return "NAN"
+    if math.isinf(x):
+        return "INFINITY" if x > 0 else "(-INFINITY)"
+    text = repr(float(x))
+    return text if any(ch in text for ch in ".en") else text + ".0"
+
+
+def _st_float(x: float) -> str:
+    if math.isnan(x):
+        return "(-" + ST_BIG + ")"
+    if math.isinf(x):
+        return ST_BIG if x > 0 else "(-" + ST_BIG + ")"
+    text = repr(float(x))
+    if "e" in text:
+        mant, exp = text.split("e")
+        if "." not in mant:
+            mant += ".0"
+        return f"{mant}E{exp}"
+    return text if "." in text else text + ".0"
+
+
+class _Printer:
+    """Shared walk of a function body; C and ST differ in the leaves."""
+
+    lang = ""
+
+    def __init__(self, prog: CoreProgram, f: _Fn) -> None:
+        self.prog, self.f = prog, f
+        self.discard: set[str] = set()
+
+    # names
+    def var(self, name: str) -> str:
+        return "ph_it" if name == "_" else name
+
+    def num(self, value: float | int, kind: str) -> str:
+        if isinstance(value, int) and kind == "int":
+            return str(value)
+        return self.float_lit(float(value))
+
+    def float_lit(self, x: float) -> str:
+        raise NotImplementedError
+
+    def expr(self, node: ast.expr, want: str = "") -> str:
+        f = self.f
+        kind = (
+            self.prog.type_of(f, node)
+            if not isinstance(node, ast.Name) or node.id != "_"
+            else "int"
+        )
+        text = self._expr(node)
+        if want == "double" and kind == "int":
+            return self.to_double(text)
+        return text
+
+    def to_double(self, text: str) -> str:
+        raise NotImplementedError
+
+    def _expr(self, node: ast.expr) -> str:
+        f, prog = self.f, self.prog
+        if isinstance(node, ast.Constant):
+            kind = prog.type_of(f, node)  # refuses anything but int and float
+            assert isinstance(node.value, int | float)
+            return self.num(node.value, kind)
+        if isinstance(node, ast.Name):
+            if node.id in f.kinds or node.id in f.local_types or node.id in f.local_arrays:
+                return self.var(node.id)
+            value = prog.const(f, node)
+            return self.num(value, "int" if isinstance(value, int) else "double")
+        if isinstance(node, ast.Attribute):
+            if isinstance(node.value, ast.Name) and node.value.id == "math":
+                consts = {"inf": math.inf, "nan": math.nan, "pi": math.pi}
+                if node.attr in consts:
+                    return self.float_lit(consts[node.attr])
+            raise f.fail(node, f"attribute {ast.unparse(node)} is not in the core subset")
+        if isinstance(node, ast.BinOp):
+            ops = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/"}
+            if type(node.op) not in ops:
+                raise f.fail(node, f"operator {type(node.op).__name__} is not in the core subset")
+            both_int = prog.type_of(f, node) == "int"
+            want = "" if both_int else "double"
+            return (
+                f"({self.expr(node.left, want)} {ops[type(node.op)]} {self.expr(node.right, want)})"
+            )
+        if isinstance(node, ast.UnaryOp):
+            if isinstance(node.op, ast.USub):
+                return f"(-{self._expr(node.operand)})"
+            if isinstance(node.op, ast.Not):
+                return self.not_(self._expr(node.operand))
+            raise f.fail(node, "unary operator not in the core subset")
+        if isinstance(node, ast.Compare):
+            if len(node.ops) != 1:
+                raise f.fail(node, "chain comparisons with 'and'")
+            a, b = node.left, node.comparators[0]
+            mixed = {prog.type_of(f, a), prog.type_of(f, b)} == {"int", "double"}
+            want = "double" if mixed else ""
+            return f"({self.expr(a, want)} {self.cmp(node.ops[0])} {self.expr(b, want)})"
+        if isinstance(node, ast.BoolOp):
+            op = self.and_ if isinstance(node.op, ast.And) else self.or_
+            return "(" + f" {op} ".join(self._expr(v) for v in node.values) + ")"
+        if isinstance(node, ast.IfExp):
+            kind = prog.type_of(f, node)
+            want = "" if kind == "int" else "double"
+            return self.ifexp(
+                self._expr(node.test), self.expr(node.body, want), self.expr(node.orelse, want)
+            )
+        if isinstance(node, ast.Subscript):
+            return self.subscript(node)
+        if isinstance(node, ast.Call):
+            return self.call(node)
+        raise f.fail(node, f"{type(node).__name__} is not in the core subset")
+
+    def subscript(self, node: ast.Subscript) -> str:
+        f, prog = self.f, self.prog
+        if not isinstance(node.value, ast.Name):
+            raise f.fail(node, "index a named array")
+        name = node.value.id
+        kind = f.kinds.get(name, "array" if name in f.local_arrays else "")
+        if kind == "struct":
+            idx = int(prog.const(f, node.slice))
+            return self.field(name, idx)
+        if kind == "table":
+            if prog._is_const(f, node.slice):
+                idx = int(prog.const(f, node.slice))
+                return self.table_elem(name, str(idx))
+            return self.table_elem(name, self.expr(node.slice))
+        if kind in ("array", "iarray"):
+            return self.elem(name, kind, self.expr(node.slice))
+        raise f.fail(node, f"{name} is not an array")
+
+    def call(self, node: ast.Call) -> str:
+        f, prog = self.f, self.prog
+        g = prog.callee(f, node)
+        if g is not None:
+            pairs = []
+            for prm, arg in zip(g.params, node.args, strict=True):
+                if g.kinds[prm] == "table":
+                    continue
+                want = "double" if g.kinds[prm] == "double" else ""
+                pairs.append((prm, self.expr(arg, want)))
+            return self.core_call(g, pairs)
+        if isinstance(node.func, ast.Attribute) and isinstance(node.func.value, ast.Name):
+            if node.func.value.id == "math" and node.func.attr in _MATH_C:
+                return self.math(node.func.attr, [self.expr(a, "double") for a in node.args])
+            if node.func.value.id == "math" and node.func.attr == "isfinite":
+                return self.isfinite(self.expr(node.args[0], "double"))
+        if isinstance(node.func, ast.Name) and node.func.id == "abs":
+            return self.abs_(self.expr(node.args[0]))
+        if isinstance(node.func, ast.Name) and node.func.id == "int":
+            return self.to_int(self.expr(node.args[0], "double"))
+        raise f.fail(node, f"call {ast.unparse(node.func)} is not in the core subset")
+
+    # statements
+    def stmts(self, body: list[ast.stmt], ind: str) -> list[str]:
+        out: list[str] = []
+        for st in body:
+            out += self.stmt(st, ind)
+        return out
+
+    def target_kind(self, tgt: ast.expr) -> str:
+        f = self.f
+        if isinstance(tgt, ast.Name):
+            return f.local_types.get(tgt.id, "double")
+        if isinstance(tgt, ast.Subscript) and isinstance(tgt.value, ast.Name):
+            return "int" if f.kinds.get(tgt.value.id) == "iarray" else "double"
+        raise f.fail(tgt, "assign a name or an element")
+
+    def stmt(self, st: ast.stmt, ind: str) -> list[str]:
+        f = self.f
+        if isinstance(st, ast.Expr):
+            if isinstance(st.value, ast.Constant) and isinstance(st.value.value, str):
+                return []
+            if isinstance(st.value, ast.Call) and (g := self.prog.callee(f, st.value)) is not None:
+                return [ind + self.call_stmt(g, self._expr(st.value))]
+            raise f.fail(st, "an expression statement must call a core function")
+        if isinstance(st, ast.Assign | ast.AnnAssign):
+            tgt = st.targets[0] if isinstance(st, ast.Assign) else st.target
+            if isinstance(tgt, ast.Name) and tgt.id in f.local_arrays:
+                return []
+            assert st.value is not None
+            kind = self.target_kind(tgt)
+            want = "double" if kind == "double" else ""
+            return [ind + self.assign(self.lvalue(tgt), self.expr(st.value, want))]
+        if isinstance(st, ast.AugAssign):
+            ops = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*"}
+            if type(st.op) not in ops:
+                raise f.fail(st, "augmented operator not in the core subset")
+            lv = self.lvalue(st.target)
+            kind = self.target_kind(st.target)
+            want = "double" if kind == "double" else ""
+            return [ind + self.assign(lv, f"({lv} {ops[type(st.op)]} {self.expr(st.value, want)})")]
+        if isinstance(st, ast.If):
+            return self.if_(st, ind)
+        if isinstance(st, ast.For):
+            return self.for_(st, ind)
+        if isinstance(st, ast.Break):
+            return [ind + self.break_()]
+        if isinstance(st, ast.Pass):
+            return []
+        if isinstance(st, ast.Return):
+            assert st.value is not None
+            return self.return_(self.expr(st.value, "double" if f.ret == "double" else ""), ind)
+        raise f.fail(st, f"{type(st).__name__} is not in the core subset")
+
+    def lvalue(self, tgt: ast.expr) -> str:
+        if isinstance(tgt, ast.Name):
+            return self.var(tgt.id)
+        if isinstance(tgt, ast.Subscript):
+            return self.subscript(tgt)
+        raise self.f.fail(tgt, "assign a name or an element")
+
+    def range_bounds(self, st: ast.For) -> tuple[str, str]:
+        it = st.iter
+        f = self.f
+        if not (
+            isinstance(it, ast.Call)
+            and isinstance(it.func, ast.Name)
+            and it.func.id == "range"
+            and 1 <= len(it.args) <= 2
+        ):
+            raise f.fail(st, "loop over range(n) or range(a, b)")
+        lo = self.expr(it.args[0]) if len(it.args) == 2 else "0"
+        hi_node = it.args[-1]
+        return lo, self.expr(hi_node)
+
+    # language hooks
+    and_ = "&&"
+    or_ = "||"
+
+    def not_(self, text: str) -> str:
+        raise NotImplementedError
+
+    def cmp(self, op: ast.cmpop) -> str:
+        raise NotImplementedError
+
+    def ifexp(self, test: str, body: str, orelse: str) -> str:
+        raise NotImplementedError
+
+    def field(self, name: str, idx: int) -> str:
+        raise NotImplementedError
+
+    def table_elem(self, name: str, idx: str) -> str:
+        raise NotImplementedError
+
+    def elem(self, name: str, kind: str, idx: str) -> str:
+        raise NotImplementedError
+
+    def core_call(self, g: _Fn, pairs: list[tuple[str, str]]) -> str:
+        raise NotImplementedError
+
+    def call_stmt(self, g: _Fn, text: str) -> str:
+        raise NotImplementedError
+
+    def math(self, name: str, args: list[str]) -> str:
+        raise NotImplementedError
+
+    def isfinite(self, text: str) -> str:
+        raise NotImplementedError
+
+    def abs_(self, text: str) -> str:
+        raise NotImplementedError
+
+    def to_int(self, text: str) -> str:
+        raise NotImplementedError
+
+    def assign(self, lv: str, value: str) -> str:
+        raise NotImplementedError
+
+    def if_(self, st: ast.If, ind: str) -> list[str]:
+        raise NotImplementedError
+
+    def for_(self, st: ast.For, ind: str) -> list[str]:
+        raise NotImplementedError
+
+    def break_(self) -> str:
+        raise NotImplementedError
+
+    def return_(self, value: str, ind: str) -> list[str]:
+        raise NotImplementedError
+
+
+def _struct_fields() -> tuple[str, ...]:
+    from powerhead.limits.guard.guard_kernel import STATE_FIELDS
+
+    return STATE_FIELDS
+
+
+class _CPrinter(_Printer):
+    lang = "c"
+
+    def float_lit(self, x: float) -> str:
+        return _c_float(x)
+
+    def to_double(self, text: str) -> str:
+        return f"(double){text}"
+
+    def not_(self, text: str) -> str:
+        return f"(!{text})"
+
+    def cmp(self, op: ast.cmpop) -> str:
+        return {
+            ast.Lt: "<",
+            ast.LtE: "<=",
+            ast.Gt: ">",
+            ast.GtE: ">=",
+            ast.Eq: "==",
+            ast.NotEq: "!=",
+        }[type(op)]
+
+    def ifexp(self, test: str, body: str, orelse: str) -> str:
+        return f"({test} ? {body} : {orelse})"
+
+    def field(self, name: str, idx: int) -> str:
+        return f"{name}->{_struct_fields()[idx]}"
+
+    def table_elem(self, name: str, idx: str) -> str:
+        return f"ph_{name}[{idx}]"
+
+    def elem(self, name: str, kind: str, idx: str) -> str:
+        return f"{name}[{idx}]"
+
+    def core_call(self, g: _Fn, pairs: list[tuple[str, str]]) -> str:
+        return f"{g.cname}({', '.join(v for _, v in pairs)})"
+
+    def call_stmt(self, g: _Fn, text: str) -> str:
+        return f"(void){text};"
+
+    def math(self, name: str, args: list[str]) -> str:
+        return f"{_MATH_C[name]}({', '.join(args)})"
+
+    def isfinite(self, text: str) -> str:
+        return f"isfinite({text})"
+
+    def abs_(self, text: str) -> str:
+        return f"ph_fabs({text})"
+
+    def to_int(self, text: str) -> str:
+        return f"(int)({text})"
+
+    def assign(self, lv: str, value: str) -> str:
+        return f"{lv} = {value};"
+
+    def if_(self, st: ast.If, ind: str) -> list[str]:
+        out = [f"{ind}if ({self._expr(st.test)}) {{"]
+        out += self.stmts(st.body, ind + "    ")
+        orelse = st.orelse
+        while len(orelse) == 1 and isinstance(orelse[0], ast.If):
+            nxt = orelse[0]
+            out.append(f"{ind}}} else if ({self._expr(nxt.test)}) {{")
+            out += self.stmts(nxt.body, ind + "    ")
+            orelse = nxt.orelse
+        if orelse:
+            out.append(f"{ind}}} else {{")
+            out += self.stmts(orelse, ind + "    ")
+        out.append(f"{ind}}}")
+        return out
+
+    def for_(self, st: ast.For, ind: str) -> list[str]:
+        assert isinstance(st.target, ast.Name)
+        v = self.var(st.target.id)
+        lo, hi = self.range_bounds(st)
+        out = [f"{ind}for ({v} = {lo}; {v} < {hi}; ++{v}) {{"]
+        out += self.stmts(st.body, ind + "    ")
+        out.append(f"{ind}}}")
+        return out
+
+    def break_(self) -> str:
+        return "break;"
+
+    def return_(self, value: str, ind: str) -> list[str]:
+        return [f"{ind}return {value};"]
+
+    def signature(self, public_sizes: dict[str, int] | None = None) -> str:
+        f = self.f
+        parts = []
+        for prm in f.params:
+            kind = f.kinds[prm]
+            if kind == "table":
+                continue
+            const = "" if prm in f.written else "const "
+            if kind == "double":
+                parts.append(f"double {prm}")
+            elif kind == "int":
+                parts.append(f"int {prm}")
+            elif kind == "struct":
+                parts.append(f"{const}{STRUCT_TYPE} *{prm}")
+            elif kind == "iarray":
+                parts.append(f"int *{prm}")
+            else:
+                size = (public_sizes or {}).get(prm)
+                parts.append(f"{const}double {prm}[{size}]" if size else f"{const}double *{prm}")
+        ret = "int" if f.ret == "int" else "double"
+        return f"{ret} {f.cname}({', '.join(parts) or 'void'})"
+
+    def body(self) -> list[str]:
+        f = self.f
+        lines = []
+        doubles = [self.var(n) for n, k in f.local_types.items() if k == "double"]
+        ints = [self.var(n) for n, k in f.local_types.items() if k == "int"]
+        if doubles:
+            lines.append("    double " + ", ".join(f"{n} = 0.0" for n in doubles) + ";")
+        if ints:
+            lines.append("    int " + ", ".join(f"{n} = 0" for n in ints) + ";")
+        for n, size in f.local_arrays.items():
+            lines.append(f"    double {n}[{size}];")
+        lines += self.stmts(f.node.body, "    ")
+        return lines
+
+
+class _STPrinter(_Printer):
+    lang = "st"
+    and_ = "AND"
+    or_ = "OR"
+
+    def var(self, name: str) -> str:
+        name = "ph_it" if name == "_" else name
+        return name + "_v" if name.lower() in _ST_RESERVED else name
+
+    def float_lit(self, x: float) -> str:
+        return _st_float(x)
+
+    def to_double(self, text: str) -> str:
+        return f"DINT_TO_LREAL({text})"
+
+    def not_(self, text: str) -> str:
+        return f"(NOT {text})"
+
+    def cmp(self, op: ast.cmpop) -> str:
+        return {
+            ast.Lt: "<",
+            ast.LtE: "<=",
+            ast.Gt: ">",
+            ast.GtE: ">=",
+            ast.Eq: "=",
+            ast.NotEq: "<>",
+        }[type(op)]
+
+    def ifexp(self, test: str, body: str, orelse: str) -> str:
+        return f"SEL({test}, {orelse}, {body})"
+
+    def field(self, name: str, idx: int) -> str:
+        return f"{self.var(name)}.{_struct_fields()[idx]}"
+
+    def table_elem(self, name: str, idx: str) -> str:
+        return f"PH_{name.upper()}[{idx}]"
+
+    def elem(self, name: str, kind: str, idx: str) -> str:
+        return self.var(name) if kind == "iarray" else f"{self.var(name)}[{idx}]"
+
+    def core_call(self, g: _Fn, pairs: list[tuple[str, str]]) -> str:
+        return f"{g.cname}({', '.join(f'{self.var(k)} := {v}' for k, v in pairs)})"
+
+    def call_stmt(self, g: _Fn, text: str) -> str:
+        name = "ph_ret_i" if g.ret == "int" else "ph_ret_d"
+        self.discard.add(name)
+        return f"{name} := {text};"
+
+    def math(self, name: str, args: list[str]) -> str:
+        return f"{_MATH_ST[name]}({', '.join(args)})"
+
+    def isfinite(self, text: str) -> str:
+        return f"(ABS({text}) < {ST_BIG})"
+
+    def abs_(self, text: str) -> str:
+        return f"ABS({text})"
+
+    def to_int(self, text: str) -> str:
+        return f"LREAL_TO_DINT({text})"
+
+    def assign(self, lv: str, value: str) -> str:
+        return f"{lv} := {value};"
+
+    def if_(self, st: ast.If, ind: str) -> list[str]:
+        out = [f"{ind}IF {self._expr(st.test)} THEN"]
+        out += self.stmts(st.body, ind + "    ")
+        orelse = st.orelse
+        while len(orelse) == 1 and isinstance(orelse[0], ast.If):
+            nxt = orelse[0]
+            out.append(f"{ind}ELSIF {self._expr(nxt.test)} THEN")
+            out += self.stmts(nxt.body, ind + "    ")
+            orelse = nxt.orelse
+        if orelse:
+            out.append(f"{ind}ELSE")
+            out += self.stmts(orelse, ind + "    ")
+        out.append(f"{ind}END_IF;")
+        return out
+
+    def for_(self, st: ast.For, ind: str) -> list[str]:
+        assert isinstance(st.target, ast.Name)
+        v = self.var(st.target.id)
+        lo, hi = self.range_bounds(st)
+        out = [f"{ind}FOR {v} := {lo} TO {hi} - 1 DO"]
+        out += self.stmts(st.body, ind + "    ")
+        out.append(f"{ind}END_FOR;")
+        return out
+
+    def break_(self) -> str:
+        return "EXIT;"
+
+    def return_(self, value: str, ind: str) -> list[str]:
+        return [f"{ind}{self.f.cname} := {value};", f"{ind}RETURN;"]
+
+    def function(self) -> list[str]:
+        f = self.f
+        body = self.stmts(f.node.body, "    ")
+        ret = "DINT" if f.ret == "int" else "LREAL"
+        lines = [
+            f"(* {f.doc.splitlines()[0] if f.doc else f.name} *)",
+            f"FUNCTION {f.cname} : {ret}",
+        ]
+        ins = [p for p in f.params if f.kinds[p] in ("double", "int")]
+        refs = [p for p in f.params if f.kinds[p] in ("array", "iarray", "struct")]
+        if ins:
+            lines.append("VAR_INPUT")
+            for prm in ins:
+                lines.append(
+                    f"    {self.var(prm)} : {'DINT' if f.kinds[prm] == 'int' else 'LREAL'};"
+                )
+            lines.append("END_VAR")
+        if refs:
+            lines.append("VAR_IN_OUT")
+            for prm in refs:
+                kind = f.kinds[prm]
+                typ = {"array": "ARRAY[*] OF LREAL", "iarray": "DINT", "struct": STRUCT_TYPE}[kind]
+                lines.append(f"    {self.var(prm)} : {typ};")
+            lines.append("END_VAR")
+        tables = sorted(
+            {
+                s.value.id
+                for s in ast.walk(f.node)
+                if isinstance(s, ast.Subscript)
+                and isinstance(s.value, ast.Name)
+                and f.kinds.get(s.value.id) == "table"
+            }
+        )
+        if tables:
+            lines.append("VAR CONSTANT")
+            for name in tables:
+                values = self.prog.tables[name]
+                items = ", ".join(_st_float(float(v)) for v in values)
+                lines.append(
+                    f"    PH_{name.upper()} : ARRAY[0..{len(values) - 1}] OF LREAL := [{items}];"
+                )
+            lines.append("END_VAR")
+        local_d = [self.var(n) for n, k in f.local_types.items() if k == "double"]
+        local_i = [self.var(n) for n, k in f.local_types.items() if k == "int"]
+        local_i += sorted(n for n in self.discard if n.endswith("_i"))
+        local_d += sorted(n for n in self.discard if n.endswith("_d"))
+        if local_d or local_i or f.local_arrays:
+            lines.append("VAR")
+            if local_d:
+                lines.append(f"    {', '.join(local_d)} : LREAL;")
+            if local_i:
+                lines.append(f"    {', '.join(local_i)} : DINT;")
+            for n, size in f.local_arrays.items():
+                lines.append(f"    {self.var(n)} : ARRAY[0..{size - 1}] OF LREAL;")
+            lines.append("END_VAR")
+        lines += body
+        lines.append("END_FUNCTION")
+        return lines
+
+
+def render_core_c(
+    prog: CoreProgram,
+    header_name: str | None,
+    banner: str,
+    public_sizes: dict[str, dict[str, int]] | None = None,
+) -> str:
+    """The C99 source: tables, static core functions, then the public roots."""
+    sizes = public_sizes or {}
+    lines = [f"/* {line} */" if line else "" for line in banner.splitlines()]
+    lines += [
+        "#include <math.h>",
+        "#if !defined(__GNUC__) || defined(__clang__)",
+        "#pragma STDC FP_CONTRACT OFF /* GCC: -std=c99 turns contraction off */",
+        "#endif",
+    ]
+    if header_name:
+        lines.append(f'#include "{header_name}"')
+    elif any(f.kinds.get(STRUCT_PARAM) == "struct" for f in prog.fns.values()):
+        lines += [struct_c()]
+    lines.append("")
+    for name, values in prog.tables.items():
+        items = ", ".join(_c_float(float(v)) for v in values)
+        lines.append(f"static const double ph_{name}[{len(values)}] = {{{items}}};")
+    lines += [
+        "",
+        "static double ph_fabs(double x) { return x < 0.0 ? -x : x; }",
+        "",
+    ]
+    internal = [n for n in prog.order if n not in prog.roots]
+    for n in internal:
+        lines.append(f"static {_CPrinter(prog, prog.fns[n]).signature()};")
+    for n in [*internal, *prog.roots]:
+        f = prog.fns[n]
+        pr = _CPrinter(prog, f)
+        lines.append("")
+        if f.doc:
+            lines.append("/* " + f.doc.splitlines()[0] + " */")
+        static = "" if n in prog.roots else "static "
+        lines.append(static + pr.signature(sizes.get(n)))
+        lines.append("{")
+        lines += pr.body()
+        lines.append("}")
+    return "\n".join(lines) + "\n"
+
+
+def struct_c() -> str:
+    fields = "\n".join(f"    double {name};" for name in _struct_fields())
+    return f"typedef struct {{\n{fields}\n}} {STRUCT_TYPE};"
+
+
+def prototypes_c(prog: CoreProgram, public_sizes: dict[str, dict[str, int]]) -> list[str]:
+    """The public prototypes with their first docstring lines as comments."""
+    out = []
+    for n in prog.roots:
+        f = prog.fns[n]
+        doc = " ".join(f.doc.split())
+        if doc:
+            out.append(f"/* {doc} */")
+        out.append(_CPrinter(prog, f).signature(public_sizes.get(n)) + ";")
+        out.append("")
+    return out
+
+
+_ST_ATAN2 = """(* atan2(y, x) in rad, from ATAN: the C library's quadrants *)
+FUNCTION ph_atan2 : LREAL
+VAR_INPUT
+    y, x : LREAL;
+END_VAR
+IF x > 0.0 THEN
+    ph_atan2 := ATAN(y / x);
+ELSIF x < 0.0 THEN
+    IF y >= 0.0 THEN
+        ph_atan2 := ATAN(y / x) + 3.141592653589793;
+    ELSE
+        ph_atan2 := ATAN(y / x) - 3.141592653589793;
+    END_IF;
+ELSIF y > 0.0 THEN
+    ph_atan2 := 1.5707963267948966;
+ELSIF y < 0.0 THEN
+    ph_atan2 := -1.5707963267948966;
+ELSE
+    ph_atan2 := 0.0;
+END_IF;
+END_FUNCTION
+"""
+
+
+def render_core_st(prog: CoreProgram, banner: str) -> str:
+    """The Structured Text: the state type, ph_atan2, then every function."""
+    lines = [f"(* {line} *)" for line in banner.splitlines() if line]
+    if any(f.kinds.get(STRUCT_PARAM) == "struct" for f in prog.fns.values()):
+        lines.append(f"TYPE {STRUCT_TYPE} :")
+        lines.append("STRUCT")
+        lines += [f"    {name} : LREAL;" for name in _struct_fields()]
+        lines.append("END_STRUCT")
+        lines.append("END_TYPE")
+        lines.append("")
+    uses_atan2 = "atan2" in "".join(ast.unparse(f.node) for f in prog.fns.values())
+    if uses_atan2:
+        lines.append(_ST_ATAN2)
+    for n in prog.order:
+        lines += _STPrinter(prog, prog.fns[n]).function()
+        lines.append("")
+    return "\n".join(lines)

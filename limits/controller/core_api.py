@@ -1,0 +1,95 @@
+"""The controller core's public functions, in the core subset (see :mod:`.core`).
+
+These are the functions ``powerhead_core.h`` declares; the generator renders them, and every
+core function they call, as C99 (and the check and the guard step as Structured Text). The
+parameter vectors ``p`` (the head and its box: :func:`~powerhead.limits.checks.exact_kernel.kernel_params`),
+``mc`` (the machine: :func:`~powerhead.limits.paths.machine_kernel.machine_vector`) and ``g``
+(the guard: :func:`~powerhead.limits.guard.guard_kernel.guard_vector`) become constant tables
+of the generated file, so the C signatures do not have them. numba compiles the same functions
+for Python, which is how the tests call the identical arithmetic.
+
+Units: world X, Y, Z in mm and A, B in degrees; joints tx, ty, q1..q3 in mm; the checks and the
+guard take legs in m, times in s and speeds in m/s.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from powerhead.limits.checks.exact_kernel import (
+    N_FK,
+    N_OUT,
+    N_WORK,
+    exact_decide,
+    exact_eval,
+)
+from powerhead.limits.guard.guard_kernel import N_GUARD_OUT, guard_reset, guard_step
+from powerhead.limits.paths.machine_kernel import machine_forward_into, machine_inverse_into
+
+
+@njit(cache=True)
+def powerhead_inverse(p, mc, world, joints):  # type: ignore[no-untyped-def]
+    """world[5] (X, Y, Z mm; A, B deg) → joints[5] (tx, ty, q1, q2, q3 mm): 0 ok, -1
+    unreachable (joints NaN)."""
+    wk = np.empty(N_WORK)
+    return machine_inverse_into(p, mc, world, joints, wk)
+
+
+@njit(cache=True)
+def powerhead_forward(p, mc, joints, world, iters):  # type: ignore[no-untyped-def]
+    """joints[5] (mm) → world[5] (mm, deg) by the Newton FK: 0 ok, -1 not converged (world
+    NaN, never a pose); iters[0] gets the Newton steps taken."""
+    wk = np.empty(N_WORK)
+    x = np.empty(N_FK)
+    r = machine_forward_into(p, mc, joints, world, wk, x)
+    iters[0] = int(x[4])
+    return r
+
+
+@njit(cache=True)
+def powerhead_check_exact(p, q1, q2, q3):  # type: ignore[no-untyped-def]
+    """The exact check of legs q1..q3 (m): 1 inside, 0 outside, NaN or not converged."""
+    wk = np.empty(N_WORK)
+    x = np.empty(N_FK)
+    return exact_decide(p, q1, q2, q3, wk, x)
+
+
+@njit(cache=True)
+def powerhead_check(p, q1, q2, q3):  # type: ignore[no-untyped-def]
+    """``export-check --method exact``'s entry point: :func:`powerhead_check_exact`."""
+    return powerhead_check_exact(p, q1, q2, q3)
+
+
+@njit(cache=True)
+def powerhead_margins(p, q1, q2, q3, margins):  # type: ignore[no-untyped-def]
+    """The 25 margins (m or rad) and the FK pose (z m, u, v) of legs q1..q3 (m) into
+    margins[28]: 1 inside, 0 outside, -1 FK not converged (margins NaN)."""
+    wk = np.empty(N_WORK)
+    x = np.empty(N_FK)
+    return exact_eval(p, q1, q2, q3, wk, x, margins)
+
+
+@njit(cache=True)
+def powerhead_guard_reset(st):  # type: ignore[no-untyped-def]
+    """Start (or restart) a guard: forget the previous sample. Returns 0."""
+    return guard_reset(st)
+
+
+@njit(cache=True)
+def powerhead_guard_step(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out):  # type: ignore[no-untyped-def]
+    """One guard step (see :mod:`powerhead.limits.guard.guard_kernel`): returns 0 OK, 1 WARN,
+    2 LIMIT, 3 FAULT; out[29] gets state, reason, smallest margin, direction bits, margins."""
+    wk = np.empty(N_WORK)
+    x = np.empty(N_FK)
+    m = np.empty(N_OUT)
+    return guard_step(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out, wk, x, m)
+
+
+#: Sizes of the public functions' array parameters, for the C prototypes (doubles; iters: int).
+PUBLIC_ARRAYS: dict[str, dict[str, int]] = {
+    "powerhead_inverse": {"world": 5, "joints": 5},
+    "powerhead_forward": {"joints": 5, "world": 5, "iters": 1},
+    "powerhead_margins": {"margins": N_OUT},
+    "powerhead_guard_step": {"out": N_GUARD_OUT},
+}

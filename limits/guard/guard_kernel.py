@@ -1,0 +1,247 @@
+"""The guard's step in the core subset: :class:`~powerhead.limits.guard.limit_guard.LimitGuard`'s
+semantics with the exact check, for the controller.
+
+Written in the core subset of Python (see :mod:`powerhead.limits.controller.core`), so that
+the same functions are rendered as C99 and Structured Text, and compiled by numba for the
+tests. Its state is a small record the caller owns (``st``: whether a previous sample exists,
+its time in s and legs in m, and how many times in a row the legs repeated); its settings are
+the vector ``g`` of :func:`guard_vector`. One call judges one sample, in this order:
+
+1. FAULT on a non-finite time, leg or given speed, and on a leg outside the stroke widened by
+   the stroke tolerance (no state change);
+2. with a previous sample: FAULT when time went backwards or repeated (a stale sample), when a
+   leg jumped faster than the fastest credible speed (+1e-9 m), and, when ``stuck_samples`` is
+   set, when the legs repeated that many times (the time is kept); without given speeds, the
+   speeds are the backward differences;
+3. the sample becomes the previous one; the exact check (FK, then every margin) judges it:
+   FAULT when the FK does not converge, LIMIT outside; with speeds, LIMIT when the legs moved
+   on by their braking distance v²/(2·deceleration) are not inside; WARN when the smallest
+   margin (m or rad) is below the warning band; otherwise OK.
+
+With the state come the margins and, as bits, the directions of each leg that lead back
+inside (bit 2i: leg i+1 lengthening, bit 2i+1: shortening): beyond the warning band all six;
+else a direction is free when a probe step that way is inside or raises the smallest margin.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from powerhead.limits.checks.exact_kernel import N_MARGINS, exact_eval
+
+# States and reasons (the return value and out[_GO_REASON]).
+OK, WARN, LIMIT, FAULT = 0, 1, 2, 3
+STATE_NAMES = ("OK", "WARN", "LIMIT", "FAULT")
+(
+    R_NONE,
+    R_NONFINITE,
+    R_STROKE,
+    R_BACKWARDS,
+    R_STALE,
+    R_JUMP,
+    R_STUCK,
+    R_FK,
+    R_OUTSIDE,
+    R_BRAKING,
+    R_WARN,
+) = range(11)
+REASON_NAMES = (
+    "",
+    "non-finite input",
+    "not a physical length",
+    "time went backwards",
+    "stale sample",
+    "legs jumped",
+    "sensor looks frozen",
+    "forward kinematics did not converge",
+    "outside the protected set",
+    "would leave within the braking distance",
+    "within the warning band",
+)
+ALL_DIRECTIONS = 63
+
+# Settings vector g.
+_GWARN, _GSPEED, _GDECEL, _GTOL, _GPROBE, _GSTUCK, _GQMIN, _GQMAX = range(8)
+N_GUARD_PARAMS = 8
+# State record st.
+_SHAVE, _ST, _SQ1, _SQ2, _SQ3, _SREP = range(6)
+N_GUARD_STATE = 6
+#: Field names of the state record, in order (the C struct and the ST type use them).
+STATE_FIELDS = ("have_last", "last_t", "last_q1", "last_q2", "last_q3", "repeats")
+# Output vector: state, reason, smallest margin, direction bits, then the 25 margins.
+_GOSTATE, _GOREASON, _GOMARGIN, _GODIRS, _GOM = 0, 1, 2, 3, 4
+N_GUARD_OUT = 4 + N_MARGINS
+
+
+def guard_vector(
+    warn_band: float,
+    max_leg_speed: float,
+    deceleration: float,
+    stroke_tolerance: float,
+    probe: float,
+    stuck_samples: int,
+    q_min: float,
+    q_max: float,
+) -> np.ndarray:
+    """The settings vector g (m, m/s, m/s², m, m, samples, m, m)."""
+    return np.array(
+        [
+            warn_band,
+            max_leg_speed,
+            deceleration,
+            stroke_tolerance,
+            probe,
+            stuck_samples,
+            q_min,
+            q_max,
+        ],
+        dtype=float,
+    )
+
+
+@njit(cache=True)
+def guard_reset(st):  # type: ignore[no-untyped-def]
+    """Forget the previous sample; returns 0."""
+    st[_SHAVE] = 0.0
+    st[_ST] = 0.0
+    st[_SQ1] = 0.0
+    st[_SQ2] = 0.0
+    st[_SQ3] = 0.0
+    st[_SREP] = 0.0
+    return 0
+
+
+@njit(cache=True, inline="always")
+def _verdict(out, state, reason):  # type: ignore[no-untyped-def]
+    out[_GOSTATE] = state
+    out[_GOREASON] = reason
+    return state
+
+
+@njit(cache=True)
+def _smallest(m):  # type: ignore[no-untyped-def]
+    best = m[0]
+    for j in range(1, N_MARGINS):
+        if m[j] < best:
+            best = m[j]
+    return best
+
+
+@njit(cache=True)
+def guard_directions(p, g, q1, q2, q3, margin, wk, x, m):  # type: ignore[no-untyped-def]
+    """Direction bits of a sample whose smallest margin is ``margin``, by probing each leg
+    both ways by g's probe step (m)."""
+    bits = 0
+    bit = 1
+    h = g[_GPROBE]
+    for i in range(3):
+        for sgn in range(2):
+            step = h
+            if sgn == 1:
+                step = -h
+            a1 = q1
+            a2 = q2
+            a3 = q3
+            if i == 0:
+                a1 = q1 + step
+            elif i == 1:
+                a2 = q2 + step
+            else:
+                a3 = q3 + step
+            r = exact_eval(p, a1, a2, a3, wk, x, m)
+            if r == 1:
+                bits = bits + bit
+            elif r == 0:
+                if _smallest(m) > margin:
+                    bits = bits + bit
+            bit = bit * 2
+    return bits
+
+
+@njit(cache=True)
+def guard_step(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out, wk, x, m):  # type: ignore[no-untyped-def]
+    """Judge one sample at time t (s) with legs q (m) and, when ``has_v`` is 1, leg speeds v
+    (m/s): returns the state (0 OK, 1 WARN, 2 LIMIT, 3 FAULT); out gets the state, the reason,
+    the smallest margin, the direction bits and the 25 margins (NaN when not judged)."""
+    out[_GOMARGIN] = math.nan
+    out[_GODIRS] = 0.0
+    for j in range(N_MARGINS):
+        out[_GOM + j] = math.nan
+    if not (math.isfinite(t) and math.isfinite(q1) and math.isfinite(q2) and math.isfinite(q3)):
+        return _verdict(out, FAULT, R_NONFINITE)
+    if has_v == 1:
+        if not (math.isfinite(v1) and math.isfinite(v2) and math.isfinite(v3)):
+            return _verdict(out, FAULT, R_NONFINITE)
+    lo = g[_GQMIN] - g[_GTOL]
+    hi = g[_GQMAX] + g[_GTOL]
+    if not (lo <= q1 and q1 <= hi and lo <= q2 and q2 <= hi and lo <= q3 and q3 <= hi):
+        return _verdict(out, FAULT, R_STROKE)
+    w1 = v1
+    w2 = v2
+    w3 = v3
+    known = has_v
+    if st[_SHAVE] == 1.0:
+        dt = t - st[_ST]
+        if dt < 0.0:
+            return _verdict(out, FAULT, R_BACKWARDS)
+        if dt == 0.0:
+            return _verdict(out, FAULT, R_STALE)
+        j1 = abs(q1 - st[_SQ1])
+        j2 = abs(q2 - st[_SQ2])
+        j3 = abs(q3 - st[_SQ3])
+        jump = j1
+        if j2 > jump:
+            jump = j2
+        if j3 > jump:
+            jump = j3
+        if jump > g[_GSPEED] * dt + 1e-9:
+            return _verdict(out, FAULT, R_JUMP)
+        if q1 == st[_SQ1] and q2 == st[_SQ2] and q3 == st[_SQ3]:
+            st[_SREP] = st[_SREP] + 1.0
+        else:
+            st[_SREP] = 0.0
+        if g[_GSTUCK] > 0.0 and st[_SREP] >= g[_GSTUCK]:
+            st[_ST] = t
+            return _verdict(out, FAULT, R_STUCK)
+        if known == 0:
+            w1 = (q1 - st[_SQ1]) / dt
+            w2 = (q2 - st[_SQ2]) / dt
+            w3 = (q3 - st[_SQ3]) / dt
+            known = 1
+    st[_SHAVE] = 1.0
+    st[_ST] = t
+    st[_SQ1] = q1
+    st[_SQ2] = q2
+    st[_SQ3] = q3
+    r = exact_eval(p, q1, q2, q3, wk, x, m)
+    if r == -1:
+        return _verdict(out, FAULT, R_FK)
+    margin = _smallest(m)
+    for j in range(N_MARGINS):
+        out[_GOM + j] = m[j]
+    out[_GOMARGIN] = margin
+    if r == 1 and margin >= g[_GWARN]:
+        out[_GODIRS] = ALL_DIRECTIONS
+    else:
+        out[_GODIRS] = guard_directions(p, g, q1, q2, q3, margin, wk, x, m)
+    if r == 0:
+        return _verdict(out, LIMIT, R_OUTSIDE)
+    if known == 1:
+        two_dec = 2.0 * g[_GDECEL]
+        d1 = w1 * w1 / two_dec
+        d2 = w2 * w2 / two_dec
+        d3 = w3 * w3 / two_dec
+        if w1 < 0.0:
+            d1 = -d1
+        if w2 < 0.0:
+            d2 = -d2
+        if w3 < 0.0:
+            d3 = -d3
+        if exact_eval(p, q1 + d1, q2 + d2, q3 + d3, wk, x, m) != 1:
+            return _verdict(out, LIMIT, R_BRAKING)
+    if margin < g[_GWARN]:
+        return _verdict(out, WARN, R_WARN)
+    return _verdict(out, OK, R_NONE)
