@@ -379,6 +379,13 @@ def _st_float(x: float) -> str:
     return text if "." in text else text + ".0"
 
 
+def _comment(text: str) -> str:
+    """Docstring text for a C or ST comment: no reST markup, no comment terminators."""
+    for markup in (":func:", ":mod:", ":class:", ":data:", "``"):
+        text = text.replace(markup, "")
+    return text.replace("`", "").replace("*/", "* /").replace("*)", "* )").replace("(*", "( *")
+
+
 class _Printer:
     """Shared walk of a function body; C and ST differ in the leaves."""
 
@@ -929,7 +936,17 @@ def render_core_c(
     sizes = public_sizes or {}
     lines = [f"/* {line} */" if line else "" for line in banner.splitlines()]
     lines += [
+        "#ifdef RTAPI /* inside a LinuxCNC component */",
+        '#include "rtapi_math.h"',
+        "#else",
         "#include <math.h>",
+        "#endif",
+        "#ifndef NAN",
+        '#define NAN (__builtin_nan(""))',
+        "#endif",
+        "#ifndef INFINITY",
+        "#define INFINITY (__builtin_inf())",
+        "#endif",
         "#if !defined(__GNUC__) || defined(__clang__)",
         "#pragma STDC FP_CONTRACT OFF /* GCC: -std=c99 turns contraction off */",
         "#endif",
@@ -955,7 +972,7 @@ def render_core_c(
         pr = _CPrinter(prog, f)
         lines.append("")
         if f.doc:
-            lines.append("/* " + f.doc.splitlines()[0] + " */")
+            lines.append("/* " + _comment(f.doc.splitlines()[0]) + " */")
         static = "" if n in prog.roots else "static "
         lines.append(static + pr.signature(sizes.get(n)))
         lines.append("{")
@@ -974,7 +991,7 @@ def prototypes_c(prog: CoreProgram, public_sizes: dict[str, dict[str, int]]) -> 
     out = []
     for n in prog.roots:
         f = prog.fns[n]
-        doc = " ".join(f.doc.split())
+        doc = _comment(" ".join(f.doc.split()))
         if doc:
             out.append(f"/* {doc} */")
         out.append(_CPrinter(prog, f).signature(public_sizes.get(n)) + ";")

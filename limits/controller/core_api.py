@@ -57,7 +57,7 @@ def powerhead_check_exact(p, q1, q2, q3):  # type: ignore[no-untyped-def]
 
 @njit(cache=True)
 def powerhead_check(p, q1, q2, q3):  # type: ignore[no-untyped-def]
-    """``export-check --method exact``'s entry point: :func:`powerhead_check_exact`."""
+    """The exact check as export-check writes it: powerhead_check_exact."""
     return powerhead_check_exact(p, q1, q2, q3)
 
 
@@ -78,7 +78,7 @@ def powerhead_guard_reset(st):  # type: ignore[no-untyped-def]
 
 @njit(cache=True)
 def powerhead_guard_step(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out):  # type: ignore[no-untyped-def]
-    """One guard step (see :mod:`powerhead.limits.guard.guard_kernel`): returns 0 OK, 1 WARN,
+    """One guard step (the order of its tests is in powerhead_core.h): returns 0 OK, 1 WARN,
     2 LIMIT, 3 FAULT; out[29] gets state, reason, smallest margin, direction bits, margins."""
     wk = np.empty(N_WORK)
     x = np.empty(N_FK)

@@ -736,7 +736,7 @@ END_VAR
     RETURN;
 END_FUNCTION
 
-(* One guard step (see :mod:`powerhead.limits.guard.guard_kernel`): returns 0 OK, 1 WARN, *)
+(* One guard step (the order of its tests is in powerhead_core.h): returns 0 OK, 1 WARN, *)
 FUNCTION powerhead_guard_step : DINT
 VAR_INPUT
     t : LREAL;

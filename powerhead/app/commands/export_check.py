@@ -15,19 +15,21 @@ from powerhead.limits.controller.codegen import (
     render_c,
     render_st,
 )
+from powerhead.limits.controller.core_files import exact_check_c, exact_check_st
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
         "export-check",
         help="generate controller code (C99 or IEC 61131-3 ST) of a check",
-        description="Render the paper check or the certified check, with this head's thresholds "
-        "or table, as C (int powerhead_check(double, double, double)) or Structured Text.",
+        description="Render the paper check, the certified check (this head's thresholds or "
+        "table) or the exact check (FK by Newton, then every Table 1 margin) as C "
+        "(int powerhead_check(double, double, double)) or Structured Text.",
     )
     add_head_option(p)
     add_box_options(p)
     p.add_argument("--lang", choices=("c", "st"), required=True)
-    p.add_argument("--method", choices=("paper", "certified"), required=True)
+    p.add_argument("--method", choices=("paper", "certified", "exact"), required=True)
     p.add_argument("--out", type=output_file, metavar="FILE", required=True)
     p.set_defaults(func=run)
 
@@ -35,11 +37,14 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 def run(args: argparse.Namespace) -> int:
     head = load_head(args)
     box = box_from_args(args)
-    if args.method == "paper":
-        program = paper_program(PaperCheck.for_head(head, box))
+    if args.method == "exact":
+        text = exact_check_c(head, box) if args.lang == "c" else exact_check_st(head, box)
     else:
-        program = certified_program(certified_check_for(head, box))
-    text = render_c(program) if args.lang == "c" else render_st(program)
+        if args.method == "paper":
+            program = paper_program(PaperCheck.for_head(head, box))
+        else:
+            program = certified_program(certified_check_for(head, box))
+        text = render_c(program) if args.lang == "c" else render_st(program)
     write_text_atomic(args.out, text)
     print(
         f"wrote the {args.method} check of head {head.name!r} as {args.lang.upper()} to {args.out}"

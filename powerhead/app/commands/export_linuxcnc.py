@@ -1,0 +1,41 @@
+"""``powerhead export-linuxcnc``: a LinuxCNC kinematics component for the head, on the C core."""
+
+from __future__ import annotations
+
+import argparse
+
+from powerhead._atomic import write_text_atomic
+from powerhead.app.commands.common import add_box_options, add_head_option, box_from_args, load_head
+from powerhead.app.output_dir import output_directory
+from powerhead.app.paths import output_dir
+from powerhead.limits.controller.linuxcnc import COMPONENT, linuxcnc_files
+from powerhead.robot.head_file import load_machine
+
+
+def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    p = sub.add_parser(
+        "export-linuxcnc",
+        help="generate a LinuxCNC kinematics component (and the C core) for the head",
+        description="Write powerhead_core.h/.c (machine IK and FK, the exact check, the guard "
+        f"step), {COMPONENT}.comp (kinematicsForward/Inverse/Type/Home and a HAL guard "
+        "function, for halcompile), an example simulated machine (INI and HAL) and a README "
+        "into DIR. The head, its [machine] table and the box are compiled in.",
+    )
+    add_head_option(p)
+    add_box_options(p)
+    p.add_argument("--out", type=output_dir, metavar="DIR", required=True)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    head = load_head(args)
+    files = linuxcnc_files(head, load_machine(args.head), box_from_args(args))
+    with output_directory(args.out) as folder:
+        for name, text in files.files.items():
+            write_text_atomic(folder / name, text)
+    print(
+        f"wrote the LinuxCNC kinematics of head {head.name!r} to {args.out} "
+        f"({len(files.files)} files); build with: cd {args.out} && halcompile --compile "
+        f"{COMPONENT}.comp"
+    )
+    return 0
