@@ -1,9 +1,11 @@
 """Analytic forward kinematics: the pose from three leg lengths, by a vectorised Newton iteration.
 
 The unknowns are the tilt coordinates x = (z_platform, u, v) of ``leg_model``; the equations
-are q_i(x) = q_i measured. The start is closed-form: with a = b the legs' z components are
+are |L_i(x)|² = q_i² for the measured q_i (squared, so that a Newton step needs no square
+root). The start is closed-form: with a = b the legs' z components are
 z + a·(u·sin φ_i − v·cos φ_i), so the mean leg gives z and the leg deviations give (u, v) by
-least squares. Newton then converges quadratically (4 to 6 steps over the workspace).
+least squares. Newton then converges quadratically (2 to 5 steps over the workspace); the
+iteration stops when every leg |L_i(x)| is within ``tol`` of q_i.
 
 The working mode is the assembly with the platform below the base (z > 0) and θ < 90°. A
 sample is ``converged`` only when every leg matches to ``tol`` (default 1e-12 m) inside that
@@ -20,17 +22,19 @@ from numpy.typing import ArrayLike, NDArray
 from powerhead.chunks import CHUNK
 from powerhead.exceptions import ConvergenceError, InputError, UnreachableError
 from powerhead.kinematics.attitude import nutation_from_tilt
+
+#: FK_TOLERANCE: default residual tolerance on each leg, in m (1e-12); MAX_TILT: largest
+#: |s| = sin θ a Newton step may reach (0.995, θ ≈ 84°); FK_MAX_ITER: Newton steps before the
+#: FK gives up (30; it needs 2 to 5 from the closed-form start). Shared with the compiled kernel.
+from powerhead.kinematics.fk_kernel import FK_MAX_ITER, FK_TOLERANCE, MAX_TILT, fk_batch, fk_params
 from powerhead.kinematics.inverse import InverseSolution, solution_from_tilt
-from powerhead.kinematics.leg_model import leg_directions, leg_lengths_and_jacobian
+from powerhead.kinematics.leg_model import (
+    leg_directions,
+    leg_lengths_and_jacobian,
+    leg_squares_and_half_gradient,
+)
 from powerhead.robot.head import Head
 from powerhead.types import FloatArray
-
-#: Default residual tolerance on each leg, in m.
-FK_TOLERANCE = 1e-12
-#: Largest |s| = sin θ a Newton step may reach (θ ≈ 84°).
-MAX_TILT = 0.995
-#: Newton iterations before the FK gives up (it needs 4-6 from the closed-form start).
-FK_MAX_ITER = 30
 
 NDArrayBool = NDArray[np.bool_]
 
@@ -118,14 +122,45 @@ def forward_kinematics(
     max_iter: int = FK_MAX_ITER,
     theta_max: float = 0.5 * np.pi,
 ) -> ForwardSolution:
-    """Pose of each sample from its leg lengths ``q`` (N, 3) in m, processed in chunks.
+    """Pose of each sample from its leg lengths ``q`` (N, 3) in m, by the compiled kernel
+    (:func:`~powerhead.kinematics.fk_kernel.fk_batch`, both cores): the iteration of
+    :func:`forward_kinematics_numpy`, step for step.
 
     ``theta_max`` (rad) bounds the working mode: a solution with θ ≥ theta_max (the other
     assembly, with the platform nearly flipped) is reported as not converged.
 
     Never raises for unreachable or non-finite samples: they come back with
-    ``converged = False`` and NaN pose. Use :func:`forward_pose` for a raising scalar call.
+    ``converged = False`` (and NaN pose for non-finite or non-positive legs). Use
+    :func:`forward_pose` for a raising scalar call.
     """
+    legs = np.ascontiguousarray(_as_legs(q))
+    n = legs.shape[0]
+    x = np.empty((n, 7))
+    converged = np.empty(n, dtype=np.bool_)
+    sin_wm = float(min(1.0, np.sin(theta_max)))
+    fk_batch(fk_params(head), legs, float(tol), int(max_iter), sin_wm, x, converged)
+    return ForwardSolution(
+        z_platform=x[:, 0],
+        u=x[:, 1],
+        v=x[:, 2],
+        theta=x[:, 5],
+        psi=x[:, 6],
+        converged=converged,
+        residual=x[:, 3],
+        iterations=int(x[:, 4].max(initial=0.0)),
+    )
+
+
+def forward_kinematics_numpy(
+    head: Head,
+    q: ArrayLike,
+    *,
+    tol: float = FK_TOLERANCE,
+    max_iter: int = FK_MAX_ITER,
+    theta_max: float = 0.5 * np.pi,
+) -> ForwardSolution:
+    """:func:`forward_kinematics` in numpy, processed in chunks: the reference the compiled
+    kernel is held to (the same start, steps, pull-back and convergence test)."""
     all_legs = _as_legs(q)
     if all_legs.shape[0] > CHUNK:
         parts = [
@@ -143,6 +178,13 @@ _ARRAY_FIELDS = ("z_platform", "u", "v", "theta", "psi", "converged", "residual"
 def _forward_chunk(
     head: Head, q: FloatArray, tol: float, max_iter: int, theta_max: float
 ) -> ForwardSolution:
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        return _iterate(head, q, tol, max_iter, theta_max)
+
+
+def _iterate(
+    head: Head, q: FloatArray, tol: float, max_iter: int, theta_max: float
+) -> ForwardSolution:
     legs = q.T.copy()  # (3, N)
     n = legs.shape[1]
     finite = np.isfinite(legs).all(axis=0) & (legs > 0.0).all(axis=0)
@@ -155,22 +197,25 @@ def _forward_chunk(
         if active.size == 0:
             break
         za, ua, va = z[active], u[active], v[active]
-        qa, jac = leg_lengths_and_jacobian(head, za, ua, va)
-        r = qa - safe[:, active]
-        res = np.abs(r).max(axis=0)
+        qm = safe[:, active]
+        # Newton on the squared equations |L_i(x)|² = q_i²: no square root in the step.
+        l2, jac = leg_squares_and_half_gradient(head, za, ua, va)
+        gap = l2 - qm * qm
+        res = np.abs(np.sqrt(l2) - qm).max(axis=0)
         residual[active] = res
         done = res <= tol
-        step, _ = _solve3(jac, r)
+        step, _ = _solve3(jac, 0.5 * gap)
         zn, un, vn = za - step[0], ua - step[1], va - step[2]
         # Keep the tilt inside the unit disc (|s| = sin θ < 1): a step that leaves it is pulled
         # back radially to halfway between the old tilt and the edge.
-        s_new = np.hypot(un, vn)
-        over = ~(s_new < MAX_TILT)
+        s2_new = un * un + vn * vn
+        over = ~(s2_new < MAX_TILT * MAX_TILT)
         if over.any():
-            target = 0.5 * (np.hypot(ua, va) + MAX_TILT)
-            shrink = np.where(over, target / np.where(over, s_new, 1.0), 1.0)
-            un, vn = un * shrink, vn * shrink
+            target = 0.5 * (np.sqrt(ua * ua + va * va) + MAX_TILT)
+            shrink = np.where(over, target / np.sqrt(np.where(over, s2_new, 1.0)), 1.0)
+            un, vn = np.where(over, un * shrink, un), np.where(over, vn * shrink, vn)
         keep = ~done & np.isfinite(zn) & np.isfinite(un) & np.isfinite(vn)
+        keep &= np.isfinite(gap).all(axis=0)
         idx = active[keep]
         z[idx], u[idx], v[idx] = zn[keep], un[keep], vn[keep]
         active = idx
@@ -179,7 +224,10 @@ def _forward_chunk(
         residual[active] = np.abs(qa - safe[:, active]).max(axis=0)
     residual = np.where(np.isfinite(residual), residual, np.inf)
     converged = (
-        finite & (residual <= tol) & (z > 0.0) & (np.hypot(u, v) < min(1.0, np.sin(theta_max)))
+        finite
+        & (residual <= tol)
+        & (z > 0.0)
+        & (np.sqrt(u * u + v * v) < min(1.0, np.sin(theta_max)))
     )
     theta, psi = nutation_from_tilt(u, v)
     return ForwardSolution(

@@ -100,6 +100,44 @@ def leg_lengths_and_jacobian(
     return q, jac
 
 
+def leg_squares_and_half_gradient(
+    head: Head, z: FloatArray, u: FloatArray, v: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """|L_i|² and ½·∂|L_i|²/∂(z, u, v) = L_i·∂L_i/∂(z, u, v) for inputs of shape (N,): the
+    equations and Jacobian of the forward kinematics' Newton iteration, with no square root.
+
+    Returns:
+        l2: (3, N) squared leg lengths, m².
+        jac: (3, 3, N), ``jac[i, j]`` = L_i·∂L_i/∂x_j with x = (z [m], u [-], v [-]); m and m².
+    """
+    a, b = head.a, head.b
+    rx, ry = leg_directions(head)
+    c = cos_tilt(u, v)
+    k = 1.0 / (1.0 + c)
+    d = u * rx + v * ry
+    px = u * (v + d)
+    py = 0.5 * (u * u - v * v) + v * d
+    lx = a * (k * px + c * rx) - b * rx
+    ly = a * (k * py + c * ry) - b * ry
+    lz = z + a * (u * ry - v * rx)
+    l2 = lx * lx + ly * ly + lz * lz
+    inv_c = 1.0 / c
+    dc_u = -u * inv_c
+    dc_v = -v * inv_c
+    kk = k * k * inv_c
+    dk_u = kk * u
+    dk_v = kk * v
+    dlx_u = a * (dk_u * px + k * (v + d + u * rx) + dc_u * rx)
+    dlx_v = a * (dk_v * px + k * u * (1.0 + ry) + dc_v * rx)
+    dly_u = a * (dk_u * py + k * (u + v * rx) + dc_u * ry)
+    dly_v = a * (dk_v * py + k * (d - v + v * ry) + dc_v * ry)
+    jac = np.empty((3, 3, *np.shape(z)), dtype=float)
+    jac[:, 0] = lz
+    jac[:, 1] = lx * dlx_u + ly * dly_u + lz * a * ry
+    jac[:, 2] = lx * dlx_v + ly * dly_v - lz * a * rx
+    return l2, jac
+
+
 def platform_center(head: Head, z: FloatArray, u: FloatArray, v: FloatArray) -> FloatArray:
     """o, the moving-platform centre O' in the static frame (Eq. 6 without e·w), (N, 3), m."""
     c = cos_tilt(u, v)

@@ -20,7 +20,7 @@ from powerhead.kinematics.attitude import (
     nutation_from_attitude,
     tilt_from_nutation,
 )
-from powerhead.kinematics.forward import forward_kinematics
+from powerhead.kinematics.forward import forward_kinematics, forward_kinematics_numpy
 from powerhead.kinematics.inverse import InverseSolution, solution_from_tilt
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine
@@ -75,16 +75,23 @@ def machine_inverse(
 
 
 def machine_forward(
-    head: Head, machine: Machine, joints: ArrayLike, tool_length: ArrayLike = 0.0
+    head: Head,
+    machine: Machine,
+    joints: ArrayLike,
+    tool_length: ArrayLike = 0.0,
+    *,
+    reference: bool = False,
 ) -> tuple[FloatArray, NDArray[np.bool_]]:
     """World samples (N, 5) of joints (N, 5) = tx, ty, q1, q2, q3 (mm), and (N,) whether the
-    head's FK converged (NaN rows where it did not)."""
+    head's FK converged (NaN rows where it did not). ``reference`` takes the numpy FK instead
+    of the compiled one (the tests hold generated code to it)."""
     j = np.atleast_2d(np.asarray(joints, dtype=float))
     if j.ndim != 2 or j.shape[1] != 5:
         raise InputError("joints", j.shape, "must have shape (N, 5): tx, ty, q1, q2, q3")
     length = np.broadcast_to(_column("tool_length", tool_length), j.shape[:1]) * 1e-3
     # Legs to 1e-14 m, so that the world comes back to 1e-9 mm after the lever arms.
-    fk = forward_kinematics(head, j[:, 2:] * 1e-3, tol=1e-14)
+    solve = forward_kinematics_numpy if reference else forward_kinematics
+    fk = solve(head, j[:, 2:] * 1e-3, tol=1e-14)
     sol = fk.inverse(head)
     tip = sol.tool_point + length[:, None] * sol.tool_axis
     alpha, beta = attitude_from_nutation(sol.theta, sol.psi)

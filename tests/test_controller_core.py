@@ -30,6 +30,7 @@ from powerhead.limits.guard.limit_guard import GuardConfig, LimitGuard
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine
 from tests.conftest import DATA, compile_c_check, run_c_check
+from tests.regenerate_golden import GOLDEN_BOX
 
 HEAD = Head()
 MACHINE = Machine()
@@ -137,7 +138,7 @@ def test_forward_equals_python(core: Core) -> None:
     joints[k[2::4], 4] = -500.0
     joints[k[3::4], 2:] = [[300.0, 900.0, 400.0]]
     world_c, ok_c, iters = core.forward(joints)
-    world_py, conv = machine_forward(HEAD, MACHINE, joints)
+    world_py, conv = machine_forward(HEAD, MACHINE, joints, reference=True)
     assert ((ok_c == 0) == conv).all()
     assert 0.8 < conv.mean() < 1.0
     assert np.isnan(world_c[ok_c != 0]).all()
@@ -290,7 +291,7 @@ def test_guard_equals_python(core: Core, stuck: int, tmp_path: Path) -> None:
 def test_structured_text_golden_files() -> None:
     assert core_st(HEAD) == (DATA / "golden_core_paper.st").read_text()
     assert (
-        core_st(HEAD, OperatingBox(0.6, 0.8, math.radians(35.0)))
+        core_st(HEAD, GOLDEN_BOX)
         == (DATA / "golden_core_box.st").read_text()
     )
 

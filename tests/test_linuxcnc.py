@@ -97,7 +97,7 @@ def test_kinematics_called_directly(built: Path) -> None:
             back = EmcPose()
             assert lib.kinematicsForward(joints, ctypes.byref(back), *fl) == 0
             got = [back.x, back.y, back.z, back.a, back.b]
-            want, conv = machine_forward(HEAD, MACHINE, py.joints[k : k + 1])
+            want, conv = machine_forward(HEAD, MACHINE, py.joints[k : k + 1], reference=True)
             assert conv[0]
             np.testing.assert_allclose(got, want[0], rtol=0, atol=1e-9)
             np.testing.assert_allclose(got, world[k], rtol=0, atol=1e-7)

@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike, NDArray
 from powerhead.chunks import CHUNK
 from powerhead.constraints.margins import MARGIN_NAMES, margins_of
 from powerhead.kinematics.attitude import nutation_from_tilt
-from powerhead.kinematics.forward import forward_kinematics
+from powerhead.kinematics.forward import forward_kinematics_numpy
 from powerhead.limits.checks.box import BOX_NAMES, OperatingBox
 from powerhead.limits.checks.check import CheckResult, angle_unit
 from powerhead.robot.head import Head
@@ -56,7 +56,7 @@ class ExactCheck:
     """FK + margins check of a head, optionally narrowed to an operating box.
 
     ``inside`` and ``evaluate`` run the compiled kernel (:mod:`.exact_kernel`); ``margins`` is
-    the numpy reference (:func:`~powerhead.kinematics.forward.forward_kinematics` and
+    the numpy reference (:func:`~powerhead.kinematics.forward.forward_kinematics_numpy` and
     :func:`~powerhead.constraints.margins.margins_of`) that the tests hold the kernel to.
     """
 
@@ -75,7 +75,7 @@ class ExactCheck:
         ps = np.full(n, np.nan)
         for start in range(0, n, CHUNK):
             sl = slice(start, min(start + CHUNK, n))
-            fk = forward_kinematics(self.head, q[sl], theta_max=WORKING_MODE_THETA_MAX)
+            fk = forward_kinematics_numpy(self.head, q[sl], theta_max=WORKING_MODE_THETA_MAX)
             m = margins_of(self.head, fk.inverse(self.head)).values
             ok = fk.converged
             rows = np.vstack([m, self.box.margins(fk.z_platform, fk.theta)])

@@ -5,14 +5,12 @@ This module is written in the *core subset* of Python (see
 fixed-size arrays, ``if`` and ``for i in range(n)``, no tuples, no allocation inside a function.
 numba compiles it for Python (the guard's one sample per servo cycle, and a parallel loop over
 samples on both cores), and the controller code generator translates the very same functions
-into C99 and IEC 61131-3 Structured Text, with the head's parameter vector ``p`` folded into
-literals. So the check that runs in Python, in the C core and in the LinuxCNC module is one
-source.
+into C99 and IEC 61131-3 Structured Text, with the head's parameter vector ``p`` as a constant
+table. So the check that runs in Python, in the C core and in the LinuxCNC module is one source.
 
-It follows the numpy implementation (:mod:`powerhead.kinematics.forward`,
-:mod:`powerhead.constraints.margins`) step for step: the same closed-form start, the same Newton
-steps and tilt pull-back, the same convergence test (every leg within ``tol``, in m, in the
-working mode), the same margins (m and rad). The tests compare the two on random samples.
+The FK is :mod:`powerhead.kinematics.fk_kernel`'s Newton iteration; the margins follow
+:mod:`powerhead.constraints.margins` (m and rad), and the tests compare them with the numpy
+reference on random samples.
 
 The decision alone (:func:`exact_decide`) needs no trigonometry: every angle row is an
 equivalent comparison of the same vectors (|α| ≤ α_max ⇔ |sin α| ≤ sin α_max; |β| ≤ β_max ⇔
@@ -21,9 +19,7 @@ l_z > 0, since the limits lie in [−90°, 90°]; δ ≥ δ_min ⇔ δ² ≥ δ_
 tested on the measured legs before any FK. It agrees with the margins' signs wherever no margin
 is within rounding (1e-12) of zero.
 
-Work array ``wk`` (:data:`N_WORK` doubles): the legs q_i (0..2), their vectors l_x, l_y, l_z
-(3..11), the Jacobian ∂q_i/∂(z, u, v) row by row (12..20), c = cos θ and k = 1/(1 + c) of the pose
-(21, 22), and one spare (23).
+The work array ``wk`` and the FK result ``x`` are those of the FK kernel.
 """
 
 from __future__ import annotations
@@ -33,7 +29,30 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from powerhead.kinematics.forward import FK_MAX_ITER, FK_TOLERANCE, MAX_TILT
+from powerhead.kinematics.fk_kernel import (
+    _A,
+    _B,
+    _E,
+    _L,
+    _RX,
+    _RY,
+    _WLX,
+    _WLY,
+    _WLZ,
+    _WQ,
+    _XU,
+    _XV,
+    _XZ,
+    FK_MAX_ITER,
+    FK_TOLERANCE,
+    N_FK,
+    N_GEOMETRY,
+    N_WORK,
+    fk_block,
+    fk_lane,
+    fk_params,
+    fk_solve,
+)
 from powerhead.limits.checks.box import OperatingBox
 from powerhead.robot.head import Head
 from powerhead.types import FloatArray
@@ -42,31 +61,19 @@ from powerhead.types import FloatArray
 N_MARGINS = 25
 #: Its output vector: the margins, then the FK pose (z_platform, u, v).
 N_OUT = N_MARGINS + 3
-#: Doubles in a work array.
-N_WORK = 24
-#: Doubles in the FK result vector: z, u, v, residual (m), iterations.
-N_FK = 5
 # Parameter vector layout.
-_A, _B, _E, _L = 0, 1, 2, 3
-_RX, _RY = 4, 7  # cos φ_i, sin φ_i (3 each)
 _QMIN, _QMAX, _THMIN, _THMAX, _AMAX, _BMAX, _DMIN, _ZMAX = 10, 11, 12, 13, 14, 15, 16, 17
 _BZMIN, _BZMAX, _BTH, _SINWM, _TOL = 18, 19, 20, 21, 22
 # Constants of the trig-free decision.
 _TTHMIN, _TTHMAX, _SAMAX, _TBMAX, _DMIN2, _SBTH = 23, 24, 25, 26, 27, 28
 N_PARAMS = 29
-# Work array layout.
-_WQ, _WLX, _WLY, _WLZ, _WJ, _WC, _WK = 0, 3, 6, 9, 12, 21, 22
-# FK result layout.
-_XZ, _XU, _XV, _XRES, _XIT = 0, 1, 2, 3, 4
 
 
 def kernel_params(head: Head, box: OperatingBox, theta_wm: float) -> FloatArray:
     """The parameter vector of a head, box and working-mode θ bound (rad)."""
     lim = head.limits
     p = np.zeros(N_PARAMS)
-    p[_A], p[_B], p[_E], p[_L] = head.a, head.b, head.e, head.l
-    p[_RX : _RX + 3] = np.cos(head.phi)
-    p[_RY : _RY + 3] = np.sin(head.phi)
+    p[:N_GEOMETRY] = fk_params(head)
     p[_QMIN], p[_QMAX] = lim.q_min, lim.q_max
     p[_THMIN], p[_THMAX] = lim.theta_i_min, lim.theta_i_max
     p[_AMAX], p[_BMAX], p[_DMIN], p[_ZMAX] = (
@@ -89,198 +96,7 @@ def kernel_params(head: Head, box: OperatingBox, theta_wm: float) -> FloatArray:
     return p
 
 
-@njit(cache=True, inline="always")
-def legs_into(p, z, u, v, wk):  # type: ignore[no-untyped-def]
-    """Leg lengths (m) and leg vectors of the pose (z, u, v) into wk; returns 1."""
-    a = p[_A]
-    b = p[_B]
-    c = math.sqrt(1.0 - u * u - v * v)
-    k = 1.0 / (1.0 + c)
-    for i in range(3):
-        rx = p[_RX + i]
-        ry = p[_RY + i]
-        d = u * rx + v * ry
-        lx = a * (k * (u * (v + d)) + c * rx) - b * rx
-        ly = a * (k * (0.5 * (u * u - v * v) + v * d) + c * ry) - b * ry
-        lz = z + a * (u * ry - v * rx)
-        wk[_WQ + i] = math.sqrt(lx * lx + ly * ly + lz * lz)
-        wk[_WLX + i] = lx
-        wk[_WLY + i] = ly
-        wk[_WLZ + i] = lz
-    wk[_WC] = c
-    wk[_WK] = k
-    return 1
-
-
-@njit(cache=True, inline="always")
-def jacobian_into(p, u, v, wk):  # type: ignore[no-untyped-def]
-    """∂q_i/∂(z, u, v) at the pose whose legs ``legs_into`` left in wk, into wk; returns 1."""
-    a = p[_A]
-    c = wk[_WC]
-    k = wk[_WK]
-    inv_c = 1.0 / c
-    dc_u = -u * inv_c
-    dc_v = -v * inv_c
-    kk = k * k * inv_c
-    dk_u = kk * u
-    dk_v = kk * v
-    for i in range(3):
-        rx = p[_RX + i]
-        ry = p[_RY + i]
-        d = u * rx + v * ry
-        px = u * (v + d)
-        py = 0.5 * (u * u - v * v) + v * d
-        lx = wk[_WLX + i]
-        ly = wk[_WLY + i]
-        lz = wk[_WLZ + i]
-        dlx_u = a * (dk_u * px + k * (v + d + u * rx) + dc_u * rx)
-        dlx_v = a * (dk_v * px + k * u * (1.0 + ry) + dc_v * rx)
-        dly_u = a * (dk_u * py + k * (u + v * rx) + dc_u * ry)
-        dly_v = a * (dk_v * py + k * (d - v + v * ry) + dc_v * ry)
-        inv_q = 1.0 / wk[_WQ + i]
-        wk[_WJ + 3 * i] = lz * inv_q
-        wk[_WJ + 3 * i + 1] = (lx * dlx_u + ly * dly_u + lz * a * ry) * inv_q
-        wk[_WJ + 3 * i + 2] = (lx * dlx_v + ly * dly_v - lz * a * rx) * inv_q
-    return 1
-
-
-@njit(cache=True, inline="always")
-def _max3(a, b, c):  # type: ignore[no-untyped-def]
-    m = a
-    if b > m:
-        m = b
-    if c > m:
-        m = c
-    return m
-
-
-@njit(cache=True, inline="always")
-def fk_start(p, q1, q2, q3, x):  # type: ignore[no-untyped-def]
-    """Closed-form start of the FK into x (z, u, v; residual inf, 0 iterations); returns 0,
-    or -1 when a leg is NaN, infinite or not > 0 (m)."""
-    x[_XZ] = math.nan
-    x[_XU] = math.nan
-    x[_XV] = math.nan
-    x[_XRES] = math.inf
-    x[_XIT] = 0.0
-    if not (q1 > 0.0 and q2 > 0.0 and q3 > 0.0):
-        return -1
-    if not math.isfinite(q1 + q2 + q3):
-        return -1
-    mean = (q1 + q2 + q3) / 3.0
-    scale = 2.0 / (3.0 * p[_A])
-    su = (q1 - mean) * p[_RY] + (q2 - mean) * p[_RY + 1] + (q3 - mean) * p[_RY + 2]
-    sv = (q1 - mean) * p[_RX] + (q2 - mean) * p[_RX + 1] + (q3 - mean) * p[_RX + 2]
-    u = scale * su
-    v = -(scale * sv)
-    s = math.sqrt(u * u + v * v)
-    if s > 0.9:
-        f = 0.9 / s
-        u = u * f
-        v = v * f
-    ab = p[_A] - p[_B]
-    z2 = mean * mean - ab * ab
-    if z2 < 1e-6:
-        z2 = 1e-6
-    x[_XZ] = math.sqrt(z2)
-    x[_XU] = u
-    x[_XV] = v
-    return 0
-
-
-@njit(cache=True, inline="always")
-def fk_step(p, q1, q2, q3, tol, wk, x):  # type: ignore[no-untyped-def]
-    """One Newton iteration from the pose in x: the legs there (into wk) and their residual
-    (into x); 1 when it is within ``tol`` (m), -1 when the iteration broke down (non-finite,
-    singular), else 0 after moving x by the Newton step (with the tilt pull-back)."""
-    z = x[_XZ]
-    u = x[_XU]
-    v = x[_XV]
-    legs_into(p, z, u, v, wk)
-    res = _max3(abs(wk[_WQ] - q1), abs(wk[_WQ + 1] - q2), abs(wk[_WQ + 2] - q3))
-    x[_XRES] = res
-    if not math.isfinite(res):
-        x[_XRES] = math.inf
-        return -1
-    if res <= tol:
-        return 1
-    jacobian_into(p, u, v, wk)
-    r0 = wk[_WQ] - q1
-    r1 = wk[_WQ + 1] - q2
-    r2 = wk[_WQ + 2] - q3
-    ja = wk[_WJ]
-    jb = wk[_WJ + 1]
-    jc = wk[_WJ + 2]
-    jd = wk[_WJ + 3]
-    je = wk[_WJ + 4]
-    jf = wk[_WJ + 5]
-    jg = wk[_WJ + 6]
-    jh = wk[_WJ + 7]
-    ji = wk[_WJ + 8]
-    co0 = je * ji - jf * jh
-    co1 = jf * jg - jd * ji
-    co2 = jd * jh - je * jg
-    det = ja * co0 + jb * co1 + jc * co2
-    if det == 0.0:
-        return -1
-    inv = 1.0 / det
-    x0 = (r0 * co0 + r1 * (jc * jh - jb * ji) + r2 * (jb * jf - jc * je)) * inv
-    x1 = (r0 * co1 + r1 * (ja * ji - jc * jg) + r2 * (jc * jd - ja * jf)) * inv
-    x2 = (r0 * co2 + r1 * (jb * jg - ja * jh) + r2 * (ja * je - jb * jd)) * inv
-    zn = z - x0
-    un = u - x1
-    vn = v - x2
-    s_new = math.sqrt(un * un + vn * vn)
-    if not s_new < MAX_TILT:
-        target = 0.5 * (math.sqrt(u * u + v * v) + MAX_TILT)
-        shrink = target / s_new
-        un = un * shrink
-        vn = vn * shrink
-    if not (math.isfinite(zn) and math.isfinite(un) and math.isfinite(vn)):
-        return -1
-    x[_XZ] = zn
-    x[_XU] = un
-    x[_XV] = vn
-    x[_XIT] = x[_XIT] + 1.0
-    return 0
-
-
-@njit(cache=True, inline="always")
-def fk_finish(p, q1, q2, q3, status, tol, sin_wm, wk, x):  # type: ignore[no-untyped-def]
-    """Verdict of an FK whose iterations ended with ``status`` (that of the last
-    :func:`fk_step`, 0 when the iterations ran out): 1 converged in the working mode (every
-    leg within ``tol`` m, z > 0, |s| < ``sin_wm``), else 0. When the iterations ran out, the
-    legs of the final pose and their residual are computed into wk and x first."""
-    if status == -1:
-        return 0
-    if status == 0:
-        legs_into(p, x[_XZ], x[_XU], x[_XV], wk)
-        x[_XRES] = _max3(abs(wk[_WQ] - q1), abs(wk[_WQ + 1] - q2), abs(wk[_WQ + 2] - q3))
-        if not x[_XRES] <= tol:
-            return 0
-    if not x[_XZ] > 0.0:
-        return 0
-    if not math.sqrt(x[_XU] * x[_XU] + x[_XV] * x[_XV]) < sin_wm:
-        return 0
-    return 1
-
-
-@njit(cache=True)
-def fk_solve(p, q1, q2, q3, tol, max_iter, sin_wm, wk, x):  # type: ignore[no-untyped-def]
-    """Newton FK of legs (m): 1 when converged in the working mode (every leg within ``tol``
-    m, z > 0, |s| < ``sin_wm``), else 0. x gets z, u, v, the residual (m, inf when it
-    diverged) and the Newton steps taken; wk holds the legs and leg vectors of the final pose.
-    At most ``max_iter`` steps: it never iterates without bound."""
-    status = fk_start(p, q1, q2, q3, x)
-    if status == 0:
-        for _ in range(max_iter):
-            status = fk_step(p, q1, q2, q3, tol, wk, x)
-            if status != 0:
-                break
-    return fk_finish(p, q1, q2, q3, status, tol, sin_wm, wk, x)
-
-
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def seg_dist2(p0x, p0y, p0z, p1x, p1y, p1z, q0x, q0y, q0z, q1x, q1y, q1z):  # type: ignore[no-untyped-def]
     """Squared distance (m²) between the segments p0-p1 and q0-q1."""
     d1x = p1x - p0x
@@ -314,7 +130,7 @@ def seg_dist2(p0x, p0y, p0z, p1x, p1y, p1z, q0x, q0y, q0z, q1x, q1y, q1z):  # ty
     return dx * dx + dy * dy + dz * dz
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _clamp01(x):  # type: ignore[no-untyped-def]
     if x < 0.0:
         return 0.0
@@ -323,7 +139,7 @@ def _clamp01(x):  # type: ignore[no-untyped-def]
     return x
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def margins_into(p, z, u, v, wk, out):  # type: ignore[no-untyped-def]
     """The 22 Table 1 margins and 3 box margins (m or rad) of the pose (z, u, v), whose legs
     ``legs_into`` left in wk, into out[0..24]; returns 1."""
@@ -385,7 +201,7 @@ def margins_into(p, z, u, v, wk, out):  # type: ignore[no-untyped-def]
     return 1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def exact_eval(p, q1, q2, q3, wk, x, out):  # type: ignore[no-untyped-def]
     """The exact check of one sample with its margins: 1 inside, 0 outside, -1 when the FK
     did not converge (out[0..24] NaN then). out[25..27] get the FK pose (z, u, v)."""
@@ -404,7 +220,7 @@ def exact_eval(p, q1, q2, q3, wk, x, out):  # type: ignore[no-untyped-def]
     return 1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def exact_decide(p, q1, q2, q3, wk, x):  # type: ignore[no-untyped-def]
     """The exact check's decision alone, without trigonometry: 1 inside, 0 outside (NaN,
     outside the stroke, FK not converging, or any limit broken)."""
@@ -415,7 +231,7 @@ def exact_decide(p, q1, q2, q3, wk, x):  # type: ignore[no-untyped-def]
     return decide_pose(p, wk, x)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def stroke_ok(p, q1, q2, q3):  # type: ignore[no-untyped-def]
     """1 when every measured leg lies in the stroke (m), else 0 (NaN: 0)."""
     qmin = p[_QMIN]
@@ -427,7 +243,7 @@ def stroke_ok(p, q1, q2, q3):  # type: ignore[no-untyped-def]
     return 1
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def decide_pose(p, wk, x):  # type: ignore[no-untyped-def]
     """1 when the converged FK pose in x (legs in wk) meets every limit, else 0."""
     qmin = p[_QMIN]
@@ -499,11 +315,11 @@ def decide_pose(p, wk, x):  # type: ignore[no-untyped-def]
 
 # -- numba entry points for Python (not part of the controller core) --------------------------
 
-#: Samples per work array in the parallel loops.
-_BLOCK = 1024
+#: Samples per block in the parallel loops.
+_BLOCK = 256
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def exact_one(p, q1, q2, q3, out):  # type: ignore[no-untyped-def]
     """(converged, inside) of one sample; margins in out[:25] (NaN when not converged) and
     the FK pose (z, u, v) in out[25:28]."""
@@ -513,19 +329,205 @@ def exact_one(p, q1, q2, q3, out):  # type: ignore[no-untyped-def]
     return r >= 0, r == 1
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, error_model="numpy")
+def decide_block(p, st, xs, m, out):  # type: ignore[no-untyped-def]
+    """:func:`fk_finish` and :func:`decide_pose` of the m lanes of a block whose FK converged
+    (status 1), on the FK results xs (N_FK, m): out[j] = 1 inside, 0 outside (and 0 for every
+    other status). The same arithmetic as the scalar functions (the legs of
+    :func:`legs_into`, the limits, :func:`seg_dist2`), written without branches so that the
+    compiler runs several lanes per vector instruction; the tests hold it to them."""
+    a, b, e, l_back = p[_A], p[_B], p[_E], p[_L]
+    rx0, rx1, rx2 = p[_RX], p[_RX + 1], p[_RX + 2]
+    ry0, ry1, ry2 = p[_RY], p[_RY + 1], p[_RY + 2]
+    qmin, qmax, zmax = p[_QMIN], p[_QMAX], p[_ZMAX]
+    bzmin, bzmax, sbth, sinwm = p[_BZMIN], p[_BZMAX], p[_SBTH], p[_SINWM]
+    tthmin, tthmax, samax, tbmax, dmin2 = p[_TTHMIN], p[_TTHMAX], p[_SAMAX], p[_TBMAX], p[_DMIN2]
+    for j in range(m):
+        z = xs[_XZ, j]
+        u = xs[_XU, j]
+        v = xs[_XV, j]
+        sabs = math.sqrt(u * u + v * v)
+        ok = (st[j] == 1) & (z > 0.0) & (sabs < sinwm)
+        c = math.sqrt(1.0 - u * u - v * v)
+        k = 1.0 / (1.0 + c)
+        ok = ok & (z + e * c <= zmax) & (bzmin <= z) & (z <= bzmax) & (sabs <= sbth)
+        ox = a * k * u * v
+        oy = 0.5 * a * k * (u * u - v * v)
+        s0x = ox - l_back * v
+        s0y = oy + l_back * u
+        s0z = z - l_back * c
+        d1x = (ox + e * v) - s0x
+        d1y = (oy - e * u) - s0y
+        d1z = (z + e * c) - s0z
+        aa = d1x * d1x + d1y * d1y + d1z * d1z
+        d = u * rx0 + v * ry0
+        lx = a * (k * (u * (v + d)) + c * rx0) - b * rx0
+        ly = a * (k * (0.5 * (u * u - v * v) + v * d) + c * ry0) - b * ry0
+        lz = z + a * (u * ry0 - v * rx0)
+        q = math.sqrt(lx * lx + ly * ly + lz * lz)
+        lh = lx * rx0 + ly * ry0
+        ok = ok & (qmin <= q) & (q <= qmax) & (lz > 0.0)
+        ok = ok & (tthmin * lz <= lh) & (lh <= tthmax * lz)
+        g = u * ry0 - v * rx0
+        inv_q = 1.0 / q
+        nx = lx * inv_q
+        ny = ly * inv_q
+        nz = lz * inv_q
+        w_dot_t = nx * (-c * ry0 - k * u * g) + ny * (c * rx0 - k * v * g) + nz * d
+        w_dot_r = nx * (c * rx0 + k * u * d) + ny * (c * ry0 + k * v * d) + nz * g
+        w_dot_n = nx * v - ny * u + nz * c
+        ok = ok & (abs(w_dot_t) <= samax) & (abs(w_dot_r) <= tbmax * w_dot_n)
+        bx = b * rx0
+        by = b * ry0
+        # seg_dist2(S, P, B_i, B_i + L_i), its arithmetic without branches
+        e2x = (bx + lx) - bx
+        e2y = (by + ly) - by
+        e2z = lz - 0.0
+        gx = s0x - bx
+        gy = s0y - by
+        gz = s0z - 0.0
+        ee = e2x * e2x + e2y * e2y + e2z * e2z
+        ff = e2x * gx + e2y * gy + e2z * gz
+        cc = d1x * gx + d1y * gy + d1z * gz
+        bb = d1x * e2x + d1y * e2y + d1z * e2z
+        denom = aa * ee - bb * bb
+        s1 = (bb * ff - cc * ee) / denom
+        s1 = 0.0 if s1 < 0.0 else (1.0 if s1 > 1.0 else s1)
+        s1 = s1 if denom > 1e-14 * aa * ee else 0.0
+        t1 = (bb * s1 + ff) / ee
+        sa = -cc / aa
+        sa = 0.0 if sa < 0.0 else (1.0 if sa > 1.0 else sa)
+        sb = (bb - cc) / aa
+        sb = 0.0 if sb < 0.0 else (1.0 if sb > 1.0 else sb)
+        s1 = sa if t1 < 0.0 else (sb if t1 > 1.0 else s1)
+        t1 = 0.0 if t1 < 0.0 else (1.0 if t1 > 1.0 else t1)
+        dx = gx + s1 * d1x - t1 * e2x
+        dy = gy + s1 * d1y - t1 * e2y
+        dz = gz + s1 * d1z - t1 * e2z
+        ok = ok & (dx * dx + dy * dy + dz * dz >= dmin2)
+        d = u * rx1 + v * ry1
+        lx = a * (k * (u * (v + d)) + c * rx1) - b * rx1
+        ly = a * (k * (0.5 * (u * u - v * v) + v * d) + c * ry1) - b * ry1
+        lz = z + a * (u * ry1 - v * rx1)
+        q = math.sqrt(lx * lx + ly * ly + lz * lz)
+        lh = lx * rx1 + ly * ry1
+        ok = ok & (qmin <= q) & (q <= qmax) & (lz > 0.0)
+        ok = ok & (tthmin * lz <= lh) & (lh <= tthmax * lz)
+        g = u * ry1 - v * rx1
+        inv_q = 1.0 / q
+        nx = lx * inv_q
+        ny = ly * inv_q
+        nz = lz * inv_q
+        w_dot_t = nx * (-c * ry1 - k * u * g) + ny * (c * rx1 - k * v * g) + nz * d
+        w_dot_r = nx * (c * rx1 + k * u * d) + ny * (c * ry1 + k * v * d) + nz * g
+        w_dot_n = nx * v - ny * u + nz * c
+        ok = ok & (abs(w_dot_t) <= samax) & (abs(w_dot_r) <= tbmax * w_dot_n)
+        bx = b * rx1
+        by = b * ry1
+        # seg_dist2(S, P, B_i, B_i + L_i), its arithmetic without branches
+        e2x = (bx + lx) - bx
+        e2y = (by + ly) - by
+        e2z = lz - 0.0
+        gx = s0x - bx
+        gy = s0y - by
+        gz = s0z - 0.0
+        ee = e2x * e2x + e2y * e2y + e2z * e2z
+        ff = e2x * gx + e2y * gy + e2z * gz
+        cc = d1x * gx + d1y * gy + d1z * gz
+        bb = d1x * e2x + d1y * e2y + d1z * e2z
+        denom = aa * ee - bb * bb
+        s1 = (bb * ff - cc * ee) / denom
+        s1 = 0.0 if s1 < 0.0 else (1.0 if s1 > 1.0 else s1)
+        s1 = s1 if denom > 1e-14 * aa * ee else 0.0
+        t1 = (bb * s1 + ff) / ee
+        sa = -cc / aa
+        sa = 0.0 if sa < 0.0 else (1.0 if sa > 1.0 else sa)
+        sb = (bb - cc) / aa
+        sb = 0.0 if sb < 0.0 else (1.0 if sb > 1.0 else sb)
+        s1 = sa if t1 < 0.0 else (sb if t1 > 1.0 else s1)
+        t1 = 0.0 if t1 < 0.0 else (1.0 if t1 > 1.0 else t1)
+        dx = gx + s1 * d1x - t1 * e2x
+        dy = gy + s1 * d1y - t1 * e2y
+        dz = gz + s1 * d1z - t1 * e2z
+        ok = ok & (dx * dx + dy * dy + dz * dz >= dmin2)
+        d = u * rx2 + v * ry2
+        lx = a * (k * (u * (v + d)) + c * rx2) - b * rx2
+        ly = a * (k * (0.5 * (u * u - v * v) + v * d) + c * ry2) - b * ry2
+        lz = z + a * (u * ry2 - v * rx2)
+        q = math.sqrt(lx * lx + ly * ly + lz * lz)
+        lh = lx * rx2 + ly * ry2
+        ok = ok & (qmin <= q) & (q <= qmax) & (lz > 0.0)
+        ok = ok & (tthmin * lz <= lh) & (lh <= tthmax * lz)
+        g = u * ry2 - v * rx2
+        inv_q = 1.0 / q
+        nx = lx * inv_q
+        ny = ly * inv_q
+        nz = lz * inv_q
+        w_dot_t = nx * (-c * ry2 - k * u * g) + ny * (c * rx2 - k * v * g) + nz * d
+        w_dot_r = nx * (c * rx2 + k * u * d) + ny * (c * ry2 + k * v * d) + nz * g
+        w_dot_n = nx * v - ny * u + nz * c
+        ok = ok & (abs(w_dot_t) <= samax) & (abs(w_dot_r) <= tbmax * w_dot_n)
+        bx = b * rx2
+        by = b * ry2
+        # seg_dist2(S, P, B_i, B_i + L_i), its arithmetic without branches
+        e2x = (bx + lx) - bx
+        e2y = (by + ly) - by
+        e2z = lz - 0.0
+        gx = s0x - bx
+        gy = s0y - by
+        gz = s0z - 0.0
+        ee = e2x * e2x + e2y * e2y + e2z * e2z
+        ff = e2x * gx + e2y * gy + e2z * gz
+        cc = d1x * gx + d1y * gy + d1z * gz
+        bb = d1x * e2x + d1y * e2y + d1z * e2z
+        denom = aa * ee - bb * bb
+        s1 = (bb * ff - cc * ee) / denom
+        s1 = 0.0 if s1 < 0.0 else (1.0 if s1 > 1.0 else s1)
+        s1 = s1 if denom > 1e-14 * aa * ee else 0.0
+        t1 = (bb * s1 + ff) / ee
+        sa = -cc / aa
+        sa = 0.0 if sa < 0.0 else (1.0 if sa > 1.0 else sa)
+        sb = (bb - cc) / aa
+        sb = 0.0 if sb < 0.0 else (1.0 if sb > 1.0 else sb)
+        s1 = sa if t1 < 0.0 else (sb if t1 > 1.0 else s1)
+        t1 = 0.0 if t1 < 0.0 else (1.0 if t1 > 1.0 else t1)
+        dx = gx + s1 * d1x - t1 * e2x
+        dy = gy + s1 * d1y - t1 * e2y
+        dz = gz + s1 * d1z - t1 * e2z
+        ok = ok & (dx * dx + dy * dy + dz * dz >= dmin2)
+        out[j] = 1 if ok else 0
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
 def exact_batch(p, q, inside):  # type: ignore[no-untyped-def]
-    """Decisions of N samples (N, 3) into ``inside`` (N,), in parallel (the trig-free path)."""
+    """Decisions of N samples (N, 3) into ``inside`` (N,), in parallel: :func:`exact_decide`'s,
+    with the stroke test and the Newton iterations of a block of samples run in lockstep
+    (:func:`~powerhead.kinematics.fk_kernel.fk_block`, bit for bit the same FK), the limits of
+    the converged poses likewise (:func:`decide_block`), and the scalar functions for the
+    rare lane whose iterations ran out."""
     n = q.shape[0]
     blocks = (n + _BLOCK - 1) // _BLOCK
+    tol = p[_TOL]
     for blk in prange(blocks):
+        lo = blk * _BLOCK
+        hi = min(n, lo + _BLOCK)
+        st = np.empty(hi - lo, dtype=np.int64)
+        xs = np.empty((N_FK, hi - lo))
+        ok = np.empty(hi - lo, dtype=np.int64)
         wk = np.empty(N_WORK)
         x = np.empty(N_FK)
-        for k in range(blk * _BLOCK, min(n, (blk + 1) * _BLOCK)):
-            inside[k] = exact_decide(p, q[k, 0], q[k, 1], q[k, 2], wk, x) == 1
+        fk_block(p, q, lo, hi, tol, FK_MAX_ITER, p[_QMIN], p[_QMAX], st, xs)
+        decide_block(p, st, xs, hi - lo, ok)
+        for k in range(lo, hi):
+            j = k - lo
+            if st[j] == 0:  # the iterations ran out: the final pose may still have converged
+                done = fk_lane(p, q, k, j, tol, p[_SINWM], st, xs, wk, x) == 1
+                inside[k] = done and decide_pose(p, wk, x) == 1
+            else:
+                inside[k] = ok[j] == 1
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def exact_margins_batch(p, q, out, status):  # type: ignore[no-untyped-def]
     """Margins (N, 28) and status (N,) (1 inside, 0 outside, -1 FK failed) of N samples."""
     n = q.shape[0]
@@ -537,14 +539,11 @@ def exact_margins_batch(p, q, out, status):  # type: ignore[no-untyped-def]
             status[k] = exact_eval(p, q[k, 0], q[k, 1], q[k, 2], wk, x, out[k])
 
 
-@njit(cache=True, parallel=True)
-def fk_batch(p, q, tol, max_iter, sin_wm, x, converged):  # type: ignore[no-untyped-def]
-    """Newton FK of N samples (N, 3): x (N, 5) = z, u, v, residual, iterations; converged (N,)."""
-    n = q.shape[0]
-    blocks = (n + _BLOCK - 1) // _BLOCK
-    for blk in prange(blocks):
+@njit(cache=True, parallel=True, error_model="numpy")
+def exact_batch_scalar(p, q, inside):  # type: ignore[no-untyped-def]
+    """:func:`exact_decide` sample by sample: the reference the tests hold :func:`exact_batch`
+    to, decision for decision."""
+    for k in prange(q.shape[0]):
         wk = np.empty(N_WORK)
-        for k in range(blk * _BLOCK, min(n, (blk + 1) * _BLOCK)):
-            converged[k] = (
-                fk_solve(p, q[k, 0], q[k, 1], q[k, 2], tol, max_iter, sin_wm, wk, x[k]) == 1
-            )
+        x = np.empty(N_FK)
+        inside[k] = exact_decide(p, q[k, 0], q[k, 1], q[k, 2], wk, x) == 1

@@ -28,7 +28,7 @@ from powerhead.limits.guard.guard_kernel import N_GUARD_OUT, guard_reset, guard_
 from powerhead.limits.paths.machine_kernel import machine_forward_into, machine_inverse_into
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def powerhead_inverse(p, mc, world, joints):  # type: ignore[no-untyped-def]
     """world[5] (X, Y, Z mm; A, B deg) → joints[5] (tx, ty, q1, q2, q3 mm): 0 ok, -1
     unreachable (joints NaN)."""
@@ -36,7 +36,7 @@ def powerhead_inverse(p, mc, world, joints):  # type: ignore[no-untyped-def]
     return machine_inverse_into(p, mc, world, joints, wk)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def powerhead_forward(p, mc, joints, world, iters):  # type: ignore[no-untyped-def]
     """joints[5] (mm) → world[5] (mm, deg) by the Newton FK: 0 ok, -1 not converged (world
     NaN, never a pose); iters[0] gets the Newton steps taken."""
@@ -47,7 +47,7 @@ def powerhead_forward(p, mc, joints, world, iters):  # type: ignore[no-untyped-d
     return r
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def powerhead_check_exact(p, q1, q2, q3):  # type: ignore[no-untyped-def]
     """The exact check of legs q1..q3 (m): 1 inside, 0 outside, NaN or not converged."""
     wk = np.empty(N_WORK)
@@ -55,13 +55,13 @@ def powerhead_check_exact(p, q1, q2, q3):  # type: ignore[no-untyped-def]
     return exact_decide(p, q1, q2, q3, wk, x)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def powerhead_check(p, q1, q2, q3):  # type: ignore[no-untyped-def]
     """The exact check as export-check writes it: powerhead_check_exact."""
     return powerhead_check_exact(p, q1, q2, q3)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def powerhead_margins(p, q1, q2, q3, margins):  # type: ignore[no-untyped-def]
     """The 25 margins (m or rad) and the FK pose (z m, u, v) of legs q1..q3 (m) into
     margins[28]: 1 inside, 0 outside, -1 FK not converged (margins NaN)."""
@@ -70,13 +70,13 @@ def powerhead_margins(p, q1, q2, q3, margins):  # type: ignore[no-untyped-def]
     return exact_eval(p, q1, q2, q3, wk, x, margins)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def powerhead_guard_reset(st):  # type: ignore[no-untyped-def]
     """Start (or restart) a guard: forget the previous sample. Returns 0."""
     return guard_reset(st)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def powerhead_guard_step(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out):  # type: ignore[no-untyped-def]
     """One guard step (the order of its tests is in powerhead_core.h): returns 0 OK, 1 WARN,
     2 LIMIT, 3 FAULT; out[29] gets state, reason, smallest margin, direction bits, margins."""

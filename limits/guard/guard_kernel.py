@@ -102,7 +102,7 @@ def guard_vector(
     )
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def guard_reset(st):  # type: ignore[no-untyped-def]
     """Forget the previous sample; returns 0."""
     st[_SHAVE] = 0.0
@@ -114,14 +114,14 @@ def guard_reset(st):  # type: ignore[no-untyped-def]
     return 0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _verdict(out, state, reason):  # type: ignore[no-untyped-def]
     out[_GOSTATE] = state
     out[_GOREASON] = reason
     return state
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _smallest(m):  # type: ignore[no-untyped-def]
     best = m[0]
     for j in range(1, N_MARGINS):
@@ -130,7 +130,7 @@ def _smallest(m):  # type: ignore[no-untyped-def]
     return best
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def guard_directions(p, g, q1, q2, q3, margin, wk, x, m):  # type: ignore[no-untyped-def]
     """Direction bits of a sample whose smallest margin is ``margin``, by probing each leg
     both ways by g's probe step (m)."""
@@ -161,7 +161,7 @@ def guard_directions(p, g, q1, q2, q3, margin, wk, x, m):  # type: ignore[no-unt
     return bits
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def guard_step(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out, wk, x, m):  # type: ignore[no-untyped-def]
     """Judge one sample at time t (s) with legs q (m) and, when ``has_v`` is 1, leg speeds v
     (m/s): returns the state (0 OK, 1 WARN, 2 LIMIT, 3 FAULT); out gets the state, the reason,

@@ -14,18 +14,9 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from powerhead.kinematics.forward import FK_MAX_ITER
+from powerhead.kinematics.fk_kernel import _A, _E, FK_MAX_ITER, N_WORK, fk_solve, legs_into
 from powerhead.limits.checks.box import OperatingBox
-from powerhead.limits.checks.exact_kernel import (
-    _A,
-    _E,
-    N_MARGINS,
-    N_WORK,
-    fk_solve,
-    kernel_params,
-    legs_into,
-    margins_into,
-)
+from powerhead.limits.checks.exact_kernel import N_MARGINS, kernel_params, margins_into
 from powerhead.robot.head import Head
 from powerhead.types import FloatArray
 
@@ -38,7 +29,7 @@ def machine_params(head: Head) -> FloatArray:
     return kernel_params(head, OperatingBox(), 0.5 * math.pi)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def machine_batch(  # type: ignore[no-untyped-def]
     p, a, e, q_min, z_zero, world, tool_mm, joints, margins, reachable, smallest, row
 ):
@@ -87,7 +78,7 @@ def machine_batch(  # type: ignore[no-untyped-def]
         row[k] = at
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def machine_rows(joints, t, move, limits, smallest, row, col_min, col_at, offset, v, acc):  # type: ignore[no-untyped-def]
     """The machine's 10 margin rows of N samples, folded into ``smallest``/``row`` (N,) and the
     per-row minima ``col_min``/``col_at`` (rows ``offset`` on); leg speeds ``v`` and
@@ -143,7 +134,7 @@ def machine_vector(z_zero: float, tool_length: float = 0.0) -> FloatArray:
     return np.array([z_zero, tool_length], dtype=float)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def machine_inverse_into(p, mc, world, joints, wk):  # type: ignore[no-untyped-def]
     """Joints (mm) of a world sample X, Y, Z (mm), A, B (deg): 0, or -1 when the pose has no
     head pose (θ ≥ 90°, the platform above the base, or a non-finite input; joints NaN).
@@ -178,7 +169,7 @@ def machine_inverse_into(p, mc, world, joints, wk):  # type: ignore[no-untyped-d
     return 0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def machine_forward_into(p, mc, joints, world, wk, x):  # type: ignore[no-untyped-def]
     """World X, Y, Z (mm), A, B (deg) of joints tx, ty, q1..q3 (mm) by the Newton FK (legs to
     1e-14 m, θ < 90°): 0, or -1 when it did not converge (world NaN). x gets the FK result

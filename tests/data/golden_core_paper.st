@@ -362,16 +362,21 @@ VAR_IN_OUT
     x : ARRAY[*] OF LREAL;
 END_VAR
 VAR
+    res : LREAL;
     ph_ret_i : DINT;
 END_VAR
-    IF (status = (-1)) THEN
-        ph_fk_finish := 0;
-        RETURN;
-    END_IF;
-    IF (status = 0) THEN
+    IF (status <> 1) THEN
         ph_ret_i := ph_legs_into(z := x[0], u := x[1], v := x[2], wk := wk);
-        x[3] := ph_max3(a := ABS((wk[0] - q1)), b := ABS((wk[(0 + 1)] - q2)), c := ABS((wk[(0 + 2)] - q3)));
-        IF (NOT (x[3] <= tol)) THEN
+        res := ph_max3(a := ABS((wk[0] - q1)), b := ABS((wk[(0 + 1)] - q2)), c := ABS((wk[(0 + 2)] - q3)));
+        IF (NOT (ABS(res) < 1.0E308)) THEN
+            res := 1.0E308;
+        END_IF;
+        x[3] := res;
+        IF (status = (-1)) THEN
+            ph_fk_finish := 0;
+            RETURN;
+        END_IF;
+        IF (NOT (res <= tol)) THEN
             ph_fk_finish := 0;
             RETURN;
         END_IF;
@@ -448,7 +453,7 @@ END_VAR
     RETURN;
 END_FUNCTION
 
-(* One Newton iteration from the pose in x: the legs there (into wk) and their residual *)
+(* One Newton iteration from the pose in x on the squared equations |L_i(x)|² = q_i²: *)
 FUNCTION ph_fk_step : DINT
 VAR_INPUT
     q1 : LREAL;
@@ -461,28 +466,39 @@ VAR_IN_OUT
     x : ARRAY[*] OF LREAL;
 END_VAR
 VAR
-    z, u, v, res, r0, r1, r2, ja, jb, jc, jd, je, jf, jg, jh, ji, co0, co1, co2, det, inv, x0, x1, x2, zn, un, vn, s_new, target, shrink : LREAL;
+    z, u, v, d0, d1, d2, near, l0, l1, l2, res, r0, r1, r2, ja, jb, jc, jd, je, jf, jg, jh, ji, co0, co1, co2, det, inv, x0, x1, x2, zn, un, vn, s2_new, target, shrink : LREAL;
     ph_ret_i : DINT;
 END_VAR
     z := x[0];
     u := x[1];
     v := x[2];
-    ph_ret_i := ph_legs_into(z := z, u := u, v := v, wk := wk);
-    res := ph_max3(a := ABS((wk[0] - q1)), b := ABS((wk[(0 + 1)] - q2)), c := ABS((wk[(0 + 2)] - q3)));
-    x[3] := res;
-    IF (NOT (ABS(res) < 1.0E308)) THEN
-        x[3] := 1.0E308;
+    ph_ret_i := ph_legs2_into(z := z, u := u, v := v, wk := wk);
+    d0 := (wk[0] - (q1 * q1));
+    d1 := (wk[(0 + 1)] - (q2 * q2));
+    d2 := (wk[(0 + 2)] - (q3 * q3));
+    IF (NOT (ABS(((d0 + d1) + d2)) < 1.0E308)) THEN
         ph_fk_step := (-1);
         RETURN;
     END_IF;
-    IF (res <= tol) THEN
-        ph_fk_step := 1;
-        RETURN;
+    near := (4.0 * tol);
+    IF ((ABS(d0) <= (near * q1)) AND (ABS(d1) <= (near * q2)) AND (ABS(d2) <= (near * q3))) THEN
+        l0 := SQRT(wk[0]);
+        l1 := SQRT(wk[(0 + 1)]);
+        l2 := SQRT(wk[(0 + 2)]);
+        res := ph_max3(a := ABS((l0 - q1)), b := ABS((l1 - q2)), c := ABS((l2 - q3)));
+        IF (res <= tol) THEN
+            wk[0] := l0;
+            wk[(0 + 1)] := l1;
+            wk[(0 + 2)] := l2;
+            x[3] := res;
+            ph_fk_step := 1;
+            RETURN;
+        END_IF;
     END_IF;
     ph_ret_i := ph_jacobian_into(u := u, v := v, wk := wk);
-    r0 := (wk[0] - q1);
-    r1 := (wk[(0 + 1)] - q2);
-    r2 := (wk[(0 + 2)] - q3);
+    r0 := (0.5 * d0);
+    r1 := (0.5 * d1);
+    r2 := (0.5 * d2);
     ja := wk[12];
     jb := wk[(12 + 1)];
     jc := wk[(12 + 2)];
@@ -507,10 +523,10 @@ END_VAR
     zn := (z - x0);
     un := (u - x1);
     vn := (v - x2);
-    s_new := SQRT(((un * un) + (vn * vn)));
-    IF (NOT (s_new < 0.995)) THEN
+    s2_new := ((un * un) + (vn * vn));
+    IF (NOT (s2_new < (0.995 * 0.995))) THEN
         target := (0.5 * (SQRT(((u * u) + (v * v))) + 0.995));
-        shrink := (target / s_new);
+        shrink := (target / SQRT(s2_new));
         un := (un * shrink);
         vn := (vn * shrink);
     END_IF;
@@ -526,7 +542,46 @@ END_VAR
     RETURN;
 END_FUNCTION
 
-(* ∂q_i/∂(z, u, v) at the pose whose legs ``legs_into`` left in wk, into wk; returns 1. *)
+(* Squared leg lengths (m²) and leg vectors of the pose (z, u, v) into wk; returns 1. *)
+FUNCTION ph_legs2_into : DINT
+VAR_INPUT
+    z : LREAL;
+    u : LREAL;
+    v : LREAL;
+END_VAR
+VAR_IN_OUT
+    wk : ARRAY[*] OF LREAL;
+END_VAR
+VAR CONSTANT
+    PH_P : ARRAY[0..28] OF LREAL := [0.25, 0.25, 0.4835, 0.1, 6.123233995736766E-17, 0.8660254037844387, -0.8660254037844385, -1.0, 0.49999999999999983, 0.5000000000000003, 0.4, 0.915, -0.20943951023931956, 0.05235987755982989, 0.7853981633974483, 1.5707963267948966, 0.15, 1.25, (-1.0E308), 1.0E308, 1.0E308, 0.9659258262890683, 1.0E-12, -0.21255656167002213, 0.05240777928304121, 0.7071067811865475, 1.633123935319537E+16, 0.0225, 2.0];
+END_VAR
+VAR
+    a, b, c, k, rx, ry, d, lx, ly, lz : LREAL;
+    i : DINT;
+END_VAR
+    a := PH_P[0];
+    b := PH_P[1];
+    c := SQRT(((1.0 - (u * u)) - (v * v)));
+    k := (1.0 / (1.0 + c));
+    FOR i := 0 TO 3 - 1 DO
+        rx := PH_P[(4 + i)];
+        ry := PH_P[(7 + i)];
+        d := ((u * rx) + (v * ry));
+        lx := ((a * ((k * (u * (v + d))) + (c * rx))) - (b * rx));
+        ly := ((a * ((k * ((0.5 * ((u * u) - (v * v))) + (v * d))) + (c * ry))) - (b * ry));
+        lz := (z + (a * ((u * ry) - (v * rx))));
+        wk[(0 + i)] := (((lx * lx) + (ly * ly)) + (lz * lz));
+        wk[(3 + i)] := lx;
+        wk[(6 + i)] := ly;
+        wk[(9 + i)] := lz;
+    END_FOR;
+    wk[21] := c;
+    wk[22] := k;
+    ph_legs2_into := 1;
+    RETURN;
+END_FUNCTION
+
+(* ½·∂|L_i|²/∂(z, u, v) = L_i·∂L_i/∂(z, u, v) (m, m², m²) at the pose whose leg vectors *)
 FUNCTION ph_jacobian_into : DINT
 VAR_INPUT
     u : LREAL;
@@ -539,7 +594,7 @@ VAR CONSTANT
     PH_P : ARRAY[0..28] OF LREAL := [0.25, 0.25, 0.4835, 0.1, 6.123233995736766E-17, 0.8660254037844387, -0.8660254037844385, -1.0, 0.49999999999999983, 0.5000000000000003, 0.4, 0.915, -0.20943951023931956, 0.05235987755982989, 0.7853981633974483, 1.5707963267948966, 0.15, 1.25, (-1.0E308), 1.0E308, 1.0E308, 0.9659258262890683, 1.0E-12, -0.21255656167002213, 0.05240777928304121, 0.7071067811865475, 1.633123935319537E+16, 0.0225, 2.0];
 END_VAR
 VAR
-    a, c, k, inv_c, dc_u, dc_v, kk, dk_u, dk_v, rx, ry, d, px, py, lx, ly, lz, dlx_u, dlx_v, dly_u, dly_v, inv_q : LREAL;
+    a, c, k, inv_c, dc_u, dc_v, kk, dk_u, dk_v, rx, ry, d, px, py, lx, ly, lz, dlx_u, dlx_v, dly_u, dly_v : LREAL;
     i : DINT;
 END_VAR
     a := PH_P[0];
@@ -564,10 +619,9 @@ END_VAR
         dlx_v := (a * (((dk_v * px) + ((k * u) * (1.0 + ry))) + (dc_v * rx)));
         dly_u := (a * (((dk_u * py) + (k * (u + (v * rx)))) + (dc_u * ry)));
         dly_v := (a * (((dk_v * py) + (k * ((d - v) + (v * ry)))) + (dc_v * ry)));
-        inv_q := (1.0 / wk[(0 + i)]);
-        wk[(12 + (3 * i))] := (lz * inv_q);
-        wk[((12 + (3 * i)) + 1)] := ((((lx * dlx_u) + (ly * dly_u)) + ((lz * a) * ry)) * inv_q);
-        wk[((12 + (3 * i)) + 2)] := ((((lx * dlx_v) + (ly * dly_v)) - ((lz * a) * rx)) * inv_q);
+        wk[(12 + (3 * i))] := lz;
+        wk[((12 + (3 * i)) + 1)] := (((lx * dlx_u) + (ly * dly_u)) + ((lz * a) * ry));
+        wk[((12 + (3 * i)) + 2)] := (((lx * dlx_v) + (ly * dly_v)) - ((lz * a) * rx));
     END_FOR;
     ph_jacobian_into := 1;
     RETURN;
