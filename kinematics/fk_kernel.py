@@ -280,6 +280,27 @@ def fk_solve(p, q1, q2, q3, tol, max_iter, sin_wm, wk, x):  # type: ignore[no-un
     return fk_finish(p, q1, q2, q3, status, tol, sin_wm, wk, x)
 
 
+@njit(cache=True, error_model="numpy")
+def fk_solve_from(p, q1, q2, q3, z, u, v, tol, max_iter, sin_wm, wk, x):  # type: ignore[no-untyped-def]
+    """:func:`fk_solve` started from the pose (z, u, v) instead of the closed form: for legs
+    close to those of a pose just solved (a probe, a braking point), Newton needs fewer steps.
+    A NaN, infinite or non-positive leg is not solved (0)."""
+    x[_XZ] = z
+    x[_XU] = u
+    x[_XV] = v
+    x[_XRES] = math.inf
+    x[_XIT] = 0.0
+    status = 0
+    if not (q1 > 0.0 and q2 > 0.0 and q3 > 0.0 and math.isfinite(q1 + q2 + q3)):
+        status = -1
+    if status == 0:
+        for _ in range(max_iter):
+            status = fk_step(p, q1, q2, q3, tol, wk, x)
+            if status != 0:
+                break
+    return fk_finish(p, q1, q2, q3, status, tol, sin_wm, wk, x)
+
+
 # -- the batch form (numba only, not part of the controller core) ------------------------------
 
 

@@ -21,7 +21,7 @@ import pytest
 
 from powerhead.kinematics.inverse import leg_lengths
 from powerhead.kinematics.machine_kinematics import machine_forward, machine_inverse
-from powerhead.limits.checks.box import PAPER_BOX, OperatingBox
+from powerhead.limits.checks.box import PAPER_BOX
 from powerhead.limits.checks.exact_check import ExactCheck
 from powerhead.limits.controller.core import CoreProgram, CoreSubsetError
 from powerhead.limits.controller.core_files import core_files, core_st, exact_check_c
@@ -290,10 +290,7 @@ def test_guard_equals_python(core: Core, stuck: int, tmp_path: Path) -> None:
 
 def test_structured_text_golden_files() -> None:
     assert core_st(HEAD) == (DATA / "golden_core_paper.st").read_text()
-    assert (
-        core_st(HEAD, GOLDEN_BOX)
-        == (DATA / "golden_core_box.st").read_text()
-    )
+    assert core_st(HEAD, GOLDEN_BOX) == (DATA / "golden_core_box.st").read_text()
 
 
 def test_core_subset_refuses_python_it_cannot_render() -> None:

@@ -34,9 +34,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from powerhead.limits.checks.check import CheckResult
+from powerhead.limits.checks.check import CheckResult, Judgement, MarginSummary, Unit
 from powerhead.limits.checks.leg_space import INV_SQRT_3_2, SQRT_3_2
 from powerhead.types import FloatArray
+
+_NO_ROWS = np.empty((0, 3))
+#: The compiled judge, imported on first use (numba compiles it then).
+_JUDGE: Any = None
+_UNITS: dict[str, Unit] = {"stroke": "m", "s_range": "m", "outer": "m", "inner": "m"}
 
 
 @dataclass(frozen=True)
@@ -93,15 +98,38 @@ class CertifiedCheck:
         The margins are ``stroke``, ``s_range``, ``outer`` (R − r) and, where R_in > 0,
         ``inner`` (r − R_in). NaN legs are outside, with NaN margins.
         """
-        from powerhead.limits.checks.check_kernels import certified_one
+        return self.judge(q1, q2, q3, _NO_ROWS).result
 
-        q = np.array([q1, q2, q3], dtype=float)
+    def margin_summary(self, q: ArrayLike) -> MarginSummary:
+        """(converged, inside, smallest margin) of a few samples (N, 3), by the kernel of
+        ``evaluate`` in one serial compiled loop; converged is always True (no FK)."""
+        return self.judge(math.nan, math.nan, math.nan, q).summary
+
+    def judge(
+        self, q1: float, q2: float, q3: float, rows: ArrayLike, probe: float = 0.0
+    ) -> Judgement:
+        """``evaluate(q1, q2, q3)`` and ``margin_summary(rows)`` in one compiled call; with
+        ``probe`` > 0 (m), the directions by the guard's probe rule, evaluated in the kernel."""
+        global _JUDGE
+        if _JUDGE is None:
+            from powerhead.limits.checks.check_kernels import certified_judge
+
+            _JUDGE = certified_judge
+        q = np.asarray(rows, dtype=float).reshape(-1, 3)
+        n = q.shape[0]
+        ins, small = np.empty(n, dtype=np.bool_), np.empty(n)
         m = np.empty(4)
-        inside = bool(certified_one(q, self.q_min, self.q_max, *self._tables, m))  # type: ignore[call-arg]
-        margins = {"stroke": float(m[0]), "s_range": float(m[1]), "outer": float(m[2])}
-        if not math.isnan(m[3]):
-            margins["inner"] = float(m[3])
-        return CheckResult(inside, True, margins, dict.fromkeys(margins, "m"))
+        code = _JUDGE(
+            float(q1), float(q2), float(q3), q, float(probe), self.q_min, self.q_max,
+            *self._tables, m, ins, small,
+        )  # fmt: skip
+        stroke, s_range, outer, inner = m.tolist()
+        margins = {"stroke": stroke, "s_range": s_range, "outer": outer}
+        if not math.isnan(inner):
+            margins["inner"] = inner
+        result = CheckResult(code % 2 == 1, True, margins, _UNITS)
+        bits = code // 2 if probe > 0.0 else None
+        return Judgement(result, (np.ones(n, dtype=np.bool_), ins, small), bits)
 
     def score(self, q: ArrayLike) -> tuple[NDArray[np.bool_], FloatArray, FloatArray, FloatArray]:
         """Vectorised pieces: (stroke_and_s_ok, r, outer bound R, inner bound R_in), (N,) each."""

@@ -7,7 +7,14 @@ C-backed one, a table-based one) has
 - ``name``: a short name ("paper", "exact", "certified");
 - ``inside(q)``: the vectorised decision of legs ``q`` (N, 3) → (N,) bool;
 - ``evaluate(q1, q2, q3)``: one sample's :class:`CheckResult`, by the same arithmetic as
-  ``inside`` (the guard runs it every servo cycle).
+  ``inside`` (the guard runs it every servo cycle);
+- ``margin_summary(q)``: for a few samples (N, 3), whether the check could judge each, its
+  decision and its smallest margin, in one compiled call (the guard probes the directions back
+  inside with it); the same numbers as ``evaluate`` gives, sample by sample;
+- ``judge(q1, q2, q3, rows, probe)``: ``evaluate`` of one sample and ``margin_summary`` of
+  ``rows`` in one call (the guard's servo cycle), and, from a check that can predict them, the
+  directions back inside for probe steps of ``probe`` m (the exact check, from its margins'
+  gradients); rows then start their FK from the sample's pose.
 
 A check never answers inside when it does not know: NaN or inf legs, or a forward kinematics
 that does not converge, are outside (and ``converged`` is False for the latter).
@@ -18,7 +25,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Literal, Protocol, runtime_checkable
+from typing import Literal, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -92,3 +99,42 @@ class Check(Protocol):
     def evaluate(self, q1: float, q2: float, q3: float) -> CheckResult:
         """The verdict and margins of one sample (legs in m)."""
         ...
+
+    def margin_summary(self, q: ArrayLike) -> MarginSummary:
+        """(converged, inside, smallest margin) of legs ``q`` (N, 3) in m, each (N,): what
+        ``evaluate`` says of each row, with its margins reduced to the smallest (the first of
+        the margins' order where they tie; NaN where there are none)."""
+        ...
+
+    def judge(
+        self, q1: float, q2: float, q3: float, rows: ArrayLike, probe: float = 0.0
+    ) -> Judgement:
+        """``evaluate(q1, q2, q3)``, ``margin_summary(rows)`` and, when ``probe`` > 0 and the
+        check predicts them, the direction bits (bit 2i: leg i+1 may lengthen by ``probe`` m,
+        bit 2i+1: shorten), in one call where the check can."""
+        ...
+
+
+#: (converged, inside, smallest) arrays of :meth:`Check.margin_summary`, (N,) each.
+MarginSummary = tuple[NDArray[np.bool_], NDArray[np.bool_], NDArray[np.float64]]
+
+
+class Judgement(NamedTuple):
+    """What :meth:`Check.judge` returns: the sample's result, the rows' summary, and the
+    direction bits (None when the check does not predict them, or none were asked for)."""
+
+    result: CheckResult
+    summary: MarginSummary
+    directions: int | None
+
+
+def smallest_in_order(values: Mapping[str, float]) -> tuple[str, float]:
+    """(name, value) of the smallest margin as the guard takes it: the first, replaced by every
+    later one that is smaller (so a leading NaN stays, a later NaN is passed over; ("", NaN)
+    when there are none). This is what ``min`` does with ``<``; the name is the first with
+    that value."""
+    if not values:
+        return "", math.nan
+    vals = list(values.values())
+    best = min(vals)
+    return list(values)[vals.index(best)], best

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit, prange
 
 from powerhead.limits.checks.leg_space import INV_SQRT_3_2, SQRT_3_2
@@ -112,3 +113,47 @@ def certified_batch(q, q_min, q_max, knots, s0, inv_w, ri0, dri, cc, dc, out):  
             out[k] = False
             continue
         out[k] = r <= bound
+
+
+@njit(cache=True)
+def _smallest4(m):  # type: ignore[no-untyped-def]
+    """The smallest margin as ``CertifiedCheck.evaluate`` lists them (stroke, s range, outer,
+    then inner where it is not NaN); the first kept where they tie."""
+    best = m[0]
+    for j in range(1, 4):
+        if j == 3 and math.isnan(m[3]):
+            continue
+        if m[j] < best:
+            best = m[j]
+    return best
+
+
+@njit(cache=True)
+def certified_judge(  # type: ignore[no-untyped-def]
+    q1, q2, q3, q, h, q_min, q_max, knots, s0, inv_w, ri0, dri, cc, dc, first, inside, smallest
+):
+    """:func:`certified_one` of (q1, q2, q3) with its margins into ``first``, then for a few
+    samples q (N, 3), serially: the decision and the smallest margin (:func:`_smallest4`).
+    Returns the sample's decision (0 or 1) plus 2 × its direction bits when h > 0: each leg
+    moved by ±h (m) is free when it is inside or has a larger smallest margin, bit 2i for leg
+    i+1 lengthening, 2i+1 shortening (the guard's probe rule, evaluated exactly)."""
+    m = np.empty(4)
+    one = np.empty(3)
+    one[0], one[1], one[2] = q1, q2, q3
+    decision = certified_one(one, q_min, q_max, knots, s0, inv_w, ri0, dri, cc, dc, first)
+    for k in range(q.shape[0]):
+        inside[k] = certified_one(q[k], q_min, q_max, knots, s0, inv_w, ri0, dri, cc, dc, m)
+        smallest[k] = _smallest4(m)
+    bits = 0
+    if h > 0.0:
+        margin = _smallest4(first)
+        bit = 1
+        for i in range(3):
+            for sgn in range(2):
+                one[0], one[1], one[2] = q1, q2, q3
+                one[i] = one[i] + (h if sgn == 0 else -h)
+                ok = certified_one(one, q_min, q_max, knots, s0, inv_w, ri0, dri, cc, dc, m)
+                if ok or _smallest4(m) > margin:
+                    bits += bit
+                bit *= 2
+    return (1 if decision else 0) + 2 * bits

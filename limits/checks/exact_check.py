@@ -8,18 +8,20 @@ an FK that does not converge is outside.
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from powerhead.chunks import CHUNK
 from powerhead.constraints.margins import MARGIN_NAMES, margins_of
-from powerhead.kinematics.attitude import nutation_from_tilt
 from powerhead.kinematics.forward import forward_kinematics_numpy
 from powerhead.limits.checks.box import BOX_NAMES, OperatingBox
-from powerhead.limits.checks.check import CheckResult, angle_unit
+from powerhead.limits.checks.check import CheckResult, Judgement, MarginSummary, angle_unit
 from powerhead.robot.head import Head
 from powerhead.types import FloatArray
 
@@ -110,13 +112,74 @@ class ExactCheck:
         converged, inside = exact_one(self._params, float(q1), float(q2), float(q3), out)
         if not converged:
             return CheckResult(False, False)
-        margins = dict(zip(EXACT_NAMES, out[: len(EXACT_NAMES)].tolist(), strict=True))
-        return CheckResult(
-            bool(inside), True, margins, {k: angle_unit(k) for k in margins}, pose_of(out)
+        values = out.tolist()
+        margins = dict(zip(EXACT_NAMES, values, strict=False))
+        return CheckResult(bool(inside), True, margins, EXACT_UNITS, pose_of(values))
+
+    def margin_summary(self, q: ArrayLike) -> MarginSummary:
+        """(converged, inside, smallest margin) of a few samples (N, 3), by the kernel of
+        ``evaluate`` in one serial compiled loop (NaN where the FK did not converge)."""
+        return self.judge(math.nan, math.nan, math.nan, q).summary
+
+    def judge(
+        self, q1: float, q2: float, q3: float, rows: ArrayLike, probe: float = 0.0
+    ) -> Judgement:
+        """``evaluate(q1, q2, q3)`` and ``margin_summary(rows)`` in one compiled call, the rows'
+        FK started from the sample's pose when it converged; with ``probe`` > 0 (m), the
+        directions back inside, predicted from the margins' gradients
+        (:func:`~powerhead.limits.checks.exact_kernel.exact_directions`)."""
+        exact_judge = _kernel("exact_judge")
+        q = np.asarray(rows, dtype=float).reshape(-1, 3)
+        n = q.shape[0]
+        conv, ins, small = np.empty(n, dtype=np.bool_), np.empty(n, dtype=np.bool_), np.empty(n)
+        out = np.empty(N_KERNEL_OUT)
+        code = exact_judge(
+            self._params, float(q1), float(q2), float(q3), q, float(probe), out, conv, ins, small
         )
+        summary = (conv, ins, small)
+        if code < 0:
+            return Judgement(CheckResult(False, False), summary, None)
+        values = out.tolist()
+        margins = dict(zip(EXACT_NAMES, values, strict=False))
+        result = CheckResult(code % 4 == 1, True, margins, EXACT_UNITS, pose_of(values))
+        return Judgement(result, summary, code // 4 if probe > 0.0 else None)
 
 
-def pose_of(out: FloatArray) -> dict[str, float]:
-    """The FK pose the kernel leaves after the margins: z_platform (m), θ and ψ (rad)."""
-    theta, psi = nutation_from_tilt(out[-2:-1], out[-1:])
-    return {"z_platform": float(out[-3]), "theta": float(theta[0]), "psi": float(psi[0])}
+#: Doubles of the kernel's output for one sample: the 25 margins and the FK pose.
+N_KERNEL_OUT = 28
+_KERNELS: dict[str, Any] = {}
+
+
+def _kernel(name: str) -> Any:
+    """A function of the compiled kernel, imported once (numba compiles it on first use)."""
+    fn = _KERNELS.get(name)
+    if fn is None:
+        from powerhead.limits.checks import exact_kernel
+
+        assert exact_kernel.N_OUT == N_KERNEL_OUT
+        fn = _KERNELS[name] = getattr(exact_kernel, name)
+    return fn
+
+
+#: Units of the exact check's margins, by name.
+EXACT_UNITS = {name: angle_unit(name) for name in EXACT_NAMES}
+
+
+def pose_of(out: Sequence[float]) -> dict[str, float]:
+    """The FK pose the kernel leaves after the margins (z_platform, u, v): z_platform (m), θ
+    and ψ (rad), as :func:`~powerhead.kinematics.attitude.nutation_from_tilt` gives them."""
+    z, u, v = out[-3], out[-2], out[-1]
+    theta, psi = _nutation(u, v)
+    return {"z_platform": float(z), "theta": theta, "psi": psi}
+
+
+def _nutation(u: float, v: float) -> tuple[float, float]:
+    """:func:`~powerhead.kinematics.attitude.nutation_from_tilt` of one tilt, in scalars."""
+    s = math.hypot(u, v)
+    theta = math.atan2(s, math.sqrt(max(1.0 - s * s, 0.0)))
+    if not s > 0.0:
+        return theta, 0.0
+    psi = math.atan2(v, u)
+    if psi < 0.0:
+        psi += 2.0 * math.pi
+    return theta, 0.0 if psi >= 2.0 * math.pi else psi

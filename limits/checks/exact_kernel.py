@@ -36,6 +36,7 @@ from powerhead.kinematics.fk_kernel import (
     _L,
     _RX,
     _RY,
+    _WJ,
     _WLX,
     _WLY,
     _WLZ,
@@ -52,6 +53,9 @@ from powerhead.kinematics.fk_kernel import (
     fk_lane,
     fk_params,
     fk_solve,
+    fk_solve_from,
+    jacobian_into,
+    legs_into,
 )
 from powerhead.limits.checks.box import OperatingBox
 from powerhead.robot.head import Head
@@ -218,6 +222,108 @@ def exact_eval(p, q1, q2, q3, wk, x, out):  # type: ignore[no-untyped-def]
         if not out[j] >= 0.0:
             return 0
     return 1
+
+
+@njit(cache=True, error_model="numpy")
+def exact_eval_from(p, q1, q2, q3, z, u, v, wk, x, out):  # type: ignore[no-untyped-def]
+    """:func:`exact_eval` with the FK started from the pose (z, u, v) (a sample just solved
+    whose legs differ from these by a probe step or a braking distance)."""
+    ok = fk_solve_from(p, q1, q2, q3, z, u, v, p[_TOL], FK_MAX_ITER, p[_SINWM], wk, x)
+    out[N_MARGINS] = x[_XZ]
+    out[N_MARGINS + 1] = x[_XU]
+    out[N_MARGINS + 2] = x[_XV]
+    if ok == 0:
+        for j in range(N_MARGINS):
+            out[j] = math.nan
+        return -1
+    margins_into(p, x[_XZ], x[_XU], x[_XV], wk, out)
+    for j in range(N_MARGINS):
+        if not out[j] >= 0.0:
+            return 0
+    return 1
+
+
+@njit(cache=True, error_model="numpy")
+def exact_directions(p, margins, h, wk, m):  # type: ignore[no-untyped-def]
+    """Direction bits of a sample that the exact check judged (margins[0..27]: its 25 margins
+    and its FK pose z, u, v; wk: its work array), for probe steps of h (m) on each leg: bit 2i
+    when leg i+1 may lengthen, bit 2i+1 when it may shorten. A step is free when, to first
+    order, it keeps every margin >= 0 or raises the smallest one: each margin's gradient in
+    the legs is its gradient in the pose (forward differences, 1e-7) times the inverse of the
+    FK Jacobian ∂q/∂(z, u, v) at the pose. Margins that are not finite (an unbounded box) are
+    left out. Returns 0 when the Jacobian is singular."""
+    z = margins[N_MARGINS]
+    u = margins[N_MARGINS + 1]
+    v = margins[N_MARGINS + 2]
+    legs_into(p, z, u, v, wk)
+    jacobian_into(p, u, v, wk)
+    # J = ∂q_i/∂x_j = (L_i·∂L_i/∂x_j) / q_i, then its inverse by cofactors.
+    ja = wk[_WJ] / wk[_WQ]
+    jb = wk[_WJ + 1] / wk[_WQ]
+    jc = wk[_WJ + 2] / wk[_WQ]
+    jd = wk[_WJ + 3] / wk[_WQ + 1]
+    je = wk[_WJ + 4] / wk[_WQ + 1]
+    jf = wk[_WJ + 5] / wk[_WQ + 1]
+    jg = wk[_WJ + 6] / wk[_WQ + 2]
+    jh = wk[_WJ + 7] / wk[_WQ + 2]
+    ji = wk[_WJ + 8] / wk[_WQ + 2]
+    det = ja * (je * ji - jf * jh) - jb * (jd * ji - jf * jg) + jc * (jd * jh - je * jg)
+    if not (det != 0.0 and math.isfinite(det)):
+        return 0
+    inv = 1.0 / det
+    # k[j][i] = (J^-1)[j][i]: ∂x_j/∂q_i.
+    k00 = (je * ji - jf * jh) * inv
+    k01 = (jc * jh - jb * ji) * inv
+    k02 = (jb * jf - jc * je) * inv
+    k10 = (jf * jg - jd * ji) * inv
+    k11 = (ja * ji - jc * jg) * inv
+    k12 = (jc * jd - ja * jf) * inv
+    k20 = (jd * jh - je * jg) * inv
+    k21 = (jb * jg - ja * jh) * inv
+    k22 = (ja * je - jb * jd) * inv
+    eps = 1e-7
+    # m rows: margins at z + eps, u + eps, v + eps.
+    legs_into(p, z + eps, u, v, wk)
+    margins_into(p, z + eps, u, v, wk, m)
+    for j in range(N_MARGINS):
+        m[N_OUT + j] = m[j]
+    legs_into(p, z, u + eps, v, wk)
+    margins_into(p, z, u + eps, v, wk, m)
+    for j in range(N_MARGINS):
+        m[N_OUT + N_MARGINS + j] = m[j]
+    legs_into(p, z, u, v + eps, wk)
+    margins_into(p, z, u, v + eps, wk, m)
+    smallest = margins[0]
+    for j in range(1, N_MARGINS):
+        if margins[j] < smallest:
+            smallest = margins[j]
+    bits = 0
+    bit = 1
+    for i in range(3):
+        for sgn in range(2):
+            step = h
+            if sgn == 1:
+                step = -h
+            low = math.inf
+            for j in range(N_MARGINS):
+                m0 = margins[j]
+                if math.isfinite(m0):
+                    gz = (m[N_OUT + j] - m0) / eps
+                    gu = (m[N_OUT + N_MARGINS + j] - m0) / eps
+                    gv = (m[j] - m0) / eps
+                    if i == 0:
+                        gq = gz * k00 + gu * k10 + gv * k20
+                    elif i == 1:
+                        gq = gz * k01 + gu * k11 + gv * k21
+                    else:
+                        gq = gz * k02 + gu * k12 + gv * k22
+                    moved = m0 + step * gq
+                    if moved < low:
+                        low = moved
+            if low >= 0.0 or low > smallest:
+                bits = bits + bit
+            bit = bit * 2
+    return bits
 
 
 @njit(cache=True, error_model="numpy")
@@ -547,3 +653,37 @@ def exact_batch_scalar(p, q, inside):  # type: ignore[no-untyped-def]
         wk = np.empty(N_WORK)
         x = np.empty(N_FK)
         inside[k] = exact_decide(p, q[k, 0], q[k, 1], q[k, 2], wk, x) == 1
+
+
+@njit(cache=True, error_model="numpy")
+def exact_judge(p, q1, q2, q3, q, h, first, converged, inside, smallest):  # type: ignore[no-untyped-def]
+    """:func:`exact_eval` of (q1, q2, q3) into ``first``; then for a few samples q (N, 3),
+    serially, with the FK started from that sample's pose when it converged: whether the FK
+    converged, the decision and the smallest of the 25 margins (the first kept where they
+    tie; NaN when not converged). Returns the sample's status (1 inside, 0 outside, -1 not
+    converged) and, when h > 0 and it converged, its direction bits times 4
+    (:func:`exact_directions` with probe steps of h m): status + 4·bits."""
+    wk = np.empty(N_WORK)
+    x = np.empty(N_FK)
+    out = np.empty(N_OUT)
+    status = exact_eval(p, q1, q2, q3, wk, x, first)
+    z = first[N_MARGINS]
+    u = first[N_MARGINS + 1]
+    v = first[N_MARGINS + 2]
+    for k in range(q.shape[0]):
+        if status >= 0:
+            r = exact_eval_from(p, q[k, 0], q[k, 1], q[k, 2], z, u, v, wk, x, out)
+        else:
+            r = exact_eval(p, q[k, 0], q[k, 1], q[k, 2], wk, x, out)
+        converged[k] = r >= 0
+        inside[k] = r == 1
+        best = out[0]
+        for j in range(1, N_MARGINS):
+            if out[j] < best:
+                best = out[j]
+        smallest[k] = best
+    bits = 0
+    if status >= 0 and h > 0.0:
+        scratch = np.empty(N_OUT + 2 * N_MARGINS)
+        bits = exact_directions(p, first, h, wk, scratch)
+    return status + 4 * bits

@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from powerhead.limits.checks.box import PAPER_BOX, OperatingBox
-from powerhead.limits.checks.check import CheckResult
+from powerhead.limits.checks.check import CheckResult, Judgement, MarginSummary
 from powerhead.limits.checks.thresholds import (
     PAPER_THRESHOLDS,
     Thresholds,
@@ -79,6 +79,33 @@ class PaperCheck:
             "Qp_max": th.Qp_max - max(abs(q1 - q2), abs(q2 - q3), abs(q3 - q1)),
         }
         return CheckResult(inside, True, margins, dict.fromkeys(margins, "m"))
+
+    def margin_summary(self, q: ArrayLike) -> MarginSummary:
+        """(converged, inside, smallest margin) of samples (N, 3): what ``evaluate`` says of
+        each row (the smallest of Q_min, Q_max, Qp_max, the first kept where they tie)."""
+        rows = np.atleast_2d(np.asarray(q, dtype=float))
+        with np.errstate(invalid="ignore"):
+            m = self.margins(rows)
+            small = m["Q_min"]
+            for name in ("Q_max", "Qp_max"):
+                small = np.where(m[name] < small, m[name], small)
+            th = self.thresholds
+            q1, q2, q3 = rows[:, 0], rows[:, 1], rows[:, 2]
+            total = q1 + q2 + q3
+            inside = (
+                (th.Q_min <= total)
+                & (total <= th.Q_max)
+                & (np.abs(q1 - q2) <= th.Qp_max)
+                & (np.abs(q2 - q3) <= th.Qp_max)
+                & (np.abs(q3 - q1) <= th.Qp_max)
+            )
+        return np.ones(len(rows), dtype=np.bool_), inside, small
+
+    def judge(
+        self, q1: float, q2: float, q3: float, rows: ArrayLike, probe: float = 0.0
+    ) -> Judgement:
+        """``evaluate(q1, q2, q3)`` and ``margin_summary(rows)``; no predicted directions."""
+        return Judgement(self.evaluate(q1, q2, q3), self.margin_summary(rows), None)
 
     def margins(self, q: ArrayLike) -> dict[str, FloatArray]:
         """Signed margins of the paper's three conditions, (N,) each, in m."""

@@ -86,10 +86,11 @@ class _Fn:
     ret: str = "int"
     written: set[str] = field(default_factory=set)
     doc: str = ""
+    where: tuple[str, int] = ("", 1)
 
     def fail(self, node: ast.AST, what: str) -> CoreSubsetError:
-        line = getattr(node, "lineno", 0) - 1 + self.node.lineno
-        return CoreSubsetError(f"core function {self.name}", f"line {line}", what)
+        line = getattr(node, "lineno", 1) - 1 + self.where[1]
+        return CoreSubsetError(f"core function {self.name}", f"{self.where[0]}:{line}", what)
 
 
 def _py_func(obj: Any) -> Callable[..., Any] | None:
@@ -132,12 +133,15 @@ class CoreProgram:
         name = fn.__name__
         if name in self.fns:
             return
-        tree = ast.parse(textwrap.dedent(inspect.getsource(fn)))
+        lines, first = inspect.getsourcelines(fn)
+        tree = ast.parse(textwrap.dedent("".join(lines)))
         node = tree.body[0]
         assert isinstance(node, ast.FunctionDef)
         cname = name if name.startswith("powerhead_") else "ph_" + name.lstrip("_")
         doc = ast.get_docstring(node) or ""
+        where = (inspect.getsourcefile(fn) or "?", first)
         f = _Fn(name, cname, node, fn.__globals__, [a.arg for a in node.args.args], doc=doc)
+        f.where = where
         self.fns[name] = f
         self.order.append(name)
         for sub in ast.walk(node):

@@ -24,7 +24,7 @@ from powerhead.limits.checks.exact_kernel import (
     exact_decide,
     exact_eval,
 )
-from powerhead.limits.guard.guard_kernel import N_GUARD_OUT, guard_reset, guard_step
+from powerhead.limits.guard.guard_kernel import N_GUARD_OUT, N_SCRATCH, guard_reset, guard_step
 from powerhead.limits.paths.machine_kernel import machine_forward_into, machine_inverse_into
 
 
@@ -83,7 +83,8 @@ def powerhead_guard_step(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out):  # ty
     wk = np.empty(N_WORK)
     x = np.empty(N_FK)
     m = np.empty(N_OUT)
-    return guard_step(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out, wk, x, m)
+    scratch = np.empty(N_SCRATCH)
+    return guard_step(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out, wk, x, m, scratch)
 
 
 #: Sizes of the public functions' array parameters, for the C prototypes (doubles; iters: int).

@@ -20,7 +20,10 @@ the vector ``g`` of :func:`guard_vector`. One call judges one sample, in this or
 
 With the state come the margins and, as bits, the directions of each leg that lead back
 inside (bit 2i: leg i+1 lengthening, bit 2i+1: shortening): beyond the warning band all six;
-else a direction is free when a probe step that way is inside or raises the smallest margin.
+else a direction is free when a probe step that way keeps every margin >= 0 or raises the
+smallest one, to first order (:func:`~powerhead.limits.checks.exact_kernel.exact_directions`:
+the margins' gradients through the FK Jacobian). The braking point's FK starts from the
+sample's pose.
 """
 
 from __future__ import annotations
@@ -30,7 +33,12 @@ import math
 import numpy as np
 from numba import njit
 
-from powerhead.limits.checks.exact_kernel import N_MARGINS, exact_eval
+from powerhead.limits.checks.exact_kernel import (
+    N_MARGINS,
+    exact_directions,
+    exact_eval,
+    exact_eval_from,
+)
 
 # States and reasons (the return value and out[_GO_REASON]).
 OK, WARN, LIMIT, FAULT = 0, 1, 2, 3
@@ -74,6 +82,8 @@ STATE_FIELDS = ("have_last", "last_t", "last_q1", "last_q2", "last_q3", "repeats
 # Output vector: state, reason, smallest margin, direction bits, then the 25 margins.
 _GOSTATE, _GOREASON, _GOMARGIN, _GODIRS, _GOM = 0, 1, 2, 3, 4
 N_GUARD_OUT = 4 + N_MARGINS
+#: Doubles of the step's scratch: a margins vector and two more rows of margins.
+N_SCRATCH = N_MARGINS + 3 + 2 * N_MARGINS
 
 
 def guard_vector(
@@ -131,41 +141,11 @@ def _smallest(m):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy")
-def guard_directions(p, g, q1, q2, q3, margin, wk, x, m):  # type: ignore[no-untyped-def]
-    """Direction bits of a sample whose smallest margin is ``margin``, by probing each leg
-    both ways by g's probe step (m)."""
-    bits = 0
-    bit = 1
-    h = g[_GPROBE]
-    for i in range(3):
-        for sgn in range(2):
-            step = h
-            if sgn == 1:
-                step = -h
-            a1 = q1
-            a2 = q2
-            a3 = q3
-            if i == 0:
-                a1 = q1 + step
-            elif i == 1:
-                a2 = q2 + step
-            else:
-                a3 = q3 + step
-            r = exact_eval(p, a1, a2, a3, wk, x, m)
-            if r == 1:
-                bits = bits + bit
-            elif r == 0:
-                if _smallest(m) > margin:
-                    bits = bits + bit
-            bit = bit * 2
-    return bits
-
-
-@njit(cache=True, error_model="numpy")
-def guard_step(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out, wk, x, m):  # type: ignore[no-untyped-def]
+def guard_step(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out, wk, x, m, scratch):  # type: ignore[no-untyped-def]
     """Judge one sample at time t (s) with legs q (m) and, when ``has_v`` is 1, leg speeds v
     (m/s): returns the state (0 OK, 1 WARN, 2 LIMIT, 3 FAULT); out gets the state, the reason,
-    the smallest margin, the direction bits and the 25 margins (NaN when not judged)."""
+    the smallest margin, the direction bits and the 25 margins (NaN when not judged). m holds
+    the sample's margins and pose (N_OUT doubles), scratch N_OUT + 50 doubles."""
     out[_GOMARGIN] = math.nan
     out[_GODIRS] = 0.0
     for j in range(N_MARGINS):
@@ -226,7 +206,7 @@ def guard_step(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out, wk, x, m):  # ty
     if r == 1 and margin >= g[_GWARN]:
         out[_GODIRS] = ALL_DIRECTIONS
     else:
-        out[_GODIRS] = guard_directions(p, g, q1, q2, q3, margin, wk, x, m)
+        out[_GODIRS] = exact_directions(p, m, g[_GPROBE], wk, scratch)
     if r == 0:
         return _verdict(out, LIMIT, R_OUTSIDE)
     if known == 1:
@@ -240,7 +220,10 @@ def guard_step(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out, wk, x, m):  # ty
             d2 = -d2
         if w3 < 0.0:
             d3 = -d3
-        if exact_eval(p, q1 + d1, q2 + d2, q3 + d3, wk, x, m) != 1:
+        z = m[N_MARGINS]
+        u = m[N_MARGINS + 1]
+        v = m[N_MARGINS + 2]
+        if exact_eval_from(p, q1 + d1, q2 + d2, q3 + d3, z, u, v, wk, x, scratch) != 1:
             return _verdict(out, LIMIT, R_BRAKING)
     if margin < g[_GWARN]:
         return _verdict(out, WARN, R_WARN)

@@ -12,20 +12,43 @@ Each sample gets a state:
   converge (exact method).
 
 With the state come the margins and, for each leg, the directions of motion that lead back
-inside (or keep it inside), so a head at a limit can always be driven out of it.
+inside (or keep it inside), so a head at a limit can always be driven out of it. Beyond the
+warning band every direction is free. Within it, a direction is free when a probe step of the
+leg that way stays inside or raises the smallest margin: the exact check predicts this to first
+order from its margins' gradients (as the C core does), the other checks evaluate the probe
+steps. The check judges the sample, the braking point and the directions in one call
+(:meth:`~powerhead.limits.checks.check.Check.judge`).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Literal
 
 from powerhead.exceptions import InputError
-from powerhead.limits.checks.check import Check
+from powerhead.limits.checks.check import Check, MarginSummary, smallest_in_order
 
 State = Literal["OK", "WARN", "LIMIT", "FAULT"]
 _ALL_FREE: dict[str, tuple[str, ...]] = {f"q{i}": ("+", "-") for i in (1, 2, 3)}
+#: Direction bits (bit 2i: leg i+1 "+", bit 2i+1: "-") as the directions mapping.
+_FROM_BITS: list[dict[str, tuple[str, ...]]] = [
+    {
+        f"q{i + 1}": tuple(s for s, b in (("+", 2 * i), ("-", 2 * i + 1)) if bits >> b & 1)
+        for i in range(3)
+    }
+    for bits in range(64)
+]
+
+
+def _all_finite(t: float, q1: float, q2: float, q3: float, v: object) -> bool:
+    """Every input a finite number."""
+    values = (t, q1, q2, q3) if v is None else (t, q1, q2, q3, *v)  # type: ignore[misc]
+    for x in values:
+        if not (isinstance(x, int | float) and math.isfinite(x)):
+            return False
+    return True
 
 
 @dataclass(frozen=True)
@@ -89,7 +112,7 @@ class GuardResult:
     state: State
     reason: str
     margin: float
-    margins: dict[str, float] = field(default_factory=dict)
+    margins: Mapping[str, float] = field(default_factory=dict)
     directions: dict[str, tuple[str, ...]] = field(default_factory=dict)
 
 
@@ -110,19 +133,16 @@ class LimitGuard:
         self._last_t: float | None = None
         self._last_q: tuple[float, float, float] | None = None
         self._repeats = 0
+        self._near = False
+        self._predicts = False
 
     def reset(self) -> None:
         """Forget the previous sample (e.g. after a deliberate stop)."""
         self._last_t = None
         self._last_q = None
         self._repeats = 0
-
-    def _margins(self, q1: float, q2: float, q3: float) -> tuple[dict[str, float], bool]:
-        """(margins, inside) of one sample; no margins when the check could not judge it."""
-        result = self.check.evaluate(q1, q2, q3)
-        if not result.converged:
-            return {}, False
-        return dict(result.margins), result.inside
+        self._near = False
+        self._predicts = False
 
     def _fault(self, reason: str) -> GuardResult:
         return GuardResult("FAULT", reason, math.nan)
@@ -140,16 +160,16 @@ class LimitGuard:
         q = (q1, q2, q3)
         if v is not None and len(v) != 3:
             return self._fault(f"leg speeds {v!r}: give three, one per leg (m/s)")
-        values = (t, *q, *(v or ()))
-        if not all(isinstance(x, int | float) and math.isfinite(x) for x in values):
-            return self._fault(f"non-finite input {values}")
+        if not _all_finite(t, q1, q2, q3, v):
+            return self._fault(f"non-finite input {(t, *q, *(v or ()))}")
         tol = cfg.stroke_tolerance
-        for i, qi in enumerate(q):
-            if not self.q_min - tol <= qi <= self.q_max + tol:
-                return self._fault(
-                    f"q{i + 1} = {qi!r} m is not a physical length "
-                    f"(stroke [{self.q_min}, {self.q_max}] m ± {tol} m)"
-                )
+        lo, hi = self.q_min - tol, self.q_max + tol
+        if not (lo <= q1 <= hi and lo <= q2 <= hi and lo <= q3 <= hi):
+            i = next(k for k, qi in enumerate(q) if not lo <= qi <= hi)
+            return self._fault(
+                f"q{i + 1} = {q[i]!r} m is not a physical length "
+                f"(stroke [{self.q_min}, {self.q_max}] m ± {tol} m)"
+            )
         last_t, last_q = self._last_t, self._last_q
         if last_t is not None and last_q is not None:
             dt = t - last_t
@@ -157,7 +177,8 @@ class LimitGuard:
                 return self._fault(f"time went backwards ({last_t!r} s -> {t!r} s)")
             if dt == 0.0:
                 return self._fault(f"stale sample (timestamp {t!r} s repeated)")
-            jump = max(abs(a - b) for a, b in zip(q, last_q, strict=True))
+            p1, p2, p3 = last_q
+            jump = max(abs(q1 - p1), abs(q2 - p2), abs(q3 - p3))
             if jump > cfg.max_leg_speed * dt + 1e-9:
                 return self._fault(
                     f"legs jumped {jump:.4g} m in {dt:.4g} s (max {cfg.max_leg_speed} m/s)"
@@ -169,46 +190,91 @@ class LimitGuard:
                     f"legs repeated {self._repeats} times unchanged: the sensor looks frozen"
                 )
             if v is None:
-                v = tuple((a - b) / dt for a, b in zip(q, last_q, strict=True))  # type: ignore[assignment]
+                v = ((q1 - p1) / dt, (q2 - p2) / dt, (q3 - p3) / dt)
         self._last_t, self._last_q = t, q
-        margins, inside = self._margins(*q)
-        if not margins:
+        # One call judges the sample, the braking point and, when the previous sample was
+        # within the warning band (this one likely is too), the directions back inside.
+        near = self._near
+        rows = [*self._probes(q), *self._ahead(q, v)] if near and not self._predicts else None
+        if rows is None:
+            rows = self._ahead(q, v)
+        probe = cfg.probe if near else 0.0
+        result, judged, bits = self.check.judge(q1, q2, q3, rows, probe)
+        if near:
+            self._predicts = bits is not None
+        if not result.converged:
             return self._fault("forward kinematics did not converge")
-        margin = min(margins.values())
+        margins, inside = result.margins, result.inside
+        worst, margin = smallest_in_order(margins)
         # Beyond the warning band (far wider than the probe) every motion keeps it inside.
         free = inside and margin >= cfg.warn_band
-        directions = _ALL_FREE if free else self._directions(q, margin)
+        self._near = not free
+        if free:
+            directions = _ALL_FREE
+        elif bits is not None:
+            directions = _FROM_BITS[bits]
+        else:
+            if len(judged[0]) < 6:  # the band was not foreseen: judge the directions now
+                again = self.check.judge(
+                    q1, q2, q3, [*self._probes(q), *self._ahead(q, v)], cfg.probe
+                )
+                judged = again.summary
+                if again.directions is not None:
+                    self._predicts = True
+                    bits = again.directions
+            directions = _FROM_BITS[bits] if bits is not None else self._directions(judged, margin)
         if not inside:
             return GuardResult("LIMIT", "outside the protected set", margin, margins, directions)
-        if v is not None:
-            ahead = tuple(
-                qi + math.copysign(vi * vi / (2.0 * cfg.deceleration), vi)
-                for qi, vi in zip(q, v, strict=True)
+        if v is not None and not judged[1][-1]:
+            return GuardResult(
+                "LIMIT", "would leave within the braking distance", margin, margins, directions
             )
-            _, still_inside = self._margins(*ahead)
-            if not still_inside:
-                return GuardResult(
-                    "LIMIT", "would leave within the braking distance", margin, margins, directions
-                )
         if margin < cfg.warn_band:
-            worst = min(margins, key=lambda k: margins[k])
             return GuardResult(
                 "WARN", f"within {cfg.warn_band} of {worst}", margin, margins, directions
             )
         return GuardResult("OK", "", margin, margins, directions)
 
-    def _directions(
-        self, q: tuple[float, float, float], margin: float
-    ) -> dict[str, tuple[str, ...]]:
-        out: dict[str, tuple[str, ...]] = {}
+    def _ahead(
+        self, q: tuple[float, float, float], v: tuple[float, float, float] | None
+    ) -> list[tuple[float, float, float]]:
+        """The legs moved on by their braking distance v²/(2·deceleration), when v is known."""
+        if v is None:
+            return []
+        two_dec = 2.0 * self.config.deceleration
+        (q1, q2, q3), (w1, w2, w3) = q, v
+        return [
+            (
+                q1 + math.copysign(w1 * w1 / two_dec, w1),
+                q2 + math.copysign(w2 * w2 / two_dec, w2),
+                q3 + math.copysign(w3 * w3 / two_dec, w3),
+            )
+        ]
+
+    def _probes(self, q: tuple[float, float, float]) -> list[tuple[float, float, float]]:
+        """Each leg moved by ± the probe step: q1+, q1−, q2+, q2−, q3+, q3−."""
         h = self.config.probe
+        q1, q2, q3 = q
+        return [
+            (q1 + h, q2, q3),
+            (q1 - h, q2, q3),
+            (q1, q2 + h, q3),
+            (q1, q2 - h, q3),
+            (q1, q2, q3 + h),
+            (q1, q2, q3 - h),
+        ]
+
+    @staticmethod
+    def _directions(judged: MarginSummary | None, margin: float) -> dict[str, tuple[str, ...]]:
+        """Per leg, the probe steps that stay (or come back) inside or raise the smallest
+        margin; ``judged`` holds the six probes first."""
+        assert judged is not None
+        converged, inside, smallest = (a.tolist() for a in judged)
+        out: dict[str, tuple[str, ...]] = {}
         for i in range(3):
             allowed = []
-            for sign, label in ((1.0, "+"), (-1.0, "-")):
-                moved = list(q)
-                moved[i] += sign * h
-                m, inside = self._margins(*moved)
-                if m and (inside or min(m.values()) > margin):
+            for j, label in ((2 * i, "+"), (2 * i + 1, "-")):
+                if converged[j] and (inside[j] or smallest[j] > margin):
                     allowed.append(label)
             out[f"q{i + 1}"] = tuple(allowed)
         return out

@@ -28,6 +28,7 @@ from powerhead.limits.checks.evaluation import draw
 from powerhead.limits.checks.exact_check import ExactCheck
 from powerhead.limits.checks.paper_check import PaperCheck
 from powerhead.limits.controller.codegen import certified_program, paper_program, render_c
+from powerhead.limits.controller.core_files import core_files, exact_check_c
 from powerhead.limits.guard.limit_guard import LimitGuard
 from powerhead.robot.head import Head
 from powerhead.timing import best_seconds
@@ -35,15 +36,21 @@ from powerhead.timing import best_seconds
 #: (key, comparison, target, unit)
 TARGETS: list[tuple[str, str, float, str]] = [
     ("ik_poses_per_s", ">=", 10e6, "poses/s"),
-    ("fk_solves_per_s", ">=", 1e6, "solves/s"),
+    ("fk_solves_per_s", ">=", 5e6, "solves/s"),
     ("paper_samples_per_s", "", math.nan, "samples/s"),
     ("certified_samples_per_s", "", math.nan, "samples/s"),
     ("exact_samples_per_s", "", math.nan, "samples/s"),
     ("ratio_certified_paper", "<=", 2.0, "x"),
-    ("ratio_exact_paper", "<=", 20.0, "x (paper: 172)"),
-    ("guard_step_us", "<=", 20.0, "µs"),
-    ("guard_step_exact_us", "<=", 100.0, "µs"),
+    ("ratio_exact_paper", "<=", 10.0, "x"),
+    ("guard_step_us", "<=", 20.0, "µs, certified, open"),
+    ("guard_near_us", "<=", 20.0, "µs, certified, near limits"),
+    ("guard_step_exact_us", "<=", 20.0, "µs, exact, open"),
+    ("guard_near_exact_us", "<=", 20.0, "µs, exact, near limits"),
     ("c_check_ns", "<=", 50.0, "ns/sample"),
+    ("c_exact_check_ns", "<=", 1000.0, "ns/sample, C core"),
+    ("c_guard_step_ns", "<=", 2000.0, "ns, C core, open"),
+    ("c_guard_near_ns", "<=", 2000.0, "ns, C core, near limits"),
+    ("ratio_exact_paper_c", "", math.nan, "x, in C"),
     ("c_paper_check_ns", "", math.nan, "ns/sample"),
     ("ratio_certified_paper_c", "", math.nan, "x, in C"),
     ("reference_ik_ms", "<=", 0.2, "ms"),
@@ -81,12 +88,88 @@ def machine() -> dict[str, Any]:
     }
 
 
-def _c_check_ns(program: Any, q: np.ndarray, tmp: Path) -> float:
-    """Best time per sample (ns) of the generated C over ``q``, compiled with gcc -O2."""
+def near_boundary(check: Any, head: Head, steps: int) -> np.ndarray:
+    """Legs (steps, 3) along an arc of ψ at z_platform 0.75 m, 0.05° of θ inside the largest θ
+    ``check`` accepts there (found by bisection): a guard run that stays within its warning
+    band."""
+    psi = np.linspace(0.3, 0.5, steps)
+    lo, hi = np.full(steps, math.radians(10.0)), np.full(steps, math.radians(70.0))
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        ok = check.inside(leg_lengths(head, 0.75, mid, psi))
+        lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
+    return leg_lengths(head, 0.75, lo - math.radians(0.05), psi)
+
+
+def _guard_us(check: Any, head: Head, legs: np.ndarray, repeat: int, dt: float) -> float:
+    """Best mean time (µs) of a LimitGuard step over ``legs`` sampled every ``dt`` s; a FAULT
+    is an error."""
+    guard = LimitGuard(check, head.limits.q_min, head.limits.q_max)
+    rows = legs.tolist()
+
+    def run() -> None:
+        guard.reset()
+        for k, (q1, q2, q3) in enumerate(rows):
+            r = guard.step(k * dt, q1, q2, q3)
+            if r.state == "FAULT":
+                raise RuntimeError(f"benchmark trajectory faulted: {r.reason}")
+
+    return best_seconds(run, max(repeat, 3)) / len(rows) * 1e6
+
+
+def _c_guard_ns(head: Head, legs: np.ndarray, tmp: Path, dt: float) -> float:
+    """Best time per step (ns) of the C core's guard over ``legs`` every ``dt`` s (gcc -O2)."""
     gcc = shutil.which("gcc")
     if gcc is None:
         return math.nan
-    (tmp / "check.c").write_text(render_c(program))
+    files = core_files(head)
+    (tmp / "powerhead_core.h").write_text(files.header)
+    (tmp / "powerhead_core.c").write_text(files.source)
+    (tmp / "guard_bench.c").write_text(
+        "#define _POSIX_C_SOURCE 199309L\n#include <stdio.h>\n#include <stdlib.h>\n#include <time.h>\n"
+        '#include "powerhead_core.h"\n'
+        "int main(int argc, char **argv) {\n"
+        "  long n = atol(argv[1]); double dt = atof(argv[2]);\n"
+        "  double *q = malloc(sizeof(double) * 3 * n);\n"
+        "  if (fread(q, sizeof(double), 3 * n, stdin) != (size_t)(3 * n)) return 1;\n"
+        "  struct timespec a, b; long faults = 0; double best = 1e30, out[POWERHEAD_GUARD_OUT];\n"
+        "  powerhead_guard_state st;\n"
+        "  for (int rep = 0; rep < 5; ++rep) {\n"
+        "    powerhead_guard_reset(&st);\n"
+        "    clock_gettime(CLOCK_MONOTONIC, &a);\n"
+        "    for (long i = 0; i < n; ++i)\n"
+        "      faults += powerhead_guard_step(&st, dt * i, q[3*i], q[3*i+1], q[3*i+2],\n"
+        "                                     0, 0, 0, 0, out) == 3;\n"
+        "    clock_gettime(CLOCK_MONOTONIC, &b);\n"
+        "    double ns = ((b.tv_sec - a.tv_sec) * 1e9 + (b.tv_nsec - a.tv_nsec)) / n;\n"
+        "    if (ns < best) best = ns; }\n"
+        '  printf("%f %ld\\n", best, faults); return 0; }\n'
+    )
+    exe = tmp / "guard_bench"
+    subprocess.run(
+        [gcc, "-std=c99", "-O2", str(tmp / "powerhead_core.c"), str(tmp / "guard_bench.c"),
+         "-lm", "-o", str(exe)],
+        check=True,
+        capture_output=True,
+    )  # fmt: skip
+    out = subprocess.run(
+        [str(exe), str(len(legs)), repr(dt)],
+        input=np.ascontiguousarray(legs, dtype="<f8").tobytes(),
+        capture_output=True,
+        check=True,
+    ).stdout.decode()
+    ns, faults = out.split()
+    if int(faults):
+        raise RuntimeError("the C guard faulted on the benchmark trajectory")
+    return float(ns)
+
+
+def _c_check_ns(source: str, q: np.ndarray, tmp: Path) -> float:
+    """Best time per sample (ns) of a generated C check over ``q``, compiled with gcc -O2."""
+    gcc = shutil.which("gcc")
+    if gcc is None:
+        return math.nan
+    (tmp / "check.c").write_text(source)
     (tmp / "bench.c").write_text(
         "#define _POSIX_C_SOURCE 199309L\n#include <stdio.h>\n#include <stdlib.h>\n#include <time.h>\n"
         "int powerhead_check(double, double, double);\n"
@@ -218,33 +301,25 @@ def run_bench(quick: bool = False, tiny: bool = False) -> dict[str, Any]:
     res["ratio_exact_paper"] = res["paper_samples_per_s"] / res["exact_samples_per_s"]
 
     steps = 200 if tiny else 5000
-    guard = LimitGuard(certified, head.limits.q_min, head.limits.q_max)
-    # A smooth servo trajectory inside the workspace: the experiment's circle at 1 kHz.
+    # A smooth servo trajectory inside the workspace (the experiment's circle) and one that
+    # hugs the exact check's boundary, 0.05° inside it (at 1 kHz).
     circle = leg_lengths(head, 0.75, math.radians(30.0), np.linspace(0.0, 2.0 * math.pi, steps))
-
-    def guard_run(g: LimitGuard, k_max: int) -> None:
-        g.reset()
-        for k in range(k_max):
-            row = circle[k]
-            r = g.step(k * 1e-2, float(row[0]), float(row[1]), float(row[2]))
-            if r.state == "FAULT":
-                raise RuntimeError(f"benchmark trajectory faulted: {r.reason}")
-
-    res["guard_step_us"] = best_seconds(lambda: guard_run(guard, steps), repeat) / steps * 1e6
-    g_exact = LimitGuard(exact, head.limits.q_min, head.limits.q_max)
-    steps_exact = 50 if tiny else 500
-    res["guard_step_exact_us"] = (
-        best_seconds(lambda: guard_run(g_exact, steps_exact), repeat) / steps_exact * 1e6
-    )
-
+    dt_circle = 5.0 / steps  # one turn in 5 s: legs below 0.2 m/s
+    res["guard_step_us"] = _guard_us(certified, head, circle, repeat, dt_circle)
+    res["guard_step_exact_us"] = _guard_us(exact, head, circle, repeat, dt_circle)
+    near_cert = near_boundary(certified, head, steps)
+    res["guard_near_us"] = _guard_us(certified, head, near_cert, repeat, 1e-3)
+    near = near_boundary(exact, head, steps)
+    res["guard_near_exact_us"] = _guard_us(exact, head, near, repeat, 1e-3)
     with tempfile.TemporaryDirectory() as tmp:
-        res["c_check_ns"] = _c_check_ns(
-            certified_program(certified), q[: min(n, 1_000_000)], Path(tmp)
-        )
-        res["c_paper_check_ns"] = _c_check_ns(
-            paper_program(paper), q[: min(n, 1_000_000)], Path(tmp)
-        )
+        q_c = q[: min(n, 1_000_000)]
+        res["c_check_ns"] = _c_check_ns(render_c(certified_program(certified)), q_c, Path(tmp))
+        res["c_paper_check_ns"] = _c_check_ns(render_c(paper_program(paper)), q_c, Path(tmp))
+        res["c_exact_check_ns"] = _c_check_ns(exact_check_c(head), q_c, Path(tmp))
+        res["c_guard_step_ns"] = _c_guard_ns(head, circle, Path(tmp), dt_circle)
+        res["c_guard_near_ns"] = _c_guard_ns(head, near, Path(tmp), 1e-3)
     res["ratio_certified_paper_c"] = res["c_check_ns"] / res["c_paper_check_ns"]
+    res["ratio_exact_paper_c"] = res["c_exact_check_ns"] / res["c_paper_check_ns"]
 
     res.update(reference_timing(20 if tiny else 500))
 

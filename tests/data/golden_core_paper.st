@@ -810,8 +810,9 @@ VAR
     wk : ARRAY[0..23] OF LREAL;
     x : ARRAY[0..4] OF LREAL;
     m : ARRAY[0..27] OF LREAL;
+    scratch : ARRAY[0..77] OF LREAL;
 END_VAR
-    powerhead_guard_step := ph_guard_step(st := st, t := t, q1 := q1, q2 := q2, q3 := q3, v1 := v1, v2 := v2, v3 := v3, has_v := has_v, out := out, wk := wk, x := x, m := m);
+    powerhead_guard_step := ph_guard_step(st := st, t := t, q1 := q1, q2 := q2, q3 := q3, v1 := v1, v2 := v2, v3 := v3, has_v := has_v, out := out, wk := wk, x := x, m := m, scratch := scratch);
     RETURN;
 END_FUNCTION
 
@@ -833,12 +834,13 @@ VAR_IN_OUT
     wk : ARRAY[*] OF LREAL;
     x : ARRAY[*] OF LREAL;
     m : ARRAY[*] OF LREAL;
+    scratch : ARRAY[*] OF LREAL;
 END_VAR
 VAR CONSTANT
     PH_G : ARRAY[0..7] OF LREAL := [0.005, 0.5, 2.0, 0.002, 0.0001, 0.0, 0.4, 0.915];
 END_VAR
 VAR
-    lo, hi, w1, w2, w3, dt, j1, j2, j3, jump, margin, two_dec, d1, d2, d3 : LREAL;
+    lo, hi, w1, w2, w3, dt, j1, j2, j3, jump, margin, two_dec, d1, d2, d3, z, u, v : LREAL;
     j, known, r : DINT;
 END_VAR
     out[2] := (-1.0E308);
@@ -925,7 +927,7 @@ END_VAR
     IF ((r = 1) AND (margin >= PH_G[0])) THEN
         out[3] := DINT_TO_LREAL(63);
     ELSE
-        out[3] := DINT_TO_LREAL(ph_guard_directions(q1 := q1, q2 := q2, q3 := q3, margin := margin, wk := wk, x := x, m := m));
+        out[3] := DINT_TO_LREAL(ph_exact_directions(margins := m, h := PH_G[4], wk := wk, m := scratch));
     END_IF;
     IF (r = 0) THEN
         ph_guard_step := ph_verdict(out := out, state := 2, reason := 8);
@@ -945,7 +947,10 @@ END_VAR
         IF (w3 < 0.0) THEN
             d3 := (-d3);
         END_IF;
-        IF (ph_exact_eval(q1 := (q1 + d1), q2 := (q2 + d2), q3 := (q3 + d3), wk := wk, x := x, out := m) <> 1) THEN
+        z := m[25];
+        u := m[(25 + 1)];
+        v := m[(25 + 2)];
+        IF (ph_exact_eval_from(q1 := (q1 + d1), q2 := (q2 + d2), q3 := (q3 + d3), z := z, u := u, v := v, wk := wk, x := x, out := scratch) <> 1) THEN
             ph_guard_step := ph_verdict(out := out, state := 2, reason := 9);
             RETURN;
         END_IF;
@@ -992,56 +997,186 @@ END_VAR
     RETURN;
 END_FUNCTION
 
-(* Direction bits of a sample whose smallest margin is ``margin``, by probing each leg *)
-FUNCTION ph_guard_directions : DINT
+(* Direction bits of a sample that the exact check judged (margins[0..27]: its 25 margins *)
+FUNCTION ph_exact_directions : DINT
 VAR_INPUT
-    q1 : LREAL;
-    q2 : LREAL;
-    q3 : LREAL;
-    margin : LREAL;
+    h : LREAL;
 END_VAR
 VAR_IN_OUT
+    margins : ARRAY[*] OF LREAL;
     wk : ARRAY[*] OF LREAL;
-    x : ARRAY[*] OF LREAL;
     m : ARRAY[*] OF LREAL;
 END_VAR
-VAR CONSTANT
-    PH_G : ARRAY[0..7] OF LREAL := [0.005, 0.5, 2.0, 0.002, 0.0001, 0.0, 0.4, 0.915];
-END_VAR
 VAR
-    h, step_v, a1, a2, a3 : LREAL;
-    bits, bit, i, sgn, r : DINT;
+    z, u, v, ja, jb, jc, jd, je, jf, jg, jh, ji, det, inv, k00, k01, k02, k10, k11, k12, k20, k21, k22, eps, smallest, step_v, low, m0, gz, gu, gv, gq, moved : LREAL;
+    j, bits, bit, i, sgn, ph_ret_i : DINT;
 END_VAR
+    z := margins[25];
+    u := margins[(25 + 1)];
+    v := margins[(25 + 2)];
+    ph_ret_i := ph_legs_into(z := z, u := u, v := v, wk := wk);
+    ph_ret_i := ph_jacobian_into(u := u, v := v, wk := wk);
+    ja := (wk[12] / wk[0]);
+    jb := (wk[(12 + 1)] / wk[0]);
+    jc := (wk[(12 + 2)] / wk[0]);
+    jd := (wk[(12 + 3)] / wk[(0 + 1)]);
+    je := (wk[(12 + 4)] / wk[(0 + 1)]);
+    jf := (wk[(12 + 5)] / wk[(0 + 1)]);
+    jg := (wk[(12 + 6)] / wk[(0 + 2)]);
+    jh := (wk[(12 + 7)] / wk[(0 + 2)]);
+    ji := (wk[(12 + 8)] / wk[(0 + 2)]);
+    det := (((ja * ((je * ji) - (jf * jh))) - (jb * ((jd * ji) - (jf * jg)))) + (jc * ((jd * jh) - (je * jg))));
+    IF (NOT ((det <> 0.0) AND (ABS(det) < 1.0E308))) THEN
+        ph_exact_directions := 0;
+        RETURN;
+    END_IF;
+    inv := (1.0 / det);
+    k00 := (((je * ji) - (jf * jh)) * inv);
+    k01 := (((jc * jh) - (jb * ji)) * inv);
+    k02 := (((jb * jf) - (jc * je)) * inv);
+    k10 := (((jf * jg) - (jd * ji)) * inv);
+    k11 := (((ja * ji) - (jc * jg)) * inv);
+    k12 := (((jc * jd) - (ja * jf)) * inv);
+    k20 := (((jd * jh) - (je * jg)) * inv);
+    k21 := (((jb * jg) - (ja * jh)) * inv);
+    k22 := (((ja * je) - (jb * jd)) * inv);
+    eps := 1.0E-07;
+    ph_ret_i := ph_legs_into(z := (z + eps), u := u, v := v, wk := wk);
+    ph_ret_i := ph_margins_into(z := (z + eps), u := u, v := v, wk := wk, out := m);
+    FOR j := 0 TO 25 - 1 DO
+        m[(28 + j)] := m[j];
+    END_FOR;
+    ph_ret_i := ph_legs_into(z := z, u := (u + eps), v := v, wk := wk);
+    ph_ret_i := ph_margins_into(z := z, u := (u + eps), v := v, wk := wk, out := m);
+    FOR j := 0 TO 25 - 1 DO
+        m[((28 + 25) + j)] := m[j];
+    END_FOR;
+    ph_ret_i := ph_legs_into(z := z, u := u, v := (v + eps), wk := wk);
+    ph_ret_i := ph_margins_into(z := z, u := u, v := (v + eps), wk := wk, out := m);
+    smallest := margins[0];
+    FOR j := 1 TO 25 - 1 DO
+        IF (margins[j] < smallest) THEN
+            smallest := margins[j];
+        END_IF;
+    END_FOR;
     bits := 0;
     bit := 1;
-    h := PH_G[4];
     FOR i := 0 TO 3 - 1 DO
         FOR sgn := 0 TO 2 - 1 DO
             step_v := h;
             IF (sgn = 1) THEN
                 step_v := (-h);
             END_IF;
-            a1 := q1;
-            a2 := q2;
-            a3 := q3;
-            IF (i = 0) THEN
-                a1 := (q1 + step_v);
-            ELSIF (i = 1) THEN
-                a2 := (q2 + step_v);
-            ELSE
-                a3 := (q3 + step_v);
-            END_IF;
-            r := ph_exact_eval(q1 := a1, q2 := a2, q3 := a3, wk := wk, x := x, out := m);
-            IF (r = 1) THEN
-                bits := (bits + bit);
-            ELSIF (r = 0) THEN
-                IF (ph_smallest(m := m) > margin) THEN
-                    bits := (bits + bit);
+            low := 1.0E308;
+            FOR j := 0 TO 25 - 1 DO
+                m0 := margins[j];
+                IF (ABS(m0) < 1.0E308) THEN
+                    gz := ((m[(28 + j)] - m0) / eps);
+                    gu := ((m[((28 + 25) + j)] - m0) / eps);
+                    gv := ((m[j] - m0) / eps);
+                    IF (i = 0) THEN
+                        gq := (((gz * k00) + (gu * k10)) + (gv * k20));
+                    ELSIF (i = 1) THEN
+                        gq := (((gz * k01) + (gu * k11)) + (gv * k21));
+                    ELSE
+                        gq := (((gz * k02) + (gu * k12)) + (gv * k22));
+                    END_IF;
+                    moved := (m0 + (step_v * gq));
+                    IF (moved < low) THEN
+                        low := moved;
+                    END_IF;
                 END_IF;
+            END_FOR;
+            IF ((low >= 0.0) OR (low > smallest)) THEN
+                bits := (bits + bit);
             END_IF;
             bit := (bit * 2);
         END_FOR;
     END_FOR;
-    ph_guard_directions := bits;
+    ph_exact_directions := bits;
+    RETURN;
+END_FUNCTION
+
+(* :func:`exact_eval` with the FK started from the pose (z, u, v) (a sample just solved *)
+FUNCTION ph_exact_eval_from : DINT
+VAR_INPUT
+    q1 : LREAL;
+    q2 : LREAL;
+    q3 : LREAL;
+    z : LREAL;
+    u : LREAL;
+    v : LREAL;
+END_VAR
+VAR_IN_OUT
+    wk : ARRAY[*] OF LREAL;
+    x : ARRAY[*] OF LREAL;
+    out : ARRAY[*] OF LREAL;
+END_VAR
+VAR CONSTANT
+    PH_P : ARRAY[0..28] OF LREAL := [0.25, 0.25, 0.4835, 0.1, 6.123233995736766E-17, 0.8660254037844387, -0.8660254037844385, -1.0, 0.49999999999999983, 0.5000000000000003, 0.4, 0.915, -0.20943951023931956, 0.05235987755982989, 0.7853981633974483, 1.5707963267948966, 0.15, 1.25, (-1.0E308), 1.0E308, 1.0E308, 0.9659258262890683, 1.0E-12, -0.21255656167002213, 0.05240777928304121, 0.7071067811865475, 1.633123935319537E+16, 0.0225, 2.0];
+END_VAR
+VAR
+    ok, j, ph_ret_i : DINT;
+END_VAR
+    ok := ph_fk_solve_from(q1 := q1, q2 := q2, q3 := q3, z := z, u := u, v := v, tol := PH_P[22], max_iter := 30, sin_wm := PH_P[21], wk := wk, x := x);
+    out[25] := x[0];
+    out[(25 + 1)] := x[1];
+    out[(25 + 2)] := x[2];
+    IF (ok = 0) THEN
+        FOR j := 0 TO 25 - 1 DO
+            out[j] := (-1.0E308);
+        END_FOR;
+        ph_exact_eval_from := (-1);
+        RETURN;
+    END_IF;
+    ph_ret_i := ph_margins_into(z := x[0], u := x[1], v := x[2], wk := wk, out := out);
+    FOR j := 0 TO 25 - 1 DO
+        IF (NOT (out[j] >= 0.0)) THEN
+            ph_exact_eval_from := 0;
+            RETURN;
+        END_IF;
+    END_FOR;
+    ph_exact_eval_from := 1;
+    RETURN;
+END_FUNCTION
+
+(* :func:`fk_solve` started from the pose (z, u, v) instead of the closed form: for legs *)
+FUNCTION ph_fk_solve_from : DINT
+VAR_INPUT
+    q1 : LREAL;
+    q2 : LREAL;
+    q3 : LREAL;
+    z : LREAL;
+    u : LREAL;
+    v : LREAL;
+    tol : LREAL;
+    max_iter : DINT;
+    sin_wm : LREAL;
+END_VAR
+VAR_IN_OUT
+    wk : ARRAY[*] OF LREAL;
+    x : ARRAY[*] OF LREAL;
+END_VAR
+VAR
+    status, ph_it : DINT;
+END_VAR
+    x[0] := z;
+    x[1] := u;
+    x[2] := v;
+    x[3] := 1.0E308;
+    x[4] := 0.0;
+    status := 0;
+    IF (NOT ((q1 > 0.0) AND (q2 > 0.0) AND (q3 > 0.0) AND (ABS(((q1 + q2) + q3)) < 1.0E308))) THEN
+        status := (-1);
+    END_IF;
+    IF (status = 0) THEN
+        FOR ph_it := 0 TO max_iter - 1 DO
+            status := ph_fk_step(q1 := q1, q2 := q2, q3 := q3, tol := tol, wk := wk, x := x);
+            IF (status <> 0) THEN
+                EXIT;
+            END_IF;
+        END_FOR;
+    END_IF;
+    ph_fk_solve_from := ph_fk_finish(q1 := q1, q2 := q2, q3 := q3, status := status, tol := tol, sin_wm := sin_wm, wk := wk, x := x);
     RETURN;
 END_FUNCTION
