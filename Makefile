@@ -35,11 +35,13 @@ browser:
 	fi
 
 # The NC-program check reads G-code with LinuxCNC's own interpreter, rs274, from Debian's
-# linuxcnc-uspace (without its recommends: the interpreter and its libraries, no GUI).
+# linuxcnc-uspace (without its recommends: the interpreter and its libraries, no GUI); the
+# LinuxCNC kinematics component is built with halcompile against kinematics.h from
+# linuxcnc-uspace-dev and loaded with halrun.
 nc-interpreter:
-	@if ! command -v rs274 >/dev/null 2>&1; then \
-		echo "installing Debian's linuxcnc-uspace for LinuxCNC's rs274 interpreter"; \
-		$(SUDO) apt-get update -qq && DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq --no-install-recommends linuxcnc-uspace; \
+	@if ! command -v rs274 >/dev/null 2>&1 || ! command -v halcompile >/dev/null 2>&1; then \
+		echo "installing Debian's linuxcnc-uspace and linuxcnc-uspace-dev (rs274, halcompile, halrun)"; \
+		$(SUDO) apt-get update -qq && DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq --no-install-recommends linuxcnc-uspace linuxcnc-uspace-dev; \
 	fi
 
 pytest: install browser nc-interpreter
