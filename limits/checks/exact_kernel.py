@@ -197,11 +197,13 @@ def margins_into(p, z, u, v, wk, out):  # type: ignore[no-untyped-def]
     out[21] = p[_ZMAX] - (z + e * c)
     out[22] = z - p[_BZMIN]
     out[23] = p[_BZMAX] - z
-    s = math.sqrt(u * u + v * v)
-    cc = 1.0 - s * s
-    if cc < 0.0:
-        cc = 0.0
-    out[24] = p[_BTH] - math.atan2(s, math.sqrt(cc))
+    out[24] = math.inf
+    if p[_BTH] < math.inf:  # no θ bound: inf − θ is inf, without the arctangent
+        s = math.sqrt(u * u + v * v)
+        cc = 1.0 - s * s
+        if cc < 0.0:
+            cc = 0.0
+        out[24] = p[_BTH] - math.atan2(s, math.sqrt(cc))
     return 1
 
 
@@ -333,6 +335,17 @@ def exact_decide(p, q1, q2, q3, wk, x):  # type: ignore[no-untyped-def]
     if stroke_ok(p, q1, q2, q3) == 0:
         return 0
     if fk_solve(p, q1, q2, q3, p[_TOL], FK_MAX_ITER, p[_SINWM], wk, x) == 0:
+        return 0
+    return decide_pose(p, wk, x)
+
+
+@njit(cache=True, error_model="numpy")
+def exact_decide_from(p, q1, q2, q3, z, u, v, wk, x):  # type: ignore[no-untyped-def]
+    """:func:`exact_decide` with the FK started from the pose (z, u, v): the guard's test of
+    its braking point, whose legs are near those of the sample just solved."""
+    if stroke_ok(p, q1, q2, q3) == 0:
+        return 0
+    if fk_solve_from(p, q1, q2, q3, z, u, v, p[_TOL], FK_MAX_ITER, p[_SINWM], wk, x) == 0:
         return 0
     return decide_pose(p, wk, x)
 

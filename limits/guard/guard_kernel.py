@@ -23,7 +23,8 @@ inside (bit 2i: leg i+1 lengthening, bit 2i+1: shortening): beyond the warning b
 else a direction is free when a probe step that way keeps every margin >= 0 or raises the
 smallest one, to first order (:func:`~powerhead.limits.checks.exact_kernel.exact_directions`:
 the margins' gradients through the FK Jacobian). The braking point's FK starts from the
-sample's pose.
+sample's pose, and it is judged by the exact decision without trigonometry (the same verdict
+as its margins' signs wherever no margin is within rounding of zero).
 """
 
 from __future__ import annotations
@@ -35,9 +36,9 @@ from numba import njit
 
 from powerhead.limits.checks.exact_kernel import (
     N_MARGINS,
+    exact_decide_from,
     exact_directions,
     exact_eval,
-    exact_eval_from,
 )
 
 # States and reasons (the return value and out[_GO_REASON]).
@@ -223,7 +224,7 @@ def guard_step(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out, wk, x, m, scratc
         z = m[N_MARGINS]
         u = m[N_MARGINS + 1]
         v = m[N_MARGINS + 2]
-        if exact_eval_from(p, q1 + d1, q2 + d2, q3 + d3, z, u, v, wk, x, scratch) != 1:
+        if exact_decide_from(p, q1 + d1, q2 + d2, q3 + d3, z, u, v, wk, x) != 1:
             return _verdict(out, LIMIT, R_BRAKING)
     if margin < g[_GWARN]:
         return _verdict(out, WARN, R_WARN)

@@ -756,12 +756,15 @@ END_VAR
     out[21] := (PH_P[17] - (z + (e * c)));
     out[22] := (z - PH_P[18]);
     out[23] := (PH_P[19] - z);
-    s := SQRT(((u * u) + (v * v)));
-    cc := (1.0 - (s * s));
-    IF (cc < 0.0) THEN
-        cc := 0.0;
+    out[24] := 1.0E308;
+    IF (PH_P[20] < 1.0E308) THEN
+        s := SQRT(((u * u) + (v * v)));
+        cc := (1.0 - (s * s));
+        IF (cc < 0.0) THEN
+            cc := 0.0;
+        END_IF;
+        out[24] := (PH_P[20] - ph_atan2(s, SQRT(cc)));
     END_IF;
-    out[24] := (PH_P[20] - ph_atan2(s, SQRT(cc)));
     ph_margins_into := 1;
     RETURN;
 END_FUNCTION
@@ -950,7 +953,7 @@ END_VAR
         z := m[25];
         u := m[(25 + 1)];
         v := m[(25 + 2)];
-        IF (ph_exact_eval_from(q1 := (q1 + d1), q2 := (q2 + d2), q3 := (q3 + d3), z := z, u := u, v := v, wk := wk, x := x, out := scratch) <> 1) THEN
+        IF (ph_exact_decide_from(q1 := (q1 + d1), q2 := (q2 + d2), q3 := (q3 + d3), z := z, u := u, v := v, wk := wk, x := x) <> 1) THEN
             ph_guard_step := ph_verdict(out := out, state := 2, reason := 9);
             RETURN;
         END_IF;
@@ -1097,8 +1100,8 @@ END_VAR
     RETURN;
 END_FUNCTION
 
-(* :func:`exact_eval` with the FK started from the pose (z, u, v) (a sample just solved *)
-FUNCTION ph_exact_eval_from : DINT
+(* :func:`exact_decide` with the FK started from the pose (z, u, v): the guard's test of *)
+FUNCTION ph_exact_decide_from : DINT
 VAR_INPUT
     q1 : LREAL;
     q2 : LREAL;
@@ -1110,33 +1113,19 @@ END_VAR
 VAR_IN_OUT
     wk : ARRAY[*] OF LREAL;
     x : ARRAY[*] OF LREAL;
-    out : ARRAY[*] OF LREAL;
 END_VAR
 VAR CONSTANT
     PH_P : ARRAY[0..28] OF LREAL := [0.25, 0.25, 0.4835, 0.1, 6.123233995736766E-17, 0.8660254037844387, -0.8660254037844385, -1.0, 0.49999999999999983, 0.5000000000000003, 0.4, 0.915, -0.20943951023931956, 0.05235987755982989, 0.7853981633974483, 1.5707963267948966, 0.15, 1.25, 0.6, 0.8, 0.6108652381980153, 0.9659258262890683, 1.0E-12, -0.21255656167002213, 0.05240777928304121, 0.7071067811865475, 1.633123935319537E+16, 0.0225, 0.573576436351046];
 END_VAR
-VAR
-    ok, j, ph_ret_i : DINT;
-END_VAR
-    ok := ph_fk_solve_from(q1 := q1, q2 := q2, q3 := q3, z := z, u := u, v := v, tol := PH_P[22], max_iter := 30, sin_wm := PH_P[21], wk := wk, x := x);
-    out[25] := x[0];
-    out[(25 + 1)] := x[1];
-    out[(25 + 2)] := x[2];
-    IF (ok = 0) THEN
-        FOR j := 0 TO 25 - 1 DO
-            out[j] := (-1.0E308);
-        END_FOR;
-        ph_exact_eval_from := (-1);
+    IF (ph_stroke_ok(q1 := q1, q2 := q2, q3 := q3) = 0) THEN
+        ph_exact_decide_from := 0;
         RETURN;
     END_IF;
-    ph_ret_i := ph_margins_into(z := x[0], u := x[1], v := x[2], wk := wk, out := out);
-    FOR j := 0 TO 25 - 1 DO
-        IF (NOT (out[j] >= 0.0)) THEN
-            ph_exact_eval_from := 0;
-            RETURN;
-        END_IF;
-    END_FOR;
-    ph_exact_eval_from := 1;
+    IF (ph_fk_solve_from(q1 := q1, q2 := q2, q3 := q3, z := z, u := u, v := v, tol := PH_P[22], max_iter := 30, sin_wm := PH_P[21], wk := wk, x := x) = 0) THEN
+        ph_exact_decide_from := 0;
+        RETURN;
+    END_IF;
+    ph_exact_decide_from := ph_decide_pose(wk := wk, x := x);
     RETURN;
 END_FUNCTION
 
