@@ -191,6 +191,12 @@ def _cases(f: dict[str, Path], d: Path) -> list[tuple[str, list[str], set[int]]]
         ),
         ("thresholds, dead head", ["thresholds", "--head", str(f["dead_head"])], bad),
         (
+            "export-linuxcnc, dead head",
+            ["export-linuxcnc", "--head", str(f["dead_head"]), "--out", out("lc")],
+            bad,
+        ),
+        ("export-linuxcnc into a file", ["export-linuxcnc", "--out", str(f["afile"])], bad),
+        (
             "export-check, dead head",
             [
                 "export-check",

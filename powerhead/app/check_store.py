@@ -1,9 +1,15 @@
 """Where a head's certified check comes from: the shipped one, a cache, or a fresh derivation.
 
-Deriving and proving a certified check takes tens of seconds, so each (head, box) result is
-kept: the paper's head's checks ship in ``powerhead/data/`` (a test re-derives them and checks
-they are current), and others are cached as JSON under ``$POWERHEAD_CACHE`` (default
-``~/.cache/powerhead``), keyed by a hash of the head description, the box and the code version.
+Deriving and proving a certified check takes tens of seconds to minutes, so each (head, box)
+result is kept: the paper's head's checks ship in ``powerhead/data/`` (a test re-derives them
+and checks they are current), and the others are cached as JSON in the user cache directory:
+``$POWERHEAD_CACHE`` if set, else ``$XDG_CACHE_HOME/powerhead``, else ``~/.cache/powerhead``.
+An entry is keyed by a hash of the head description, the box and the check's code version (the
+source of the fit, the proof and the check's arithmetic), so a change to any of them never
+reuses a stale entry. An entry is used only when its key, the hash of its check and its
+``proven`` flag verify; anything else is ignored (and re-derived). A derivation that fails is
+cached too, with its reason, so that a head with no certified check says so at once the next
+time. :func:`provenance` tells where the check of a (head, box) came from in this process.
 """
 
 from __future__ import annotations
@@ -26,8 +32,8 @@ from powerhead.limits.checks.thresholds import is_paper_head
 from powerhead.robot import head_file
 from powerhead.robot.head import Head
 
-#: Bump when the fit or the proof changes, so that stale caches are not used.
-CHECK_VERSION = "1"
+#: Bump when the stored form changes; the code hash below covers the fit and the proof.
+CHECK_VERSION = "2"
 
 SHIPPED = {
     "whole": "certified_paper_whole.json",
@@ -37,9 +43,28 @@ SHIPPED = {
 _MEMO: dict[str, CertifiedCheck] = {}
 
 
+def code_version() -> str:
+    """A hash of the source of the fit and proof, the check and its compiled arithmetic."""
+    from powerhead.limits.certificate import proof
+    from powerhead.limits.checks import certified_check, check_kernels
+
+    h = hashlib.sha256(CHECK_VERSION.encode())
+    for module in (proof, certified_check, check_kernels):
+        h.update(Path(str(module.__file__)).read_bytes())
+    return h.hexdigest()[:16]
+
+
 def cache_key(head: Head, box: OperatingBox) -> str:
-    text = head_file.dumps(head) + repr(box) + CHECK_VERSION
+    """The key of a (head, box) entry: head description, box and code version, hashed."""
+    text = head_file.dumps(head) + repr(box) + code_version()
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:20]
+
+
+def check_hash(check: CertifiedCheck) -> str:
+    """SHA-256 of a check's canonical JSON (its table and certificate): what a cache entry and
+    the report name it by."""
+    text = json.dumps(check.to_dict(), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
 def shipped_name(head: Head, box: OperatingBox) -> str | None:
@@ -53,13 +78,54 @@ def shipped_name(head: Head, box: OperatingBox) -> str | None:
 
 
 def cache_dir() -> Path:
-    return Path(os.environ.get("POWERHEAD_CACHE", Path.home() / ".cache" / "powerhead"))
+    """The user cache directory of certified checks (see the module docstring)."""
+    if os.environ.get("POWERHEAD_CACHE"):
+        return Path(os.environ["POWERHEAD_CACHE"])
+    if os.environ.get("XDG_CACHE_HOME"):
+        return Path(os.environ["XDG_CACHE_HOME"]) / "powerhead"
+    return Path.home() / ".cache" / "powerhead"
+
+
+_ORIGIN: dict[str, dict[str, object]] = {}
+
+
+def provenance(head: Head, box: OperatingBox | None = None) -> dict[str, object]:
+    """Where this process got the certified check of (head, box): ``source`` ("shipped",
+    "cache" or "proved in this run"), its ``hash`` and, for a cache entry, its ``path``; empty
+    when it has not been asked for yet."""
+    return dict(_ORIGIN.get(cache_key(head, box or OperatingBox()), {}))
+
+
+def _verified(stored: object, key: str | None) -> CertifiedCheck | None:
+    """The check of a stored entry, or None unless its key (when given), hash and proof hold."""
+    if not isinstance(stored, dict) or stored.get("version") != CHECK_VERSION:
+        return None
+    if key is not None and stored.get("key") != key:
+        return None
+    try:
+        check = CertifiedCheck.from_dict(stored["check"])
+    except (KeyError, TypeError, ValueError):
+        return None
+    if stored.get("hash") != check_hash(check) or check.certificate.get("proven") is not True:
+        return None
+    return check
+
+
+def _read(path: Path) -> object:
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
 
 
 def certified_check_for(
     head: Head, box: OperatingBox | None = None, progress: Callable[[str], None] | None = None
 ) -> CertifiedCheck:
-    """The certified check of ``head`` over ``box`` (default: the whole workspace)."""
+    """The certified check of ``head`` over ``box`` (default: the whole workspace): shipped,
+    cached (verified) or derived and proven now. Raises CertificationError, at once when the
+    failure is cached, when no certified check exists for them."""
+    from powerhead.exceptions import CertificationError
+
     box = box or OperatingBox()
     if not box.is_whole_workspace:
         from powerhead.limits.checks.thresholds import require_feasible
@@ -70,34 +136,49 @@ def certified_check_for(
         return _MEMO[key]
     name = shipped_name(head, box)
     check: CertifiedCheck | None = None
+    origin: dict[str, object] = {}
     if name is not None:
         data = resources.files("powerhead").joinpath("data", name)
         if data.is_file():
-            stored = json.loads(data.read_text(encoding="utf-8"))
-            if stored.get("version") == CHECK_VERSION:
-                check = CertifiedCheck.from_dict(stored["check"])
+            check = _verified(json.loads(data.read_text(encoding="utf-8")), None)
+            origin = {"source": "shipped", "path": f"powerhead/data/{name}"}
     cached = cache_dir() / f"certified_{key}.json"
     if check is None and cached.is_file():
-        try:
-            stored = json.loads(cached.read_text(encoding="utf-8"))
-            check = CertifiedCheck.from_dict(stored["check"])
-        except (ValueError, KeyError):
-            check = None
+        stored = _read(cached)
+        if isinstance(stored, dict) and stored.get("key") == key and "failure" in stored:
+            raise CertificationError(f"{stored['failure']} (cached in {cached})")
+        check = _verified(stored, key)
+        origin = {"source": "cache", "path": str(cached)}
     if check is None:
         from powerhead.limits.certificate.proof import derive_certified_check  # scipy: only here
 
-        check = derive_certified_check(head, box, progress=progress)
         try:
-            write_text_atomic(cached, json.dumps(stored_form(check)))
-        except OSError:
-            pass  # a read-only home is no reason to fail; the check is still returned
+            check = derive_certified_check(head, box, progress=progress)
+        except CertificationError as exc:
+            _store(cached, {"version": CHECK_VERSION, "key": key, "failure": str(exc)})
+            raise
+        _store(cached, stored_form(check, key))
+        origin = {"source": "proved in this run", "path": str(cached)}
+    origin["hash"] = check_hash(check)
+    _ORIGIN[key] = origin
     _MEMO[key] = check
     return check
 
 
-def stored_form(check: CertifiedCheck) -> dict[str, object]:
-    """The JSON form of a check as shipped or cached."""
-    return {"version": CHECK_VERSION, "check": check.to_dict()}
+def _store(path: Path, entry: dict[str, object]) -> None:
+    try:
+        write_text_atomic(path, json.dumps(entry))
+    except OSError:
+        pass  # a read-only home is no reason to fail; the result is still returned
+
+
+def stored_form(check: CertifiedCheck, key: str | None = None) -> dict[str, object]:
+    """The JSON form of a check as shipped (no key) or cached (keyed), with its hash."""
+    out: dict[str, object] = {"version": CHECK_VERSION, "hash": check_hash(check)}
+    if key is not None:
+        out["key"] = key
+    out["check"] = check.to_dict()
+    return out
 
 
 #: The checks a user can choose by name.

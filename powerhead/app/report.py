@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from powerhead._atomic import write_text_atomic
-from powerhead.app.check_store import certified_check_for
+from powerhead.app.check_store import certified_check_for, provenance
 from powerhead.app.experiment import write_experiment
 from powerhead.app.flaw_figures import map_counts, write_flaw_figures
 from powerhead.app.json_io import write_json
@@ -189,6 +189,7 @@ def build_report(
     )
     summary["evaluation"] = {"whole_workspace": evaluation, "paper_box": evaluation_box}
     summary["certificate"] = {k: v for k, v in certified.certificate.items() if k != "rounds"}
+    summary["certificate"]["origin"] = provenance(head, whole)
     write_json(out / "evaluation.json", summary["evaluation"])
     files["Evaluation of the checks"] = "evaluation.json"
     mark("evaluation")
@@ -347,9 +348,25 @@ def _key_numbers(s: dict[str, Any]) -> list[str]:
         f"Certificate: {'PROVEN' if cert.get('proven') else 'NOT PROVEN'} — {cert.get('statement', '')} "
         f"({cert.get('cells_checked', 0)} pose-space cells, slack {cert.get('slack_m', 0) * 1e3:.1f} mm)."
     )
+    origin = cert.get("origin", {})
+    lines.append(
+        f"The certified check was {_origin_text(origin)}; its SHA-256 is {origin.get('hash', '?')}."
+    )
     r = s["replay"]
     lines.append(f"Replay of the paper's experiment: {r['samples']} samples, states {r['counts']}.")
     return lines
+
+
+def _origin_text(origin: dict[str, Any]) -> str:
+    """How the report got the certified check, for people."""
+    source = origin.get("source")
+    if source == "shipped":
+        return f"loaded from the shipped, proven checks ({origin.get('path')})"
+    if source == "cache":
+        return f"loaded from the cache ({origin.get('path')}), verified"
+    if source == "proved in this run":
+        return f"derived and proved in this run (cached in {origin.get('path')})"
+    return "of unknown origin"
 
 
 def _flaw_caption(s: dict[str, Any]) -> list[str]:

@@ -8,6 +8,8 @@ from powerhead._atomic import write_text_atomic
 from powerhead.app.commands.common import add_box_options, add_head_option, box_from_args, load_head
 from powerhead.app.output_dir import output_directory
 from powerhead.app.paths import output_dir
+from powerhead.limits.checks.exact_check import WORKING_MODE_THETA_MAX
+from powerhead.limits.checks.thresholds import require_feasible
 from powerhead.limits.controller.linuxcnc import COMPONENT, linuxcnc_files
 from powerhead.robot.head_file import load_machine
 
@@ -29,7 +31,12 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
 def run(args: argparse.Namespace) -> int:
     head = load_head(args)
-    files = linuxcnc_files(head, load_machine(args.head), box_from_args(args))
+    box = box_from_args(args)
+    lim = head.limits
+    # As for every check: no controller code for limits (or a box) that admit no pose.
+    span = (0.5 * lim.q_min, lim.q_max, float(WORKING_MODE_THETA_MAX))
+    require_feasible(head, span if box.is_whole_workspace else box)
+    files = linuxcnc_files(head, load_machine(args.head), box)
     with output_directory(args.out) as folder:
         for name, text in files.files.items():
             write_text_atomic(folder / name, text)
