@@ -456,8 +456,6 @@ def decide_block(p, st, xs, m, out):  # type: ignore[no-untyped-def]
     :func:`legs_into`, the limits, :func:`seg_dist2`), written without branches so that the
     compiler runs several lanes per vector instruction; the tests hold it to them."""
     a, b, e, l_back = p[_A], p[_B], p[_E], p[_L]
-    rx0, rx1, rx2 = p[_RX], p[_RX + 1], p[_RX + 2]
-    ry0, ry1, ry2 = p[_RY], p[_RY + 1], p[_RY + 2]
     qmin, qmax, zmax = p[_QMIN], p[_QMAX], p[_ZMAX]
     bzmin, bzmax, sbth, sinwm = p[_BZMIN], p[_BZMAX], p[_SBTH], p[_SINWM]
     tthmin, tthmax, samax, tbmax, dmin2 = p[_TTHMIN], p[_TTHMAX], p[_SAMAX], p[_TBMAX], p[_DMIN2]
@@ -479,141 +477,54 @@ def decide_block(p, st, xs, m, out):  # type: ignore[no-untyped-def]
         d1y = (oy - e * u) - s0y
         d1z = (z + e * c) - s0z
         aa = d1x * d1x + d1y * d1y + d1z * d1z
-        d = u * rx0 + v * ry0
-        lx = a * (k * (u * (v + d)) + c * rx0) - b * rx0
-        ly = a * (k * (0.5 * (u * u - v * v) + v * d) + c * ry0) - b * ry0
-        lz = z + a * (u * ry0 - v * rx0)
-        q = math.sqrt(lx * lx + ly * ly + lz * lz)
-        lh = lx * rx0 + ly * ry0
-        ok = ok & (qmin <= q) & (q <= qmax) & (lz > 0.0)
-        ok = ok & (tthmin * lz <= lh) & (lh <= tthmax * lz)
-        g = u * ry0 - v * rx0
-        inv_q = 1.0 / q
-        nx = lx * inv_q
-        ny = ly * inv_q
-        nz = lz * inv_q
-        w_dot_t = nx * (-c * ry0 - k * u * g) + ny * (c * rx0 - k * v * g) + nz * d
-        w_dot_r = nx * (c * rx0 + k * u * d) + ny * (c * ry0 + k * v * d) + nz * g
-        w_dot_n = nx * v - ny * u + nz * c
-        ok = ok & (abs(w_dot_t) <= samax) & (abs(w_dot_r) <= tbmax * w_dot_n)
-        bx = b * rx0
-        by = b * ry0
-        # seg_dist2(S, P, B_i, B_i + L_i), its arithmetic without branches
-        e2x = (bx + lx) - bx
-        e2y = (by + ly) - by
-        e2z = lz - 0.0
-        gx = s0x - bx
-        gy = s0y - by
-        gz = s0z - 0.0
-        ee = e2x * e2x + e2y * e2y + e2z * e2z
-        ff = e2x * gx + e2y * gy + e2z * gz
-        cc = d1x * gx + d1y * gy + d1z * gz
-        bb = d1x * e2x + d1y * e2y + d1z * e2z
-        denom = aa * ee - bb * bb
-        s1 = (bb * ff - cc * ee) / denom
-        s1 = 0.0 if s1 < 0.0 else (1.0 if s1 > 1.0 else s1)
-        s1 = s1 if denom > 1e-14 * aa * ee else 0.0
-        t1 = (bb * s1 + ff) / ee
-        sa = -cc / aa
-        sa = 0.0 if sa < 0.0 else (1.0 if sa > 1.0 else sa)
-        sb = (bb - cc) / aa
-        sb = 0.0 if sb < 0.0 else (1.0 if sb > 1.0 else sb)
-        s1 = sa if t1 < 0.0 else (sb if t1 > 1.0 else s1)
-        t1 = 0.0 if t1 < 0.0 else (1.0 if t1 > 1.0 else t1)
-        dx = gx + s1 * d1x - t1 * e2x
-        dy = gy + s1 * d1y - t1 * e2y
-        dz = gz + s1 * d1z - t1 * e2z
-        ok = ok & (dx * dx + dy * dy + dz * dz >= dmin2)
-        d = u * rx1 + v * ry1
-        lx = a * (k * (u * (v + d)) + c * rx1) - b * rx1
-        ly = a * (k * (0.5 * (u * u - v * v) + v * d) + c * ry1) - b * ry1
-        lz = z + a * (u * ry1 - v * rx1)
-        q = math.sqrt(lx * lx + ly * ly + lz * lz)
-        lh = lx * rx1 + ly * ry1
-        ok = ok & (qmin <= q) & (q <= qmax) & (lz > 0.0)
-        ok = ok & (tthmin * lz <= lh) & (lh <= tthmax * lz)
-        g = u * ry1 - v * rx1
-        inv_q = 1.0 / q
-        nx = lx * inv_q
-        ny = ly * inv_q
-        nz = lz * inv_q
-        w_dot_t = nx * (-c * ry1 - k * u * g) + ny * (c * rx1 - k * v * g) + nz * d
-        w_dot_r = nx * (c * rx1 + k * u * d) + ny * (c * ry1 + k * v * d) + nz * g
-        w_dot_n = nx * v - ny * u + nz * c
-        ok = ok & (abs(w_dot_t) <= samax) & (abs(w_dot_r) <= tbmax * w_dot_n)
-        bx = b * rx1
-        by = b * ry1
-        # seg_dist2(S, P, B_i, B_i + L_i), its arithmetic without branches
-        e2x = (bx + lx) - bx
-        e2y = (by + ly) - by
-        e2z = lz - 0.0
-        gx = s0x - bx
-        gy = s0y - by
-        gz = s0z - 0.0
-        ee = e2x * e2x + e2y * e2y + e2z * e2z
-        ff = e2x * gx + e2y * gy + e2z * gz
-        cc = d1x * gx + d1y * gy + d1z * gz
-        bb = d1x * e2x + d1y * e2y + d1z * e2z
-        denom = aa * ee - bb * bb
-        s1 = (bb * ff - cc * ee) / denom
-        s1 = 0.0 if s1 < 0.0 else (1.0 if s1 > 1.0 else s1)
-        s1 = s1 if denom > 1e-14 * aa * ee else 0.0
-        t1 = (bb * s1 + ff) / ee
-        sa = -cc / aa
-        sa = 0.0 if sa < 0.0 else (1.0 if sa > 1.0 else sa)
-        sb = (bb - cc) / aa
-        sb = 0.0 if sb < 0.0 else (1.0 if sb > 1.0 else sb)
-        s1 = sa if t1 < 0.0 else (sb if t1 > 1.0 else s1)
-        t1 = 0.0 if t1 < 0.0 else (1.0 if t1 > 1.0 else t1)
-        dx = gx + s1 * d1x - t1 * e2x
-        dy = gy + s1 * d1y - t1 * e2y
-        dz = gz + s1 * d1z - t1 * e2z
-        ok = ok & (dx * dx + dy * dy + dz * dz >= dmin2)
-        d = u * rx2 + v * ry2
-        lx = a * (k * (u * (v + d)) + c * rx2) - b * rx2
-        ly = a * (k * (0.5 * (u * u - v * v) + v * d) + c * ry2) - b * ry2
-        lz = z + a * (u * ry2 - v * rx2)
-        q = math.sqrt(lx * lx + ly * ly + lz * lz)
-        lh = lx * rx2 + ly * ry2
-        ok = ok & (qmin <= q) & (q <= qmax) & (lz > 0.0)
-        ok = ok & (tthmin * lz <= lh) & (lh <= tthmax * lz)
-        g = u * ry2 - v * rx2
-        inv_q = 1.0 / q
-        nx = lx * inv_q
-        ny = ly * inv_q
-        nz = lz * inv_q
-        w_dot_t = nx * (-c * ry2 - k * u * g) + ny * (c * rx2 - k * v * g) + nz * d
-        w_dot_r = nx * (c * rx2 + k * u * d) + ny * (c * ry2 + k * v * d) + nz * g
-        w_dot_n = nx * v - ny * u + nz * c
-        ok = ok & (abs(w_dot_t) <= samax) & (abs(w_dot_r) <= tbmax * w_dot_n)
-        bx = b * rx2
-        by = b * ry2
-        # seg_dist2(S, P, B_i, B_i + L_i), its arithmetic without branches
-        e2x = (bx + lx) - bx
-        e2y = (by + ly) - by
-        e2z = lz - 0.0
-        gx = s0x - bx
-        gy = s0y - by
-        gz = s0z - 0.0
-        ee = e2x * e2x + e2y * e2y + e2z * e2z
-        ff = e2x * gx + e2y * gy + e2z * gz
-        cc = d1x * gx + d1y * gy + d1z * gz
-        bb = d1x * e2x + d1y * e2y + d1z * e2z
-        denom = aa * ee - bb * bb
-        s1 = (bb * ff - cc * ee) / denom
-        s1 = 0.0 if s1 < 0.0 else (1.0 if s1 > 1.0 else s1)
-        s1 = s1 if denom > 1e-14 * aa * ee else 0.0
-        t1 = (bb * s1 + ff) / ee
-        sa = -cc / aa
-        sa = 0.0 if sa < 0.0 else (1.0 if sa > 1.0 else sa)
-        sb = (bb - cc) / aa
-        sb = 0.0 if sb < 0.0 else (1.0 if sb > 1.0 else sb)
-        s1 = sa if t1 < 0.0 else (sb if t1 > 1.0 else s1)
-        t1 = 0.0 if t1 < 0.0 else (1.0 if t1 > 1.0 else t1)
-        dx = gx + s1 * d1x - t1 * e2x
-        dy = gy + s1 * d1y - t1 * e2y
-        dz = gz + s1 * d1z - t1 * e2z
-        ok = ok & (dx * dx + dy * dy + dz * dz >= dmin2)
+        for i in range(3):  # fully unrolled by the compiler (a constant trip count)
+            rx = p[_RX + i]
+            ry = p[_RY + i]
+            d = u * rx + v * ry
+            lx = a * (k * (u * (v + d)) + c * rx) - b * rx
+            ly = a * (k * (0.5 * (u * u - v * v) + v * d) + c * ry) - b * ry
+            lz = z + a * (u * ry - v * rx)
+            q = math.sqrt(lx * lx + ly * ly + lz * lz)
+            lh = lx * rx + ly * ry
+            ok = ok & (qmin <= q) & (q <= qmax) & (lz > 0.0)
+            ok = ok & (tthmin * lz <= lh) & (lh <= tthmax * lz)
+            g = u * ry - v * rx
+            inv_q = 1.0 / q
+            nx = lx * inv_q
+            ny = ly * inv_q
+            nz = lz * inv_q
+            w_dot_t = nx * (-c * ry - k * u * g) + ny * (c * rx - k * v * g) + nz * d
+            w_dot_r = nx * (c * rx + k * u * d) + ny * (c * ry + k * v * d) + nz * g
+            w_dot_n = nx * v - ny * u + nz * c
+            ok = ok & (abs(w_dot_t) <= samax) & (abs(w_dot_r) <= tbmax * w_dot_n)
+            bx = b * rx
+            by = b * ry
+            # seg_dist2(S, P, B_i, B_i + L_i), its arithmetic without branches
+            e2x = (bx + lx) - bx
+            e2y = (by + ly) - by
+            e2z = lz - 0.0
+            gx = s0x - bx
+            gy = s0y - by
+            gz = s0z - 0.0
+            ee = e2x * e2x + e2y * e2y + e2z * e2z
+            ff = e2x * gx + e2y * gy + e2z * gz
+            cc = d1x * gx + d1y * gy + d1z * gz
+            bb = d1x * e2x + d1y * e2y + d1z * e2z
+            denom = aa * ee - bb * bb
+            s1 = (bb * ff - cc * ee) / denom
+            s1 = 0.0 if s1 < 0.0 else (1.0 if s1 > 1.0 else s1)
+            s1 = s1 if denom > 1e-14 * aa * ee else 0.0
+            t1 = (bb * s1 + ff) / ee
+            sa = -cc / aa
+            sa = 0.0 if sa < 0.0 else (1.0 if sa > 1.0 else sa)
+            sb = (bb - cc) / aa
+            sb = 0.0 if sb < 0.0 else (1.0 if sb > 1.0 else sb)
+            s1 = sa if t1 < 0.0 else (sb if t1 > 1.0 else s1)
+            t1 = 0.0 if t1 < 0.0 else (1.0 if t1 > 1.0 else t1)
+            dx = gx + s1 * d1x - t1 * e2x
+            dy = gy + s1 * d1y - t1 * e2y
+            dz = gz + s1 * d1z - t1 * e2z
+            ok = ok & (dx * dx + dy * dy + dz * dz >= dmin2)
         out[j] = 1 if ok else 0
 
 
