@@ -28,19 +28,27 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cache, cached_property
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from powerhead.limits.checks.check import CheckResult, Judgement, MarginSummary, Unit
+from powerhead.limits.checks.check import CheckResult, Judgement, Unit
 from powerhead.limits.checks.leg_space import INV_SQRT_3_2, SQRT_3_2
 from powerhead.types import FloatArray
 
 _NO_ROWS = np.empty((0, 3))
-#: The compiled judge, imported on first use (numba compiles it then).
-_JUDGE: Any = None
+
+
+@cache
+def _judge_kernel() -> Any:
+    """The compiled judge, imported on first use (numba compiles it then)."""
+    from powerhead.limits.checks.check_kernels import certified_judge
+
+    return certified_judge
+
+
 _UNITS: dict[str, Unit] = {"stroke": "m", "s_range": "m", "outer": "m", "inner": "m"}
 
 
@@ -100,26 +108,17 @@ class CertifiedCheck:
         """
         return self.judge(q1, q2, q3, _NO_ROWS).result
 
-    def margin_summary(self, q: ArrayLike) -> MarginSummary:
-        """(converged, inside, smallest margin) of a few samples (N, 3), by the kernel of
-        ``evaluate`` in one serial compiled loop; converged is always True (no FK)."""
-        return self.judge(math.nan, math.nan, math.nan, q).summary
-
     def judge(
         self, q1: float, q2: float, q3: float, rows: ArrayLike, probe: float = 0.0
     ) -> Judgement:
-        """``evaluate(q1, q2, q3)`` and ``margin_summary(rows)`` in one compiled call; with
-        ``probe`` > 0 (m), the directions by the guard's probe rule, evaluated in the kernel."""
-        global _JUDGE
-        if _JUDGE is None:
-            from powerhead.limits.checks.check_kernels import certified_judge
-
-            _JUDGE = certified_judge
+        """``evaluate(q1, q2, q3)`` and the summary of ``rows`` in one compiled call (judged is
+        always True: no FK); with ``probe`` > 0 (m), the directions by the guard's probe rule,
+        evaluated in the kernel."""
         q = np.asarray(rows, dtype=float).reshape(-1, 3)
         n = q.shape[0]
         ins, small = np.empty(n, dtype=np.bool_), np.empty(n)
         m = np.empty(4)
-        code = _JUDGE(
+        code = _judge_kernel()(
             float(q1), float(q2), float(q3), q, float(probe), self.q_min, self.q_max,
             *self._tables, m, ins, small,
         )  # fmt: skip

@@ -8,13 +8,12 @@ C-backed one, a table-based one) has
 - ``inside(q)``: the vectorised decision of legs ``q`` (N, 3) → (N,) bool;
 - ``evaluate(q1, q2, q3)``: one sample's :class:`CheckResult`, by the same arithmetic as
   ``inside`` (the guard runs it every servo cycle);
-- ``margin_summary(q)``: for a few samples (N, 3), whether the check could judge each, its
-  decision and its smallest margin, in one compiled call (the guard probes the directions back
-  inside with it); the same numbers as ``evaluate`` gives, sample by sample;
-- ``judge(q1, q2, q3, rows, probe)``: ``evaluate`` of one sample and ``margin_summary`` of
-  ``rows`` in one call (the guard's servo cycle), and, from a check that can predict them, the
-  directions back inside for probe steps of ``probe`` m (the exact check, from its margins'
-  gradients); rows then start their FK from the sample's pose.
+- ``judge(q1, q2, q3, rows, probe)``: ``evaluate`` of one sample and, for a few more samples
+  ``rows`` (N, 3), whether the check could judge each, its decision and its smallest margin
+  (the same numbers as ``evaluate`` gives), in one call: the guard's servo cycle. From a check
+  that can, it also gives the directions back inside for probe steps of ``probe`` m (the exact
+  check predicts them from its margins' gradients, and its rows start their FK from the
+  sample's pose).
 
 A check never answers inside when it does not know: NaN or inf legs, or a forward kinematics
 that does not converge, are outside (and ``converged`` is False for the latter).
@@ -100,22 +99,18 @@ class Check(Protocol):
         """The verdict and margins of one sample (legs in m)."""
         ...
 
-    def margin_summary(self, q: ArrayLike) -> MarginSummary:
-        """(converged, inside, smallest margin) of legs ``q`` (N, 3) in m, each (N,): what
-        ``evaluate`` says of each row, with its margins reduced to the smallest (the first of
-        the margins' order where they tie; NaN where there are none)."""
-        ...
-
     def judge(
         self, q1: float, q2: float, q3: float, rows: ArrayLike, probe: float = 0.0
     ) -> Judgement:
-        """``evaluate(q1, q2, q3)``, ``margin_summary(rows)`` and, when ``probe`` > 0 and the
-        check predicts them, the direction bits (bit 2i: leg i+1 may lengthen by ``probe`` m,
+        """``evaluate(q1, q2, q3)``, the :data:`MarginSummary` of ``rows`` (what ``evaluate``
+        says of each row, its margins reduced to the smallest, the first of the margins' order
+        where they tie, NaN where there are none) and, when ``probe`` > 0 and the check predicts
+        them, the direction bits (bit 2i: leg i+1 may lengthen by ``probe`` m,
         bit 2i+1: shorten), in one call where the check can."""
         ...
 
 
-#: (converged, inside, smallest) arrays of :meth:`Check.margin_summary`, (N,) each.
+#: (judged, inside, smallest) arrays of the rows of :meth:`Check.judge`, (N,) each.
 MarginSummary = tuple[NDArray[np.bool_], NDArray[np.bool_], NDArray[np.float64]]
 
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cache, cached_property
 from typing import Any
 
 import numpy as np
@@ -21,7 +21,7 @@ from powerhead.chunks import CHUNK
 from powerhead.constraints.margins import MARGIN_NAMES, margins_of
 from powerhead.kinematics.forward import forward_kinematics_numpy
 from powerhead.limits.checks.box import BOX_NAMES, OperatingBox
-from powerhead.limits.checks.check import CheckResult, Judgement, MarginSummary, angle_unit
+from powerhead.limits.checks.check import CheckResult, Judgement, angle_unit
 from powerhead.robot.head import Head
 from powerhead.types import FloatArray
 
@@ -106,33 +106,20 @@ class ExactCheck:
 
         When the FK does not converge, ``converged`` is False, the sample is outside and it has
         no margins."""
-        from powerhead.limits.checks.exact_kernel import N_OUT, exact_one
-
-        out = np.empty(N_OUT)
-        converged, inside = exact_one(self._params, float(q1), float(q2), float(q3), out)
-        if not converged:
-            return CheckResult(False, False)
-        values = out.tolist()
-        margins = dict(zip(EXACT_NAMES, values, strict=False))
-        return CheckResult(bool(inside), True, margins, EXACT_UNITS, pose_of(values))
-
-    def margin_summary(self, q: ArrayLike) -> MarginSummary:
-        """(converged, inside, smallest margin) of a few samples (N, 3), by the kernel of
-        ``evaluate`` in one serial compiled loop (NaN where the FK did not converge)."""
-        return self.judge(math.nan, math.nan, math.nan, q).summary
+        return self.judge(q1, q2, q3, _NO_ROWS).result
 
     def judge(
         self, q1: float, q2: float, q3: float, rows: ArrayLike, probe: float = 0.0
     ) -> Judgement:
-        """``evaluate(q1, q2, q3)`` and ``margin_summary(rows)`` in one compiled call, the rows'
+        """``evaluate(q1, q2, q3)`` and the summary of ``rows`` in one compiled call, the rows'
         FK started from the sample's pose when it converged; with ``probe`` > 0 (m), the
         directions back inside, predicted from the margins' gradients
         (:func:`~powerhead.limits.checks.exact_kernel.exact_directions`)."""
-        exact_judge = _kernel("exact_judge")
+        exact_judge, n_out = _judge_kernel()
         q = np.asarray(rows, dtype=float).reshape(-1, 3)
         n = q.shape[0]
         conv, ins, small = np.empty(n, dtype=np.bool_), np.empty(n, dtype=np.bool_), np.empty(n)
-        out = np.empty(N_KERNEL_OUT)
+        out = np.empty(n_out)
         code = exact_judge(
             self._params, float(q1), float(q2), float(q3), q, float(probe), out, conv, ins, small
         )
@@ -145,20 +132,15 @@ class ExactCheck:
         return Judgement(result, summary, code // 4 if probe > 0.0 else None)
 
 
-#: Doubles of the kernel's output for one sample: the 25 margins and the FK pose.
-N_KERNEL_OUT = 28
-_KERNELS: dict[str, Any] = {}
+_NO_ROWS = np.empty((0, 3))
 
 
-def _kernel(name: str) -> Any:
-    """A function of the compiled kernel, imported once (numba compiles it on first use)."""
-    fn = _KERNELS.get(name)
-    if fn is None:
-        from powerhead.limits.checks import exact_kernel
+@cache
+def _judge_kernel() -> tuple[Any, int]:
+    """The compiled judge and its output size, imported on first use (numba compiles then)."""
+    from powerhead.limits.checks.exact_kernel import N_OUT, exact_judge
 
-        assert exact_kernel.N_OUT == N_KERNEL_OUT
-        fn = _KERNELS[name] = getattr(exact_kernel, name)
-    return fn
+    return exact_judge, N_OUT
 
 
 #: Units of the exact check's margins, by name.

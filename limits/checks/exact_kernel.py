@@ -439,16 +439,6 @@ _BLOCK = 256
 
 
 @njit(cache=True, error_model="numpy")
-def exact_one(p, q1, q2, q3, out):  # type: ignore[no-untyped-def]
-    """(converged, inside) of one sample; margins in out[:25] (NaN when not converged) and
-    the FK pose (z, u, v) in out[25:28]."""
-    wk = np.empty(N_WORK)
-    x = np.empty(N_FK)
-    r = exact_eval(p, q1, q2, q3, wk, x, out)
-    return r >= 0, r == 1
-
-
-@njit(cache=True, error_model="numpy")
 def decide_block(p, st, xs, m, out):  # type: ignore[no-untyped-def]
     """:func:`fk_finish` and :func:`decide_pose` of the m lanes of a block whose FK converged
     (status 1), on the FK results xs (N_FK, m): out[j] = 1 inside, 0 outside (and 0 for every
@@ -555,18 +545,6 @@ def exact_batch(p, q, inside):  # type: ignore[no-untyped-def]
                 inside[k] = done and decide_pose(p, wk, x) == 1
             else:
                 inside[k] = ok[j] == 1
-
-
-@njit(cache=True, parallel=True, error_model="numpy")
-def exact_margins_batch(p, q, out, status):  # type: ignore[no-untyped-def]
-    """Margins (N, 28) and status (N,) (1 inside, 0 outside, -1 FK failed) of N samples."""
-    n = q.shape[0]
-    blocks = (n + _BLOCK - 1) // _BLOCK
-    for blk in prange(blocks):
-        wk = np.empty(N_WORK)
-        x = np.empty(N_FK)
-        for k in range(blk * _BLOCK, min(n, (blk + 1) * _BLOCK)):
-            status[k] = exact_eval(p, q[k, 0], q[k, 1], q[k, 2], wk, x, out[k])
 
 
 @njit(cache=True, parallel=True, error_model="numpy")

@@ -80,9 +80,9 @@ class PaperCheck:
         }
         return CheckResult(inside, True, margins, dict.fromkeys(margins, "m"))
 
-    def margin_summary(self, q: ArrayLike) -> MarginSummary:
-        """(converged, inside, smallest margin) of samples (N, 3): what ``evaluate`` says of
-        each row (the smallest of Q_min, Q_max, Qp_max, the first kept where they tie)."""
+    def _summary(self, q: ArrayLike) -> MarginSummary:
+        """(judged, inside, smallest margin) of samples (N, 3): what ``evaluate`` says of each
+        row (the smallest of Q_min, Q_max, Qp_max, the first kept where they tie)."""
         rows = np.atleast_2d(np.asarray(q, dtype=float))
         with np.errstate(invalid="ignore"):
             m = self.margins(rows)
@@ -104,8 +104,8 @@ class PaperCheck:
     def judge(
         self, q1: float, q2: float, q3: float, rows: ArrayLike, probe: float = 0.0
     ) -> Judgement:
-        """``evaluate(q1, q2, q3)`` and ``margin_summary(rows)``; no predicted directions."""
-        return Judgement(self.evaluate(q1, q2, q3), self.margin_summary(rows), None)
+        """``evaluate(q1, q2, q3)`` and the summary of ``rows``; no predicted directions."""
+        return Judgement(self.evaluate(q1, q2, q3), self._summary(rows), None)
 
     def margins(self, q: ArrayLike) -> dict[str, FloatArray]:
         """Signed margins of the paper's three conditions, (N,) each, in m."""

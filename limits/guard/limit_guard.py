@@ -134,7 +134,6 @@ class LimitGuard:
         self._last_q: tuple[float, float, float] | None = None
         self._repeats = 0
         self._near = False
-        self._predicts = False
 
     def reset(self) -> None:
         """Forget the previous sample (e.g. after a deliberate stop)."""
@@ -142,7 +141,6 @@ class LimitGuard:
         self._last_q = None
         self._repeats = 0
         self._near = False
-        self._predicts = False
 
     def _fault(self, reason: str) -> GuardResult:
         return GuardResult("FAULT", reason, math.nan)
@@ -192,16 +190,10 @@ class LimitGuard:
             if v is None:
                 v = ((q1 - p1) / dt, (q2 - p2) / dt, (q3 - p3) / dt)
         self._last_t, self._last_q = t, q
-        # One call judges the sample, the braking point and, when the previous sample was
+        # One call judges the sample, its braking point and, when the previous sample was
         # within the warning band (this one likely is too), the directions back inside.
-        near = self._near
-        rows = [*self._probes(q), *self._ahead(q, v)] if near and not self._predicts else None
-        if rows is None:
-            rows = self._ahead(q, v)
-        probe = cfg.probe if near else 0.0
-        result, judged, bits = self.check.judge(q1, q2, q3, rows, probe)
-        if near:
-            self._predicts = bits is not None
+        ahead = self._ahead(q, v)
+        result, judged, bits = self.check.judge(q1, q2, q3, ahead, cfg.probe if self._near else 0)
         if not result.converged:
             return self._fault("forward kinematics did not converge")
         margins, inside = result.margins, result.inside
@@ -211,17 +203,11 @@ class LimitGuard:
         self._near = not free
         if free:
             directions = _ALL_FREE
-        elif bits is not None:
-            directions = _FROM_BITS[bits]
         else:
-            if len(judged[0]) < 6:  # the band was not foreseen: judge the directions now
-                again = self.check.judge(
-                    q1, q2, q3, [*self._probes(q), *self._ahead(q, v)], cfg.probe
-                )
-                judged = again.summary
-                if again.directions is not None:
-                    self._predicts = True
-                    bits = again.directions
+            if bits is None:  # not predicted (or not asked for): judge the probe steps too
+                judged, bits = self.check.judge(q1, q2, q3, [*self._probes(q), *ahead], cfg.probe)[
+                    1:
+                ]
             directions = _FROM_BITS[bits] if bits is not None else self._directions(judged, margin)
         if not inside:
             return GuardResult("LIMIT", "outside the protected set", margin, margins, directions)
