@@ -473,6 +473,23 @@ def fk_lane(p, q, k, j, tol, sin_wm, st, xs, wk, x):  # type: ignore[no-untyped-
     return fk_finish(p, q[k, 0], q[k, 1], q[k, 2], status, tol, sin_wm, wk, x)
 
 
+@njit(cache=True, error_model="numpy")
+def nutation_of_tilt(u, v):  # type: ignore[no-untyped-def]
+    """(θ, ψ) in rad of one tilt (u, v): the scalar form of
+    :func:`~powerhead.kinematics.attitude.nutation_from_tilt` (ψ in [0, 2π), 0 at θ = 0), with
+    the C library's arctangent (numpy's vectorised one may differ in the last bit)."""
+    s = math.hypot(u, v)
+    theta = math.atan2(s, math.sqrt(max(1.0 - s * s, 0.0)))
+    if not s > 0.0:
+        return theta, 0.0
+    psi = math.atan2(v, u)
+    if psi < 0.0:
+        psi += 2.0 * math.pi
+    if psi >= 2.0 * math.pi:
+        psi = 0.0
+    return theta, psi
+
+
 @njit(cache=True, parallel=True, error_model="numpy")
 def fk_batch(p, q, tol, max_iter, sin_wm, x, converged):  # type: ignore[no-untyped-def]
     """Newton FK of N samples (N, 3) on both cores: x (N, 7) = z, u, v, residual, steps, θ, ψ
@@ -480,7 +497,6 @@ def fk_batch(p, q, tol, max_iter, sin_wm, x, converged):  # type: ignore[no-unty
     converged (N,). The same results as :func:`fk_solve` sample by sample."""
     n = q.shape[0]
     blocks = (n + _BLOCK - 1) // _BLOCK
-    two_pi = 2.0 * math.pi
     for blk in prange(blocks):
         lo = blk * _BLOCK
         hi = min(n, lo + _BLOCK)
@@ -498,15 +514,7 @@ def fk_batch(p, q, tol, max_iter, sin_wm, x, converged):  # type: ignore[no-unty
                 converged[k] = row[_XZ] > 0.0 and math.sqrt(u * u + v * v) < sin_wm
             else:
                 converged[k] = fk_lane(p, q, k, j, tol, sin_wm, st, xs, wk, row) == 1
-            u, v = row[_XU], row[_XV]
-            s = math.hypot(u, v)
-            row[5] = math.atan2(s, math.sqrt(max(1.0 - s * s, 0.0)))
-            psi = 0.0
-            if s > 0.0:
-                psi = math.atan2(v, u) % two_pi
-                if psi >= two_pi:
-                    psi = 0.0
-            row[6] = psi
+            row[5], row[6] = nutation_of_tilt(row[_XU], row[_XV])
 
 
 @njit(cache=True, parallel=True, error_model="numpy")

@@ -70,34 +70,10 @@ def leg_lengths_and_jacobian(
         q: (3, N) leg lengths in m.
         jac: (3, 3, N), ``jac[i, j]`` = dq_i/dx_j with x = (z [m], u [-], v [-]); units m/m and m.
     """
-    a, b = head.a, head.b
-    rx, ry = leg_directions(head)
-    c = cos_tilt(u, v)
-    k = 1.0 / (1.0 + c)
-    d = u * rx + v * ry
-    px = u * (v + d)
-    py = 0.5 * (u * u - v * v) + v * d
-    lx = a * (k * px + c * rx) - b * rx
-    ly = a * (k * py + c * ry) - b * ry
-    lz = z + a * (u * ry - v * rx)
-    q = np.sqrt(lx * lx + ly * ly + lz * lz)
-
-    inv_c = 1.0 / c
-    dc_u = -u * inv_c
-    dc_v = -v * inv_c
-    kk = k * k * inv_c
-    dk_u = kk * u
-    dk_v = kk * v
-    dlx_u = a * (dk_u * px + k * (v + d + u * rx) + dc_u * rx)
-    dlx_v = a * (dk_v * px + k * u * (1.0 + ry) + dc_v * rx)
-    dly_u = a * (dk_u * py + k * (u + v * rx) + dc_u * ry)
-    dly_v = a * (dk_v * py + k * (d - v + v * ry) + dc_v * ry)
-    inv_q = 1.0 / q
-    jac = np.empty((3, 3, *np.shape(z)), dtype=float)
-    jac[:, 0] = lz * inv_q
-    jac[:, 1] = (lx * dlx_u + ly * dly_u + lz * a * ry) * inv_q
-    jac[:, 2] = (lx * dlx_v + ly * dly_v - lz * a * rx) * inv_q
-    return q, jac
+    l2, half = leg_squares_and_half_gradient(head, z, u, v)
+    q = np.sqrt(l2)
+    # dq_i/dx_j = (L_i·∂L_i/∂x_j) / q_i.
+    return q, half * (1.0 / q)[:, None]
 
 
 def leg_squares_and_half_gradient(

@@ -78,3 +78,18 @@ def test_lockstep_exact_check_is_the_scalar_check() -> None:
         exact_batch_scalar(check._params, q, ref)
         assert (out == ref).all()
         assert 0.05 < out.mean() < 0.8
+
+
+def test_scalar_nutation_is_the_vector_one() -> None:
+    from powerhead.kinematics.attitude import nutation_from_tilt
+    from powerhead.kinematics.fk_kernel import nutation_of_tilt
+
+    rng = np.random.default_rng(5)
+    u, v = rng.uniform(-0.7, 0.7, (2, 2000))
+    u[:3], v[:3] = [0.0, -1e-300, 0.3], [0.0, -0.0, -1e-17]
+    theta, psi = nutation_from_tilt(u, v)
+    scalar = np.array([nutation_of_tilt(a, b) for a, b in zip(u, v, strict=True)])
+    # numpy's vectorised arctan2 and hypot may differ from the C library's in the last bit.
+    np.testing.assert_allclose(scalar[:, 0], theta, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(scalar[:, 1], psi, rtol=0, atol=4e-15)
+    assert scalar[0, 1] == 0.0 and (scalar[:, 1] < 2 * np.pi).all()

@@ -8,7 +8,6 @@ an FK that does not converge is outside.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cache, cached_property
@@ -19,6 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from powerhead.chunks import CHUNK
 from powerhead.constraints.margins import MARGIN_NAMES, margins_of
+from powerhead.kinematics.fk_kernel import nutation_of_tilt
 from powerhead.kinematics.forward import forward_kinematics_numpy
 from powerhead.limits.checks.box import BOX_NAMES, OperatingBox
 from powerhead.limits.checks.check import CheckResult, Judgement, angle_unit
@@ -151,17 +151,5 @@ def pose_of(out: Sequence[float]) -> dict[str, float]:
     """The FK pose the kernel leaves after the margins (z_platform, u, v): z_platform (m), θ
     and ψ (rad), as :func:`~powerhead.kinematics.attitude.nutation_from_tilt` gives them."""
     z, u, v = out[-3], out[-2], out[-1]
-    theta, psi = _nutation(u, v)
-    return {"z_platform": float(z), "theta": theta, "psi": psi}
-
-
-def _nutation(u: float, v: float) -> tuple[float, float]:
-    """:func:`~powerhead.kinematics.attitude.nutation_from_tilt` of one tilt, in scalars."""
-    s = math.hypot(u, v)
-    theta = math.atan2(s, math.sqrt(max(1.0 - s * s, 0.0)))
-    if not s > 0.0:
-        return theta, 0.0
-    psi = math.atan2(v, u)
-    if psi < 0.0:
-        psi += 2.0 * math.pi
-    return theta, 0.0 if psi >= 2.0 * math.pi else psi
+    theta, psi = nutation_of_tilt(u, v)
+    return {"z_platform": float(z), "theta": float(theta), "psi": float(psi)}
