@@ -636,11 +636,32 @@ class _Printer:
     def assign(self, lv: str, value: str) -> str:
         raise NotImplementedError
 
+    #: Block syntax of the language: the lines that open, continue and close an ``if``
+    #: ({c}: the condition) and a ``for`` ({v}: the variable, from {lo} to {hi} − 1).
+    if_head = elif_head = else_head = end_if = for_head = end_for = ""
+
     def if_(self, st: ast.If, ind: str) -> list[str]:
-        raise NotImplementedError
+        out = [ind + self.if_head.format(c=self._expr(st.test))]
+        out += self.stmts(st.body, ind + "    ")
+        orelse = st.orelse
+        while len(orelse) == 1 and isinstance(orelse[0], ast.If):  # elif chains
+            nxt = orelse[0]
+            out.append(ind + self.elif_head.format(c=self._expr(nxt.test)))
+            out += self.stmts(nxt.body, ind + "    ")
+            orelse = nxt.orelse
+        if orelse:
+            out.append(ind + self.else_head.format())
+            out += self.stmts(orelse, ind + "    ")
+        out.append(ind + self.end_if.format())
+        return out
 
     def for_(self, st: ast.For, ind: str) -> list[str]:
-        raise NotImplementedError
+        assert isinstance(st.target, ast.Name)
+        lo, hi = self.range_bounds(st)
+        out = [ind + self.for_head.format(v=self.var(st.target.id), lo=lo, hi=hi)]
+        out += self.stmts(st.body, ind + "    ")
+        out.append(ind + self.end_for.format())
+        return out
 
     def break_(self) -> str:
         raise NotImplementedError
@@ -710,29 +731,12 @@ class _CPrinter(_Printer):
     def assign(self, lv: str, value: str) -> str:
         return f"{lv} = {value};"
 
-    def if_(self, st: ast.If, ind: str) -> list[str]:
-        out = [f"{ind}if ({self._expr(st.test)}) {{"]
-        out += self.stmts(st.body, ind + "    ")
-        orelse = st.orelse
-        while len(orelse) == 1 and isinstance(orelse[0], ast.If):
-            nxt = orelse[0]
-            out.append(f"{ind}}} else if ({self._expr(nxt.test)}) {{")
-            out += self.stmts(nxt.body, ind + "    ")
-            orelse = nxt.orelse
-        if orelse:
-            out.append(f"{ind}}} else {{")
-            out += self.stmts(orelse, ind + "    ")
-        out.append(f"{ind}}}")
-        return out
-
-    def for_(self, st: ast.For, ind: str) -> list[str]:
-        assert isinstance(st.target, ast.Name)
-        v = self.var(st.target.id)
-        lo, hi = self.range_bounds(st)
-        out = [f"{ind}for ({v} = {lo}; {v} < {hi}; ++{v}) {{"]
-        out += self.stmts(st.body, ind + "    ")
-        out.append(f"{ind}}}")
-        return out
+    if_head = "if ({c}) {{"
+    elif_head = "}} else if ({c}) {{"
+    else_head = "}} else {{"
+    end_if = "}}"
+    for_head = "for ({v} = {lo}; {v} < {hi}; ++{v}) {{"
+    end_for = "}}"
 
     def break_(self) -> str:
         return "break;"
@@ -840,29 +844,12 @@ class _STPrinter(_Printer):
     def assign(self, lv: str, value: str) -> str:
         return f"{lv} := {value};"
 
-    def if_(self, st: ast.If, ind: str) -> list[str]:
-        out = [f"{ind}IF {self._expr(st.test)} THEN"]
-        out += self.stmts(st.body, ind + "    ")
-        orelse = st.orelse
-        while len(orelse) == 1 and isinstance(orelse[0], ast.If):
-            nxt = orelse[0]
-            out.append(f"{ind}ELSIF {self._expr(nxt.test)} THEN")
-            out += self.stmts(nxt.body, ind + "    ")
-            orelse = nxt.orelse
-        if orelse:
-            out.append(f"{ind}ELSE")
-            out += self.stmts(orelse, ind + "    ")
-        out.append(f"{ind}END_IF;")
-        return out
-
-    def for_(self, st: ast.For, ind: str) -> list[str]:
-        assert isinstance(st.target, ast.Name)
-        v = self.var(st.target.id)
-        lo, hi = self.range_bounds(st)
-        out = [f"{ind}FOR {v} := {lo} TO {hi} - 1 DO"]
-        out += self.stmts(st.body, ind + "    ")
-        out.append(f"{ind}END_FOR;")
-        return out
+    if_head = "IF {c} THEN"
+    elif_head = "ELSIF {c} THEN"
+    else_head = "ELSE"
+    end_if = "END_IF;"
+    for_head = "FOR {v} := {lo} TO {hi} - 1 DO"
+    end_for = "END_FOR;"
 
     def break_(self) -> str:
         return "EXIT;"
