@@ -333,7 +333,6 @@ def _hal(name: str) -> str:
 
 
 def _readme(head: Head, box: OperatingBox, guard: GuardConfig, name: str) -> str:
-    COMPONENT = name
     hal = name.replace("_", "-")
     return f"""# LinuxCNC kinematics for the power head {head.name!r}
 
@@ -343,7 +342,7 @@ source; regenerate it after any change to the head file instead of editing it.
 | file | what it is |
 |---|---|
 | `powerhead_core.h`, `powerhead_core.c` | the C99 core: machine IK and FK, the exact check, the guard step |
-| `{COMPONENT}.comp` | the kinematics component (halcompile), built on the core |
+| `{name}.comp` | the kinematics component (halcompile), built on the core |
 | `powerhead.ini`, `powerhead.hal` | a simulated machine using it |
 
 ## Conventions
@@ -365,17 +364,17 @@ source; regenerate it after any change to the head file instead of editing it.
 On Debian, with `linuxcnc-uspace` and `linuxcnc-uspace-dev` installed:
 
 ```sh
-halcompile --compile {COMPONENT}.comp     # builds {COMPONENT}.so here
-sudo halcompile --install {COMPONENT}.comp  # installs it beside LinuxCNC's own modules
+halcompile --compile {name}.comp     # builds {name}.so here
+sudo halcompile --install {name}.comp  # installs it beside LinuxCNC's own modules
 ```
 
 ## Load and try
 
 ```sh
 halrun
-halcmd: loadrt {COMPONENT}
+halcmd: loadrt {name}
 halcmd: show pin powerhead-kins
-halcmd: unloadrt {COMPONENT}
+halcmd: unloadrt {name}
 ```
 
 Run the simulated machine with `linuxcnc powerhead.ini` (after installing the component). It

@@ -117,87 +117,93 @@ def _guard_us(check: Any, head: Head, legs: np.ndarray, repeat: int, dt: float) 
     return best_seconds(run, max(repeat, 3)) / len(rows) * 1e6
 
 
-def _c_guard_ns(head: Head, legs: np.ndarray, tmp: Path, dt: float) -> float:
-    """Best time per step (ns) of the C core's guard over ``legs`` every ``dt`` s (gcc -O2)."""
+_HARNESS = """#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+{prelude}
+int main(int argc, char **argv) {{
+  long n = atol(argv[1]); double dt = argc > 2 ? atof(argv[2]) : 0.0;
+  double *q = malloc(sizeof(double) * 3 * n);
+  if (fread(q, sizeof(double), 3 * n, stdin) != (size_t)(3 * n)) return 1;
+  struct timespec a, b; long count = 0; double best = 1e30;
+  {declare}
+  for (int rep = 0; rep < 5; ++rep) {{
+    {reset}
+    clock_gettime(CLOCK_MONOTONIC, &a);
+    for (long i = 0; i < n; ++i) count += {call};
+    clock_gettime(CLOCK_MONOTONIC, &b);
+    double ns = ((b.tv_sec - a.tv_sec) * 1e9 + (b.tv_nsec - a.tv_nsec)) / n;
+    if (ns < best) best = ns; }}
+  printf("%f %ld\\n", best, count); (void)dt; return 0; }}
+"""
+
+
+def _time_c(
+    tmp: Path,
+    sources: dict[str, str],
+    legs: np.ndarray,
+    *,
+    prelude: str,
+    call: str,
+    declare: str = "",
+    reset: str = "",
+    dt: float = 0.0,
+) -> tuple[float, int]:
+    """(best ns per call, the summed results of the last run) of ``call`` on every row i of
+    ``legs`` (q[3*i..3*i+2], time dt*i), the C ``sources`` and a timing harness compiled with
+    gcc -O2; NaN without gcc."""
     gcc = shutil.which("gcc")
     if gcc is None:
-        return math.nan
-    files = core_files(head)
-    (tmp / "powerhead_core.h").write_text(files.header)
-    (tmp / "powerhead_core.c").write_text(files.source)
-    (tmp / "guard_bench.c").write_text(
-        "#define _POSIX_C_SOURCE 199309L\n#include <stdio.h>\n#include <stdlib.h>\n#include <time.h>\n"
-        '#include "powerhead_core.h"\n'
-        "int main(int argc, char **argv) {\n"
-        "  long n = atol(argv[1]); double dt = atof(argv[2]);\n"
-        "  double *q = malloc(sizeof(double) * 3 * n);\n"
-        "  if (fread(q, sizeof(double), 3 * n, stdin) != (size_t)(3 * n)) return 1;\n"
-        "  struct timespec a, b; long faults = 0; double best = 1e30, out[POWERHEAD_GUARD_OUT];\n"
-        "  powerhead_guard_state st;\n"
-        "  for (int rep = 0; rep < 5; ++rep) {\n"
-        "    powerhead_guard_reset(&st);\n"
-        "    clock_gettime(CLOCK_MONOTONIC, &a);\n"
-        "    for (long i = 0; i < n; ++i)\n"
-        "      faults += powerhead_guard_step(&st, dt * i, q[3*i], q[3*i+1], q[3*i+2],\n"
-        "                                     0, 0, 0, 0, out) == 3;\n"
-        "    clock_gettime(CLOCK_MONOTONIC, &b);\n"
-        "    double ns = ((b.tv_sec - a.tv_sec) * 1e9 + (b.tv_nsec - a.tv_nsec)) / n;\n"
-        "    if (ns < best) best = ns; }\n"
-        '  printf("%f %ld\\n", best, faults); return 0; }\n'
-    )
-    exe = tmp / "guard_bench"
+        return math.nan, 0
+    for name, text in sources.items():
+        (tmp / name).write_text(text)
+    harness = _HARNESS.format(prelude=prelude, declare=declare, reset=reset, call=call)
+    (tmp / "timing.c").write_text(harness)
+    exe = tmp / "timing"
+    c_files = [str(tmp / name) for name in sources if name.endswith(".c")]
     subprocess.run(
-        [gcc, "-std=c99", "-O2", str(tmp / "powerhead_core.c"), str(tmp / "guard_bench.c"),
-         "-lm", "-o", str(exe)],
+        [gcc, "-std=c99", "-O2", *c_files, str(tmp / "timing.c"), "-lm", "-o", str(exe)],
         check=True,
         capture_output=True,
-    )  # fmt: skip
+    )
     out = subprocess.run(
         [str(exe), str(len(legs)), repr(dt)],
         input=np.ascontiguousarray(legs, dtype="<f8").tobytes(),
         capture_output=True,
         check=True,
     ).stdout.decode()
-    ns, faults = out.split()
-    if int(faults):
+    ns, count = out.split()
+    return float(ns), int(count)
+
+
+def _c_guard_ns(head: Head, legs: np.ndarray, tmp: Path, dt: float) -> float:
+    """Best time per step (ns) of the C core's guard over ``legs`` every ``dt`` s (gcc -O2)."""
+    files = core_files(head)
+    ns, faults = _time_c(
+        tmp,
+        {"powerhead_core.h": files.header, "powerhead_core.c": files.source},
+        legs,
+        prelude='#include "powerhead_core.h"',
+        declare="double out[POWERHEAD_GUARD_OUT]; powerhead_guard_state st;",
+        reset="powerhead_guard_reset(&st);",
+        call="(powerhead_guard_step(&st, dt * i, q[3*i], q[3*i+1], q[3*i+2], 0, 0, 0, 0, out) == 3)",
+        dt=dt,
+    )
+    if faults:
         raise RuntimeError("the C guard faulted on the benchmark trajectory")
-    return float(ns)
+    return ns
 
 
 def _c_check_ns(source: str, q: np.ndarray, tmp: Path) -> float:
     """Best time per sample (ns) of a generated C check over ``q``, compiled with gcc -O2."""
-    gcc = shutil.which("gcc")
-    if gcc is None:
-        return math.nan
-    (tmp / "check.c").write_text(source)
-    (tmp / "bench.c").write_text(
-        "#define _POSIX_C_SOURCE 199309L\n#include <stdio.h>\n#include <stdlib.h>\n#include <time.h>\n"
-        "int powerhead_check(double, double, double);\n"
-        "int main(int argc, char **argv) {\n"
-        "  long n = atol(argv[1]); double *q = malloc(sizeof(double) * 3 * n);\n"
-        "  if (fread(q, sizeof(double), 3 * n, stdin) != (size_t)(3 * n)) return 1;\n"
-        "  struct timespec a, b; long hits = 0; double best = 1e30;\n"
-        "  for (int rep = 0; rep < 5; ++rep) {\n"
-        "    clock_gettime(CLOCK_MONOTONIC, &a);\n"
-        "    for (long i = 0; i < n; ++i) hits += powerhead_check(q[3*i], q[3*i+1], q[3*i+2]);\n"
-        "    clock_gettime(CLOCK_MONOTONIC, &b);\n"
-        "    double ns = ((b.tv_sec - a.tv_sec) * 1e9 + (b.tv_nsec - a.tv_nsec)) / n;\n"
-        "    if (ns < best) best = ns; }\n"
-        '  printf("%f %ld\\n", best, hits); return 0; }\n'
-    )
-    exe = tmp / "bench"
-    subprocess.run(
-        [gcc, "-std=c99", "-O2", str(tmp / "check.c"), str(tmp / "bench.c"), "-lm", "-o", str(exe)],
-        check=True,
-        capture_output=True,
-    )
-    out = subprocess.run(
-        [str(exe), str(len(q))],
-        input=np.ascontiguousarray(q, dtype="<f8").tobytes(),
-        capture_output=True,
-        check=True,
-    ).stdout.decode()
-    return float(out.split()[0])
+    return _time_c(
+        tmp,
+        {"check.c": source},
+        q,
+        prelude="int powerhead_check(double, double, double);",
+        call="powerhead_check(q[3*i], q[3*i+1], q[3*i+2])",
+    )[0]
 
 
 def reference_timing(n: int, seed: int = 3) -> dict[str, float]:
