@@ -18,6 +18,7 @@ import hashlib
 import json
 import os
 from collections.abc import Callable
+from functools import cache
 from importlib import resources
 from pathlib import Path
 
@@ -44,11 +45,18 @@ _MEMO: dict[str, CertifiedCheck] = {}
 
 
 def code_version() -> str:
-    """A hash of the source of the fit and proof, the check and its compiled arithmetic."""
+    """The stored form's version and a hash of the source of the fit and proof, the check and
+    its compiled arithmetic."""
+    return f"{CHECK_VERSION}:{_source_digest()}"
+
+
+@cache
+def _source_digest() -> str:
+    """SHA-256 of the fit and proof, the check and its kernels, read once per process."""
     from powerhead.limits.certificate import proof
     from powerhead.limits.checks import certified_check, check_kernels
 
-    h = hashlib.sha256(CHECK_VERSION.encode())
+    h = hashlib.sha256()
     for module in (proof, certified_check, check_kernels):
         h.update(Path(str(module.__file__)).read_bytes())
     return h.hexdigest()[:16]
