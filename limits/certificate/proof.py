@@ -1,45 +1,58 @@
 """Derivation and proof of the certified check (:mod:`powerhead.limits.checks.certified_check`).
 
-**Fit.** Leg space is swept by rays: for knots s_k and phases γ, the legs
-q_i = s + r·cos(γ − 2π(i−1)/3) are judged by the exact check (FK, then every margin) along r,
-and the first feasible interval [r_in, r_out] of each ray is found by grid and bisection. At each
-knot the polynomial R(s_k, ·) in cos 3γ is chosen by a linear programme to maximise its mean over
-γ subject to R ≤ r_out − slack for every γ of the knot; R_in is the largest r_in of the knot
-and its neighbours plus the slack. The fit only proposes: the proof decides.
+**Claim.** Every pose x = (z_platform, θ, ψ) of the working mode (z ≥ 0, 0 ≤ θ ≤ 75°, which
+contains every converged FK solution) whose legs q(x) the check accepts satisfies every Table 1
+limit (and the box). It needs no FK uniqueness. The check is judged on measured legs within
+1e-11 m (LEG_SLOP) of q(x), since the exact check's FK matches the measured legs to 1e-12 m.
 
-**Proof.** The claim is: every pose x = (z_platform, θ, ψ) of the working mode (z > 0, θ < 85°,
-which contains every converged FK solution) whose legs q(x) the check accepts satisfies every
-Table 1 limit (and the box). It needs no FK uniqueness. Pose space is covered by boxes
-(cells); a cell is settled when either
+**Symmetry.** The head is D3-symmetric: turning a pose by ψ → ψ + 120° turns the head onto
+itself and cycles the legs, and ψ → −ψ mirrors it and swaps legs 2 and 3. Every Table 1 limit is
+the same for every leg, and the check depends on the legs only through s, ρ and
+c = 3√6·d1·d2·d3/ρ³, which are symmetric functions of the legs in exact arithmetic (the
+rounding budget below holds for any order). So the claim on ψ ∈ [0°, 60°] implies it for every
+ψ; the tests check the symmetry of the legs and margins numerically.
 
-- every non-stroke margin (the stroke is tested by the check itself) is proven >= 0 on the whole
-  cell: m(x) >= m(x_c) − B_m, with B_m a rigorous bound of the margin's change over the cell; or
-- the check is proven to reject the whole cell: its inequalities fail at the centre by more than
-  their change over the cell.
+**Covering.** The domain z ∈ [0, s_hi] (an accepted pose has z ≤ s ≤ s_hi, since each leg is
+at least its A_i's height and the heights average to z), θ ∈ [0, 75°], ψ ∈ [0°, 60°] is covered
+by cells (boxes). A cell is settled when either
 
-The exact check's FK matches the measured legs to 1e-12 m, not exactly, so the check's side
-is proven for every leg triple within 1e-11 m of the pose's legs, and the check's stroke is
-Table 1's narrowed by 1e-9 m. Unsettled cells are halved along the coordinate that adds most
-to their bounds and retried; the proof succeeds when no cell is left.
+- every non-stroke margin (the check tests the stroke itself) is proven ≥ 0 on the whole cell:
+  m(x) ≥ m(x_c) − B_m, with B_m a rigorous bound of the margin's change over the cell; or
+- the check is proven to reject every leg triple within ε of the legs of any pose of the cell.
 
-The change bounds come from bounds of the partial derivatives of every joint point over the
-cell (θ⁺ = the cell's largest θ; h the half-widths):
+Unsettled cells are halved along the coordinate that moves the joints most, and retried; the
+proof succeeds when no cell is left, and fails past a cell count or a time limit.
+
+**Bounds** (cell half-widths h, θ⁺ = the cell's largest θ; each is a sup of a derivative over
+the cell, so the mean-value theorem makes it a bound of the change):
 
 - |∂A_i/∂z| = 1, |∂A_i/∂θ| ≤ a/2·sin θ⁺ + a, |∂A_i/∂ψ| ≤ a(1 − cos θ⁺) + 4a·sin(θ⁺/2)
   (R = Rz(ψ)Rx(θ)Rz(−ψ): ∂R/∂θ is a unit-rate rotation, ∂R/∂ψ = [ez]×E − E[ez]× with
-  |E| = |R − I| = 2 sin(θ/2));
+  |E| = |R − I| = 2 sin(θ/2); the platform centre's parasitic motion adds the a/2 and
+  a(1 − cos θ) terms);
 - S = O' − l·w and P = O' + e·w likewise with l or e in place of a (|∂w/∂θ| = 1,
   |∂w/∂ψ| = sin θ); the platform frame turns by at most φ_R = h_θ + 2 sin(θ⁺/2)·h_ψ;
-- q_i changes by at most ε_A = h_z + |∂A/∂θ|h_θ + |∂A/∂ψ|h_ψ; the leg direction turns by at
-  most φ_w = asin(ε_A/q_i(x_c)); θ_i by φ_w; α_i (a latitude) by φ_w + φ_R; β_i (a longitude)
-  by (φ_w + φ_R)/cos(|α_i| + φ_w + φ_R); δ_i (a segment distance) by max(ε_S, ε_P) + ε_A;
-  z_tool by h_z + e·sin θ⁺·h_θ.
+- every leg changes by at most ε_A = h_z + |∂A/∂θ|h_θ + |∂A/∂ψ|h_ψ; the leg direction turns
+  by at most φ_w = asin(ε_A/q_i(x_c)); θ_i (an angle in the leg's plane) by φ_w; α_i (a
+  latitude) by φ_w + φ_R; β_i (a longitude) by (φ_w + φ_R)/cos(|α_i| + φ_w + φ_R); δ_i (a
+  distance between segments) by max(ε_S, ε_P) + ε_A; z_tool by h_z + e·sin θ⁺·h_θ.
 
-On the check's side, with every leg moving by at most ε_A: s by ε_A, r by √2·ε_A, cos 3γ by
-min(2, 3·asin(√2·ε_A/r)), the coefficients C_j and R_in by their largest slope in s
-times ε_A, and R by at most Σ_j slope_j·ε_A + (Σ_j j·|C_j|)·Δcos 3γ.
+On the check's side, with ε = ε_A + LEG_SLOP: each leg within ε; s within ε; the deviation
+vector d (|d| = ρ) within √(8/3)·(ε_A − h_z + LEG_SLOP) + (√3/2)·h_z·(1 − cos Θ), where the
+common z motion enters only through the spread of ∂q_i/∂z ∈ [cos Θ, 1] (Θ bounds the legs'
+angle from ez); r = ρ/√(3/2) within that over √(3/2); the phase 3γ within 3·asin(|Δd|/ρ), and
+c = cos 3γ within the exact range of cos over that arc. The table's interpolants are bounded by
+their exact extremes over the (s, c) rectangle (a bilinear function's extremes on a rectangle
+lie at its corners; over many table cells, the nodes bound it).
 
-If the proof fails the slack is doubled and the fit redone.
+**Rounding.** The check's arithmetic is bounded per operation (relative error u = 2⁻⁵³, legs in
+[0.4, 1] m): s and d_i within 3u; ρ within 4u·|q| ≈ 1e-15 m; c within 10u + 4e-15 m/ρ; the table
+coordinate within 1e-13 and the bilinear value within 1e-14 m. The proof widens r, R and R_in by
+ROUND_R = 1e-9 m, c by ROUND_C = 1e-9 where ρ ≥ 1e-5 m (elsewhere c may be anything in
+[−1, 1]), and s by 1e-12 m; its own centre margins are required ≥ ROUND_M = 1e-12.
+
+**Repair.** When the proof fails, the table cells where unsettled cells lie get a doubled local
+slack and the tables are fitted again, up to FitSettings.max_tries times.
 """
 
 from __future__ import annotations
@@ -47,271 +60,44 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
-from scipy.optimize import linprog  # type: ignore[import-untyped]
 
-from powerhead.chunks import CHUNK
-from powerhead.constraints.margins import spindle_leg_distance
 from powerhead.exceptions import CertificationError
-from powerhead.kinematics.inverse import solution_from_tilt
+from powerhead.kinematics.inverse import leg_lengths
+from powerhead.limits.certificate.cell_kernel import (
+    G_A,
+    G_AMAX,
+    G_E,
+    G_L,
+    N_GEO,
+    settle_cells,
+)
+from powerhead.limits.certificate.fit import Boundary, FitSettings, fit_check, sample_boundary
 from powerhead.limits.checks.box import OperatingBox
 from powerhead.limits.checks.certified_check import CertifiedCheck
 from powerhead.limits.checks.exact_check import WORKING_MODE_THETA_MAX, ExactCheck
+from powerhead.limits.checks.exact_kernel import kernel_params
 from powerhead.robot.head import Head
-from powerhead.types import FloatArray
-
-#: The check's stroke is Table 1's, narrowed by this much (m), so that the legs of the exact
-#: check's FK pose (within FK_TOLERANCE of the measured ones) are inside the stroke too.
-STROKE_GUARD = 1e-9
-#: How far (m) the measured legs may differ from the legs of the pose the proof speaks of.
-LEG_SLOP = 1e-11
 
 #: Largest nutation of the proof's domain, rad: the exact check's working mode.
 THETA_DOMAIN = float(WORKING_MODE_THETA_MAX)
+#: The ψ range the proof covers (the head's D3 symmetry gives the rest).
+PSI_DOMAIN = math.pi / 3.0
+
+Progress = Callable[[float, str], None]
 
 
-@dataclass(frozen=True)
-class FitSettings:
-    """Sampling of the fit: knots, phases, radial grid, bisection steps; first slack in m."""
-
-    n_knots: int = 96
-    n_gamma: int = 180
-    n_r: int = 96
-    r_max: float = 0.35
-    bisect: int = 30
-    slack: float = 0.0015
-    max_tries: int = 3
-    max_level: int = 40
-    max_cells: int = 8_000_000
-    degree: int = 2
+def _geometry(head: Head) -> np.ndarray:
+    geo = np.zeros(N_GEO)
+    geo[G_A], geo[G_E], geo[G_L], geo[G_AMAX] = head.a, head.e, head.l, head.limits.alpha_max
+    return geo
 
 
-def _ray_legs(s: FloatArray, r: FloatArray, gamma: FloatArray) -> FloatArray:
-    phases = 2.0 * np.pi * np.arange(3) / 3.0
-    return s[:, None] + r[:, None] * np.cos(gamma[:, None] - phases[None, :])
-
-
-def sample_boundary(
-    exact: ExactCheck, s_knots: FloatArray, gammas: FloatArray, fit: FitSettings
-) -> tuple[FloatArray, FloatArray]:
-    """First feasible interval [r_in, r_out] of every (knot, γ) ray; NaN where none. (K, G)."""
-    grid_k, grid_g = np.meshgrid(np.arange(s_knots.size), np.arange(gammas.size), indexing="ij")
-    ks, gs = grid_k.ravel(), grid_g.ravel()
-    r_grid = np.linspace(0.0, fit.r_max, fit.n_r)
-    s_all = np.repeat(s_knots[ks], fit.n_r)
-    g_all = np.repeat(gammas[gs], fit.n_r)
-    r_all = np.tile(r_grid, ks.size)
-    ok = exact.inside(_ray_legs(s_all, r_all, g_all)).reshape(ks.size, fit.n_r)
-    has = ok.any(axis=1)
-    first = np.argmax(ok, axis=1)
-    # End of the first feasible run: first infeasible grid point after `first`.
-    after = np.where(np.arange(fit.n_r)[None, :] > first[:, None], ~ok, False)
-    end = np.where(after.any(axis=1), np.argmax(after, axis=1), fit.n_r - 1)
-    step = r_grid[1] - r_grid[0]
-
-    def bisect(inside: FloatArray, outside: FloatArray, rows: np.ndarray) -> FloatArray:
-        for _ in range(fit.bisect):
-            mid = 0.5 * (inside + outside)
-            m_ok = exact.inside(_ray_legs(s_knots[ks[rows]], mid, gammas[gs[rows]]))
-            inside = np.where(m_ok, mid, inside)
-            outside = np.where(m_ok, outside, mid)
-        return inside
-
-    r_in = np.full(ks.size, np.nan)
-    r_out = np.full(ks.size, np.nan)
-    rows = np.flatnonzero(has)
-    start_in = r_grid[first[rows]]
-    # Entry: refine between the last infeasible grid point and the first feasible one.
-    entry = rows[first[rows] > 0]
-    r_in[rows] = start_in
-    if entry.size:
-        r_in[entry] = bisect(r_grid[first[entry]], r_grid[first[entry]] - step, entry)
-    r_out[rows] = bisect(r_grid[end[rows] - 1], r_grid[end[rows]], rows)
-    return r_in.reshape(s_knots.size, gammas.size), r_out.reshape(s_knots.size, gammas.size)
-
-
-def fit_check(
-    head: Head,
-    r_in: FloatArray,
-    r_out: FloatArray,
-    s_knots: FloatArray,
-    gammas: FloatArray,
-    slack: float,
-    degree: int = 2,
-) -> CertifiedCheck:
-    """The table C_j, R_in at the knots (see the module docstring).
-
-    At each knot a linear programme maximises the mean over γ of R(s_k, cos 3γ) subject to
-    R ≤ r_out − slack at every sampled γ of the knot. Between knots the table is linear; the
-    proof, not the fit, guarantees that it stays inside (a fit that does not is refused and
-    redone with a larger slack).
-    """
-    c3 = np.cos(3.0 * gammas)
-    powers = c3[:, None] ** np.arange(degree + 1)[None, :]
-    objective = -powers.mean(axis=0)
-    k_n = s_knots.size
-    coef = np.zeros((k_n, degree + 1))
-    coef[:, 0] = -1.0
-    ri = np.zeros(k_n)
-    for k in range(k_n):
-        nb = slice(max(0, k - 1), min(k_n, k + 2))
-        # A phase with no feasible ray gets R ≤ −slack there: it is rejected.
-        outer = np.where(np.isnan(r_out[k]), 0.0, r_out[k])
-        if not (outer > slack).any():
-            continue
-        # The inner radius: the largest entry of the knot and its neighbours (the hole grows
-        # like a square root in s, faster than a chord), among the phases that have a ray.
-        inner = float(np.nanmax(r_in[nb]))
-        res = linprog(
-            objective, A_ub=powers, b_ub=outer - slack, bounds=(None, None), method="highs"
-        )
-        if not res.success:
-            continue
-        coef[k] = res.x
-        ri[k] = 0.0 if inner <= 0.0 else inner + slack
-    # Keep every knot where some phase has room between R_in and R.
-    highest = np.array([np.max(powers @ row) for row in coef])
-    good = np.flatnonzero((highest > ri) & (highest > 0.0))
-    if good.size < 2:
-        raise CertificationError(
-            f"head {head.name!r}: too few leg-space slices are feasible to fit a check"
-        )
-    lo, hi = good[0], good[-1] + 1
-    return CertifiedCheck(
-        q_min=head.limits.q_min + STROKE_GUARD,
-        q_max=head.limits.q_max - STROKE_GUARD,
-        s_knots=tuple(float(x) for x in s_knots[lo:hi]),
-        coef=tuple(tuple(float(x) for x in row) for row in coef[lo:hi]),
-        r_in=tuple(float(x) for x in ri[lo:hi]),
-        slack=slack,
-    )
-
-
-# -- the proof ---------------------------------------------------------------------------------
-
-
-def _cell_bounds(
-    head: Head,
-    z: FloatArray,
-    th: FloatArray,
-    ps: FloatArray,
-    hz: FloatArray,
-    ht: FloatArray,
-    hp: FloatArray,
-    box: OperatingBox,
-    check: CertifiedCheck,
-) -> tuple[np.ndarray, np.ndarray]:
-    """(proven feasible, proven rejected) for cells centred at (z, θ, ψ) with half-widths h."""
-    a, e, l_back = head.a, head.e, head.l
-    lim = head.limits
-    t_sup = np.minimum(th + ht, 0.5 * np.pi)
-    sin_t, cos_t = np.sin(t_sup), np.cos(t_sup)
-    half = np.sin(0.5 * t_sup)
-    d_theta_o = 0.5 * a * sin_t
-    d_psi_o = a * (1.0 - cos_t)
-    eps_a = hz + (d_theta_o + a) * ht + (d_psi_o + 4.0 * a * half) * hp
-    eps_s = hz + (d_theta_o + l_back) * ht + (d_psi_o + l_back * sin_t) * hp
-    eps_p = hz + (d_theta_o + e) * ht + (d_psi_o + e * sin_t) * hp
-    phi_r = ht + 2.0 * half * hp
-
-    s_ = np.sin(th)
-    u, v = s_ * np.cos(ps), s_ * np.sin(ps)
-    sol = solution_from_tilt(head, z, u, v, th, ps)
-    q = sol.q.T  # (3, N)
-    theta_i, alpha_i, beta_i = sol.theta_i.T, sol.alpha_i.T, sol.beta_i.T
-    delta = spindle_leg_distance(head, sol)
-    z_tool = sol.z_tool
-
-    with np.errstate(invalid="ignore", divide="ignore"):
-        phi_w = np.where(eps_a < q, np.arcsin(np.minimum(eps_a / q, 1.0)), np.pi)
-        b_alpha = phi_w + phi_r
-        lat = np.minimum(np.abs(alpha_i) + b_alpha, 0.5 * np.pi)
-        b_beta = np.where(lat < 0.5 * np.pi - 1e-12, b_alpha / np.cos(lat), np.inf)
-        feas = np.all(theta_i - phi_w >= lim.theta_i_min, axis=0)
-        feas &= np.all(theta_i + phi_w <= lim.theta_i_max, axis=0)
-        feas &= np.all(np.abs(alpha_i) + b_alpha <= lim.alpha_max, axis=0)
-        feas &= np.all(np.abs(beta_i) + b_beta <= lim.beta_max, axis=0)
-        feas &= np.all(delta - (np.maximum(eps_s, eps_p) + eps_a) >= lim.delta_min, axis=0)
-        feas &= z_tool + hz + e * sin_t * ht <= lim.z_tool_max
-        if box.z_min is not None and box.z_max is not None:
-            feas &= (z - hz >= box.z_min) & (z + hz <= box.z_max)
-        if box.theta_max is not None:
-            feas &= th + ht <= box.theta_max
-        feas &= np.isfinite(q).all(axis=0)
-
-        # The check's side: legs move by at most eps_a; their differential part (which moves r)
-        # gets from z only the spread of ∂q_i/∂z = cos(leg angle from ez) ∈ [cos Θ, 1].
-        leg_tilt = np.minimum(np.max(np.abs(theta_i), axis=0) + np.max(phi_w, axis=0), 0.5 * np.pi)
-        # The FK's solution matches the measured legs to FK_TOLERANCE, not exactly: the check
-        # side is proven for every leg triple within LEG_SLOP of the pose's legs.
-        eps_diff = eps_a - hz * np.cos(leg_tilt) + LEG_SLOP
-        eps_a = eps_a + LEG_SLOP
-        qt = q.T
-        rej = ((qt + eps_a[:, None] < check.q_min) | (qt - eps_a[:, None] > check.q_max)).any(
-            axis=1
-        )
-        ok, r, bound, ri = check.score(qt)
-        s_c = qt.mean(axis=1)
-        knots = np.asarray(check.s_knots)
-        rej |= (s_c + eps_a < knots[0]) | (s_c - eps_a > knots[-1])
-        slope = _local_slopes(check, s_c - eps_a, s_c + eps_a)
-        dr = math.sqrt(2.0) * eps_diff
-        dgamma = np.where(r > dr, np.arcsin(np.minimum(dr / np.maximum(r, 1e-300), 1.0)), np.pi)
-        dc3 = np.minimum(2.0, 3.0 * dgamma)
-        coef = np.asarray(check.coef)
-        knots_arr = np.asarray(check.s_knots)
-        d_bound = np.zeros_like(s_c)
-        d_poly = np.zeros_like(s_c)
-        for j in range(coef.shape[1]):
-            c_abs = np.abs(np.interp(s_c, knots_arr, coef[:, j])) + slope["c"][j] * eps_a
-            d_bound += slope["c"][j] * eps_a  # |cos 3γ|^j ≤ 1
-            d_poly += j * c_abs  # |dR/dc| ≤ Σ j·|C_j|
-        d_bound += d_poly * dc3
-        rej |= r - dr > bound + d_bound
-        ri_c = _interp(check, check.r_in, s_c)
-        ri_lo = ri_c - slope["r_in"] * eps_a
-        rej |= (
-            (ri_lo > 0.0)
-            & (r + dr < ri_lo)
-            & (_interp(check, check.r_in, s_c - eps_a) > 0)
-            & (_interp(check, check.r_in, s_c + eps_a) > 0)
-        )
-        del ok, ri
-    return feas, rej
-
-
-def _interp(check: CertifiedCheck, values: tuple[float, ...], s: FloatArray) -> FloatArray:
-    return np.interp(s, np.asarray(check.s_knots), np.asarray(values))
-
-
-def _local_slopes(check: CertifiedCheck, s_lo: FloatArray, s_hi: FloatArray) -> dict[str, Any]:
-    """Largest |slope| in s of each C_j and of R_in over the knot intervals [s_lo, s_hi] touches."""
-    knots = np.asarray(check.s_knots)
-    ds = np.diff(knots)
-    k_lo = np.clip(np.searchsorted(knots, s_lo, side="right") - 1, 0, ds.size - 1)
-    k_hi = np.clip(np.searchsorted(knots, s_hi, side="right") - 1, 0, ds.size - 1)
-    span = k_hi - k_lo
-
-    def worst(vals: FloatArray) -> FloatArray:
-        slopes = np.abs(np.diff(vals)) / ds
-        best = np.maximum(slopes[k_lo], slopes[k_hi])
-        for extra in range(1, int(span.max(initial=0))):
-            idx = np.minimum(k_lo + extra, ds.size - 1)
-            best = np.where(span > extra, np.maximum(best, slopes[idx]), best)
-        return best
-
-    coef = np.asarray(check.coef)
-    return {
-        "c": [worst(coef[:, j]) for j in range(coef.shape[1])],
-        "r_in": worst(np.asarray(check.r_in)),
-    }
-
-
-def _split_weights(head: Head, cells: FloatArray, h: FloatArray) -> FloatArray:
-    """Per cell and coordinate, how much its half-width adds to the bounds (m)."""
+def _split_weights(head: Head, cells: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """Per cell and coordinate, how much its half-width moves the joints (m)."""
     a = head.a
     t_sup = np.minimum(cells[:, 1] + h[:, 1], 0.5 * np.pi)
     half = np.sin(0.5 * t_sup)
@@ -327,107 +113,163 @@ def prove(
     check: CertifiedCheck,
     box: OperatingBox,
     fit: FitSettings,
-    progress: Callable[[str], None] | None = None,
+    progress: Progress | None = None,
+    deadline: float = math.inf,
 ) -> dict[str, Any]:
-    """Cover pose space and settle every cell (see the module docstring); returns a summary
-    with ``"proven": True`` or the number of unsettled cells left.
-
-    Unsettled cells are halved along the coordinate that adds most to their bounds.
-    """
-    z_hi = float(check.s_knots[-1])  # an accepted pose has z ≤ s ≤ s_hi
-    z_lo = 1e-6
-    nz = max(4, math.ceil((z_hi - z_lo) / 0.01))
-    nt = math.ceil(THETA_DOMAIN / math.radians(1.0))
-    npsi = 144
-    hz0 = (z_hi - z_lo) / (2 * nz)
-    ht0 = THETA_DOMAIN / (2 * nt)
-    hp0 = math.pi / npsi
-    cz, ct, cp = np.meshgrid(
-        z_lo + hz0 * (2 * np.arange(nz) + 1),
-        ht0 * (2 * np.arange(nt) + 1),
-        hp0 * (2 * np.arange(npsi) + 1),
+    """Cover the domain and settle every cell (see the module docstring); returns a summary
+    with ``"proven": True``, or False with the unsettled cells (centres, half-widths)."""
+    p = kernel_params(head, box, THETA_DOMAIN)
+    geo = _geometry(head)
+    ct = check.ct
+    z_hi = check.s_hi
+    nz = max(4, math.ceil(z_hi / 0.01))
+    nt = math.ceil(math.degrees(THETA_DOMAIN))
+    npsi = 24
+    h0 = np.array([z_hi / (2 * nz), THETA_DOMAIN / (2 * nt), PSI_DOMAIN / (2 * npsi)])
+    cz, ct_, cp = np.meshgrid(
+        h0[0] * (2 * np.arange(nz) + 1),
+        h0[1] * (2 * np.arange(nt) + 1),
+        h0[2] * (2 * np.arange(npsi) + 1),
         indexing="ij",
     )
-    cells = np.stack([cz.ravel(), ct.ravel(), cp.ravel()], axis=1)
-    h = np.tile([hz0, ht0, hp0], (len(cells), 1))
+    cells = np.stack([cz.ravel(), ct_.ravel(), cp.ravel()], axis=1)
+    h = np.tile(h0, (len(cells), 1))
+    volume = float(np.prod(2 * h0)) * len(cells)
+    open_volume = volume
     rounds = []
     total = 0
-    left = cells
+    start = time.perf_counter()
+    code = np.empty(len(cells), dtype=np.int64)
+    settle_cells(p, geo, ct, cells, h, code)
+    total += len(cells)
+    left, left_h = cells[code == 0], h[code == 0]
     for level in range(fit.max_level + 1):
-        keep_c, keep_h = [], []
-        for start in range(0, len(cells), CHUNK):
-            c, hh = cells[start : start + CHUNK], h[start : start + CHUNK]
-            feas, rej = _cell_bounds(
-                head, c[:, 0], c[:, 1], c[:, 2], hh[:, 0], hh[:, 1], hh[:, 2], box, check
-            )
-            bad = ~(feas | rej)
-            keep_c.append(c[bad])
-            keep_h.append(hh[bad])
-        left = np.concatenate(keep_c)
-        left_h = np.concatenate(keep_h)
-        total += len(cells)
-        rounds.append({"round": level, "cells": len(cells), "unsettled": len(left)})
+        open_volume = float(np.prod(2 * left_h, axis=1).sum())
+        rounds.append({"round": level, "cells": total, "unsettled": len(left)})
         if progress is not None:
-            progress(f"round {level}: {len(cells)} cells, {len(left)} unsettled")
+            progress(
+                1.0 - open_volume / volume,
+                f"round {level}: {total} cells tested, {len(left)} unsettled",
+            )
         if len(left) == 0:
-            return {"proven": True, "rounds": rounds, "cells_checked": total}
-        if level == fit.max_level or 2 * len(left) > fit.max_cells:
+            return {
+                "proven": True,
+                "rounds": rounds,
+                "cells_checked": total,
+                "seconds": time.perf_counter() - start,
+            }
+        if level == fit.max_level or 6 * len(left) > fit.max_cells or time.perf_counter() > deadline:
             break
-        dim = np.argmax(_split_weights(head, left, left_h), axis=1)
-        step = np.zeros_like(left_h)
-        step[np.arange(len(left)), dim] = 0.5 * left_h[np.arange(len(left)), dim]
-        new_h = left_h.copy()
-        new_h[np.arange(len(left)), dim] *= 0.5
-        cells = np.concatenate([left - step, left + step])
-        h = np.concatenate([new_h, new_h])
+        left, left_h, tested = _split(p, geo, ct, head, left, left_h)
+        total += tested
     return {
         "proven": False,
         "rounds": rounds,
         "cells_checked": total,
+        "seconds": time.perf_counter() - start,
         "unsettled": len(left),
+        "unsettled_volume_fraction": open_volume / volume,
         "unsettled_cells": (left, left_h),
     }
+
+
+def _split(
+    p: np.ndarray, geo: np.ndarray, ct: np.ndarray, head: Head, cells: np.ndarray, h: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """Halve every cell along the coordinate whose halves settle most, weighed against how much
+    each coordinate moves the joints; returns the halves left unsettled and the cells tested."""
+    n = len(cells)
+    kids, kids_h = [], []
+    for dim in range(3):
+        step = np.zeros_like(h)
+        step[:, dim] = 0.5 * h[:, dim]
+        half = h.copy()
+        half[:, dim] *= 0.5
+        kids.append(np.concatenate([cells - step, cells + step]))
+        kids_h.append(np.concatenate([half, half]))
+    all_c = np.concatenate(kids)
+    all_h = np.concatenate(kids_h)
+    code = np.empty(len(all_c), dtype=np.int64)
+    settle_cells(p, geo, ct, all_c, all_h, code)
+    settled = (code != 0).reshape(3, 2, n).sum(axis=1)  # (dim, cell)
+    weight = _split_weights(head, cells, h).T  # (dim, cell)
+    # A halving that settles a child wins, unless another coordinate is much wider: halving
+    # one coordinate for ever, settling a sliver each time, would never finish.
+    best = np.argmax(settled + 1.5 * weight / weight.max(axis=0, keepdims=True), axis=0)
+    pick = np.zeros((3, 2, n), dtype=bool)
+    pick[best, :, np.arange(n)] = True
+    keep = pick.ravel() & (code == 0)
+    return all_c[keep], all_h[keep], len(all_c)
+
+
+def _repair_slack(
+    head: Head, check: CertifiedCheck, bd: Boundary, slack: np.ndarray, cells: np.ndarray
+) -> np.ndarray:
+    """The samples' slack (m) doubled in the table cells (and their neighbours) where the
+    unsettled cells' centres lie."""
+    q = leg_lengths(head, cells[:, 0], cells[:, 1], cells[:, 2])
+    _, pieces = check.pieces(q)
+    u = pieces[:, 5]
+    c = pieces[:, 2]
+    ok = np.isfinite(u) & np.isfinite(c)
+    j = np.clip(np.floor(u[ok]).astype(int), 0, bd.n_s - 1)
+    k = np.clip(np.floor((c[ok] + 1.0) * 0.5 * bd.n_c).astype(int), 0, bd.n_c - 1)
+    hit = np.zeros((bd.n_s + 2, bd.n_c + 2), dtype=bool)
+    for dj in (0, 1, 2):
+        for dk in (0, 1, 2):
+            hit[j + dj, k + dk] = True
+    hit = hit[1:-1, 1:-1]
+    sj = np.clip(np.floor(bd.u).astype(int), 0, bd.n_s - 1)
+    sk = np.clip(np.floor(bd.v).astype(int), 0, bd.n_c - 1)
+    # A sample on a cell's edge belongs to both sides.
+    mark = hit[sj, sk] | hit[np.clip(sj - (bd.u == sj), 0, None), sk]
+    mark |= hit[sj, np.clip(sk - (bd.v == sk), 0, None)]
+    return np.where(mark, 2.0 * slack, slack)
 
 
 def derive_certified_check(
     head: Head,
     box: OperatingBox | None = None,
     fit: FitSettings | None = None,
-    progress: Callable[[str], None] | None = None,
+    progress: Progress | None = None,
 ) -> CertifiedCheck:
-    """Fit the closed form for ``head`` and ``box`` and prove it; raises CertificationError.
+    """Fit the tables for ``head`` and ``box`` and prove them; raises CertificationError with
+    the reason when no check is proven within the settings' tries and time.
 
-    Takes about 15-30 s for the paper's head on 2 cores.
+    About 1 to 5 minutes for the paper's head on 2 cores (the whole workspace is the longer).
     """
     box = box or OperatingBox()
     fit = fit or FitSettings()
     exact = ExactCheck(head, box)
     start = time.perf_counter()
-    # Leg-space range of s: from the legs of the box's corners, widened.
-    lim = head.limits
-    s_knots = np.linspace(lim.q_min, lim.q_max, fit.n_knots)
-    gammas = np.linspace(0.0, 2.0 * np.pi, fit.n_gamma, endpoint=False)
-    r_in, r_out = sample_boundary(exact, s_knots, gammas, fit)
-    slack = fit.slack
+    deadline = start + fit.max_seconds
+    bd = sample_boundary(head, exact, fit)
+    slack = np.full(bd.u.size, fit.slack)
+    summary: dict[str, Any] = {}
     for attempt in range(fit.max_tries):
-        check = fit_check(head, r_in, r_out, s_knots, gammas, slack, fit.degree)
-        summary = prove(head, check, box, fit, progress)
+        check = fit_check(head, bd, slack)
+        summary = prove(head, check, box, fit, progress, deadline)
         summary.update(
             {
                 "attempt": attempt + 1,
-                "slack_m": slack,
+                "slack_m": fit.slack,
+                "largest_slack_m": float(slack.max()),
+                "repaired_samples": int((slack > fit.slack).sum()),
                 "seconds": time.perf_counter() - start,
                 "box": box.describe(),
-                "statement": "every pose (z_platform > 0, theta < 75 deg) whose legs the check "
-                "accepts satisfies every Table 1 limit"
-                + ("" if box.is_whole_workspace else " and the box"),
+                "statement": "every pose (z_platform >= 0, theta <= "
+                f"{math.degrees(THETA_DOMAIN):g} deg) whose legs the check accepts satisfies "
+                "every Table 1 limit" + ("" if box.is_whole_workspace else " and the box"),
             }
         )
         if summary["proven"]:
             return replace(check, certificate=summary)
-        summary.pop("unsettled_cells", None)
-        slack *= 2.0
+        cells, _ = summary.pop("unsettled_cells")
+        if time.perf_counter() > deadline:
+            break
+        slack = _repair_slack(head, check, bd, slack, cells)
     raise CertificationError(
-        f"head {head.name!r}: no certified check found (last slack {slack / 2:.3g} m left "
-        f"{summary.get('unsettled')} cells unsettled)"
+        f"head {head.name!r}: no certified check proven ({summary.get('unsettled')} cells, "
+        f"{100 * summary.get('unsettled_volume_fraction', 0.0):.2g} % of the domain, unsettled "
+        f"after {summary.get('attempt')} fits and {time.perf_counter() - start:.0f} s)"
     )

@@ -1,27 +1,22 @@
 """The certified fast check: a closed form on (q1, q2, q3) that never accepts an infeasible pose.
 
-With s = (q1 + q2 + q3)/3, deviations d_i = q_i − s, ρ² = Σ d_i², X = √(3/2)·d_1, the legs are
-a point (s, r, γ) in leg space: r = ρ/√(3/2) is the amplitude of the three-phase deviation
-(≈ a·sin θ) and γ its phase (≈ ψ), with cos γ = X/ρ. The check accepts when
+With s = (q1 + q2 + q3)/3, deviations d_i = q_i − s and ρ² = Σ d_i², the legs are a point
+(s, r, γ) of leg space: r = ρ/√(3/2) is the amplitude of the three-phase deviation (≈ a·sin θ)
+and γ its phase (≈ ψ). The head's 3-fold and mirror symmetry make every boundary in leg space an
+even, 3-periodic function of γ, i.e. a function of c = cos 3γ = 3√6·d1·d2·d3/ρ³, which needs no
+trigonometry. The check accepts when
 
-1. q_min ≤ q_i ≤ q_max for every leg (Table 1's stroke, measured directly);
-2. s_lo ≤ s ≤ s_hi;
-3. r ≥ R_in(s) (the hole the table limit makes at large s, where R_in > 0);
-4. r ≤ R(s, c) = C0(s) + c·(C1(s) + c·(C2(s) + ...)), a polynomial (Horner form) in
-   c = cos 3γ = X·(4X² − 3ρ²)/ρ³ (0 at ρ = 0): the head's 3-fold and mirror symmetry make the
-   boundary an even, 3-periodic function of γ, i.e. a function of cos 3γ;
+1. q_min ≤ q_i ≤ q_max for every leg (Table 1's stroke, tested on the legs themselves);
+2. s lies in the table's range [s_lo, s_hi] (the workspace's, or the box's, ends in s);
+3. R_in(s, c) ≤ r ≤ R(s, c), where R and R_in are bilinear interpolants of two node tables on a
+   uniform grid in (s, c): R follows the outer boundary, R_in the hole the table limit cuts
+   around θ = 0 at large s and the box's top face (R_in ≤ 0 where there is no hole).
 
-the coefficients C_j and R_in are linear in s between knots s_k of a fixed table. The operations are +, −, ×, ÷,
-comparisons and one square root (ρ), with no iteration: a fixed comparison chain finds the knot
-interval. A NaN leg fails the first comparison and is outside.
-
-The table is derived per head and box by :mod:`powerhead.limits.certificate.proof`, which also proves
-(by a covering of pose space with Lipschitz bounds) that every pose whose legs this check
-accepts satisfies every Table 1 limit (and the box). The compiled kernel
-(:mod:`powerhead.limits.checks.check_kernels`) decides for ``inside`` and ``evaluate``;
-:meth:`CertifiedCheck.score` is its numpy form, which the proof scores; the generated C and
-Structured Text follow the same operations in the same order, and the tests hold all of them
-to the same decisions.
+The arithmetic is :mod:`powerhead.limits.checks.certified_kernel`, written once: numba runs it
+here, the proof scores it, and the controller code generator translates it into C and
+Structured Text. The tables are fitted per head and box by
+:mod:`powerhead.limits.certificate.fit` and proven by :mod:`powerhead.limits.certificate.proof`
+(every pose whose legs this check accepts satisfies every Table 1 limit, and the box).
 """
 
 from __future__ import annotations
@@ -35,73 +30,77 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from powerhead.limits.checks.check import CheckResult, Judgement, Unit
-from powerhead.limits.checks.leg_space import INV_SQRT_3_2, SQRT_3_2
 from powerhead.types import FloatArray
 
 _NO_ROWS = np.empty((0, 3))
+_UNITS: dict[str, Unit] = {"stroke": "m", "s_range": "m", "outer": "m", "inner": "m"}
 
 
 @cache
-def _judge_kernel() -> Any:
-    """The compiled judge, imported on first use (numba compiles it then)."""
-    from powerhead.limits.checks.check_kernels import certified_judge
+def _kernels() -> Any:
+    """The compiled kernels, imported on first use (numba compiles them then)."""
+    from powerhead.limits.checks import certified_kernel
 
-    return certified_judge
-
-
-_UNITS: dict[str, Unit] = {"stroke": "m", "s_range": "m", "outer": "m", "inner": "m"}
+    return certified_kernel
 
 
 @dataclass(frozen=True)
 class CertifiedCheck:
-    """Parameters of the closed form (all in m).
+    """Parameters of the closed form (lengths in m).
 
     Attributes:
-        q_min, q_max: stroke.
-        s_knots: (K,) increasing knots of s; s_lo = s_knots[0], s_hi = s_knots[-1].
-        coef: (K, D+1) polynomial coefficients C_0..C_D in cos 3γ at the knots.
-        r_in: (K,) inner radius at the knots.
-        slack: the margin (m, in r) kept from the sampled boundary when fitting.
-        certificate: summary of the proof (cells, levels, result), see certificate.py.
+        q_min, q_max: the stroke the check tests (Table 1's, narrowed by 1e-9 m).
+        s_lo: the table's first knot in s; ds: its step; s_hi = s_lo + n_s·ds.
+        outer: (n_s + 1) rows of (n_c + 1) nodes of R at (s_lo + j·ds, −1 + 2k/n_c).
+        inner: the same grid's nodes of R_in.
+        slack: the margin (m, in r) the fit kept from the sampled boundary.
+        certificate: summary of the proof (cells, rounds, seconds, statement).
         name: "certified".
     """
 
     q_min: float
     q_max: float
-    s_knots: tuple[float, ...]
-    coef: tuple[tuple[float, ...], ...]
-    r_in: tuple[float, ...]
+    s_lo: float
+    ds: float
+    outer: tuple[tuple[float, ...], ...]
+    inner: tuple[tuple[float, ...], ...]
     slack: float
     certificate: dict[str, Any] = field(default_factory=dict, compare=False)
     name: str = "certified"
 
-    # Derived constants, in the form the code generators print.
     @property
-    def degree(self) -> int:
-        return len(self.coef[0]) - 1
+    def n_s(self) -> int:
+        return len(self.outer) - 1
+
+    @property
+    def n_c(self) -> int:
+        return len(self.outer[0]) - 1
+
+    @property
+    def s_hi(self) -> float:
+        return self.s_lo + self.n_s * self.ds
+
+    @property
+    def table_size(self) -> int:
+        """Doubles in the generated table: 8 constants and the two node tables."""
+        return int(self.ct.size)
 
     @cached_property
-    def _segs(self) -> list[dict[str, Any]]:
-        return self.segments()
-
-    def segments(self) -> list[dict[str, Any]]:
-        """Per knot interval k: lower knot, 1/width, values and increments of C_j and R_in."""
-        out = []
-        for k in range(len(self.s_knots) - 1):
-            out.append(
-                {
-                    "s0": self.s_knots[k],
-                    "inv_w": 1.0 / (self.s_knots[k + 1] - self.s_knots[k]),
-                    "c": tuple(self.coef[k]),
-                    "dc": tuple(b - a for a, b in zip(self.coef[k], self.coef[k + 1], strict=True)),
-                    "ri": self.r_in[k],
-                    "dri": self.r_in[k + 1] - self.r_in[k],
-                }
-            )
-        return out
+    def ct(self) -> FloatArray:
+        """The table vector of the kernel (see :mod:`~powerhead.limits.checks.certified_kernel`)."""
+        k = _kernels()
+        outer = np.asarray(self.outer, dtype=float).ravel()
+        inner = np.asarray(self.inner, dtype=float).ravel()
+        head = np.zeros(k.CT_HEAD)
+        head[k.CT_QMIN], head[k.CT_QMAX] = self.q_min, self.q_max
+        head[k.CT_SLO], head[k.CT_INVDS] = self.s_lo, 1.0 / self.ds
+        head[k.CT_NS], head[k.CT_NC] = self.n_s, self.n_c
+        head[k.CT_INVDC] = 0.5 * self.n_c
+        head[k.CT_INNER] = outer.size
+        return np.concatenate([head, outer, inner])
 
     def evaluate(self, q1: float, q2: float, q3: float) -> CheckResult:
-        """One sample's decision and margins (m), by the compiled kernel that ``inside`` runs.
+        """One sample's decision and margins (m), by the kernel that ``inside`` runs.
 
         The margins are ``stroke``, ``s_range``, ``outer`` (R − r) and, where R_in > 0,
         ``inner`` (r − R_in). NaN legs are outside, with NaN margins.
@@ -114,86 +113,63 @@ class CertifiedCheck:
         """``evaluate(q1, q2, q3)`` and the summary of ``rows`` in one compiled call (judged is
         always True: no FK); with ``probe`` > 0 (m), the directions by the guard's probe rule,
         evaluated in the kernel."""
-        q = np.asarray(rows, dtype=float).reshape(-1, 3)
+        q = np.ascontiguousarray(np.asarray(rows, dtype=float).reshape(-1, 3))
         n = q.shape[0]
         ins, small = np.empty(n, dtype=np.bool_), np.empty(n)
-        m = np.empty(4)
-        code = _judge_kernel()(
-            float(q1), float(q2), float(q3), q, float(probe), self.q_min, self.q_max,
-            *self._tables, m, ins, small,
-        )  # fmt: skip
-        stroke, s_range, outer, inner = m.tolist()
-        margins = {"stroke": stroke, "s_range": s_range, "outer": outer}
-        if not math.isnan(inner):
-            margins["inner"] = inner
-        result = CheckResult(code % 2 == 1, True, margins, _UNITS)
+        pieces = np.empty(6)
+        code = _kernels().certified_judge(
+            self.ct, float(q1), float(q2), float(q3), q, float(probe), pieces, ins, small
+        )
+        result = CheckResult(code % 2 == 1, True, self._margins(q1, q2, q3, pieces), _UNITS)
         bits = code // 2 if probe > 0.0 else None
         return Judgement(result, (np.ones(n, dtype=np.bool_), ins, small), bits)
 
-    def score(self, q: ArrayLike) -> tuple[NDArray[np.bool_], FloatArray, FloatArray, FloatArray]:
-        """Vectorised pieces: (stroke_and_s_ok, r, outer bound R, inner bound R_in), (N,) each."""
-        q = np.atleast_2d(np.asarray(q, dtype=float))
-        q1, q2, q3 = q[:, 0], q[:, 1], q[:, 2]
-        lo, hi = self.q_min, self.q_max
-        with np.errstate(invalid="ignore", divide="ignore"):
-            ok = (lo <= q1) & (q1 <= hi) & (lo <= q2) & (q2 <= hi) & (lo <= q3) & (q3 <= hi)
-            s = (q1 + q2 + q3) / 3.0
-            knots, s0_k, inv_w_k, ri_k, dri_k, cc_k, dc_k = self._tables
-            ok &= (knots[0] <= s) & (s <= knots[-1])
-            # The comparison chain: k = number of interior knots <= s, capped at K - 2.
-            s_in = np.where(np.isnan(s), knots[0], np.clip(s, knots[0], knots[-1]))
-            k = np.clip(np.searchsorted(knots[1:-1], s_in, side="right"), 0, len(s0_k) - 1)
-            cc, dc = cc_k[k], dc_k[k]
-            # Outside [s_lo, s_hi] the decision is already False; the bounds are then
-            # those of the nearest end (the certificate relies on it).
-            t = (s_in - s0_k[k]) * inv_w_k[k]
-            ri = ri_k[k] + t * dri_k[k]
-            d1, d2, d3 = q1 - s, q2 - s, q3 - s
-            rho2 = d1 * d1 + d2 * d2 + d3 * d3
-            r2 = rho2 / 1.5
-            ok &= ~((r2 < ri * ri) & (ri > 0.0))
-            rho = np.sqrt(rho2)
-            x = SQRT_3_2 * d1
-            c3 = np.where(rho > 0.0, x * (4.0 * x * x - 3.0 * rho2) / (rho2 * rho), 0.0)
-            r = rho * INV_SQRT_3_2
-            bound = cc[:, -1] + t * dc[:, -1]
-            for j in range(cc.shape[1] - 2, -1, -1):
-                bound = (cc[:, j] + t * dc[:, j]) + c3 * bound
-        return ok, r, bound, ri
+    def _margins(self, q1: float, q2: float, q3: float, pieces: FloatArray) -> dict[str, float]:
+        s, r, _, outer, inner, _ = (float(x) for x in pieces)
+        legs = (float(q1), float(q2), float(q3))
+        if any(math.isnan(x) for x in legs):
+            return {"stroke": math.nan, "s_range": math.nan, "outer": math.nan}
+        stroke = min(min(x - self.q_min, self.q_max - x) for x in legs)
+        margins = {
+            "stroke": stroke,
+            "s_range": min(s - self.s_lo, self.s_hi - s),
+            "outer": outer - r,
+        }
+        if inner > 0.0:
+            margins["inner"] = r - inner
+        return margins
 
-    @cached_property
-    def _tables(self) -> tuple[FloatArray, ...]:
-        """(knots, s0, inv_w, ri, dri, c (S, D+1), dc (S, D+1)) of the segments, for the kernels."""
-        segs = self._segs
-        return (
-            np.asarray(self.s_knots, dtype=float),
-            np.array([g["s0"] for g in segs]),
-            np.array([g["inv_w"] for g in segs]),
-            np.array([g["ri"] for g in segs]),
-            np.array([g["dri"] for g in segs]),
-            np.array([g["c"] for g in segs]),
-            np.array([g["dc"] for g in segs]),
-        )
+    def pieces(self, q: ArrayLike) -> tuple[NDArray[np.bool_], FloatArray]:
+        """Decisions (N,) and pieces (N, 6): s, r, c, R, R_in, u, by the kernel."""
+        q = np.ascontiguousarray(np.atleast_2d(np.asarray(q, dtype=float)))
+        inside = np.empty(q.shape[0], dtype=np.bool_)
+        out = np.empty((q.shape[0], 6))
+        _kernels().certified_pieces_batch(self.ct, q, inside, out)
+        return inside, out
 
     def inside(self, q: ArrayLike) -> NDArray[np.bool_]:
-        """(N,) decision for legs ``q`` (N, 3) in m; equal to :meth:`evaluate` sample by sample.
-
-        Runs the compiled kernel (:mod:`powerhead.limits.checks.check_kernels`) on both cores;
-        :meth:`score` is the numpy form of the same arithmetic."""
-        from powerhead.limits.checks.check_kernels import certified_batch
-
+        """(N,) decisions for legs ``q`` (N, 3) in m, by the compiled kernel on both cores."""
         q = np.ascontiguousarray(np.atleast_2d(np.asarray(q, dtype=float)))
         out = np.empty(q.shape[0], dtype=np.bool_)
-        certified_batch(q, self.q_min, self.q_max, *self._tables, out)  # type: ignore[call-arg]
+        _kernels().certified_batch(self.ct, q, out)
         return out
+
+    def describe(self) -> str:
+        return (
+            f"{self.n_s + 1} x {self.n_c + 1} nodes in (s, cos 3gamma) over s "
+            f"{self.s_lo:.4f}..{self.s_hi:.4f} m, {self.table_size} doubles, "
+            f"slack {self.slack * 1000:g} mm"
+        )
 
     def to_dict(self) -> dict[str, Any]:
         return {
+            "form": "bilinear-s-cos3gamma",
             "q_min": self.q_min,
             "q_max": self.q_max,
-            "s_knots": list(self.s_knots),
-            "coef": [list(row) for row in self.coef],
-            "r_in": list(self.r_in),
+            "s_lo": self.s_lo,
+            "ds": self.ds,
+            "outer": [list(row) for row in self.outer],
+            "inner": [list(row) for row in self.inner],
             "slack": self.slack,
             "certificate": self.certificate,
         }
@@ -203,9 +179,10 @@ class CertifiedCheck:
         return cls(
             q_min=float(data["q_min"]),
             q_max=float(data["q_max"]),
-            s_knots=tuple(float(x) for x in data["s_knots"]),
-            coef=tuple(tuple(float(x) for x in row) for row in data["coef"]),
-            r_in=tuple(float(x) for x in data["r_in"]),
+            s_lo=float(data["s_lo"]),
+            ds=float(data["ds"]),
+            outer=tuple(tuple(float(x) for x in row) for row in data["outer"]),
+            inner=tuple(tuple(float(x) for x in row) for row in data["inner"]),
             slack=float(data["slack"]),
             certificate=dict(data.get("certificate", {})),
         )

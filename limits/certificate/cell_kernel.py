@@ -1,0 +1,284 @@
+"""The proof's cell test, compiled: is a box of poses proven feasible, proven rejected, or open?
+
+A cell is the box |z − z_c| ≤ h_z, |θ − θ_c| ≤ h_θ, |ψ − ψ_c| ≤ h_ψ of poses (m, rad). Its
+centre's legs and margins come from the exact check's own kernels
+(:func:`~powerhead.kinematics.fk_kernel.legs_into`,
+:func:`~powerhead.limits.checks.exact_kernel.margins_into`); the certified check's pieces at the
+centre from :func:`~powerhead.limits.checks.certified_kernel.certified_eval`. The change of
+every quantity over the cell is bounded by the sup of its derivatives over the cell (θ⁺ = the
+cell's largest θ, h the half-widths), see :mod:`powerhead.limits.certificate.proof` for the
+bounds and why they hold. Code: 1 proven feasible, 2 proven rejected, 0 open.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from powerhead.kinematics.fk_kernel import _WLZ, _WQ, N_WORK, legs_into
+from powerhead.limits.checks.certified_kernel import (
+    CT_HEAD,
+    CT_INNER,
+    CT_NC,
+    CT_NS,
+    N_PIECES,
+    certified_eval,
+)
+from powerhead.limits.checks.exact_kernel import N_MARGINS, margins_into
+
+#: Geometry vector of the proof: a, e, l (m) and α_max (rad).
+G_A, G_E, G_L, G_AMAX = 0, 1, 2, 3
+N_GEO = 4
+INV_SQRT_3_2 = 1.0 / math.sqrt(1.5)
+SQRT_3_2 = math.sqrt(1.5)
+INV_SQRT_2 = 1.0 / math.sqrt(2.0)
+#: How far (m) the measured legs may differ from the legs of the pose the proof speaks of
+#: (the exact check's FK matches them to 1e-12 m).
+LEG_SLOP = 1e-11
+#: Rounding budget of the check's arithmetic on R, R_in and r (m), and on c where ρ ≥ RHO_C.
+ROUND_R = 1e-9
+ROUND_C = 1e-9
+RHO_C = 1e-5
+#: Rounding budget of the proof's own centre margins (m or rad).
+ROUND_M = 1e-12
+_BLOCK = 256
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _corner(ct, o, row, t, w):  # type: ignore[no-untyped-def]
+    a0 = ct[o] + w * (ct[o + 1] - ct[o])
+    a1 = ct[o + row] + w * (ct[o + row + 1] - ct[o + row])
+    return a0 + t * (a1 - a0)
+
+
+@njit(cache=True, error_model="numpy")
+def rect_rejected(ct, u_lo, u_hi, v_lo, v_hi, r_lo, r_hi):  # type: ignore[no-untyped-def]
+    """True when the check rejects every (s, c, r) with (u, v) in [u_lo, u_hi] × [v_lo, v_hi]
+    (table coordinates inside [0, n_s] × [0, n_c]) and r in [r_lo, r_hi]: in every table cell
+    the rectangle touches, r > R, r < R_in or R < R_in holds throughout, by the extremes of R,
+    R_in and R − R_in (bilinear on each table cell, so extreme at the clipped corners). Over
+    many table cells, the nodes bound the three instead."""
+    n_s = int(ct[CT_NS])
+    n_c = int(ct[CT_NC])
+    row = n_c + 1
+    inner = CT_HEAD + int(ct[CT_INNER])
+    j0 = min(int(u_lo), n_s - 1)
+    j1 = min(int(u_hi), n_s - 1)
+    k0 = min(int(v_lo), n_c - 1)
+    k1 = min(int(v_hi), n_c - 1)
+    if (j1 - j0 + 1) * (k1 - k0 + 1) > 16:
+        r_max = -math.inf
+        i_min = math.inf
+        d_max = -math.inf
+        for j in range(j0, j1 + 2):
+            for k in range(k0, k1 + 2):
+                x = ct[CT_HEAD + j * row + k]
+                y = ct[inner + j * row + k]
+                r_max = max(r_max, x)
+                i_min = min(i_min, y)
+                d_max = max(d_max, x - y)
+        return r_lo > r_max + ROUND_R or r_hi < i_min - ROUND_R or d_max < -2.0 * ROUND_R
+    for j in range(j0, j1 + 1):
+        t0 = max(u_lo - j, 0.0)
+        t1 = min(u_hi - j, 1.0)
+        for k in range(k0, k1 + 1):
+            w0 = max(v_lo - k, 0.0)
+            w1 = min(v_hi - k, 1.0)
+            o = CT_HEAD + j * row + k
+            o2 = inner + j * row + k
+            r_max = -math.inf
+            i_min = math.inf
+            d_max = -math.inf
+            for a in range(2):
+                t = t0 if a == 0 else t1
+                for b in range(2):
+                    w = w0 if b == 0 else w1
+                    x = _corner(ct, o, row, t, w)
+                    y = _corner(ct, o2, row, t, w)
+                    r_max = max(r_max, x)
+                    i_min = min(i_min, y)
+                    d_max = max(d_max, x - y)
+            if not (
+                r_lo > r_max + ROUND_R or r_hi < i_min - ROUND_R or d_max < -2.0 * ROUND_R
+            ):
+                return False
+    return True
+
+
+@njit(cache=True, error_model="numpy")
+def cos_bounds(centre, half, out):  # type: ignore[no-untyped-def]
+    """out[0], out[1] = the min and max of cos over [centre − half, centre + half] (rad)."""
+    if half >= math.pi:
+        out[0] = -1.0
+        out[1] = 1.0
+        return 1
+    a = centre - half
+    b = centre + half
+    ca = math.cos(a)
+    cb = math.cos(b)
+    lo = min(ca, cb)
+    hi = max(ca, cb)
+    two_pi = 2.0 * math.pi
+    if math.floor(b / two_pi) > math.floor(a / two_pi) or a % two_pi == 0.0:
+        hi = 1.0
+    if (
+        math.floor((b - math.pi) / two_pi) > math.floor((a - math.pi) / two_pi)
+        or (a - math.pi) % two_pi == 0.0
+    ):
+        lo = -1.0
+    out[0] = lo
+    out[1] = hi
+    return 1
+
+
+@njit(cache=True, error_model="numpy")
+def settle_cell(p, geo, ct, z, th, ps, hz, ht, hp, wk, wk2, m, pc, cb):  # type: ignore[no-untyped-def]
+    """1 when every pose of the cell meets every Table 1 limit and the box, 2 when the check
+    rejects the legs of every pose of the cell, 0 when neither is proven."""
+    a = geo[G_A]
+    e = geo[G_E]
+    l_back = geo[G_L]
+    t_sup = min(th + ht, 0.5 * math.pi)
+    sin_t = math.sin(t_sup)
+    cos_t = math.cos(t_sup)
+    half = math.sin(0.5 * t_sup)
+    d_theta_o = 0.5 * a * sin_t
+    d_psi_o = a * (1.0 - cos_t)
+    move_a = (d_theta_o + a) * ht + (d_psi_o + 4.0 * a * half) * hp
+    eps_a = hz + move_a
+    eps_s = hz + (d_theta_o + l_back) * ht + (d_psi_o + l_back * sin_t) * hp
+    eps_p = hz + (d_theta_o + e) * ht + (d_psi_o + e * sin_t) * hp
+    phi_r = ht + 2.0 * half * hp
+    st = math.sin(th)
+    u = st * math.cos(ps)
+    v = st * math.sin(ps)
+    legs_into(p, z, u, v, wk)
+    margins_into(p, z, u, v, wk, m)
+    # -- feasible: every non-stroke margin stays >= 0 over the cell -----------------------------
+    feas = True
+    tilt = 0.0
+    for i in range(3):
+        q = wk[_WQ + i]
+        if not (q > eps_a):
+            feas = False
+            tilt = 0.5 * math.pi
+            continue
+        phi_w = math.asin(eps_a / q)
+        ang = phi_w + phi_r
+        tilt = max(tilt, math.acos(min(1.0, abs(wk[_WLZ + i]) / q)) + phi_w)
+        if m[6 + i] - phi_w < ROUND_M or m[9 + i] - phi_w < ROUND_M:
+            feas = False
+        if m[12 + i] - ang < ROUND_M:
+            feas = False
+        lat = (geo[G_AMAX] - m[12 + i]) + ang  # |α_i| + its change
+        if lat >= 0.5 * math.pi - 1e-9:
+            feas = False
+        elif m[15 + i] - ang / math.cos(lat) < ROUND_M:
+            feas = False
+        if m[18 + i] - (max(eps_s, eps_p) + eps_a) < ROUND_M:
+            feas = False
+    if m[21] - (hz + e * sin_t * ht) < ROUND_M:
+        feas = False
+    if m[22] - hz < ROUND_M or m[23] - hz < ROUND_M or m[24] - ht < ROUND_M:
+        feas = False
+    if feas:
+        return 1
+    # -- rejected: the check fails for every leg triple within eps of the cell's legs ----------
+    eps = eps_a + LEG_SLOP
+    q1 = wk[_WQ]
+    q2 = wk[_WQ + 1]
+    q3 = wk[_WQ + 2]
+    if not (math.isfinite(q1) and math.isfinite(q2) and math.isfinite(q3)):
+        return 0
+    lo = ct[0]
+    hi = ct[1]
+    for i in range(3):
+        q = wk[_WQ + i]
+        if q + eps < lo or q - eps > hi:
+            return 2
+    s = (q1 + q2 + q3) / 3.0
+    # s over the cell, to second order: its extremes at the 8 corners, widened by the
+    # tensor-product interpolation remainder Σ_j h_j²/2 · sup|∂²s/∂x_j²|, with
+    # |∂²q/∂x²| ≤ |∂²A/∂x²| + |∂A/∂x|²/q: ∂²A/∂z² = 0, |∂A/∂z| = 1; |∂²A/∂θ²| ≤ 1.5a;
+    # |∂²A/∂ψ²| ≤ 2a(1 − cos θ⁺) + 8a·sin(θ⁺/2).
+    q_low = min(q1, q2, q3) - eps_a
+    if not (q_low > 0.0):
+        return 0
+    d_t = d_theta_o + a
+    d_p = d_psi_o + 4.0 * a * half
+    rem = 0.5 * (
+        hz * hz / q_low
+        + ht * ht * (1.5 * a + d_t * d_t / q_low)
+        + hp * hp * (2.0 * d_psi_o + 8.0 * a * half + d_p * d_p / q_low)
+    )
+    s_min = math.inf
+    s_max = -math.inf
+    for corner in range(8):
+        zc = z + (hz if corner % 2 == 1 else -hz)
+        tc = th + (ht if (corner // 2) % 2 == 1 else -ht)
+        pc_ = ps + (hp if corner // 4 == 1 else -hp)
+        stc = math.sin(tc)
+        legs_into(p, zc, stc * math.cos(pc_), stc * math.sin(pc_), wk2)
+        sc = (wk2[_WQ] + wk2[_WQ + 1] + wk2[_WQ + 2]) / 3.0
+        s_min = min(s_min, sc)
+        s_max = max(s_max, sc)
+    s_min = max(s_min - rem, s - eps) - LEG_SLOP
+    s_max = min(s_max + rem, s + eps) + LEG_SLOP
+    inv_ds = ct[3]
+    n_s = ct[CT_NS]
+    n_c = ct[CT_NC]
+    u_lo = (s_min - 1e-12 - ct[2]) * inv_ds
+    u_hi = (s_max + 1e-12 - ct[2]) * inv_ds
+    if u_hi < 0.0 or u_lo > n_s:
+        return 2
+    u_lo = max(u_lo, 0.0)
+    u_hi = min(u_hi, n_s)
+    d1 = q1 - s
+    d2 = q2 - s
+    d3 = q3 - s
+    rho = math.sqrt(d1 * d1 + d2 * d2 + d3 * d3)
+    # The deviation moves by the legs' non-common part: sqrt(8/3) per unit of leg motion, and
+    # the common z motion only by the spread of ∂q_i/∂z ∈ [cos tilt, 1].
+    d_dev = math.sqrt(8.0 / 3.0) * (move_a + LEG_SLOP) + math.sqrt(3.0) * 0.5 * hz * (
+        1.0 - math.cos(min(tilt, 0.5 * math.pi))
+    )
+    r = rho * INV_SQRT_3_2
+    dr = d_dev * INV_SQRT_3_2
+    r_lo = r - dr - ROUND_R
+    r_hi = r + dr + ROUND_R
+    if rho - d_dev >= RHO_C:
+        g3 = 3.0 * math.atan2((d2 - d3) * INV_SQRT_2, SQRT_3_2 * d1)
+        cos_bounds(g3, 3.0 * math.asin(min(1.0, d_dev / rho)), cb)
+        c_lo = max(cb[0] - ROUND_C, -1.0)
+        c_hi = min(cb[1] + ROUND_C, 1.0)
+    else:
+        c_lo = -1.0
+        c_hi = 1.0
+    v_lo = (c_lo + 1.0) * ct[6]
+    v_hi = (c_hi + 1.0) * ct[6]
+    if rect_rejected(ct, u_lo, u_hi, v_lo, v_hi, r_lo, r_hi):
+        return 2
+    return 0
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def settle_cells(p, geo, ct, cells, hw, code):  # type: ignore[no-untyped-def]
+    """:func:`settle_cell` of every cell (N, 3) with half-widths hw (N, 3) into code (N,)."""
+    n = cells.shape[0]
+    n_blocks = (n + _BLOCK - 1) // _BLOCK
+    for b in prange(n_blocks):
+        wk = np.empty(N_WORK)
+        wk2 = np.empty(N_WORK)
+        m = np.empty(N_MARGINS)
+        pc = np.empty(N_PIECES)
+        cb = np.empty(2)
+        for k in range(b * _BLOCK, min(n, (b + 1) * _BLOCK)):
+            code[k] = settle_cell(
+                p, geo, ct, cells[k, 0], cells[k, 1], cells[k, 2],
+                hw[k, 0], hw[k, 1], hw[k, 2], wk, wk2, m, pc, cb,
+            )  # fmt: skip
+
+
+__all__ = ["certified_eval", "settle_cells"]

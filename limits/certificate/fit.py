@@ -1,0 +1,259 @@
+"""The fit of the certified check's tables (:mod:`powerhead.limits.checks.certified_check`).
+
+Leg space is swept by rays: at samples (s, c) of a grid four times finer than the table's, the
+legs q_i = s + r·cos(γ − 2π(i−1)/3), γ = acos(c)/3, are judged by the exact check (FK, then every
+margin, and the box) along r, and the first feasible interval [r_in, r_out] of each ray is found
+on a radial grid and refined by bisection. The table's s range is where any ray is feasible,
+found by bisection in s, so that the grid's first and last knots sit at the ends of the
+workspace (of the box, for a box check).
+
+The two node tables are chosen by linear programmes: the outer table maximises the mean of its
+interpolant over the samples (weighted by r_out, as volume is) subject to R ≤ r_out − slack at
+every sample (R ≤ −slack where a ray has no feasible point); the inner table minimises its mean
+subject to R_in ≥ r_in + slack wherever a ray's first feasible point is off the axis. The fit
+only proposes; :mod:`powerhead.limits.certificate.proof` decides.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp  # type: ignore[import-untyped]
+from scipy.optimize import linprog  # type: ignore[import-untyped]
+
+from powerhead.exceptions import CertificationError
+from powerhead.limits.checks.certified_check import CertifiedCheck
+from powerhead.limits.checks.exact_check import ExactCheck
+from powerhead.robot.head import Head
+from powerhead.types import FloatArray
+
+#: The check's stroke is Table 1's, narrowed by this much (m), so that the legs of the exact
+#: check's FK pose (within FK_TOLERANCE of the measured ones) are inside the stroke too.
+STROKE_GUARD = 1e-9
+
+
+@dataclass(frozen=True)
+class FitSettings:
+    """Table resolution, sampling and the first slack (m); the proof's limits.
+
+    Attributes:
+        ds: target table step in s (m); the step is the s range divided evenly.
+        n_c: table intervals in c = cos 3γ over [−1, 1].
+        sub: samples per table interval, in s and in c.
+        n_r: radial grid points of a ray, up to the largest r the stroke allows.
+        bisect: bisection steps of a ray's ends and of the s range's ends.
+        slack: the fit's margin from the sampled boundary (m, in r).
+        max_tries: fits tried, the slack doubled after a failed proof.
+        max_cells: the proof's largest round of cells.
+        max_level: the proof's largest number of rounds.
+        max_seconds: the proof's time limit per try (s).
+    """
+
+    ds: float = 0.002
+    n_c: int = 16
+    sub: int = 4
+    n_r: int = 128
+    bisect: int = 32
+    slack: float = 0.0003
+    max_tries: int = 3
+    max_cells: int = 40_000_000
+    max_level: int = 60
+    max_seconds: float = 600.0
+
+
+def ray_legs(s: FloatArray, r: FloatArray, gamma: FloatArray) -> FloatArray:
+    """(N, 3) legs (m) of the leg-space points (s, r, γ)."""
+    phases = 2.0 * np.pi * np.arange(3) / 3.0
+    return s[:, None] + r[:, None] * np.cos(gamma[:, None] - phases[None, :])
+
+
+def r_limit(head: Head) -> float:
+    """The largest r (m) of legs inside the stroke: (2/3)·(q_max − q_min)."""
+    return 2.0 / 3.0 * (head.limits.q_max - head.limits.q_min)
+
+
+def ray_intervals(
+    exact: ExactCheck, s: FloatArray, gamma: FloatArray, r_max: float, fit: FitSettings
+) -> tuple[FloatArray, FloatArray]:
+    """First feasible interval [r_in, r_out] (m) of every ray (s_n, γ_n); NaN where none."""
+    n = s.size
+    r_grid = np.linspace(0.0, r_max, fit.n_r)
+    ok = exact.inside(
+        ray_legs(np.repeat(s, fit.n_r), np.tile(r_grid, n), np.repeat(gamma, fit.n_r))
+    ).reshape(n, fit.n_r)
+    has = ok.any(axis=1)
+    first = np.argmax(ok, axis=1)
+    after = (np.arange(fit.n_r)[None, :] > first[:, None]) & ~ok
+    end = np.where(after.any(axis=1), np.argmax(after, axis=1), fit.n_r - 1)
+    step = r_grid[1] - r_grid[0]
+
+    def bisect(inside: FloatArray, outside: FloatArray, rows: np.ndarray) -> FloatArray:
+        for _ in range(fit.bisect):
+            mid = 0.5 * (inside + outside)
+            m_ok = exact.inside(ray_legs(s[rows], mid, gamma[rows]))
+            inside = np.where(m_ok, mid, inside)
+            outside = np.where(m_ok, outside, mid)
+        return inside
+
+    r_in = np.full(n, np.nan)
+    r_out = np.full(n, np.nan)
+    rows = np.flatnonzero(has)
+    r_in[rows] = r_grid[first[rows]]
+    entry = rows[first[rows] > 0]
+    if entry.size:
+        r_in[entry] = bisect(r_grid[first[entry]], r_grid[first[entry]] - step, entry)
+    closed = rows[ok[rows, end[rows]] == 0]
+    r_out[rows] = r_grid[end[rows]]
+    if closed.size:
+        r_out[closed] = bisect(r_grid[end[closed] - 1], r_grid[end[closed]], closed)
+    return r_in, r_out
+
+
+def s_range(head: Head, exact: ExactCheck, fit: FitSettings) -> tuple[float, float]:
+    """The s range (m) where some ray is feasible, its ends found by bisection."""
+    lim = head.limits
+    r_max = r_limit(head)
+    gammas = np.arccos(np.linspace(-1.0, 1.0, 4 * fit.n_c + 1)) / 3.0
+    r_grid = np.linspace(0.0, r_max, fit.n_r)
+
+    def feasible(s_values: FloatArray) -> np.ndarray:
+        g, rr = np.meshgrid(gammas, r_grid, indexing="ij")
+        n, m = s_values.size, g.size
+        legs = ray_legs(np.repeat(s_values, m), np.tile(rr.ravel(), n), np.tile(g.ravel(), n))
+        return exact.inside(legs).reshape(n, m).any(axis=1)
+
+    grid = np.linspace(lim.q_min, lim.q_max, 1 + math.ceil((lim.q_max - lim.q_min) / 0.002))
+    ok = feasible(grid)
+    if not ok.any():
+        raise CertificationError(
+            f"head {head.name!r}: no leg triple in the stroke gives a pose that meets every "
+            "Table 1 limit (the workspace is empty), so there is nothing to certify"
+        )
+    lo_i, hi_i = int(np.argmax(ok)), int(ok.size - 1 - np.argmax(ok[::-1]))
+    ends = []
+    for inside, outside in ((grid[lo_i], grid[max(lo_i - 1, 0)]), (grid[hi_i], grid[min(hi_i + 1, ok.size - 1)])):
+        for _ in range(fit.bisect):
+            mid = 0.5 * (inside + outside)
+            if feasible(np.array([mid]))[0]:
+                inside = mid
+            else:
+                outside = mid
+        ends.append(outside)
+    return float(ends[0]), float(ends[1])
+
+
+def _hat_matrix(u: FloatArray, v: FloatArray, n_s: int, n_c: int) -> sp.csr_matrix:
+    """(M, nodes) bilinear interpolation weights of the grid points (u, v) (table units)."""
+    j = np.minimum(np.floor(u).astype(int), n_s - 1)
+    k = np.minimum(np.floor(v).astype(int), n_c - 1)
+    t, w = u - j, v - k
+    row = n_c + 1
+    rows = np.repeat(np.arange(u.size), 4)
+    cols = np.stack([j * row + k, j * row + k + 1, (j + 1) * row + k, (j + 1) * row + k + 1], 1)
+    vals = np.stack([(1 - t) * (1 - w), (1 - t) * w, t * (1 - w), t * w], 1)
+    return sp.csr_matrix(
+        (vals.ravel(), (rows, cols.ravel())), shape=(u.size, (n_s + 1) * row)
+    )
+
+
+@dataclass(frozen=True)
+class Boundary:
+    """The sampled boundary: table grid, sample coordinates and the rays' intervals (m)."""
+
+    s_lo: float
+    s_hi: float
+    n_s: int
+    n_c: int
+    u: FloatArray
+    v: FloatArray
+    r_in: FloatArray
+    r_out: FloatArray
+
+
+def sample_boundary(head: Head, exact: ExactCheck, fit: FitSettings) -> Boundary:
+    """The table grid over the feasible s range and the rays of its sample grid."""
+    s_lo, s_hi = s_range(head, exact, fit)
+    n_s = max(2, math.ceil((s_hi - s_lo) / fit.ds))
+    u1 = np.linspace(0.0, n_s, n_s * fit.sub + 1)
+    v1 = np.linspace(0.0, fit.n_c, fit.n_c * fit.sub + 1)
+    uu, vv = np.meshgrid(u1, v1, indexing="ij")
+    u, v = uu.ravel(), vv.ravel()
+    s = s_lo + u * (s_hi - s_lo) / n_s
+    c = np.clip(v * 2.0 / fit.n_c - 1.0, -1.0, 1.0)
+    r_in, r_out = ray_intervals(exact, s, np.arccos(c) / 3.0, r_limit(head), fit)
+    return Boundary(s_lo, s_hi, n_s, fit.n_c, u, v, r_in, r_out)
+
+
+def _empty_kinds(
+    bd: Boundary, feasible: np.ndarray, hole: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The samples without a feasible point, split into those next to a sample with a hole
+    (an annulus pinching off) and the others (the outer boundary shrinking to the axis)."""
+    rows = np.unique(bd.u).size
+    grid = hole.reshape(rows, -1)
+    near = grid.copy()
+    near[1:] |= grid[:-1]
+    near[:-1] |= grid[1:]
+    near[:, 1:] |= grid[:, :-1]
+    near[:, :-1] |= grid[:, 1:]
+    near_hole = near.ravel()
+    return ~feasible & near_hole, ~feasible & ~near_hole
+
+
+def fit_check(head: Head, bd: Boundary, slack: float | FloatArray) -> CertifiedCheck:
+    """The outer and inner node tables for ``slack`` (m; one value, or one per sample), by one
+    linear programme.
+
+    Variables: the outer nodes V and the inner nodes W. At a sample whose ray is feasible,
+    R ≤ r_out − slack and, where its first feasible point is off the axis, R_in ≥ r_in + slack;
+    at a sample whose ray has no feasible point, R ≤ −slack, or, next to a sample with a hole
+    (where an annulus pinches off), R − R_in ≤ −slack: the accepted interval is empty, and
+    between such a sample and a feasible one it closes linearly.
+    Objective: the largest Σ r_out·R − Σ r_in·R_in over the feasible samples.
+    """
+    hat = _hat_matrix(bd.u, bd.v, bd.n_s, bd.n_c)
+    nodes = hat.shape[1]
+    feasible = ~np.isnan(bd.r_out)
+    hole = feasible & (bd.r_in > 0.0)
+    pinch, empty = _empty_kinds(bd, feasible, hole)
+    # The hole opens like a square root in s, so a chord between samples undershoots it: the
+    # inner bound at a sample is the largest r_in of it and its neighbours in s.
+    grid = np.where(hole, bd.r_in, 0.0).reshape(np.unique(bd.u).size, -1)
+    env = grid.copy()
+    env[1:] = np.maximum(env[1:], grid[:-1])
+    env[:-1] = np.maximum(env[:-1], grid[1:])
+    r_in = env.ravel()
+    none = sp.csr_matrix((int(feasible.sum()), nodes))
+    a_ub = sp.vstack(
+        [
+            sp.hstack([hat[feasible], none]),
+            sp.hstack([sp.csr_matrix((int(hole.sum()), nodes)), -hat[hole]]),
+            sp.hstack([hat[empty], sp.csr_matrix((int(empty.sum()), nodes))]),
+            sp.hstack([sp.csr_matrix((int(pinch.sum()), nodes)), -hat[pinch]]),
+        ]
+    ).tocsr()
+    sl = np.broadcast_to(np.asarray(slack, dtype=float), bd.u.shape)
+    b_ub = np.concatenate(
+        [bd.r_out[feasible] - sl[feasible], -(r_in[hole] + sl[hole]), -sl[empty], -(r_limit(head) + sl[pinch])]
+    )
+    w_out = hat[feasible].T @ (np.maximum(bd.r_out[feasible], 0.0) + 1e-6)
+    w_in = hat[feasible].T @ (r_in[feasible] + 1e-6)
+    res = linprog(
+        np.concatenate([-w_out, w_in]), A_ub=a_ub, b_ub=b_ub, bounds=(-1.0, 1.0), method="highs"
+    )
+    if not res.success:
+        raise CertificationError(f"head {head.name!r}: the tables' fit failed ({res.message})")
+    outer, inner = res.x[:nodes], res.x[nodes:]
+    shape = (bd.n_s + 1, bd.n_c + 1)
+    lim = head.limits
+    return CertifiedCheck(
+        q_min=lim.q_min + STROKE_GUARD,
+        q_max=lim.q_max - STROKE_GUARD,
+        s_lo=bd.s_lo,
+        ds=(bd.s_hi - bd.s_lo) / bd.n_s,
+        outer=tuple(tuple(float(x) for x in row) for row in outer.reshape(shape)),
+        inner=tuple(tuple(float(x) for x in row) for row in inner.reshape(shape)),
+        slack=float(sl.min()),
+    )

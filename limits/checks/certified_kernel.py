@@ -1,0 +1,186 @@
+"""The certified check's arithmetic, written once in the core subset (see
+:mod:`powerhead.limits.controller.core`).
+
+numba compiles these functions for Python (``CertifiedCheck.inside``, ``evaluate`` and ``judge``,
+and the proof's scoring of the cells' centres), and the code generator translates the same
+functions into C99 and Structured Text, with the check's table ``ct`` as a constant table. So the
+proven check, the check that runs in Python and the check in the controller are one source.
+
+The check, on legs q1, q2, q3 (m):
+
+1. q_min ≤ q_i ≤ q_max for every leg (a NaN leg fails here);
+2. s = (q1 + q2 + q3)/3, d_i = q_i − s, ρ² = Σ d_i², r = ρ/√(3/2);
+   c = cos 3γ = 3√6·d1·d2·d3/ρ³ (0 at ρ = 0), clamped to [−1, 1];
+3. u = (s − s_lo)/Δs must lie in [0, n_s]; v = (c + 1)/Δc ∈ [0, n_c];
+4. R(s, c) and R_in(s, c) are the bilinear interpolants of two node tables on the uniform
+   (n_s + 1) × (n_c + 1) grid; the check accepts when R_in ≤ r ≤ R.
+
+Operations: +, −, ×, ÷ (two, by ρ³ and none other: the grid steps are stored inverted), one
+square root, comparisons, two truncations to an index and eight table look-ups; no iteration and
+no trigonometry. ``int`` truncates toward zero (a C cast; ST ``TRUNC``), which is the floor here
+since u, v ≥ 0 where it is taken.
+
+The table vector ``ct``: [q_min, q_max, s_lo, 1/Δs, n_s, n_c, 1/Δc, offset of the inner table,
+outer nodes ..., inner nodes ...], nodes row-major with the s index first.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+CT_QMIN, CT_QMAX, CT_SLO, CT_INVDS, CT_NS, CT_NC, CT_INVDC, CT_INNER = 0, 1, 2, 3, 4, 5, 6, 7
+CT_HEAD = 8
+#: cos 3γ = C3 · d1·d2·d3 / ρ³ (Σ d_i = 0 makes Σ d_i³ = 3·d1·d2·d3).
+C3 = 3.0 * math.sqrt(6.0)
+INV_SQRT_3_2 = 1.0 / math.sqrt(1.5)
+#: The pieces certified_eval writes: s (m), r (m), c, R (m), R_in (m), u.
+N_PIECES = 6
+_BLOCK = 512
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _bilerp(ct, o, row, t, w):  # type: ignore[no-untyped-def]
+    """Bilinear value at (t, w) ∈ [0, 1]² of the table cell whose first node is ct[o]."""
+    a0 = ct[o] + w * (ct[o + 1] - ct[o])
+    a1 = ct[o + row] + w * (ct[o + row + 1] - ct[o + row])
+    return a0 + t * (a1 - a0)
+
+
+@njit(cache=True, error_model="numpy")
+def certified_eval(ct, q1, q2, q3, out):  # type: ignore[no-untyped-def]
+    """The certified check of legs q1..q3 (m): 1 inside, 0 outside; out[0..5] get s, r, c,
+    R, R_in and u (NaN where a step is not reached: a leg outside the stroke leaves all NaN,
+    s outside the table leaves R and R_in NaN)."""
+    for i in range(N_PIECES):
+        out[i] = math.nan
+    lo = ct[CT_QMIN]
+    hi = ct[CT_QMAX]
+    if not (lo <= q1 and q1 <= hi and lo <= q2 and q2 <= hi and lo <= q3 and q3 <= hi):
+        return 0
+    s = (q1 + q2 + q3) / 3.0
+    d1 = q1 - s
+    d2 = q2 - s
+    d3 = q3 - s
+    rho2 = d1 * d1 + d2 * d2 + d3 * d3
+    rho = math.sqrt(rho2)
+    c = 0.0
+    if rho2 > 0.0:
+        c = C3 * (d1 * d2 * d3) / (rho2 * rho)
+    if c > 1.0:
+        c = 1.0
+    if c < -1.0:
+        c = -1.0
+    r = rho * INV_SQRT_3_2
+    u = (s - ct[CT_SLO]) * ct[CT_INVDS]
+    out[0] = s
+    out[1] = r
+    out[2] = c
+    out[5] = u
+    if not (u >= 0.0 and u <= ct[CT_NS]):
+        return 0
+    n_s = int(ct[CT_NS])
+    n_c = int(ct[CT_NC])
+    j = int(u)
+    if j > n_s - 1:
+        j = n_s - 1
+    v = (c + 1.0) * ct[CT_INVDC]
+    k = int(v)
+    if k > n_c - 1:
+        k = n_c - 1
+    row = n_c + 1
+    o = CT_HEAD + j * row + k
+    t = u - j
+    w = v - k
+    outer = _bilerp(ct, o, row, t, w)
+    inner = _bilerp(ct, o + int(ct[CT_INNER]), row, t, w)
+    out[3] = outer
+    out[4] = inner
+    if r > outer:
+        return 0
+    if r < inner:
+        return 0
+    return 1
+
+
+@njit(cache=True, error_model="numpy")
+def certified_decide(ct, q1, q2, q3):  # type: ignore[no-untyped-def]
+    """The decision alone: 1 inside, 0 outside."""
+    out = np.empty(N_PIECES)
+    return certified_eval(ct, q1, q2, q3, out)
+
+
+# -- batch forms, for Python only ---------------------------------------------------------------
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def certified_batch(ct, q, inside):  # type: ignore[no-untyped-def]
+    """Decisions of N samples (N, 3) into ``inside`` (N,), blocks in parallel."""
+    n = q.shape[0]
+    n_blocks = (n + _BLOCK - 1) // _BLOCK
+    for b in prange(n_blocks):
+        out = np.empty(N_PIECES)
+        for k in range(b * _BLOCK, min(n, (b + 1) * _BLOCK)):
+            inside[k] = certified_eval(ct, q[k, 0], q[k, 1], q[k, 2], out) == 1
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def certified_pieces_batch(ct, q, inside, pieces):  # type: ignore[no-untyped-def]
+    """Decisions and pieces (N, 6) of N samples (N, 3): what the proof scores."""
+    n = q.shape[0]
+    n_blocks = (n + _BLOCK - 1) // _BLOCK
+    for b in prange(n_blocks):
+        for k in range(b * _BLOCK, min(n, (b + 1) * _BLOCK)):
+            inside[k] = certified_eval(ct, q[k, 0], q[k, 1], q[k, 2], pieces[k]) == 1
+
+
+@njit(cache=True, error_model="numpy")
+def _smallest(ct, q1, q2, q3, out):  # type: ignore[no-untyped-def]
+    """The smallest margin (m) of a judged sample: stroke, s range, outer (R − r), inner
+    (r − R_in where R_in > 0); the stroke margin alone where the legs were outside the stroke
+    (−inf for a NaN leg)."""
+    if not (q1 == q1 and q2 == q2 and q3 == q3):
+        return -math.inf
+    lo = ct[CT_QMIN]
+    hi = ct[CT_QMAX]
+    best = min(q1 - lo, q2 - lo, q3 - lo, hi - q1, hi - q2, hi - q3)
+    s = out[0]
+    if not math.isfinite(s):
+        return best
+    ds = 1.0 / ct[CT_INVDS]
+    best = min(best, s - ct[CT_SLO], ct[CT_SLO] + ct[CT_NS] * ds - s)
+    if math.isfinite(out[3]):
+        best = min(best, out[3] - out[1])
+        if out[4] > 0.0:
+            best = min(best, out[1] - out[4])
+    return best
+
+
+@njit(cache=True, error_model="numpy")
+def certified_judge(ct, q1, q2, q3, q, h, first, inside, smallest):  # type: ignore[no-untyped-def]
+    """:func:`certified_eval` of (q1, q2, q3) into ``first``; then for a few samples q (N, 3),
+    serially, the decision and the smallest margin. Returns the decision (0 or 1) plus 2 × its
+    direction bits when h > 0: leg i+1 moved by +h (bit 2i) or −h (bit 2i+1) is free when it is
+    inside or has a larger smallest margin (the guard's probe rule, evaluated exactly)."""
+    m = np.empty(N_PIECES)
+    decision = certified_eval(ct, q1, q2, q3, first)
+    for k in range(q.shape[0]):
+        inside[k] = certified_eval(ct, q[k, 0], q[k, 1], q[k, 2], m) == 1
+        smallest[k] = _smallest(ct, q[k, 0], q[k, 1], q[k, 2], m)
+    bits = 0
+    if h > 0.0:
+        margin = _smallest(ct, q1, q2, q3, first)
+        bit = 1
+        for i in range(3):
+            for sgn in range(2):
+                step = h if sgn == 0 else -h
+                a = q1 + step if i == 0 else q1
+                b = q2 + step if i == 1 else q2
+                c = q3 + step if i == 2 else q3
+                ok = certified_eval(ct, a, b, c, m)
+                if ok == 1 or _smallest(ct, a, b, c, m) > margin:
+                    bits += bit
+                bit *= 2
+    return decision + 2 * bits
