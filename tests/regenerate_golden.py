@@ -7,10 +7,10 @@ import math
 from pathlib import Path
 
 from powerhead.app.check_store import certified_check_for
-from powerhead.limits.checks.box import OperatingBox
+from powerhead.limits.checks.box import PAPER_BOX, OperatingBox
 from powerhead.limits.checks.paper_check import PaperCheck
-from powerhead.limits.controller.codegen import certified_program, paper_program, render_st
-from powerhead.limits.controller.core_files import core_st
+from powerhead.limits.controller.codegen import paper_program, render_st
+from powerhead.limits.controller.core_files import certified_check_st, core_st
 from powerhead.robot.head import Head
 
 DATA = Path(__file__).parent / "data"
@@ -23,7 +23,7 @@ def main() -> None:
     files = {
         "golden_core_paper.st": core_st(head),
         "golden_core_box.st": core_st(head, GOLDEN_BOX),
-        "golden_certified_paper.st": render_st(certified_program(certified_check_for(head))),
+        "golden_certified_paper.st": certified_check_st(certified_check_for(head, PAPER_BOX)),
         "golden_paper.st": render_st(paper_program(PaperCheck.for_head(head))),
     }
     for name, text in files.items():

@@ -1,5 +1,7 @@
-"""The proven check is the check that runs: the proof's score, the kernels and the generated C
-decide alike on 10⁶ samples, a third of them within 1e-9 m of the check's own boundary."""
+"""The proven check is the check that runs: the kernel's pieces (what the proof reads), the
+batch kernel, the scalar path and the generated C decide alike on 10⁶ samples, a third of them
+within 1e-9 m of the check's own boundary; and the proof's cell test never calls rejected what
+the kernel accepts."""
 
 from __future__ import annotations
 
@@ -11,38 +13,41 @@ from conftest import compile_c_check, run_c_check
 
 from powerhead.app.check_store import certified_check_for
 from powerhead.kinematics.inverse import leg_lengths
+from powerhead.limits.certificate.cell_kernel import settle_cells
+from powerhead.limits.certificate.fit import ray_legs
+from powerhead.limits.certificate.proof import THETA_DOMAIN, _geometry
+from powerhead.limits.checks.box import OperatingBox
 from powerhead.limits.checks.certified_check import CertifiedCheck
-from powerhead.limits.controller.codegen import certified_program, render_c
+from powerhead.limits.checks.exact_kernel import kernel_params
+from powerhead.limits.controller.core_files import certified_check_c
 from powerhead.robot.head import Head
 
 N = 1_000_000
 
 
-def _score_decision(check: CertifiedCheck, q: np.ndarray) -> np.ndarray:
-    ok, r, bound, _ = check.score(q)
-    return ok & (r <= bound)
-
-
 def _on_the_boundary(check: CertifiedCheck, n: int, rng: np.random.Generator) -> np.ndarray:
-    """Legs whose r lies within 1e-9 m of the outer bound R(s, cos 3γ), or of the inner one."""
-    knots = np.asarray(check.s_knots)
-    s = rng.uniform(knots[0], knots[-1], n)
-    s[: n // 20] = rng.choice(knots, n // 20)  # exactly on the knots, where the chain switches
+    """Legs whose r lies within 1e-9 m of R(s, cos 3γ) or of R_in(s, cos 3γ), at random s
+    (a twentieth exactly on the table's knots) and phases."""
+    s = rng.uniform(check.s_lo, check.s_hi, n)
+    knots = check.s_lo + check.ds * np.arange(check.n_s + 1)
+    s[: n // 20] = rng.choice(knots, n // 20)
     gamma = rng.uniform(0.0, 2.0 * np.pi, n)
-    phases = 2.0 * np.pi * np.arange(3) / 3.0
-    unit = np.cos(gamma[:, None] - phases[None, :])  # r = 1 direction in leg space
-    # R depends on the direction and s only: score a point at r = 1 mm to read it.
-    _, r0, bound, ri = check.score(s[:, None] + 1e-3 * unit)
-    target = np.where((rng.random(n) < 0.2) & (ri > 0.0), ri, bound)
+    # R and R_in depend on s and the phase only: read them at r = 1 mm.
+    _, pieces = check.pieces(ray_legs(s, np.full(n, 1e-3), gamma))
+    outer, inner = pieces[:, 3], pieces[:, 4]
+    target = np.where((rng.random(n) < 0.3) & (inner > 0.0), inner, outer)
     target = np.maximum(target, 0.0) + rng.uniform(-1e-9, 1e-9, n)
-    scale = np.maximum(target, 0.0) / (r0 / 1e-3)
-    return s[:, None] + scale[:, None] * unit
+    return ray_legs(s, np.maximum(target, 0.0), gamma)
 
 
 @pytest.fixture(scope="module")
-def samples() -> np.ndarray:
+def check() -> CertifiedCheck:
+    return certified_check_for(Head())
+
+
+@pytest.fixture(scope="module")
+def samples(check: CertifiedCheck) -> np.ndarray:
     rng = np.random.default_rng(2024)
-    check = certified_check_for(Head())
     n_near = N // 3
     z = rng.uniform(0.35, 0.95, N - n_near - 400)
     th = np.radians(rng.uniform(0, 60, z.size))
@@ -53,18 +58,10 @@ def samples() -> np.ndarray:
             _on_the_boundary(check, n_near, rng),
             # Stroke ends, within 1e-9 m, and bad values.
             np.column_stack(
-                [
-                    check.q_min + rng.uniform(-1e-9, 1e-9, 100),
-                    np.full(100, 0.7),
-                    np.full(100, 0.7),
-                ]
+                [check.q_min + rng.uniform(-1e-9, 1e-9, 100), np.full(100, 0.7), np.full(100, 0.7)]
             ),
             np.column_stack(
-                [
-                    np.full(100, 0.7),
-                    check.q_max + rng.uniform(-1e-9, 1e-9, 100),
-                    np.full(100, 0.8),
-                ]
+                [np.full(100, 0.7), check.q_max + rng.uniform(-1e-9, 1e-9, 100), np.full(100, 0.8)]
             ),
             np.tile(
                 [[np.nan, 0.7, 0.7], [0.7, np.inf, 0.7], [0.7, 0.7, -np.inf], [0.6, 0.6, 0.6]],
@@ -75,25 +72,53 @@ def samples() -> np.ndarray:
     return np.ascontiguousarray(q)
 
 
-def test_near_boundary_samples_are_near_the_boundary(samples: np.ndarray) -> None:
-    check = certified_check_for(Head())
+def test_near_boundary_samples_are_near_the_boundary(
+    check: CertifiedCheck, samples: np.ndarray
+) -> None:
     near = samples[N - N // 3 - 400 : N - 400]
-    ok, r, bound, ri = check.score(near)
-    gap = np.minimum(np.abs(r - bound), np.abs(r - np.where(ri > 0, ri, -1.0)))
-    # Where the check accepts anything at that s (R > 0), the sample sits on its boundary.
-    assert np.quantile(gap[bound > 1e-6], 0.99) <= 2e-9
-    # Both sides of the boundary are there.
-    decided = ok & (r <= bound)
-    assert 0.2 < decided.mean() < 0.9
+    inside, pieces = check.pieces(near)
+    r, outer, inner = pieces[:, 1], pieces[:, 3], pieces[:, 4]
+    gap = np.minimum(np.abs(r - outer), np.abs(r - np.where(inner > 0, inner, -1.0)))
+    # Where the check accepts anything at that (s, c) (R > 0), the sample sits on its boundary.
+    assert np.quantile(gap[outer > 1e-6], 0.99) <= 2e-9
+    assert 0.2 < inside.mean() < 0.9  # both sides of the boundary are there
 
 
-def test_score_kernel_scalar_and_c_decide_alike(samples: np.ndarray, tmp_path: Path) -> None:
-    check = certified_check_for(Head())
+def test_pieces_kernel_scalar_and_c_decide_alike(
+    check: CertifiedCheck, samples: np.ndarray, tmp_path: Path
+) -> None:
     batch = check.inside(samples)
-    score = _score_decision(check, samples)
-    assert (batch == score).all(), np.flatnonzero(batch != score)[:10]
+    from_pieces, _ = check.pieces(samples)
+    assert (batch == from_pieces).all(), np.flatnonzero(batch != from_pieces)[:10]
     every = samples[::50]
     scalar = np.array([check.evaluate(*row).inside for row in every])
     assert (scalar == batch[::50]).all()
-    c = run_c_check(compile_c_check(tmp_path, render_c(certified_program(check))), samples)
+    c = run_c_check(compile_c_check(tmp_path, certified_check_c(check)), samples)
     assert c.shape == batch.shape and (c == batch).all(), np.flatnonzero(c != batch)[:10]
+
+
+def test_the_proofs_rejections_are_the_kernels(check: CertifiedCheck) -> None:
+    """A pose the proof's cell test (at zero width) calls rejected, the kernel rejects; one it
+    calls feasible, the exact check accepts when its legs are in the stroke (the proof leaves
+    the stroke to the check itself)."""
+    from powerhead.limits.checks.exact_check import ExactCheck
+
+    head = Head()
+    rng = np.random.default_rng(5)
+    n = 200_000
+    cells = np.column_stack(
+        [rng.uniform(0.35, 0.9, n), rng.uniform(0.0, np.radians(60), n), rng.uniform(0, 7, n)]
+    )
+    code = np.empty(n, dtype=np.int64)
+    box = OperatingBox()
+    settle_cells(
+        kernel_params(head, box, THETA_DOMAIN), _geometry(head), check.ct, cells,
+        np.zeros((n, 3)), code,
+    )  # fmt: skip
+    q = leg_lengths(head, cells[:, 0], cells[:, 1], cells[:, 2])
+    accepted = check.inside(q)
+    assert not (accepted & (code == 2)).any()
+    in_stroke = ((q >= head.limits.q_min) & (q <= head.limits.q_max)).all(axis=1)
+    assert ExactCheck(head, box).inside(q)[(code == 1) & in_stroke].all()
+    # Both verdicts occur, and most poses get one.
+    assert (code == 1).mean() > 0.2 and (code == 2).mean() > 0.2 and (code == 0).mean() < 0.01

@@ -5,9 +5,14 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from powerhead.app.cli import main
+from powerhead.kinematics.inverse import leg_lengths
+from powerhead.limits.checks.box import OperatingBox
+from powerhead.limits.checks.certified_check import CertifiedCheck
+from powerhead.limits.checks.exact_check import ExactCheck
 from powerhead.robot import head_file
 from powerhead.robot.head import Head, Limits
 from powerhead.robot.urdf_reader import head_from_urdf
@@ -66,7 +71,20 @@ def test_workspace_thresholds_and_checks(
     inside = ["--q", "0.74", "0.75", "0.76"]
     assert main(["check", *h, *inside, "--method", "exact"]) == 0
     assert main(["check", *h, *box, *inside, "--method", "certified"]) == 0
-    assert any((tmp_path / "cache").glob("certified_*.json"))  # derived once, then cached
+    # Derived and proven once, then cached: the entry says proven, and the check it holds never
+    # accepts what the exact check rejects on this head's poses.
+    (entry,) = (tmp_path / "cache").glob("certified_*.json")
+    stored = json.loads(entry.read_text())
+    assert stored["check"]["certificate"]["proven"] is True
+    check = CertifiedCheck.from_dict(stored["check"])
+    rng = np.random.default_rng(3)
+    n = 200_000
+    q = leg_lengths(
+        OTHER, rng.uniform(0.6, 0.83, n), np.radians(rng.uniform(0, 35, n)), rng.uniform(0, 7, n)
+    )
+    exact = ExactCheck(OTHER, OperatingBox(0.65, 0.78, np.radians(30.0))).inside(q)
+    accepted = check.inside(q)
+    assert not (accepted & ~exact).any() and accepted.sum() > 0.9 * exact.sum()
     assert main(["check", *h, *box, "--q", "0.42", "0.95", "0.95", "--method", "certified"]) == 1
     legs = tmp_path / "legs.csv"
     legs.write_text("t,q1,q2,q3\n0,0.74,0.75,0.76\n0.01,0.7401,0.7501,0.7601\n")

@@ -14,14 +14,11 @@ from powerhead.app.check_store import certified_check_for
 from powerhead.app.cli import main
 from powerhead.exceptions import InputError
 from powerhead.kinematics.inverse import leg_lengths
+from powerhead.limits.checks.box import PAPER_BOX
 from powerhead.limits.checks.exact_check import ExactCheck
 from powerhead.limits.checks.paper_check import PaperCheck
-from powerhead.limits.controller.codegen import (
-    certified_program,
-    paper_program,
-    render_c,
-    render_st,
-)
+from powerhead.limits.controller.codegen import paper_program, render_c, render_st
+from powerhead.limits.controller.core_files import certified_check_c, certified_check_st
 from powerhead.limits.guard.limit_guard import GuardConfig, LimitGuard
 from powerhead.limits.paths.path_check import check_path
 from powerhead.robot.head import Head
@@ -148,7 +145,7 @@ def _test_legs(n: int) -> np.ndarray:
 
 def test_c_certified_equals_python(tmp_path: Path) -> None:
     check = certified_check_for(HEAD)
-    exe = compile_c_check(tmp_path, render_c(certified_program(check)))
+    exe = compile_c_check(tmp_path, certified_check_c(check))
     q = _test_legs(120_000)
     c = run_c_check(exe, q)
     py = check.inside(q)
@@ -165,7 +162,7 @@ def test_c_paper_equals_python(tmp_path: Path) -> None:
 
 def test_structured_text_golden_files() -> None:
     assert (
-        render_st(certified_program(certified_check_for(HEAD)))
+        certified_check_st(certified_check_for(HEAD, PAPER_BOX))
         == (DATA / "golden_certified_paper.st").read_text()
     )
     assert (
@@ -176,7 +173,11 @@ def test_structured_text_golden_files() -> None:
 
 def test_export_check_cli(tmp_path: Path) -> None:
     out = tmp_path / "check.st"
-    assert main(["export-check", "--lang", "st", "--method", "certified", "--out", str(out)]) == 0
+    box = ["--z-platform-range", "0.624", "0.754", "--theta-max-deg", "39"]
+    assert (
+        main(["export-check", "--lang", "st", "--method", "certified", *box, "--out", str(out)])
+        == 0
+    )
     assert out.read_text() == (DATA / "golden_certified_paper.st").read_text()
     assert (
         main(["export-check", "--lang", "c", "--method", "paper", "--out", str(tmp_path / "p.c")])

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from importlib import resources
 from pathlib import Path
 
@@ -13,7 +14,8 @@ from powerhead.app.check_store import SHIPPED, certified_check_for, stored_form
 from powerhead.app.cli import main
 from powerhead.app.paper_tables import read_paper_table
 from powerhead.kinematics.inverse import leg_lengths
-from powerhead.limits.certificate.proof import FitSettings, derive_certified_check, prove
+from powerhead.limits.certificate.fit import FitSettings, fit_check, sample_boundary, settings_for
+from powerhead.limits.certificate.proof import derive_certified_check, prove
 from powerhead.limits.checks.box import PAPER_BOX, OperatingBox
 from powerhead.limits.checks.certified_check import CertifiedCheck
 from powerhead.limits.checks.evaluation import evaluate
@@ -111,30 +113,41 @@ def test_certified_scalar_equals_vector(certified: CertifiedCheck) -> None:
     assert [certified.evaluate(*row).inside for row in q] == vec.tolist()
 
 
-def test_shipped_checks_are_current_and_proven() -> None:
-    for name, box in (("whole", OperatingBox()), ("paper_box", PAPER_BOX)):
-        fresh = derive_certified_check(Head(), box)
-        assert fresh.certificate["proven"] is True
-        text = resources.files("powerhead").joinpath("data", SHIPPED[name]).read_text()
-        shipped = CertifiedCheck.from_dict(json.loads(text)["check"])
-        assert shipped == fresh, f"powerhead/data/{SHIPPED[name]} is stale"
-        assert json.loads(json.dumps(stored_form(fresh)))["check"]["coef"] == [
-            list(c) for c in fresh.coef
-        ]
+def _shipped(name: str) -> CertifiedCheck:
+    text = resources.files("powerhead").joinpath("data", SHIPPED[name]).read_text()
+    return CertifiedCheck.from_dict(json.loads(text)["check"])
 
 
-def test_proof_fails_for_a_check_that_is_too_generous(certified: CertifiedCheck) -> None:
-    # Raise the outer bound by 5 mm: the proof must find the unsafe cells and refuse.
-    bad = CertifiedCheck(
-        q_min=certified.q_min,
-        q_max=certified.q_max,
-        s_knots=certified.s_knots,
-        coef=tuple((c[0] + 0.005, *c[1:]) for c in certified.coef),
-        r_in=certified.r_in,
-        slack=certified.slack,
-    )
-    summary = prove(Head(), bad, OperatingBox(), FitSettings(max_level=14, max_cells=2_000_000))
+def test_shipped_box_check_is_current_and_proven() -> None:
+    fresh = derive_certified_check(Head(), PAPER_BOX)
+    assert fresh.certificate["proven"] is True
+    assert _shipped("paper_box") == fresh, "powerhead/data/certified_paper_box.json is stale"
+    assert json.loads(json.dumps(stored_form(fresh)))["check"]["outer"] == [
+        list(c) for c in fresh.outer
+    ]
+
+
+def test_shipped_whole_workspace_check_is_the_current_fit() -> None:
+    # Its proof takes minutes (tests/regenerate_shipped.py redoes it): here the shipped tables
+    # must be what the current fit makes, on the first try, and the certificate must say proven.
+    shipped = _shipped("whole")
+    cert = shipped.certificate
+    assert cert["proven"] is True and cert["attempt"] == 1 and cert["repaired_samples"] == 0
+    box = OperatingBox()
+    boundary = sample_boundary(Head(), ExactCheck(Head(), box), settings_for(box))
+    assert fit_check(Head(), boundary, cert["slack_m"]) == shipped
+
+
+def test_proof_fails_for_a_check_that_is_too_generous() -> None:
+    # The box check with its outer table raised by 1 mm: the proof must find unsafe cells and
+    # refuse, and what it leaves open holds poses the generous check wrongly accepts.
+    good = certified_check_for(Head(), PAPER_BOX)
+    bad = replace(good, outer=tuple(tuple(x + 0.001 for x in row) for row in good.outer))
+    summary = prove(Head(), bad, PAPER_BOX, FitSettings(max_cells=30_000_000))
     assert summary["proven"] is False and summary["unsettled"] > 0
+    cells, _ = summary["unsettled_cells"]
+    q = leg_lengths(Head(), cells[:, 0], cells[:, 1], cells[:, 2])
+    assert (bad.inside(q) & ~ExactCheck(Head(), PAPER_BOX).inside(q)).any()
 
 
 def test_evaluation_reports_paper_false_accepts(certified: CertifiedCheck) -> None:

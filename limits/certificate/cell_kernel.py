@@ -3,11 +3,12 @@
 A cell is the box |z − z_c| ≤ h_z, |θ − θ_c| ≤ h_θ, |ψ − ψ_c| ≤ h_ψ of poses (m, rad). Its
 centre's legs and margins come from the exact check's own kernels
 (:func:`~powerhead.kinematics.fk_kernel.legs_into`,
-:func:`~powerhead.limits.checks.exact_kernel.margins_into`); the certified check's pieces at the
-centre from :func:`~powerhead.limits.checks.certified_kernel.certified_eval`. The change of
-every quantity over the cell is bounded by the sup of its derivatives over the cell (θ⁺ = the
-cell's largest θ, h the half-widths), see :mod:`powerhead.limits.certificate.proof` for the
-bounds and why they hold. Code: 1 proven feasible, 2 proven rejected, 0 open.
+:func:`~powerhead.limits.checks.exact_kernel.margins_into`); the certified check's tables are
+read from its table vector ``ct`` with the kernel's own interpolation
+(:func:`~powerhead.limits.checks.certified_kernel._bilerp`). The change of every quantity over
+the cell is bounded by the sup of its derivatives over the cell (θ⁺ = the cell's largest θ, h
+the half-widths); :mod:`powerhead.limits.certificate.proof` gives the bounds and why they hold.
+Code: 1 proven feasible, 2 proven rejected, 0 open.
 """
 
 from __future__ import annotations
@@ -17,21 +18,25 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from powerhead.kinematics.fk_kernel import _WLZ, _WQ, N_WORK, legs_into
+from powerhead.kinematics.fk_kernel import _WLX, _WLY, _WLZ, _WQ, N_WORK, legs_into
 from powerhead.limits.checks.certified_kernel import (
     CT_HEAD,
     CT_INNER,
+    CT_INVDC,
+    CT_INVDS,
     CT_NC,
     CT_NS,
-    N_PIECES,
-    certified_eval,
+    CT_QMAX,
+    CT_QMIN,
+    CT_SLO,
+    INV_SQRT_3_2,
+    _bilerp,
 )
 from powerhead.limits.checks.exact_kernel import N_MARGINS, margins_into
 
 #: Geometry vector of the proof: a, e, l (m) and α_max (rad).
 G_A, G_E, G_L, G_AMAX = 0, 1, 2, 3
 N_GEO = 4
-INV_SQRT_3_2 = 1.0 / math.sqrt(1.5)
 SQRT_3_2 = math.sqrt(1.5)
 INV_SQRT_2 = 1.0 / math.sqrt(2.0)
 #: How far (m) the measured legs may differ from the legs of the pose the proof speaks of
@@ -44,13 +49,6 @@ RHO_C = 1e-5
 #: Rounding budget of the proof's own centre margins (m or rad).
 ROUND_M = 1e-12
 _BLOCK = 256
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def _corner(ct, o, row, t, w):  # type: ignore[no-untyped-def]
-    a0 = ct[o] + w * (ct[o + 1] - ct[o])
-    a1 = ct[o + row] + w * (ct[o + row + 1] - ct[o + row])
-    return a0 + t * (a1 - a0)
 
 
 @njit(cache=True, error_model="numpy")
@@ -95,14 +93,12 @@ def rect_rejected(ct, u_lo, u_hi, v_lo, v_hi, r_lo, r_hi):  # type: ignore[no-un
                 t = t0 if a == 0 else t1
                 for b in range(2):
                     w = w0 if b == 0 else w1
-                    x = _corner(ct, o, row, t, w)
-                    y = _corner(ct, o2, row, t, w)
+                    x = _bilerp(ct, o, row, t, w)
+                    y = _bilerp(ct, o2, row, t, w)
                     r_max = max(r_max, x)
                     i_min = min(i_min, y)
                     d_max = max(d_max, x - y)
-            if not (
-                r_lo > r_max + ROUND_R or r_hi < i_min - ROUND_R or d_max < -2.0 * ROUND_R
-            ):
+            if not (r_lo > r_max + ROUND_R or r_hi < i_min - ROUND_R or d_max < -2.0 * ROUND_R):
                 return False
     return True
 
@@ -134,7 +130,7 @@ def cos_bounds(centre, half, out):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy")
-def settle_cell(p, geo, ct, z, th, ps, hz, ht, hp, wk, wk2, m, pc, cb):  # type: ignore[no-untyped-def]
+def settle_cell(p, geo, ct, z, th, ps, hz, ht, hp, wk, wk2, m, cb):  # type: ignore[no-untyped-def]
     """1 when every pose of the cell meets every Table 1 limit and the box, 2 when the check
     rejects the legs of every pose of the cell, 0 when neither is proven."""
     a = geo[G_A]
@@ -161,11 +157,14 @@ def settle_cell(p, geo, ct, z, th, ps, hz, ht, hp, wk, wk2, m, pc, cb):  # type:
     tilt = 0.0
     for i in range(3):
         q = wk[_WQ + i]
-        if not (q > eps_a):
+        if not (q - hz > move_a):
             feas = False
             tilt = 0.5 * math.pi
             continue
-        phi_w = math.asin(eps_a / q)
+        # The leg direction turns by the z move's part across the leg (the leg is Θ_c from ez),
+        # then by the rest: atan(h_z·sin Θ_c/(q − h_z)) + asin(move/(q − h_z)).
+        lh = math.sqrt(wk[_WLX + i] * wk[_WLX + i] + wk[_WLY + i] * wk[_WLY + i])
+        phi_w = math.atan(hz * (lh / q) / (q - hz)) + math.asin(move_a / (q - hz))
         ang = phi_w + phi_r
         tilt = max(tilt, math.acos(min(1.0, abs(wk[_WLZ + i]) / q)) + phi_w)
         if m[6 + i] - phi_w < ROUND_M or m[9 + i] - phi_w < ROUND_M:
@@ -177,7 +176,9 @@ def settle_cell(p, geo, ct, z, th, ps, hz, ht, hp, wk, wk2, m, pc, cb):  # type:
             feas = False
         elif m[15 + i] - ang / math.cos(lat) < ROUND_M:
             feas = False
-        if m[18 + i] - (max(eps_s, eps_p) + eps_a) < ROUND_M:
+        # δ: the z move translates S, P and A_i alike (B_i stays), changing δ by at most h_z;
+        # the rest moves the segments' ends by the non-z parts of ε_S, ε_P and ε_A.
+        if m[18 + i] - (max(eps_s, eps_p) + eps_a - hz) < ROUND_M:
             feas = False
     if m[21] - (hz + e * sin_t * ht) < ROUND_M:
         feas = False
@@ -192,8 +193,8 @@ def settle_cell(p, geo, ct, z, th, ps, hz, ht, hp, wk, wk2, m, pc, cb):  # type:
     q3 = wk[_WQ + 2]
     if not (math.isfinite(q1) and math.isfinite(q2) and math.isfinite(q3)):
         return 0
-    lo = ct[0]
-    hi = ct[1]
+    lo = ct[CT_QMIN]
+    hi = ct[CT_QMAX]
     for i in range(3):
         q = wk[_WQ + i]
         if q + eps < lo or q - eps > hi:
@@ -218,19 +219,18 @@ def settle_cell(p, geo, ct, z, th, ps, hz, ht, hp, wk, wk2, m, pc, cb):  # type:
     for corner in range(8):
         zc = z + (hz if corner % 2 == 1 else -hz)
         tc = th + (ht if (corner // 2) % 2 == 1 else -ht)
-        pc_ = ps + (hp if corner // 4 == 1 else -hp)
+        pc = ps + (hp if corner // 4 == 1 else -hp)
         stc = math.sin(tc)
-        legs_into(p, zc, stc * math.cos(pc_), stc * math.sin(pc_), wk2)
+        legs_into(p, zc, stc * math.cos(pc), stc * math.sin(pc), wk2)
         sc = (wk2[_WQ] + wk2[_WQ + 1] + wk2[_WQ + 2]) / 3.0
         s_min = min(s_min, sc)
         s_max = max(s_max, sc)
     s_min = max(s_min - rem, s - eps) - LEG_SLOP
     s_max = min(s_max + rem, s + eps) + LEG_SLOP
-    inv_ds = ct[3]
+    inv_ds = ct[CT_INVDS]
     n_s = ct[CT_NS]
-    n_c = ct[CT_NC]
-    u_lo = (s_min - 1e-12 - ct[2]) * inv_ds
-    u_hi = (s_max + 1e-12 - ct[2]) * inv_ds
+    u_lo = (s_min - 1e-12 - ct[CT_SLO]) * inv_ds
+    u_hi = (s_max + 1e-12 - ct[CT_SLO]) * inv_ds
     if u_hi < 0.0 or u_lo > n_s:
         return 2
     u_lo = max(u_lo, 0.0)
@@ -256,8 +256,8 @@ def settle_cell(p, geo, ct, z, th, ps, hz, ht, hp, wk, wk2, m, pc, cb):  # type:
     else:
         c_lo = -1.0
         c_hi = 1.0
-    v_lo = (c_lo + 1.0) * ct[6]
-    v_hi = (c_hi + 1.0) * ct[6]
+    v_lo = (c_lo + 1.0) * ct[CT_INVDC]
+    v_hi = (c_hi + 1.0) * ct[CT_INVDC]
     if rect_rejected(ct, u_lo, u_hi, v_lo, v_hi, r_lo, r_hi):
         return 2
     return 0
@@ -272,13 +272,9 @@ def settle_cells(p, geo, ct, cells, hw, code):  # type: ignore[no-untyped-def]
         wk = np.empty(N_WORK)
         wk2 = np.empty(N_WORK)
         m = np.empty(N_MARGINS)
-        pc = np.empty(N_PIECES)
         cb = np.empty(2)
         for k in range(b * _BLOCK, min(n, (b + 1) * _BLOCK)):
             code[k] = settle_cell(
                 p, geo, ct, cells[k, 0], cells[k, 1], cells[k, 2],
-                hw[k, 0], hw[k, 1], hw[k, 2], wk, wk2, m, pc, cb,
+                hw[k, 0], hw[k, 1], hw[k, 2], wk, wk2, m, cb,
             )  # fmt: skip
-
-
-__all__ = ["certified_eval", "settle_cells"]

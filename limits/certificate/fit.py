@@ -7,11 +7,11 @@ on a radial grid and refined by bisection. The table's s range is where any ray 
 found by bisection in s, so that the grid's first and last knots sit at the ends of the
 workspace (of the box, for a box check).
 
-The two node tables are chosen by linear programmes: the outer table maximises the mean of its
-interpolant over the samples (weighted by r_out, as volume is) subject to R ≤ r_out − slack at
-every sample (R ≤ −slack where a ray has no feasible point); the inner table minimises its mean
-subject to R_in ≥ r_in + slack wherever a ray's first feasible point is off the axis. The fit
-only proposes; :mod:`powerhead.limits.certificate.proof` decides.
+The two node tables come from one linear programme (:func:`fit_check`): the outer table's
+interpolant is made as large, and the inner one's as small, as the constraints at the samples
+allow (R ≤ r_out − slack; R_in ≥ r_in + slack where a hole opens; the accepted interval empty
+where a ray has no feasible point). The fit only proposes;
+:mod:`powerhead.limits.certificate.proof` decides, and locally doubles the slack where it cannot.
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ import scipy.sparse as sp  # type: ignore[import-untyped]
 from scipy.optimize import linprog  # type: ignore[import-untyped]
 
 from powerhead.exceptions import CertificationError
+from powerhead.limits.checks.box import OperatingBox
 from powerhead.limits.checks.certified_check import CertifiedCheck
 from powerhead.limits.checks.exact_check import ExactCheck
 from powerhead.robot.head import Head
@@ -46,8 +47,7 @@ class FitSettings:
         bisect: bisection steps of a ray's ends and of the s range's ends.
         slack: the fit's margin from the sampled boundary (m, in r).
         max_tries: fits tried, the slack doubled after a failed proof.
-        max_cells: the proof's largest round of cells.
-        max_level: the proof's largest number of rounds.
+        max_cells: the most cells the proof tests.
         max_seconds: the proof's time limit per try (s).
     """
 
@@ -58,9 +58,17 @@ class FitSettings:
     bisect: int = 32
     slack: float = 0.0003
     max_tries: int = 3
-    max_cells: int = 40_000_000
-    max_level: int = 60
+    max_cells: int = 2_000_000_000
     max_seconds: float = 600.0
+
+
+def settings_for(box: OperatingBox) -> FitSettings:
+    """The table resolution for a box: the whole workspace's boundary kinks in c, so it gets 32
+    intervals in c at 1 mm in s; a box's faces need 0.5 mm in s and 8 intervals in c do
+    (measured, docs/certified_check.md)."""
+    if box.z_min is None:
+        return FitSettings(ds=0.001, n_c=32)
+    return FitSettings(ds=0.0005, n_c=8)
 
 
 def ray_legs(s: FloatArray, r: FloatArray, gamma: FloatArray) -> FloatArray:
@@ -122,7 +130,7 @@ def s_range(head: Head, exact: ExactCheck, fit: FitSettings) -> tuple[float, flo
         g, rr = np.meshgrid(gammas, r_grid, indexing="ij")
         n, m = s_values.size, g.size
         legs = ray_legs(np.repeat(s_values, m), np.tile(rr.ravel(), n), np.tile(g.ravel(), n))
-        return exact.inside(legs).reshape(n, m).any(axis=1)
+        return np.asarray(exact.inside(legs).reshape(n, m).any(axis=1))
 
     grid = np.linspace(lim.q_min, lim.q_max, 1 + math.ceil((lim.q_max - lim.q_min) / 0.002))
     ok = feasible(grid)
@@ -133,7 +141,10 @@ def s_range(head: Head, exact: ExactCheck, fit: FitSettings) -> tuple[float, flo
         )
     lo_i, hi_i = int(np.argmax(ok)), int(ok.size - 1 - np.argmax(ok[::-1]))
     ends = []
-    for inside, outside in ((grid[lo_i], grid[max(lo_i - 1, 0)]), (grid[hi_i], grid[min(hi_i + 1, ok.size - 1)])):
+    for inside, outside in (
+        (grid[lo_i], grid[max(lo_i - 1, 0)]),
+        (grid[hi_i], grid[min(hi_i + 1, ok.size - 1)]),
+    ):
         for _ in range(fit.bisect):
             mid = 0.5 * (inside + outside)
             if feasible(np.array([mid]))[0]:
@@ -153,9 +164,7 @@ def _hat_matrix(u: FloatArray, v: FloatArray, n_s: int, n_c: int) -> sp.csr_matr
     rows = np.repeat(np.arange(u.size), 4)
     cols = np.stack([j * row + k, j * row + k + 1, (j + 1) * row + k, (j + 1) * row + k + 1], 1)
     vals = np.stack([(1 - t) * (1 - w), (1 - t) * w, t * (1 - w), t * w], 1)
-    return sp.csr_matrix(
-        (vals.ravel(), (rows, cols.ravel())), shape=(u.size, (n_s + 1) * row)
-    )
+    return sp.csr_matrix((vals.ravel(), (rows, cols.ravel())), shape=(u.size, (n_s + 1) * row))
 
 
 @dataclass(frozen=True)
@@ -208,9 +217,10 @@ def fit_check(head: Head, bd: Boundary, slack: float | FloatArray) -> CertifiedC
 
     Variables: the outer nodes V and the inner nodes W. At a sample whose ray is feasible,
     R ≤ r_out − slack and, where its first feasible point is off the axis, R_in ≥ r_in + slack;
-    at a sample whose ray has no feasible point, R ≤ −slack, or, next to a sample with a hole
-    (where an annulus pinches off), R − R_in ≤ −slack: the accepted interval is empty, and
-    between such a sample and a feasible one it closes linearly.
+    at a sample whose ray has no feasible point, R ≤ −slack and R_in ≥ slack, or, next to a
+    sample with a hole (where an annulus pinches off), R_in ≥ r_limit + slack: the accepted
+    interval is empty, and it excludes r = 0 between such a sample and a hole too (legs with
+    r → 0 may have any c, so the axis must be rejected across the whole c range).
     Objective: the largest Σ r_out·R − Σ r_in·R_in over the feasible samples.
     """
     hat = _hat_matrix(bd.u, bd.v, bd.n_s, bd.n_c)
@@ -225,19 +235,23 @@ def fit_check(head: Head, bd: Boundary, slack: float | FloatArray) -> CertifiedC
     env[1:] = np.maximum(env[1:], grid[:-1])
     env[:-1] = np.maximum(env[:-1], grid[1:])
     r_in = env.ravel()
-    none = sp.csr_matrix((int(feasible.sum()), nodes))
-    a_ub = sp.vstack(
-        [
-            sp.hstack([hat[feasible], none]),
-            sp.hstack([sp.csr_matrix((int(hole.sum()), nodes)), -hat[hole]]),
-            sp.hstack([hat[empty], sp.csr_matrix((int(empty.sum()), nodes))]),
-            sp.hstack([sp.csr_matrix((int(pinch.sum()), nodes)), -hat[pinch]]),
-        ]
-    ).tocsr()
     sl = np.broadcast_to(np.asarray(slack, dtype=float), bd.u.shape)
+    rows_out = [hat[feasible], hat[empty]]
+    rows_in = [hat[hole], hat[empty], hat[pinch]]
     b_ub = np.concatenate(
-        [bd.r_out[feasible] - sl[feasible], -(r_in[hole] + sl[hole]), -sl[empty], -(r_limit(head) + sl[pinch])]
+        [
+            bd.r_out[feasible] - sl[feasible],
+            -sl[empty],
+            -(r_in[hole] + sl[hole]),
+            -sl[empty],
+            -(r_limit(head) + sl[pinch]),
+        ]
     )
+    # R ≤ bound rows act on V, R_in ≥ bound rows (negated) on W.
+    a_ub = sp.vstack(
+        [sp.hstack([m, sp.csr_matrix(m.shape)]) for m in rows_out]
+        + [sp.hstack([sp.csr_matrix(m.shape), -m]) for m in rows_in]
+    ).tocsr()
     w_out = hat[feasible].T @ (np.maximum(bd.r_out[feasible], 0.0) + 1e-6)
     w_in = hat[feasible].T @ (r_in[feasible] + 1e-6)
     res = linprog(

@@ -75,7 +75,13 @@ from powerhead.limits.certificate.cell_kernel import (
     N_GEO,
     settle_cells,
 )
-from powerhead.limits.certificate.fit import Boundary, FitSettings, fit_check, sample_boundary
+from powerhead.limits.certificate.fit import (
+    Boundary,
+    FitSettings,
+    fit_check,
+    sample_boundary,
+    settings_for,
+)
 from powerhead.limits.checks.box import OperatingBox
 from powerhead.limits.checks.certified_check import CertifiedCheck
 from powerhead.limits.checks.exact_check import WORKING_MODE_THETA_MAX, ExactCheck
@@ -86,6 +92,8 @@ from powerhead.robot.head import Head
 THETA_DOMAIN = float(WORKING_MODE_THETA_MAX)
 #: The ψ range the proof covers (the head's D3 symmetry gives the rest).
 PSI_DOMAIN = math.pi / 3.0
+#: Cells refined at a time.
+PROOF_CHUNK = 1_000_000
 
 Progress = Callable[[float, str], None]
 
@@ -135,40 +143,49 @@ def prove(
     cells = np.stack([cz.ravel(), ct_.ravel(), cp.ravel()], axis=1)
     h = np.tile(h0, (len(cells), 1))
     volume = float(np.prod(2 * h0)) * len(cells)
-    open_volume = volume
-    rounds = []
-    total = 0
     start = time.perf_counter()
     code = np.empty(len(cells), dtype=np.int64)
     settle_cells(p, geo, ct, cells, h, code)
-    total += len(cells)
-    left, left_h = cells[code == 0], h[code == 0]
-    for level in range(fit.max_level + 1):
-        open_volume = float(np.prod(2 * left_h, axis=1).sum())
-        rounds.append({"round": level, "cells": total, "unsettled": len(left)})
-        if progress is not None:
-            progress(
-                1.0 - open_volume / volume,
-                f"round {level}: {total} cells tested, {len(left)} unsettled",
+    total = len(cells)
+    open_volume = float(np.prod(2 * h[code == 0], axis=1).sum())
+    # A work list of unsettled chunks, refined chunk by chunk (newest first), so that memory
+    # stays bounded by the refinement front of a chunk rather than of the whole domain.
+    work = [(cells[code == 0], h[code == 0])]
+    largest = 0
+    reported = start
+    while work:
+        c, hh = work.pop()
+        if len(c) > PROOF_CHUNK:
+            work.extend(
+                (c[k : k + PROOF_CHUNK], hh[k : k + PROOF_CHUNK])
+                for k in range(0, len(c), PROOF_CHUNK)
             )
-        if len(left) == 0:
-            return {
-                "proven": True,
-                "rounds": rounds,
-                "cells_checked": total,
-                "seconds": time.perf_counter() - start,
-            }
-        if level == fit.max_level or 6 * len(left) > fit.max_cells or time.perf_counter() > deadline:
+            continue
+        now = time.perf_counter()
+        if total > fit.max_cells or now > deadline:
+            work.append((c, hh))
             break
-        left, left_h, tested = _split(p, geo, ct, head, left, left_h)
+        left, left_h, tested = _split(p, geo, ct, head, c, hh)
         total += tested
+        open_volume -= float(np.prod(2 * hh, axis=1).sum() - np.prod(2 * left_h, axis=1).sum())
+        largest = max(largest, len(left))
+        if len(left):
+            work.append((left, left_h))
+        if progress is not None and (now - reported > 0.5 or not work):
+            reported = now
+            pending = sum(len(w[0]) for w in work)
+            progress(1.0 - open_volume / volume, f"{total} cells tested, {pending} open")
+    seconds = time.perf_counter() - start
+    if not work:
+        return {"proven": True, "cells_checked": total, "seconds": seconds}
+    left = np.concatenate([w[0] for w in work])
+    left_h = np.concatenate([w[1] for w in work])
     return {
         "proven": False,
-        "rounds": rounds,
         "cells_checked": total,
-        "seconds": time.perf_counter() - start,
+        "seconds": seconds,
         "unsettled": len(left),
-        "unsettled_volume_fraction": open_volume / volume,
+        "unsettled_volume_fraction": float(np.prod(2 * left_h, axis=1).sum()) / volume,
         "unsettled_cells": (left, left_h),
     }
 
@@ -239,7 +256,7 @@ def derive_certified_check(
     About 1 to 5 minutes for the paper's head on 2 cores (the whole workspace is the longer).
     """
     box = box or OperatingBox()
-    fit = fit or FitSettings()
+    fit = fit or settings_for(box)
     exact = ExactCheck(head, box)
     start = time.perf_counter()
     deadline = start + fit.max_seconds

@@ -42,10 +42,11 @@ _BLOCK = 512
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _bilerp(ct, o, row, t, w):  # type: ignore[no-untyped-def]
-    """Bilinear value at (t, w) ∈ [0, 1]² of the table cell whose first node is ct[o]."""
-    a0 = ct[o] + w * (ct[o + 1] - ct[o])
-    a1 = ct[o + row] + w * (ct[o + row + 1] - ct[o + row])
+def _bilerp(ct, node, stride, t, w):  # type: ignore[no-untyped-def]
+    """Bilinear value at (t, w) ∈ [0, 1]² of the table cell whose first node is ct[node] (a
+    row of the table is ``stride`` nodes long)."""
+    a0 = ct[node] + w * (ct[node + 1] - ct[node])
+    a1 = ct[node + stride] + w * (ct[node + stride + 1] - ct[node + stride])
     return a0 + t * (a1 - a0)
 
 
@@ -184,3 +185,9 @@ def certified_judge(ct, q1, q2, q3, q, h, first, inside, smallest):  # type: ign
                     bits += bit
                 bit *= 2
     return decision + 2 * bits
+
+
+@njit(cache=True, error_model="numpy")
+def powerhead_check(ct, q1, q2, q3):  # type: ignore[no-untyped-def]
+    """The certified check as export-check writes it: legs in m; 1 inside, 0 outside."""
+    return certified_decide(ct, q1, q2, q3)

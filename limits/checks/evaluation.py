@@ -1,13 +1,16 @@
 """The paper's claims, measured: each cheap check judged against the exact one.
 
-Poses are drawn uniformly over and around the workspace (z_platform 0.50-0.85 m, θ 0-55°,
+Poses are drawn uniformly over and around the workspace (z_platform 0.38-0.95 m, θ 0-60°,
 ψ 0-360°); their legs go to every check. For each cheap check: true/false accepts and rejects,
-the worst false accept (its pose, how far outside it is and the constraint it breaks), the
-largest θ it accepts, and its speed in samples per second, all in the same run on the same legs.
+the false rejects among the feasible poses and among the clearly inside ones (every margin above
+5 mm or 0.3°), the worst false accept (its pose, how far outside it is and the constraint it
+breaks), the largest θ it accepts, and its speed in samples per second, all in the same run on
+the same legs.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -23,7 +26,10 @@ from powerhead.limits.checks.exact_check import EXACT_NAMES, ExactCheck
 from powerhead.robot.head import Head
 from powerhead.timing import best_seconds
 
-SAMPLE_BOX = {"z_platform": (0.50, 0.85), "theta_deg": (0.0, 55.0), "psi_deg": (0.0, 360.0)}
+SAMPLE_BOX = {"z_platform": (0.38, 0.95), "theta_deg": (0.0, 60.0), "psi_deg": (0.0, 360.0)}
+#: A pose is *clearly inside* when every margin exceeds these (m for lengths, rad for angles).
+CLEAR_LENGTH = 0.005
+CLEAR_ANGLE = math.radians(0.3)
 
 
 @dataclass(frozen=True)
@@ -67,12 +73,15 @@ def evaluate(
     margins = constraint_margins(head, samples.z_platform, samples.theta, samples.psi).values
     all_margins = np.vstack([margins, box.margins(samples.z_platform, samples.theta)])
     names = EXACT_NAMES
+    clear_at = np.array([CLEAR_ANGLE if angle_unit(n) == "rad" else CLEAR_LENGTH for n in names])
+    clear = truth & (all_margins > clear_at[:, None]).all(axis=0)
     report: dict[str, Any] = {
         "samples": n,
         "seed": seed,
         "sample_box": SAMPLE_BOX,
         "protected_set": box.describe(),
         "feasible_samples": int(truth.sum()),
+        "clearly_inside_samples": int(clear.sum()),
         "exact": {
             "samples_per_s": exact_rate,
             "max_theta_accepted_deg": float(np.degrees(samples.theta[truth].max()))
@@ -89,6 +98,9 @@ def evaluate(
             "true_rejects": int((~decided & ~truth).sum()),
             "false_rejects": int((~decided & truth).sum()),
             "false_reject_rate_of_feasible": float((~decided & truth).sum() / max(1, truth.sum())),
+            "false_reject_rate_of_clearly_inside": float(
+                (~decided & clear).sum() / max(1, clear.sum())
+            ),
             "max_theta_accepted_deg": float(np.degrees(samples.theta[decided].max()))
             if decided.any()
             else None,

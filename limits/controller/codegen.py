@@ -1,6 +1,6 @@
 """Controller code for a check: C99 and IEC 61131-3 Structured Text from one expression source.
 
-A check is first written as a small program (:func:`certified_program`, :func:`paper_program`)
+The paper's check is first written as a small program (:func:`paper_program`)
 of statements over double-precision expressions, with every operation parenthesised in the
 order the Python implementation evaluates it. Two printers render that one program as C and as
 Structured Text, so the three agree bit for bit (the C must be compiled without contracting
@@ -18,8 +18,6 @@ from dataclasses import dataclass
 from typing import Union
 
 from powerhead.exceptions import InputError
-from powerhead.limits.checks.certified_check import CertifiedCheck
-from powerhead.limits.checks.leg_space import INV_SQRT_3_2, SQRT_3_2
 from powerhead.limits.checks.paper_check import PaperCheck
 
 # -- the expression source ----------------------------------------------------------------------
@@ -122,102 +120,6 @@ def _sub(a: Expr, b: Expr) -> Bin:
 
 def _mul(a: Expr, b: Expr) -> Bin:
     return Bin("*", a, b)
-
-
-def certified_program(check: CertifiedCheck) -> Program:
-    """The certified check as a program (the arithmetic of the certified kernel, check_kernels.certified_one)."""
-    q = [_v("q1"), _v("q2"), _v("q3")]
-    lo, hi = Num(check.q_min), Num(check.q_max)
-    knots = check.s_knots
-    segs = check.segments()
-    degree = check.degree
-    coef_names = [f"c{j}" for j in range(degree + 1)]
-    dcoef_names = [f"dc{j}" for j in range(degree + 1)]
-
-    def seg_body(g: dict[str, object]) -> tuple[Stmt, ...]:
-        stmts: list[Stmt] = [
-            Let("s0", Num(float(g["s0"]))),  # type: ignore[arg-type]
-            Let("inv_w", Num(float(g["inv_w"]))),  # type: ignore[arg-type]
-            Let("ri0", Num(float(g["ri"]))),  # type: ignore[arg-type]
-            Let("dri", Num(float(g["dri"]))),  # type: ignore[arg-type]
-        ]
-        for j in range(degree + 1):
-            stmts.append(Let(coef_names[j], Num(float(g["c"][j]))))  # type: ignore[index]
-            stmts.append(Let(dcoef_names[j], Num(float(g["dc"][j]))))  # type: ignore[index]
-        return tuple(stmts)
-
-    s = _v("s")
-    branches = tuple(
-        (Cmp(">=", s, Num(knots[k])), seg_body(segs[k])) for k in range(len(segs) - 1, 0, -1)
-    )
-    t = _v("t")
-    bound_init: Expr = _add(_v(coef_names[-1]), _mul(t, _v(dcoef_names[-1])))
-    body: list[Stmt] = [
-        RejectUnless(
-            All(tuple(term for qi in q for term in (Cmp("<=", lo, qi), Cmp("<=", qi, hi))))
-        ),
-        Let("s", Bin("/", _add(_add(q[0], q[1]), q[2]), Num(3.0))),
-        RejectUnless(All((Cmp("<=", Num(knots[0]), s), Cmp("<=", s, Num(knots[-1]))))),
-        Select(branches, seg_body(segs[0])),
-        Let("t", _mul(_sub(s, _v("s0")), _v("inv_w"))),
-        Let("ri", _add(_v("ri0"), _mul(t, _v("dri")))),
-        Let("d1", _sub(q[0], s)),
-        Let("d2", _sub(q[1], s)),
-        Let("d3", _sub(q[2], s)),
-        Let(
-            "rho2",
-            _add(
-                _add(_mul(_v("d1"), _v("d1")), _mul(_v("d2"), _v("d2"))), _mul(_v("d3"), _v("d3"))
-            ),
-        ),
-        Let("r2", Bin("/", _v("rho2"), Num(1.5))),
-        Let("rho", Sqrt(_v("rho2"))),
-        When(
-            Cmp(">", _v("ri"), Num(0.0)),
-            (RejectUnless(Cmp(">=", _v("r2"), _mul(_v("ri"), _v("ri")))),),
-        ),
-        Let("c3", Num(0.0)),
-        When(
-            Cmp(">", _v("rho"), Num(0.0)),
-            (
-                Let("x", _mul(Num(SQRT_3_2), _v("d1"))),
-                Let(
-                    "c3",
-                    Bin(
-                        "/",
-                        _mul(
-                            _v("x"),
-                            _sub(
-                                _mul(_mul(Num(4.0), _v("x")), _v("x")), _mul(Num(3.0), _v("rho2"))
-                            ),
-                        ),
-                        _mul(_v("rho2"), _v("rho")),
-                    ),
-                ),
-            ),
-        ),
-        Let("bound", bound_init),
-    ]
-    for j in range(degree - 1, -1, -1):
-        body.append(
-            Let(
-                "bound",
-                _add(
-                    _add(_v(coef_names[j]), _mul(t, _v(dcoef_names[j]))),
-                    _mul(_v("c3"), _v("bound")),
-                ),
-            )
-        )
-    body.append(ReturnIf(Cmp("<=", _mul(_v("rho"), Num(INV_SQRT_3_2)), _v("bound"))))
-    variables = (
-        "s", "s0", "inv_w", "ri0", "dri", *coef_names, *dcoef_names,
-        "t", "ri", "d1", "d2", "d3", "rho2", "r2", "rho", "c3", "x", "bound",
-    )  # fmt: skip
-    doc = (
-        f"powerhead certified check: {len(knots)} knots, degree {degree} in cos 3γ, "
-        f"slack {check.slack:g} m; proven: {check.certificate.get('proven', False)}"
-    )
-    return Program("powerhead_check", doc, variables, tuple(body))
 
 
 def paper_program(check: PaperCheck) -> Program:

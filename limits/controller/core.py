@@ -18,7 +18,8 @@ ST. The subset is:
   range(...)`` with ``break``, ``return`` of a value, and calls of core functions;
 - expressions: + − × ÷, unary minus, comparisons, ``and``/``or``/``not``, ``a if c else b``,
   module constants, ``math.sqrt``, ``math.sin``, ``math.cos``, ``math.asin``, ``math.atan2``,
-  ``math.isfinite``, ``math.inf``, ``math.nan``, ``abs`` and ``int``.
+  ``math.isfinite``, ``math.inf``, ``math.nan``, ``abs`` and ``int`` (truncation toward zero:
+  a C cast, ST ``TRUNC``).
 
 Anything else is refused with the function and line, so a core function cannot silently mean
 one thing in Python and another in C. Every operation is printed parenthesised in the order
@@ -46,9 +47,9 @@ import numpy as np
 from powerhead.exceptions import InputError
 
 #: Parameter vectors that become constant tables of the generated code.
-TABLES = ("p", "mc", "g")
+TABLES = ("p", "mc", "g", "ct")
 #: Scalar parameters that are ints.
-INT_PARAMS = frozenset({"max_iter", "status", "has_v", "state", "reason"})
+INT_PARAMS = frozenset({"max_iter", "status", "has_v", "state", "reason", "node", "stride"})
 #: Int array parameters (pointers to int in C).
 INT_ARRAYS = frozenset({"iters"})
 #: The struct parameter: name, C/ST type name.
@@ -839,7 +840,7 @@ class _STPrinter(_Printer):
         return f"ABS({text})"
 
     def to_int(self, text: str) -> str:
-        return f"LREAL_TO_DINT({text})"
+        return f"TRUNC({text})"
 
     def assign(self, lv: str, value: str) -> str:
         return f"{lv} := {value};"
@@ -950,11 +951,15 @@ def render_core_c(
     for name, values in prog.tables.items():
         items = ", ".join(_c_float(float(v)) for v in values)
         lines.append(f"static const double ph_{name}[{len(values)}] = {{{items}}};")
-    lines += [
-        "",
-        "static double ph_fabs(double x) { return x < 0.0 ? -x : x; }",
-        "",
-    ]
+    uses_abs = any(
+        isinstance(n, ast.Call) and isinstance(n.func, ast.Name) and n.func.id == "abs"
+        for f in prog.fns.values()
+        for n in ast.walk(f.node)
+    )
+    lines += (
+        ["", "static double ph_fabs(double x) { return x < 0.0 ? -x : x; }"] if uses_abs else []
+    )
+    lines.append("")
     internal = [n for n in prog.order if n not in prog.roots]
     for n in internal:
         lines.append(f"static {_CPrinter(prog, prog.fns[n]).signature()};")

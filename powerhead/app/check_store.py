@@ -23,6 +23,7 @@ from importlib import resources
 from pathlib import Path
 
 from powerhead._atomic import write_text_atomic
+from powerhead.app.progress import progress_bar
 from powerhead.exceptions import InputError
 from powerhead.limits.checks.box import PAPER_BOX, OperatingBox
 from powerhead.limits.checks.certified_check import CertifiedCheck
@@ -34,7 +35,7 @@ from powerhead.robot import head_file
 from powerhead.robot.head import Head
 
 #: Bump when the stored form changes; the code hash below covers the fit and the proof.
-CHECK_VERSION = "2"
+CHECK_VERSION = "3"
 
 SHIPPED = {
     "whole": "certified_paper_whole.json",
@@ -53,11 +54,11 @@ def code_version() -> str:
 @cache
 def _source_digest() -> str:
     """SHA-256 of the fit and proof, the check and its kernels, read once per process."""
-    from powerhead.limits.certificate import proof
-    from powerhead.limits.checks import certified_check, check_kernels
+    from powerhead.limits.certificate import cell_kernel, fit, proof
+    from powerhead.limits.checks import certified_check, certified_kernel
 
     h = hashlib.sha256()
-    for module in (proof, certified_check, check_kernels):
+    for module in (fit, proof, cell_kernel, certified_check, certified_kernel):
         h.update(Path(str(module.__file__)).read_bytes())
     return h.hexdigest()[:16]
 
@@ -127,11 +128,16 @@ def _read(path: Path) -> object:
 
 
 def certified_check_for(
-    head: Head, box: OperatingBox | None = None, progress: Callable[[str], None] | None = None
+    head: Head,
+    box: OperatingBox | None = None,
+    progress: Callable[[float, str], None] | None = None,
 ) -> CertifiedCheck:
     """The certified check of ``head`` over ``box`` (default: the whole workspace): shipped,
     cached (verified) or derived and proven now. Raises CertificationError, at once when the
-    failure is cached, when no certified check exists for them."""
+    failure is cached, when no certified check exists for them.
+
+    A derivation reports to ``progress`` (the fraction of the proof's domain settled, and a
+    line of text); without one it shows a progress bar on a terminal's stderr."""
     from powerhead.exceptions import CertificationError
 
     box = box or OperatingBox()
@@ -161,7 +167,13 @@ def certified_check_for(
         from powerhead.limits.certificate.proof import derive_certified_check  # scipy: only here
 
         try:
-            check = derive_certified_check(head, box, progress=progress)
+            if progress is None:
+                with progress_bar(1000, f"proving {head.name!r}", unit="‰ of poses") as bar:
+                    check = derive_certified_check(
+                        head, box, progress=lambda f, _: bar.update(int(1000 * f) - bar.n)
+                    )
+            else:
+                check = derive_certified_check(head, box, progress=progress)
         except CertificationError as exc:
             _store(cached, {"version": CHECK_VERSION, "key": key, "failure": str(exc)})
             raise

@@ -11,10 +11,13 @@ from tqdm import tqdm
 
 
 @contextlib.contextmanager
-def progress_bar(total: int, desc: str, *, quiet: bool = False) -> Iterator[Any]:
-    """A tqdm bar on stderr, disabled when ``quiet`` or when stderr is not a TTY."""
+def progress_bar(
+    total: int, desc: str, *, quiet: bool = False, unit: str = "pose"
+) -> Iterator[Any]:
+    """A tqdm bar on stderr counting ``unit``, disabled when ``quiet`` or when stderr is not a
+    TTY."""
     disable = quiet or not sys.stderr.isatty()
-    bar = tqdm(total=total, desc=desc, unit="pose", disable=disable, leave=False, file=sys.stderr)
+    bar = tqdm(total=total, desc=desc, unit=unit, disable=disable, leave=False, file=sys.stderr)
     try:
         yield bar
     finally:

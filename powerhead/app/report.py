@@ -42,12 +42,8 @@ from powerhead.limits.checks.evaluation import evaluate
 from powerhead.limits.checks.exact_check import ExactCheck
 from powerhead.limits.checks.paper_check import PaperCheck
 from powerhead.limits.checks.thresholds import PAPER_THRESHOLDS, derive_thresholds, is_paper_head
-from powerhead.limits.controller.codegen import (
-    certified_program,
-    paper_program,
-    render_c,
-    render_st,
-)
+from powerhead.limits.controller.codegen import paper_program, render_c, render_st
+from powerhead.limits.controller.core_files import certified_check_c, certified_check_st
 from powerhead.limits.guard.limit_guard import LimitGuard
 from powerhead.limits.paths.replay import replay
 from powerhead.robot.head import Head
@@ -190,6 +186,7 @@ def build_report(
     summary["evaluation"] = {"whole_workspace": evaluation, "paper_box": evaluation_box}
     summary["certificate"] = {k: v for k, v in certified.certificate.items() if k != "rounds"}
     summary["certificate"]["origin"] = provenance(head, whole)
+    summary["certificate"]["table"] = certified.describe()
     write_json(out / "evaluation.json", summary["evaluation"])
     files["Evaluation of the checks"] = "evaluation.json"
     mark("evaluation")
@@ -252,12 +249,13 @@ def build_report(
     # 7. Controller code
     cdir = out / "controller"
     cdir.mkdir(exist_ok=True)
-    for method, program in (
-        ("certified", certified_program(certified)),
-        ("paper", paper_program(paper_check)),
+    paper_program_ = paper_program(paper_check)
+    for method, c_text, st_text in (
+        ("certified", certified_check_c(certified), certified_check_st(certified)),
+        ("paper", render_c(paper_program_), render_st(paper_program_)),
     ):
-        write_text_atomic(cdir / f"check_{method}.c", render_c(program))
-        write_text_atomic(cdir / f"check_{method}.st", render_st(program))
+        write_text_atomic(cdir / f"check_{method}.c", c_text)
+        write_text_atomic(cdir / f"check_{method}.st", st_text)
         files[f"controller: {method} check (C)"] = f"controller/check_{method}.c"
         files[f"controller: {method} check (Structured Text)"] = f"controller/check_{method}.st"
     mark("controller code")
@@ -334,7 +332,9 @@ def _key_numbers(s: dict[str, Any]) -> list[str]:
             f"Against the {label} ({e['samples']} poses): the paper's check makes {p['false_accepts']} false "
             f"accepts (worst: {_worst(p)}) and {100 * p['false_reject_rate_of_feasible']:.1f} % false rejects; "
             f"the certified check makes {c['false_accepts']} false accepts and "
-            f"{100 * c['false_reject_rate_of_feasible']:.1f} % false rejects."
+            f"{100 * c['false_reject_rate_of_feasible']:.2f} % false rejects of the feasible "
+            f"poses, {100 * c['false_reject_rate_of_clearly_inside']:.3f} % of the "
+            f"{e['clearly_inside_samples']} clearly inside ones (every margin above 5 mm or 0.3°)."
         )
     p = ev["paper"]
     lines.append(
@@ -346,7 +346,8 @@ def _key_numbers(s: dict[str, Any]) -> list[str]:
     cert = s["certificate"]
     lines.append(
         f"Certificate: {'PROVEN' if cert.get('proven') else 'NOT PROVEN'} — {cert.get('statement', '')} "
-        f"({cert.get('cells_checked', 0)} pose-space cells, slack {cert.get('slack_m', 0) * 1e3:.1f} mm)."
+        f"({cert.get('cells_checked', 0)} pose-space cells, slack {cert.get('slack_m', 0) * 1e3:.2g} mm, "
+        f"{cert.get('table', '')})."
     )
     origin = cert.get("origin", {})
     lines.append(
@@ -384,7 +385,7 @@ def _flaw_caption(s: dict[str, Any]) -> list[str]:
         f"{ev['paper']['false_accepts']} false accepts and accepts θ up to "
         f"{ev['paper']['max_theta_accepted_deg']:.1f}°; the certified check makes "
         f"{ev['certified']['false_accepts']} and rejects "
-        f"{100 * ev['certified']['false_reject_rate_of_feasible']:.1f} % of the feasible poses.",
+        f"{100 * ev['certified']['false_reject_rate_of_feasible']:.2f} % of the feasible poses.",
     ]
 
 

@@ -9,13 +9,13 @@ from powerhead.app.check_store import certified_check_for
 from powerhead.app.commands.common import add_box_options, add_head_option, box_from_args, load_head
 from powerhead.app.paths import output_file
 from powerhead.limits.checks.paper_check import PaperCheck
-from powerhead.limits.controller.codegen import (
-    certified_program,
-    paper_program,
-    render_c,
-    render_st,
+from powerhead.limits.controller.codegen import paper_program, render_c, render_st
+from powerhead.limits.controller.core_files import (
+    certified_check_c,
+    certified_check_st,
+    exact_check_c,
+    exact_check_st,
 )
-from powerhead.limits.controller.core_files import exact_check_c, exact_check_st
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -39,11 +39,11 @@ def run(args: argparse.Namespace) -> int:
     box = box_from_args(args)
     if args.method == "exact":
         text = exact_check_c(head, box) if args.lang == "c" else exact_check_st(head, box)
+    elif args.method == "certified":
+        check = certified_check_for(head, box)
+        text = certified_check_c(check) if args.lang == "c" else certified_check_st(check)
     else:
-        if args.method == "paper":
-            program = paper_program(PaperCheck.for_head(head, box))
-        else:
-            program = certified_program(certified_check_for(head, box))
+        program = paper_program(PaperCheck.for_head(head, box))
         text = render_c(program) if args.lang == "c" else render_st(program)
     write_text_atomic(args.out, text)
     print(
