@@ -20,7 +20,7 @@ def main() -> None:
         check = derive_certified_check(Head(), box, progress=lambda f, m: print(f"  {m}", end="\r"))
         (DATA / SHIPPED[name]).write_text(json.dumps(stored_form(check), indent=1) + "\n")
         seconds = check.certificate["seconds"]
-        print(f"wrote powerhead/data/{SHIPPED[name]} ({seconds:.0f} s, {check.describe()})")
+        print(f"wrote powerhead/data/{SHIPPED[name]} ({seconds:.0f} s, {check.layout()})")
 
 
 if __name__ == "__main__":

@@ -122,3 +122,34 @@ def test_the_proofs_rejections_are_the_kernels(check: CertifiedCheck) -> None:
     assert ExactCheck(head, box).inside(q)[(code == 1) & in_stroke].all()
     # Both verdicts occur, and most poses get one.
     assert (code == 1).mean() > 0.2 and (code == 2).mean() > 0.2 and (code == 0).mean() < 0.01
+
+
+def test_the_head_is_d3_symmetric_as_the_proof_assumes() -> None:
+    """The proof covers ψ ∈ [0°, 60°] only: turning a pose by 120° must cycle the legs (and their
+    margins), mirroring it (ψ → −ψ) must swap legs 2 and 3, and cos 3γ must be the symmetric
+    3√6·d1·d2·d3/ρ³ the kernel computes."""
+    from powerhead.constraints.margins import constraint_margins
+
+    head = Head(a=0.28, b=0.27, e=0.52)
+    rng = np.random.default_rng(8)
+    n = 20_000
+    z, th, ps = rng.uniform(0.5, 0.9, n), np.radians(rng.uniform(0, 60, n)), rng.uniform(0, 7, n)
+    q = leg_lengths(head, z, th, ps)
+    turned = leg_lengths(head, z, th, ps + 2.0 * np.pi / 3.0)
+    mirrored = leg_lengths(head, z, th, -ps)
+    assert np.abs(turned[:, [1, 2, 0]] - q).max() <= 1e-12  # leg i becomes leg i + 1
+    assert np.abs(mirrored[:, [0, 2, 1]] - q).max() <= 1e-12
+    m = constraint_margins(head, z, th, ps).values
+    for other in (ps + 2.0 * np.pi / 3.0, -ps):
+        m2 = constraint_margins(head, z, th, other).values
+        for family in range(0, 21, 3):  # each row family holds one row per leg
+            np.testing.assert_allclose(
+                np.sort(m[family : family + 3], axis=0), np.sort(m2[family : family + 3], axis=0),
+                rtol=0, atol=1e-12,
+            )  # fmt: skip
+        np.testing.assert_allclose(m[21:], m2[21:], rtol=0, atol=1e-12)
+    d = q - q.mean(axis=1, keepdims=True)
+    rho = np.sqrt((d**2).sum(axis=1))
+    gamma3 = 3.0 * np.arctan2((d[:, 1] - d[:, 2]) / np.sqrt(2.0), np.sqrt(1.5) * d[:, 0])
+    c = 3.0 * np.sqrt(6.0) * d[:, 0] * d[:, 1] * d[:, 2] / rho**3
+    assert np.abs(c - np.cos(gamma3)).max() <= 1e-10

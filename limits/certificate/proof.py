@@ -20,8 +20,9 @@ by cells (boxes). A cell is settled when either
   m(x) ≥ m(x_c) − B_m, with B_m a rigorous bound of the margin's change over the cell; or
 - the check is proven to reject every leg triple within ε of the legs of any pose of the cell.
 
-Unsettled cells are halved along the coordinate that moves the joints most, and retried; the
-proof succeeds when no cell is left, and fails past a cell count or a time limit.
+Unsettled cells are halved along the coordinate whose halves settle most (weighed against how
+far each coordinate moves the joints), chunk by chunk; the proof succeeds when no cell is left,
+and fails past a cell count or a time limit.
 
 **Bounds** (cell half-widths h, θ⁺ = the cell's largest θ; each is a sup of a derivative over
 the cell, so the mean-value theorem makes it a bound of the change):
@@ -32,18 +33,26 @@ the cell, so the mean-value theorem makes it a bound of the change):
   a(1 − cos θ) terms);
 - S = O' − l·w and P = O' + e·w likewise with l or e in place of a (|∂w/∂θ| = 1,
   |∂w/∂ψ| = sin θ); the platform frame turns by at most φ_R = h_θ + 2 sin(θ⁺/2)·h_ψ;
-- every leg changes by at most ε_A = h_z + |∂A/∂θ|h_θ + |∂A/∂ψ|h_ψ; the leg direction turns
-  by at most φ_w = asin(ε_A/q_i(x_c)); θ_i (an angle in the leg's plane) by φ_w; α_i (a
-  latitude) by φ_w + φ_R; β_i (a longitude) by (φ_w + φ_R)/cos(|α_i| + φ_w + φ_R); δ_i (a
-  distance between segments) by max(ε_S, ε_P) + ε_A; z_tool by h_z + e·sin θ⁺·h_θ.
+- every leg changes by at most ε_A = h_z + m_A, m_A = |∂A/∂θ|h_θ + |∂A/∂ψ|h_ψ; the leg
+  direction turns by at most φ_w = atan(h_z·sin Θ_i/(q_i − h_z)) + asin(m_A/(q_i − h_z)) (the z
+  move first, of which only the part across the leg, Θ_i its angle from ez at the centre, turns
+  it; then the rest, from a leg at least q_i − h_z long); θ_i (an angle in the leg's plane) by
+  φ_w; α_i (a latitude) by φ_w + φ_R; β_i (a longitude) by (φ_w + φ_R)/cos(|α_i| + φ_w + φ_R);
+  δ_i (a distance between segments) by h_z (a z move translates S, P and A_i alike and leaves
+  B_i: as if B_i alone moved by h_z) plus the θ, ψ displacements of the ends,
+  max(ε_S, ε_P) − h_z + ε_A − h_z; z_tool by h_z + e·sin θ⁺·h_θ.
 
-On the check's side, with ε = ε_A + LEG_SLOP: each leg within ε; s within ε; the deviation
+On the check's side, with ε = ε_A + LEG_SLOP: each leg within ε; s by its extremes at the
+cell's 8 corners widened by the tensor-product interpolation remainder Σ_j h_j²/2·sup|∂²s/∂x_j²|
+(|∂²q/∂x²| ≤ |∂²A/∂x²| + |∂A/∂x|²/q, with |∂²A/∂θ²| ≤ 1.5a and
+|∂²A/∂ψ²| ≤ 2a(1 − cos θ⁺) + 8a·sin(θ⁺/2)), and never wider than ε; the deviation
 vector d (|d| = ρ) within √(8/3)·(ε_A − h_z + LEG_SLOP) + (√3/2)·h_z·(1 − cos Θ), where the
 common z motion enters only through the spread of ∂q_i/∂z ∈ [cos Θ, 1] (Θ bounds the legs'
 angle from ez); r = ρ/√(3/2) within that over √(3/2); the phase 3γ within 3·asin(|Δd|/ρ), and
-c = cos 3γ within the exact range of cos over that arc. The table's interpolants are bounded by
-their exact extremes over the (s, c) rectangle (a bilinear function's extremes on a rectangle
-lie at its corners; over many table cells, the nodes bound it).
+c = cos 3γ within the exact range of cos over that arc. In every table cell the (s, c)
+rectangle touches, one of r > R, r < R_in or R < R_in must hold throughout, by the exact extremes
+of R, R_in and R − R_in there (a bilinear function's extremes on a rectangle lie at its corners;
+over many table cells, the nodes bound them).
 
 **Rounding.** The check's arithmetic is bounded per operation (relative error u = 2⁻⁵³, legs in
 [0.4, 1] m): s and d_i within 3u; ρ within 4u·|q| ≈ 1e-15 m; c within 10u + 4e-15 m/ρ; the table

@@ -155,6 +155,13 @@ class CertifiedCheck:
         return out
 
     def describe(self) -> str:
+        """What the check protects: the set its certificate speaks of."""
+        box = self.certificate.get("box", "an unrecorded set")
+        proven = "proven" if self.certificate.get("proven") is True else "NOT proven"
+        return f"{box}, {proven}"
+
+    def layout(self) -> str:
+        """The table's grid, range, size and slack, for people."""
         return (
             f"{self.n_s + 1} x {self.n_c + 1} nodes in (s, cos 3gamma) over s "
             f"{self.s_lo:.4f}..{self.s_hi:.4f} m, {self.table_size} doubles, "

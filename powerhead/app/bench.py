@@ -52,7 +52,7 @@ TARGETS: list[tuple[str, str, float, str]] = [
     ("c_guard_near_ns", "<=", 2000.0, "ns, C core, near limits"),
     ("ratio_exact_paper_c", "", math.nan, "x, in C"),
     ("c_paper_check_ns", "", math.nan, "ns/sample"),
-    ("ratio_certified_paper_c", "", math.nan, "x, in C"),
+    ("ratio_certified_paper_c", "<=", 2.0, "x, in C"),
     ("reference_ik_ms", "<=", 0.2, "ms"),
     ("reference_fk_ms", "<=", 0.2, "ms"),
     ("workspace_s", "<=", 60.0, "s"),

@@ -186,7 +186,7 @@ def build_report(
     summary["evaluation"] = {"whole_workspace": evaluation, "paper_box": evaluation_box}
     summary["certificate"] = {k: v for k, v in certified.certificate.items() if k != "rounds"}
     summary["certificate"]["origin"] = provenance(head, whole)
-    summary["certificate"]["table"] = certified.describe()
+    summary["certificate"]["table"] = certified.layout()
     write_json(out / "evaluation.json", summary["evaluation"])
     files["Evaluation of the checks"] = "evaluation.json"
     mark("evaluation")
