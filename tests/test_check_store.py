@@ -71,7 +71,7 @@ def test_cache_entry_is_used_only_when_it_verifies(
     assert provenance(HEAD, BOX)["source"] == "cache"
     # Tampered table, a wrong key, or a check that is not proven: never used.
     tampered = json.loads(json.dumps(entry))
-    tampered["check"]["coef"][3][0] += 1e-3
+    tampered["check"]["outer"][3][0] += 1e-3
     unproven = json.loads(json.dumps(entry))
     unproven["check"]["certificate"]["proven"] = False
     unproven["hash"] = check_hash(check_store.CertifiedCheck.from_dict(unproven["check"]))
@@ -86,7 +86,7 @@ def test_failure_is_cached_with_its_reason(monkeypatch: pytest.MonkeyPatch, tmp_
     monkeypatch.setattr(check_store, "_MEMO", {})
     # No pose keeps every leg 0.5 m from the spindle: the workspace is empty.
     empty = dataclasses.replace(HEAD, name="empty", limits=Limits(delta_min=0.5))
-    with pytest.raises(CertificationError, match="feasible") as first:
+    with pytest.raises(CertificationError, match="the workspace is empty") as first:
         certified_check_for(empty)
     stored = json.loads(next(tmp_path.glob("certified_*.json")).read_text())
     assert stored["failure"] == str(first.value) and stored["key"] == cache_key(

@@ -235,6 +235,9 @@ def fit_check(head: Head, bd: Boundary, slack: float | FloatArray) -> CertifiedC
     env[1:] = np.maximum(env[1:], grid[:-1])
     env[:-1] = np.maximum(env[:-1], grid[1:])
     r_in = env.ravel()
+    # A hole opening between two samples: the feasible sample before it takes its neighbour's
+    # hole too (a sliver of feasible poses lost, rather than a chord under the hole's edge).
+    hole = hole | (feasible & (r_in > 0.0))
     sl = np.broadcast_to(np.asarray(slack, dtype=float), bd.u.shape)
     rows_out = [hat[feasible], hat[empty]]
     rows_in = [hat[hole], hat[empty], hat[pinch]]

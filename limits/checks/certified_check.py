@@ -113,31 +113,21 @@ class CertifiedCheck:
         """``evaluate(q1, q2, q3)`` and the summary of ``rows`` in one compiled call (judged is
         always True: no FK); with ``probe`` > 0 (m), the directions by the guard's probe rule,
         evaluated in the kernel."""
+        k = _kernels()
         q = np.ascontiguousarray(np.asarray(rows, dtype=float).reshape(-1, 3))
         n = q.shape[0]
         ins, small = np.empty(n, dtype=np.bool_), np.empty(n)
-        pieces = np.empty(6)
-        code = _kernels().certified_judge(
-            self.ct, float(q1), float(q2), float(q3), q, float(probe), pieces, ins, small
+        first = np.empty(k.N_PIECES + k.N_MARGINS)
+        code = k.certified_judge(
+            self.ct, float(q1), float(q2), float(q3), q, float(probe), first, ins, small
         )
-        result = CheckResult(code % 2 == 1, True, self._margins(q1, q2, q3, pieces), _UNITS)
+        stroke, s_range, outer, inner = first[k.N_PIECES :].tolist()
+        margins = {"stroke": stroke, "s_range": s_range, "outer": outer}
+        if not math.isnan(inner):
+            margins["inner"] = inner
+        result = CheckResult(code % 2 == 1, True, margins, _UNITS)
         bits = code // 2 if probe > 0.0 else None
         return Judgement(result, (np.ones(n, dtype=np.bool_), ins, small), bits)
-
-    def _margins(self, q1: float, q2: float, q3: float, pieces: FloatArray) -> dict[str, float]:
-        s, r, _, outer, inner, _ = (float(x) for x in pieces)
-        legs = (float(q1), float(q2), float(q3))
-        if any(math.isnan(x) for x in legs):
-            return {"stroke": math.nan, "s_range": math.nan, "outer": math.nan}
-        stroke = min(min(x - self.q_min, self.q_max - x) for x in legs)
-        margins = {
-            "stroke": stroke,
-            "s_range": min(s - self.s_lo, self.s_hi - s),
-            "outer": outer - r,
-        }
-        if inner > 0.0:
-            margins["inner"] = r - inner
-        return margins
 
     def pieces(self, q: ArrayLike) -> tuple[NDArray[np.bool_], FloatArray]:
         """Decisions (N,) and pieces (N, 6): s, r, c, R, R_in, u, by the kernel."""

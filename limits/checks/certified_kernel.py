@@ -1,10 +1,12 @@
 """The certified check's arithmetic, written once in the core subset (see
 :mod:`powerhead.limits.controller.core`).
 
-numba compiles these functions for Python (``CertifiedCheck.inside``, ``evaluate`` and ``judge``,
-and the proof's scoring of the cells' centres), and the code generator translates the same
-functions into C99 and Structured Text, with the check's table ``ct`` as a constant table. So the
-proven check, the check that runs in Python and the check in the controller are one source.
+numba compiles these functions for Python (``CertifiedCheck.inside``, ``evaluate``, ``judge`` and
+``pieces``, which the proof's repair reads), and the code generator translates the same functions
+into C99 and Structured Text, with the check's table ``ct`` as a constant table. The proof's cell
+test (:mod:`powerhead.limits.certificate.cell_kernel`) reads the same table with the same
+interpolation (:func:`_bilerp`). So the proven check, the check that runs in Python and the check
+in the controller are one source.
 
 The check, on legs q1, q2, q3 (m):
 
@@ -15,7 +17,7 @@ The check, on legs q1, q2, q3 (m):
 4. R(s, c) and R_in(s, c) are the bilinear interpolants of two node tables on the uniform
    (n_s + 1) × (n_c + 1) grid; the check accepts when R_in ≤ r ≤ R.
 
-Operations: +, −, ×, ÷ (two, by ρ³ and none other: the grid steps are stored inverted), one
+Operations: +, −, ×, ÷ (two: s by 3 and c by ρ³; the grid steps are stored inverted), one
 square root, comparisons, two truncations to an index and eight table look-ups; no iteration and
 no trigonometry. ``int`` truncates toward zero (a C cast; ST ``TRUNC``), which is the floor here
 since u, v ≥ 0 where it is taken.
@@ -38,6 +40,8 @@ C3 = 3.0 * math.sqrt(6.0)
 INV_SQRT_3_2 = 1.0 / math.sqrt(1.5)
 #: The pieces certified_eval writes: s (m), r (m), c, R (m), R_in (m), u.
 N_PIECES = 6
+#: The margins certified_margins writes: stroke, s range, outer, inner (m).
+N_MARGINS = 4
 _BLOCK = 512
 
 
@@ -129,7 +133,8 @@ def certified_batch(ct, q, inside):  # type: ignore[no-untyped-def]
 
 @njit(cache=True, parallel=True, error_model="numpy")
 def certified_pieces_batch(ct, q, inside, pieces):  # type: ignore[no-untyped-def]
-    """Decisions and pieces (N, 6) of N samples (N, 3): what the proof scores."""
+    """Decisions and pieces (N, 6) of N samples (N, 3), as the proof's repair and the tests read
+    them."""
     n = q.shape[0]
     n_blocks = (n + _BLOCK - 1) // _BLOCK
     for b in prange(n_blocks):
@@ -138,41 +143,61 @@ def certified_pieces_batch(ct, q, inside, pieces):  # type: ignore[no-untyped-de
 
 
 @njit(cache=True, error_model="numpy")
-def _smallest(ct, q1, q2, q3, out):  # type: ignore[no-untyped-def]
-    """The smallest margin (m) of a judged sample: stroke, s range, outer (R − r), inner
-    (r − R_in where R_in > 0); the stroke margin alone where the legs were outside the stroke
-    (−inf for a NaN leg)."""
+def certified_margins(ct, q1, q2, q3, pieces, m):  # type: ignore[no-untyped-def]
+    """The margins (m) of legs q1..q3 judged into ``pieces``, into m[0..3]: stroke, s range,
+    outer (R − r) and inner (r − R_in, where R_in > 0); NaN where a step was not reached (all of
+    them for a NaN leg). Returns 1."""
+    for i in range(N_MARGINS):
+        m[i] = math.nan
     if not (q1 == q1 and q2 == q2 and q3 == q3):
-        return -math.inf
+        return 1
     lo = ct[CT_QMIN]
     hi = ct[CT_QMAX]
-    best = min(q1 - lo, q2 - lo, q3 - lo, hi - q1, hi - q2, hi - q3)
-    s = out[0]
-    if not math.isfinite(s):
-        return best
-    ds = 1.0 / ct[CT_INVDS]
-    best = min(best, s - ct[CT_SLO], ct[CT_SLO] + ct[CT_NS] * ds - s)
-    if math.isfinite(out[3]):
-        best = min(best, out[3] - out[1])
-        if out[4] > 0.0:
-            best = min(best, out[1] - out[4])
+    m[0] = min(q1 - lo, q2 - lo, q3 - lo, hi - q1, hi - q2, hi - q3)
+    s = pieces[0]
+    if math.isfinite(s):
+        m[1] = min(s - ct[CT_SLO], ct[CT_SLO] + ct[CT_NS] / ct[CT_INVDS] - s)
+    if math.isfinite(pieces[3]):
+        m[2] = pieces[3] - pieces[1]
+        if pieces[4] > 0.0:
+            m[3] = pieces[1] - pieces[4]
+    return 1
+
+
+@njit(cache=True, error_model="numpy")
+def _smallest(m):  # type: ignore[no-untyped-def]
+    """The smallest of the margins m[0..3] that were reached; −inf for a NaN leg."""
+    if not (m[0] == m[0]):
+        return -math.inf
+    best = m[0]
+    for i in range(1, N_MARGINS):
+        if m[i] == m[i] and m[i] < best:
+            best = m[i]
     return best
 
 
 @njit(cache=True, error_model="numpy")
 def certified_judge(ct, q1, q2, q3, q, h, first, inside, smallest):  # type: ignore[no-untyped-def]
-    """:func:`certified_eval` of (q1, q2, q3) into ``first``; then for a few samples q (N, 3),
-    serially, the decision and the smallest margin. Returns the decision (0 or 1) plus 2 × its
-    direction bits when h > 0: leg i+1 moved by +h (bit 2i) or −h (bit 2i+1) is free when it is
-    inside or has a larger smallest margin (the guard's probe rule, evaluated exactly)."""
-    m = np.empty(N_PIECES)
-    decision = certified_eval(ct, q1, q2, q3, first)
+    """:func:`certified_eval` of (q1, q2, q3) and its margins (:func:`certified_margins`) into
+    ``first`` (pieces, then margins: 10 values); then for a few samples q (N, 3), serially, the
+    decision and the smallest margin. Returns the decision (0 or 1) plus 2 × its direction bits
+    when h > 0: leg i+1 moved by +h (bit 2i) or −h (bit 2i+1) is free when it is inside or has a
+    larger smallest margin (the guard's probe rule, evaluated exactly)."""
+    pieces = np.empty(N_PIECES)
+    m = np.empty(N_MARGINS)
+    decision = certified_eval(ct, q1, q2, q3, pieces)
+    certified_margins(ct, q1, q2, q3, pieces, m)
+    for i in range(N_PIECES):
+        first[i] = pieces[i]
+    for i in range(N_MARGINS):
+        first[N_PIECES + i] = m[i]
+    margin = _smallest(m)
     for k in range(q.shape[0]):
-        inside[k] = certified_eval(ct, q[k, 0], q[k, 1], q[k, 2], m) == 1
-        smallest[k] = _smallest(ct, q[k, 0], q[k, 1], q[k, 2], m)
+        inside[k] = certified_eval(ct, q[k, 0], q[k, 1], q[k, 2], pieces) == 1
+        certified_margins(ct, q[k, 0], q[k, 1], q[k, 2], pieces, m)
+        smallest[k] = _smallest(m)
     bits = 0
     if h > 0.0:
-        margin = _smallest(ct, q1, q2, q3, first)
         bit = 1
         for i in range(3):
             for sgn in range(2):
@@ -180,8 +205,9 @@ def certified_judge(ct, q1, q2, q3, q, h, first, inside, smallest):  # type: ign
                 a = q1 + step if i == 0 else q1
                 b = q2 + step if i == 1 else q2
                 c = q3 + step if i == 2 else q3
-                ok = certified_eval(ct, a, b, c, m)
-                if ok == 1 or _smallest(ct, a, b, c, m) > margin:
+                ok = certified_eval(ct, a, b, c, pieces)
+                certified_margins(ct, a, b, c, pieces, m)
+                if ok == 1 or _smallest(m) > margin:
                     bits += bit
                 bit *= 2
     return decision + 2 * bits
