@@ -51,6 +51,12 @@ ROUND_M = 1e-12
 _BLOCK = 256
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _rejects(r_lo, r_hi, r_max, i_min, d_max):  # type: ignore[no-untyped-def]
+    """r > R, r < R_in or R < R_in throughout, from the extremes of R, R_in and R − R_in."""
+    return r_lo > r_max + ROUND_R or r_hi < i_min - ROUND_R or d_max < -2.0 * ROUND_R
+
+
 @njit(cache=True, error_model="numpy")
 def rect_rejected(ct, u_lo, u_hi, v_lo, v_hi, r_lo, r_hi):  # type: ignore[no-untyped-def]
     """True when the check rejects every (s, c, r) with (u, v) in [u_lo, u_hi] × [v_lo, v_hi]
@@ -77,7 +83,7 @@ def rect_rejected(ct, u_lo, u_hi, v_lo, v_hi, r_lo, r_hi):  # type: ignore[no-un
                 r_max = max(r_max, x)
                 i_min = min(i_min, y)
                 d_max = max(d_max, x - y)
-        return r_lo > r_max + ROUND_R or r_hi < i_min - ROUND_R or d_max < -2.0 * ROUND_R
+        return _rejects(r_lo, r_hi, r_max, i_min, d_max)
     for j in range(j0, j1 + 1):
         t0 = max(u_lo - j, 0.0)
         t1 = min(u_hi - j, 1.0)
@@ -98,7 +104,7 @@ def rect_rejected(ct, u_lo, u_hi, v_lo, v_hi, r_lo, r_hi):  # type: ignore[no-un
                     r_max = max(r_max, x)
                     i_min = min(i_min, y)
                     d_max = max(d_max, x - y)
-            if not (r_lo > r_max + ROUND_R or r_hi < i_min - ROUND_R or d_max < -2.0 * ROUND_R):
+            if not _rejects(r_lo, r_hi, r_max, i_min, d_max):
                 return False
     return True
 

@@ -180,6 +180,10 @@ class Boundary:
     r_in: FloatArray
     r_out: FloatArray
 
+    def grid(self, values: np.ndarray) -> np.ndarray:
+        """Per-sample ``values`` as the sample grid: (samples in s, samples in c)."""
+        return values.reshape(np.unique(self.u).size, -1)
+
 
 def sample_boundary(head: Head, exact: ExactCheck, fit: FitSettings) -> Boundary:
     """The table grid over the feasible s range and the rays of its sample grid."""
@@ -200,8 +204,7 @@ def _empty_kinds(
 ) -> tuple[np.ndarray, np.ndarray]:
     """The samples without a feasible point, split into those next to a sample with a hole
     (an annulus pinching off) and the others (the outer boundary shrinking to the axis)."""
-    rows = np.unique(bd.u).size
-    grid = hole.reshape(rows, -1)
+    grid = bd.grid(hole)
     near = grid.copy()
     near[1:] |= grid[:-1]
     near[:-1] |= grid[1:]
@@ -230,7 +233,7 @@ def fit_check(head: Head, bd: Boundary, slack: float | FloatArray) -> CertifiedC
     pinch, empty = _empty_kinds(bd, feasible, hole)
     # The hole opens like a square root in s, so a chord between samples undershoots it: the
     # inner bound at a sample is the largest r_in of it and its neighbours in s.
-    grid = np.where(hole, bd.r_in, 0.0).reshape(np.unique(bd.u).size, -1)
+    grid = bd.grid(np.where(hole, bd.r_in, 0.0))
     env = grid.copy()
     env[1:] = np.maximum(env[1:], grid[:-1])
     env[:-1] = np.maximum(env[:-1], grid[1:])
