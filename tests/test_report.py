@@ -66,9 +66,15 @@ def test_report_key_numbers(report_dir: Path) -> None:
 
 
 def _evaluation() -> dict[str, object]:
-    check = {"false_accepts": 0, "false_reject_rate_of_feasible": 0.0, "samples_per_s": 1.0}
+    check = {
+        "false_accepts": 0,
+        "false_reject_rate_of_feasible": 0.0,
+        "false_reject_rate_of_clearly_inside": 0.0,
+        "samples_per_s": 1.0,
+    }
     return {
         "samples": 1,
+        "clearly_inside_samples": 1,
         "paper": {**check, "speedup_vs_exact_percent": 1.0},
         "certified": check,
         "exact": {"samples_per_s": 1.0},
