@@ -49,7 +49,9 @@ from powerhead.exceptions import InputError
 #: Parameter vectors that become constant tables of the generated code.
 TABLES = ("p", "mc", "g", "ct")
 #: Scalar parameters that are ints.
-INT_PARAMS = frozenset({"max_iter", "status", "has_v", "state", "reason", "node", "stride"})
+INT_PARAMS = frozenset(
+    {"max_iter", "status", "has_v", "state", "reason", "node", "stride", "homed"}
+)
 #: Int array parameters (pointers to int in C).
 INT_ARRAYS = frozenset({"iters"})
 #: The struct parameter: name, C/ST type name.

@@ -21,11 +21,23 @@ from powerhead.limits.checks.exact_kernel import (
     N_FK,
     N_OUT,
     N_WORK,
+    decide_pose,
     exact_decide,
     exact_eval,
 )
 from powerhead.limits.guard.guard_kernel import N_GUARD_OUT, N_SCRATCH, guard_reset, guard_step
-from powerhead.limits.paths.machine_kernel import machine_forward_into, machine_inverse_into
+from powerhead.limits.guard.machine_guard_kernel import (
+    N_MACHINE_OUT,
+    N_MACHINE_STATE,
+    machine_guard_reset,
+    machine_guard_step,
+)
+from powerhead.limits.paths.machine_kernel import (
+    machine_forward_into,
+    machine_forward_tool_into,
+    machine_inverse_into,
+    machine_inverse_tool_into,
+)
 
 
 @njit(cache=True, error_model="numpy")
@@ -87,10 +99,62 @@ def powerhead_guard_step(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out):  # ty
     return guard_step(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out, wk, x, m, scratch)
 
 
+@njit(cache=True, error_model="numpy")
+def powerhead_kins_inverse(p, mc, world, tool_mm, joints):  # type: ignore[no-untyped-def]
+    """LinuxCNC's kinematicsInverse: world[5] is the controlled point that LinuxCNC plans, the
+    tool tip (X, Y, Z mm; A, B deg) shifted up by the tool length ``tool_mm`` along Z, as G43
+    shifts it (``motion.tooloffset.z``); the tip is at the tool length along the tool axis
+    beyond the gauge point. joints[5] (mm) get the joints; returns 0, -1 when the pose has no
+    head pose, -2 when the pose lies outside the protected set (the exact check and the box):
+    LinuxCNC then refuses the move, or stops motion."""
+    wk = np.empty(N_WORK)
+    x = np.empty(N_FK)
+    tip = np.empty(5)
+    for j in range(5):
+        tip[j] = world[j]
+    tip[2] = world[2] - tool_mm
+    if machine_inverse_tool_into(p, mc, tip, 1e-3 * tool_mm, joints, wk, x) != 0:
+        return -1
+    if decide_pose(p, wk, x) != 1:
+        return -2
+    return 0
+
+
+@njit(cache=True, error_model="numpy")
+def powerhead_kins_forward(p, mc, joints, tool_mm, world, iters):  # type: ignore[no-untyped-def]
+    """LinuxCNC's kinematicsForward, the inverse of :func:`powerhead_kins_inverse`: joints[5]
+    (mm) → world[5], the tip shifted up by ``tool_mm``; 0, or -1 when the FK did not converge
+    (world NaN); iters[0] gets the Newton steps taken."""
+    wk = np.empty(N_WORK)
+    x = np.empty(N_FK)
+    r = machine_forward_tool_into(p, mc, joints, 1e-3 * tool_mm, world, wk, x)
+    iters[0] = int(x[4])
+    world[2] = world[2] + tool_mm
+    return r
+
+
+@njit(cache=True, error_model="numpy")
+def powerhead_machine_guard_reset(st, ms):  # type: ignore[no-untyped-def]
+    """Start (or restart) the machine's guard: forget every sample, release any stop."""
+    return machine_guard_reset(st, ms)
+
+
+@njit(cache=True, error_model="numpy")
+def powerhead_machine_guard_step(p, g, mc, st, ms, t, q1, q2, q3, axes, homed, out):  # type: ignore[no-untyped-def]
+    """One step of the machine's guard: time t (s), legs q (m), commanded axes[5] (mm, deg),
+    homed 1/0; returns 0 OK, 1 WARN, 2 LIMIT, 3 FAULT; out gets the guard's outputs, then the
+    stop and abort requests, the way the legs would still travel (m) and the stop time (s)."""
+    return machine_guard_step(p, g, mc, st, ms, t, q1, q2, q3, axes, homed, out)
+
+
 #: Sizes of the public functions' array parameters, for the C prototypes (doubles; iters: int).
 PUBLIC_ARRAYS: dict[str, dict[str, int]] = {
     "powerhead_inverse": {"world": 5, "joints": 5},
     "powerhead_forward": {"joints": 5, "world": 5, "iters": 1},
     "powerhead_margins": {"margins": N_OUT},
     "powerhead_guard_step": {"out": N_GUARD_OUT},
+    "powerhead_kins_inverse": {"world": 5, "joints": 5},
+    "powerhead_kins_forward": {"joints": 5, "world": 5, "iters": 1},
+    "powerhead_machine_guard_reset": {"ms": N_MACHINE_STATE},
+    "powerhead_machine_guard_step": {"ms": N_MACHINE_STATE, "axes": 5, "out": N_MACHINE_OUT},
 }

@@ -8,6 +8,7 @@ the roots and the constant tables (the head and its box, the machine, the guard'
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -32,6 +33,15 @@ from powerhead.limits.guard.guard_kernel import (
     guard_vector,
 )
 from powerhead.limits.guard.limit_guard import GuardConfig
+from powerhead.limits.guard.machine_guard_kernel import (
+    N_MACHINE_OUT,
+    N_MACHINE_STATE,
+    OUT_ABORT,
+    OUT_DIST,
+    OUT_STOP,
+    OUT_TIME,
+    StopModel,
+)
 from powerhead.limits.paths.machine_kernel import machine_vector
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine
@@ -43,6 +53,10 @@ ROOTS = (
     core_api.powerhead_margins,
     core_api.powerhead_guard_reset,
     core_api.powerhead_guard_step,
+    core_api.powerhead_kins_inverse,
+    core_api.powerhead_kins_forward,
+    core_api.powerhead_machine_guard_reset,
+    core_api.powerhead_machine_guard_step,
 )
 
 
@@ -55,12 +69,18 @@ class CoreFiles:
 
 
 def _tables(
-    head: Head, box: OperatingBox, machine: Machine, guard: GuardConfig, tool_length: float
+    head: Head,
+    box: OperatingBox,
+    machine: Machine,
+    guard: GuardConfig,
+    tool_length: float,
+    stop: StopModel | None = None,
 ) -> dict[str, object]:
     lim = head.limits
+    stop_kw = {} if stop is None else dataclasses.asdict(stop)
     return {
         "p": kernel_params(head, box, float(WORKING_MODE_THETA_MAX)),
-        "mc": machine_vector(machine.z_zero, tool_length),
+        "mc": machine_vector(machine.z_zero, tool_length, **stop_kw),
         "g": guard_vector(
             guard.warn_band,
             guard.max_leg_speed,
@@ -101,10 +121,12 @@ def core_files(
     machine: Machine | None = None,
     guard: GuardConfig | None = None,
     tool_length: float = 0.0,
+    stop: StopModel | None = None,
 ) -> CoreFiles:
-    """``powerhead_core.h`` and ``powerhead_core.c`` for a head (tool length in m)."""
+    """``powerhead_core.h`` and ``powerhead_core.c`` for a head (tool length in m; ``stop``:
+    the machine guard's stop model, by default a machine that stops at once)."""
     box, machine, guard = box or OperatingBox(), machine or Machine(), guard or GuardConfig()
-    prog = CoreProgram(ROOTS, _tables(head, box, machine, guard, tool_length))  # type: ignore[arg-type]
+    prog = CoreProgram(ROOTS, _tables(head, box, machine, guard, tool_length, stop))  # type: ignore[arg-type]
     banner = _banner(head, box, machine, guard, tool_length)
     states = ", ".join(f"{k} {n}" for k, n in enumerate(STATE_NAMES))
     reasons = "\n".join(f" *   {k}: {n or 'none'}" for k, n in enumerate(REASON_NAMES))
@@ -135,6 +157,12 @@ def core_files(
             "",
             f"#define POWERHEAD_FK_MAX_ITER {FK_MAX_ITER}",
             f"#define POWERHEAD_GUARD_OUT {N_GUARD_OUT}",
+            f"#define POWERHEAD_MACHINE_STATE {N_MACHINE_STATE}",
+            f"#define POWERHEAD_MACHINE_OUT {N_MACHINE_OUT}",
+            f"#define POWERHEAD_MACHINE_STOP {OUT_STOP}",
+            f"#define POWERHEAD_MACHINE_ABORT {OUT_ABORT}",
+            f"#define POWERHEAD_MACHINE_DIST {OUT_DIST}",
+            f"#define POWERHEAD_MACHINE_TIME {OUT_TIME}",
             "",
             *prototypes_c(prog, core_api.PUBLIC_ARRAYS),
             "#endif",

@@ -1,23 +1,25 @@
-"""A LinuxCNC kinematics component for one head, built on the generated C core.
+"""A LinuxCNC machine for one head, built on the generated C core, that protects the head.
 
 The folder holds ``powerhead_core.h`` and ``powerhead_core.c`` (the core, see
-:mod:`.core_files`), ``powerhead_kins.comp`` (a halcompile component: the kinematics functions
-``kinematicsForward``, ``kinematicsInverse``, ``kinematicsType`` = KINEMATICS_BOTH and
-``kinematicsHome``, and a HAL function ``guard`` that runs the guard step on the legs every
-servo period), an example configuration of a simulated machine (``powerhead.ini``,
-``powerhead.hal``) with the joint limits taken from the head and the machine, and a README.
+:mod:`.core_files`), ``powerhead_kins.comp`` (a halcompile component: ``kinematicsForward``,
+``kinematicsInverse``, ``kinematicsType`` = KINEMATICS_BOTH and ``kinematicsHome``, and the HAL
+function ``guard``), a simulated machine (``powerhead.ini`` with AXIS, ``powerhead_headless.ini``
+with ``headless.py``, ``powerhead.hal``, ``powerhead_postgui.hal``, ``tool.tbl``), ``run.sh`` and a
+README.
 
-Joints 0-4 are tx, ty, q1, q2, q3 in mm; the world is X, Y, Z (mm), A, B (deg). The head is
-compiled in: the kinematics functions need no HAL and work when called directly. A forward
-kinematics that does not converge returns -1, as genhexkins' does; the Newton steps of the
-last forward call and the bound are exposed as the pins ``powerhead-kins.last-iterations``
-and ``powerhead-kins.max-iterations``, and the failures are counted in
-``powerhead-kins.fk-failures``.
+The machine protects the head in three lines: the inverse kinematics refuses every pose
+outside the protected set (LinuxCNC then refuses a move whose end point is there), the guard
+stops a move on its path before the legs would leave it (:mod:`~powerhead.limits.guard.
+machine_guard_kernel`), and the world axes' speeds and accelerations are derived from the
+head's Jacobian (:mod:`.axis_limits`) so that no joint runs past its own. Joints 0-4 are tx,
+ty, q1, q2, q3 in mm; the world is X, Y, Z (mm), A, B (deg) of the tool tip, with G43's tool
+length along the tool axis.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -25,22 +27,40 @@ from powerhead.exceptions import InputError
 from powerhead.kinematics.forward import FK_MAX_ITER
 from powerhead.kinematics.machine_kinematics import machine_inverse
 from powerhead.limits.checks.box import OperatingBox
+from powerhead.limits.checks.exact_check import ExactCheck
+from powerhead.limits.checks.exact_kernel import N_MARGINS
+from powerhead.limits.controller.axis_limits import AxisLimits, derive_axis_limits
 from powerhead.limits.controller.core_files import core_files
-from powerhead.limits.guard.guard_kernel import N_GUARD_OUT
+from powerhead.limits.guard.guard_kernel import N_GUARD_STATE
 from powerhead.limits.guard.limit_guard import GuardConfig
+from powerhead.limits.guard.machine_guard_kernel import N_MACHINE_STATE, StopModel
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine
 
 COMPONENT = "powerhead_kins"
+#: The exact check's margins in metres (the others are in radians): the stroke, δ, z_tool and
+#: the box's z rows.
+LENGTH_ROWS = (*range(0, 6), *range(18, 24))
+_LENGTH_ROWS = ", ".join("1" if j in LENGTH_ROWS else "0" for j in range(N_MARGINS))
 #: The servo period of the example configuration, ns (1 kHz).
 SERVO_PERIOD_NS = 1_000_000
+#: Servo periods from a sample of the legs to the planner braking: the feedback's lag, the
+#: feed-inhibit read in the next period, the planner's period, and one to spare.
+LATENCY_PERIODS = 4
+#: The longest tool the derived axis limits hold for, mm.
+MAX_TOOL_MM = 100.0
+#: The display program of powerhead_headless.ini.
+_DISPLAY_SOURCE = (Path(__file__).parent / "linuxcnc_display.py").read_text(encoding="utf-8")
+AXES = ("X", "Y", "Z", "A", "B")
+JOINTS = ("tx", "ty", "q1", "q2", "q3")
 
 
 @dataclass(frozen=True)
 class LinuxcncFiles:
-    """File name → text of the folder."""
+    """File name → text of the folder, and the names of the files to make executable."""
 
     files: dict[str, str]
+    executable: frozenset[str] = frozenset()
 
 
 def _comp(head: Head, name: str) -> str:
@@ -49,31 +69,58 @@ def _comp(head: Head, name: str) -> str:
 
 description """
 Joints 0-4 are tx, ty (the X/Y table) and the legs q1, q2, q3, all in mm; the world is X, Y, Z
-in mm and A, B in degrees (the tool tip in the work frame). The head, the machine and the guard
-settings are compiled in (powerhead_core.c), so kinematicsForward and kinematicsInverse work
-without HAL; the forward kinematics is a Newton iteration of at most {FK_MAX_ITER} steps that
-returns -1 when it does not converge.
+in mm and A, B in degrees: the tool tip in the work frame, shifted up along Z by the tool length
+as LinuxCNC's G43 shifts it. The tool length (powerhead-kins.tool-length, from
+motion.tooloffset.z) lies along the tool axis, so G43 at a tilt puts the tip where the program
+says. The head, the machine, its stop model and the guard settings are compiled in
+(powerhead_core.c): kinematicsForward and kinematicsInverse work without HAL.
 
-Pins made at load time: powerhead-kins.last-iterations (s32 out, Newton steps of the last
-forward call), powerhead-kins.max-iterations (s32 out, the bound), powerhead-kins.fk-failures
-(u32 out). The function *guard* judges the legs on the guard-leg pins every period (OK / WARN /
-LIMIT / FAULT, as powerhead's LimitGuard with the exact check).
+kinematicsInverse returns -1 for a pose the head cannot take and -2 for a pose outside the
+protected set (every Table 1 limit by the exact check, and the box): LinuxCNC then refuses a
+queued move whose end point is there, naming its line, and stops motion at once if a servo
+period's pose is there (the last line of defence). The forward kinematics is a Newton
+iteration of at most {FK_MAX_ITER} steps that returns -1 when it does not converge.
+
+The function guard runs every servo period after motion-controller: it judges the legs
+(joint.N.pos-fb) and predicts where they would stop if braked now; before they could leave
+the protected set it raises stop (to motion.feed-inhibit and motion.jog-stop: a controlled
+stop on the path) and abort (to halui.abort: the program or MDI command ends), and holds them
+until the head has stood still for the hold time. A move back inside then runs.
+
+Pins made at load time: powerhead-kins.tool-length (float in, mm), powerhead-kins.last-iterations
+(s32 out, Newton steps of the last forward call), powerhead-kins.max-iterations (s32 out, the
+bound), powerhead-kins.fk-failures (u32 out), powerhead-kins.refused (u32 out, inverse calls
+refused because the pose lies outside the protected set), powerhead-kins.unreachable (u32 out,
+inverse calls for poses the head cannot take).
 """;
-pin in float guard_leg1 "leg 1 length, mm (joint 2's position)";
-pin in float guard_leg2 "leg 2 length, mm (joint 3's position)";
-pin in float guard_leg3 "leg 3 length, mm (joint 4's position)";
-pin out s32 guard_state "0 OK, 1 WARN, 2 LIMIT, 3 FAULT";
-pin out s32 guard_reason "reason code, see powerhead_core.h";
+pin in float guard_leg1 "leg 1 length, mm (joint.2.pos-fb)";
+pin in float guard_leg2 "leg 2 length, mm (joint.3.pos-fb)";
+pin in float guard_leg3 "leg 3 length, mm (joint.4.pos-fb)";
+pin in float guard_axis_x "commanded X, mm (axis.x.pos-cmd)";
+pin in float guard_axis_y "commanded Y, mm (axis.y.pos-cmd)";
+pin in float guard_axis_z "commanded Z, mm (axis.z.pos-cmd)";
+pin in float guard_axis_a "commanded A, deg (axis.a.pos-cmd)";
+pin in float guard_axis_b "commanded B, deg (axis.b.pos-cmd)";
+pin in bit guard_homed "every joint homed (motion.is-all-homed): before, the legs read no length";
+pin out s32 guard_state = 3 "0 OK, 1 WARN, 2 LIMIT, 3 FAULT (FAULT until the first valid sample)";
+pin out s32 guard_reason = 11 "reason code, see powerhead_core.h (11: not homed)";
 pin out bit guard_ok "state is OK";
 pin out bit guard_warn "state is WARN";
 pin out bit guard_limit "state is LIMIT";
-pin out bit guard_fault "state is FAULT";
-pin out float guard_margin "smallest margin, m or rad";
+pin out bit guard_fault = 1 "state is FAULT";
+pin out bit guard_stop "request a controlled stop: to motion.feed-inhibit and motion.jog-stop";
+pin out bit guard_abort "request the end of the program or MDI command: to halui.abort";
+pin out u32 guard_stops "stops requested since the component was loaded";
+pin out float guard_margin_mm "smallest length margin (stroke, delta, z_tool, box z), mm";
+pin out float guard_margin_deg "smallest angle margin (revolute, alpha, beta, box theta), deg";
+pin out s32 guard_binding "index of the smallest margin (order of powerhead_core.h)";
+pin out float guard_brake_mm "the way the legs would still travel if braked now, mm";
+pin out float guard_stop_time "bound on the time the planner takes to stop, s";
 pin out u32 guard_directions "bit 2i: leg i+1 may lengthen, bit 2i+1: it may shorten";
-variable double ph_mem[6];
-variable int ph_started = 0;
+variable double ph_mem[{N_GUARD_STATE}];
+variable double ph_ms[{N_MACHINE_STATE}];
 variable double ph_clock = 0.0;
-function guard fp "run the guard step on the guard-leg pins";
+function guard fp "run the machine guard on the legs and the commanded axes";
 option extra_setup;
 license "GPL";
 author "powerhead";
@@ -83,42 +130,71 @@ author "powerhead";
 #include <kinematics.h>
 
 static struct haldata {{
+    hal_float_t *tool_length;
+    hal_bit_t *motion_enabled;
+    hal_u32_t *tool_refused;
     hal_s32_t *last_iterations;
     hal_s32_t *max_iterations;
     hal_u32_t *fk_failures;
+    hal_u32_t *refused;
+    hal_u32_t *unreachable;
 }} *haldata;
+
+static const int ph_length_margin[{N_MARGINS}] = {{{_LENGTH_ROWS}}};
 
 FUNCTION(guard) {{
     powerhead_guard_state s;
-    double out[POWERHEAD_GUARD_OUT];
-    int code;
-    if (!ph_started) {{
-        powerhead_guard_reset(&s);
-        ph_started = 1;
-    }} else {{
-        s.have_last = ph_mem[0];
-        s.last_t = ph_mem[1];
-        s.last_q1 = ph_mem[2];
-        s.last_q2 = ph_mem[3];
-        s.last_q3 = ph_mem[4];
-        s.repeats = ph_mem[5];
-    }}
+    double out[POWERHEAD_MACHINE_OUT];
+    double axes[5];
+    double best_mm = 1e300, best_deg = 1e300, best = 1e300;
+    int code, j, at = 0;
+    s.have_last = ph_mem[0];
+    s.last_t = ph_mem[1];
+    s.last_q1 = ph_mem[2];
+    s.last_q2 = ph_mem[3];
+    s.last_q3 = ph_mem[4];
+    s.repeats = ph_mem[5];
     ph_clock += fperiod;
-    code = powerhead_guard_step(&s, ph_clock, 1e-3 * guard_leg1, 1e-3 * guard_leg2,
-                                1e-3 * guard_leg3, 0.0, 0.0, 0.0, 0, out);
+    axes[0] = guard_axis_x;
+    axes[1] = guard_axis_y;
+    axes[2] = guard_axis_z;
+    axes[3] = guard_axis_a;
+    axes[4] = guard_axis_b;
+    code = powerhead_machine_guard_step(&s, ph_ms, ph_clock, 1e-3 * guard_leg1, 1e-3 * guard_leg2,
+                                        1e-3 * guard_leg3, axes, guard_homed ? 1 : 0, out);
     ph_mem[0] = s.have_last;
     ph_mem[1] = s.last_t;
     ph_mem[2] = s.last_q1;
     ph_mem[3] = s.last_q2;
     ph_mem[4] = s.last_q3;
     ph_mem[5] = s.repeats;
+    for (j = 0; j < {N_MARGINS}; j++) {{
+        double m = out[4 + j];
+        if (!(m == m)) continue;
+        if (ph_length_margin[j]) {{
+            if (1e3 * m < best_mm) best_mm = 1e3 * m;
+        }} else if (m * (180.0 / 3.14159265358979323846) < best_deg) {{
+            best_deg = m * (180.0 / 3.14159265358979323846);
+        }}
+        if (m < best) {{
+            best = m;
+            at = j;
+        }}
+    }}
     guard_state = code;
     guard_reason = (int)out[1];
     guard_ok = code == 0;
     guard_warn = code == 1;
     guard_limit = code == 2;
     guard_fault = code == 3;
-    guard_margin = out[2];
+    if (out[POWERHEAD_MACHINE_STOP] != 0.0 && !guard_stop) guard_stops++;
+    guard_stop = out[POWERHEAD_MACHINE_STOP] != 0.0;
+    guard_abort = out[POWERHEAD_MACHINE_ABORT] != 0.0;
+    guard_margin_mm = best_mm < 1e300 ? best_mm : 0.0;
+    guard_margin_deg = best_deg < 1e300 ? best_deg : 0.0;
+    guard_binding = at;
+    guard_brake_mm = 1e3 * out[POWERHEAD_MACHINE_DIST];
+    guard_stop_time = out[POWERHEAD_MACHINE_TIME];
     guard_directions = (unsigned)out[3];
 }}
 
@@ -129,13 +205,23 @@ EXTRA_SETUP() {{
     (void)extra_arg;
     haldata = hal_malloc(sizeof(struct haldata));
     if (!haldata) return -1;
+    res += hal_pin_float_newf(HAL_IN, &haldata->tool_length, comp_id, "powerhead-kins.tool-length");
+    res += hal_pin_bit_newf(HAL_IN, &haldata->motion_enabled, comp_id, "powerhead-kins.motion-enabled");
+    res += hal_pin_u32_newf(HAL_OUT, &haldata->tool_refused, comp_id, "powerhead-kins.tool-refused");
     res += hal_pin_s32_newf(HAL_OUT, &haldata->last_iterations, comp_id, "powerhead-kins.last-iterations");
     res += hal_pin_s32_newf(HAL_OUT, &haldata->max_iterations, comp_id, "powerhead-kins.max-iterations");
     res += hal_pin_u32_newf(HAL_OUT, &haldata->fk_failures, comp_id, "powerhead-kins.fk-failures");
+    res += hal_pin_u32_newf(HAL_OUT, &haldata->refused, comp_id, "powerhead-kins.refused");
+    res += hal_pin_u32_newf(HAL_OUT, &haldata->unreachable, comp_id, "powerhead-kins.unreachable");
     if (res) return -1;
+    *haldata->tool_length = 0.0;
+    *haldata->motion_enabled = 0;
+    *haldata->tool_refused = 0;
     *haldata->last_iterations = 0;
     *haldata->max_iterations = POWERHEAD_FK_MAX_ITER;
     *haldata->fk_failures = 0;
+    *haldata->refused = 0;
+    *haldata->unreachable = 0;
     return 0;
 }}
 
@@ -150,6 +236,24 @@ KINEMATICS_TYPE kinematicsType(void)
     return KINEMATICS_BOTH;
 }}
 
+static double ph_tool_length(void)
+{{
+    return haldata ? *haldata->tool_length : 0.0;
+}}
+
+/* The tool length the legs are at. A new length is taken on while the head stands with its
+ * tool axis vertical, or while motion is off (the forward kinematics then moves the world
+ * position instead); taken on at a tilt, it would move the legs at once by the length's change
+ * times |w - ez|. ph_tilt is |w - ez| = 2 sin(theta / 2) of the pose of the last forward call,
+ * which motion makes every servo period from the joints' feedback. */
+static double ph_tool_used = 0.0;
+static double ph_tilt = 0.0;
+
+static int ph_motion_enabled(void)
+{{
+    return haldata ? *haldata->motion_enabled : 0;
+}}
+
 int kinematicsForward(const double *joint, EmcPose *pos,
                       const KINEMATICS_FORWARD_FLAGS *fflags, KINEMATICS_INVERSE_FLAGS *iflags)
 {{
@@ -157,7 +261,8 @@ int kinematicsForward(const double *joint, EmcPose *pos,
     int iters = 0;
     (void)fflags;
     (void)iflags;
-    if (powerhead_forward(joint, world, &iters) != 0) {{
+    if (!ph_motion_enabled()) ph_tool_used = ph_tool_length();
+    if (powerhead_kins_forward(joint, ph_tool_used, world, &iters) != 0) {{
         if (haldata) {{
             *haldata->last_iterations = iters;
             *haldata->fk_failures += 1;
@@ -165,6 +270,8 @@ int kinematicsForward(const double *joint, EmcPose *pos,
         return -1;
     }}
     if (haldata) *haldata->last_iterations = iters;
+    ph_tilt = sqrt(2.0 - 2.0 * cos(world[3] * (3.14159265358979323846 / 180.0))
+                               * cos(world[4] * (3.14159265358979323846 / 180.0)));
     pos->tran.x = world[0];
     pos->tran.y = world[1];
     pos->tran.z = world[2];
@@ -181,14 +288,27 @@ int kinematicsInverse(const EmcPose *pos, double *joint,
                       const KINEMATICS_INVERSE_FLAGS *iflags, KINEMATICS_FORWARD_FLAGS *fflags)
 {{
     double world[5];
+    int r;
+    double tool = ph_tool_length();
     (void)iflags;
     (void)fflags;
+    if (tool != ph_tool_used) {{
+        double shift = fabs(tool - ph_tool_used) * ph_tilt;
+        if (ph_motion_enabled() && !(shift <= 1e-6)) {{
+            if (haldata) *haldata->tool_refused += 1;
+            return -3;
+        }}
+        ph_tool_used = tool;
+    }}
     world[0] = pos->tran.x;
     world[1] = pos->tran.y;
     world[2] = pos->tran.z;
     world[3] = pos->a;
     world[4] = pos->b;
-    return powerhead_inverse(world, joint) == 0 ? 0 : -1;
+    r = powerhead_kins_inverse(world, tool, joint);
+    if (r == -2 && haldata) *haldata->refused += 1;
+    if (r == -1 && haldata) *haldata->unreachable += 1;
+    return r;
 }}
 
 int kinematicsHome(EmcPose *world, double *joint,
@@ -201,46 +321,69 @@ int kinematicsHome(EmcPose *world, double *joint,
 '''
 
 
-def _home_joints(head: Head, machine: Machine) -> np.ndarray:
-    """Joints (mm) of the world origin X = Y = Z = A = B = 0, where the example homes."""
+def _home_joints(head: Head, machine: Machine, box: OperatingBox) -> np.ndarray:
+    """Joints (mm) of the world origin X = Y = Z = A = B = 0, where the machine homes: it must
+    be reachable, inside the protected set and within every joint's travel."""
     inv = machine_inverse(head, machine, np.zeros((1, 5)))
+    where = (
+        f"the home pose X = Y = Z = A = B = 0 (z_tool = z_zero = {machine.z_zero!r} m, tool axis "
+        f"vertical) of head {head.name!r}"
+    )
     if not inv.reachable[0]:
+        raise InputError("machine.z_zero", machine.z_zero, f"{where} is unreachable")
+    legs = 1e-3 * inv.joints[0, 2:]
+    if not ExactCheck(head, box).inside(legs[None])[0]:
         raise InputError(
             "machine.z_zero",
             machine.z_zero,
-            f"the world origin is unreachable for head {head.name!r}: choose a z_zero the head "
-            "reaches with its tool axis vertical",
+            f"{where} lies outside the protected set: choose a z_zero inside the workspace",
+        )
+    lo, hi = _joint_travel(head, machine)
+    outside = [k for k in range(5) if not lo[k] <= inv.joints[0, k] <= hi[k]]
+    if outside:
+        k = outside[0]
+        raise InputError(
+            "machine.z_zero",
+            machine.z_zero,
+            f"{where} puts joint {k} ({JOINTS[k]}) at {inv.joints[0, k]:.4f} mm, outside its "
+            f"travel [{lo[k]:.4f}, {hi[k]:.4f}] mm",
         )
     return inv.joints[0]
 
 
-def _ini(head: Head, machine: Machine, name: str) -> str:
+def _joint_travel(head: Head, machine: Machine) -> tuple[np.ndarray, np.ndarray]:
     lim = head.limits
-    home = _home_joints(head, machine)
-    leg_v, leg_a = 1e3 * machine.leg_speed_max, 1e3 * machine.leg_accel_max
-    table_v = 1e3 * machine.rapid_feed
-    joints = [
-        ("tx", 1e3 * machine.tx_min, 1e3 * machine.tx_max, table_v, leg_a),
-        ("ty", 1e3 * machine.ty_min, 1e3 * machine.ty_max, table_v, leg_a),
-        ("q1", 1e3 * lim.q_min, 1e3 * lim.q_max, leg_v, leg_a),
-        ("q2", 1e3 * lim.q_min, 1e3 * lim.q_max, leg_v, leg_a),
-        ("q3", 1e3 * lim.q_min, 1e3 * lim.q_max, leg_v, leg_a),
-    ]
+    lo = 1e3 * np.array([machine.tx_min, machine.ty_min, lim.q_min, lim.q_min, lim.q_min])
+    hi = 1e3 * np.array([machine.tx_max, machine.ty_max, lim.q_max, lim.q_max, lim.q_max])
+    return lo, hi
+
+
+def _ini(
+    head: Head, machine: Machine, axes: AxisLimits, home: np.ndarray, name: str, display: str
+) -> str:
+    lo, hi = _joint_travel(head, machine)
+    joint_v = 1e3 * np.array([machine.rapid_feed] * 2 + [machine.leg_speed_max] * 3)
+    joint_a = np.full(5, 1e3 * machine.leg_accel_max)
     out = [
         f"# A simulated machine with the power head {head.name!r}, generated by powerhead.",
-        "# Joint limits: the head's stroke for q1-q3, the table's travel for tx, ty; the legs'",
-        "# speed and acceleration from the head file's [machine] table (the table's speed is",
-        "# the rapid feed). Joints 0-4 = tx, ty, q1, q2, q3 in mm; the world is X Y Z (mm) A B (deg).",
+        "# Joints 0-4 = tx, ty, q1, q2, q3 in mm; the world is X Y Z (mm) A B (deg), the tool tip.",
+        "# Joint limits: the head's stroke for q1-q3 and the table's travel for tx, ty; their speed",
+        "# and acceleration from the head file's [machine] table (the table's speed is the rapid",
+        "# feed). LinuxCNC limits world moves per axis only, so the axis limits below are derived",
+        "# from the head's Jacobian over the protected set: with every axis at its limit at once,",
+        "# no joint exceeds its speed or acceleration. The axes' travel is the protected set's",
+        "# bounding box; the kinematics refuse every pose outside the set itself.",
         "",
         "[EMC]",
         "VERSION = 1.1",
-        f"MACHINE = powerhead {head.name}",
+        f"MACHINE = powerhead-{name}",
         "",
         "[DISPLAY]",
-        "DISPLAY = axis",
+        f"DISPLAY = {display}",
         "POSITION_OFFSET = RELATIVE",
         "POSITION_FEEDBACK = ACTUAL",
-        "MAX_LINEAR_VELOCITY = 100",
+        f"MAX_LINEAR_VELOCITY = {max(axes.velocity[:3]):.6g}",
+        f"MAX_ANGULAR_VELOCITY = {max(axes.velocity[3:]):.6g}",
         "",
         "[TASK]",
         "TASK = milltask",
@@ -257,9 +400,14 @@ def _ini(head: Head, machine: Machine, name: str) -> str:
         "[EMCIO]",
         "EMCIO = io",
         "CYCLE_TIME = 0.100",
+        "TOOL_TABLE = tool.tbl",
         "",
         "[HAL]",
         "HALFILE = powerhead.hal",
+        "HALUI = halui",
+        "POSTGUI_HALFILE = powerhead_postgui.hal",
+        "",
+        "[HALUI]",
         "",
         "[KINS]",
         f"KINEMATICS = {name}",
@@ -269,27 +417,28 @@ def _ini(head: Head, machine: Machine, name: str) -> str:
         "COORDINATES = X Y Z A B",
         "LINEAR_UNITS = mm",
         "ANGULAR_UNITS = degree",
-        f"MAX_LINEAR_VELOCITY = {leg_v:.6g}",
+        f"MAX_LINEAR_VELOCITY = {max(axes.velocity[:3]):.6g}",
+        f"DEFAULT_LINEAR_VELOCITY = {min(axes.velocity[:3]):.6g}",
         "",
     ]
-    for axis, span in (("X", 200.0), ("Y", 200.0), ("Z", 200.0), ("A", 40.0), ("B", 40.0)):
+    for k, axis in enumerate(AXES):
         out += [
             f"[AXIS_{axis}]",
-            f"MIN_LIMIT = {-span:g}",
-            f"MAX_LIMIT = {span:g}",
-            f"MAX_VELOCITY = {leg_v:.6g}",
-            f"MAX_ACCELERATION = {leg_a:.6g}",
+            f"MIN_LIMIT = {axes.lower[k]:.6f}",
+            f"MAX_LIMIT = {axes.upper[k]:.6f}",
+            f"MAX_VELOCITY = {axes.velocity[k]:.6g}",
+            f"MAX_ACCELERATION = {axes.acceleration[k]:.6g}",
             "",
         ]
-    for k, (joint, lo, hi, vel, acc) in enumerate(joints):
+    for k, joint in enumerate(JOINTS):
         out += [
             f"[JOINT_{k}]",
             f"# {joint}",
             "TYPE = LINEAR",
-            f"MIN_LIMIT = {lo:.6f}",
-            f"MAX_LIMIT = {hi:.6f}",
-            f"MAX_VELOCITY = {vel:.6g}",
-            f"MAX_ACCELERATION = {acc:.6g}",
+            f"MIN_LIMIT = {lo[k]:.6f}",
+            f"MAX_LIMIT = {hi[k]:.6f}",
+            f"MAX_VELOCITY = {joint_v[k]:.6g}",
+            f"MAX_ACCELERATION = {joint_a[k]:.6g}",
             "FERROR = 1.0",
             "MIN_FERROR = 0.1",
             f"HOME = {home[k]:.6f}",
@@ -302,7 +451,7 @@ def _ini(head: Head, machine: Machine, name: str) -> str:
 
 
 _HAL = """# The simulated machine of powerhead.ini: the motion controller with the head's kinematics,
-# joint positions looped back, and the powerhead guard on the legs every servo period.
+# joint positions looped back, and powerhead's guard after motion every servo period.
 loadrt [KINS]KINEMATICS
 loadrt [EMCMOT]EMCMOT servo_period_nsec=[EMCMOT]SERVO_PERIOD num_joints=[KINS]JOINTS
 
@@ -312,19 +461,79 @@ addf {hal}.0.guard servo-thread
 
 net tx-pos joint.0.motor-pos-cmd => joint.0.motor-pos-fb
 net ty-pos joint.1.motor-pos-cmd => joint.1.motor-pos-fb
-net q1-pos joint.2.motor-pos-cmd => joint.2.motor-pos-fb {hal}.0.guard-leg1
-net q2-pos joint.3.motor-pos-cmd => joint.3.motor-pos-fb {hal}.0.guard-leg2
-net q3-pos joint.4.motor-pos-cmd => joint.4.motor-pos-fb {hal}.0.guard-leg3
+net q1-pos joint.2.motor-pos-cmd => joint.2.motor-pos-fb
+net q2-pos joint.3.motor-pos-cmd => joint.3.motor-pos-fb
+net q3-pos joint.4.motor-pos-cmd => joint.4.motor-pos-fb
 
-# The guard's verdict. On a real machine, take guard-fault and guard-limit into the E-stop or
-# feed-hold chain (e.g. through a "not" component into iocontrol.0.emc-enable-in) once the
-# legs are homed; before homing the legs read no physical length and the guard is FAULT.
-net powerhead-guard-fault {hal}.0.guard-fault
-net powerhead-guard-limit {hal}.0.guard-limit
+# The guard judges the legs' lengths (pos-fb: after homing, the legs in mm; on a real
+# machine, the measured legs), and the commanded world axes (for the planner's stop time).
+net q1-len joint.2.pos-fb => {hal}.0.guard-leg1
+net q2-len joint.3.pos-fb => {hal}.0.guard-leg2
+net q3-len joint.4.pos-fb => {hal}.0.guard-leg3
+net x-cmd axis.x.pos-cmd => {hal}.0.guard-axis-x
+net y-cmd axis.y.pos-cmd => {hal}.0.guard-axis-y
+net z-cmd axis.z.pos-cmd => {hal}.0.guard-axis-z
+net a-cmd axis.a.pos-cmd => {hal}.0.guard-axis-a
+net b-cmd axis.b.pos-cmd => {hal}.0.guard-axis-b
+net all-homed motion.is-all-homed => {hal}.0.guard-homed
+# G43's tool length, which the kinematics lay along the tool axis.
+net tool-length motion.tooloffset.z => powerhead-kins.tool-length
+net motion-on motion.motion-enabled => powerhead-kins.motion-enabled
+
+# Before the legs would leave the protected set, the guard stops the head on its path
+# (feed-inhibit for moves and rapids, jog-stop for jogs) and ends the program or MDI command
+# (halui.abort, in powerhead_postgui.hal: halui's pins exist once halui runs).
+net powerhead-stop {hal}.0.guard-stop => motion.feed-inhibit motion.jog-stop
+net powerhead-abort {hal}.0.guard-abort
 
 net estop-loop iocontrol.0.user-enable-out => iocontrol.0.emc-enable-in
 net tool-prep-loop iocontrol.0.tool-prepare => iocontrol.0.tool-prepared
 net tool-change-loop iocontrol.0.tool-change => iocontrol.0.tool-changed
+"""
+
+_POSTGUI = """# Loaded once halui runs (AXIS loads it; so does headless.py): the guard's abort request
+# ends the program or MDI command.
+net powerhead-abort => halui.abort
+"""
+
+#: A tool table in LinuxCNC's format: T1 is the bare spindle (the gauge point), T2 an example.
+_TOOLS = """T1 P1 Z0.000000 D0.000000 ;no tool: the spindle's gauge point
+T2 P2 Z50.000000 D10.000000 ;example: a 50 mm tool
+"""
+
+_RUN = """#!/bin/sh
+# Runs this machine: ./run.sh (with LinuxCNC's AXIS display) or ./run.sh --headless [SCRIPT]
+# (no display: headless.py runs the commands of SCRIPT, or of standard input, and writes one
+# JSON line per command). As root, LinuxCNC's realtime runs as the user named by RTAPI_USER
+# (default: nobody), with its FIFO and HOME in a fresh folder that user can write.
+set -eu
+here=$(cd "$(dirname "$0")" && pwd)
+comp={name}
+if [ ! -e "${{LINUXCNC_MODULES:-/usr/lib/linuxcnc/modules}}/$comp.so" ]; then
+    echo "the component $comp is not installed: run, in $here:" >&2
+    echo "    halcompile --install $comp.comp    (as root, or with sudo)" >&2
+    exit 2
+fi
+ini="$here/powerhead.ini"
+if [ "${{1:-}}" = "--headless" ]; then
+    ini="$here/powerhead_headless.ini"
+    if [ -n "${{2:-}}" ]; then
+        POWERHEAD_SCRIPT=$(cd "$(dirname "$2")" && pwd)/$(basename "$2")
+        export POWERHEAD_SCRIPT
+    fi
+fi
+if [ "$(id -u)" = 0 ]; then
+    user=${{RTAPI_USER:-nobody}}
+    run=$(mktemp -d "${{TMPDIR:-/tmp}}/powerhead-linuxcnc.XXXXXX")
+    chmod 1777 "$run"
+    RTAPI_UID=$(id -u "$user")
+    RTAPI_FIFO_PATH="$run/fifo"
+    HOME="$run"
+    export RTAPI_UID RTAPI_FIFO_PATH HOME
+    echo "LinuxCNC's log: $run/linuxcnc_print.txt and $run/linuxcnc_debug.txt" >&2
+fi
+cd "$here"
+exec linuxcnc "$ini"
 """
 
 
@@ -332,73 +541,152 @@ def _hal(name: str) -> str:
     return _HAL.replace("{hal}", name.replace("_", "-"))
 
 
-def _readme(head: Head, box: OperatingBox, guard: GuardConfig, name: str) -> str:
+def _readme(
+    head: Head,
+    machine: Machine,
+    box: OperatingBox,
+    guard: GuardConfig,
+    stop: StopModel,
+    axes: AxisLimits,
+    name: str,
+) -> str:
     hal = name.replace("_", "-")
-    return f"""# LinuxCNC kinematics for the power head {head.name!r}
+    rows = "\n".join(
+        f"| {a} | {axes.lower[k]:.3f} | {axes.upper[k]:.3f} | {axes.velocity[k]:.4g} | "
+        f"{axes.acceleration[k]:.4g} |"
+        for k, a in enumerate(AXES)
+    )
+    return f"""# LinuxCNC machine for the power head {head.name!r}
 
 Generated by `powerhead export-linuxcnc`. Everything here is rendered from powerhead's one core
 source; regenerate it after any change to the head file instead of editing it.
 
 | file | what it is |
 |---|---|
-| `powerhead_core.h`, `powerhead_core.c` | the C99 core: machine IK and FK, the exact check, the guard step |
+| `powerhead_core.h`, `powerhead_core.c` | the C99 core: machine IK and FK, the exact check, the guards |
 | `{name}.comp` | the kinematics component (halcompile), built on the core |
-| `powerhead.ini`, `powerhead.hal` | a simulated machine using it |
+| `powerhead.ini`, `powerhead.hal`, `powerhead_postgui.hal` | a simulated machine using it (AXIS display) |
+| `powerhead_headless.ini`, `headless.py` | the same machine without a display, driven by a script |
+| `tool.tbl` | its tool table (T1: no tool; T2: a 50 mm example) |
+| `run.sh` | starts the machine, as root or as a user |
 
 ## Conventions
 
 - Joints 0-4: tx, ty (the X/Y table) and the legs q1, q2, q3, in mm.
 - World: X, Y, Z of the tool tip in the work frame, in mm, and A, B (Eq. 2 of the paper) in
-  degrees. Z is up; Z = 0 is the head-frame plane z_tool = z_zero of the head file.
+  degrees. Z is up; Z = 0 is the head-frame plane z_tool = z_zero = {machine.z_zero!r} m. The
+  machine homes at X = Y = Z = A = B = 0.
+- Tool length: the programmed point is the tool tip, and the tool (G43 H..) lies along the
+  spindle axis. LinuxCNC hands the kinematics the tip shifted up along Z by the tool length;
+  the component reads the length from `motion.tooloffset.z` and puts the tip where the program
+  says, at any tilt (`powerhead nc` uses the same convention). Change the tool length (G43,
+  G49) with the tool axis vertical (A = B = 0). At a tilt the new length would move the legs at
+  once, by the change times |w - ez|: the kinematics refuse it instead (`kinematicsInverse`
+  returns -3, counted in `powerhead-kins.tool-refused`), LinuxCNC switches motion off with the
+  legs where they are, and once the machine is on again the world position shows the tip of
+  the new tool.
 - The forward kinematics is Newton's method from a closed-form start, at most {FK_MAX_ITER} steps,
-  legs matched to 1e-14 m, in the working mode (platform below the base, θ < 90°). When it
-  does not converge `kinematicsForward` returns -1 and never a pose.
-- The exact check and the guard use the head's Table 1 limits and the box {box.describe()};
-  the guard settings are: warn band {guard.warn_band} (m or rad), fastest credible leg speed
-  {guard.max_leg_speed} m/s, deceleration {guard.deceleration} m/s², stroke tolerance
-  {guard.stroke_tolerance} m, probe {guard.probe} m, frozen-sensor samples {guard.stuck_samples}
-  (0: off). They are compiled in; regenerate to change them.
+  legs matched to 1e-14 m, in the working mode. When it does not converge `kinematicsForward`
+  returns -1 and never a pose.
 
-## Build and install
+## How the machine protects the head
 
-On Debian, with `linuxcnc-uspace` and `linuxcnc-uspace-dev` installed:
+1. **Moves that end outside never start.** `kinematicsInverse` returns -2 for every pose
+   outside the protected set (every Table 1 limit by the exact check, and the box
+   {box.describe()}). LinuxCNC calls it on the end point of every queued move and refuses the
+   move: "... move on line N fails kinematicsInverse".
+2. **Moves that pass outside stop before the limit.** The HAL function `{hal}.0.guard` runs
+   after the motion controller every servo period. It judges the legs (`joint.N.pos-fb`) with
+   the exact check and predicts where they would come to rest if braked now: LinuxCNC's planner
+   brakes a move at the move's acceleration (half of it on blends and arcs), so it stops within
+   T = max over the axes of |axis speed| / ({stop.brake_fraction:g} · MAX_ACCELERATION), and each
+   leg travels at most |leg speed| · ({stop.latency * 1e3:g} ms + T/2). When the legs anywhere on
+   that way would be outside, `guard-stop` (to `motion.feed-inhibit` and `motion.jog-stop`)
+   and `guard-abort` (to `halui.abort`) rise: the head brakes on its path and the program or MDI command
+   ends. They hold until the legs have stood still for {stop.hold_time:g} s.
+3. **The last line.** Should a servo period's pose still lie outside, `kinematicsInverse` fails
+   there and LinuxCNC disables motion at once ("kinematicsInverse failed").
+4. **Joint speed and acceleration.** LinuxCNC 2.9 limits world moves per axis, not per joint.
+   The axis limits below are derived from the head's Jacobian over the protected set, so that
+   with every axis at its limit no leg exceeds {machine.leg_speed_max * 1e3:g} mm/s and
+   {machine.leg_accel_max * 1e3:g} mm/s², and the table {machine.rapid_feed * 1e3:g} mm/s (by these
+   bounds the legs reach at most {axes.joint_speed[2:].max():.4g} mm/s and
+   {axes.joint_accel[2:].max():.4g} mm/s²). A larger F is clipped by LinuxCNC's planner.
+
+| axis | MIN_LIMIT | MAX_LIMIT | MAX_VELOCITY (/s) | MAX_ACCELERATION (/s²) |
+|---|---|---|---|---|
+{rows}
+
+The axes' travel is the protected set's bounding box: it refuses what lies beyond it, the
+kinematics refuse the rest.
+
+## After a stop: the way back
+
+The machine stays on; the guard's `guard-state` is LIMIT ("would leave within the braking distance")
+while the head stands near the limit. Command a move or a jog back inside: it runs. A move
+that leads further out is stopped again within a few servo periods, and one whose end point is
+outside is refused. Should motion have been switched off (the last line, or an E-stop), switch
+the machine on again (F2 in AXIS, `on` in headless.py) and move back inside.
+
+## Build, install and run
+
+On Debian, with `linuxcnc-uspace` and `linuxcnc-uspace-dev` installed (`apt-get install
+--no-install-recommends linuxcnc-uspace linuxcnc-uspace-dev`):
 
 ```sh
-halcompile --compile {name}.comp     # builds {name}.so here
-sudo halcompile --install {name}.comp  # installs it beside LinuxCNC's own modules
+halcompile --compile {name}.comp     # builds {name}.so here (optional: a check that it builds)
+halcompile --install {name}.comp     # installs it beside LinuxCNC's modules (as root, or with sudo)
+./run.sh                             # the machine with AXIS (needs a display)
+./run.sh --headless commands.txt     # the machine without a display, running commands.txt
 ```
 
-## Load and try
+LinuxCNC loads modules by name from its module directory, so the component must be installed
+before the machine starts. As root, LinuxCNC refuses to run its realtime part unless
+`RTAPI_UID` names an unprivileged user and `RTAPI_FIFO_PATH` and `HOME` point at a folder that
+user can write: `run.sh` sets them (user `nobody`, or `RTAPI_USER`) and says where the log goes
+(`linuxcnc_print.txt`, `linuxcnc_debug.txt` in that folder; as a user, in your home folder).
+
+`commands.txt` for `headless.py` holds one command a line (`home`, `mdi G1 Z-10 F600`,
+`program part.ngc`, `jog A 60 5`, `on`, `wait 0.5`, `record samples.csv`); each command's result
+is one JSON line on standard output (or in the file `POWERHEAD_OUTPUT` names). For example:
 
 ```sh
-halrun
-halcmd: loadrt {name}
-halcmd: show pin powerhead-kins
-halcmd: unloadrt {name}
+printf 'home\nmdi G1 Z-20 A10 F600\nmdi G1 A60\n' > commands.txt
+./run.sh --headless commands.txt
 ```
-
-Run the simulated machine with `linuxcnc powerhead.ini` (after installing the component). It
-homes at the world origin, with every joint at the position the core's IK gives there.
 
 ## The pins
 
-- `powerhead-kins.last-iterations` (s32 out): Newton steps of the last forward kinematics;
-  `powerhead-kins.max-iterations` (s32 out): the bound, {FK_MAX_ITER};
-  `powerhead-kins.fk-failures` (u32 out): forward calls that did not converge.
-- `{hal}.0.guard-leg1..3` (float in, mm): the legs the guard judges;
-  `guard-state` (0 OK, 1 WARN, 2 LIMIT, 3 FAULT), `guard-reason`, `guard-ok`, `guard-warn`,
-  `guard-limit`, `guard-fault`, `guard-margin` (m or rad) and `guard-directions` (bit 2i: leg
-  i+1 may lengthen, bit 2i+1: shorten) are its outputs; the function
-  `{hal}.0.guard` runs it (add it to the servo thread). The {N_GUARD_OUT} outputs of
-  `powerhead_guard_step` are described in `powerhead_core.h`.
+- `powerhead-kins.tool-length` (float in, mm): the tool length, from `motion.tooloffset.z`;
+  `powerhead-kins.motion-enabled` (bit in, from `motion.motion-enabled`); `tool-refused` (u32
+  out): inverse calls refused because the tool length changed at a tilt.
+- `powerhead-kins.last-iterations`, `max-iterations` (s32 out): Newton steps of the last forward
+  kinematics, and the bound {FK_MAX_ITER}; `fk-failures` (u32 out): forward calls that did not
+  converge; `refused`, `unreachable` (u32 out): inverse calls refused (outside the protected
+  set, or no head pose).
+- Inputs of the guard: `{hal}.0.guard-leg1..3` (float in, mm), `guard-axis-x..b` (float in,
+  mm and deg), `guard-homed` (bit in).
+- Outputs: `{hal}.0.guard-state` (0 OK, 1 WARN, 2 LIMIT, 3 FAULT; FAULT until the first valid
+  sample after homing), `guard-reason` (11: not homed; the others in `powerhead_core.h`),
+  `guard-ok`, `guard-warn`, `guard-limit`, `guard-fault`, `guard-stop`, `guard-abort` (bits),
+  `guard-stops` (u32: stops requested since the component was loaded),
+  `guard-margin-mm` (the smallest length margin: stroke, δ, z_tool, box z; mm),
+  `guard-margin-deg` (the smallest angle margin: revolute, α, β, box θ; degrees; both 0 when
+  not judged), `guard-binding` (the smallest margin's row, in `powerhead_core.h`'s order),
+  `guard-brake-mm` (the way the legs would still travel, mm), `guard-stop-time` (s) and
+  `guard-directions` (bit 2i: leg i+1 may lengthen, bit 2i+1: shorten).
+
+The guard's settings: warning band {guard.warn_band} (m or rad), fastest credible leg speed
+{guard.max_leg_speed} m/s, stroke tolerance {guard.stroke_tolerance} m; the stop model: latency
+{stop.latency * 1e3:g} ms, braking at {stop.brake_fraction:g} of the move's acceleration, at rest
+below {stop.still_speed * 1e3:g} mm/s, hold {stop.hold_time:g} s. They are compiled in; regenerate to
+change them.
 
 ## Using the core without LinuxCNC
 
 `powerhead_core.c` is plain C99 with no allocation, no mutable globals and no libm beyond
 sqrt, sin, cos, asin and atan2. Compile it with `-std=c99` (no FMA contraction) and link
-with `-lm`; `powerhead_core.h` declares `powerhead_inverse`, `powerhead_forward`,
-`powerhead_check_exact`, `powerhead_margins`, `powerhead_guard_reset` and
-`powerhead_guard_step`.
+with `-lm`; `powerhead_core.h` declares every function.
 """
 
 
@@ -413,13 +701,25 @@ def linuxcnc_files(
     if not name.isidentifier() or not name.isascii():
         raise InputError("component name", name, "must be a C identifier (letters, digits, _)")
     box, guard = box or OperatingBox(), guard or GuardConfig()
-    core = core_files(head, box, machine, guard)
+    home = _home_joints(head, machine, box)
+    axes = derive_axis_limits(head, machine, box, tool_length=MAX_TOOL_MM)
+    stop = StopModel(
+        axis_accel=tuple(float(a) for a in axes.acceleration),  # type: ignore[arg-type]
+        latency=LATENCY_PERIODS * SERVO_PERIOD_NS * 1e-9,
+    )
+    core = core_files(head, box, machine, guard, stop=stop)
     files = {
         "powerhead_core.h": core.header,
         "powerhead_core.c": core.source,
         f"{name}.comp": _comp(head, name),
-        "powerhead.ini": _ini(head, machine, name),
+        "powerhead.ini": _ini(head, machine, axes, home, name, "axis"),
+        "powerhead_headless.ini": _ini(head, machine, axes, home, name, "./headless.py"),
         "powerhead.hal": _hal(name),
-        "README.md": _readme(head, box, guard, name),
+        "powerhead_postgui.hal": _POSTGUI,
+        "tool.tbl": _TOOLS,
+        "powerhead.var": "",
+        "headless.py": _DISPLAY_SOURCE,
+        "run.sh": _RUN.format(name=name),
+        "README.md": _readme(head, machine, box, guard, stop, axes, name),
     }
-    return LinuxcncFiles(files)
+    return LinuxcncFiles(files, frozenset({"headless.py", "run.sh"}))

@@ -56,7 +56,8 @@ STATE_NAMES = ("OK", "WARN", "LIMIT", "FAULT")
     R_OUTSIDE,
     R_BRAKING,
     R_WARN,
-) = range(11)
+    R_NOT_HOMED,
+) = range(12)
 REASON_NAMES = (
     "",
     "non-finite input",
@@ -69,6 +70,7 @@ REASON_NAMES = (
     "outside the protected set",
     "would leave within the braking distance",
     "within the warning band",
+    "the machine is not homed",
 )
 ALL_DIRECTIONS = 63
 
@@ -141,14 +143,19 @@ def _smallest(m):  # type: ignore[no-untyped-def]
     return best
 
 
+#: guard_judge's return value for an inside sample whose verdict waits for the braking test.
+PENDING = -1
+
+
 @njit(cache=True, error_model="numpy")
-def guard_step(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out, wk, x, m, scratch):  # type: ignore[no-untyped-def]
-    """Judge one sample at time t (s) with legs q (m) and, when ``has_v`` is 1, leg speeds v
-    (m/s): returns the state (0 OK, 1 WARN, 2 LIMIT, 3 FAULT); out gets the state, the reason,
-    the smallest margin, the direction bits and the 25 margins (NaN when not judged). m holds
-    the sample's margins and pose (N_OUT doubles), scratch N_OUT + 50 doubles."""
+def guard_judge(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out, wk, x, m, scratch, w):  # type: ignore[no-untyped-def]
+    """Every test of :func:`guard_step` before the braking test, in its order: returns FAULT
+    or LIMIT (outside) with the verdict in out, or PENDING for an inside sample (margins,
+    smallest margin and directions in out, pose in m). w[0..2] get the leg speeds (m/s: given,
+    or the backward differences) and w[3] 1 when they are known, else 0."""
     out[_GOMARGIN] = math.nan
     out[_GODIRS] = 0.0
+    w[3] = 0.0
     for j in range(N_MARGINS):
         out[_GOM + j] = math.nan
     if not (math.isfinite(t) and math.isfinite(q1) and math.isfinite(q2) and math.isfinite(q3)):
@@ -160,10 +167,10 @@ def guard_step(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out, wk, x, m, scratc
     hi = g[_GQMAX] + g[_GTOL]
     if not (lo <= q1 and q1 <= hi and lo <= q2 and q2 <= hi and lo <= q3 and q3 <= hi):
         return _verdict(out, FAULT, R_STROKE)
-    w1 = v1
-    w2 = v2
-    w3 = v3
-    known = has_v
+    w[0] = v1
+    w[1] = v2
+    w[2] = v3
+    w[3] = 1.0 if has_v == 1 else 0.0
     if st[_SHAVE] == 1.0:
         dt = t - st[_ST]
         if dt < 0.0:
@@ -187,11 +194,11 @@ def guard_step(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out, wk, x, m, scratc
         if g[_GSTUCK] > 0.0 and st[_SREP] >= g[_GSTUCK]:
             st[_ST] = t
             return _verdict(out, FAULT, R_STUCK)
-        if known == 0:
-            w1 = (q1 - st[_SQ1]) / dt
-            w2 = (q2 - st[_SQ2]) / dt
-            w3 = (q3 - st[_SQ3]) / dt
-            known = 1
+        if has_v == 0:
+            w[0] = (q1 - st[_SQ1]) / dt
+            w[1] = (q2 - st[_SQ2]) / dt
+            w[2] = (q3 - st[_SQ3]) / dt
+            w[3] = 1.0
     st[_SHAVE] = 1.0
     st[_ST] = t
     st[_SQ1] = q1
@@ -210,22 +217,42 @@ def guard_step(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out, wk, x, m, scratc
         out[_GODIRS] = exact_directions(p, m, g[_GPROBE], wk, scratch)
     if r == 0:
         return _verdict(out, LIMIT, R_OUTSIDE)
-    if known == 1:
+    return PENDING
+
+
+@njit(cache=True, error_model="numpy")
+def guard_inside(g, out):  # type: ignore[no-untyped-def]
+    """The verdict on an inside sample whose braking test passed: WARN within the warning
+    band, else OK."""
+    if out[_GOMARGIN] < g[_GWARN]:
+        return _verdict(out, WARN, R_WARN)
+    return _verdict(out, OK, R_NONE)
+
+
+@njit(cache=True, error_model="numpy")
+def guard_step(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out, wk, x, m, scratch):  # type: ignore[no-untyped-def]
+    """Judge one sample at time t (s) with legs q (m) and, when ``has_v`` is 1, leg speeds v
+    (m/s): returns the state (0 OK, 1 WARN, 2 LIMIT, 3 FAULT); out gets the state, the reason,
+    the smallest margin, the direction bits and the 25 margins (NaN when not judged). m holds
+    the sample's margins and pose (N_OUT doubles), scratch N_OUT + 50 doubles."""
+    w = np.empty(4)
+    r = guard_judge(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out, wk, x, m, scratch, w)
+    if r != PENDING:
+        return r
+    if w[3] == 1.0:
         two_dec = 2.0 * g[_GDECEL]
-        d1 = w1 * w1 / two_dec
-        d2 = w2 * w2 / two_dec
-        d3 = w3 * w3 / two_dec
-        if w1 < 0.0:
+        d1 = w[0] * w[0] / two_dec
+        d2 = w[1] * w[1] / two_dec
+        d3 = w[2] * w[2] / two_dec
+        if w[0] < 0.0:
             d1 = -d1
-        if w2 < 0.0:
+        if w[1] < 0.0:
             d2 = -d2
-        if w3 < 0.0:
+        if w[2] < 0.0:
             d3 = -d3
         z = m[N_MARGINS]
         u = m[N_MARGINS + 1]
         v = m[N_MARGINS + 2]
         if exact_decide_from(p, q1 + d1, q2 + d2, q3 + d3, z, u, v, wk, x) != 1:
             return _verdict(out, LIMIT, R_BRAKING)
-    if margin < g[_GWARN]:
-        return _verdict(out, WARN, R_WARN)
-    return _verdict(out, OK, R_NONE)
+    return guard_inside(g, out)

@@ -121,33 +121,66 @@ def machine_rows(joints, t, move, limits, smallest, row, col_min, col_at, offset
 
 # -- one sample, in the core subset (see powerhead.limits.controller.core) -------------------
 
-#: The machine's parameter vector: z_zero (m) and the tool length (m, along the tool axis).
-_MZ0, _MTOOL = 0, 1
-N_MACHINE_PARAMS = 2
+#: The machine's parameter vector: z_zero (m), a tool length compiled in (m, along the tool
+#: axis), then the stop model of the machine's guard (see
+#: :mod:`powerhead.limits.guard.machine_guard_kernel`): its latency (s), the fraction of an
+#: axis's acceleration the planner is sure to brake with, the five world axes' accelerations
+#: (X, Y, Z in mm/s², A, B in deg/s²), the leg speed below which a leg is at rest (m/s) and
+#: how long the machine must stay at rest before a stop is released (s).
+_MZ0, _MTOOL, _MLAT, _MKAPPA, _MACC = 0, 1, 2, 3, 4
+_MSTILL, _MHOLD = 9, 10
+N_MACHINE_PARAMS = 11
 #: Degrees per radian and radians per degree.
 _DEG = 180.0 / math.pi
 _RAD = math.pi / 180.0
 
 
-def machine_vector(z_zero: float, tool_length: float = 0.0) -> FloatArray:
-    """The machine's parameter vector: z_zero and the tool length, both in m."""
-    return np.array([z_zero, tool_length], dtype=float)
+def machine_vector(
+    z_zero: float,
+    tool_length: float = 0.0,
+    *,
+    latency: float = 0.0,
+    brake_fraction: float = 1.0,
+    axis_accel: tuple[float, float, float, float, float] = (math.inf,) * 5,
+    still_speed: float = 0.0,
+    hold_time: float = 0.0,
+) -> FloatArray:
+    """The machine's parameter vector: z_zero and the tool length in m, and the guard's stop
+    model (s; a fraction; mm/s² and deg/s² for X Y Z A B; m/s; s). The defaults describe a
+    machine that stops at once."""
+    return np.array(
+        [z_zero, tool_length, latency, brake_fraction, *axis_accel, still_speed, hold_time],
+        dtype=float,
+    )
 
 
 @njit(cache=True, error_model="numpy")
 def machine_inverse_into(p, mc, world, joints, wk):  # type: ignore[no-untyped-def]
-    """Joints (mm) of a world sample X, Y, Z (mm), A, B (deg): 0, or -1 when the pose has no
-    head pose (θ ≥ 90°, the platform above the base, or a non-finite input; joints NaN).
-    ``p`` is the exact kernel's parameter vector, ``mc`` :func:`machine_vector`'s."""
+    """Joints (mm) of a world sample X, Y, Z (mm), A, B (deg) with the machine vector's tool
+    length: :func:`machine_inverse_tool_into`."""
+    x = np.empty(3)
+    return machine_inverse_tool_into(p, mc, world, mc[_MTOOL], joints, wk, x)
+
+
+@njit(cache=True, error_model="numpy")
+def machine_inverse_tool_into(p, mc, world, tool, joints, wk, x):  # type: ignore[no-untyped-def]
+    """Joints (mm) of a world sample X, Y, Z (mm), A, B (deg), the tool tip, with a tool of
+    length ``tool`` (m) along the tool axis beyond the gauge point: 0, or -1 when the pose has
+    no head pose (θ ≥ 90°, the platform above the base, or a non-finite input; joints NaN).
+    ``p`` is the exact kernel's parameter vector, ``mc`` :func:`machine_vector`'s; wk gets the
+    legs (m) and leg vectors of :func:`~powerhead.kinematics.fk_kernel.legs_into`, x[0..2]
+    the head pose (z_platform m, u, v) as the FK would return it."""
     alpha = world[3] * _RAD
     beta = world[4] * _RAD
     u = math.sin(alpha)
     ca = math.cos(alpha)
     v = ca * math.sin(beta)
     c = ca * math.cos(beta)
-    reach = mc[_MTOOL] + p[_E]
+    reach = tool + p[_E]
     zp = mc[_MZ0] - 1e-3 * world[2] - reach * c
     ok = 1
+    if not math.isfinite(tool):
+        ok = 0
     # θ < 90°, as atan2(|s|, cos θ) in double precision (c > 0 alone takes θ = 90° − 1e-17).
     if not (math.atan2(math.sqrt(u * u + v * v), c) < 0.5 * math.pi and zp > 0.0):
         ok = 0
@@ -158,6 +191,9 @@ def machine_inverse_into(p, mc, world, joints, wk):  # type: ignore[no-untyped-d
             joints[j] = math.nan
         return -1
     legs_into(p, zp, u, v, wk)
+    x[0] = zp
+    x[1] = u
+    x[2] = v
     a = p[_A]
     kk = 1.0 / (1.0 + c)
     tip_x = a * kk * u * v + reach * v
@@ -171,13 +207,21 @@ def machine_inverse_into(p, mc, world, joints, wk):  # type: ignore[no-untyped-d
 
 @njit(cache=True, error_model="numpy")
 def machine_forward_into(p, mc, joints, world, wk, x):  # type: ignore[no-untyped-def]
-    """World X, Y, Z (mm), A, B (deg) of joints tx, ty, q1..q3 (mm) by the Newton FK (legs to
-    1e-14 m, θ < 90°): 0, or -1 when it did not converge (world NaN). x gets the FK result
-    (z, u, v, residual, iterations)."""
+    """World X, Y, Z (mm), A, B (deg) of joints (mm) with the machine vector's tool length:
+    :func:`machine_forward_tool_into`."""
+    return machine_forward_tool_into(p, mc, joints, mc[_MTOOL], world, wk, x)
+
+
+@njit(cache=True, error_model="numpy")
+def machine_forward_tool_into(p, mc, joints, tool, world, wk, x):  # type: ignore[no-untyped-def]
+    """World X, Y, Z (mm), A, B (deg) of the tool tip, for joints tx, ty, q1..q3 (mm) and a
+    tool of length ``tool`` (m), by the Newton FK (legs to 1e-14 m, θ < 90°): 0, or -1 when it
+    did not converge or the tool length is not finite (world NaN). x gets the FK result (z, u,
+    v, residual, iterations)."""
     ok = fk_solve(
         p, 1e-3 * joints[2], 1e-3 * joints[3], 1e-3 * joints[4], 1e-14, FK_MAX_ITER, 1.0, wk, x
     )
-    if ok == 0:
+    if ok == 0 or not math.isfinite(tool):
         for j in range(5):
             world[j] = math.nan
         return -1
@@ -187,7 +231,7 @@ def machine_forward_into(p, mc, joints, world, wk, x):  # type: ignore[no-untype
     c = math.sqrt(1.0 - u * u - v * v)
     k = 1.0 / (1.0 + c)
     a = p[_A]
-    reach = mc[_MTOOL] + p[_E]
+    reach = tool + p[_E]
     tip_x = a * k * u * v + reach * v
     tip_y = 0.5 * a * k * (u * u - v * v) - reach * u
     tip_z = z + reach * c

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import shlex
 
 from powerhead._atomic import write_text_atomic
 from powerhead.app.commands.common import add_box_options, add_head_option, box_from_args, load_head
@@ -18,10 +19,12 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p = sub.add_parser(
         "export-linuxcnc",
         help="generate a LinuxCNC kinematics component (and the C core) for the head",
-        description="Write powerhead_core.h/.c (machine IK and FK, the exact check, the guard "
-        f"step), {COMPONENT}.comp (kinematicsForward/Inverse/Type/Home and a HAL guard "
-        "function, for halcompile), an example simulated machine (INI and HAL) and a README "
-        "into DIR. The head, its [machine] table and the box are compiled in.",
+        description="Write powerhead_core.h/.c (machine IK and FK, the exact check, the guards), "
+        f"{COMPONENT}.comp (kinematicsForward/Inverse/Type/Home refusing poses outside the "
+        "protected set, and a HAL guard that stops the head before a limit), a simulated "
+        "machine (INI with AXIS or headless, HAL, tool table, axis limits derived from the "
+        "head), run.sh and a README into DIR. The head, its [machine] table and the box are "
+        "compiled in.",
     )
     add_head_option(p)
     add_box_options(p)
@@ -40,9 +43,11 @@ def run(args: argparse.Namespace) -> int:
     with output_directory(args.out) as folder:
         for name, text in files.files.items():
             write_text_atomic(folder / name, text)
+            if name in files.executable:
+                (folder / name).chmod(0o755)
     print(
-        f"wrote the LinuxCNC kinematics of head {head.name!r} to {args.out} "
-        f"({len(files.files)} files); build with: cd {args.out} && halcompile --compile "
-        f"{COMPONENT}.comp"
+        f"wrote the LinuxCNC machine of head {head.name!r} to {args.out} "
+        f"({len(files.files)} files); install and run with: cd {shlex.quote(str(args.out))} && "
+        f"halcompile --install {COMPONENT}.comp && ./run.sh --headless"
     )
     return 0

@@ -1,0 +1,132 @@
+"""Running an exported LinuxCNC machine for real, headless, from a test.
+
+:func:`run_machine` exports the machine of a head (under a component name of its own), builds
+and installs the component with ``halcompile --install``, starts ``run.sh --headless`` (the
+exported ``headless.py`` is the display: LinuxCNC's ``milltask`` and ``motmod`` run in
+userspace) inside ``unshare --fork --pid --mount-proc --ipc``, so that no process and no shared
+memory outlives it, feeds it the commands, and returns what it reported (one record per
+command) and what it recorded every servo period (``halsampler``). The component is removed
+again afterwards.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import tempfile
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from powerhead.limits.controller.linuxcnc import SERVO_PERIOD_NS, linuxcnc_files
+from powerhead.robot.head import Head
+from powerhead.robot.machine import Machine
+
+MODULES = Path("/usr/lib/linuxcnc/modules")
+
+
+def unavailable() -> str | None:
+    """Why the real machine cannot run here, or None."""
+    for exe in ("linuxcnc", "halcompile", "milltask", "halsampler", "unshare"):
+        if shutil.which(exe) is None:
+            return f"{exe} is missing: make test installs linuxcnc-uspace and linuxcnc-uspace-dev"
+    if os.geteuid() != 0 or not os.access(MODULES, os.W_OK):
+        return "installing a component into LinuxCNC's module directory needs root"
+    return None
+
+
+@dataclass(frozen=True)
+class Run:
+    """What one run of the machine reported and recorded.
+
+    Attributes:
+        results: one dict per command (``headless.py``'s JSON lines).
+        samples: the recording, one row per servo period: columns of ``names``.
+        names: the recorded signals (``headless.py``'s RECORD).
+        folder: the exported machine's folder.
+        log: what ``linuxcnc`` printed.
+    """
+
+    results: list[dict[str, object]]
+    samples: np.ndarray
+    names: tuple[str, ...]
+    folder: Path
+    log: str
+
+    def column(self, name: str) -> np.ndarray:
+        return self.samples[:, self.names.index(name)]
+
+    @property
+    def period(self) -> float:
+        return SERVO_PERIOD_NS * 1e-9
+
+
+def run_machine(
+    head: Head,
+    commands: Sequence[str],
+    work: Path,
+    *,
+    machine: Machine | None = None,
+    files: dict[str, str] | None = None,
+    timeout: float = 240.0,
+    tag: str = "",
+) -> Run:
+    """Run ``commands`` (``headless.py``'s language; a ``record`` is added first) on the
+    exported machine of ``head``; ``files`` are written beside the machine (programs)."""
+    name = f"powerhead_kins_t{os.getpid()}{tag}"
+    folder = work / "machine"
+    folder.mkdir(parents=True)
+    exported = linuxcnc_files(head, machine or Machine(), name=name)
+    for fname, text in exported.files.items():
+        (folder / fname).write_text(text, encoding="utf-8")
+        if fname in exported.executable:
+            (folder / fname).chmod(0o755)
+    for fname, text in (files or {}).items():
+        (folder / fname).write_text(text, encoding="utf-8")
+    record = folder / "samples.csv"
+    script = folder / "commands.txt"
+    script.write_text("\n".join([f"record {record}", *commands]) + "\n", encoding="utf-8")
+    output = folder / "results.jsonl"
+    installed = MODULES / f"{name}.so"
+    home = Path(tempfile.mkdtemp(prefix="powerhead-lcnc-"))
+    home.chmod(0o1777)
+    env = {
+        **os.environ,
+        "POWERHEAD_OUTPUT": str(output),
+        "RTAPI_USER": "nobody",
+        "TMPDIR": str(home),
+    }
+    try:
+        build = subprocess.run(
+            ["halcompile", "--install", f"{name}.comp"],
+            cwd=folder,
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+        assert build.returncode == 0, build.stdout + build.stderr
+        run = subprocess.run(
+            ["unshare", "--fork", "--pid", "--mount-proc", "--ipc", "./run.sh", "--headless",
+             str(script)],
+            cwd=folder,
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=timeout,
+        )  # fmt: skip
+        log = run.stdout + run.stderr
+        for p in home.glob("powerhead-linuxcnc.*/linuxcnc_print.txt"):
+            log += p.read_text(errors="replace")
+        assert output.is_file(), log
+        results = [json.loads(line) for line in output.read_text().splitlines() if line]
+        assert len(results) == len(commands) + 1, log
+        header = record.read_text().splitlines()[0].split(",")
+        samples = np.loadtxt(record, delimiter=",", skiprows=1, ndmin=2)
+        return Run(results[1:], samples, tuple(header), folder, log)
+    finally:
+        installed.unlink(missing_ok=True)
+        shutil.rmtree(home, ignore_errors=True)

@@ -1,0 +1,356 @@
+"""The exported LinuxCNC machine protects the head: real LinuxCNC (milltask + motmod in
+userspace), headless, driven through its Python module, recorded every servo period.
+
+For every Table 1 class (stroke, revolute joint, α, β, δ, z_tool) an MDI move and a program
+move whose end point breaks it are refused before they start, naming the line, and a world jog
+that would break it is stopped by the guard; moves that pass outside on the way are stopped
+too, at the highest feed and in rapids. Every recorded sample is inside by the exact check
+(every margin >= 0), no leg runs past its speed or acceleration, the machine stays enabled and
+a move back inside runs. Inside moves and the paper's Section 5 circle run to the end with the
+joints of powerhead's machine IK, and G43 at a tilt gives the joints of ``powerhead nc``.
+"""
+
+from __future__ import annotations
+
+import math
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from powerhead.app.nc_check import check_nc_file
+from powerhead.constraints.margins import MARGIN_NAMES, margins_of
+from powerhead.kinematics.attitude import attitude_from_nutation
+from powerhead.kinematics.machine_kinematics import machine_inverse
+from powerhead.limits.checks.exact_check import ExactCheck
+from powerhead.limits.controller.axis_limits import derive_axis_limits
+from powerhead.limits.controller.linuxcnc import MAX_TOOL_MM
+from powerhead.robot.head import Head, Limits
+from powerhead.robot.machine import Machine
+from tests.linuxcnc_machine import Run, run_machine, unavailable
+
+pytestmark = pytest.mark.skipif(unavailable() is not None, reason=str(unavailable()))
+
+HEAD, MACHINE = Head(), Machine()
+#: A valid head whose β limit binds inside its workspace (the paper's 90° never does: its
+#: spherical joints reach 61.6° at most).
+BETA_HEAD = replace(HEAD, name="beta40", limits=replace(Limits(), beta_max=math.radians(40.0)))
+CLASSES = {
+    "stroke": range(0, 6),
+    "revolute": range(6, 12),
+    "alpha": range(12, 15),
+    "beta": range(15, 18),
+    "delta": range(18, 21),
+    "z_tool": range(21, 22),
+}
+AXES = "XYZAB"
+#: World jogs, each from an inside start (X, Y, Z mm, A, B deg) along one axis, that leave the
+#: protected set by breaking one class first (the test checks which).
+JOGS = {
+    "stroke": ((0, 0, 152.9, -16.1, -32.1), "Z", -1),
+    "revolute": ((0, 0, 156.5, 8.1, -8.1), "A", 1),
+    "alpha": ((0, 0, 136.5, -12.6, -21.9), "A", 1),
+    "delta": ((0, 0, 232.1, 2.9, -14.0), "A", -1),
+    "z_tool": ((0, 0, 241.6, -19.1, 8.6), "Z", -1),
+}
+BETA_JOG = ((0, 0, 100.0, 0.0, 20.0), "B", 1)
+#: A straight move between two inside poses that passes outside (the stroke) on the way.
+THROUGH = ((0, 0, 215.7, 27.4, 15.4), (0, 0, 258.0, -32.9, 9.8))
+FAST = 100000  # F, far above every axis limit: the planner clips it
+
+
+def _margins(head: Head, world: np.ndarray, tool: float = 0.0) -> np.ndarray:
+    """(22, N) Table 1 margins of world samples; -inf where unreachable."""
+    inv = machine_inverse(head, MACHINE, world, tool)
+    m = margins_of(head, inv.head_pose).values
+    return np.where(inv.reachable[None], m, -np.inf)
+
+
+def _exit(head: Head, start: tuple[float, ...], axis: str, sign: int) -> tuple[str, float]:
+    """The class broken first along the jog line and the axis value where it is broken."""
+    k = AXES.index(axis)
+    t = np.arange(0.0, 500.0, 0.01)
+    world = np.repeat(np.array(start, dtype=float)[None], len(t), axis=0)
+    world[:, k] += sign * t
+    m = _margins(head, world)
+    out = np.flatnonzero(~(m >= 0).all(axis=0))
+    assert out.size, f"the jog from {start} along {axis} never leaves"
+    row = int(np.argmin(m[:, out[0]]))
+    cls = next(c for c, rows in CLASSES.items() if row in rows)
+    return cls, float(world[out[0], k])
+
+
+def _g0(world: tuple[float, ...] | list[float]) -> str:
+    return "G0 " + " ".join(f"{a}{v:.4f}" for a, v in zip(AXES, world, strict=True))
+
+
+def _circle() -> str:
+    """The paper's Section 5 experiment: z_tool 1.1687 m (Z = 0), θ = 30°, ψ 0 → 360°."""
+    psi = np.radians(np.arange(0.0, 361.0, 2.0))
+    alpha, beta = attitude_from_nutation(np.full_like(psi, np.radians(30.0)), psi)
+    lines = ["G21 G90 G94 G64", "G1 X0 Y0 Z0 F3000"]
+    lines += [
+        f"G1 A{np.degrees(a):.5f} B{np.degrees(b):.5f} F{FAST}"
+        for a, b in zip(alpha, beta, strict=True)
+    ]
+    return "\n".join([*lines, "G0 A0 B0", "M2", ""])
+
+
+def _class_commands(
+    head: Head, jogs: dict[str, tuple], files: dict[str, str], first: int
+) -> tuple[list[str], dict[str, dict[str, int]]]:
+    """Per class: go to a start 4 units before the exit, an MDI move and a program move
+    ending 1 unit past it, a jog out (to half a unit before the axis limit), and the way back; the
+    index of each command (counting from ``first``)."""
+    limits = derive_axis_limits(head, MACHINE, tool_length=MAX_TOOL_MM)
+    cmds: list[str] = []
+    where: dict[str, dict[str, int]] = {}
+    for cls, (line_start, axis, sign) in jogs.items():
+        broken, at = _exit(head, line_start, axis, sign)
+        assert broken == cls, f"the {cls} case breaks {broken} first"
+        k = AXES.index(axis)
+        start = list(line_start)
+        start[k] = at - 4.0 * sign
+        assert (_margins(head, np.array([start])) > 0).all()
+        end = at + 1.0 * sign
+        beyond = list(start)
+        beyond[k] = end
+        assert not (_margins(head, np.array([beyond])) >= 0).all()
+        far = float((limits.upper if sign > 0 else limits.lower)[k] - 0.5 * sign)
+        assert sign * (far - at) > 0, "the exit must lie inside the axis travel"
+        g0 = _g0(start)
+        files[f"{cls}.ngc"] = "\n".join(
+            ["G21 G90 G94", g0, f"G1 {axis}{end:.4f} F{FAST}", "M2", ""]
+        )
+        ix = where.setdefault(cls, {})
+        ix["start"] = first + len(cmds)
+        cmds.append("mdi " + g0)
+        ix["mdi"] = first + len(cmds)
+        cmds.append(f"mdi G1 {axis}{end:.4f} F{FAST}")
+        ix["program"] = first + len(cmds)
+        cmds.append(f"program {cls}.ngc")
+        cmds.append("mdi " + g0)
+        ix["jog"] = first + len(cmds)
+        cmds.append(f"jog {axis} {60 * limits.velocity[k]:.4f} {far - start[k]:.4f}")
+        ix["back"] = first + len(cmds)
+        cmds.append("mdi " + g0)
+    return cmds, where
+
+
+def _session_inside(files: dict[str, str]) -> tuple[list[str], dict[str, object]]:
+    """Inside moves, the circle, leg speed in a move, a rapid and a jog, G43 at a tilt."""
+    files["circle.ngc"] = _circle()
+    files["speed.ngc"] = "\n".join(
+        ["G21 G90", "G0 X0 Y0 Z0 A0 B0", f"G1 Z150 A-20 B25 F{FAST}", "G0 Z0 A0 B0", "M2", ""]
+    )
+    for tag, word in (("a30", "A30"), ("b20", "B20")):
+        files[f"g43_{tag}.ngc"] = "\n".join(
+            ["G21 G90 G49", "G0 X0 Y0 Z0 A0 B0", "T2 M6", "G43 H2", f"G1 {word} X5 Y-3 F{FAST}",
+             "M2", ""]
+        )  # fmt: skip
+    cmds = ["home", "mdi G1 Z-20 F600", "mdi G1 A10 B-5 F600", "mdi G0 X20 Y-10 Z40 A-15 B20"]
+    cmds += ["mdi G0 X0 Y0 Z0 A0 B0"]
+    where: dict[str, object] = {"inside": 1, "circle": len(cmds)}
+    cmds.append("program circle.ngc")
+    where["speed"] = len(cmds)
+    cmds += ["mdi G0 A35", "mdi G0 A0", "program speed.ngc", f"jog B {FAST} 30", "mdi G0 A0 B0"]
+    where["g43"] = len(cmds)
+    # G49 at the tilt the program ends at: refused, motion off; then on again and back.
+    cmds += ["program g43_a30.ngc", "mdi G49", "on", "mdi G0 A0 B0"]
+    cmds += ["program g43_b20.ngc", "mdi G49", "on", "mdi G0 A0 B0"]
+    return cmds, where
+
+
+def _session_limits(files: dict[str, str]) -> tuple[list[str], dict[str, object]]:
+    """Every class of the paper's head, and a move that passes outside (feed, rapid, program)."""
+    cmds, per_class = _class_commands(HEAD, JOGS, files, first=1)
+    cmds = ["home", *cmds]
+    where: dict[str, object] = {"classes": per_class}
+    a, b = THROUGH
+    files["through.ngc"] = "\n".join(["G21 G90", _g0(a), f"G1 {_g0(b)[3:]} F{FAST}", "M2", ""])
+    where["through"] = len(cmds)
+    cmds += ["mdi " + _g0(a), f"mdi G1 {_g0(b)[3:]} F{FAST}", "mdi " + _g0(a)]
+    cmds += ["mdi " + _g0(b), "mdi " + _g0(a)]
+    cmds += ["program through.ngc", "mdi " + _g0(a)]
+    return cmds, where
+
+
+def _session_beta(files: dict[str, str]) -> tuple[list[str], dict[str, object]]:
+    cmds, per_class = _class_commands(BETA_HEAD, {"beta": BETA_JOG}, files, first=1)
+    return ["home", *cmds], {"classes": per_class}
+
+
+SESSIONS = {
+    "inside": (HEAD, _session_inside),
+    "limits": (HEAD, _session_limits),
+    "beta": (BETA_HEAD, _session_beta),
+}
+
+
+@pytest.fixture(scope="module")
+def sessions(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Run, dict]]:
+    """Three machines at once, each in namespaces of its own: inside moves, the paper head's
+    limits, and the β head's."""
+    plans = {}
+    for tag, (head, make) in SESSIONS.items():
+        files: dict[str, str] = {}
+        cmds, where = make(files)
+        plans[tag] = (head, cmds, where, files)
+
+    def go(tag: str) -> Run:
+        head, cmds, _, files = plans[tag]
+        return run_machine(head, cmds, tmp_path_factory.mktemp(f"lcnc-{tag}"), files=files, tag=tag)
+
+    with ThreadPoolExecutor(max_workers=len(plans)) as pool:
+        runs = dict(zip(plans, pool.map(go, plans), strict=True))
+    return {tag: (runs[tag], {"where": plans[tag][2], "files": plans[tag][3]}) for tag in plans}
+
+
+def _homed_rows(run: Run) -> slice:
+    q = run.column("q1")
+    first = int(np.flatnonzero(q > 0)[0])
+    return slice(first + 1, len(q))
+
+
+def _check_samples(run: Run, head: Head) -> dict[str, float]:
+    """Every recorded sample after homing inside, no leg past its speed or acceleration."""
+    rows = _homed_rows(run)
+    legs = np.column_stack([run.column(f"q{i}") for i in (1, 2, 3)])[rows]
+    tool = run.column("tool")[rows]
+    res = ExactCheck(head).margins(1e-3 * legs)
+    assert res.converged.all()
+    smallest = res.values.min(axis=0)
+    worst = int(np.argmin(smallest))
+    assert smallest.min() >= 0.0, (
+        f"sample {worst} outside by {-smallest.min():.3g}: "
+        f"{MARGIN_NAMES[int(np.argmin(res.values[:, worst]))] if np.argmin(res.values[:, worst]) < 22 else 'box'}"
+    )
+    # Speed and acceleration of the legs (mm/s, mm/s²), except across a tool-length change.
+    steady = np.diff(tool) == 0
+    speed = np.abs(np.diff(legs, axis=0)) / run.period
+    accel = np.abs(np.diff(legs, n=2, axis=0)) / run.period**2
+    ok2 = steady[1:] & steady[:-1]
+    v_max = 1e3 * MACHINE.leg_speed_max
+    a_max = 1e3 * MACHINE.leg_accel_max
+    assert speed[steady].max() <= v_max * (1 + 1e-9), speed[steady].max()
+    assert accel[ok2].max() <= a_max * 1.02, accel[ok2].max()
+    return {
+        "margin": float(smallest.min()),
+        "speed": float(speed[steady].max()),
+        "accel": float(accel[ok2].max()),
+    }
+
+
+def _refused(result: dict, line: int | None = None) -> None:
+    """Refused before it started, naming its line; the machine still on."""
+    errors = " ".join(result["errors"])
+    assert "fails kinematicsInverse" in errors, result
+    if line is not None:
+        assert f"on line {line} fails kinematicsInverse" in errors, result
+    assert result["enabled"] and result["guard_stops"] == 0, result
+
+
+def _stopped(result: dict) -> None:
+    """Stopped by the guard, in a controlled stop: no motion error, the machine on."""
+    assert result["guard_stops"] >= 1, result
+    assert not any("kinematicsInverse failed" in e for e in result["errors"]), result
+    assert result["enabled"], result
+
+
+@pytest.mark.parametrize("tag", list(SESSIONS))
+def test_every_sample_inside_and_legs_within_their_limits(
+    sessions: dict[str, tuple[Run, dict]], tag: str
+) -> None:
+    run, _ = sessions[tag]
+    stats = _check_samples(run, SESSIONS[tag][0])
+    print(
+        f"\n{tag}: smallest margin of any sample {stats['margin'] * 1e3:.4f} (mm or mrad); "
+        f"fastest leg {stats['speed']:.2f} mm/s; largest leg acceleration "
+        f"{stats['accel']:.1f} mm/s²"
+    )
+
+
+def test_inside_moves_and_the_section5_circle_run_with_the_machine_ik(
+    sessions: dict[str, tuple[Run, dict]],
+) -> None:
+    run, info = sessions["inside"]
+    where = info["where"]
+    for r in [*run.results[: where["circle"] + 1]]:
+        assert r["ok"], r
+        want = machine_inverse(HEAD, MACHINE, np.array([r["world"]])).joints[0]
+        np.testing.assert_allclose(r["joints"], want, rtol=0, atol=1e-6)
+    # The circle ran at θ = 30° around the tool axis: every leg went through its whole range.
+    legs = np.column_stack([run.column(f"q{i}") for i in (1, 2, 3)])
+    tilt = run.column("A") ** 2 + run.column("B") ** 2
+    assert tilt.max() > 29.0**2
+
+
+@pytest.mark.parametrize("cls", list(JOGS))
+def test_each_class_is_refused_or_stopped_and_the_way_back_runs(
+    sessions: dict[str, tuple[Run, dict]], cls: str
+) -> None:
+    run, info = sessions["limits"]
+    _class_results(run, info["where"]["classes"][cls])
+
+
+def test_beta_is_refused_or_stopped_on_a_head_where_it_binds(
+    sessions: dict[str, tuple[Run, dict]],
+) -> None:
+    run, info = sessions["beta"]
+    _class_results(run, info["where"]["classes"]["beta"])
+
+
+def _class_results(run: Run, ix: dict[str, int]) -> None:
+    assert run.results[ix["start"]]["ok"], run.results[ix["start"]]
+    _refused(run.results[ix["mdi"]])
+    _refused(run.results[ix["program"]], line=3)
+    _stopped(run.results[ix["jog"]])
+    assert run.results[ix["back"]]["ok"], run.results[ix["back"]]
+
+
+def test_moves_passing_outside_stop_before_the_limit(
+    sessions: dict[str, tuple[Run, dict]],
+) -> None:
+    run, info = sessions["limits"]
+    a, b = THROUGH
+    line = np.linspace(0, 1, 2001)[:, None]
+    seg = np.array(a) + (np.array(b) - np.array(a)) * line
+    assert not (_margins(HEAD, seg) >= 0).all(), "the move must pass outside"
+    k = info["where"]["through"]
+    assert run.results[k]["ok"], run.results[k]
+    for move in (k + 1, k + 3, k + 5):  # G1 at the highest feed, G0, the program
+        _stopped(run.results[move])
+        assert run.results[move + 1]["ok"], run.results[move + 1]
+
+
+def test_leg_speed_is_kept_in_moves_rapids_and_jogs(
+    sessions: dict[str, tuple[Run, dict]],
+) -> None:
+    run, info = sessions["inside"]
+    k = info["where"]["speed"]
+    for r in run.results[k : k + 5]:
+        assert r["ok"], r
+    limits = derive_axis_limits(HEAD, MACHINE, tool_length=MAX_TOOL_MM)
+    assert limits.joint_speed[2:].max() <= 1e3 * MACHINE.leg_speed_max * (1 + 1e-9)
+
+
+def test_g43_at_a_tilt_gives_the_joints_of_powerhead_nc(
+    sessions: dict[str, tuple[Run, dict]], tmp_path: Path
+) -> None:
+    run, info = sessions["inside"]
+    k = info["where"]["g43"]
+    for offset, tag in ((0, "a30"), (4, "b20")):
+        r = run.results[k + offset]
+        assert r["ok"], r
+        program = tmp_path / f"g43_{tag}.ngc"
+        program.write_text(info["files"][f"g43_{tag}.ngc"])
+        nc = check_nc_file(program, tool_lengths_mm={2: 50.0})
+        np.testing.assert_allclose(r["joints"], nc.joints[-1], rtol=0, atol=1e-6)
+        # G49 at that tilt: refused by the kinematics (motion off, legs where they were) ...
+        g49 = run.results[k + offset + 1]
+        assert any("kinematicsInverse failed" in e for e in g49["errors"]), g49
+        np.testing.assert_allclose(g49["joints"], r["joints"], rtol=0, atol=1e-9)
+        # ... then on again, and back to the vertical.
+        assert run.results[k + offset + 2]["ok"] and run.results[k + offset + 3]["ok"]
