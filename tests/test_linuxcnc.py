@@ -18,7 +18,9 @@ import pytest
 from powerhead.app.cli import main
 from powerhead.app.output_dir import verify
 from powerhead.kinematics.machine_kinematics import machine_forward, machine_inverse
-from powerhead.limits.controller.linuxcnc import linuxcnc_files
+from powerhead.limits.checks.exact_check import ExactCheck
+from powerhead.limits.controller.axis_limits import derive_axis_limits
+from powerhead.limits.controller.linuxcnc import MAX_TOOL_MM, linuxcnc_files
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine
 
@@ -57,21 +59,37 @@ def built(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def test_folder_holds_what_the_readme_lists(built: Path) -> None:
     names = {p.name for p in built.iterdir()}
     assert {"powerhead_core.h", "powerhead_core.c", "powerhead_kins.comp", "powerhead.ini",
-            "powerhead.hal", "README.md"} <= names  # fmt: skip
+            "powerhead_headless.ini", "powerhead.hal", "powerhead_postgui.hal", "tool.tbl",
+            "headless.py", "run.sh", "README.md"} <= names  # fmt: skip
+    assert os.access(built / "run.sh", os.X_OK) and os.access(built / "headless.py", os.X_OK)
     ini = (built / "powerhead.ini").read_text()
     assert "KINEMATICS = powerhead_kins" in ini and "JOINTS = 5" in ini
+    assert "TOOL_TABLE = tool.tbl" in ini and "HALUI = halui" in ini and "DISPLAY = axis" in ini
+    assert "DISPLAY = ./headless.py" in (built / "powerhead_headless.ini").read_text()
     # Joint limits from the head: the stroke (mm), the table's travel, the legs' speed.
     assert f"MIN_LIMIT = {1e3 * HEAD.limits.q_min:.6f}" in ini
     assert f"MAX_LIMIT = {1e3 * HEAD.limits.q_max:.6f}" in ini
     assert f"MAX_LIMIT = {1e3 * MACHINE.tx_max:.6f}" in ini
     assert f"MAX_VELOCITY = {1e3 * MACHINE.leg_speed_max:.6g}" in ini
     assert f"MAX_ACCELERATION = {1e3 * MACHINE.leg_accel_max:.6g}" in ini
+    # Axis limits derived from the head (the bounding box, speeds from the Jacobian).
+    axes = derive_axis_limits(HEAD, MACHINE, tool_length=MAX_TOOL_MM)
+    for k, axis in enumerate("XYZAB"):
+        block = ini.split(f"[AXIS_{axis}]")[1].split("[")[0]
+        assert f"MIN_LIMIT = {axes.lower[k]:.6f}" in block
+        assert f"MAX_VELOCITY = {axes.velocity[k]:.6g}" in block
+        assert f"MAX_ACCELERATION = {axes.acceleration[k]:.6g}" in block
     home = machine_inverse(HEAD, MACHINE, np.zeros((1, 5))).joints[0]
     assert f"HOME = {home[2]:.6f}" in ini
+    hal = (built / "powerhead.hal").read_text()
+    for net in ("joint.2.pos-fb => powerhead-kins.0.guard-leg1",
+                "powerhead-kins.0.guard-stop => motion.feed-inhibit motion.jog-stop",
+                "motion.tooloffset.z => powerhead-kins.tool-length"):  # fmt: skip
+        assert net in hal
+    assert "=> halui.abort" in (built / "powerhead_postgui.hal").read_text()
     readme = (built / "README.md").read_text()
-    assert (
-        "halcompile --compile powerhead_kins.comp" in readme and "loadrt powerhead_kins" in readme
-    )
+    assert "halcompile --install powerhead_kins.comp" in readme and "./run.sh --headless" in readme
+    assert "RTAPI_UID" in readme and "tool.tbl" in readme
 
 
 def test_kinematics_called_directly(built: Path) -> None:
@@ -85,13 +103,16 @@ def test_kinematics_called_directly(built: Path) -> None:
          rng.uniform(-30, 30, 2000), rng.uniform(-30, 30, 2000)]
     )  # fmt: skip
     py = machine_inverse(HEAD, MACHINE, world)
+    inside = ExactCheck(HEAD).inside(1e-3 * py.joints[:, 2:]) & py.reachable
+    assert 0 < inside.sum() < len(world)
     joints = (ctypes.c_double * 9)()
     for k in range(len(world)):
         pose = EmcPose(*world[k][:3], *world[k][3:], 0.0, 0.0, 0.0, 0.0)
         rc = lib.kinematicsInverse(
             ctypes.byref(pose), joints, ctypes.byref(flags), ctypes.byref(flags)
         )
-        assert (rc == 0) == py.reachable[k]
+        # 0 inside the protected set, -2 outside it (LinuxCNC refuses), -1 no head pose.
+        assert rc == (0 if inside[k] else -2 if py.reachable[k] else -1)
         if rc == 0:
             np.testing.assert_allclose(joints[:5], py.joints[k], rtol=0, atol=1e-9)
             back = EmcPose()
@@ -133,6 +154,7 @@ def test_loads_in_a_userspace_hal_session(tmp_path: Path) -> None:
                 f"loadrt {name}",
                 "loadrt threads name1=servo period1=1000000",
                 f"addf {hal}.0.guard servo",
+                f"setp {hal}.0.guard-homed 1",
                 f"setp {hal}.0.guard-leg1 {float(home[2])!r}",
                 f"setp {hal}.0.guard-leg2 {float(home[3])!r}",
                 f"setp {hal}.0.guard-leg3 {float(home[4])!r}",

@@ -232,7 +232,9 @@ def main() -> int:
             start_recording(os.path.abspath(rest))
             report(line, True)
         else:
-            messages.append(f"unknown command {verb!r}: home, mdi, program, jog, on, show, wait, record")
+            messages.append(
+                f"unknown command {verb!r}: home, mdi, program, jog, on, show, wait, record"
+            )
             report(line, False)
     stop_recording()
     if out is not sys.stdout:

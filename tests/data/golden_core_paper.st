@@ -843,42 +843,103 @@ VAR CONSTANT
     PH_G : ARRAY[0..7] OF LREAL := [0.005, 0.5, 2.0, 0.002, 0.0001, 0.0, 0.4, 0.915];
 END_VAR
 VAR
-    lo, hi, w1, w2, w3, dt, j1, j2, j3, jump, margin, two_dec, d1, d2, d3, z, u, v : LREAL;
-    j, known, r : DINT;
+    two_dec, d1, d2, d3, z, u, v : LREAL;
+    r : DINT;
+    w : ARRAY[0..3] OF LREAL;
+END_VAR
+    r := ph_guard_judge(st := st, t := t, q1 := q1, q2 := q2, q3 := q3, v1 := v1, v2 := v2, v3 := v3, has_v := has_v, out := out, wk := wk, x := x, m := m, scratch := scratch, w := w);
+    IF (r <> -1) THEN
+        ph_guard_step := r;
+        RETURN;
+    END_IF;
+    IF (w[3] = 1.0) THEN
+        two_dec := (2.0 * PH_G[2]);
+        d1 := ((w[0] * w[0]) / two_dec);
+        d2 := ((w[1] * w[1]) / two_dec);
+        d3 := ((w[2] * w[2]) / two_dec);
+        IF (w[0] < 0.0) THEN
+            d1 := (-d1);
+        END_IF;
+        IF (w[1] < 0.0) THEN
+            d2 := (-d2);
+        END_IF;
+        IF (w[2] < 0.0) THEN
+            d3 := (-d3);
+        END_IF;
+        z := m[25];
+        u := m[(25 + 1)];
+        v := m[(25 + 2)];
+        IF (ph_exact_decide_from(q1 := (q1 + d1), q2 := (q2 + d2), q3 := (q3 + d3), z := z, u := u, v := v, wk := wk, x := x) <> 1) THEN
+            ph_guard_step := ph_verdict(out := out, state := 2, reason := 9);
+            RETURN;
+        END_IF;
+    END_IF;
+    ph_guard_step := ph_guard_inside(out := out);
+    RETURN;
+END_FUNCTION
+
+(* Every test of :func:`guard_step` before the braking test, in its order: returns FAULT *)
+FUNCTION ph_guard_judge : DINT
+VAR_INPUT
+    t : LREAL;
+    q1 : LREAL;
+    q2 : LREAL;
+    q3 : LREAL;
+    v1 : LREAL;
+    v2 : LREAL;
+    v3 : LREAL;
+    has_v : DINT;
+END_VAR
+VAR_IN_OUT
+    st : powerhead_guard_state;
+    out : ARRAY[*] OF LREAL;
+    wk : ARRAY[*] OF LREAL;
+    x : ARRAY[*] OF LREAL;
+    m : ARRAY[*] OF LREAL;
+    scratch : ARRAY[*] OF LREAL;
+    w : ARRAY[*] OF LREAL;
+END_VAR
+VAR CONSTANT
+    PH_G : ARRAY[0..7] OF LREAL := [0.005, 0.5, 2.0, 0.002, 0.0001, 0.0, 0.4, 0.915];
+END_VAR
+VAR
+    lo, hi, dt, j1, j2, j3, jump, margin : LREAL;
+    j, r : DINT;
 END_VAR
     out[2] := (-1.0E308);
     out[3] := 0.0;
+    w[3] := 0.0;
     FOR j := 0 TO 25 - 1 DO
         out[(4 + j)] := (-1.0E308);
     END_FOR;
     IF (NOT ((ABS(t) < 1.0E308) AND (ABS(q1) < 1.0E308) AND (ABS(q2) < 1.0E308) AND (ABS(q3) < 1.0E308))) THEN
-        ph_guard_step := ph_verdict(out := out, state := 3, reason := 1);
+        ph_guard_judge := ph_verdict(out := out, state := 3, reason := 1);
         RETURN;
     END_IF;
     IF (has_v = 1) THEN
         IF (NOT ((ABS(v1) < 1.0E308) AND (ABS(v2) < 1.0E308) AND (ABS(v3) < 1.0E308))) THEN
-            ph_guard_step := ph_verdict(out := out, state := 3, reason := 1);
+            ph_guard_judge := ph_verdict(out := out, state := 3, reason := 1);
             RETURN;
         END_IF;
     END_IF;
     lo := (PH_G[6] - PH_G[3]);
     hi := (PH_G[7] + PH_G[3]);
     IF (NOT ((lo <= q1) AND (q1 <= hi) AND (lo <= q2) AND (q2 <= hi) AND (lo <= q3) AND (q3 <= hi))) THEN
-        ph_guard_step := ph_verdict(out := out, state := 3, reason := 2);
+        ph_guard_judge := ph_verdict(out := out, state := 3, reason := 2);
         RETURN;
     END_IF;
-    w1 := v1;
-    w2 := v2;
-    w3 := v3;
-    known := has_v;
+    w[0] := v1;
+    w[1] := v2;
+    w[2] := v3;
+    w[3] := SEL((has_v = 1), 0.0, 1.0);
     IF (st.have_last = 1.0) THEN
         dt := (t - st.last_t);
         IF (dt < 0.0) THEN
-            ph_guard_step := ph_verdict(out := out, state := 3, reason := 3);
+            ph_guard_judge := ph_verdict(out := out, state := 3, reason := 3);
             RETURN;
         END_IF;
         IF (dt = 0.0) THEN
-            ph_guard_step := ph_verdict(out := out, state := 3, reason := 4);
+            ph_guard_judge := ph_verdict(out := out, state := 3, reason := 4);
             RETURN;
         END_IF;
         j1 := ABS((q1 - st.last_q1));
@@ -892,7 +953,7 @@ END_VAR
             jump := j3;
         END_IF;
         IF (jump > ((PH_G[1] * dt) + 1.0E-09)) THEN
-            ph_guard_step := ph_verdict(out := out, state := 3, reason := 5);
+            ph_guard_judge := ph_verdict(out := out, state := 3, reason := 5);
             RETURN;
         END_IF;
         IF ((q1 = st.last_q1) AND (q2 = st.last_q2) AND (q3 = st.last_q3)) THEN
@@ -902,14 +963,14 @@ END_VAR
         END_IF;
         IF ((PH_G[5] > 0.0) AND (st.repeats >= PH_G[5])) THEN
             st.last_t := t;
-            ph_guard_step := ph_verdict(out := out, state := 3, reason := 6);
+            ph_guard_judge := ph_verdict(out := out, state := 3, reason := 6);
             RETURN;
         END_IF;
-        IF (known = 0) THEN
-            w1 := ((q1 - st.last_q1) / dt);
-            w2 := ((q2 - st.last_q2) / dt);
-            w3 := ((q3 - st.last_q3) / dt);
-            known := 1;
+        IF (has_v = 0) THEN
+            w[0] := ((q1 - st.last_q1) / dt);
+            w[1] := ((q2 - st.last_q2) / dt);
+            w[2] := ((q3 - st.last_q3) / dt);
+            w[3] := 1.0;
         END_IF;
     END_IF;
     st.have_last := 1.0;
@@ -919,7 +980,7 @@ END_VAR
     st.last_q3 := q3;
     r := ph_exact_eval(q1 := q1, q2 := q2, q3 := q3, wk := wk, x := x, out := m);
     IF (r = (-1)) THEN
-        ph_guard_step := ph_verdict(out := out, state := 3, reason := 7);
+        ph_guard_judge := ph_verdict(out := out, state := 3, reason := 7);
         RETURN;
     END_IF;
     margin := ph_smallest(m := m);
@@ -933,36 +994,10 @@ END_VAR
         out[3] := DINT_TO_LREAL(ph_exact_directions(margins := m, h := PH_G[4], wk := wk, m := scratch));
     END_IF;
     IF (r = 0) THEN
-        ph_guard_step := ph_verdict(out := out, state := 2, reason := 8);
+        ph_guard_judge := ph_verdict(out := out, state := 2, reason := 8);
         RETURN;
     END_IF;
-    IF (known = 1) THEN
-        two_dec := (2.0 * PH_G[2]);
-        d1 := ((w1 * w1) / two_dec);
-        d2 := ((w2 * w2) / two_dec);
-        d3 := ((w3 * w3) / two_dec);
-        IF (w1 < 0.0) THEN
-            d1 := (-d1);
-        END_IF;
-        IF (w2 < 0.0) THEN
-            d2 := (-d2);
-        END_IF;
-        IF (w3 < 0.0) THEN
-            d3 := (-d3);
-        END_IF;
-        z := m[25];
-        u := m[(25 + 1)];
-        v := m[(25 + 2)];
-        IF (ph_exact_decide_from(q1 := (q1 + d1), q2 := (q2 + d2), q3 := (q3 + d3), z := z, u := u, v := v, wk := wk, x := x) <> 1) THEN
-            ph_guard_step := ph_verdict(out := out, state := 2, reason := 9);
-            RETURN;
-        END_IF;
-    END_IF;
-    IF (margin < PH_G[0]) THEN
-        ph_guard_step := ph_verdict(out := out, state := 1, reason := 10);
-        RETURN;
-    END_IF;
-    ph_guard_step := ph_verdict(out := out, state := 0, reason := 0);
+    ph_guard_judge := -1;
     RETURN;
 END_FUNCTION
 
@@ -1097,6 +1132,22 @@ END_VAR
         END_FOR;
     END_FOR;
     ph_exact_directions := bits;
+    RETURN;
+END_FUNCTION
+
+(* The verdict on an inside sample whose braking test passed: WARN within the warning *)
+FUNCTION ph_guard_inside : DINT
+VAR_IN_OUT
+    out : ARRAY[*] OF LREAL;
+END_VAR
+VAR CONSTANT
+    PH_G : ARRAY[0..7] OF LREAL := [0.005, 0.5, 2.0, 0.002, 0.0001, 0.0, 0.4, 0.915];
+END_VAR
+    IF (out[2] < PH_G[0]) THEN
+        ph_guard_inside := ph_verdict(out := out, state := 1, reason := 10);
+        RETURN;
+    END_IF;
+    ph_guard_inside := ph_verdict(out := out, state := 0, reason := 0);
     RETURN;
 END_FUNCTION
 
