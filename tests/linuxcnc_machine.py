@@ -47,14 +47,12 @@ class Run:
         results: one dict per command (``headless.py``'s JSON lines).
         samples: the recording, one row per servo period: columns of ``names``.
         names: the recorded signals (``headless.py``'s RECORD).
-        folder: the exported machine's folder.
         log: what ``linuxcnc`` printed.
     """
 
     results: list[dict[str, object]]
     samples: np.ndarray
     names: tuple[str, ...]
-    folder: Path
     log: str
 
     def column(self, name: str) -> np.ndarray:
@@ -68,7 +66,6 @@ class Run:
 def run_machine(
     head: Head,
     commands: Sequence[str],
-    work: Path,
     *,
     machine: Machine | None = None,
     files: dict[str, str] | None = None,
@@ -78,8 +75,11 @@ def run_machine(
     """Run ``commands`` (``headless.py``'s language; a ``record`` is added first) on the
     exported machine of ``head``; ``files`` are written beside the machine (programs)."""
     name = f"powerhead_kins_t{os.getpid()}{tag}"
+    # Outside /tmp, which the run replaces by a private one.
+    work = Path(tempfile.mkdtemp(prefix="powerhead-lcnc-", dir="/var/tmp"))
+    work.chmod(0o755)
     folder = work / "machine"
-    folder.mkdir(parents=True)
+    folder.mkdir()
     exported = linuxcnc_files(head, machine or Machine(), name=name)
     for fname, text in exported.files.items():
         (folder / fname).write_text(text, encoding="utf-8")
@@ -92,7 +92,8 @@ def run_machine(
     script.write_text("\n".join([f"record {record}", *commands]) + "\n", encoding="utf-8")
     output = folder / "results.jsonl"
     installed = MODULES / f"{name}.so"
-    home = Path(tempfile.mkdtemp(prefix="powerhead-lcnc-"))
+    home = work / "run"
+    home.mkdir()
     home.chmod(0o1777)
     env = {
         **os.environ,
@@ -109,9 +110,10 @@ def run_machine(
             timeout=120,
         )
         assert build.returncode == 0, build.stdout + build.stderr
+        private_tmp = 'mount -t tmpfs -o mode=1777 tmpfs /tmp && exec "$0" "$@"'
         run = subprocess.run(
-            ["unshare", "--fork", "--pid", "--mount-proc", "--ipc", "./run.sh", "--headless",
-             str(script)],
+            ["unshare", "--fork", "--pid", "--mount-proc", "--ipc", "sh", "-c", private_tmp,
+             "./run.sh", "--headless", str(script)],
             cwd=folder,
             env=env,
             capture_output=True,
@@ -126,7 +128,7 @@ def run_machine(
         assert len(results) == len(commands) + 1, log
         header = record.read_text().splitlines()[0].split(",")
         samples = np.loadtxt(record, delimiter=",", skiprows=1, ndmin=2)
-        return Run(results[1:], samples, tuple(header), folder, log)
+        return Run(results[1:], samples, tuple(header), log)
     finally:
         installed.unlink(missing_ok=True)
-        shutil.rmtree(home, ignore_errors=True)
+        shutil.rmtree(work, ignore_errors=True)

@@ -21,12 +21,12 @@ import numpy as np
 import pytest
 
 from powerhead.app.nc_check import check_nc_file
-from powerhead.constraints.margins import MARGIN_NAMES, margins_of
-from powerhead.kinematics.attitude import attitude_from_nutation
+from powerhead.constraints.margins import margins_of
+from powerhead.kinematics.attitude import attitude_from_nutation, nutation_from_attitude
 from powerhead.kinematics.machine_kinematics import machine_inverse
-from powerhead.limits.checks.exact_check import ExactCheck
+from powerhead.limits.checks.exact_check import EXACT_NAMES, ExactCheck
 from powerhead.limits.controller.axis_limits import derive_axis_limits
-from powerhead.limits.controller.linuxcnc import MAX_TOOL_MM
+from powerhead.limits.controller.linuxcnc import LENGTH_ROWS, MAX_TOOL_MM
 from powerhead.robot.head import Head, Limits
 from powerhead.robot.machine import Machine
 from tests.linuxcnc_machine import Run, run_machine, unavailable
@@ -190,7 +190,7 @@ SESSIONS = {
 
 
 @pytest.fixture(scope="module")
-def sessions(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Run, dict]]:
+def sessions() -> dict[str, tuple[Run, dict]]:
     """Three machines at once, each in namespaces of its own: inside moves, the paper head's
     limits, and the β head's."""
     plans = {}
@@ -201,7 +201,7 @@ def sessions(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Run, d
 
     def go(tag: str) -> Run:
         head, cmds, _, files = plans[tag]
-        return run_machine(head, cmds, tmp_path_factory.mktemp(f"lcnc-{tag}"), files=files, tag=tag)
+        return run_machine(head, cmds, files=files, tag=tag)
 
     with ThreadPoolExecutor(max_workers=len(plans)) as pool:
         runs = dict(zip(plans, pool.map(go, plans), strict=True))
@@ -223,9 +223,11 @@ def _check_samples(run: Run, head: Head) -> dict[str, float]:
     assert res.converged.all()
     smallest = res.values.min(axis=0)
     worst = int(np.argmin(smallest))
+    lengths = res.values[list(LENGTH_ROWS)].min()
+    angles = np.delete(res.values, list(LENGTH_ROWS), axis=0).min()
     assert smallest.min() >= 0.0, (
         f"sample {worst} outside by {-smallest.min():.3g}: "
-        f"{MARGIN_NAMES[int(np.argmin(res.values[:, worst]))] if np.argmin(res.values[:, worst]) < 22 else 'box'}"
+        f"{EXACT_NAMES[int(np.argmin(res.values[:, worst]))]}"
     )
     # Speed and acceleration of the legs (mm/s, mm/s²), except across a tool-length change.
     steady = np.diff(tool) == 0
@@ -235,9 +237,10 @@ def _check_samples(run: Run, head: Head) -> dict[str, float]:
     v_max = 1e3 * MACHINE.leg_speed_max
     a_max = 1e3 * MACHINE.leg_accel_max
     assert speed[steady].max() <= v_max * (1 + 1e-9), speed[steady].max()
-    assert accel[ok2].max() <= a_max * 1.02, accel[ok2].max()
+    assert accel[ok2].max() <= a_max * (1 + 1e-6), accel[ok2].max()
     return {
-        "margin": float(smallest.min()),
+        "length": float(lengths),
+        "angle": float(angles),
         "speed": float(speed[steady].max()),
         "accel": float(accel[ok2].max()),
     }
@@ -266,7 +269,8 @@ def test_every_sample_inside_and_legs_within_their_limits(
     run, _ = sessions[tag]
     stats = _check_samples(run, SESSIONS[tag][0])
     print(
-        f"\n{tag}: smallest margin of any sample {stats['margin'] * 1e3:.4f} (mm or mrad); "
+        f"\n{tag}: smallest margins of any sample {stats['length'] * 1e3:.4f} mm, "
+        f"{math.degrees(stats['angle']):.4f}°; "
         f"fastest leg {stats['speed']:.2f} mm/s; largest leg acceleration "
         f"{stats['accel']:.1f} mm/s²"
     )
@@ -277,14 +281,29 @@ def test_inside_moves_and_the_section5_circle_run_with_the_machine_ik(
 ) -> None:
     run, info = sessions["inside"]
     where = info["where"]
+    # The guard: FAULT ("not homed") until homing, OK at the home pose after it.
+    assert run.column("state")[0] == 3 and run.results[0]["guard_state"] == 0
     for r in [*run.results[: where["circle"] + 1]]:
         assert r["ok"], r
         want = machine_inverse(HEAD, MACHINE, np.array([r["world"]])).joints[0]
         np.testing.assert_allclose(r["joints"], want, rtol=0, atol=1e-6)
-    # The circle ran at θ = 30° around the tool axis: every leg went through its whole range.
-    legs = np.column_stack([run.column(f"q{i}") for i in (1, 2, 3)])
-    tilt = run.column("A") ** 2 + run.column("B") ** 2
-    assert tilt.max() > 29.0**2
+    # Every servo period: the joints are LinuxCNC's cubic interpolation of powerhead's machine
+    # IK of the planned axes (a uniform B-spline, (p[k-1] + 4 p[k] + p[k+1]) / 6, 3 periods
+    # behind in the feedback), to the recording's 6 decimals, wherever no tool is loaded and
+    # motion is on.
+    world = np.column_stack([run.column(a) for a in AXES])
+    joints = np.column_stack([run.column(j) for j in ("tx", "ty", "q1", "q2", "q3")])
+    ik = machine_inverse(HEAD, MACHINE, world).joints
+    spline = (ik[:-2] + 4.0 * ik[1:-1] + ik[2:]) / 6.0  # centred on k + 1
+    k = np.arange(_homed_rows(run).start + 10, len(world) - 4)
+    steady = (run.column("tool") == 0) & (run.column("enabled") == 1)
+    k = k[steady[k] & steady[k + 2] & steady[k + 4]]
+    assert len(k) > 50_000
+    assert np.abs(joints[k + 4] - spline[k]).max() <= 1e-5
+    # The circle ran: θ = 30° at every ψ (in 10° bins), at z_tool 1.1687 m.
+    theta, psi = nutation_from_attitude(np.radians(world[:, 3]), np.radians(world[:, 4]))
+    on = (np.abs(np.degrees(theta) - 30.0) < 0.01) & (np.abs(world[:, 2]) < 1e-9)
+    assert np.histogram(np.degrees(psi[on]) % 360.0, bins=36, range=(0, 360))[0].min() > 0
 
 
 @pytest.mark.parametrize("cls", list(JOGS))
@@ -308,6 +327,35 @@ def _class_results(run: Run, ix: dict[str, int]) -> None:
     _refused(run.results[ix["program"]], line=3)
     _stopped(run.results[ix["jog"]])
     assert run.results[ix["back"]]["ok"], run.results[ix["back"]]
+
+
+def _stops(run: Run) -> list[tuple[float, float, float]]:
+    """Each stop the guard requested: (how far the legs went on from the request until they
+    stood still, the way the guard predicted then, the legs' fastest speed then), mm, mm,
+    mm/s."""
+    stop = run.column("stop")
+    legs = np.column_stack([run.column(f"q{i}") for i in (1, 2, 3)])
+    out = []
+    for k in np.flatnonzero(np.diff(stop) > 0) + 1:
+        moving = np.abs(np.diff(legs[k:], axis=0)).max(axis=1) > 0
+        rest = k + (int(np.argmin(moving)) if not moving.all() else len(moving))
+        went = float(np.abs(legs[rest] - legs[k]).max())
+        speed = float(np.abs(legs[k] - legs[k - 1]).max() / run.period)
+        out.append((went, float(run.column("brake_mm")[k]), speed))
+    return out
+
+
+def test_the_guard_stops_within_the_way_it_predicts(
+    sessions: dict[str, tuple[Run, dict]],
+) -> None:
+    run, _ = sessions["limits"]
+    stops = _stops(run)
+    assert len(stops) >= 8  # five jogs and three moves through
+    for went, predicted, _ in stops:
+        assert went <= predicted + 1e-6, stops
+    print("\nstops (legs' speed at the request, way they went on, the way predicted):")
+    for went, predicted, speed in stops:
+        print(f"  {speed:7.1f} mm/s  {went:6.3f} mm  <= {predicted:6.3f} mm")
 
 
 def test_moves_passing_outside_stop_before_the_limit(

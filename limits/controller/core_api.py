@@ -25,13 +25,13 @@ from powerhead.limits.checks.exact_kernel import (
     exact_decide,
     exact_eval,
 )
-from powerhead.limits.guard.guard_kernel import N_GUARD_OUT, N_SCRATCH, guard_reset, guard_step
-from powerhead.limits.guard.machine_guard_kernel import (
+from powerhead.limits.controller.machine_guard_kernel import (
     N_MACHINE_OUT,
     N_MACHINE_STATE,
     machine_guard_reset,
     machine_guard_step,
 )
+from powerhead.limits.guard.guard_kernel import N_GUARD_OUT, N_SCRATCH, guard_reset, guard_step
 from powerhead.limits.paths.machine_kernel import (
     machine_forward_into,
     machine_forward_tool_into,

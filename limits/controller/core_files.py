@@ -26,14 +26,7 @@ from powerhead.limits.controller.core import (
     render_core_st,
     struct_c,
 )
-from powerhead.limits.guard.guard_kernel import (
-    N_GUARD_OUT,
-    REASON_NAMES,
-    STATE_NAMES,
-    guard_vector,
-)
-from powerhead.limits.guard.limit_guard import GuardConfig
-from powerhead.limits.guard.machine_guard_kernel import (
+from powerhead.limits.controller.machine_guard_kernel import (
     N_MACHINE_OUT,
     N_MACHINE_STATE,
     OUT_ABORT,
@@ -42,6 +35,13 @@ from powerhead.limits.guard.machine_guard_kernel import (
     OUT_TIME,
     StopModel,
 )
+from powerhead.limits.guard.guard_kernel import (
+    N_GUARD_OUT,
+    REASON_NAMES,
+    STATE_NAMES,
+    guard_vector,
+)
+from powerhead.limits.guard.limit_guard import GuardConfig
 from powerhead.limits.paths.machine_kernel import machine_vector
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine

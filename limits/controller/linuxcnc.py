@@ -9,9 +9,9 @@ README.
 
 The machine protects the head in three lines: the inverse kinematics refuses every pose
 outside the protected set (LinuxCNC then refuses a move whose end point is there), the guard
-stops a move on its path before the legs would leave it (:mod:`~powerhead.limits.guard.
-machine_guard_kernel`), and the world axes' speeds and accelerations are derived from the
-head's Jacobian (:mod:`.axis_limits`) so that no joint runs past its own. Joints 0-4 are tx,
+stops a move on its path before the legs would leave it (:mod:`.machine_guard_kernel`), and
+the world axes' speeds and accelerations are derived from the head's Jacobian
+(:mod:`.axis_limits`) so that no joint runs past its own. Joints 0-4 are tx,
 ty, q1, q2, q3 in mm; the world is X, Y, Z (mm), A, B (deg) of the tool tip, with G43's tool
 length along the tool axis.
 """
@@ -31,9 +31,9 @@ from powerhead.limits.checks.exact_check import ExactCheck
 from powerhead.limits.checks.exact_kernel import N_MARGINS
 from powerhead.limits.controller.axis_limits import AxisLimits, derive_axis_limits
 from powerhead.limits.controller.core_files import core_files
+from powerhead.limits.controller.machine_guard_kernel import N_MACHINE_STATE, StopModel
 from powerhead.limits.guard.guard_kernel import N_GUARD_STATE
 from powerhead.limits.guard.limit_guard import GuardConfig
-from powerhead.limits.guard.machine_guard_kernel import N_MACHINE_STATE, StopModel
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine
 
@@ -598,7 +598,8 @@ source; regenerate it after any change to the head file instead of editing it.
 2. **Moves that pass outside stop before the limit.** The HAL function `{hal}.0.guard` runs
    after the motion controller every servo period. It judges the legs (`joint.N.pos-fb`) with
    the exact check and predicts where they would come to rest if braked now: LinuxCNC's planner
-   brakes a move at the move's acceleration (half of it on blends and arcs), so it stops within
+   brakes a move at the move's acceleration (half of it on blends and arcs, and on a straight
+   5-axis move as measured), so it stops within
    T = max over the axes of |axis speed| / ({stop.brake_fraction:g} · MAX_ACCELERATION), and each
    leg travels at most |leg speed| · ({stop.latency * 1e3:g} ms + T/2). When the legs anywhere on
    that way would be outside, `guard-stop` (to `motion.feed-inhibit` and `motion.jog-stop`)

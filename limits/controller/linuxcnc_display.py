@@ -24,8 +24,9 @@ comment):
   the table, the world axes and the guard go to FILE (CSV, written when the commands end).
 
 Each result holds: the command, ``ok`` (no error, no stop by the guard, and the machine still
-on), the errors and messages LinuxCNC reported, how many stops the guard requested, the joints (mm) and the world position (mm, deg), the guard's
-state and reason, and the line of the program that motion was on.
+on), the errors and messages LinuxCNC reported, how many stops the guard requested, the joints
+(mm) and the world position (mm, deg), the guard's state and reason, and the line of the
+program that motion was on.
 """
 
 from __future__ import annotations
@@ -52,6 +53,7 @@ RECORD = (
     ("tool", "f", "motion.tooloffset.z"),
     ("state", "s", "{comp}.0.guard-state"),
     ("stop", "b", "{comp}.0.guard-stop"),
+    ("brake_mm", "f", "{comp}.0.guard-brake-mm"),
     ("enabled", "b", "motion.motion-enabled"),
     ("line", "s", "motion.program-line"),
 )

@@ -123,7 +123,7 @@ def machine_rows(joints, t, move, limits, smallest, row, col_min, col_at, offset
 
 #: The machine's parameter vector: z_zero (m), a tool length compiled in (m, along the tool
 #: axis), then the stop model of the machine's guard (see
-#: :mod:`powerhead.limits.guard.machine_guard_kernel`): its latency (s), the fraction of an
+#: :mod:`powerhead.limits.controller.machine_guard_kernel`): its latency (s), the fraction of an
 #: axis's acceleration the planner is sure to brake with, the five world axes' accelerations
 #: (X, Y, Z in mm/s², A, B in deg/s²), the leg speed below which a leg is at rest (m/s) and
 #: how long the machine must stay at rest before a stop is released (s).

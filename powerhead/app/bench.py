@@ -29,8 +29,10 @@ from powerhead.limits.checks.exact_check import ExactCheck
 from powerhead.limits.checks.paper_check import PaperCheck
 from powerhead.limits.controller.codegen import paper_program, render_c
 from powerhead.limits.controller.core_files import certified_check_c, core_files, exact_check_c
+from powerhead.limits.controller.linuxcnc import linuxcnc_files
 from powerhead.limits.guard.limit_guard import LimitGuard
 from powerhead.robot.head import Head
+from powerhead.robot.machine import Machine
 from powerhead.timing import best_seconds
 
 #: (key, comparison, target, unit)
@@ -50,6 +52,7 @@ TARGETS: list[tuple[str, str, float, str]] = [
     ("c_exact_check_ns", "<=", 1000.0, "ns/sample, C core"),
     ("c_guard_step_ns", "<=", 2000.0, "ns, C core, open"),
     ("c_guard_near_ns", "<=", 2000.0, "ns, C core, near limits"),
+    ("c_machine_guard_ns", "<=", 10000.0, "ns, LinuxCNC guard per servo period, near limits"),
     ("ratio_exact_paper_c", "", math.nan, "x, in C"),
     ("c_paper_check_ns", "", math.nan, "ns/sample"),
     ("ratio_certified_paper_c", "<=", 2.0, "x, in C"),
@@ -195,6 +198,31 @@ def _c_guard_ns(head: Head, legs: np.ndarray, tmp: Path, dt: float) -> float:
     return ns
 
 
+def _c_machine_guard_ns(head: Head, legs: np.ndarray, tmp: Path, dt: float) -> float:
+    """Best time per servo period (ns) of the exported LinuxCNC machine's guard step over
+    ``legs`` every ``dt`` s (gcc -O2): the guard's tests and, while the legs move, the four
+    braking probes of the stop rule (their cost does not depend on the axes' speeds)."""
+    files = linuxcnc_files(head, Machine()).files
+    ns, faults = _time_c(
+        tmp,
+        {
+            "powerhead_core.h": files["powerhead_core.h"],
+            "powerhead_core.c": files["powerhead_core.c"],
+        },
+        legs,
+        prelude='#include "powerhead_core.h"',
+        declare="double out[POWERHEAD_MACHINE_OUT]; double ms[POWERHEAD_MACHINE_STATE]; "
+        "double axes[5] = {0, 0, 0, 0, 0}; powerhead_guard_state st;",
+        reset="powerhead_machine_guard_reset(&st, ms);",
+        call="(powerhead_machine_guard_step(&st, ms, dt * i, q[3*i], q[3*i+1], q[3*i+2], axes, 1, "
+        "out) == 3)",
+        dt=dt,
+    )
+    if faults:
+        raise RuntimeError("the machine guard faulted on the benchmark trajectory")
+    return ns
+
+
 def _c_check_ns(source: str, q: np.ndarray, tmp: Path) -> float:
     """Best time per sample (ns) of a generated C check over ``q``, compiled with gcc -O2."""
     return _time_c(
@@ -261,7 +289,6 @@ def nc_timing(lines: int, repeat: int) -> tuple[float, float, int]:
     from powerhead.app.rs274 import interpret
     from powerhead.limits.paths.canonical import program_from_calls
     from powerhead.limits.paths.nc_program import check_program
-    from powerhead.robot.machine import Machine
 
     if shutil.which("rs274") is None:
         return math.nan, math.nan, 0
@@ -324,6 +351,7 @@ def run_bench(quick: bool = False, tiny: bool = False) -> dict[str, Any]:
         res["c_exact_check_ns"] = _c_check_ns(exact_check_c(head), q_c, Path(tmp))
         res["c_guard_step_ns"] = _c_guard_ns(head, circle, Path(tmp), dt_circle)
         res["c_guard_near_ns"] = _c_guard_ns(head, near, Path(tmp), 1e-3)
+        res["c_machine_guard_ns"] = _c_machine_guard_ns(head, near, Path(tmp), 1e-3)
     res["ratio_certified_paper_c"] = res["c_check_ns"] / res["c_paper_check_ns"]
     res["ratio_exact_paper_c"] = res["c_exact_check_ns"] / res["c_paper_check_ns"]
 

@@ -12,9 +12,11 @@ the commanded world axes X, Y, Z (mm), A, B (deg):
    (non-finite input, stroke, time, jump, frozen sensor, then the exact check);
 3. the stop rule. LinuxCNC's planner brakes a coordinated move along its path at the move's
    acceleration, the largest at which no axis exceeds its ``MAX_ACCELERATION``; for a tangent
-   blend or an arc it takes half of it (``tcGetTangentialMaxAccel``). Every axis then slows in
+   blend or an arc it takes half of it (``tcGetTangentialMaxAccel``), and a straight move of
+   Z, A and B together was measured braking at half of it too. Every axis then slows in
    proportion, so the path stops within T = max_j |ẋ_j| / (κ·A_j) (κ = ``brake_fraction``,
-   0.5; a teleop jog stops each axis at A_j, within the same T). Each leg, moving at v_i now,
+   0.45: half, less 10 % for the legs' curvature and the planner's profile; a teleop jog stops
+   each axis at A_j, within the same T). Each leg, moving at v_i now,
    then travels at most |v_i|·(latency + T/2) more: the latency covers the periods before the
    planner sees the stop (the feedback's lag, the feed-inhibit read in the next period). The
    step tests the legs at 1/4, 1/2, 3/4 and all of that way with the exact check: when one
@@ -92,14 +94,16 @@ class StopModel:
         latency: s from a sample of the legs to the planner braking (feedback lag, the
             feed-inhibit read in the next period, the planner's period).
         brake_fraction: the fraction of a move's acceleration the planner is sure to brake
-            with (0.5: tangent blends and arcs brake at half of it).
+            with: tangent blends and arcs brake at half of it, and a straight 5-axis move was
+            measured braking at half of it too in LinuxCNC 2.9; 0.45 leaves 10 % for what the
+            legs' curvature and the planner's profile add.
         still_speed: leg speed below which a leg is at rest, m/s.
         hold_time: how long the legs must stay at rest before a stop is released, s.
     """
 
     axis_accel: tuple[float, float, float, float, float]
     latency: float
-    brake_fraction: float = 0.5
+    brake_fraction: float = 0.45
     still_speed: float = 1e-5
     hold_time: float = 0.25
 
