@@ -174,6 +174,12 @@ def _session_limits(files: dict[str, str]) -> tuple[list[str], dict[str, object]
     cmds += ["mdi " + _g0(a), f"mdi G1 {_g0(b)[3:]} F{FAST}", "mdi " + _g0(a)]
     cmds += ["mdi " + _g0(b), "mdi " + _g0(a)]
     cmds += ["program through.ngc", "mdi " + _g0(a)]
+    # The moves that ran to completion on the machine powerhead exported before it protected
+    # the head: z_tool, α, δ and a revolute joint.
+    where["examples"] = len(cmds)
+    for start, move in (("Z0", "G1 Z-100 F600"), ("Z170", "G1 A40 B-40 F600"),
+                        ("Z50", "G1 A-40 F600"), ("Z200", "G1 A-32 B-40 F600")):  # fmt: skip
+        cmds += [f"mdi G0 X0 Y0 {start} A0 B0", f"mdi {move}"]
     return cmds, where
 
 
@@ -371,6 +377,16 @@ def test_moves_passing_outside_stop_before_the_limit(
     for move in (k + 1, k + 3, k + 5):  # G1 at the highest feed, G0, the program
         _stopped(run.results[move])
         assert run.results[move + 1]["ok"], run.results[move + 1]
+
+
+def test_the_moves_an_unprotected_machine_ran_are_refused(
+    sessions: dict[str, tuple[Run, dict]],
+) -> None:
+    run, info = sessions["limits"]
+    k = info["where"]["examples"]
+    for j in range(4):
+        assert run.results[k + 2 * j]["ok"], run.results[k + 2 * j]
+        _refused(run.results[k + 2 * j + 1])
 
 
 def test_leg_speed_is_kept_in_moves_rapids_and_jogs(
