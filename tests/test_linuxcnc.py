@@ -19,8 +19,8 @@ from powerhead.app.cli import main
 from powerhead.app.output_dir import verify
 from powerhead.kinematics.machine_kinematics import machine_forward, machine_inverse
 from powerhead.limits.checks.exact_check import ExactCheck
-from powerhead.limits.controller.axis_limits import derive_axis_limits
-from powerhead.limits.controller.linuxcnc import MAX_TOOL_MM, linuxcnc_files
+from powerhead.limits.controller.linuxcnc import linuxcnc_files
+from powerhead.limits.paths.axis_limits import MAX_TOOL_MM, derive_axis_limits
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine
 

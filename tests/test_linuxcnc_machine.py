@@ -25,8 +25,8 @@ from powerhead.constraints.margins import margins_of
 from powerhead.kinematics.attitude import attitude_from_nutation, nutation_from_attitude
 from powerhead.kinematics.machine_kinematics import machine_inverse
 from powerhead.limits.checks.exact_check import EXACT_NAMES, ExactCheck
-from powerhead.limits.controller.axis_limits import derive_axis_limits
-from powerhead.limits.controller.linuxcnc import LENGTH_ROWS, MAX_TOOL_MM
+from powerhead.limits.controller.linuxcnc import LENGTH_ROWS
+from powerhead.limits.paths.axis_limits import MAX_TOOL_MM, derive_axis_limits
 from powerhead.robot.head import Head, Limits
 from powerhead.robot.machine import Machine
 from tests.linuxcnc_machine import Run, run_machine, unavailable

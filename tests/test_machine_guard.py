@@ -17,7 +17,6 @@ from powerhead.constraints.margins import margins_of
 from powerhead.kinematics.machine_kinematics import machine_inverse
 from powerhead.limits.checks.box import OperatingBox
 from powerhead.limits.controller import core_api
-from powerhead.limits.controller.axis_limits import derive_axis_limits, fair_share
 from powerhead.limits.controller.core_files import _tables, core_files
 from powerhead.limits.controller.linuxcnc import LATENCY_PERIODS, SERVO_PERIOD_NS
 from powerhead.limits.controller.machine_guard_kernel import (
@@ -36,6 +35,7 @@ from powerhead.limits.guard.guard_kernel import (
     REASON_NAMES,
 )
 from powerhead.limits.guard.limit_guard import GuardConfig
+from powerhead.limits.paths.axis_limits import derive_axis_limits, fair_share
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine
 

@@ -11,7 +11,7 @@ The machine protects the head in three lines: the inverse kinematics refuses eve
 outside the protected set (LinuxCNC then refuses a move whose end point is there), the guard
 stops a move on its path before the legs would leave it (:mod:`.machine_guard_kernel`), and
 the world axes' speeds and accelerations are derived from the head's Jacobian
-(:mod:`.axis_limits`) so that no joint runs past its own. Joints 0-4 are tx,
+(:mod:`~powerhead.limits.paths.axis_limits`) so that no joint runs past its own. Joints 0-4 are tx,
 ty, q1, q2, q3 in mm; the world is X, Y, Z (mm), A, B (deg) of the tool tip, with G43's tool
 length along the tool axis.
 """
@@ -29,11 +29,11 @@ from powerhead.kinematics.machine_kinematics import machine_inverse
 from powerhead.limits.checks.box import OperatingBox
 from powerhead.limits.checks.exact_check import ExactCheck
 from powerhead.limits.checks.exact_kernel import N_MARGINS
-from powerhead.limits.controller.axis_limits import AxisLimits, derive_axis_limits
 from powerhead.limits.controller.core_files import core_files
 from powerhead.limits.controller.machine_guard_kernel import N_MACHINE_STATE, StopModel
 from powerhead.limits.guard.guard_kernel import N_GUARD_STATE
 from powerhead.limits.guard.limit_guard import GuardConfig
+from powerhead.limits.paths.axis_limits import AxisLimits, machine_axis_limits
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine
 
@@ -47,8 +47,6 @@ SERVO_PERIOD_NS = 1_000_000
 #: Servo periods from a sample of the legs to the planner braking: the feedback's lag, the
 #: feed-inhibit read in the next period, the planner's period, and one to spare.
 LATENCY_PERIODS = 4
-#: The longest tool the derived axis limits hold for, mm.
-MAX_TOOL_MM = 100.0
 #: The display program of powerhead_headless.ini.
 _DISPLAY_SOURCE = (Path(__file__).parent / "linuxcnc_display.py").read_text(encoding="utf-8")
 AXES = ("X", "Y", "Z", "A", "B")
@@ -703,7 +701,7 @@ def linuxcnc_files(
         raise InputError("component name", name, "must be a C identifier (letters, digits, _)")
     box, guard = box or OperatingBox(), guard or GuardConfig()
     home = _home_joints(head, machine, box)
-    axes = derive_axis_limits(head, machine, box, tool_length=MAX_TOOL_MM)
+    axes = machine_axis_limits(head, machine, box)
     stop = StopModel(
         axis_accel=tuple(float(a) for a in axes.acceleration),  # type: ignore[arg-type]
         latency=LATENCY_PERIODS * SERVO_PERIOD_NS * 1e-9,

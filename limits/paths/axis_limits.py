@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -45,6 +46,9 @@ SAMPLING_MARGIN = 1.10
 CURVATURE_SHARE = 0.25
 #: Grid points per axis on (Z, A, B): the coarse search, then the refined grid.
 COARSE, FINE = 41, 49
+#: The longest tool the machine's axis limits hold for, mm (a longer tool moves the tip faster
+#: at a tilt).
+MAX_TOOL_MM = 100.0
 #: Differentiation steps: Z in mm, A and B in degrees.
 _STEP = np.array([1e-2, 1e-2, 1e-2])
 
@@ -222,3 +226,12 @@ def derive_axis_limits(
         joint_accel=gain @ acc + curv,
         samples=int(ok.sum()),
     )
+
+
+@lru_cache(maxsize=8)
+def machine_axis_limits(
+    head: Head, machine: Machine, box: OperatingBox | None = None
+) -> AxisLimits:
+    """The axis limits of the machine ``export-linuxcnc`` writes (tools up to
+    :data:`MAX_TOOL_MM`), which ``powerhead nc`` times programs with; cached per head."""
+    return derive_axis_limits(head, machine, box, tool_length=MAX_TOOL_MM)
