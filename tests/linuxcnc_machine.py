@@ -16,7 +16,8 @@ import os
 import shutil
 import subprocess
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -132,3 +133,37 @@ def run_machine(
     finally:
         installed.unlink(missing_ok=True)
         shutil.rmtree(work, ignore_errors=True)
+
+
+#: Machines the test modules plan (tag → head, and a function that fills the programs' files
+#: and returns the commands and what the test needs to find its results).
+Plan = Callable[[dict[str, str]], tuple[list[str], dict[str, object]]]
+_PLANS: dict[str, tuple[Head, Plan]] = {}
+_RUNS: dict[str, tuple[Run, dict[str, object]]] = {}
+
+
+def register(tag: str, head: Head, plan: Plan) -> None:
+    """Plan a machine run; every registered run starts at once, the first time one is asked for
+    (the test modules register theirs when they are imported, before any test runs)."""
+    _PLANS[tag] = (head, plan)
+
+
+def runs() -> dict[str, tuple[Run, dict[str, object]]]:
+    """Every registered machine's run, each in namespaces of its own, all at once: tag → (its
+    run, {"where": what its plan returned, "files": its programs})."""
+    if not _RUNS:
+        made = {}
+        for tag, (head, plan) in _PLANS.items():
+            files: dict[str, str] = {}
+            cmds, where = plan(files)
+            made[tag] = (head, cmds, where, files)
+
+        def go(tag: str) -> Run:
+            head, cmds, _, files = made[tag]
+            return run_machine(head, cmds, files=files, tag=tag)
+
+        with ThreadPoolExecutor(max_workers=len(made)) as pool:
+            done = dict(zip(made, pool.map(go, made), strict=True))
+        for tag, run in done.items():
+            _RUNS[tag] = (run, {"where": made[tag][2], "files": made[tag][3]})
+    return _RUNS

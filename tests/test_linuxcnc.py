@@ -184,8 +184,14 @@ def test_loads_in_a_userspace_hal_session(tmp_path: Path) -> None:
         )
         assert run.returncode == 0, run.stdout + run.stderr
         assert installed.is_file()
+        # In namespaces of its own: it sees no other realtime session (halrun refuses to start
+        # beside one) and leaves no process or shared memory behind.
         session = subprocess.run(
-            ["halrun", "-f", str(script)], env=env, capture_output=True, text=True, timeout=120
+            ["unshare", "--fork", "--pid", "--mount-proc", "--ipc", "halrun", "-f", str(script)],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=120,
         )
         text = session.stdout + session.stderr
         assert session.returncode == 0, text
@@ -198,6 +204,5 @@ def test_loads_in_a_userspace_hal_session(tmp_path: Path) -> None:
         assert states[0] == "0" and states[-1] == "3", text
         assert lines[f"{hal}.0.guard-ok"][3] == "TRUE"
     finally:
-        subprocess.run(["halrun", "-U"], env=env, capture_output=True, timeout=60)
         installed.unlink(missing_ok=True)
         shutil.rmtree(fifo, ignore_errors=True)

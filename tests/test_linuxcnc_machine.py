@@ -13,7 +13,6 @@ joints of powerhead's machine IK, and G43 at a tilt gives the joints of ``powerh
 from __future__ import annotations
 
 import math
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 from pathlib import Path
 
@@ -29,7 +28,7 @@ from powerhead.limits.controller.linuxcnc import LENGTH_ROWS
 from powerhead.limits.paths.axis_limits import MAX_TOOL_MM, derive_axis_limits
 from powerhead.robot.head import Head, Limits
 from powerhead.robot.machine import Machine
-from tests.linuxcnc_machine import Run, run_machine, unavailable
+from tests.linuxcnc_machine import Run, register, runs, unavailable
 
 pytestmark = pytest.mark.skipif(unavailable() is not None, reason=str(unavailable()))
 
@@ -195,23 +194,15 @@ SESSIONS = {
 }
 
 
+for _tag, (_head, _plan) in SESSIONS.items():
+    register(_tag, _head, _plan)
+
+
 @pytest.fixture(scope="module")
 def sessions() -> dict[str, tuple[Run, dict]]:
-    """Three machines at once, each in namespaces of its own: inside moves, the paper head's
-    limits, and the β head's."""
-    plans = {}
-    for tag, (head, make) in SESSIONS.items():
-        files: dict[str, str] = {}
-        cmds, where = make(files)
-        plans[tag] = (head, cmds, where, files)
-
-    def go(tag: str) -> Run:
-        head, cmds, _, files = plans[tag]
-        return run_machine(head, cmds, files=files, tag=tag)
-
-    with ThreadPoolExecutor(max_workers=len(plans)) as pool:
-        runs = dict(zip(plans, pool.map(go, plans), strict=True))
-    return {tag: (runs[tag], {"where": plans[tag][2], "files": plans[tag][3]}) for tag in plans}
+    """Three machines (inside moves, the paper head's limits, the β head's), run at once with
+    the other test modules' machines."""
+    return {tag: run for tag, run in runs().items() if tag in SESSIONS}
 
 
 def _homed_rows(run: Run) -> slice:

@@ -17,6 +17,7 @@ from powerhead.app.rs274 import interpret, numbered
 from powerhead.exceptions import HeadDescriptionError
 from powerhead.kinematics.forward import forward_kinematics
 from powerhead.kinematics.machine_kinematics import machine_forward, machine_inverse
+from powerhead.limits.paths.axis_limits import machine_axis_limits
 from powerhead.limits.paths.canonical import program_from_calls
 from powerhead.limits.paths.nc_program import check_program
 from powerhead.robot.head import Head
@@ -96,13 +97,20 @@ def test_inch_program_is_converted_to_mm() -> None:
     program, res = _run("inch")
     assert program.units == "inch"
     assert res.samples.world[:, 0].max() == pytest.approx(25.4, abs=1e-9)
-    assert res.duration == pytest.approx(4 * 25.4 / (40 * 25.4 / 60), rel=1e-9)  # 4 in at 40 in/min
+    # 4 in at 40 in/min, each side from rest to rest with the ramps of the axis it moves
+    # along, at half their acceleration (LinuxCNC's default G64: parabolic blending).
+    lim = machine_axis_limits(HEAD, MACHINE)
+    v = 40 * 25.4 / 60
+    want = sum(25.4 / v + v / (0.5 * lim.acceleration[k]) for k in (0, 1, 0, 1))
+    assert res.duration == pytest.approx(want, rel=1e-9)
 
 
 def test_g54_and_g92_offsets_shift_the_work_frame() -> None:
     _, res = _run("offsets")
-    # G54 X10, then G92 makes the current X0 read X-5: G1 X0 ends at 10 + 5 mm.
-    assert res.samples.world[0, 0] == pytest.approx(10.0, abs=1e-9)
+    # From the home pose, G54 X10 puts G0 X0 at 10 mm; then G92 makes the current X0 read
+    # G1 X0 ends at 10 + 5 mm.
+    assert res.samples.world[0, 0] == pytest.approx(0.0, abs=1e-9)
+    assert res.samples.world[res.samples.move == 0][-1, 0] == pytest.approx(10.0, abs=1e-9)
     assert res.samples.world[-1, 0] == pytest.approx(15.0, abs=1e-9)
 
 
@@ -189,11 +197,15 @@ def test_table_cancels_the_parasitic_motion() -> None:
     assert np.ptp(joints[:, 0]) > 50.0  # the table really moves
 
 
-def test_legs_too_slow_for_the_feed() -> None:
+def test_a_feed_too_fast_for_the_legs_is_clipped_by_the_axis_limits() -> None:
     _, res = _run("fast_tilt")
-    first = res.first_violation
-    assert first is not None and first["line"] == 5 and first["constraint"].endswith("_speed")
-    assert np.abs(res.leg_speed).max() > MACHINE.leg_speed_max
+    # F6000 deg/min of A alone: the machine's A limit (derived so that no leg runs past
+    # leg_speed_max) clips it, as LinuxCNC's planner does.
+    lim = machine_axis_limits(HEAD, MACHINE)
+    v_a, a_a = lim.velocity[3], 0.5 * lim.acceleration[3]
+    assert res.first_violation is None
+    assert res.duration == pytest.approx(20.0 / v_a + v_a / a_a, rel=1e-9)
+    assert np.abs(res.leg_speed).max() <= MACHINE.leg_speed_max
     # Speed is the change of the legs over time: integrating it gives the legs back.
     dq = np.diff(res.joints[:, 2:], axis=0) * 1e-3
     np.testing.assert_allclose(dq, res.leg_speed[1:] * np.diff(res.samples.t)[:, None], atol=1e-12)

@@ -5,14 +5,21 @@ turns them into :class:`Move` values in the world coordinates of the machine (X,
 the work frame, A, B in degrees), as LinuxCNC moves them:
 
 - positions are program coordinates in the current length units (``USE_LENGTH_UNITS``), to which
-  the G5x and G92 offsets (``SET_G5X_OFFSET``, ``SET_G92_OFFSET``) are added;
+  the G5x and G92 offsets (``SET_G5X_OFFSET``, ``SET_G92_OFFSET``) are added; an offset is given
+  in the units in force when it is set and keeps its length when the units change (the
+  interpreter sends no new offset after G20 or G21);
+- the first move starts where the machine stands (``start``; by default the home pose, the
+  world origin);
 - ``STRAIGHT_TRAVERSE`` (G0) and ``STRAIGHT_FEED`` (G1) are straight in world coordinates;
 - ``ARC_FEED(first_end, second_end, first_axis, second_axis, rotation, axis_end, a, b, c)`` is
   an arc (a helix with the axis move) in the selected plane: XY (first X, second Y, axis Z),
   XZ (first Z, second X, axis Y) or YZ (first Y, second Z, axis X); rotation > 0 turns from the
   first axis towards the second, |rotation| − 1 extra full turns;
-- ``SET_FEED_RATE`` is in length units per minute, ``USE_TOOL_LENGTH_OFFSET`` gives the tool
-  length (its z), which moves the tip along the tool axis.
+- ``SET_FEED_RATE`` sets the feed of moves with X, Y or Z motion in length units per minute and
+  the feed of moves of A and B alone in degrees per minute (LinuxCNC's linear and angular feed:
+  the same number, only the first scaled by the units); inverse time (G93) arrives as a feed per
+  block; ``USE_TOOL_LENGTH_OFFSET`` gives the tool length (its z), which moves the tip along the
+  tool axis; ``SET_MOTION_CONTROL_MODE`` selects exact stops (G61) or blending (G64).
 
 Every other call is listed in :attr:`Program.unmodelled`, never dropped silently.
 """
@@ -50,7 +57,6 @@ _NEUTRAL = frozenset(
         "MIST_OFF",
         "MESSAGE",
         "DWELL",
-        "SET_MOTION_CONTROL_MODE",
         "SET_NAIVECAM_TOLERANCE",
         "ENABLE_FEED_OVERRIDE",
         "ENABLE_SPEED_OVERRIDE",
@@ -82,8 +88,10 @@ class Move:
         line: source line.
         kind: "rapid", "feed" or "arc".
         start, end: (5,) X, Y, Z, A, B.
-        feed: programmed speed, mm/min (rapids: None, the machine's rapid feed applies).
+        feed: programmed linear feed, mm/min (rapids: None, the axes' limits apply).
         tool_length: the active tool-length offset, mm.
+        feed_angular: the programmed feed of a move of A and B alone, deg/min.
+        exact_stop: the move ends in an exact stop (G61), else LinuxCNC blends it (G64).
         arc: for arcs, (plane axes i, j, k as indices into X Y Z; centre (ci, cj); signed sweep
             in rad; start and end radius), else None.
     """
@@ -95,6 +103,8 @@ class Move:
     feed: float | None
     tool_length: float
     arc: tuple[int, int, int, float, float, float, float, float] | None = None
+    feed_angular: float = 0.0
+    exact_stop: bool = True
 
 
 @dataclass(frozen=True)
@@ -121,6 +131,8 @@ class Program:
             "end": np.array([m.end for m in moves], dtype=float).reshape(-1, 5),
             "rapid": np.array([m.kind == "rapid" for m in moves], dtype=bool),
             "feed": np.array([m.feed or 0.0 for m in moves], dtype=float),
+            "feed_angular": np.array([m.feed_angular for m in moves], dtype=float),
+            "exact_stop": np.array([m.exact_stop for m in moves], dtype=bool),
             "tool": np.array([m.tool_length for m in moves], dtype=float),
             "line": np.array([m.line for m in moves], dtype=np.int64),
             "plane": plane,
@@ -144,21 +156,26 @@ def _floats(call: CanonicalCall, n: int) -> list[float]:
 _PLANES = {"CANON_PLANE_XY": (0, 1, 2), "CANON_PLANE_XZ": (2, 0, 1), "CANON_PLANE_YZ": (1, 2, 0)}
 
 
-def program_from_calls(calls: list[CanonicalCall]) -> Program:
-    """The moves of a list of canonical calls (see the module docstring)."""
+def program_from_calls(
+    calls: list[CanonicalCall], start: tuple[float, ...] | None = None
+) -> Program:
+    """The moves of a list of canonical calls (see the module docstring), the first from
+    ``start`` (X, Y, Z mm, A, B deg; default the world origin)."""
     scale = 1.0  # mm per program unit
     units = "mm"
-    g5x = [0.0] * 5
+    g5x = [0.0] * 5  # mm and deg
     g92 = [0.0] * 5
     feed = 0.0  # mm/min
+    feed_angular = 0.0  # deg/min
+    exact_stop = False  # LinuxCNC starts in G64
     tool = 0.0  # mm
     plane = _PLANES["CANON_PLANE_XY"]
-    pos: list[float] | None = None  # world, mm and deg
+    pos: list[float] = list(start) if start is not None else [0.0] * 5  # world, mm and deg
     moves: list[Move] = []
     unmodelled: dict[str, int] = {}
 
     def world(prog: list[float]) -> list[float]:
-        lin = [scale * prog[k] + scale * (g5x[k] + g92[k]) for k in range(3)]
+        lin = [scale * prog[k] + g5x[k] + g92[k] for k in range(3)]
         ang = [prog[k] + g5x[k] + g92[k] for k in (3, 4)]
         return lin + ang
 
@@ -170,9 +187,13 @@ def program_from_calls(calls: list[CanonicalCall]) -> Program:
         elif name in ("SET_G5X_OFFSET", "SET_G92_OFFSET"):
             values = _floats(call, 7 if name == "SET_G5X_OFFSET" else 6)
             off = values[1:6] if name == "SET_G5X_OFFSET" else values[:5]
+            off = [scale * off[k] for k in range(3)] + off[3:5]
             (g5x if name == "SET_G5X_OFFSET" else g92)[:] = off
         elif name == "SET_FEED_RATE":
-            feed = _floats(call, 1)[0] * scale
+            rate = _floats(call, 1)[0]
+            feed, feed_angular = rate * scale, rate
+        elif name == "SET_MOTION_CONTROL_MODE":
+            exact_stop = bool(call.args) and "EXACT" in call.args[0]
         elif name == "USE_TOOL_LENGTH_OFFSET":
             tool = _floats(call, 3)[2] * scale
         elif name == "SELECT_PLANE":
@@ -183,7 +204,7 @@ def program_from_calls(calls: list[CanonicalCall]) -> Program:
         elif name in ("STRAIGHT_TRAVERSE", "STRAIGHT_FEED"):
             values = _floats(call, 6)
             end = world(values[:5])
-            start = pos if pos is not None else end
+            begin = pos
             if values[5] != 0.0:
                 unmodelled.setdefault("C axis (the head has no spin axis)", call.line)
             kind = "rapid" if name == "STRAIGHT_TRAVERSE" else "feed"
@@ -191,10 +212,12 @@ def program_from_calls(calls: list[CanonicalCall]) -> Program:
                 Move(
                     call.line,
                     kind,
-                    tuple(start),
+                    tuple(begin),
                     tuple(end),
                     None if kind == "rapid" else feed,
                     tool,
+                    feed_angular=feed_angular,
+                    exact_stop=exact_stop,
                 )
             )
             pos = end
@@ -205,10 +228,10 @@ def program_from_calls(calls: list[CanonicalCall]) -> Program:
             prog_end[i], prog_end[j], prog_end[k] = v[0], v[1], v[5]
             prog_end[3], prog_end[4] = v[6], v[7]
             end = world(prog_end)
-            start = pos if pos is not None else end
-            off = [scale * (g5x[m] + g92[m]) for m in range(3)]
+            begin = pos
+            off = [g5x[m] + g92[m] for m in range(3)]
             ci, cj = scale * v[2] + off[i], scale * v[3] + off[j]
-            a0 = math.atan2(start[j] - cj, start[i] - ci)
+            a0 = math.atan2(begin[j] - cj, begin[i] - ci)
             a1 = math.atan2(end[j] - cj, end[i] - ci)
             turns = int(v[4])
             if turns == 0:
@@ -219,17 +242,19 @@ def program_from_calls(calls: list[CanonicalCall]) -> Program:
             else:
                 sweep = -((a0 - a1) % (2 * math.pi) or 2 * math.pi)
                 sweep -= 2 * math.pi * (-turns - 1)
-            r0 = math.hypot(start[i] - ci, start[j] - cj)
+            r0 = math.hypot(begin[i] - ci, begin[j] - cj)
             r1 = math.hypot(end[i] - ci, end[j] - cj)
             moves.append(
                 Move(
                     call.line,
                     "arc",
-                    tuple(start),
+                    tuple(begin),
                     tuple(end),
                     feed,
                     tool,
                     (i, j, k, ci, cj, sweep, r0, r1),
+                    feed_angular,
+                    exact_stop,
                 )
             )
             pos = end

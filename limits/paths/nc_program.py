@@ -2,7 +2,7 @@
 
 Each move of a :class:`~powerhead.limits.paths.canonical.Program` is sampled as LinuxCNC moves
 it (straight lines in world coordinates, arcs on the arc), at most ``step_mm`` of tool-tip path
-and ``step_deg`` of A or B apart. Each sample gets the machine's inverse kinematics (table and
+and ``step_deg`` of tool-axis turn apart (√(ΔA² + ΔB²), which bounds the turn). Each sample gets the machine's inverse kinematics (table and
 legs) and these margins, >= 0 inside:
 
 - the 22 Table 1 rows of the head pose (m or rad, :mod:`powerhead.constraints.margins`);
@@ -10,11 +10,10 @@ legs) and these margins, >= 0 inside:
 - ``q{i}_speed``: leg_speed_max − |dq_i/dt| (m/s), and ``q{i}_accel``: leg_accel_max − |d²q_i/dt²|
   (m/s²), from the time parametrisation.
 
-Time: each move runs at its programmed feed (rapids at the machine's rapid feed), along the
-tool tip's path, or along A/B in deg/min when the tip does not move. Corners are exact stops
-(G61): a leg's speed at a sample is the mean over the step that ends there, its acceleration the
-change of that speed inside one move at constant feed; the ramps at a move's start and end,
-which a real trajectory planner shapes, are not modelled (see
+Time: each move runs as LinuxCNC's planner runs it on the exported machine
+(:mod:`.planner`): at its feed within the world axes' limits, with its acceleration ramps, from
+rest to rest (G61; G64's blends are not modelled). A leg's speed at a sample is the mean over
+the step that ends there, its acceleration the change of that speed inside one move (see
 :func:`~powerhead.limits.paths.machine_kernel.machine_rows`).
 """
 
@@ -29,6 +28,7 @@ import numpy as np
 from powerhead.constraints.margins import MARGIN_NAMES
 from powerhead.exceptions import InputError
 from powerhead.limits.checks.check import Check, Unit, angle_unit
+from powerhead.limits.paths.axis_limits import AxisLimits, machine_axis_limits
 from powerhead.limits.paths.canonical import Program
 from powerhead.limits.paths.machine_kernel import (
     N_TABLE1,
@@ -36,6 +36,7 @@ from powerhead.limits.paths.machine_kernel import (
     machine_params,
     machine_rows,
 )
+from powerhead.limits.paths.planner import move_profile
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine
 from powerhead.types import FloatArray
@@ -79,9 +80,13 @@ class Samples:
 
 
 def sample_program(
-    program: Program, machine: Machine, step_mm: float = 1.0, step_deg: float = 0.5
+    program: Program,
+    limits: AxisLimits,
+    step_mm: float = 1.0,
+    step_deg: float = 0.5,
 ) -> Samples:
-    """Dense samples of every move (see the module docstring), with their times."""
+    """Dense samples of every move (see the module docstring), with their times by LinuxCNC's
+    planner (:mod:`.planner`) under the world axes' ``limits``."""
     if not (math.isfinite(step_mm) and step_mm >= MIN_STEP_MM):
         raise InputError("--step-mm", step_mm, f"must be a number >= {MIN_STEP_MM} mm")
     if not (math.isfinite(step_deg) and step_deg >= MIN_STEP_DEG):
@@ -92,7 +97,8 @@ def sample_program(
     start, end, arc, plane = mv["start"], mv["end"], mv["arc"], mv["plane"]
     is_arc = ~np.isnan(arc[:, 2])
     delta = end - start
-    ang = np.abs(delta[:, 3:]).max(axis=1)
+    # The tool axis turns by at most √(ΔA² + ΔB²) (|dw|² = dα² + cos²α·dβ²).
+    ang = np.linalg.norm(delta[:, 3:], axis=1)
     axis_move = np.take_along_axis(delta, plane[:, 2:3], axis=1)[:, 0]
     length = np.where(
         is_arc,
@@ -108,15 +114,24 @@ def sample_program(
             "--step-mm", step_mm, f"gives over {MAX_SAMPLES} samples: choose a larger step"
         )
     n_move = per_move.astype(np.int64)
-    speed = np.where(mv["rapid"], machine.rapid_feed * 1e3, mv["feed"] / 60.0)  # mm/s or deg/s
-    travel = np.where(length > 1e-9, length, ang)
-    still = speed <= 0.0
-    if (still & (travel > 0.0)).any():
-        k = int(np.flatnonzero(still & (travel > 0.0))[0])
+    profile = move_profile(
+        start,
+        end,
+        arc,
+        plane,
+        mv["rapid"],
+        mv["feed"],
+        mv["feed_angular"],
+        mv["exact_stop"],
+        limits,
+    )
+    still = profile.speed <= 0.0
+    if (still & (profile.length > 0.0)).any():
+        k = int(np.flatnonzero(still & (profile.length > 0.0))[0])
         raise InputError(
             f"line {int(mv['line'][k])}", "feed", "moves with no feed rate (give an F word)"
         )
-    duration = np.where(still, 0.0, travel / np.where(still, 1.0, speed))
+    duration = profile.duration
     t0 = np.concatenate([[0.0], np.cumsum(duration)[:-1]])
     # Sample k of move m sits at fraction (k + 1) / n_m of it.
     idx = np.repeat(np.arange(len(n_move)), n_move)
@@ -135,7 +150,7 @@ def sample_program(
         world[arc_rows, i] = ci + r * np.cos(a0 + fa * sweep)
         world[arc_rows, j] = cj + r * np.sin(a0 + fa * sweep)
     return Samples(
-        np.concatenate([[0.0], t0[idx] + f * duration[idx]]),
+        np.concatenate([[0.0], t0[idx] + profile.time_at(idx, f)]),
         np.concatenate([mv["line"][:1], mv["line"][idx]]),
         np.vstack([start[:1], world]),
         np.concatenate([mv["tool"][:1], mv["tool"][idx]]),
@@ -204,7 +219,7 @@ def check_program(
     checks: dict[str, Check] | None = None,
 ) -> ProgramResult:
     """Check every sample of ``program`` (see the module docstring)."""
-    smp = sample_program(program, machine, step_mm, step_deg)
+    smp = sample_program(program, machine_axis_limits(head, machine), step_mm, step_deg)
     n = smp.t.size
     joints = np.empty((n, 5))
     reachable = np.empty(n, dtype=bool)
