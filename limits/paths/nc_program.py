@@ -2,8 +2,8 @@
 
 Each move of a :class:`~powerhead.limits.paths.canonical.Program` is sampled as LinuxCNC moves
 it (straight lines in world coordinates, arcs on the arc), at most ``step_mm`` of tool-tip path
-and ``step_deg`` of tool-axis turn apart (√(ΔA² + ΔB²), which bounds the turn). Each sample gets the machine's inverse kinematics (table and
-legs) and these margins, >= 0 inside:
+and ``step_deg`` of tool-axis turn apart (√(ΔA² + ΔB²), which bounds the turn). Each sample
+gets the machine's inverse kinematics (table and legs) and these margins, >= 0 inside:
 
 - the 22 Table 1 rows of the head pose (m or rad, :mod:`powerhead.constraints.margins`);
 - ``tx_min``, ``tx_max``, ``ty_min``, ``ty_max``: the table's travel (m);
