@@ -409,3 +409,25 @@ def test_g43_at_a_tilt_gives_the_joints_of_powerhead_nc(
         np.testing.assert_allclose(g49["joints"], r["joints"], rtol=0, atol=1e-9)
         # ... then on again, and back to the vertical.
         assert run.results[k + offset + 2]["ok"] and run.results[k + offset + 3]["ok"]
+
+
+def test_programs_the_machine_stops_are_the_ones_powerhead_nc_says_leave_on_that_line(
+    sessions: dict[str, tuple[Run, dict]], tmp_path: Path
+) -> None:
+    """LinuxCNC refused each class's program on line 3 and stopped through.ngc on line 3:
+    ``powerhead nc``, from where the machine stood, says they leave on line 3."""
+    for tag in ("limits", "beta"):
+        run, info = sessions[tag]
+        head = SESSIONS[tag][0]
+        for name, text in info["files"].items():
+            done = next(r for r in run.results if r["command"] == f"program {name}")
+            if name == "through.ngc":  # stopped by the guard while on line 3
+                assert done["guard_stops"] >= 1 and done["motion_line"] == 3, done
+            else:  # refused before it started
+                assert "on line 3 fails kinematicsInverse" in " ".join(done["errors"]), done
+            g0 = text.splitlines()[1].split()[1:]
+            start = tuple(float(word[1:]) for word in g0)
+            path = tmp_path / name
+            path.write_text(text)
+            nc = check_nc_file(path, head, start=start)  # type: ignore[arg-type]
+            assert nc.first_violation is not None and nc.first_violation["line"] == 3, name

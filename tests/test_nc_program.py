@@ -13,13 +13,14 @@ import pytest
 from conftest import DATA
 
 from powerhead.app.cli import main
+from powerhead.app.nc_check import check_nc_file
 from powerhead.app.rs274 import interpret, numbered
 from powerhead.exceptions import HeadDescriptionError
 from powerhead.kinematics.forward import forward_kinematics
 from powerhead.kinematics.machine_kinematics import machine_forward, machine_inverse
 from powerhead.limits.paths.axis_limits import machine_axis_limits
 from powerhead.limits.paths.canonical import program_from_calls
-from powerhead.limits.paths.nc_program import check_program
+from powerhead.limits.paths.nc_program import TOOL_AT_TILT, check_program
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine
 
@@ -300,3 +301,72 @@ def test_without_the_interpreter_nc_says_how_to_install_it(
     assert len(err) == 1 and "apt-get install" in err[0] and "linuxcnc-uspace" in err[0]
     # The rest of powerhead works without it.
     assert main(["check", "--q", "0.6269", "0.8121", "0.8123"]) == 0
+
+
+def _program(tmp_path: Path, name: str, text: str) -> Path:
+    path = tmp_path / f"{name}.ngc"
+    path.write_text(text)
+    return path
+
+
+def test_offsets_keep_their_length_through_unit_switches(tmp_path: Path) -> None:
+    # G54 set in mm, then G20: the offset stays 10 mm (rs274 sends no new offset); G92 set in
+    # inches, then G21: it stays 1 inch.
+    text = "G21 G90\nG10 L2 P1 X10 Y5\nG54\nG0 X0 Y0\nG20\nG0 X1\nG92 X0\nG21\nG0 X0\nM2\n"
+    res = check_nc_file(_program(tmp_path, "units", text), HEAD)
+    ends = [res.samples.world[res.samples.move == m][-1] for m in range(3)]
+    assert ends[0][:2] == pytest.approx([10.0, 5.0], abs=1e-9)
+    assert ends[1][0] == pytest.approx(10.0 + 25.4, abs=1e-9)
+    assert ends[2][0] == pytest.approx(10.0 + 25.4, abs=1e-9)  # X0 with G92 X0 at X1 inch
+
+
+def test_rotary_feeds_are_degrees_per_minute_in_inch_too(tmp_path: Path) -> None:
+    # G20 G1 A5 F60: 5° at 60 °/min (not 60·25.4), from rest to rest (G64: half the
+    # acceleration); A10 B10: along the combined length √200 °.
+    lim = machine_axis_limits(HEAD, MACHINE)
+    res = check_nc_file(_program(tmp_path, "rot", "G20 G90\nG1 A5 F60\nM2\n"), HEAD)
+    assert res.duration == pytest.approx(5.0 / 1.0 + 1.0 / (0.5 * lim.acceleration[3]), rel=1e-9)
+    res = check_nc_file(_program(tmp_path, "ab", "G21 G90 G61\nG1 A3 B3 F120\nM2\n"), HEAD)
+    length, v = math.hypot(3.0, 3.0), 2.0  # deg, deg/s
+    a = length / max(3.0 / lim.acceleration[3], 3.0 / lim.acceleration[4])
+    assert res.duration == pytest.approx(length / v + v / a, rel=1e-9)
+
+
+def test_the_first_move_starts_where_the_machine_stands(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = _program(tmp_path, "start", "G21 G90\nG1 Z270 F6000\nM2\n")
+    res = check_nc_file(path, HEAD, start=(0.0, 0.0, 300.0, 0.0, 0.0))
+    assert res.samples.world[0] == pytest.approx([0, 0, 300, 0, 0])
+    # At Z300 the legs are below their stroke: the move from there leaves at its start.
+    assert res.first_violation is not None and res.first_violation["line"] == 2
+    assert res.first_violation["constraint"].startswith("q")
+    assert main(["nc", str(path), "--from", "0,0,300,0,0"]) == 1
+    assert main(["nc", str(path)]) == 0
+    capsys.readouterr()
+    assert main(["nc", str(path), "--from", "0,0,nan,0,0"]) == 2
+    assert "--from" in capsys.readouterr().err
+
+
+def test_unmodelled_motion_is_not_judged_inside(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["nc", str(NC / "full_turns.ngc")]) == 3
+    assert "NOT JUDGED" in capsys.readouterr().out
+
+
+def test_a_tool_length_change_at_a_tilt_is_refused_at_the_vertical_not(tmp_path: Path) -> None:
+    tilt = "G21 G90\nG0 X0 Y0 Z0 A20 B0\nT2 M6\nG43 H2\nG1 A10 F300\nM2\n"
+    res = check_nc_file(_program(tmp_path, "tilt", tilt), HEAD, tool_lengths_mm={2: 50.0})
+    assert res.first_violation is not None
+    assert res.first_violation["constraint"] == TOOL_AT_TILT and res.first_violation["line"] == 5
+    upright = "G21 G90\nG0 X0 Y0 Z0 A0 B0\nT2 M6\nG43 H2\nG1 A10 F300\nG49\nG0 A0\nM2\n"
+    res = check_nc_file(_program(tmp_path, "upright", upright), HEAD, tool_lengths_mm={2: 50.0})
+    # A change at the vertical moves nothing: no jump, no leg too fast.
+    assert res.first_violation is not None and res.first_violation["line"] == 7
+    assert res.first_violation["constraint"] == TOOL_AT_TILT  # G49 at A10 is refused too
+    res = check_nc_file(
+        _program(tmp_path, "ok", upright.replace("G49\nG0 A0", "G0 A0\nG49")),
+        HEAD,
+        tool_lengths_mm={2: 50.0},
+    )
+    assert res.first_violation is None
+    assert np.abs(res.leg_speed).max() <= MACHINE.leg_speed_max

@@ -51,6 +51,8 @@ MACHINE_NAMES = (
     *(f"q{i}_accel" for i in (1, 2, 3)),
 )
 NC_NAMES = (*MARGIN_NAMES, *MACHINE_NAMES)
+#: The verdict on a tool-length change (G43, G49) with the tool axis tilted.
+TOOL_AT_TILT = "tool length changed at a tilt"
 #: Smallest step accepted (mm and deg) and most samples in one program.
 MIN_STEP_MM = 1e-3
 MIN_STEP_DEG = 1e-3
@@ -274,6 +276,17 @@ def check_program(
     )
     inside = reachable & (min_margin >= 0.0)
     binding = np.where(reachable, np.asarray(NC_NAMES)[row], "unreachable")
+    # A tool length that changes while the tool axis is tilted would move the legs at once: the
+    # exported machine's kinematics refuse it and motion stops there.
+    change = np.flatnonzero(np.diff(smp.tool_length) != 0.0) + 1
+    if change.size:
+        alpha, beta = np.radians(smp.world[change - 1, 3]), np.radians(smp.world[change - 1, 4])
+        tilt = np.sqrt(np.maximum(2.0 - 2.0 * np.cos(alpha) * np.cos(beta), 0.0))
+        shift = np.abs(np.diff(smp.tool_length)[change - 1]) * tilt
+        refused = change[shift > 1e-6]
+        inside[refused] = False
+        binding = binding.astype(f"<U{max(len(TOOL_AT_TILT), binding.dtype.itemsize // 4)}")
+        binding[refused] = TOOL_AT_TILT
     worst = {
         name: {
             "margin": float(col_min[c]),
@@ -295,8 +308,10 @@ def check_program(
             "t": float(smp.t[k]),
             "world": dict(zip(("X", "Y", "Z", "A", "B"), smp.world[k].tolist(), strict=True)),
             "constraint": str(binding[k]),
-            "margin": float(min_margin[k]) if reachable[k] else None,
-            "unit": unit_of(str(binding[k])) if reachable[k] else None,
+            "margin": float(min_margin[k]) if reachable[k] and binding[k] != TOOL_AT_TILT else None,
+            "unit": unit_of(str(binding[k]))
+            if reachable[k] and binding[k] != TOOL_AT_TILT
+            else None,
         }
     check_counts: dict[str, dict[str, int]] = {}
     for name, check in (checks or {}).items():

@@ -134,9 +134,7 @@ def move_profile(
         a_n = v_arc**2 / np.maximum(r_eff, 1e-300)
         cut = a_n > _NORMAL * a_arc
         v_arc = np.where(cut, np.sqrt(_NORMAL * a_arc * r_eff), v_arc)
-        ratio[k] = np.where(
-            cut, _TANGENTIAL, np.sqrt(np.clip(1.0 - (a_n / a_arc) ** 2, 0.0, 1.0))
-        )
+        ratio[k] = np.where(cut, _TANGENTIAL, np.sqrt(np.clip(1.0 - (a_n / a_arc) ** 2, 0.0, 1.0)))
         length[k], v_max[k], a_max[k] = total, v_arc, a_arc
     requested = np.where(cartesian | is_arc, feed_linear, feed_angular) / 60.0
     speed = np.where(rapid, v_max, np.minimum(requested, v_max))

@@ -23,10 +23,12 @@ def check_nc_file(
     step_deg: float = 0.5,
     methods: Sequence[str] = (),
     tool_lengths_mm: dict[int, float] | None = None,
+    start: tuple[float, float, float, float, float] | None = None,
 ) -> ProgramResult:
     """Check the G-code file ``program`` on ``head`` (default: the paper's) and ``machine``
     (default: :class:`~powerhead.robot.machine.Machine`); ``methods`` names leg-length checks
-    ("paper", "certified", "exact") whose verdicts along the program are reported too.
+    ("paper", "certified", "exact") whose verdicts along the program are reported too; the
+    first move starts at ``start`` (X, Y, Z mm, A, B deg; default the home pose, the origin).
 
     Raises:
         InputError: a missing file, the interpreter missing or stopping on an error, a step
@@ -34,6 +36,6 @@ def check_nc_file(
     """
     head = head or Head()
     machine = machine or Machine()
-    moves = program_from_calls(interpret(Path(program), tool_lengths_mm))
+    moves = program_from_calls(interpret(Path(program), tool_lengths_mm), start)
     checks: dict[str, Check] = {m: check_for(m, head) for m in dict.fromkeys(methods)}
     return check_program(head, machine, moves, step_mm, step_deg, checks)

@@ -49,6 +49,13 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         metavar="T:LEN",
         help="a tool's length in mm for G43 (e.g. 2:50.0); repeatable",
     )
+    p.add_argument(
+        "--from",
+        dest="start",
+        metavar="X,Y,Z,A,B",
+        help="where the machine stands when the program starts (mm, deg; default: the home "
+        "pose 0,0,0,0,0)",
+    )
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=run)
 
@@ -67,12 +74,34 @@ def _tools(specs: list[str]) -> dict[int, float]:
     return out
 
 
+def _start(spec: str | None) -> tuple[float, float, float, float, float] | None:
+    if spec is None:
+        return None
+    parts = spec.split(",")
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        values = ()
+    if len(values) != 5 or not all(math.isfinite(v) for v in values):
+        raise InputError("--from", spec, "must be five finite numbers X,Y,Z,A,B (mm, deg)")
+    return values  # type: ignore[return-value]
+
+
+def verdict_of(result: Any) -> str:
+    """ "leaves" when a sample is outside, "not judged" when the program has motion powerhead
+    does not model (and no sample before it leaves), else "inside"."""
+    if result.first_violation is not None:
+        return "leaves"
+    return "not judged" if result.unmodelled else "inside"
+
+
 def summary_of(result: Any, program: Path) -> dict[str, Any]:
     """The JSON summary of a checked program."""
     first = result.first_violation
     return {
         "program": str(program),
-        "inside": first is None,
+        "verdict": verdict_of(result),
+        "inside": first is None and not result.unmodelled,
         "samples": int(result.samples.t.size),
         "duration_s": result.duration,
         "first_violation": first,
@@ -80,14 +109,15 @@ def summary_of(result: Any, program: Path) -> dict[str, Any]:
         "per_line": {str(k): v for k, v in result.per_line.as_dict().items()},
         "checks": result.checks,
         "unmodelled": result.unmodelled,
-        "corners": "exact stop (G61); leg speed and acceleration at the programmed feed inside "
-        "each move",
+        "timing": "LinuxCNC's planner on the exported machine's axis limits, each move from rest "
+        "to rest (G61); G64 blends are not modelled: those moves are timed as exact stops at "
+        "half the acceleration",
     }
 
 
 def run(args: argparse.Namespace) -> int:
     from powerhead.app.nc_check import check_nc_file
-    from powerhead.limits.paths.nc_program import unit_of
+    from powerhead.limits.paths.nc_program import TOOL_AT_TILT, unit_of
     from powerhead.robot.head_file import load_machine
 
     head = load_head(args)
@@ -103,6 +133,7 @@ def run(args: argparse.Namespace) -> int:
         step_deg=args.step_deg,
         methods=args.method or (),
         tool_lengths_mm=_tools(args.tool),
+        start=_start(args.start),
     )
     summary = summary_of(result, args.program)
     if out is not None:
@@ -113,15 +144,18 @@ def run(args: argparse.Namespace) -> int:
         first = result.first_violation
         if first is None:
             worst = min(result.worst.items(), key=lambda kv: kv[1]["margin"])
+            label = "every modelled sample inside" if result.unmodelled else "inside"
             print(
-                f"inside: {summary['samples']} samples over {result.duration:.2f} s; smallest "
+                f"{label}: {summary['samples']} samples over {result.duration:.2f} s; smallest "
                 f"margin {worst[0]} = {format_margin(worst[1]['margin'], unit_of(worst[0]))} on line "
                 f"{worst[1]['line']}"
             )
         else:
             where = ", ".join(f"{k} {v:.4g}" for k, v in first["world"].items())
             how = (
-                "unreachable"
+                first["constraint"]
+                if first["constraint"] == TOOL_AT_TILT
+                else "unreachable"
                 if first["margin"] is None
                 else f"{first['constraint']} = {format_margin(first['margin'], first['unit'])}"
             )
@@ -135,8 +169,8 @@ def run(args: argparse.Namespace) -> int:
             )
         if result.unmodelled:
             listed = ", ".join(f"{k} (line {v})" for k, v in result.unmodelled.items())
-            print(f"  not modelled: {listed}")
-    return 0 if result.first_violation is None else 1
+            print(f"  NOT JUDGED: the program moves in ways powerhead does not model: {listed}")
+    return {"inside": 0, "leaves": 1, "not judged": 3}[verdict_of(result)]
 
 
 def _write_view(head: Head, machine: Machine, result: Any, path: Path) -> None:
