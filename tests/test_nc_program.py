@@ -14,7 +14,7 @@ from conftest import DATA
 
 from powerhead.app.cli import main
 from powerhead.app.nc_check import check_nc_file
-from powerhead.app.rs274 import interpret, numbered
+from powerhead.app.rs274 import interpret, numbered, read_tool_table
 from powerhead.exceptions import HeadDescriptionError
 from powerhead.kinematics.forward import forward_kinematics
 from powerhead.kinematics.machine_kinematics import machine_forward, machine_inverse
@@ -370,3 +370,41 @@ def test_a_tool_length_change_at_a_tilt_is_refused_at_the_vertical_not(tmp_path:
     )
     assert res.first_violation is None
     assert np.abs(res.leg_speed).max() <= MACHINE.leg_speed_max
+
+
+def test_interpreter_set_up_as_linuxcnc_reads_it(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # A subroutine file in a folder of its own, called from line 2: its moves are line 2's.
+    subs = tmp_path / "subs"
+    subs.mkdir()
+    (subs / "lift.ngc").write_text("o<lift> sub\nG0 Z#1\no<lift> endsub\nM2\n")
+    main_ngc = _program(tmp_path, "main", "G21 G90\no<lift> call [12]\nM2\n")
+    assert main(["nc", str(main_ngc), "--subroutine-path", str(subs), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["verdict"] == "inside" and list(summary["per_line"]) == ["2"]
+    # Without the folder: the interpreter's error names the user's file and the calling line.
+    assert main(["nc", str(main_ngc)]) == 2
+    err = capsys.readouterr().err
+    assert "main.ngc" in err and "program.ngc" not in err and "line 2:" in err
+    # A tool table in LinuxCNC's format (lengths in mm).
+    (tmp_path / "tools.tbl").write_text("T2 P2 Z50.0 D10 ;a 50 mm tool\n")
+    tl = _program(tmp_path, "tl", "G21 G90\nT2 M6\nG43 H2\nG1 Z-10 F600\nM2\n")
+    assert main(["nc", str(tl), "--tool-table", str(tmp_path / "tools.tbl"), "--json"]) == 0
+    res = check_nc_file(tl, HEAD, tool_lengths_mm=read_tool_table(tmp_path / "tools.tbl"))
+    assert res.samples.tool_length[-1] == pytest.approx(50.0)
+    capsys.readouterr()
+    (tmp_path / "bad.tbl").write_text("T2 P2 Zfifty\n")
+    assert main(["nc", str(tl), "--tool-table", str(tmp_path / "bad.tbl")]) == 2
+    assert "line 1" in capsys.readouterr().err
+
+
+def test_lines_end_at_newlines_only_and_a_program_without_motion_is_inside(
+    tmp_path: Path,
+) -> None:
+    text = "G21 G90 (a\u2028comment)\nG1 X2 F100\x0c\nG1 X3\r\nG1 X900\nM2\n"
+    res = check_nc_file(_program(tmp_path, "lines", text), HEAD)
+    assert res.first_violation is not None and res.first_violation["line"] == 4
+    still = check_nc_file(_program(tmp_path, "still", "G21 G90\nM2\n"), HEAD)
+    assert still.first_violation is None and still.duration == 0.0
+    assert main(["nc", str(tmp_path / "still.ngc")]) == 0

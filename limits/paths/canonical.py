@@ -114,6 +114,7 @@ class Program:
     moves: tuple[Move, ...]
     unmodelled: dict[str, int] = field(default_factory=dict)
     units: str = "mm"
+    start: tuple[float, ...] = (0.0,) * 5
 
     @cached_property
     def arrays(self) -> dict[str, np.ndarray]:
@@ -266,6 +267,6 @@ def program_from_calls(
                 unmodelled.setdefault("SET_FEED_MODE (inverse time or per revolution)", call.line)
         elif name not in _NEUTRAL:
             unmodelled.setdefault(name, call.line)
-    program = Program(tuple(moves), unmodelled, units)
+    program = Program(tuple(moves), unmodelled, units, tuple(start or (0.0,) * 5))
     _ = program.arrays  # built once, with the moves: the check's hot path reads arrays only
     return program

@@ -93,8 +93,9 @@ def sample_program(
         raise InputError("--step-mm", step_mm, f"must be a number >= {MIN_STEP_MM} mm")
     if not (math.isfinite(step_deg) and step_deg >= MIN_STEP_DEG):
         raise InputError("--step-deg", step_deg, f"must be a number >= {MIN_STEP_DEG} deg")
-    if not program.moves:
-        raise InputError("program", None, "has no motion to check")
+    if not program.moves:  # the machine stands where it is: that pose is what is checked
+        here = np.array([program.start], dtype=float)
+        return Samples(np.zeros(1), np.zeros(1, dtype=np.int64), here, np.zeros(1), np.array([-1]))
     mv = program.arrays
     start, end, arc, plane = mv["start"], mv["end"], mv["arc"], mv["plane"]
     is_arc = ~np.isnan(arc[:, 2])

@@ -24,11 +24,13 @@ def check_nc_file(
     methods: Sequence[str] = (),
     tool_lengths_mm: dict[int, float] | None = None,
     start: tuple[float, float, float, float, float] | None = None,
+    subroutine_path: tuple[Path, ...] = (),
 ) -> ProgramResult:
     """Check the G-code file ``program`` on ``head`` (default: the paper's) and ``machine``
     (default: :class:`~powerhead.robot.machine.Machine`); ``methods`` names leg-length checks
     ("paper", "certified", "exact") whose verdicts along the program are reported too; the
-    first move starts at ``start`` (X, Y, Z mm, A, B deg; default the home pose, the origin).
+    first move starts at ``start`` (X, Y, Z mm, A, B deg; default the home pose, the origin);
+    subroutine files are looked for in ``subroutine_path``, then beside the program.
 
     Raises:
         InputError: a missing file, the interpreter missing or stopping on an error, a step
@@ -36,6 +38,7 @@ def check_nc_file(
     """
     head = head or Head()
     machine = machine or Machine()
-    moves = program_from_calls(interpret(Path(program), tool_lengths_mm), start)
+    calls = interpret(Path(program), tool_lengths_mm, subroutine_path)
+    moves = program_from_calls(calls, start)
     checks: dict[str, Check] = {m: check_for(m, head) for m in dict.fromkeys(methods)}
     return check_program(head, machine, moves, step_mm, step_deg, checks)

@@ -30,6 +30,10 @@ MAX_PROGRAM_BYTES = 64 * 1024 * 1024
 
 _CALL = re.compile(r"^\s*\d+\s+N(\S+)\s+([A-Z_0-9]+)\((.*)\)\s*$")
 _BLOCK_NUMBER = re.compile(r"^(\s*/?\s*)[Nn]\s*\d+\s*", re.ASCII)
+#: A subroutine call (``o<name> call``, ``o100 call``): the interpreter prints no block number
+#: for what the subroutine does, so a comment line numbered with the call's line goes first.
+_O_CALL = re.compile(r"^\s*[oO]\s*(<[^>]*>|\d+)\s*call\b", re.ASCII)
+_MARKER = "(powerhead: the call below)"
 
 
 def find_rs274() -> str:
@@ -41,9 +45,15 @@ def find_rs274() -> str:
 
 
 def numbered(text: str) -> str:
-    """The program with each block numbered ``N<source line>`` (an existing N word replaced)."""
+    """The program with each block numbered ``N<source line>`` (an existing N word replaced).
+    Lines end at a newline only, as the interpreter reads them: a form feed or a U+2028 inside
+    a comment is part of its line."""
     out = []
-    for k, line in enumerate(text.splitlines(), start=1):
+    lines = text.split("\n")
+    if lines and lines[-1] == "":
+        lines.pop()
+    for k, raw in enumerate(lines, start=1):
+        line = raw[:-1] if raw.endswith("\r") else raw
         stripped = line.strip()
         if not stripped or stripped.startswith("%"):
             out.append(line)
@@ -53,8 +63,23 @@ def numbered(text: str) -> str:
             line = m.group(1) + line[m.end() :]
         slash = "/" if line.lstrip().startswith("/") else ""
         body = line.lstrip()[1:] if slash else line.lstrip()
+        if _O_CALL.match(body):
+            out.append(f"N{k} {_MARKER}")
         out.append(f"{slash}N{k} {body}")
     return "\n".join(out) + "\n"
+
+
+def _source_line(physical: int, text: str) -> int:
+    """The source line of line ``physical`` of :func:`numbered`'s text (its markers removed)."""
+    calls = [
+        k for k, line in enumerate(text.split("\n"), start=1) if _O_CALL.match(line.lstrip("/ "))
+    ]
+    shift = 0
+    for k in calls:
+        if k + shift + 1 > physical:  # the marker of call k sits at k + shift + 1
+            break
+        shift += 1
+    return physical - shift
 
 
 def tool_table(lengths_mm: dict[int, float]) -> str:
@@ -65,6 +90,39 @@ def tool_table(lengths_mm: dict[int, float]) -> str:
     return "\n".join(lines or ["T1 P1 Z0 D0 ;powerhead"]) + "\n"
 
 
+def read_tool_table(path: Path) -> dict[int, float]:
+    """Tool lengths (mm) of a LinuxCNC tool table file (``T<n> P<pocket> Z<length> ...
+    ;comment`` a line, lengths in the machine's mm); InputError naming the line otherwise."""
+    out: dict[int, float] = {}
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError("--tool-table", str(path), "must be a readable UTF-8 tool table") from exc
+    for k, line in enumerate(text.split("\n"), start=1):
+        body = line.split(";", 1)[0].strip()
+        if not body:
+            continue
+        words = {}
+        for word in body.split():
+            letter, value = word[:1].upper(), word[1:]
+            if letter not in "TPXYZABCUVWDIJQ" or not re.fullmatch(
+                r"[+-]?(\d+\.?\d*|\.\d+)", value
+            ):
+                raise InputError(
+                    f"--tool-table {path} line {k}",
+                    word,
+                    "is not a tool-table word (e.g. T2 P2 Z50.0)",
+                )
+            words[letter] = float(value)
+        if "T" not in words or words["T"] != int(words["T"]) or words["T"] <= 0:
+            raise InputError(f"--tool-table {path} line {k}", body, "needs a tool number T > 0")
+        length = words.get("Z", 0.0)
+        if not abs(length) < 1e4:
+            raise InputError(f"--tool-table {path} line {k}", length, "must be a length below 10 m")
+        out[int(words["T"])] = length
+    return out
+
+
 def _args(text: str) -> tuple[str, ...]:
     # Arguments are comma-separated; USE_TOOL_LENGTH_OFFSET separates xyz by spaces too.
     parts = [p.strip() for p in re.split(r"[,\s]+", text.strip()) if p.strip()]
@@ -72,9 +130,14 @@ def _args(text: str) -> tuple[str, ...]:
 
 
 def interpret(
-    program: Path, tool_lengths_mm: dict[int, float] | None = None
+    program: Path,
+    tool_lengths_mm: dict[int, float] | None = None,
+    subroutine_path: tuple[Path, ...] = (),
 ) -> list[CanonicalCall]:
-    """The canonical calls of ``program``, each with its source line (0 for set-up calls).
+    """The canonical calls of ``program``, each with its source line (0 for set-up calls; a
+    subroutine's calls carry the line that called it: a numbered comment goes before each call
+    line, so the interpreter's own line counts are mapped back). Subroutine files (``o<name> call``) are
+    looked for in ``subroutine_path`` and then in the program's own folder.
 
     Raises:
         InputError: the file is missing or unreadable, the interpreter is missing, or the
@@ -95,9 +158,13 @@ def interpret(
         (work / "program.ngc").write_text(numbered(text), encoding="utf-8")
         (work / "tool.tbl").write_text(tool_table(tool_lengths_mm or {}), encoding="utf-8")
         (work / "params.var").write_text("", encoding="utf-8")
+        folders = [str(Path(d).resolve()) for d in (*subroutine_path, program.parent)]
+        (work / "rs274.ini").write_text(
+            "[RS274NGC]\nSUBROUTINE_PATH = " + ":".join(folders) + "\n", encoding="utf-8"
+        )
         try:
             run = subprocess.run(
-                [exe, "-t", "tool.tbl", "-v", "params.var", "-g", "program.ngc"],
+                [exe, "-i", "rs274.ini", "-t", "tool.tbl", "-v", "params.var", "-g", "program.ngc"],
                 cwd=work,
                 capture_output=True,
                 text=True,
@@ -109,14 +176,16 @@ def interpret(
                 str(program), None, f"the interpreter took over {TIMEOUT:g} s"
             ) from exc
     calls: list[CanonicalCall] = []
+    last = 0  # a call without a block number is the last numbered line's (a subroutine's)
     for raw in run.stdout.splitlines():
         m = _CALL.match(raw)
         if m:
             number, name, args = m.groups()
-            line = int(number) if number.isdigit() else 0
-            calls.append(CanonicalCall(line, name, _args(args)))
+            last = int(number) if number.isdigit() else last
+            calls.append(CanonicalCall(last, name, _args(args)))
     if run.returncode != 0:
-        raise InputError(str(program), None, _error_line(run.stdout + run.stderr, text))
+        message = _error_line(run.stdout + run.stderr, text)
+        raise InputError(str(program), None, message.replace("program.ngc", program.name))
     return calls
 
 
@@ -126,6 +195,11 @@ def _error_line(output: str, source: str) -> str:
     lines = [ln for ln in lines if not _CALL.match(ln) and ln != "executing"]
     message = lines[0] if lines else "the interpreter stopped without a message"
     where = ""
+    called = re.search(r"from line: (\d+)", message)  # a subroutine not found: its call
+    if called:
+        line = _source_line(int(called.group(1)), source)
+        message = message.replace(called.group(0), f"from line: {line}")
+        return f"interpreter error, line {line}: {message}"
     for ln in reversed(lines):
         m = re.match(r"^/?N(\d+)\b", ln)
         if m:

@@ -50,6 +50,21 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         help="a tool's length in mm for G43 (e.g. 2:50.0); repeatable",
     )
     p.add_argument(
+        "--tool-table",
+        type=input_file,
+        metavar="FILE",
+        help="LinuxCNC's tool table (T<n> P<n> Z<length mm> ...); --tool adds to it",
+    )
+    p.add_argument(
+        "--subroutine-path",
+        type=Path,
+        action="append",
+        default=[],
+        metavar="DIR",
+        help="a folder of subroutine files (o<name> call); repeatable; the program's own "
+        "folder is searched last",
+    )
+    p.add_argument(
         "--from",
         dest="start",
         metavar="X,Y,Z,A,B",
@@ -74,6 +89,12 @@ def _tools(specs: list[str]) -> dict[int, float]:
     return out
 
 
+def _folder(path: Path) -> Path:
+    if not path.is_dir():
+        raise InputError("--subroutine-path", str(path), "must be an existing folder")
+    return path
+
+
 def _start(spec: str | None) -> tuple[float, float, float, float, float] | None:
     if spec is None:
         return None
@@ -84,7 +105,7 @@ def _start(spec: str | None) -> tuple[float, float, float, float, float] | None:
         values = ()
     if len(values) != 5 or not all(math.isfinite(v) for v in values):
         raise InputError("--from", spec, "must be five finite numbers X,Y,Z,A,B (mm, deg)")
-    return values  # type: ignore[return-value]
+    return values
 
 
 def verdict_of(result: Any) -> str:
@@ -117,6 +138,7 @@ def summary_of(result: Any, program: Path) -> dict[str, Any]:
 
 def run(args: argparse.Namespace) -> int:
     from powerhead.app.nc_check import check_nc_file
+    from powerhead.app.rs274 import read_tool_table
     from powerhead.limits.paths.nc_program import TOOL_AT_TILT, unit_of
     from powerhead.robot.head_file import load_machine
 
@@ -132,8 +154,12 @@ def run(args: argparse.Namespace) -> int:
         step_mm=args.step_mm,
         step_deg=args.step_deg,
         methods=args.method or (),
-        tool_lengths_mm=_tools(args.tool),
+        tool_lengths_mm={
+            **(read_tool_table(args.tool_table) if args.tool_table else {}),
+            **_tools(args.tool),
+        },
         start=_start(args.start),
+        subroutine_path=tuple(_folder(d) for d in args.subroutine_path),
     )
     summary = summary_of(result, args.program)
     if out is not None:
