@@ -220,9 +220,11 @@ def check_program(
     step_mm: float = 1.0,
     step_deg: float = 0.5,
     checks: dict[str, Check] | None = None,
+    limits: AxisLimits | None = None,
 ) -> ProgramResult:
-    """Check every sample of ``program`` (see the module docstring)."""
-    smp = sample_program(program, machine_axis_limits(head, machine), step_mm, step_deg)
+    """Check every sample of ``program`` (see the module docstring), timed with the world
+    axes' ``limits`` (default: the exported machine's, :func:`machine_axis_limits`)."""
+    smp = sample_program(program, limits or machine_axis_limits(head, machine), step_mm, step_deg)
     n = smp.t.size
     joints = np.empty((n, 5))
     reachable = np.empty(n, dtype=bool)
@@ -262,7 +264,7 @@ def check_program(
         fold_rows(sl, margins[:, :c], 0)
     q = joints[:, 2:] * 1e-3
     v, acc = np.empty((n, 3)), np.empty((n, 3))
-    limits = np.array(
+    machine_limits = np.array(
         [
             machine.tx_min,
             machine.tx_max,
@@ -273,7 +275,7 @@ def check_program(
         ]
     )
     machine_rows(
-        joints, smp.t, smp.move, limits, min_margin, row, col_min, col_at, N_TABLE1, v, acc
+        joints, smp.t, smp.move, machine_limits, min_margin, row, col_min, col_at, N_TABLE1, v, acc
     )
     inside = reachable & (min_margin >= 0.0)
     binding = np.where(reachable, np.asarray(NC_NAMES)[row], "unreachable")

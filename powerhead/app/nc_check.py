@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
+from powerhead.app.axis_store import axis_limits_for
 from powerhead.app.check_store import check_for
 from powerhead.app.rs274 import interpret
 from powerhead.limits.checks.check import Check
@@ -41,4 +42,5 @@ def check_nc_file(
     calls = interpret(Path(program), tool_lengths_mm, subroutine_path)
     moves = program_from_calls(calls, start)
     checks: dict[str, Check] = {m: check_for(m, head) for m in dict.fromkeys(methods)}
-    return check_program(head, machine, moves, step_mm, step_deg, checks)
+    limits = axis_limits_for(head, machine)
+    return check_program(head, machine, moves, step_mm, step_deg, checks, limits)
