@@ -51,6 +51,9 @@ MACHINE_NAMES = (
     *(f"q{i}_accel" for i in (1, 2, 3)),
 )
 NC_NAMES = (*MARGIN_NAMES, *MACHINE_NAMES)
+#: The Table 1 rows in metres and in radians.
+_LENGTH_ROWS = [k for k, name in enumerate(MARGIN_NAMES) if angle_unit(name) == "m"]
+_ANGLE_ROWS = [k for k, name in enumerate(MARGIN_NAMES) if angle_unit(name) == "rad"]
 #: The verdict on a tool-length change (G43, G49) with the tool axis tilted.
 TOOL_AT_TILT = "tool length changed at a tilt"
 #: Smallest step accepted (mm and deg) and most samples in one program.
@@ -190,6 +193,8 @@ class ProgramResult:
         min_margin, binding: (N,) each sample's smallest margin and its row name
             ("unreachable" where the pose has no head pose).
         inside: (N,) every margin >= 0 and the pose reachable.
+        length_margin, angle_margin: (N,) each sample's smallest Table 1 margin in metres
+            (stroke, δ, z_tool) and in radians (revolute, α, β); -inf where unreachable.
         worst: per row name, its smallest margin and the line where it occurs.
         per_line: per source line, its smallest margin and row.
         first_violation: the first sample outside, or None.
@@ -211,6 +216,8 @@ class ProgramResult:
     duration: float
     checks: dict[str, dict[str, int]] = field(default_factory=dict)
     unmodelled: dict[str, int] = field(default_factory=dict)
+    length_margin: FloatArray = field(default_factory=lambda: np.empty(0))
+    angle_margin: FloatArray = field(default_factory=lambda: np.empty(0))
 
 
 def check_program(
@@ -229,6 +236,7 @@ def check_program(
     joints = np.empty((n, 5))
     reachable = np.empty(n, dtype=bool)
     min_margin = np.empty(n)
+    length_margin, angle_margin = np.empty(n), np.empty(n)
     row = np.empty(n, dtype=np.intp)
     col_min = np.full(len(NC_NAMES), np.inf)
     col_at = np.zeros(len(NC_NAMES), dtype=np.intp)
@@ -262,6 +270,8 @@ def check_program(
             row[sl],
         )
         fold_rows(sl, margins[:, :c], 0)
+        length_margin[sl] = margins[_LENGTH_ROWS, :c].min(axis=0)
+        angle_margin[sl] = margins[_ANGLE_ROWS, :c].min(axis=0)
     q = joints[:, 2:] * 1e-3
     v, acc = np.empty((n, 3)), np.empty((n, 3))
     machine_limits = np.array(
@@ -339,4 +349,6 @@ def check_program(
         float(smp.t[-1]),
         check_counts,
         dict(program.unmodelled),
+        length_margin,
+        angle_margin,
     )

@@ -336,34 +336,46 @@ def plot_nc_program(
     line: np.ndarray,
     joints: np.ndarray,
     leg_speed: np.ndarray,
+    leg_accel: np.ndarray,
     speed_max: float,
-    min_margin: np.ndarray,
+    accel_max: float,
+    length_margin: np.ndarray,
+    angle_margin: np.ndarray,
     path: Path,
 ) -> None:
-    """An NC program over time: the legs (mm), their speeds against the limit (mm/s) and the
-    smallest margin, marked with source lines."""
-    fig, (ax1, ax2, ax3) = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+    """An NC program over time, one axis per unit: the legs (mm), their speeds (mm/s) and
+    accelerations (mm/s²) against the limits, the smallest length margin (mm) and the smallest
+    angle margin (deg), with the source lines where they change."""
+    fig, axes = plt.subplots(5, 1, figsize=(8, 11), sharex=True)
+    ax_q, ax_v, ax_a, ax_len, ax_ang = axes
     for i in range(3):
-        ax1.plot(t, joints[:, 2 + i], lw=1, label=f"q{i + 1}")
-        ax2.plot(t, 1e3 * leg_speed[:, i], lw=1, label=f"dq{i + 1}/dt")
-    ax1.set_ylabel("leg length [mm]")
-    ax1.legend(fontsize=8)
-    ax1.grid(alpha=0.3)
-    for sign in (1.0, -1.0):
-        ax2.axhline(sign * 1e3 * speed_max, color="tab:red", lw=1, ls="--")
-    ax2.set_ylabel("leg speed [mm/s]")
-    ax2.legend(fontsize=8)
-    ax2.grid(alpha=0.3)
-    m = np.where(np.isfinite(min_margin), min_margin, np.nan)
-    ax3.plot(t, m, lw=1, color="tab:blue")
-    ax3.axhline(0.0, color="tab:red", lw=1)
-    bad = ~(min_margin >= 0)
-    ax3.scatter(t[bad], np.nan_to_num(m[bad], nan=0.0), s=6, color="tab:red", label="outside")
-    ax3.set_ylabel("smallest margin [m or rad]")
-    ax3.set_xlabel("time [s]")
-    ax3.grid(alpha=0.3)
+        ax_q.plot(t, joints[:, 2 + i], lw=1, label=f"q{i + 1}")
+        ax_v.plot(t, 1e3 * leg_speed[:, i], lw=1, label=f"dq{i + 1}/dt")
+        ax_a.plot(t, 1e3 * leg_accel[:, i], lw=1, label=f"d²q{i + 1}/dt²")
+    ax_q.set_ylabel("leg length [mm]")
+    for ax, limit, unit in ((ax_v, speed_max, "mm/s"), (ax_a, accel_max, "mm/s²")):
+        for sign in (1.0, -1.0):
+            ax.axhline(sign * 1e3 * limit, color="tab:red", lw=1, ls="--")
+        ax.set_ylabel(f"leg {'speed' if ax is ax_v else 'accel.'} [{unit}]")
+    for ax, values, unit in ((ax_len, 1e3 * length_margin, "mm"),
+                             (ax_ang, np.degrees(angle_margin), "deg")):  # fmt: skip
+        m = np.where(np.isfinite(values), values, np.nan)
+        ax.plot(t, m, lw=1, color="tab:blue")
+        ax.axhline(0.0, color="tab:red", lw=1)
+        bad = ~(values >= 0)
+        if bad.any():
+            ax.scatter(
+                t[bad], np.nan_to_num(m[bad], nan=0.0), s=6, color="tab:red", label="outside"
+            )
+        ax.set_ylabel(f"{'length' if unit == 'mm' else 'angle'} margin [{unit}]")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7, loc="upper right")
+    ax_ang.set_xlabel("time [s]")
     starts = np.flatnonzero(np.concatenate([[True], line[1:] != line[:-1]]))
     for k in starts[:: max(1, len(starts) // 20)]:
-        ax3.annotate(f"N{int(line[k])}", (t[k], 0.0), fontsize=6, rotation=90, alpha=0.7)
-    fig.suptitle("NC program: legs, leg speeds and smallest margin (labels: source lines)")
+        ax_ang.annotate(f"line {int(line[k])}", (t[k], 0.0), fontsize=6, rotation=90, alpha=0.7)
+    fig.suptitle("NC program: legs, their speed and acceleration, the smallest margins")
+    fig.align_ylabels(axes)
     save(fig, path)

@@ -259,8 +259,11 @@ def _write_files(
         s.line,
         j,
         result.leg_speed,
+        result.leg_accel,
         machine.leg_speed_max,
-        result.min_margin,
+        machine.leg_accel_max,
+        result.length_margin,
+        result.angle_margin,
         out / "legs_and_margins.png",
     )
     _write_view(head, machine, result, out / "program.html")
