@@ -72,6 +72,21 @@ def compile_c_check(tmp_path: Path, source: str) -> Path:
     return exe
 
 
+def build_core_library(tmp: Path, header: str, source: str) -> Path:
+    """The generated C core built as a shared library with gcc -Wall -Wextra -Werror."""
+    gcc = shutil.which("gcc")
+    assert gcc, "gcc is required for the controller core tests"
+    (tmp / "powerhead_core.h").write_text(header)
+    (tmp / "powerhead_core.c").write_text(source)
+    lib = tmp / "libpowerhead_core.so"
+    subprocess.run(
+        [gcc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-shared", "-fPIC",
+         str(tmp / "powerhead_core.c"), "-lm", "-o", str(lib)],
+        check=True,
+    )  # fmt: skip
+    return lib
+
+
 def run_c_check(exe: Path, q: np.ndarray) -> np.ndarray:
     """The built check's decisions on legs ``q`` (N, 3) in m."""
     data = np.ascontiguousarray(q, dtype="<f8").tobytes()

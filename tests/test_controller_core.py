@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import ctypes
 import math
-import shutil
 import subprocess
 from pathlib import Path
 
@@ -29,7 +28,7 @@ from powerhead.limits.guard.guard_kernel import N_GUARD_OUT, REASON_NAMES, STATE
 from powerhead.limits.guard.limit_guard import GuardConfig, LimitGuard
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine
-from tests.conftest import DATA, compile_c_check, run_c_check
+from tests.conftest import DATA, build_core_library, compile_c_check, run_c_check
 from tests.regenerate_golden import GOLDEN_BOX
 
 HEAD = Head()
@@ -79,18 +78,8 @@ class Core:
 
 @pytest.fixture(scope="module")
 def core(tmp_path_factory: pytest.TempPathFactory) -> Core:
-    gcc = shutil.which("gcc")
-    assert gcc, "gcc is required for the controller core test"
-    tmp = tmp_path_factory.mktemp("core")
     files = core_files(HEAD, machine=MACHINE)
-    (tmp / "powerhead_core.h").write_text(files.header)
-    (tmp / "powerhead_core.c").write_text(files.source)
-    lib = tmp / "libpowerhead_core.so"
-    subprocess.run(
-        [gcc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-shared", "-fPIC",
-         str(tmp / "powerhead_core.c"), "-lm", "-o", str(lib)],
-        check=True,
-    )  # fmt: skip
+    lib = build_core_library(tmp_path_factory.mktemp("core"), files.header, files.source)
     return Core(ctypes.CDLL(str(lib)))
 
 

@@ -7,8 +7,6 @@ from __future__ import annotations
 import ctypes
 import itertools
 import math
-import shutil
-import subprocess
 
 import numpy as np
 import pytest
@@ -38,6 +36,7 @@ from powerhead.limits.guard.limit_guard import GuardConfig
 from powerhead.limits.paths.axis_limits import derive_axis_limits, fair_share
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine
+from tests.conftest import build_core_library
 
 HEAD, MACHINE = Head(), Machine()
 LIMITS = derive_axis_limits(HEAD, MACHINE, tool_length=100.0)
@@ -169,18 +168,8 @@ def test_a_jump_of_the_legs_stops() -> None:
 
 @pytest.fixture(scope="module")
 def lib(tmp_path_factory: pytest.TempPathFactory) -> ctypes.CDLL:
-    gcc = shutil.which("gcc")
-    assert gcc, "gcc is required"
-    tmp = tmp_path_factory.mktemp("machine-core")
     files = core_files(HEAD, machine=MACHINE, stop=STOP)
-    (tmp / "powerhead_core.h").write_text(files.header)
-    (tmp / "powerhead_core.c").write_text(files.source)
-    so = tmp / "libcore.so"
-    subprocess.run(
-        [gcc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-shared", "-fPIC",
-         str(tmp / "powerhead_core.c"), "-lm", "-o", str(so)],
-        check=True,
-    )  # fmt: skip
+    so = build_core_library(tmp_path_factory.mktemp("machine-core"), files.header, files.source)
     return ctypes.CDLL(str(so))
 
 
