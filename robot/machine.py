@@ -26,7 +26,9 @@ class Machine:
             parasitic motion at the paper's tilts).
         leg_speed_max: the fastest a leg may move, m/s.
         leg_accel_max: the largest leg acceleration, m/s².
-        rapid_feed: the tool point's speed in rapids (G0), m/s.
+        rapid_feed: the table's fastest speed (its joints' MAX_VELOCITY), m/s; rapids run at
+            the world axes' limits derived from it and the legs' (see
+            :mod:`powerhead.limits.paths.axis_limits`).
     """
 
     z_zero: float = 1.1687
