@@ -23,11 +23,16 @@ from pathlib import Path
 
 import numpy as np
 
-from powerhead.limits.controller.linuxcnc import SERVO_PERIOD_NS, linuxcnc_files
+from powerhead.limits.controller.linuxcnc import SERVO_PERIOD_NS, LinuxcncFiles, linuxcnc_files
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine
 
 MODULES = Path("/usr/lib/linuxcnc/modules")
+
+
+def component_name(tag: str) -> str:
+    """The component's name for the run ``tag``: unique to this process and run."""
+    return f"powerhead_kins_t{os.getpid()}{tag}"
 
 
 def unavailable() -> str | None:
@@ -72,16 +77,17 @@ def run_machine(
     files: dict[str, str] | None = None,
     timeout: float = 240.0,
     tag: str = "",
+    exported: LinuxcncFiles | None = None,
 ) -> Run:
     """Run ``commands`` (``headless.py``'s language; a ``record`` is added first) on the
     exported machine of ``head``; ``files`` are written beside the machine (programs)."""
-    name = f"powerhead_kins_t{os.getpid()}{tag}"
+    name = component_name(tag)
     # Outside /tmp, which the run replaces by a private one.
     work = Path(tempfile.mkdtemp(prefix="powerhead-lcnc-", dir="/var/tmp"))
     work.chmod(0o755)
     folder = work / "machine"
     folder.mkdir()
-    exported = linuxcnc_files(head, machine or Machine(), name=name)
+    exported = exported or linuxcnc_files(head, machine or Machine(), name=name)
     for fname, text in exported.files.items():
         (folder / fname).write_text(text, encoding="utf-8")
         if fname in exported.executable:
@@ -156,11 +162,13 @@ def runs() -> dict[str, tuple[Run, dict[str, object]]]:
         for tag, (head, plan) in _PLANS.items():
             files: dict[str, str] = {}
             cmds, where = plan(files)
-            made[tag] = (head, cmds, where, files)
+            # The exports first, here: the threads below only run the machines.
+            exported = linuxcnc_files(head, Machine(), name=component_name(tag))
+            made[tag] = (head, cmds, where, files, exported)
 
         def go(tag: str) -> Run:
-            head, cmds, _, files = made[tag]
-            return run_machine(head, cmds, files=files, tag=tag)
+            head, cmds, _, files, exported = made[tag]
+            return run_machine(head, cmds, files=files, tag=tag, exported=exported)
 
         with ThreadPoolExecutor(max_workers=len(made)) as pool:
             done = dict(zip(made, pool.map(go, made), strict=True))

@@ -38,6 +38,7 @@ import ast
 import inspect
 import math
 import textwrap
+import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -66,6 +67,9 @@ _ST_RESERVED = frozenset(
     to transition true type uint until var while word xor""".split()
 )
 ST_BIG = "1.0E308"
+#: Held around ast.parse: in CPython 3.11 two threads parsing at once can fail with
+#: "AST constructor recursion depth mismatch".
+_PARSE_LOCK = threading.Lock()
 
 
 class CoreSubsetError(InputError):
@@ -137,7 +141,8 @@ class CoreProgram:
         if name in self.fns:
             return
         lines, first = inspect.getsourcelines(fn)
-        tree = ast.parse(textwrap.dedent("".join(lines)))
+        with _PARSE_LOCK:  # CPython 3.11's ast.parse is not safe from several threads at once
+            tree = ast.parse(textwrap.dedent("".join(lines)))
         node = tree.body[0]
         assert isinstance(node, ast.FunctionDef)
         cname = name if name.startswith("powerhead_") else "ph_" + name.lstrip("_")
