@@ -296,3 +296,14 @@ def test_core_subset_refuses_python_it_cannot_render() -> None:
     for fn in (tuple_return, uses_min):
         with pytest.raises(CoreSubsetError, match="core function"):
             CoreProgram((fn,), {"p": np.zeros(1)})
+
+
+def test_the_translator_renders_the_same_core_from_several_threads_at_once() -> None:
+    # CPython 3.11's ast.parse can fail when threads parse at once (it did for the concurrent
+    # test machines on a loaded fresh clone; the failure depends on timing); the translator
+    # serialises it.
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=6) as pool:
+        sources = list(pool.map(lambda _: core_files(HEAD, machine=MACHINE).source, range(12)))
+    assert len(set(sources)) == 1
