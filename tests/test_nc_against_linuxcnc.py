@@ -1,8 +1,13 @@
 """``powerhead nc``'s prediction against LinuxCNC running the same programs on the exported
-machine (real, headless LinuxCNC; :mod:`tests.linuxcnc_machine`), under G61 (exact stops):
-mm and inch, linear, rotary-only and mixed moves, inverse time (G93), rapids, arcs in the three
-planes. Each program's duration is held to 1 % of LinuxCNC's, and the joints LinuxCNC
-commands at every servo period to powerhead's joints at the same point of the path, 0.01 mm.
+machine (real, headless LinuxCNC; :mod:`tests.linuxcnc_machine`).
+
+Under G61 (exact stops): mm and inch, linear, rotary-only and mixed moves, inverse time (G93),
+rapids, arcs in the three planes; each program's duration is held to 1 % of LinuxCNC's. Under
+G64 and G64 P (blended corners): blend arcs in and out of the axis planes, tangent joins, a
+zig-zag of short moves, parabolic blends of rotary and mixed moves, a reversal, a dwell, inch;
+each duration is held to 3 %. In both, the joints LinuxCNC commands at every servo period are
+held to powerhead's joints at the same point of the path: 0.01 mm (less than every blend
+tolerance P used), 0.02 mm on the parabolic blends of A and B without P (see BLENDED).
 """
 
 from __future__ import annotations
@@ -57,13 +62,51 @@ PROGRAMS = {
 }
 
 
+#: Blended programs (G64), with what their joints are held to (mm): 0.01, or the blend
+#: tolerance P when smaller. The parabolic blends of A and B without P are timed to about 2 ms,
+#: which leaves 1.7e-3 deg of tool-axis path between the two in the blend, 0.012 mm at the
+#: table through the head's ~0.4 m lever: held to 0.02 mm.
+BLENDED: dict[str, tuple[float, list[str]]] = {
+    "square_g64": (0.01, ["G21 G90 G64", "G1 X20 F1200", "G1 Y20", "G1 X0", "G1 Y0"]),
+    "corners_3d_p": (
+        0.01,
+        ["G21 G90 G64 P0.05", "G1 X15 Y5 Z-4 F1500", "G1 X5 Y15 Z6", "G1 X-5 Y0 Z0", "G1 X0 Y0"],
+    ),
+    "zigzag_p": (
+        0.01,
+        ["G21 G90 G64 P0.2", *(f"G1 X{2 * i + 2} Y{(i % 2) * 3} F2000" for i in range(15))],
+    ),
+    "rotary_g64": (0.02, ["G21 G90 G64", "G1 A5 F600", "G1 B5", "G1 A0", "G1 B0"]),
+    "mixed_p": (
+        0.01,
+        ["G21 G90 G64 P0.02", "G1 X10 A5 F600", "G1 Y10 B5", "G1 X0 A0", "G1 Y0 B0 Z3"],
+    ),
+    "arcs_g64": (
+        0.01,
+        ["G21 G90 G64 F600", "G1 X10", "G3 X10 Y10 I0 J5", "G1 X0", "G2 X0 Y0 I0 J-5"],
+    ),
+    "reversal_dwell": (
+        0.01,
+        ["G21 G90 G64", "G1 X5 F900", "G1 X10", "G4 P0.1", "G1 X15", "G1 X2", "G0 Z5", "G1 X0"],
+    ),
+    "inch_p": (
+        0.01,
+        ["G20 G90 G64 P0.002", "G1 X0.5 Y0.2 F40", "G1 X0.8 Y0.6", "G0 X0 Y0.3", "G0 Y0"],
+    ),
+}
+
+
 def _text(lines: list[str]) -> str:
     return "\n".join([*lines, BACK, "M2", ""])
 
 
+def _programs() -> dict[str, list[str]]:
+    return {**PROGRAMS, **{name: lines for name, (_, lines) in BLENDED.items()}}
+
+
 def _plan(files: dict[str, str]) -> tuple[list[str], dict[str, object]]:
     cmds = ["home"]
-    for name, lines in PROGRAMS.items():
+    for name, lines in _programs().items():
         files[f"{name}.ngc"] = _text(lines)
         cmds += [f"program {name}.ngc", "wait 0.3"]
     return cmds, {}
@@ -82,10 +125,15 @@ def recorded() -> Run:
 def predicted(tmp_path_factory: pytest.TempPathFactory) -> dict[str, ProgramResult]:
     tmp = tmp_path_factory.mktemp("nc")
     out = {}
-    for name, lines in PROGRAMS.items():
+    for name, lines in _programs().items():
         path = tmp / f"{name}.ngc"
         path.write_text(_text(lines))
-        out[name] = check_nc_file(Path(path), HEAD, step_mm=0.2, step_deg=0.1)
+        # Finer on the blended programs: their blend arcs have radii down to 0.07 mm, on which
+        # 0.2 mm chords would sag by far more than the recording's digits.
+        fine = name in BLENDED
+        out[name] = check_nc_file(
+            Path(path), HEAD, step_mm=0.01 if fine else 0.2, step_deg=0.005 if fine else 0.1
+        )
     return out
 
 
@@ -102,26 +150,33 @@ def _bursts(run: Run) -> list[tuple[int, int]]:
 def test_every_program_ran(recorded: Run) -> None:
     for r in recorded.results:
         assert r["ok"], r
-    assert len(_bursts(recorded)) == len(PROGRAMS)
+    assert len(_bursts(recorded)) == len(_programs())
 
 
-@pytest.mark.parametrize("name", list(PROGRAMS))
-def test_duration_within_one_percent_under_g61(
-    recorded: Run, predicted: dict[str, ProgramResult], name: str
+def _burst(recorded: Run, name: str) -> tuple[int, int]:
+    return _bursts(recorded)[list(_programs()).index(name)]
+
+
+@pytest.mark.parametrize(
+    ("name", "rel"), [(n, 0.01) for n in PROGRAMS] + [(n, 0.03) for n in BLENDED]
+)
+def test_duration_within_1_percent_under_g61_and_3_percent_under_g64(
+    recorded: Run, predicted: dict[str, ProgramResult], name: str, rel: float
 ) -> None:
-    first, last = _bursts(recorded)[list(PROGRAMS).index(name)]
+    first, last = _burst(recorded, name)
+    # A dwell's rest is inside the burst: the machine stands still there.
     measured = (last - first + 1) * recorded.period
-    assert predicted[name].duration == pytest.approx(measured, rel=0.01), (
+    assert predicted[name].duration == pytest.approx(measured, rel=rel), (
         predicted[name].duration,
         measured,
     )
 
 
-@pytest.mark.parametrize("name", list(PROGRAMS))
+@pytest.mark.parametrize("name", list(_programs()))
 def test_joints_at_the_same_path_point_within_10_um(
     recorded: Run, predicted: dict[str, ProgramResult], name: str
 ) -> None:
-    first, last = _bursts(recorded)[list(PROGRAMS).index(name)]
+    first, last = _burst(recorded, name)
     world = np.column_stack([recorded.column(a) for a in "XYZAB"])
     joints = np.column_stack([recorded.column(j) for j in ("tx", "ty", "q1", "q2", "q3")])
     nc = predicted[name]
@@ -148,6 +203,6 @@ def test_joints_at_the_same_path_point_within_10_um(
         best = np.where(better, dist, best)
         want[better] = interp[better]
     # On powerhead's path: to the recording's 6 decimals, and on arcs the chords' sag (1 µm
-    # for 0.2 mm steps on a 5 mm radius).
+    # for 0.2 mm steps on a 5 mm radius, 0.8 µm for 0.05 mm on a blend arc of 0.4 mm).
     assert best.max() < 2e-3
-    assert np.abs(got - want).max() <= 0.01
+    assert np.abs(got - want).max() <= (BLENDED[name][0] if name in BLENDED else 0.01)

@@ -94,16 +94,24 @@ def test_tilt_the_paper_accepts_breaks_a_joint(
     assert (out / "legs_and_margins.png").read_bytes()[:4] == b"\x89PNG"
 
 
-def test_inch_program_is_converted_to_mm() -> None:
+def test_inch_program_is_converted_to_mm(tmp_path: Path) -> None:
     program, res = _run("inch")
     assert program.units == "inch"
     assert res.samples.world[:, 0].max() == pytest.approx(25.4, abs=1e-9)
-    # 4 in at 40 in/min, each side from rest to rest with the ramps of the axis it moves
-    # along, at half their acceleration (LinuxCNC's default G64: parabolic blending).
+    # The same square in mm (F40 in/min = F1016 mm/min) runs the same path in the same time.
+    mm = "G21 G90 G94\nG0 X0 Y0 Z0 A0 B0\nF1016\nG1 X25.4 Y0\nG1 X25.4 Y25.4\n"
+    mm += "G1 X0 Y25.4\nG1 X0 Y0\nM2\n"
+    same = check_nc_file(_program(tmp_path, "mm", mm), HEAD)
+    assert res.duration == pytest.approx(same.duration, rel=1e-9)
+    np.testing.assert_allclose(res.samples.world, same.samples.world, atol=1e-9)
+    # Under G61 each side runs from rest to rest with the ramps of the axis it moves along.
+    g61 = check_nc_file(_program(tmp_path, "g61", mm.replace("G94", "G94 G61")), HEAD)
     lim = machine_axis_limits(HEAD, MACHINE)
     v = 40 * 25.4 / 60
-    want = sum(25.4 / v + v / (0.5 * lim.acceleration[k]) for k in (0, 1, 0, 1))
-    assert res.duration == pytest.approx(want, rel=1e-9)
+    want = sum(25.4 / v + v / lim.acceleration[k] for k in (0, 1, 0, 1))
+    assert g61.duration == pytest.approx(want, rel=1e-9)
+    # Under G64 the corners are blended: faster, by at most the four stops.
+    assert want - 4 * v / lim.acceleration[:2].min() < res.duration < want
 
 
 def test_g54_and_g92_offsets_shift_the_work_frame() -> None:
@@ -312,7 +320,7 @@ def _program(tmp_path: Path, name: str, text: str) -> Path:
 def test_offsets_keep_their_length_through_unit_switches(tmp_path: Path) -> None:
     # G54 set in mm, then G20: the offset stays 10 mm (rs274 sends no new offset); G92 set in
     # inches, then G21: it stays 1 inch.
-    text = "G21 G90\nG10 L2 P1 X10 Y5\nG54\nG0 X0 Y0\nG20\nG0 X1\nG92 X0\nG21\nG0 X0\nM2\n"
+    text = "G21 G90 G61\nG10 L2 P1 X10 Y5\nG54\nG0 X0 Y0\nG20\nG0 X1\nG92 X0\nG21\nG0 X0\nM2\n"
     res = check_nc_file(_program(tmp_path, "units", text), HEAD)
     ends = [res.samples.world[res.samples.move == m][-1] for m in range(3)]
     assert ends[0][:2] == pytest.approx([10.0, 5.0], abs=1e-9)
@@ -408,3 +416,36 @@ def test_lines_end_at_newlines_only_and_a_program_without_motion_is_inside(
     still = check_nc_file(_program(tmp_path, "still", "G21 G90\nM2\n"), HEAD)
     assert still.first_violation is None and still.duration == 0.0
     assert main(["nc", str(tmp_path / "still.ngc")]) == 0
+
+
+def test_g64_blends_within_its_tolerance_and_keeps_the_promised_steps(tmp_path: Path) -> None:
+    square = "G1 X20 F1200\nG1 Y20\nG1 X0\nG1 Y0\nM2\n"
+    exact = check_nc_file(_program(tmp_path, "g61", "G21 G90 G61\n" + square), HEAD)
+    blended = check_nc_file(_program(tmp_path, "g64", "G21 G90 G64 P0.05\n" + square), HEAD)
+    # Blend arcs run the corners faster than exact stops, and the path stays within P of the
+    # programmed one: the corners are cut by at most 0.05 mm.
+    assert blended.duration < exact.duration - 0.01
+    w = blended.samples.world
+    corner = np.linalg.norm(w[:, :2] - [20.0, 0.0], axis=1)
+    assert 0.0 < corner.min() <= 0.05 / (1 - math.sin(math.pi / 4)) * 1.0001
+    on_x = (w[:, 0] < 19.0) & (w[:, 1] < 19.0)  # first side
+    assert np.abs(w[on_x & (w[:, 0] > 1.0), 1]).max() <= 1e-9
+    # Samples in time order, the tool point at most 1 mm and the axis 0.5 deg apart, through
+    # the blend arcs and the parabolic blends of rotary moves alike (which halve the moves'
+    # acceleration: slower than exact stops there).
+    text = "G21 G90 G64\nG1 X20 F1200\nG1 Y20\nG1 X0 A4\nG1 Y0 A0 B3\nG1 B-2\nM2\n"
+    mixed = check_nc_file(_program(tmp_path, "mixed", text), HEAD)
+    assert (np.diff(mixed.samples.t) >= 0.0).all()
+    step = np.diff(mixed.samples.world, axis=0)
+    assert np.linalg.norm(step[:, :3], axis=1).max() <= 1.0 + 1e-9
+    assert np.linalg.norm(step[:, 3:], axis=1).max() <= 0.5 + 1e-9
+
+
+def test_a_dwell_adds_its_time_and_stops_the_blend(tmp_path: Path) -> None:
+    base = "G21 G90 G64\nG1 X10 F600\nG1 X10 Y10\n"
+    plain = check_nc_file(_program(tmp_path, "plain", base + "G1 X0\nM2\n"), HEAD)
+    dwell = check_nc_file(_program(tmp_path, "dwell", base + "G4 P0.5\nG1 X0\nM2\n"), HEAD)
+    # The dwell stands 0.5 s and makes the machine stop at the corner it would have blended.
+    assert dwell.duration > plain.duration + 0.5
+    at_corner = np.linalg.norm(dwell.samples.world[:, :2] - [10.0, 10.0], axis=1)
+    assert at_corner.min() == pytest.approx(0.0, abs=1e-12)

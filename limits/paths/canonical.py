@@ -19,7 +19,9 @@ the work frame, A, B in degrees), as LinuxCNC moves them:
   the feed of moves of A and B alone in degrees per minute (LinuxCNC's linear and angular feed:
   the same number, only the first scaled by the units); inverse time (G93) arrives as a feed per
   block; ``USE_TOOL_LENGTH_OFFSET`` gives the tool length (its z), which moves the tip along the
-  tool axis; ``SET_MOTION_CONTROL_MODE`` selects exact stops (G61) or blending (G64).
+  tool axis; ``SET_MOTION_CONTROL_MODE`` selects exact stops (G61) or blending (G64, its
+  tolerance P in length units); ``DWELL`` (G4) stands still for its seconds. Between two moves,
+  any call but those of :data:`_NO_STOP` makes LinuxCNC stop (its task waits for motion).
 
 Every other call is listed in :attr:`Program.unmodelled`, never dropped silently.
 """
@@ -68,6 +70,26 @@ _NEUTRAL = frozenset(
         "DISABLE_FEED_HOLD",
     }
 )
+#: Calls that LinuxCNC queues between two moves without stopping (the moves blend under G64);
+#: after any other call the machine stops before the next move.
+_NO_STOP = frozenset(
+    {
+        "STRAIGHT_TRAVERSE",
+        "STRAIGHT_FEED",
+        "ARC_FEED",
+        "COMMENT",
+        "SET_FEED_RATE",
+        "SET_FEED_MODE",
+        "SET_FEED_REFERENCE",
+        "SET_MOTION_CONTROL_MODE",
+        "SET_NAIVECAM_TOLERANCE",
+        "SELECT_PLANE",
+        "USE_LENGTH_UNITS",
+        "SET_G5X_OFFSET",
+        "SET_G92_OFFSET",
+        "SET_XY_ROTATION",
+    }
+)
 _INCH = 25.4
 
 
@@ -92,6 +114,10 @@ class Move:
         tool_length: the active tool-length offset, mm.
         feed_angular: the programmed feed of a move of A and B alone, deg/min.
         exact_stop: the move ends in an exact stop (G61), else LinuxCNC blends it (G64).
+        tolerance: the blend tolerance of G64 P, mm (0: none given).
+        dwell: seconds the machine stands still before the move (G4).
+        stop_before: a call between the previous move and this one makes the machine stop
+            (a dwell, a tool change or offset, a spindle or coolant command...): no blend.
         arc: for arcs, (plane axes i, j, k as indices into X Y Z; centre (ci, cj); signed sweep
             in rad; start and end radius), else None.
     """
@@ -105,6 +131,9 @@ class Move:
     arc: tuple[int, int, int, float, float, float, float, float] | None = None
     feed_angular: float = 0.0
     exact_stop: bool = True
+    tolerance: float = 0.0
+    dwell: float = 0.0
+    stop_before: bool = False
 
 
 @dataclass(frozen=True)
@@ -134,6 +163,9 @@ class Program:
             "feed": np.array([m.feed or 0.0 for m in moves], dtype=float),
             "feed_angular": np.array([m.feed_angular for m in moves], dtype=float),
             "exact_stop": np.array([m.exact_stop for m in moves], dtype=bool),
+            "tolerance": np.array([m.tolerance for m in moves], dtype=float),
+            "dwell": np.array([m.dwell for m in moves], dtype=float),
+            "stop_before": np.array([m.stop_before for m in moves], dtype=bool),
             "tool": np.array([m.tool_length for m in moves], dtype=float),
             "line": np.array([m.line for m in moves], dtype=np.int64),
             "plane": plane,
@@ -169,6 +201,9 @@ def program_from_calls(
     feed = 0.0  # mm/min
     feed_angular = 0.0  # deg/min
     exact_stop = False  # LinuxCNC starts in G64
+    tolerance = 0.0  # mm
+    dwell = 0.0  # s, before the next move
+    stop = False  # a call since the last move stops the machine
     tool = 0.0  # mm
     plane = _PLANES["CANON_PLANE_XY"]
     pos: list[float] = list(start) if start is not None else [0.0] * 5  # world, mm and deg
@@ -195,6 +230,11 @@ def program_from_calls(
             feed, feed_angular = rate * scale, rate
         elif name == "SET_MOTION_CONTROL_MODE":
             exact_stop = bool(call.args) and "EXACT" in call.args[0]
+            given = CanonicalCall(call.line, call.name, call.args[1:2])
+            tolerance = scale * _floats(given, 1)[0] if len(call.args) > 1 else 0.0
+        elif name == "DWELL":
+            dwell += _floats(call, 1)[0]
+            stop = True
         elif name == "USE_TOOL_LENGTH_OFFSET":
             tool = _floats(call, 3)[2] * scale
         elif name == "SELECT_PLANE":
@@ -219,9 +259,12 @@ def program_from_calls(
                     tool,
                     feed_angular=feed_angular,
                     exact_stop=exact_stop,
+                    tolerance=tolerance,
+                    dwell=dwell,
+                    stop_before=stop,
                 )
             )
-            pos = end
+            pos, dwell, stop = end, 0.0, False
         elif name == "ARC_FEED":
             v = _floats(call, 9)
             i, j, k = plane
@@ -256,9 +299,12 @@ def program_from_calls(
                     (i, j, k, ci, cj, sweep, r0, r1),
                     feed_angular,
                     exact_stop,
+                    tolerance,
+                    dwell,
+                    stop,
                 )
             )
-            pos = end
+            pos, dwell, stop = end, 0.0, False
         elif name == "SET_XY_ROTATION":
             if _floats(call, 1)[0] != 0.0:
                 unmodelled.setdefault("SET_XY_ROTATION (G10 L2 R)", call.line)
@@ -267,6 +313,8 @@ def program_from_calls(
                 unmodelled.setdefault("SET_FEED_MODE (inverse time or per revolution)", call.line)
         elif name not in _NEUTRAL:
             unmodelled.setdefault(name, call.line)
+        if name not in _NO_STOP:
+            stop = True
     program = Program(tuple(moves), unmodelled, units, tuple(start or (0.0,) * 5))
     _ = program.arrays  # built once, with the moves: the check's hot path reads arrays only
     return program

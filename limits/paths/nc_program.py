@@ -10,15 +10,19 @@ gets the machine's inverse kinematics (table and legs) and these margins, >= 0 i
 - ``q{i}_speed``: leg_speed_max − |dq_i/dt| (m/s), and ``q{i}_accel``: leg_accel_max − |d²q_i/dt²|
   (m/s²), from the time parametrisation.
 
-Time: each move runs as LinuxCNC's planner runs it on the exported machine
-(:mod:`.planner`): at its feed within the world axes' limits, with its acceleration ramps, from
-rest to rest (G61; G64's blends are not modelled). A leg's speed at a sample is the mean over
-the step that ends there, its acceleration the change of that speed inside one move (see
+Time and path: each move runs as LinuxCNC's planner runs it on the exported machine
+(:mod:`.planner`): at its feed within the world axes' limits, with its acceleration ramps, and
+the moves join as the planner joins them (:mod:`.blending`: exact stops, blend arcs, tangent
+joins, parabolic blends, where the machine is at the sum of two moves and the samples are taken
+on a time grid as fine as the steps). The samples are in time order. A leg's speed at a sample
+is the mean over the step that ends there, its acceleration the change of that speed inside one
+motion (moves joined without a stop; see
 :func:`~powerhead.limits.paths.machine_kernel.machine_rows`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -29,6 +33,7 @@ from powerhead.constraints.margins import MARGIN_NAMES
 from powerhead.exceptions import InputError
 from powerhead.limits.checks.check import Check, Unit, angle_unit
 from powerhead.limits.paths.axis_limits import AxisLimits, machine_axis_limits
+from powerhead.limits.paths.blending import Elements, plan_elements
 from powerhead.limits.paths.canonical import Program
 from powerhead.limits.paths.machine_kernel import (
     N_TABLE1,
@@ -36,7 +41,7 @@ from powerhead.limits.paths.machine_kernel import (
     machine_params,
     machine_rows,
 )
-from powerhead.limits.paths.planner import move_profile
+from powerhead.limits.paths.planner import MIN_DISPLACEMENT, move_profile
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine
 from powerhead.types import FloatArray
@@ -75,35 +80,27 @@ def unit_of(name: str) -> Unit:
 
 @dataclass(frozen=True)
 class Samples:
-    """Dense samples of a program: (N,) time t (s) and source line, (N, 5) world X Y Z A B."""
+    """Dense samples of a program, in time order: (N,) time t (s) and source line, (N, 5)
+    world X Y Z A B, (N,) tool length (mm), the move each belongs to, and its motion (moves
+    joined without a stop are one motion)."""
 
     t: FloatArray
     line: np.ndarray
     world: FloatArray
     tool_length: FloatArray
     move: np.ndarray
+    motion: np.ndarray
 
 
-def sample_program(
+def _move_geometry(
     program: Program,
-    limits: AxisLimits,
-    step_mm: float = 1.0,
-    step_deg: float = 0.5,
-) -> Samples:
-    """Dense samples of every move (see the module docstring), with their times by LinuxCNC's
-    planner (:mod:`.planner`) under the world axes' ``limits``."""
-    if not (math.isfinite(step_mm) and step_mm >= MIN_STEP_MM):
-        raise InputError("--step-mm", step_mm, f"must be a number >= {MIN_STEP_MM} mm")
-    if not (math.isfinite(step_deg) and step_deg >= MIN_STEP_DEG):
-        raise InputError("--step-deg", step_deg, f"must be a number >= {MIN_STEP_DEG} deg")
-    if not program.moves:  # the machine stands where it is: that pose is what is checked
-        here = np.array([program.start], dtype=float)
-        return Samples(np.zeros(1), np.zeros(1, dtype=np.int64), here, np.zeros(1), np.array([-1]))
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Per move: its length in mm and its tool-axis turn bound in deg (√(ΔA² + ΔB²)), and the
+    unit XYZ directions where it starts and ends (zero for a move of A and B alone)."""
     mv = program.arrays
     start, end, arc, plane = mv["start"], mv["end"], mv["arc"], mv["plane"]
     is_arc = ~np.isnan(arc[:, 2])
     delta = end - start
-    # The tool axis turns by at most √(ΔA² + ΔB²) (|dw|² = dα² + cos²α·dβ²).
     ang = np.linalg.norm(delta[:, 3:], axis=1)
     axis_move = np.take_along_axis(delta, plane[:, 2:3], axis=1)[:, 0]
     length = np.where(
@@ -114,22 +111,80 @@ def sample_program(
     if not (np.isfinite(length).all() and np.isfinite(ang).all()):
         k = int(np.flatnonzero(~np.isfinite(length + ang))[0])
         raise InputError(f"line {int(mv['line'][k])}", None, "moves to a non-finite position")
-    per_move = np.maximum(1.0, np.maximum(np.ceil(length / step_mm), np.ceil(ang / step_deg)))
-    if 1 + per_move.sum() > MAX_SAMPLES:
-        raise InputError(
-            "--step-mm", step_mm, f"gives over {MAX_SAMPLES} samples: choose a larger step"
+    with np.errstate(invalid="ignore", divide="ignore"):
+        u = delta[:, :3] / length[:, None]
+    u = np.where(length[:, None] > MIN_DISPLACEMENT, u, 0.0)
+    u_start, u_end = u.copy(), u.copy()
+    arcs = np.flatnonzero(is_arc)
+    if arcs.size:
+        i, j, ax = plane[arcs, 0], plane[arcs, 1], plane[arcs, 2]
+        ci, cj, sweep, r0, r1 = arc[arcs].T
+        a0 = np.arctan2(start[arcs, j] - cj, start[arcs, i] - ci)
+        sign = np.sign(sweep)
+        for which, ang_k, r in ((u_start, a0, r0), (u_end, a0 + sweep, r1)):
+            t = np.zeros((arcs.size, 3))
+            rows = np.arange(arcs.size)
+            t[rows, i] = -sign * r * np.sin(ang_k)
+            t[rows, j] = sign * r * np.cos(ang_k)
+            t[rows, ax] = axis_move[arcs] / np.maximum(np.abs(sweep), 1e-300)
+            t[rows, i] += (r1 - r0) / np.maximum(np.abs(sweep), 1e-300) * np.cos(ang_k)
+            t[rows, j] += (r1 - r0) / np.maximum(np.abs(sweep), 1e-300) * np.sin(ang_k)
+            which[arcs] = t / np.maximum(np.linalg.norm(t, axis=1), 1e-300)[:, None]
+    return length, ang, u_start, u_end
+
+
+def _points(
+    program: Program, el: Elements, e: np.ndarray, s: FloatArray, move_len: FloatArray
+) -> FloatArray:
+    """World X Y Z A B (K, 5) of the points ``s`` (K,) along elements ``e`` (K,)."""
+    mv = program.arrays
+    start, end, arc, plane = mv["start"], mv["end"], mv["arc"], mv["plane"]
+    m = el.move[e]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        f = np.where(move_len[m] > 0, (el.s0[e] + s) / move_len[m], 1.0)
+    world = start[m] + f[:, None] * (end[m] - start[m])
+    rows = np.flatnonzero(~np.isnan(arc[m, 2]) & ~el.arc[e])
+    if rows.size:
+        mm = m[rows]
+        i, j = plane[mm, 0], plane[mm, 1]
+        ci, cj, sweep, r0, r1 = arc[mm].T
+        a0 = np.arctan2(start[mm, j] - cj, start[mm, i] - ci)
+        fa = f[rows]
+        r = r0 + fa * (r1 - r0)
+        world[rows, i] = ci + r * np.cos(a0 + fa * sweep)
+        world[rows, j] = cj + r * np.sin(a0 + fa * sweep)
+    rows = np.flatnonzero(el.arc[e])
+    if rows.size:
+        ee = e[rows]
+        phi = s[rows] / el.radius[ee]
+        world[rows, :3] = el.centre[ee] + el.radius[ee, None] * (
+            np.cos(phi)[:, None] * el.e1[ee] + np.sin(phi)[:, None] * el.e2[ee]
         )
-    n_move = per_move.astype(np.int64)
+        world[rows, 3:] = end[m[rows], 3:]
+    return world
+
+
+def sample_program(
+    program: Program,
+    limits: AxisLimits,
+    step_mm: float = 1.0,
+    step_deg: float = 0.5,
+) -> Samples:
+    """Dense samples of the path the machine takes (see the module docstring), with their times
+    by LinuxCNC's planner (:mod:`.planner`, :mod:`.blending`) under the world axes' ``limits``."""
+    if not (math.isfinite(step_mm) and step_mm >= MIN_STEP_MM):
+        raise InputError("--step-mm", step_mm, f"must be a number >= {MIN_STEP_MM} mm")
+    if not (math.isfinite(step_deg) and step_deg >= MIN_STEP_DEG):
+        raise InputError("--step-deg", step_deg, f"must be a number >= {MIN_STEP_DEG} deg")
+    if not program.moves:  # the machine stands where it is: that pose is what is checked
+        here = np.array([program.start], dtype=float)
+        none = np.array([-1])
+        return Samples(np.zeros(1), np.zeros(1, dtype=np.int64), here, np.zeros(1), none, none)
+    mv = program.arrays
+    start, end, arc, plane = mv["start"], mv["end"], mv["arc"], mv["plane"]
+    mm, ang, u_start, u_end = _move_geometry(program)
     profile = move_profile(
-        start,
-        end,
-        arc,
-        plane,
-        mv["rapid"],
-        mv["feed"],
-        mv["feed_angular"],
-        mv["exact_stop"],
-        limits,
+        start, end, arc, plane, mv["rapid"], mv["feed"], mv["feed_angular"], limits
     )
     still = profile.speed <= 0.0
     if (still & (profile.length > 0.0)).any():
@@ -137,30 +192,97 @@ def sample_program(
         raise InputError(
             f"line {int(mv['line'][k])}", "feed", "moves with no feed rate (give an F word)"
         )
-    duration = profile.duration
-    t0 = np.concatenate([[0.0], np.cumsum(duration)[:-1]])
-    # Sample k of move m sits at fraction (k + 1) / n_m of it.
-    idx = np.repeat(np.arange(len(n_move)), n_move)
-    first = np.concatenate([[0], np.cumsum(n_move)[:-1]])
-    f = (np.arange(idx.size) - first[idx] + 1) / n_move[idx]
-    world = start[idx] + f[:, None] * delta[idx]
-    arc_rows = np.flatnonzero(is_arc[idx])
-    if arc_rows.size:
-        m = idx[arc_rows]
-        i, j = plane[m, 0], plane[m, 1]
-        ci, cj, sweep, r0, r1 = arc[m].T
-        s_i, s_j = start[m, i], start[m, j]
-        a0 = np.arctan2(s_j - cj, s_i - ci)
-        fa = f[arc_rows]
-        r = r0 + fa * (r1 - r0)
-        world[arc_rows, i] = ci + r * np.cos(a0 + fa * sweep)
-        world[arc_rows, j] = cj + r * np.sin(a0 + fa * sweep)
+    per_move = np.maximum(1.0, np.maximum(np.ceil(mm / step_mm), np.ceil(ang / step_deg)))
+    if 1 + 2 * per_move.sum() > MAX_SAMPLES:
+        raise InputError(
+            "--step-mm", step_mm, f"gives over {MAX_SAMPLES} samples: choose a larger step"
+        )
+    # The moves that move, and what lies between each and the previous one that moves.
+    moving = np.flatnonzero(profile.length > 0.0)
+    stops = np.cumsum(mv["stop_before"] | (mv["dwell"] > 0.0))
+    dwells = np.cumsum(mv["dwell"])
+    prev = np.concatenate([[-1], moving[:-1]])
+    stop_between = np.asarray(
+        stops[moving] - np.where(prev >= 0, stops[np.maximum(prev, 0)], 0) > 0, dtype=bool
+    )
+    dwell = dwells[moving] - np.where(prev >= 0, dwells[np.maximum(prev, 0)], 0.0)
+    joined = ~mv["exact_stop"][moving] & np.concatenate([~stop_between[1:], [False]])
+    rotary = (np.abs(end - start)[moving, 3:] > MIN_DISPLACEMENT).any(axis=1)
+    el = plan_elements(
+        profile.length[moving], profile.speed[moving], profile.limit[moving],
+        profile.accel[moving], u_start[moving], u_end[moving], end[moving, :3], rotary,
+        ~np.isnan(arc[moving, 2]), mv["rapid"][moving], ~mv["exact_stop"][moving], joined,
+        mv["tolerance"][moving], dwell,
+        limits.acceleration[:3], limits.velocity[:3],
+    )  # fmt: skip
+    el = dataclasses.replace(el, move=moving[el.move])
+    move_len = profile.length
+    # Each element's share of its move in mm and deg (a blend arc: its length in mm).
+    share = np.where(el.arc, 0.0, el.length / np.where(move_len[el.move] > 0, move_len[el.move], 1))
+    el_mm = np.where(el.arc, el.length, share * mm[el.move])
+    el_deg = share * ang[el.move]
+    n_el = np.maximum(1, np.maximum(np.ceil(el_mm / step_mm), np.ceil(el_deg / step_deg))).astype(
+        np.int64
+    )
+    idx = np.repeat(np.arange(n_el.size), n_el)
+    first = np.concatenate([[0], np.cumsum(n_el)[:-1]])
+    s = (np.arange(idx.size) - first[idx] + 1) / n_el[idx] * el.length[idx]
+    t = el.t0[idx] + el.time_at(idx, s)
+    world = _points(program, el, idx, s, move_len)
+    keep = np.ones(idx.size, dtype=bool)
+    # Parabolic blends: while both elements run, the machine is at the sum of their
+    # displacements; samples there are taken on a time grid as fine as the steps promise.
+    extra_t, extra_world, extra_e = [], [], []
+    for p in np.flatnonzero(el.overlap_next):
+        q = p + 1
+        lo, hi = el.t0[q], el.t0[p] + el.duration[p]
+        keep &= ~(((idx == p) & (t > lo)) | ((idx == q) & (t <= hi)))
+        run_p = el.length[p] - el.distance_at(np.array([p]), np.array([lo - el.t0[p]]))[0]
+        run_q = el.distance_at(np.array([q]), np.array([hi - el.t0[q]]))[0]
+        frac = np.array([run_p, run_q]) / np.maximum(el.length[[p, q]], 1e-300)
+        k = int(
+            max(
+                1,
+                math.ceil((frac[0] * el_mm[p] + frac[1] * el_mm[q]) / step_mm),
+                math.ceil((frac[0] * el_deg[p] + frac[1] * el_deg[q]) / step_deg),
+            )
+        )
+        tk = lo + (hi - lo) * np.arange(1, k + 1) / k
+        ep, eq = np.full(k, p), np.full(k, q)
+        wp = _points(program, el, ep, el.distance_at(ep, tk - el.t0[p]), move_len)
+        wq = _points(program, el, eq, el.distance_at(eq, tk - el.t0[q]), move_len)
+        q0 = _points(program, el, eq[:1], np.zeros(1), move_len)
+        extra_t.append(tk)
+        extra_world.append(wp + wq - q0)
+        extra_e.append(np.where(tk < 0.5 * (lo + hi), p, q))
+    e_all = np.concatenate([idx[keep], *extra_e])
+    t_all = np.concatenate([t[keep], *extra_t])
+    w_all = np.vstack([world[keep], *extra_world])
+    # Moves that do not move stand at their end point when the planner reaches them.
+    still_moves = np.flatnonzero(profile.length <= 0.0)
+    reached = np.searchsorted(el.move, still_moves)
+    t_still = np.where(
+        reached < el.move.size,
+        el.t0[np.minimum(reached, el.move.size - 1)],
+        el.t0[-1] + el.duration[-1] if el.move.size else 0.0,
+    )
+    order = np.argsort(
+        np.concatenate([t_all, t_still]) if still_moves.size else t_all, kind="stable"
+    )
+    move_of = np.concatenate([el.move[e_all], still_moves])[order]
+    t_sorted = np.concatenate([t_all, t_still])[order]
+    w_sorted = np.vstack([w_all, end[still_moves]])[order]
+    # Joined moves are one motion (speeds and accelerations run on across their joins).
+    chain = np.zeros(len(program.moves), dtype=np.int64)
+    chain[moving] = np.concatenate([[0], np.cumsum(~joined[:-1])]) + 1
+    chain = np.maximum.accumulate(chain)
     return Samples(
-        np.concatenate([[0.0], t0[idx] + profile.time_at(idx, f)]),
-        np.concatenate([mv["line"][:1], mv["line"][idx]]),
-        np.vstack([start[:1], world]),
-        np.concatenate([mv["tool"][:1], mv["tool"][idx]]),
-        np.concatenate([[-1], idx]),
+        np.concatenate([[0.0], t_sorted]),
+        np.concatenate([mv["line"][:1], mv["line"][move_of]]),
+        np.vstack([start[:1], w_sorted]),
+        np.concatenate([mv["tool"][:1], mv["tool"][move_of]]),
+        np.concatenate([[-1], move_of]),
+        np.concatenate([[-1], chain[move_of]]),
     )
 
 
@@ -285,7 +407,17 @@ def check_program(
         ]
     )
     machine_rows(
-        joints, smp.t, smp.move, machine_limits, min_margin, row, col_min, col_at, N_TABLE1, v, acc
+        joints,
+        smp.t,
+        smp.motion,
+        machine_limits,
+        min_margin,
+        row,
+        col_min,
+        col_at,
+        N_TABLE1,
+        v,
+        acc,
     )
     inside = reachable & (min_margin >= 0.0)
     binding = np.where(reachable, np.asarray(NC_NAMES)[row], "unreachable")

@@ -15,11 +15,10 @@ planner (``tp.c``, ``tc.c``, ``blendmath.c``), with the world axes' limits of th
   F is given) for moves with XYZ motion, the same number in degrees per minute for rotary-only
   moves (so G20 does not scale it); inverse time (G93) comes from the interpreter as a feed
   per block. A rapid runs at the limit.
-- **Profile.** Each move accelerates, cruises and decelerates (a trapezoid; a triangle when
-  it is short) and stops at its end: corners are exact stops (G61). On an arc the tangential
-  acceleration is what the normal acceleration leaves (``pmCircleActualMaxVel``). Under G64
-  LinuxCNC blends corners, which is not modelled: the moves are timed as exact stops with
-  half the acceleration (the planner's parabolic-blend rule) and the result says so.
+- **Profile.** On its own, each move accelerates, cruises and decelerates (a trapezoid; a
+  triangle when it is short) from rest to rest, as under G61. On an arc the tangential
+  acceleration is what the normal acceleration leaves (``pmCircleActualMaxVel``). How moves
+  join under G64 is :mod:`.blending`'s.
 """
 
 from __future__ import annotations
@@ -46,6 +45,7 @@ class Profile:
     Attributes:
         length: (N,) path length, mm (or deg for rotary-only moves).
         speed: (N,) cruise speed, per second.
+        limit: (N,) the fastest the axes' limits allow along it, per second.
         accel: (N,) the acceleration along the path, per second².
         duration: (N,) s, each from rest to rest.
     """
@@ -54,6 +54,7 @@ class Profile:
     speed: FloatArray
     accel: FloatArray
     duration: FloatArray
+    limit: FloatArray
 
     def time_at(self, move: np.ndarray, fraction: FloatArray) -> FloatArray:
         """Seconds from the start of move ``move`` (K,) until it has run ``fraction`` (K,) of
@@ -99,12 +100,11 @@ def move_profile(
     rapid: np.ndarray,
     feed_linear: FloatArray,
     feed_angular: FloatArray,
-    exact_stop: np.ndarray,
     limits: AxisLimits,
 ) -> Profile:
     """The profile of N moves: ``start``, ``end`` (N, 5) in mm and deg; ``arc`` (N, 5) the
     arcs' (centre i, centre j, sweep rad, r0, r1), NaN for lines, in ``plane`` (N, 3) axes;
-    feeds per minute (mm, deg); ``exact_stop`` (N,) False under G64."""
+    feeds per minute (mm, deg); each from rest to rest."""
     delta = end - start
     d = np.abs(delta)
     cartesian = (np.where(d[:, :3] < MIN_DISPLACEMENT, 0.0, d[:, :3]) > 0).any(axis=1)
@@ -138,11 +138,11 @@ def move_profile(
         length[k], v_max[k], a_max[k] = total, v_arc, a_arc
     requested = np.where(cartesian | is_arc, feed_linear, feed_angular) / 60.0
     speed = np.where(rapid, v_max, np.minimum(requested, v_max))
-    accel = a_max * ratio * np.where(exact_stop, 1.0, 0.5)
+    accel = a_max * ratio
     with np.errstate(invalid="ignore", divide="ignore"):
         ramp = speed * speed / accel
         duration = np.where(
             length >= ramp, length / speed + speed / accel, 2.0 * np.sqrt(length / accel)
         )
     duration = np.where(length > 0.0, duration, 0.0)
-    return Profile(length, speed, accel, duration)
+    return Profile(length, speed, accel, duration, v_max)
