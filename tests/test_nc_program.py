@@ -449,3 +449,28 @@ def test_a_dwell_adds_its_time_and_stops_the_blend(tmp_path: Path) -> None:
     assert dwell.duration > plain.duration + 0.5
     at_corner = np.linalg.norm(dwell.samples.world[:, :2] - [10.0, 10.0], axis=1)
     assert at_corner.min() == pytest.approx(0.0, abs=1e-12)
+
+
+def test_the_start_can_be_given_as_the_machines_joints(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from powerhead.app.commands.nc import _start_joints
+    from powerhead.kinematics.machine_kinematics import machine_inverse
+
+    # The joints LinuxCNC shows at a tilted pose give that pose back (by the FK).
+    pose = [5.0, -3.0, 20.0, 4.0, -3.0]
+    joints = machine_inverse(HEAD, MACHINE, [pose]).joints[0]
+    spec = ",".join(f"{j:.12f}" for j in joints)
+    assert _start_joints(spec, HEAD, MACHINE) == pytest.approx(pose, abs=1e-6)
+    path = _program(tmp_path, "start", "G21 G90\nG1 X0 Y0 Z0 A0 B0 F600\nM2\n")
+    # (joined with "=": a negative first value would read as an option)
+    assert main(["nc", str(path), f"--from-joints={spec}", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["verdict"] == "inside"
+    # Legs outside their strokes, non-numbers, or both ways of giving the start: bad input.
+    for argv in (
+        ["--from-joints", "0,0,300,500,500"],
+        ["--from-joints", "0,0,nan,500,500"],
+        [f"--from-joints={spec}", "--from", "0,0,0,0,0"],
+    ):
+        assert main(["nc", str(path), *argv]) == 2
+        assert "--from-joints" in capsys.readouterr().err

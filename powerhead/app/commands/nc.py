@@ -71,6 +71,13 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         help="where the machine stands when the program starts (mm, deg; default: the home "
         "pose 0,0,0,0,0)",
     )
+    p.add_argument(
+        "--from-joints",
+        dest="start_joints",
+        metavar="TX,TY,Q1,Q2,Q3",
+        help="where the machine stands, as its joints (mm): the table and the three legs, "
+        "as LinuxCNC shows them; the pose is their forward kinematics (no tool offset)",
+    )
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=run)
 
@@ -106,6 +113,31 @@ def _start(spec: str | None) -> tuple[float, float, float, float, float] | None:
     if len(values) != 5 or not all(math.isfinite(v) for v in values):
         raise InputError("--from", spec, "must be five finite numbers X,Y,Z,A,B (mm, deg)")
     return values
+
+
+def _start_joints(
+    spec: str, head: Head, machine: Machine
+) -> tuple[float, float, float, float, float]:
+    """The world pose (mm, deg) of the joints ``spec`` = tx,ty,q1,q2,q3 (mm)."""
+    from powerhead.kinematics.machine_kinematics import machine_forward
+
+    parts = spec.split(",")
+    try:
+        values = [float(p) for p in parts]
+    except ValueError:
+        values = []
+    if len(values) != 5 or not all(math.isfinite(v) for v in values):
+        raise InputError("--from-joints", spec, "must be five finite numbers TX,TY,Q1,Q2,Q3 (mm)")
+    lo, hi = head.limits.q_min * 1e3, head.limits.q_max * 1e3
+    if not all(lo <= q <= hi for q in values[2:]):
+        raise InputError(
+            "--from-joints", spec, f"needs leg lengths within [{lo:g}, {hi:g}] mm (the strokes)"
+        )
+    world, ok = machine_forward(head, machine, np.array([values]))
+    if not ok[0]:
+        raise InputError("--from-joints", spec, "has no head pose (the forward kinematics fail)")
+    a, b, c, d, e = (float(v) for v in world[0])
+    return a, b, c, d, e
 
 
 def verdict_of(result: Any) -> str:
@@ -147,6 +179,11 @@ def run(args: argparse.Namespace) -> int:
     out: Path | None = args.out
     if out is not None and out.exists() and not out.is_dir():
         raise InputError("--out", str(out), "is a file; give a directory")
+    if args.start is not None and args.start_joints is not None:
+        raise InputError("--from-joints", args.start_joints, "cannot be given with --from")
+    start = _start(args.start)
+    if args.start_joints is not None:
+        start = _start_joints(args.start_joints, head, machine)
     result = check_nc_file(
         args.program,
         head,
@@ -158,7 +195,7 @@ def run(args: argparse.Namespace) -> int:
             **(read_tool_table(args.tool_table) if args.tool_table else {}),
             **_tools(args.tool),
         },
-        start=_start(args.start),
+        start=start,
         subroutine_path=tuple(_folder(d) for d in args.subroutine_path),
     )
     summary = summary_of(result, args.program)
