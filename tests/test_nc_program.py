@@ -15,7 +15,7 @@ from conftest import DATA
 from powerhead.app.cli import main
 from powerhead.app.nc_check import check_nc_file
 from powerhead.app.rs274 import interpret, numbered, read_tool_table
-from powerhead.exceptions import HeadDescriptionError
+from powerhead.exceptions import HeadDescriptionError, InputError
 from powerhead.kinematics.forward import forward_kinematics
 from powerhead.kinematics.machine_kinematics import machine_forward, machine_inverse
 from powerhead.limits.paths.axis_limits import machine_axis_limits
@@ -474,3 +474,20 @@ def test_the_start_can_be_given_as_the_machines_joints(
     ):
         assert main(["nc", str(path), *argv]) == 2
         assert "--from-joints" in capsys.readouterr().err
+
+
+def test_lines_as_long_as_the_interpreter_reads_keep_their_line(tmp_path: Path) -> None:
+    from powerhead.app.rs274 import MAX_LINE
+
+    # 252 characters: what rs274 reads; numbering it would make it too long for rs274, so it
+    # goes unnumbered after a numbered comment, and its move still carries line 3.
+    long = "G1 X10 F600 (" + "c" * (MAX_LINE - 14) + ")"
+    assert len(long) == MAX_LINE
+    path = _program(tmp_path, "long", f"G21 G90\nG0 X0\n{long}\nG1 Y5\nM2\n")
+    res = check_nc_file(path, HEAD)
+    assert sorted(set(res.samples.line.tolist())) == [2, 3, 4]
+    assert res.samples.world[res.samples.line == 3][-1, 0] == pytest.approx(10.0)
+    # One character more is what rs274 refuses: bad input on that line.
+    path = _program(tmp_path, "longer", f"G21 G90\nG0 X0\n{long}c\nM2\n")
+    with pytest.raises(InputError, match=r"line 3.*Command too long"):
+        check_nc_file(path, HEAD)

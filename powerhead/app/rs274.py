@@ -33,7 +33,9 @@ _BLOCK_NUMBER = re.compile(r"^(\s*/?\s*)[Nn]\s*\d+\s*", re.ASCII)
 #: A subroutine call (``o<name> call``, ``o100 call``): the interpreter prints no block number
 #: for what the subroutine does, so a comment line numbered with the call's line goes first.
 _O_CALL = re.compile(r"^\s*[oO]\s*(<[^>]*>|\d+)\s*call\b", re.ASCII)
-_MARKER = "(powerhead: the call below)"
+_MARKER = "(powerhead: the line below)"
+#: The longest line the interpreter reads (LinuxCNC's LINELEN 255, less its newline and end).
+MAX_LINE = 252
 
 
 def find_rs274() -> str:
@@ -44,11 +46,10 @@ def find_rs274() -> str:
     return exe
 
 
-def numbered(text: str) -> str:
-    """The program with each block numbered ``N<source line>`` (an existing N word replaced).
-    Lines end at a newline only, as the interpreter reads them: a form feed or a U+2028 inside
-    a comment is part of its line."""
-    out = []
+def _blocks(text: str) -> list[tuple[int, str, bool, str | None]]:
+    """Each source line k of the program: (k, the line as the interpreter gets it, whether a
+    marker comment numbered k goes before it, the line as typed when it is a block)."""
+    out: list[tuple[int, str, bool, str | None]] = []
     lines = text.split("\n")
     if lines and lines[-1] == "":
         lines.pop()
@@ -56,29 +57,53 @@ def numbered(text: str) -> str:
         line = raw[:-1] if raw.endswith("\r") else raw
         stripped = line.strip()
         if not stripped or stripped.startswith("%"):
-            out.append(line)
+            out.append((k, line, False, None))
             continue
+        typed = line
         m = _BLOCK_NUMBER.match(line)
         if m:
             line = m.group(1) + line[m.end() :]
         slash = "/" if line.lstrip().startswith("/") else ""
         body = line.lstrip()[1:] if slash else line.lstrip()
-        if _O_CALL.match(body):
+        block = f"{slash}N{k} {body}"
+        if _O_CALL.match(body) or len(block) > MAX_LINE:
+            # The marker names the line; a block too long to carry its number goes unnumbered
+            # after it (the interpreter's calls without a number are the marker's line's).
+            out.append((k, block if len(block) <= MAX_LINE else f"{slash}{body}", True, typed))
+        else:
+            out.append((k, block, False, typed))
+    return out
+
+
+def numbered(text: str) -> str:
+    """The program with each block numbered ``N<source line>`` (an existing N word replaced).
+    Lines end at a newline only, as the interpreter reads them: a form feed or a U+2028 inside
+    a comment is part of its line. A subroutine call, and a block that its number would make
+    longer than the interpreter reads (:data:`MAX_LINE`), get a numbered comment before them."""
+    out = []
+    for k, line, marker, _ in _blocks(text):
+        if marker:
             out.append(f"N{k} {_MARKER}")
-        out.append(f"{slash}N{k} {body}")
+        out.append(line)
     return "\n".join(out) + "\n"
+
+
+def too_long(text: str) -> int | None:
+    """The first source line longer than the interpreter reads, or None."""
+    for k, _, _, typed in _blocks(text):
+        if typed is not None and len(typed) > MAX_LINE:
+            return k
+    return None
 
 
 def _source_line(physical: int, text: str) -> int:
     """The source line of line ``physical`` of :func:`numbered`'s text (its markers removed)."""
-    calls = [
-        k for k, line in enumerate(text.split("\n"), start=1) if _O_CALL.match(line.lstrip("/ "))
-    ]
     shift = 0
-    for k in calls:
-        if k + shift + 1 > physical:  # the marker of call k sits at k + shift + 1
-            break
-        shift += 1
+    for k, _, marker, _ in _blocks(text):
+        if marker:
+            if k + shift + 1 > physical:  # the marker of line k sits at k + shift
+                break
+            shift += 1
     return physical - shift
 
 
@@ -153,6 +178,14 @@ def interpret(
         text = program.read_text(encoding="utf-8")
     except UnicodeDecodeError as exc:
         raise InputError(str(program), None, "is not UTF-8 text") from exc
+    long_line = too_long(text)
+    if long_line is not None:
+        raise InputError(
+            f"{program} line {long_line}",
+            None,
+            f"interpreter error: Command too long (LinuxCNC reads at most {MAX_LINE} characters "
+            "a line)",
+        )
     with tempfile.TemporaryDirectory(prefix="powerhead-rs274-") as tmp:
         work = Path(tmp)
         (work / "program.ngc").write_text(numbered(text), encoding="utf-8")
