@@ -71,6 +71,10 @@ class ConvergenceError(PowerheadError, RuntimeError):
         )
 
 
+class PlannerError(PowerheadError, RuntimeError):
+    """The trajectory model could not time a program (no verdict is given then)."""
+
+
 class CertificationError(PowerheadError):
     """The certified check could not be proven for a head and box.
 

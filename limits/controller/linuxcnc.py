@@ -496,7 +496,7 @@ net powerhead-abort => halui.abort
 """
 
 #: A tool table in LinuxCNC's format: T1 is the bare spindle (the gauge point), T2 an example.
-_TOOLS = """T1 P1 Z0.000000 D0.000000 ;no tool: the spindle's gauge point
+TOOL_TABLE = """T1 P1 Z0.000000 D0.000000 ;no tool: the spindle's gauge point
 T2 P2 Z50.000000 D10.000000 ;example: a 50 mm tool
 """
 
@@ -716,7 +716,7 @@ def linuxcnc_files(
         "powerhead_headless.ini": _ini(head, machine, axes, home, name, "./headless.py"),
         "powerhead.hal": _hal(name),
         "powerhead_postgui.hal": _POSTGUI,
-        "tool.tbl": _TOOLS,
+        "tool.tbl": TOOL_TABLE,
         "powerhead.var": "",
         "headless.py": _DISPLAY_SOURCE,
         "run.sh": _RUN.format(name=name),

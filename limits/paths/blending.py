@@ -302,8 +302,13 @@ def _plan(  # type: ignore[no-untyped-def]
             n += 1
             trim_start = d
     # Speeds: element k's target, capped by its length per 1.02 periods.
+    # A piece that blend arcs consumed whole has no length: the path runs through it.
     for k in range(n):
-        out_f[k, 2] = min(out_f[k, 2], out_f[k, 1] / (CYCLE_TIME * _MIN_CYCLES))
+        if out_f[k, 1] <= 1e-12:
+            out_f[k, 1] = 0.0
+            out_f[k, 2] = np.inf
+        else:
+            out_f[k, 2] = min(out_f[k, 2], out_f[k, 1] / (CYCLE_TIME * _MIN_CYCLES))
     # Chains, in order: backward pass (final speeds), then the start ramp and forward pass.
     t_next, ramp_next, slope_next = 0.0, 0.0, 0.0
     first = 0
@@ -326,12 +331,15 @@ def _plan(  # type: ignore[no-untyped-def]
         for k in range(first, last + 1):
             a, length = out_f[k, 3], out_f[k, 1]
             lr = length - (d0 if k == first else 0.0)
-            end = min(vf[k - first], math.sqrt(v * v + 2.0 * a * lr))
+            end = min(vf[k - first], math.sqrt(v * v + 2.0 * a * max(lr, 0.0)))
             vf[k - first] = end
-            vp = max(_peak(a, lr, v, end, out_f[k, 2]), max(v, end))
-            dur = (tr if k == first else 0.0) + (vp - v) / a + (vp - end) / a
-            cruise = lr - (vp * vp - v * v) / (2 * a) - (vp * vp - end * end) / (2 * a)
-            dur += max(cruise, 0.0) / vp
+            if length <= 0.0:
+                vp, dur = end, 0.0
+            else:
+                vp = max(_peak(a, lr, v, end, out_f[k, 2]), max(v, end))
+                dur = (tr if k == first else 0.0) + (vp - v) / a + (vp - end) / a
+                cruise = lr - (vp * vp - v * v) / (2 * a) - (vp * vp - end * end) / (2 * a)
+                dur += max(cruise, 0.0) / vp
             out_f[k, 15] = t
             out_f[k, 16] = tr if k == first else 0.0
             out_f[k, 17] = slope if k == first else 0.0

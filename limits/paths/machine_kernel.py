@@ -49,7 +49,10 @@ def machine_batch(  # type: ignore[no-untyped-def]
         c = math.cos(alpha) * math.cos(beta)
         reach = 1e-3 * tool_mm[k] + e
         zp = z_zero - 1e-3 * world[k, 2] - reach * c
-        ok = c > 0.0 and zp > 0.0 and math.isfinite(zp + u + v + world[k, 0] + world[k, 1])
+        # θ < 90° as the machine's IK decides it (atan2 in double precision; c > 0 alone would
+        # take B = 90°, c = 6e-17, for a pose).
+        ok = math.atan2(math.sqrt(u * u + v * v), c) < 0.5 * math.pi and zp > 0.0
+        ok = ok and math.isfinite(zp + u + v + world[k, 0] + world[k, 1])
         reachable[k] = ok
         if not ok:
             for j in range(5):

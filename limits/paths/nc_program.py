@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from powerhead.constraints.margins import MARGIN_NAMES
-from powerhead.exceptions import InputError
+from powerhead.exceptions import InputError, PlannerError
 from powerhead.limits.checks.check import Check, Unit, angle_unit
 from powerhead.limits.paths.axis_limits import AxisLimits, machine_axis_limits
 from powerhead.limits.paths.blending import Elements, plan_elements
@@ -216,6 +216,12 @@ def sample_program(
         limits.acceleration[:3], limits.velocity[:3],
     )  # fmt: skip
     el = dataclasses.replace(el, move=moving[el.move])
+    timed = np.isfinite(el.t0) & np.isfinite(el.duration) & np.isfinite(el.vp)
+    if not timed.all():  # never sample a path whose timing is not known
+        k = int(np.flatnonzero(~timed)[0])
+        raise PlannerError(
+            f"the planner model has no timing for line {int(mv['line'][el.move[k]])}"
+        )
     move_len = profile.length
     # Each element's share of its move in mm and deg (a blend arc: its length in mm).
     share = np.where(el.arc, 0.0, el.length / np.where(move_len[el.move] > 0, move_len[el.move], 1))
@@ -229,32 +235,39 @@ def sample_program(
     s = (np.arange(idx.size) - first[idx] + 1) / n_el[idx] * el.length[idx]
     t = el.t0[idx] + el.time_at(idx, s)
     world = _points(program, el, idx, s, move_len)
-    keep = np.ones(idx.size, dtype=bool)
     # Parabolic blends: while both elements run, the machine is at the sum of their
     # displacements; samples there are taken on a time grid as fine as the steps promise.
-    extra_t, extra_world, extra_e = [], [], []
-    for p in np.flatnonzero(el.overlap_next):
-        q = p + 1
-        lo, hi = el.t0[q], el.t0[p] + el.duration[p]
-        keep &= ~(((idx == p) & (t > lo)) | ((idx == q) & (t <= hi)))
-        run_p = el.length[p] - el.distance_at(np.array([p]), np.array([lo - el.t0[p]]))[0]
-        run_q = el.distance_at(np.array([q]), np.array([hi - el.t0[q]]))[0]
-        frac = np.array([run_p, run_q]) / np.maximum(el.length[[p, q]], 1e-300)
-        k = int(
-            max(
-                1,
-                math.ceil((frac[0] * el_mm[p] + frac[1] * el_mm[q]) / step_mm),
-                math.ceil((frac[0] * el_deg[p] + frac[1] * el_deg[q]) / step_deg),
-            )
-        )
-        tk = lo + (hi - lo) * np.arange(1, k + 1) / k
-        ep, eq = np.full(k, p), np.full(k, q)
-        wp = _points(program, el, ep, el.distance_at(ep, tk - el.t0[p]), move_len)
-        wq = _points(program, el, eq, el.distance_at(eq, tk - el.t0[q]), move_len)
-        q0 = _points(program, el, eq[:1], np.zeros(1), move_len)
-        extra_t.append(tk)
-        extra_world.append(wp + wq - q0)
-        extra_e.append(np.where(tk < 0.5 * (lo + hi), p, q))
+    p = np.flatnonzero(el.overlap_next)
+    q = p + 1
+    lo, hi = el.t0[q], el.t0[p] + el.duration[p]
+    starts_in = np.zeros(el.move.size, dtype=bool)
+    starts_in[q] = True
+    blend_lo = np.full(el.move.size, np.inf)
+    blend_lo[p] = lo
+    blend_hi = np.full(el.move.size, -np.inf)
+    blend_hi[q] = hi
+    keep = ~((t > blend_lo[idx]) | (starts_in[idx] & (t <= blend_hi[idx])))
+    run_p = el.length[p] - el.distance_at(p, lo - el.t0[p])
+    run_q = el.distance_at(q, hi - el.t0[q])
+    fp = run_p / np.maximum(el.length[p], 1e-300)
+    fq = run_q / np.maximum(el.length[q], 1e-300)
+    k = np.maximum(
+        1,
+        np.maximum(
+            np.ceil((fp * el_mm[p] + fq * el_mm[q]) / step_mm),
+            np.ceil((fp * el_deg[p] + fq * el_deg[q]) / step_deg),
+        ),
+    ).astype(np.int64)
+    which = np.repeat(np.arange(p.size), k)
+    into = np.arange(which.size) - np.concatenate([[0], np.cumsum(k)[:-1]])[which] + 1
+    tk = lo[which] + (hi - lo)[which] * into / k[which]
+    ep, eq = p[which], q[which]
+    wp = _points(program, el, ep, el.distance_at(ep, tk - el.t0[ep]), move_len)
+    wq = _points(program, el, eq, el.distance_at(eq, tk - el.t0[eq]), move_len)
+    q0 = _points(program, el, eq, np.zeros(eq.size), move_len)
+    extra_t = [tk]
+    extra_world = [wp + wq - q0]
+    extra_e = [np.where(tk < 0.5 * (lo + hi)[which], ep, eq)]
     e_all = np.concatenate([idx[keep], *extra_e])
     t_all = np.concatenate([t[keep], *extra_t])
     w_all = np.vstack([world[keep], *extra_world])

@@ -26,12 +26,14 @@ def check_nc_file(
     tool_lengths_mm: dict[int, float] | None = None,
     start: tuple[float, float, float, float, float] | None = None,
     subroutine_path: tuple[Path, ...] = (),
+    tool_diameters_mm: dict[int, float] | None = None,
 ) -> ProgramResult:
     """Check the G-code file ``program`` on ``head`` (default: the paper's) and ``machine``
     (default: :class:`~powerhead.robot.machine.Machine`); ``methods`` names leg-length checks
     ("paper", "certified", "exact") whose verdicts along the program are reported too; the
     first move starts at ``start`` (X, Y, Z mm, A, B deg; default the home pose, the origin);
-    subroutine files are looked for in ``subroutine_path``, then beside the program.
+    subroutine files are looked for in ``subroutine_path``, then beside the program; tool
+    lengths and diameters (cutter compensation) are in mm.
 
     Raises:
         InputError: a missing file, the interpreter missing or stopping on an error, a step
@@ -39,7 +41,7 @@ def check_nc_file(
     """
     head = head or Head()
     machine = machine or Machine()
-    calls = interpret(Path(program), tool_lengths_mm, subroutine_path)
+    calls = interpret(Path(program), tool_lengths_mm, subroutine_path, tool_diameters_mm)
     moves = program_from_calls(calls, start)
     checks: dict[str, Check] = {m: check_for(m, head) for m in dict.fromkeys(methods)}
     limits = axis_limits_for(head, machine)

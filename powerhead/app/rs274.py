@@ -107,10 +107,13 @@ def _source_line(physical: int, text: str) -> int:
     return physical - shift
 
 
-def tool_table(lengths_mm: dict[int, float]) -> str:
-    """A LinuxCNC tool table; the standalone interpreter reads its Z offsets in inches."""
+def tool_table(lengths_mm: dict[int, float], diameters_mm: dict[int, float] | None = None) -> str:
+    """A LinuxCNC tool table; the standalone interpreter reads its lengths (Z offsets and
+    diameters) in inches."""
+    diameters = diameters_mm or {}
     lines = [
-        f"T{t} P{t} Z{length / 25.4!r} D0 ;powerhead" for t, length in sorted(lengths_mm.items())
+        f"T{t} P{t} Z{length / 25.4!r} D{diameters.get(t, 0.0) / 25.4!r} ;powerhead"
+        for t, length in sorted(lengths_mm.items())
     ]
     return "\n".join(lines or ["T1 P1 Z0 D0 ;powerhead"]) + "\n"
 
@@ -118,11 +121,31 @@ def tool_table(lengths_mm: dict[int, float]) -> str:
 def read_tool_table(path: Path) -> dict[int, float]:
     """Tool lengths (mm) of a LinuxCNC tool table file (``T<n> P<pocket> Z<length> ...
     ;comment`` a line, lengths in the machine's mm); InputError naming the line otherwise."""
-    out: dict[int, float] = {}
+    return parse_tool_table(read_tool_table_text(path), str(path))
+
+
+def read_tool_table_text(path: Path) -> str:
+    """The text of a tool table file; InputError when it cannot be read as UTF-8."""
     try:
         text = Path(path).read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError("--tool-table", str(path), "must be a readable UTF-8 tool table") from exc
+    _tool_words(text, str(path))  # every line checked now, before any work
+    return text
+
+
+def parse_tool_table(text: str, path: str) -> dict[int, float]:
+    """Tool lengths (mm) of the text of a LinuxCNC tool table (see :func:`read_tool_table`)."""
+    return {t: words.get("Z", 0.0) for t, words in _tool_words(text, path).items()}
+
+
+def tool_diameters(text: str, path: str) -> dict[int, float]:
+    """Tool diameters (mm, the D words) of the text of a LinuxCNC tool table."""
+    return {t: words.get("D", 0.0) for t, words in _tool_words(text, path).items()}
+
+
+def _tool_words(text: str, path: str) -> dict[int, dict[str, float]]:
+    out: dict[int, dict[str, float]] = {}
     for k, line in enumerate(text.split("\n"), start=1):
         body = line.split(";", 1)[0].strip()
         if not body:
@@ -141,10 +164,12 @@ def read_tool_table(path: Path) -> dict[int, float]:
             words[letter] = float(value)
         if "T" not in words or words["T"] != int(words["T"]) or words["T"] <= 0:
             raise InputError(f"--tool-table {path} line {k}", body, "needs a tool number T > 0")
-        length = words.get("Z", 0.0)
-        if not abs(length) < 1e4:
-            raise InputError(f"--tool-table {path} line {k}", length, "must be a length below 10 m")
-        out[int(words["T"])] = length
+        for letter in "ZD":
+            if not abs(words.get(letter, 0.0)) < 1e4:
+                raise InputError(
+                    f"--tool-table {path} line {k}", words[letter], "must be a length below 10 m"
+                )
+        out[int(words["T"])] = words
     return out
 
 
@@ -158,6 +183,7 @@ def interpret(
     program: Path,
     tool_lengths_mm: dict[int, float] | None = None,
     subroutine_path: tuple[Path, ...] = (),
+    tool_diameters_mm: dict[int, float] | None = None,
 ) -> list[CanonicalCall]:
     """The canonical calls of ``program``, each with its source line (0 for set-up calls; a
     subroutine's calls carry the line that called it: a numbered comment goes before each call
@@ -189,7 +215,9 @@ def interpret(
     with tempfile.TemporaryDirectory(prefix="powerhead-rs274-") as tmp:
         work = Path(tmp)
         (work / "program.ngc").write_text(numbered(text), encoding="utf-8")
-        (work / "tool.tbl").write_text(tool_table(tool_lengths_mm or {}), encoding="utf-8")
+        (work / "tool.tbl").write_text(
+            tool_table(tool_lengths_mm or {}, tool_diameters_mm), encoding="utf-8"
+        )
         (work / "params.var").write_text("", encoding="utf-8")
         folders = [str(Path(d).resolve()) for d in (*subroutine_path, program.parent)]
         (work / "rs274.ini").write_text(

@@ -53,7 +53,8 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         "--tool-table",
         type=input_file,
         metavar="FILE",
-        help="LinuxCNC's tool table (T<n> P<n> Z<length mm> ...); --tool adds to it",
+        help="LinuxCNC's tool table (T<n> P<n> Z<length mm> ...; default: the exported "
+        "machine's tool.tbl, T1 0 mm and T2 50 mm); --tool adds to it",
     )
     p.add_argument(
         "--subroutine-path",
@@ -170,7 +171,8 @@ def summary_of(result: Any, program: Path) -> dict[str, Any]:
 
 def run(args: argparse.Namespace) -> int:
     from powerhead.app.nc_check import check_nc_file
-    from powerhead.app.rs274 import read_tool_table
+    from powerhead.app.rs274 import parse_tool_table, read_tool_table_text, tool_diameters
+    from powerhead.limits.controller.linuxcnc import TOOL_TABLE
     from powerhead.limits.paths.nc_program import TOOL_AT_TILT, unit_of
     from powerhead.robot.head_file import load_machine
 
@@ -181,6 +183,10 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("--out", str(out), "is a file; give a directory")
     if args.start is not None and args.start_joints is not None:
         raise InputError("--from-joints", args.start_joints, "cannot be given with --from")
+    if args.tool_table:
+        table, table_name = read_tool_table_text(args.tool_table), str(args.tool_table)
+    else:
+        table, table_name = TOOL_TABLE, "the exported machine's tool.tbl"
     start = _start(args.start)
     if args.start_joints is not None:
         start = _start_joints(args.start_joints, head, machine)
@@ -191,10 +197,8 @@ def run(args: argparse.Namespace) -> int:
         step_mm=args.step_mm,
         step_deg=args.step_deg,
         methods=args.method or (),
-        tool_lengths_mm={
-            **(read_tool_table(args.tool_table) if args.tool_table else {}),
-            **_tools(args.tool),
-        },
+        tool_lengths_mm={**parse_tool_table(table, table_name), **_tools(args.tool)},
+        tool_diameters_mm=tool_diameters(table, table_name),
         start=start,
         subroutine_path=tuple(_folder(d) for d in args.subroutine_path),
     )
