@@ -24,6 +24,7 @@ from typing import Any
 
 from powerhead._atomic import write_text_atomic
 from powerhead.exceptions import HeadDescriptionError
+from powerhead.numbers import finite_value
 from powerhead.robot.head import PAPER_PHI, CollisionSizes, Head, Limits
 from powerhead.robot.machine import Machine
 
@@ -35,10 +36,16 @@ _LIMIT_LENGTHS = ("q_min", "q_max", "delta_min", "z_tool_max")
 def _number(key: str, value: object) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise HeadDescriptionError(key, value, "must be a number")
-    out = float(value)
-    if not math.isfinite(out):
-        raise HeadDescriptionError(key, value, "must be finite")
+    out = finite_value(value)
+    if out is None:
+        raise HeadDescriptionError(key, _shown(value), "must be a finite number")
     return out
+
+
+def _shown(value: object) -> object:
+    """A value for a message, cut when its text is long (a 400-digit number)."""
+    text = repr(value)
+    return value if len(text) <= 40 else text[:37] + "..."
 
 
 def _take_table(doc: dict[str, Any], name: str) -> dict[str, Any]:
@@ -152,11 +159,17 @@ def load_machine(path: str | Path | None) -> Machine:
 
 def loads(text: str) -> Head:
     """Parse a head description from TOML text."""
+    return head_from_mapping(_parse_toml(text, "<toml>"))
+
+
+def _parse_toml(text: str, where: str) -> dict[str, Any]:
+    """TOML text parsed; HeadDescriptionError when it is not TOML or nests too deep to read."""
     try:
-        doc = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise HeadDescriptionError("file", "<toml>", f"is not valid TOML ({exc})") from exc
-    return head_from_mapping(doc)
+        raise HeadDescriptionError("file", where, f"is not valid TOML ({exc})") from exc
+    except RecursionError as exc:
+        raise HeadDescriptionError("file", where, "nests arrays or tables too deeply") from exc
 
 
 def _read_document(path: Path) -> dict[str, Any]:
@@ -167,10 +180,7 @@ def _read_document(path: Path) -> dict[str, Any]:
         raise HeadDescriptionError("file", str(path), f"cannot be read ({exc.strerror})") from exc
     except UnicodeDecodeError as exc:
         raise HeadDescriptionError("file", str(path), "is not UTF-8 text") from exc
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise HeadDescriptionError("file", str(path), f"is not valid TOML ({exc})") from exc
+    return _parse_toml(text, str(path))
 
 
 def _in_file(path: Path, exc: HeadDescriptionError) -> HeadDescriptionError:

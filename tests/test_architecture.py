@@ -36,6 +36,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
             "powerhead.chunks",
             "powerhead.timing",
             "powerhead._atomic",
+            "powerhead.numbers",
         ),
     ),
     ("robot", ("powerhead.robot",)),

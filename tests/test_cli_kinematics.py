@@ -105,14 +105,15 @@ def _bad_legs(tmp_path: Path, text: str) -> str:
 @pytest.mark.parametrize(
     ("argv", "needle"),
     [
-        (["fk", "--q", "0.7", "nan", "0.7"], "q2"),
+        (["fk", "--q", "0.7", "nan", "0.7"], "'nan' is not a decimal number"),
+        (["fk", "--q", "0.7", "0_6269", "0.7"], "'0_6269' is not a decimal number"),
         (["fk", "--q", "-0.7", "0.7", "0.7"], "q1"),
         (["fk", "--q", "0.7", "0.7", "0.95"], "stroke"),
         (["fk", "--q", "0.4", "0.915", "0.915"], "no assembly"),
         (["fk", "--q", "0.7", "0.7"], "expected 3"),
         (["fk", "--legs", "/nonexistent/legs.csv", "--out", "x.csv"], "does not exist"),
         (["ik", "--z-tool", "1.1", "--theta-deg", "95", "--psi-deg", "0"], "theta"),
-        (["ik", "--z-tool", "1.1", "--theta-deg", "nan", "--psi-deg", "0"], "finite"),
+        (["ik", "--z-tool", "1.1", "--theta-deg", "nan", "--psi-deg", "0"], "not a decimal"),
         (["ik", "--theta-deg", "10", "--psi-deg", "0"], "z-platform"),
         (["ik", "--z-platform", "-0.2", "--theta-deg", "10", "--psi-deg", "0"], "z_platform"),
         (["ik", "--z-platform", "0.7", "--theta-deg", "10"], "both"),

@@ -45,6 +45,15 @@ def _files(d: Path) -> dict[str, Path]:
         "dead_head": d / "dead_head.toml",
         "binary_ngc": d / "binary.ngc",
         "bad_spec": d / "bad_spec.toml",
+        "huge_int_head": d / "huge_int_head.toml",
+        "huge_phi_head": d / "huge_phi_head.toml",
+        "huge_machine_head": d / "huge_machine_head.toml",
+        "deep_array_head": d / "deep_array_head.toml",
+        "deep_table_head": d / "deep_table_head.toml",
+        "huge_bound_spec": d / "huge_bound_spec.toml",
+        "legs_underscore": d / "legs_underscore.csv",
+        "legs_twice": d / "legs_twice.csv",
+        "legs_big_cell": d / "legs_big_cell.csv",
     }
     f["afile"].write_text("x")
     f["adir"].mkdir()
@@ -76,6 +85,19 @@ def _files(d: Path) -> dict[str, Path]:
     )
     f["dead_head"].write_text(text.replace("delta_min = 0.15", "delta_min = 1.0"))
     f["bad_spec"].write_text("[parameters]\na = [1, 0]\n")
+    # Numbers past float, and nesting deeper than a parser's recursion.
+    huge = "1" + "0" * 400
+    f["huge_int_head"].write_text(text.replace("a = 0.25", f"a = {huge}"))
+    f["huge_phi_head"].write_text(text.replace("phi_deg = [-90.0,", f"phi_deg = [{huge},"))
+    f["huge_machine_head"].write_text(text + f"\n[machine]\ntx_min = -{huge}\n")
+    f["deep_array_head"].write_text(text + "\nx = " + "[" * 60_000 + "]" * 60_000 + "\n")
+    f["deep_table_head"].write_text(text + "\nx = " + "{a = " * 5_000 + "1" + "}" * 5_000 + "\n")
+    f["huge_bound_spec"].write_text(f"[parameters]\na = [0.2, {huge}]\n")
+    # Numbers that Python's float() reads too generously, two columns of one name, a cell
+    # over the csv module's field limit.
+    f["legs_underscore"].write_text("q1,q2,q3\n0_6269,0.8121,0.8123\n")
+    f["legs_twice"].write_text("q1,q2,q3,q1\n0.6269,0.8121,0.8123,0.2\n")
+    f["legs_big_cell"].write_text("q1,q2,q3\n0.6269,0.8121," + "1" * 200_000 + "\n")
     return f
 
 
@@ -246,6 +268,24 @@ def _cases(f: dict[str, Path], d: Path) -> list[tuple[str, list[str], set[int]]]
         ("bad design spec", ["design", str(f["bad_spec"]), "--out", out("ds")], bad),
         ("empty ik poses", ["ik", "--poses", str(f["empty"]), "--out", out("ik.csv")], bad),
         ("two legs", ["check", "--q", "0.7", "0.7"], bad),
+        # 9. numbers: past float, nested too deep, read too generously
+        *(
+            (f"head {k}", ["check", "--head", str(f[k]), "--q", "0.7", "0.7", "0.7"], bad)
+            for k in (
+                "huge_int_head",
+                "huge_phi_head",
+                "deep_array_head",
+                "deep_table_head",
+            )
+        ),
+        ("machine huge tx_min", ["nc", helix, "--head", str(f["huge_machine_head"])], bad),
+        ("spec huge bound", ["design", str(f["huge_bound_spec"]), "--out", out("hb")], bad),
+        ("legs 0_6269", ["check", "--legs", str(f["legs_underscore"]), "--out", out("u.csv")], bad),
+        ("--q 0_6269", ["check", "--q", "0_6269", "0.8121", "0.8123"], bad),
+        ("legs q1 twice", ["check", "--legs", str(f["legs_twice"]), "--out", out("t.csv")], bad),
+        ("legs 200 kB cell", ["fk", "--legs", str(f["legs_big_cell"]), "--out", out("c.csv")], bad),
+        # 10. arguments checked before any work
+        ("nc step -1", ["nc", helix, "--step-mm", "-1"], bad),
         ("no command", [], bad),
     ]
 

@@ -7,15 +7,17 @@ import argparse
 import math
 from collections.abc import Callable
 
+from powerhead.numbers import parse_float, parse_int
+
 
 def int_in(low: int, high: int) -> Callable[[str], int]:
     """An argparse type: a whole number in [low, high]."""
 
     def parse(text: str) -> int:
         try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+            value = parse_int(text)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
         if not low <= value <= high:
             raise argparse.ArgumentTypeError(f"{value} must lie in [{low}, {high}]")
         return value
@@ -28,11 +30,9 @@ def float_in(low: float, high: float, *, low_open: bool = False) -> Callable[[st
 
     def parse(text: str) -> float:
         try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-        if not math.isfinite(value):
-            raise argparse.ArgumentTypeError(f"{text!r} must be a finite number")
+            value = parse_float(text)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
         if value > high or value < low or (low_open and value == low):
             bracket = "(" if low_open else "["
             raise argparse.ArgumentTypeError(f"{value:g} must lie in {bracket}{low:g}, {high:g}]")
@@ -41,6 +41,8 @@ def float_in(low: float, high: float, *, low_open: bool = False) -> Callable[[st
     return parse
 
 
+#: Any finite number, in decimal (see :mod:`powerhead.numbers`).
+NUMBER = float_in(-math.inf, math.inf)
 #: Random seeds numpy accepts.
 SEED = int_in(0, 2**32 - 1)
 #: Random poses of an evaluation: bounded so that its arrays stay within 2 GB.

@@ -15,6 +15,7 @@ import numpy as np
 
 from powerhead._atomic import write_text_atomic
 from powerhead.exceptions import InputError
+from powerhead.numbers import parse_float_cells
 from powerhead.types import FloatArray
 
 
@@ -48,10 +49,16 @@ def read_columns(
     if not lines:
         raise InputError("file", str(path), "has no header line")
     reader = csv.reader(io.StringIO("\n".join(lines)))
-    header = [h.strip() for h in next(reader)]
-    rows = list(reader)
+    try:
+        header = [h.strip() for h in next(reader)]
+        rows = list(reader)
+    except csv.Error as exc:  # e.g. a cell over the csv module's field limit (128 kB)
+        raise InputError("file", str(path), f"is not a CSV table of numbers ({exc})") from exc
     if not rows:
         raise InputError("file", str(path), "has a header but no data rows")
+    twice = sorted({h for h in header if header.count(h) > 1})
+    if twice:
+        raise InputError(f"column {twice[0]}", None, f"appears more than once in {path}")
     wanted = list(required)
     for col in required:
         if col not in header:
@@ -71,27 +78,16 @@ def read_columns(
     for col in wanted:
         j = header.index(col)
         cells = [row[j].strip() if j < len(row) else "" for row in rows]
-        try:
-            values = np.asarray(cells, dtype=float)
-        except ValueError:
-            i = next(i for i, cell in enumerate(cells) if not _is_number(cell))
+        values, bad = parse_float_cells(cells)
+        if bad is not None:
+            cell = cells[bad] if len(cells[bad]) <= 40 else cells[bad][:37] + "..."
             raise InputError(
-                f"{path.name} row {i + 1} column {col}", cells[i], "must be a number"
-            ) from None
-        bad = ~np.isfinite(values)
-        if bad.any():
-            i = int(np.flatnonzero(bad)[0])
-            raise InputError(f"{path.name} row {i + 1} column {col}", cells[i], "must be finite")
+                f"{path.name} row {bad + 1} column {col}",
+                cell,
+                "must be a finite decimal number (e.g. 0.6269)",
+            )
         out[col] = values
     return out
-
-
-def _is_number(cell: str) -> bool:
-    try:
-        float(cell)
-    except ValueError:
-        return False
-    return True
 
 
 def format_csv(columns: Mapping[str, Sequence[object] | FloatArray]) -> str:

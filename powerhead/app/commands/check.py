@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 
+from powerhead.app.arguments import NUMBER
 from powerhead.app.check_store import METHODS, check_for
 from powerhead.app.commands.common import (
     add_box_options,
@@ -29,7 +30,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     )
     add_head_option(p)
     add_box_options(p)
-    p.add_argument("--q", type=float, nargs=3, metavar=("Q1", "Q2", "Q3"), help="leg lengths, m")
+    p.add_argument("--q", type=NUMBER, nargs=3, metavar=("Q1", "Q2", "Q3"), help="leg lengths, m")
     p.add_argument(
         "--legs", type=input_file, metavar="IN.csv", help="batch input (columns q1,q2,q3)"
     )

@@ -8,6 +8,7 @@ import math
 import sys
 from typing import Any
 
+from powerhead.app.arguments import NUMBER
 from powerhead.app.json_io import to_jsonable
 from powerhead.app.paths import input_file
 from powerhead.exceptions import InputError
@@ -37,12 +38,12 @@ def add_pose_options(parser: argparse.ArgumentParser) -> None:
     """POSE: ``--z-platform M`` or ``--z-tool M``, and ``--theta-deg``/``--psi-deg``
     (or ``--alpha-deg``/``--beta-deg``, the attitude of Eq. 2)."""
     group = parser.add_argument_group("pose (give one height and one attitude)")
-    group.add_argument("--z-platform", type=float, metavar="M", help="height of O' in m")
-    group.add_argument("--z-tool", type=float, metavar="M", help="height of the tool point in m")
-    group.add_argument("--theta-deg", type=float, metavar="D", help="nutation θ in degrees")
-    group.add_argument("--psi-deg", type=float, metavar="D", help="precession ψ in degrees")
-    group.add_argument("--alpha-deg", type=float, metavar="D", help="α of Eq. (2) in degrees")
-    group.add_argument("--beta-deg", type=float, metavar="D", help="β of Eq. (2) in degrees")
+    group.add_argument("--z-platform", type=NUMBER, metavar="M", help="height of O' in m")
+    group.add_argument("--z-tool", type=NUMBER, metavar="M", help="height of the tool point in m")
+    group.add_argument("--theta-deg", type=NUMBER, metavar="D", help="nutation θ in degrees")
+    group.add_argument("--psi-deg", type=NUMBER, metavar="D", help="precession ψ in degrees")
+    group.add_argument("--alpha-deg", type=NUMBER, metavar="D", help="α of Eq. (2) in degrees")
+    group.add_argument("--beta-deg", type=NUMBER, metavar="D", help="β of Eq. (2) in degrees")
 
 
 def has_pose(args: argparse.Namespace) -> bool:
@@ -87,9 +88,9 @@ def print_json(data: dict[str, Any]) -> None:
 def add_box_options(parser: argparse.ArgumentParser) -> None:
     """``--z-platform-range A B`` and ``--theta-max-deg D``: the operating box to protect."""
     parser.add_argument(
-        "--z-platform-range", type=float, nargs=2, metavar=("A", "B"), help="z_platform range, m"
+        "--z-platform-range", type=NUMBER, nargs=2, metavar=("A", "B"), help="z_platform range, m"
     )
-    parser.add_argument("--theta-max-deg", type=float, metavar="D", help="largest θ, degrees")
+    parser.add_argument("--theta-max-deg", type=NUMBER, metavar="D", help="largest θ, degrees")
 
 
 def box_from_args(args: argparse.Namespace) -> Any:

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from powerhead.app.arguments import NUMBER
 from powerhead.app.commands.common import add_head_option, load_head, print_json
 from powerhead.app.paths import input_file, output_file
 from powerhead.app.table_io import read_columns, write_columns
@@ -25,7 +26,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         "--legs IN.csv (columns q1,q2,q3, optional t).",
     )
     add_head_option(p)
-    p.add_argument("--q", type=float, nargs=3, metavar=("Q1", "Q2", "Q3"), help="leg lengths, m")
+    p.add_argument("--q", type=NUMBER, nargs=3, metavar=("Q1", "Q2", "Q3"), help="leg lengths, m")
     p.add_argument("--legs", type=input_file, metavar="IN.csv", help="batch input")
     p.add_argument("--out", type=output_file, metavar="OUT.csv", help="batch output")
     p.add_argument(

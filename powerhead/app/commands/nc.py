@@ -9,11 +9,13 @@ from typing import Any
 
 import numpy as np
 
+from powerhead.app.arguments import float_in
 from powerhead.app.check_store import METHODS
 from powerhead.app.commands.common import add_head_option, load_head, print_json
 from powerhead.app.paths import input_file, output_dir
 from powerhead.exceptions import InputError
 from powerhead.limits.checks.check import format_margin
+from powerhead.numbers import parse_float, parse_int
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine
 
@@ -34,8 +36,13 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p.add_argument(
         "--out", type=output_dir, metavar="DIR", help="write samples.csv, summary.json, plots"
     )
-    p.add_argument("--step-mm", type=float, default=1.0, metavar="S", help="tool-tip step, mm")
-    p.add_argument("--step-deg", type=float, default=0.5, metavar="D", help="A/B step, degrees")
+    # Checked here, before the program is read (nc_program.MIN_STEP_MM and MIN_STEP_DEG).
+    p.add_argument(
+        "--step-mm", type=float_in(1e-3, 1e3), default=1.0, metavar="S", help="tool-tip step, mm"
+    )
+    p.add_argument(
+        "--step-deg", type=float_in(1e-3, 90.0), default=0.5, metavar="D", help="A/B step, degrees"
+    )
     p.add_argument(
         "--method",
         choices=METHODS,
@@ -88,7 +95,7 @@ def _tools(specs: list[str]) -> dict[int, float]:
     for spec in specs:
         try:
             number, length = spec.split(":")
-            t, value = int(number), float(length)
+            t, value = parse_int(number), parse_float(length)
         except ValueError as exc:
             raise InputError("--tool", spec, "must be T:LEN, e.g. 2:50.0 (tool 2, 50 mm)") from exc
         if not (t > 0 and math.isfinite(value) and abs(value) < 1e4):
@@ -108,7 +115,7 @@ def _start(spec: str | None) -> tuple[float, float, float, float, float] | None:
         return None
     parts = spec.split(",")
     try:
-        values = tuple(float(p) for p in parts)
+        values = tuple(parse_float(p) for p in parts)
     except ValueError:
         values = ()
     if len(values) != 5 or not all(math.isfinite(v) for v in values):
@@ -124,7 +131,7 @@ def _start_joints(
 
     parts = spec.split(",")
     try:
-        values = [float(p) for p in parts]
+        values = [parse_float(p) for p in parts]
     except ValueError:
         values = []
     if len(values) != 5 or not all(math.isfinite(v) for v in values):

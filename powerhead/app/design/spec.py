@@ -41,6 +41,7 @@ from pathlib import Path
 from typing import Any
 
 from powerhead.exceptions import InputError
+from powerhead.numbers import finite_value
 from powerhead.robot import head_file
 from powerhead.robot.head import Head
 from powerhead.workspace.boundary_search import RESOLUTIONS
@@ -122,11 +123,15 @@ def _table(doc: dict[str, Any], name: str, required: bool = True) -> dict[str, A
 
 
 def _number(key: str, value: object, low: float = -math.inf, high: float = math.inf) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise InputError(key, value, "must be a finite number")
-    if not low <= value <= high:
+    out = finite_value(value)
+    if out is None:
+        text = repr(value)
+        raise InputError(
+            key, text if len(text) <= 40 else text[:37] + "...", "must be a finite number"
+        )
+    if not low <= out <= high:
         raise InputError(key, value, f"must lie in [{low:g}, {high:g}]")
-    return float(value)
+    return out
 
 
 def _integer(key: str, value: object, low: int, high: int) -> int:
@@ -171,6 +176,8 @@ def load_spec(path: str | Path) -> DesignSpec:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InputError(str(path), None, f"is not valid TOML ({exc})") from exc
+    except RecursionError as exc:
+        raise InputError(str(path), None, "nests arrays or tables too deeply") from exc
     return spec_from_mapping(doc, path.parent)
 
 
