@@ -1,20 +1,27 @@
-"""An output folder a reader can trust: MANIFEST.json, written last, lists every file of a
-complete run with its size and SHA-256; a run over an existing folder first removes the old
-manifest (and the temporary files a killed run left), so an interrupted run never leaves a
-folder that claims to be complete."""
+"""An output folder a reader can trust: MANIFEST.json, written last, lists every file the run
+wrote (no file that was there before and that it left alone), with its size and SHA-256. A
+run over an existing folder first removes the old manifest (and the temporary files a killed
+run left), so an interrupted run never leaves a folder that claims to be complete; a run holds
+the folder's lock meanwhile, so two runs into one folder cannot mix their files: the second is
+refused at once."""
 
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import hashlib
 import json
+import os
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 from powerhead._atomic import TEMP_PREFIX, remove_stale_temporaries, write_text_atomic
+from powerhead.exceptions import InputError
 
 MANIFEST = "MANIFEST.json"
+#: The lock a run holds on its folder (never listed).
+LOCK = ".powerhead-lock"
 
 
 def _digest(path: Path) -> str:
@@ -25,13 +32,26 @@ def _digest(path: Path) -> str:
     return h.hexdigest()
 
 
-def manifest_of(folder: Path) -> dict[str, Any]:
-    """The manifest of the files now under ``folder``."""
-    files = {}
+def _files(folder: Path) -> dict[str, tuple[int, int, int]]:
+    """Every file under ``folder`` but the manifest, the lock and temporaries: relative path →
+    (inode, modification time in ns, size)."""
+    out = {}
     for path in sorted(folder.rglob("*")):
-        if path.is_file() and path.name != MANIFEST and not path.name.startswith(TEMP_PREFIX):
-            rel = path.relative_to(folder).as_posix()
-            files[rel] = {"bytes": path.stat().st_size, "sha256": _digest(path)}
+        name = path.name
+        if name in (MANIFEST, LOCK) or name.startswith(TEMP_PREFIX) or not path.is_file():
+            continue
+        st = path.stat()
+        out[path.relative_to(folder).as_posix()] = (st.st_ino, st.st_mtime_ns, st.st_size)
+    return out
+
+
+def manifest_of(folder: Path, names: list[str] | None = None) -> dict[str, Any]:
+    """The manifest of the files ``names`` under ``folder`` (default: all of them)."""
+    listed = sorted(_files(folder)) if names is None else sorted(names)
+    files = {}
+    for rel in listed:
+        path = folder / rel
+        files[rel] = {"bytes": path.stat().st_size, "sha256": _digest(path)}
     return {"complete": True, "files": files}
 
 
@@ -39,17 +59,31 @@ def verify(folder: Path) -> bool:
     """True when ``folder`` holds a manifest and every file it lists, as listed."""
     try:
         listed = json.loads((folder / MANIFEST).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+        files = listed["files"]
+        return bool(listed.get("complete")) and files == manifest_of(folder, list(files))["files"]
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
         return False
-    return bool(listed.get("complete")) and listed["files"] == manifest_of(folder)["files"]
 
 
 @contextlib.contextmanager
 def output_directory(folder: Path) -> Iterator[Path]:
-    """Write a run's files into ``folder``; the manifest goes last, on success only."""
+    """Write a run's files into ``folder``; the manifest goes last, on success only, and lists
+    the files the run wrote."""
     folder.mkdir(parents=True, exist_ok=True)
-    with contextlib.suppress(FileNotFoundError):
-        (folder / MANIFEST).unlink()
-    remove_stale_temporaries(folder)
-    yield folder
-    write_text_atomic(folder / MANIFEST, json.dumps(manifest_of(folder), indent=1))
+    fd = os.open(folder / LOCK, os.O_RDWR | os.O_CREAT, 0o666)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise InputError(
+                "--out", str(folder), "is being written by another powerhead run: wait for it"
+            ) from None
+        with contextlib.suppress(FileNotFoundError):
+            (folder / MANIFEST).unlink()
+        remove_stale_temporaries(folder)
+        before = _files(folder)
+        yield folder
+        written = [rel for rel, sig in _files(folder).items() if before.get(rel) != sig]
+        write_text_atomic(folder / MANIFEST, json.dumps(manifest_of(folder, written), indent=1))
+    finally:
+        os.close(fd)
