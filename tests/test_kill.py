@@ -1,12 +1,18 @@
 """SIGKILL at random moments of `workspace` and `report`, then a rerun: no truncated file, no
-stray temporary file after the rerun, and no folder that claims to be complete when it is not."""
+stray temporary file after the rerun, and no folder that claims to be complete when it is not.
+SIGTERM and SIGKILL of `nc` while LinuxCNC's interpreter runs a program that never ends: no
+interpreter left running, no temporary file left."""
 
 from __future__ import annotations
 
 import json
+import os
 import random
+import shutil
+import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -73,3 +79,58 @@ def test_killed_runs_leave_no_lie(tmp_path: Path, name: str) -> None:
     assert verify(out)
     assert not list(out.rglob(f"{TEMP_PREFIX}*")), "temporary files left after the rerun"
     _files_are_whole(out)
+
+
+def _children(pid: int) -> list[int]:
+    """The processes whose parent is ``pid``."""
+    out = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                stat = Path(f"/proc/{entry}/stat").read_text()
+            except OSError:
+                continue
+            if int(stat.rsplit(")", 1)[1].split()[1]) == pid:
+                out.append(int(entry))
+    return out
+
+
+@pytest.mark.skipif(shutil.which("rs274") is None, reason="make test installs linuxcnc-uspace")
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL], ids=["sigterm", "sigkill"])
+def test_killing_nc_leaves_no_interpreter_and_no_file(tmp_path: Path, sig: int) -> None:
+    program = tmp_path / "forever.ngc"
+    program.write_text("G21\no100 while [1]\n#1 = [#1 + 1]\no100 endwhile\nM2\n")
+    before = set(os.listdir(tempfile.gettempdir()))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "powerhead.app.cli_entry", "nc", str(program)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+    deadline = time.monotonic() + 60
+    interpreters: list[int] = []
+    while not interpreters and time.monotonic() < deadline:
+        time.sleep(0.1)
+        interpreters = [c for c in _children(proc.pid) if "rs274" in _cmdline(c)]
+    assert interpreters, "rs274 never started"
+    proc.send_signal(sig)
+    proc.wait(timeout=30)
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and any(Path(f"/proc/{c}").exists() for c in interpreters):
+        time.sleep(0.1)
+    assert not any(_alive(c) for c in interpreters), "rs274 outlived powerhead nc"
+    assert set(os.listdir(tempfile.gettempdir())) <= before, "a temporary file was left"
+
+
+def _cmdline(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
+    except OSError:
+        return ""
+
+
+def _alive(pid: int) -> bool:
+    """``pid`` exists and is not a zombie."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"

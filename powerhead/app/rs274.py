@@ -9,10 +9,16 @@ only module that knows the interpreter; another dialect needs only another adapt
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
+import os
 import re
 import shutil
+import signal
 import subprocess
+import sys
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 
 from powerhead.exceptions import InputError
@@ -36,6 +42,20 @@ _O_CALL = re.compile(r"^\s*[oO]\s*(<[^>]*>|\d+)\s*call\b", re.ASCII)
 _MARKER = "(powerhead: the line below)"
 #: The longest line the interpreter reads (LinuxCNC's LINELEN 255, less its newline and end).
 MAX_LINE = 252
+
+
+def _die_with_parent(parent: int) -> Callable[[], None]:
+    """For the child, between fork and exec: Linux sends it SIGKILL when this process dies,
+    however it dies (SIGKILL included); it ends at once if this process is already gone."""
+
+    def arm() -> None:  # pragma: no cover - runs in the child
+        if sys.platform.startswith("linux"):
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG
+        if os.getppid() != parent:
+            os._exit(1)
+
+    return arm
 
 
 def find_rs274() -> str:
@@ -212,30 +232,41 @@ def interpret(
             f"interpreter error: Command too long (LinuxCNC reads at most {MAX_LINE} characters "
             "a line)",
         )
-    with tempfile.TemporaryDirectory(prefix="powerhead-rs274-") as tmp:
-        work = Path(tmp)
-        (work / "program.ngc").write_text(numbered(text), encoding="utf-8")
-        (work / "tool.tbl").write_text(
-            tool_table(tool_lengths_mm or {}, tool_diameters_mm), encoding="utf-8"
-        )
-        (work / "params.var").write_text("", encoding="utf-8")
-        folders = [str(Path(d).resolve()) for d in (*subroutine_path, program.parent)]
-        (work / "rs274.ini").write_text(
-            "[RS274NGC]\nSUBROUTINE_PATH = " + ":".join(folders) + "\n", encoding="utf-8"
-        )
+    folders = [str(Path(d).resolve()) for d in (*subroutine_path, program.parent)]
+    # The interpreter's inputs are files without a name (deleted when the last descriptor
+    # closes, whatever ends this process), handed over as /dev/fd/N; and the interpreter dies
+    # with this process (a program may loop forever).
+    inputs = {
+        "program": numbered(text),
+        "tools": tool_table(tool_lengths_mm or {}, tool_diameters_mm),
+        "params": "",
+        "ini": "[RS274NGC]\nSUBROUTINE_PATH = " + ":".join(folders) + "\n",
+    }
+    with contextlib.ExitStack() as stack:
+        fd = {}
+        for key, content in inputs.items():
+            handle = stack.enter_context(tempfile.TemporaryFile())
+            handle.write(content.encode("utf-8"))
+            handle.flush()
+            handle.seek(0)
+            fd[key] = handle.fileno()
+        path = {key: f"/dev/fd/{n}" for key, n in fd.items()}
         try:
             run = subprocess.run(
-                [exe, "-i", "rs274.ini", "-t", "tool.tbl", "-v", "params.var", "-g", "program.ngc"],
-                cwd=work,
+                [exe, "-i", path["ini"], "-t", path["tools"], "-v", path["params"],
+                 "-g", path["program"]],
                 capture_output=True,
                 text=True,
                 timeout=TIMEOUT,
                 stdin=subprocess.DEVNULL,
-            )
+                pass_fds=tuple(fd.values()),
+                preexec_fn=_die_with_parent(os.getpid()),
+            )  # fmt: skip
         except subprocess.TimeoutExpired as exc:
             raise InputError(
                 str(program), None, f"the interpreter took over {TIMEOUT:g} s"
             ) from exc
+        program_path = path["program"]
     calls: list[CanonicalCall] = []
     last = 0  # a call without a block number is the last numbered line's (a subroutine's)
     for raw in run.stdout.splitlines():
@@ -246,7 +277,7 @@ def interpret(
             calls.append(CanonicalCall(last, name, _args(args)))
     if run.returncode != 0:
         message = _error_line(run.stdout + run.stderr, text)
-        raise InputError(str(program), None, message.replace("program.ngc", program.name))
+        raise InputError(str(program), None, message.replace(program_path, program.name))
     return calls
 
 
