@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import math
+import stat
 import tomllib
 from dataclasses import fields
 from pathlib import Path
@@ -28,6 +29,8 @@ from powerhead.numbers import finite_value
 from powerhead.robot.head import PAPER_PHI, CollisionSizes, Head, Limits
 from powerhead.robot.machine import Machine
 
+#: The largest head file read, bytes.
+MAX_HEAD_BYTES = 2**20
 _GEOMETRY_LENGTHS = ("a", "b", "e", "l")
 _LIMIT_ANGLES = ("theta_i_min", "theta_i_max", "alpha_max", "beta_max")
 _LIMIT_LENGTHS = ("q_min", "q_max", "delta_min", "z_tool_max")
@@ -173,7 +176,19 @@ def _parse_toml(text: str, where: str) -> dict[str, Any]:
 
 
 def _read_document(path: Path) -> dict[str, Any]:
-    """The parsed TOML of a head file; HeadDescriptionError when it cannot be read or parsed."""
+    """The parsed TOML of a head file; HeadDescriptionError when it cannot be read or parsed
+    (a FIFO or a device, which would block or never end, and a file over a MiB are refused
+    before reading)."""
+    try:
+        st = path.stat()
+    except OSError as exc:
+        raise HeadDescriptionError("file", str(path), f"cannot be read ({exc.strerror})") from exc
+    if not stat.S_ISREG(st.st_mode):
+        raise HeadDescriptionError("file", str(path), "is not a regular file (a FIFO or device?)")
+    if st.st_size > MAX_HEAD_BYTES:
+        raise HeadDescriptionError(
+            "file", str(path), f"is {st.st_size} bytes; a head file is at most {MAX_HEAD_BYTES}"
+        )
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:

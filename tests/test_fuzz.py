@@ -54,6 +54,13 @@ def _files(d: Path) -> dict[str, Path]:
         "legs_underscore": d / "legs_underscore.csv",
         "legs_twice": d / "legs_twice.csv",
         "legs_big_cell": d / "legs_big_cell.csv",
+        "fifo_base_spec": d / "fifo_base_spec.toml",
+        "zero_base_spec": d / "zero_base_spec.toml",
+        "good_spec": d / "good_spec.toml",
+        "resume_latin1": d / "resume_latin1",
+        "resume_nul": d / "resume_nul",
+        "resume_fifo": d / "resume_fifo",
+        "existing": d / "existing",
     }
     f["afile"].write_text("x")
     f["adir"].mkdir()
@@ -98,11 +105,28 @@ def _files(d: Path) -> dict[str, Path]:
     f["legs_underscore"].write_text("q1,q2,q3\n0_6269,0.8121,0.8123\n")
     f["legs_twice"].write_text("q1,q2,q3,q1\n0.6269,0.8121,0.8123,0.2\n")
     f["legs_big_cell"].write_text("q1,q2,q3\n0.6269,0.8121," + "1" * 200_000 + "\n")
+    # Design sweeps: a base head that is a FIFO or a device; results to resume that are not a
+    # results table; results that exist without --resume (refused before any cluster starts).
+    sweep = (
+        "[sampling]\nmethod = 'grid'\npoints = 2\n[parameters]\na = [0.24, 0.26]\n"
+        "[objectives]\nmaximize = ['dexterous_volume_l']\n"
+    )
+    f["fifo_base_spec"].write_text(f"[base]\nhead = '{f['fifo']}'\n" + sweep)
+    f["zero_base_spec"].write_text("[base]\nhead = '/dev/zero'\n" + sweep)
+    f["good_spec"].write_text(sweep)
+    for key, data in (("resume_latin1", b"id,a\n\xe9\xe8\n"), ("resume_nul", b"id,a\n\0\n")):
+        f[key].mkdir()
+        (f[key] / "results.csv").write_bytes(data)
+    f["resume_fifo"].mkdir()
+    os.mkfifo(f["resume_fifo"] / "results.csv")
+    f["existing"].mkdir()
+    (f["existing"] / "results.csv").write_text("id\n")
     return f
 
 
 def _cases(f: dict[str, Path], d: Path) -> list[tuple[str, list[str], set[int]]]:
     helix = str(DATA / "nc" / "helix.ngc")
+    good = str(f["good_spec"])
     out = lambda name: str(d / "out" / name)  # noqa: E731
     bad = {2}
     verdict = {0, 1}
@@ -286,6 +310,22 @@ def _cases(f: dict[str, Path], d: Path) -> list[tuple[str, list[str], set[int]]]
         ("legs 200 kB cell", ["fk", "--legs", str(f["legs_big_cell"]), "--out", out("c.csv")], bad),
         # 10. arguments checked before any work
         ("nc step -1", ["nc", helix, "--step-mm", "-1"], bad),
+        # 11. design sweeps
+        *(
+            (
+                f"design --scheduler {a!r}",
+                ["design", good, "--out", out("s"), "--scheduler", a],
+                bad,
+            )
+            for a in ("garbage", "tcp://[::1", "inproc://nothing", "", "tcp://host:99999")
+        ),
+        ("design base head FIFO", ["design", str(f["fifo_base_spec"]), "--out", out("f")], bad),
+        ("design base /dev/zero", ["design", str(f["zero_base_spec"]), "--out", out("z")], bad),
+        *(
+            (f"design {k}", ["design", good, "--out", str(f[k]), "--resume", "--workers", "1"], bad)
+            for k in ("resume_latin1", "resume_nul", "resume_fifo")
+        ),
+        ("design over results", ["design", good, "--out", str(f["existing"])], bad),
         ("no command", [], bad),
     ]
 

@@ -35,7 +35,8 @@ def run(args: argparse.Namespace) -> int:
 
     from powerhead.app.design.outputs import write_outputs
     from powerhead.app.design.spec import load_spec
-    from powerhead.app.design.sweep import Engine, run_sweep
+    from powerhead.app.design.sweep import RESULTS, Engine, Store, check_scheduler, run_sweep
+    from powerhead.app.output_dir import output_directory
 
     spec = load_spec(args.spec)
     if args.workers is not None and not 1 <= args.workers <= 256:
@@ -45,17 +46,27 @@ def run(args: argparse.Namespace) -> int:
     out: Path = args.out
     if out.exists() and not out.is_dir():
         raise InputError("--out", str(out), "is a file; give a directory")
-    engine = Engine.start(args.scheduler, args.workers)
-    try:
-        if engine.dashboard and not args.quiet:
-            print(f"Dask dashboard: {engine.dashboard}")
-        with tqdm(
-            total=spec.n_designs + 1, desc="designs", disable=args.quiet, unit="design"
-        ) as bar:
-            rows = run_sweep(spec, out, engine, args.resume, bar.update)
-    finally:
-        engine.close()
-    outcome = write_outputs(spec, rows, out)
+    # Everything that can be refused is refused before the cluster starts.
+    if args.scheduler is not None:
+        check_scheduler(args.scheduler)
+    if (out / RESULTS).exists() and not args.resume:
+        raise InputError(
+            str(out / RESULTS), None, "exists: pass --resume to continue it, or use another --out"
+        )
+    if args.resume:
+        Store.check(out / RESULTS, spec)
+    with output_directory(out):
+        engine = Engine.start(args.scheduler, args.workers)
+        try:
+            if engine.dashboard and not args.quiet:
+                print(f"Dask dashboard: {engine.dashboard}")
+            with tqdm(
+                total=spec.n_designs + 1, desc="designs", disable=args.quiet, unit="design"
+            ) as bar:
+                rows = run_sweep(spec, out, engine, args.resume, bar.update)
+        finally:
+            engine.close()
+        outcome = write_outputs(spec, rows, out)
     if args.json:
         print_json(outcome)
     else:

@@ -14,6 +14,9 @@ from __future__ import annotations
 import csv
 import itertools
 import os
+import re
+import socket
+import stat
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,6 +31,44 @@ from powerhead.exceptions import InputError
 
 #: The results file: one row per design, appended as results arrive.
 RESULTS = "results.csv"
+#: How long a scheduler has to answer, s.
+CONNECT_SECONDS = 20
+_ADDRESS = re.compile(r"(tcp|tls)://(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9.-]+):([0-9]{1,5})\Z", re.ASCII)
+
+
+def _probe(address: str) -> None:
+    """InputError unless a tcp:// scheduler answers: a Dask scheduler sends its handshake as
+    soon as it accepts a connection; a server that accepts and stays silent would hang the
+    client for ever."""
+    m = _ADDRESS.match(address)
+    if m is None or m.group(1) != "tcp":
+        return
+    host, port = m.group(2).strip("[]"), int(m.group(3))
+    try:
+        with socket.create_connection((host, port), timeout=CONNECT_SECONDS) as sock:
+            sock.settimeout(CONNECT_SECONDS)
+            if not sock.recv(1):
+                raise InputError("--scheduler", address, "closed the connection at once")
+    except TimeoutError:
+        raise InputError(
+            "--scheduler", address,
+            f"accepts connections but sent no Dask handshake in {CONNECT_SECONDS} s",
+        ) from None  # fmt: skip
+    except OSError as exc:
+        raise InputError("--scheduler", address, f"cannot be reached ({exc})") from exc
+
+
+def check_scheduler(address: str) -> None:
+    """InputError unless ``address`` is a Dask scheduler address tcp://HOST:PORT (or tls://;
+    an IPv6 host in brackets), checked before anything starts."""
+    m = _ADDRESS.match(address)
+    if not m or not 1 <= int(m.group(3)) <= 65535:
+        raise InputError(
+            "--scheduler",
+            address,
+            "must be a scheduler address tcp://HOST:PORT (e.g. "
+            "tcp://127.0.0.1:8786; IPv6 as tcp://[::1]:8786)",
+        )
 
 
 @dataclass
@@ -38,9 +79,19 @@ class Store:
     columns: list[str]
     rows: dict[str, dict[str, Any]]
 
+    @staticmethod
+    def columns_of(spec: DesignSpec) -> list[str]:
+        return ["id", *spec.parameters, "status", "reason", *METRICS, "seconds"]
+
+    @classmethod
+    def check(cls, path: Path, spec: DesignSpec) -> None:
+        """InputError unless ``path`` (when it exists) is a results table of ``spec`` to resume."""
+        if path.exists() or path.is_symlink():
+            _read_rows(path, cls.columns_of(spec))
+
     @classmethod
     def open(cls, path: Path, spec: DesignSpec, resume: bool) -> Store:
-        columns = ["id", *spec.parameters, "status", "reason", *METRICS, "seconds"]
+        columns = cls.columns_of(spec)
         rows: dict[str, dict[str, Any]] = {}
         if path.exists():
             if not resume:
@@ -72,12 +123,29 @@ def _cell(value: Any) -> str:
 
 
 def _read_rows(path: Path, columns: list[str]) -> dict[str, dict[str, Any]]:
-    """The complete rows of an earlier run; a row cut short by a kill is dropped (and cut)."""
+    """The complete rows of an earlier run; a row cut short by a kill is dropped (and cut).
+    InputError for a file that is not a results table (not regular, not UTF-8, a NUL)."""
+    st = path.stat()
+    if not stat.S_ISREG(st.st_mode):
+        raise InputError(str(path), None, "is not a regular file (a FIFO or device?)")
     data = path.read_bytes()
+    try:
+        data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise InputError(str(path), None, "is not UTF-8 text: not a results table") from None
+    if b"\0" in data:
+        raise InputError(str(path), None, "holds a NUL byte: not a results table")
     end = data.rfind(b"\n") + 1
     if end < len(data):  # an interrupted last line
         with path.open("r+b") as fh:
             fh.truncate(end)
+    try:
+        return _parse_rows(path, columns)
+    except csv.Error as exc:
+        raise InputError(str(path), None, f"is not a results table ({exc})") from exc
+
+
+def _parse_rows(path: Path, columns: list[str]) -> dict[str, dict[str, Any]]:
     with path.open(encoding="utf-8", newline="") as fh:
         reader = csv.DictReader(fh)
         if reader.fieldnames != columns:
@@ -155,9 +223,11 @@ class Engine:
         from distributed import Client, LocalCluster
 
         if scheduler is not None:
+            check_scheduler(scheduler)
+            _probe(scheduler)
             try:
-                client = Client(scheduler, timeout=20)
-            except OSError as exc:
+                client = Client(scheduler, timeout=CONNECT_SECONDS)
+            except (OSError, ValueError) as exc:
                 raise InputError("--scheduler", scheduler, f"cannot be reached ({exc})") from exc
             cluster = None
         else:
