@@ -13,6 +13,7 @@ from pathlib import Path
 from lxml import etree
 
 from powerhead.exceptions import HeadDescriptionError, UrdfError
+from powerhead.numbers import parse_float
 from powerhead.robot import urdf_writer as w
 from powerhead.robot.head import PAPER_PHI, CollisionSizes, Head, Limits
 
@@ -52,7 +53,42 @@ def _parse(path: str | Path) -> etree._Element:
     root = tree.getroot()
     if root.tag != "robot":
         raise UrdfError(f"URDF {path}: the root element is <{root.tag}>, expected <robot>")
+    _check_numbers(root, path)
     return root
+
+
+#: The numeric attributes of URDF elements (each a list of decimal numbers), by element.
+_NUMERIC = {
+    "origin": ("xyz", "rpy"),
+    "axis": ("xyz",),
+    "mass": ("value",),
+    "inertia": ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"),
+    "limit": ("lower", "upper", "effort", "velocity"),
+    "dynamics": ("damping", "friction"),
+    "cylinder": ("radius", "length"),
+    "sphere": ("radius",),
+    "box": ("size",),
+    "mesh": ("scale",),
+}
+
+
+def _check_numbers(root: etree._Element, path: Path) -> None:
+    """UrdfError naming the element and attribute of the first number that is not a finite
+    decimal number (before any parser that would stop on it with a traceback)."""
+    for tag, keys in _NUMERIC.items():
+        for el in root.iter(tag):
+            for key in keys:
+                text = el.get(key)
+                if text is None:
+                    continue
+                for part in text.split() or [""]:
+                    try:
+                        parse_float(part)
+                    except ValueError as exc:
+                        owner = next(
+                            (e.get("name") for e in el.iterancestors() if e.get("name")), ""
+                        )
+                        raise UrdfError(f"URDF {path}: <{tag} {key}> in {owner!r}: {exc}") from None
 
 
 def _triple(text: str | None, where: str) -> tuple[float, float, float]:

@@ -61,6 +61,10 @@ def _files(d: Path) -> dict[str, Path]:
         "resume_nul": d / "resume_nul",
         "resume_fifo": d / "resume_fifo",
         "existing": d / "existing",
+        "bad_inertia": d / "bad_inertia.urdf",
+        "z_zero_5": d / "z_zero_5.toml",
+        "legs_max": d / "legs_max.csv",
+        "legs_over": d / "legs_over.csv",
     }
     f["afile"].write_text("x")
     f["adir"].mkdir()
@@ -119,6 +123,18 @@ def _files(d: Path) -> dict[str, Path]:
         (f[key] / "results.csv").write_bytes(data)
     f["resume_fifo"].mkdir()
     os.mkfifo(f["resume_fifo"] / "results.csv")
+    # A machine whose home pose is outside the head's workspace: no export that cannot run.
+    f["z_zero_5"].write_text(text + "\n[machine]\nz_zero = 5.0\n")
+    # A URDF whose inertia is not a number.
+    from powerhead.robot.urdf_writer import urdf_string
+
+    f["bad_inertia"].write_text(urdf_string(Head()).replace('ixx="', 'ixx="abc', 1))
+    # The most rows a table may have (read, and checked, under the memory limit), and more.
+    from powerhead.app.table_io import MAX_ROWS
+
+    row = "0.6269,0.8121,0.8123\n"
+    f["legs_max"].write_text("q1,q2,q3\n" + row * MAX_ROWS)
+    f["legs_over"].write_text("q1,q2,q3\n" + row * (MAX_ROWS + 5000))
     f["existing"].mkdir()
     (f["existing"] / "results.csv").write_text("id\n")
     return f
@@ -308,6 +324,15 @@ def _cases(f: dict[str, Path], d: Path) -> list[tuple[str, list[str], set[int]]]
         ("--q 0_6269", ["check", "--q", "0_6269", "0.8121", "0.8123"], bad),
         ("legs q1 twice", ["check", "--legs", str(f["legs_twice"]), "--out", out("t.csv")], bad),
         ("legs 200 kB cell", ["fk", "--legs", str(f["legs_big_cell"]), "--out", out("c.csv")], bad),
+        (
+            "export-linuxcnc z_zero 5 m",
+            ["export-linuxcnc", "--head", str(f["z_zero_5"]), "--out", out("z5")],
+            bad,
+        ),
+        ("validate bad inertia", ["validate", "--urdf", str(f["bad_inertia"])], bad),
+        # 10. big inputs: the row cap, and the largest input it accepts within 2 GiB
+        ("check rows over", ["check", "--legs", str(f["legs_over"]), "--out", out("o.csv")], bad),
+        ("check rows at cap", ["check", "--legs", str(f["legs_max"]), "--out", out("m.csv")], {0}),
         # 10. arguments checked before any work
         ("nc step -1", ["nc", helix, "--step-mm", "-1"], bad),
         # 11. design sweeps

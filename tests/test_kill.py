@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 
 from powerhead._atomic import TEMP_PREFIX
-from powerhead.app.output_dir import LOCK, MANIFEST, verify
+from powerhead.app.output_dir import MANIFEST, verify
 
 COMMANDS = {
     "workspace": ["workspace", "--resolution", "coarse", "--quiet"],
@@ -37,7 +37,7 @@ def _cli(argv: list[str]) -> subprocess.Popen[bytes]:
 def _files_are_whole(folder: Path) -> None:
     """Every file that is not a temporary one is a complete file of its kind."""
     for path in folder.rglob("*"):
-        if not path.is_file() or path.name.startswith(TEMP_PREFIX) or path.name == LOCK:
+        if not path.is_file() or path.name.startswith(TEMP_PREFIX):
             continue
         data = path.read_bytes()
         assert data, f"{path} is empty"

@@ -491,3 +491,18 @@ def test_lines_as_long_as_the_interpreter_reads_keep_their_line(tmp_path: Path) 
     path = _program(tmp_path, "longer", f"G21 G90\nG0 X0\n{long}c\nM2\n")
     with pytest.raises(InputError, match=r"line 3.*Command too long"):
         check_nc_file(path, HEAD)
+
+
+def test_the_bound_between_samples_holds_on_arcs(tmp_path: Path) -> None:
+    # A full circle of radius 10 mm at 1 mm steps: the arc strays from each chord by
+    # r(1 - cos(dphi/2)), and no point of the arc between two samples is farther.
+    path = _program(tmp_path, "circle", "G21 G90 G61\nG0 X10 Y0\nG2 X10 Y0 I-10 J0 F600\nM2\n")
+    res = check_nc_file(path, HEAD)
+    on = res.samples.line == 3
+    w = res.samples.world[on][:, :2]
+    dphi = 2 * math.pi / on.sum()
+    assert res.samples.sag_mm == pytest.approx(10 * (1 - math.cos(dphi / 2)), rel=1e-9)
+    mid = 0.5 * (w[1:] + w[:-1])
+    strays = 10.0 - np.linalg.norm(mid - [0.0, 0.0], axis=1)
+    assert strays.max() <= res.samples.sag_mm * (1 + 1e-9)
+    assert strays.max() >= 0.99 * res.samples.sag_mm  # the bound is the real one, not loose

@@ -12,7 +12,7 @@ import pytest
 from conftest import DATA
 
 from powerhead.app.cli import main
-from powerhead.app.output_dir import LOCK, MANIFEST, output_directory, verify
+from powerhead.app.output_dir import MANIFEST, output_directory, verify
 from powerhead.exceptions import InputError
 
 
@@ -46,7 +46,7 @@ def test_a_second_run_into_a_folder_being_written_is_refused(
 ) -> None:
     out = tmp_path / "nc"
     out.mkdir()
-    fd = os.open(out / LOCK, os.O_RDWR | os.O_CREAT)
+    fd = os.open(out, os.O_RDONLY | os.O_DIRECTORY)
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # another run holds it
         with pytest.raises(InputError, match="another powerhead run"), output_directory(out):

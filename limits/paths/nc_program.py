@@ -82,7 +82,11 @@ def unit_of(name: str) -> Unit:
 class Samples:
     """Dense samples of a program, in time order: (N,) time t (s) and source line, (N, 5)
     world X Y Z A B, (N,) tool length (mm), the move each belongs to, and its motion (moves
-    joined without a stop are one motion)."""
+    joined without a stop are one motion). Between two consecutive samples the tool tip moves at
+    most ``step_mm`` and the axis turns at most ``step_deg``, and the path stays within
+    ``sag_mm`` (XYZ) and ``sag_deg`` (A, B) of the chord between them: r(1 − cos(Δφ/2)) on an
+    arc of radius r (G2/G3 and blend arcs) whose samples are Δφ apart, |a|·Δt²/8 in a parabolic
+    blend of acceleration a whose samples are Δt apart, 0 on straight moves."""
 
     t: FloatArray
     line: np.ndarray
@@ -90,6 +94,10 @@ class Samples:
     tool_length: FloatArray
     move: np.ndarray
     motion: np.ndarray
+    step_mm: float = 1.0
+    step_deg: float = 0.5
+    sag_mm: float = 0.0
+    sag_deg: float = 0.0
 
 
 def _move_geometry(
@@ -179,7 +187,10 @@ def sample_program(
     if not program.moves:  # the machine stands where it is: that pose is what is checked
         here = np.array([program.start], dtype=float)
         none = np.array([-1])
-        return Samples(np.zeros(1), np.zeros(1, dtype=np.int64), here, np.zeros(1), none, none)
+        return Samples(
+            np.zeros(1), np.zeros(1, dtype=np.int64), here, np.zeros(1), none, none,
+            step_mm, step_deg,
+        )  # fmt: skip
     mv = program.arrays
     start, end, arc, plane = mv["start"], mv["end"], mv["arc"], mv["plane"]
     mm, ang, u_start, u_end = _move_geometry(program)
@@ -267,6 +278,23 @@ def sample_program(
     q0 = _points(program, el, eq, np.zeros(eq.size), move_len)
     extra_t = [tk]
     extra_world = [wp + wq - q0]
+    # How far the path strays from the chords between samples (see Samples).
+    sag_mm = sag_deg = 0.0
+    on_arc = ~np.isnan(arc[el.move, 2]) & ~el.arc
+    if on_arc.any():
+        r = np.maximum(arc[el.move[on_arc], 3], arc[el.move[on_arc], 4])
+        turn = np.abs(arc[el.move[on_arc], 2]) * share[on_arc] / n_el[on_arc]
+        sag_mm = max(sag_mm, float(np.max(r * (1.0 - np.cos(0.5 * turn)))))
+    if el.arc.any():
+        r = el.radius[el.arc]
+        turn = el.length[el.arc] / (r * n_el[el.arc])
+        sag_mm = max(sag_mm, float(np.max(r * (1.0 - np.cos(0.5 * turn)))))
+    if p.size:
+        unit = (end - start) / np.where(move_len > 0, move_len, 1.0)[:, None]
+        accel = -el.accel[p, None] * unit[el.move[p]] + el.slope[q, None] * unit[el.move[q]]
+        dt = (hi - lo) / k
+        sag_mm = max(sag_mm, float(np.max(np.linalg.norm(accel[:, :3], axis=1) * dt**2 / 8)))
+        sag_deg = float(np.max(np.linalg.norm(accel[:, 3:], axis=1) * dt**2 / 8))
     extra_e = [np.where(tk < 0.5 * (lo + hi)[which], ep, eq)]
     e_all = np.concatenate([idx[keep], *extra_e])
     t_all = np.concatenate([t[keep], *extra_t])
@@ -296,6 +324,10 @@ def sample_program(
         np.concatenate([mv["tool"][:1], mv["tool"][move_of]]),
         np.concatenate([[-1], move_of]),
         np.concatenate([[-1], chain[move_of]]),
+        step_mm,
+        step_deg,
+        sag_mm,
+        sag_deg,
     )
 
 

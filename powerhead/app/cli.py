@@ -7,54 +7,37 @@ for a negative answer (outside a limit, a failed validation).
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 import sys
 from collections.abc import Sequence
 from typing import NoReturn
 
 from powerhead import __version__
-from powerhead.app.commands import (
-    bench,
-    check,
-    design,
-    evaluate,
-    export_check,
-    export_linuxcnc,
-    fk,
-    head_template,
-    ik,
-    nc,
-    path,
-    replay,
-    report,
-    thresholds,
-    urdf,
-    validate,
-    view,
-    workspace,
-)
 from powerhead.exceptions import PowerheadError
 
-_COMMANDS = (
-    ik,
-    fk,
-    head_template,
-    urdf,
-    validate,
-    workspace,
-    thresholds,
-    check,
-    evaluate,
-    replay,
-    path,
-    nc,
-    export_check,
-    export_linuxcnc,
-    view,
-    report,
-    design,
-    bench,
-)
+#: Each command's name and its module under powerhead.app.commands, in the order of --help.
+#: A run imports only its own command's module (the others load heavy libraries).
+COMMANDS = {
+    "ik": "ik",
+    "fk": "fk",
+    "head": "head_template",
+    "urdf": "urdf",
+    "validate": "validate",
+    "workspace": "workspace",
+    "thresholds": "thresholds",
+    "check": "check",
+    "evaluate": "evaluate",
+    "replay": "replay",
+    "path": "path",
+    "nc": "nc",
+    "export-check": "export_check",
+    "export-linuxcnc": "export_linuxcnc",
+    "view": "view",
+    "report": "report",
+    "design": "design",
+    "bench": "bench",
+}
 
 
 class UsageError(Exception):
@@ -66,8 +49,8 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(f"{self.prog}: {message}")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every subcommand."""
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The argument parser with every subcommand (or only the command ``only``)."""
     parser = _Parser(
         prog="powerhead",
         description="Kinematics, workspace and limit protection of the 1T2R parallel power head.",
@@ -75,14 +58,16 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"powerhead {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
-    for module in _COMMANDS:
-        module.add_parser(sub)
+    for name, module in COMMANDS.items():
+        if only is None or name == only:
+            importlib.import_module(f"powerhead.app.commands.{module}").add_parser(sub)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI with ``argv`` (default: sys.argv[1:]); returns the exit status."""
-    parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser(argv[0] if argv and argv[0] in COMMANDS else None)
     try:
         args = parser.parse_args(argv)
         status: int = args.func(args)

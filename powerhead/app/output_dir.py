@@ -20,8 +20,6 @@ from powerhead._atomic import TEMP_PREFIX, remove_stale_temporaries, write_text_
 from powerhead.exceptions import InputError
 
 MANIFEST = "MANIFEST.json"
-#: The lock a run holds on its folder (never listed).
-LOCK = ".powerhead-lock"
 
 
 def _digest(path: Path) -> str:
@@ -33,12 +31,12 @@ def _digest(path: Path) -> str:
 
 
 def _files(folder: Path) -> dict[str, tuple[int, int, int]]:
-    """Every file under ``folder`` but the manifest, the lock and temporaries: relative path →
+    """Every file under ``folder`` but the manifest and temporaries: relative path →
     (inode, modification time in ns, size)."""
     out = {}
     for path in sorted(folder.rglob("*")):
         name = path.name
-        if name in (MANIFEST, LOCK) or name.startswith(TEMP_PREFIX) or not path.is_file():
+        if name == MANIFEST or name.startswith(TEMP_PREFIX) or not path.is_file():
             continue
         st = path.stat()
         out[path.relative_to(folder).as_posix()] = (st.st_ino, st.st_mtime_ns, st.st_size)
@@ -70,7 +68,7 @@ def output_directory(folder: Path) -> Iterator[Path]:
     """Write a run's files into ``folder``; the manifest goes last, on success only, and lists
     the files the run wrote."""
     folder.mkdir(parents=True, exist_ok=True)
-    fd = os.open(folder / LOCK, os.O_RDWR | os.O_CREAT, 0o666)
+    fd = os.open(folder, os.O_RDONLY | os.O_DIRECTORY)  # the lock is on the folder itself
     try:
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)

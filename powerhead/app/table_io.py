@@ -18,6 +18,9 @@ from powerhead.exceptions import InputError
 from powerhead.numbers import parse_float_cells
 from powerhead.types import FloatArray
 
+#: The most data rows read from one table: a batch of this size stays well under 2 GB.
+MAX_ROWS = 1_000_000
+
 
 def read_columns(
     path: str | Path,
@@ -45,6 +48,12 @@ def read_columns(
         raise InputError("file", str(path), "does not exist") from exc
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError("file", str(path), f"cannot be read as UTF-8 text ({exc})") from exc
+    if text.count("\n") > MAX_ROWS + 1000:  # before any work: the rows' memory is bounded
+        raise InputError(
+            "file", str(path),
+            f"has {text.count(chr(10))} lines; powerhead reads at most {MAX_ROWS} rows a file "
+            "(split it)",
+        )  # fmt: skip
     lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
     if not lines:
         raise InputError("file", str(path), "has no header line")
@@ -56,6 +65,12 @@ def read_columns(
         raise InputError("file", str(path), f"is not a CSV table of numbers ({exc})") from exc
     if not rows:
         raise InputError("file", str(path), "has a header but no data rows")
+    if len(rows) > MAX_ROWS:
+        raise InputError(
+            "file",
+            str(path),
+            f"has {len(rows)} rows; powerhead reads at most {MAX_ROWS} (split it)",
+        )
     twice = sorted({h for h in header if header.count(h) > 1})
     if twice:
         raise InputError(f"column {twice[0]}", None, f"appears more than once in {path}")

@@ -170,9 +170,20 @@ def summary_of(result: Any, program: Path) -> dict[str, Any]:
         "per_line": {str(k): v for k, v in result.per_line.as_dict().items()},
         "checks": result.checks,
         "unmodelled": result.unmodelled,
-        "timing": "LinuxCNC's planner on the exported machine's axis limits, each move from rest "
-        "to rest (G61); G64 blends are not modelled: those moves are timed as exact stops at "
-        "half the acceleration",
+        "timing": "LinuxCNC 2.9's planner on the exported machine's axis limits: exact stops "
+        "under G61; under G64 its blend arcs, tangent joins and parabolic blends, with the "
+        "look-ahead's speeds (an arc meeting another move at a corner: the better of a "
+        "parabolic blend and a tangent join)",
+        "between_samples": {
+            "step_mm": result.samples.step_mm,
+            "step_deg": result.samples.step_deg,
+            "path_from_chord_mm": result.samples.sag_mm,
+            "axis_from_chord_deg": result.samples.sag_deg,
+            "note": "between two samples the tool tip moves at most step_mm and the tool axis "
+            "turns at most step_deg, and the path stays within path_from_chord_mm (XYZ) and "
+            "axis_from_chord_deg (A, B) of the chord joining them; the margins are checked at "
+            "the samples only",
+        },
     }
 
 
