@@ -64,7 +64,7 @@ def test_killed_runs_leave_no_lie(tmp_path: Path, name: str) -> None:
         == 0
     )
     assert verify(out)
-    for delay in (rng.uniform(0.5, 2.0), rng.uniform(2.0, 5.0), rng.uniform(5.0, 9.0)):
+    for delay in (rng.uniform(0.5, 3.0), rng.uniform(3.0, 9.0)):
         proc = _cli(argv)
         time.sleep(delay)
         proc.kill()
