@@ -6,6 +6,25 @@ on one line, so that the CLI can print it as it is.
 
 from __future__ import annotations
 
+#: The longest a value is shown in a message (a 400-digit number, a 200 kB cell are cut).
+SHOWN_CHARS = 40
+
+
+class _Cut:
+    """A value's text cut for a message: its repr is the cut text."""
+
+    def __init__(self, text: str) -> None:
+        self.text = text
+
+    def __repr__(self) -> str:
+        return self.text
+
+
+def shown(value: object) -> object:
+    """``value`` as an error shows it: itself, or its repr cut to :data:`SHOWN_CHARS`."""
+    text = repr(value)
+    return value if len(text) <= SHOWN_CHARS else _Cut(text[: SHOWN_CHARS - 3] + "...")
+
 
 def _describe(name: str, value: object, requirement: str) -> str:
     if value is None:

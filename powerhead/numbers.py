@@ -15,6 +15,7 @@ import re
 
 import numpy as np
 
+from powerhead.exceptions import shown
 from powerhead.types import FloatArray
 
 _DECIMAL = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?\Z", re.ASCII)
@@ -84,4 +85,4 @@ def parse_float_cells(cells: list[str]) -> tuple[FloatArray, int | None]:
 
 def _shown(text: str) -> str:
     """``text`` for a message: quoted, and cut when long."""
-    return repr(text if len(text) <= 40 else text[:37] + "...")
+    return repr(shown(text))

@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from powerhead._atomic import write_text_atomic
-from powerhead.exceptions import HeadDescriptionError
+from powerhead.exceptions import HeadDescriptionError, shown
 from powerhead.numbers import finite_value
 from powerhead.robot.head import PAPER_PHI, CollisionSizes, Head, Limits
 from powerhead.robot.machine import Machine
@@ -41,14 +41,8 @@ def _number(key: str, value: object) -> float:
         raise HeadDescriptionError(key, value, "must be a number")
     out = finite_value(value)
     if out is None:
-        raise HeadDescriptionError(key, _shown(value), "must be a finite number")
+        raise HeadDescriptionError(key, shown(value), "must be a finite number")
     return out
-
-
-def _shown(value: object) -> object:
-    """A value for a message, cut when its text is long (a 400-digit number)."""
-    text = repr(value)
-    return value if len(text) <= 40 else text[:37] + "..."
 
 
 def _take_table(doc: dict[str, Any], name: str) -> dict[str, Any]:

@@ -276,29 +276,25 @@ def sample_program(
     wp = _points(program, el, ep, el.distance_at(ep, tk - el.t0[ep]), move_len)
     wq = _points(program, el, eq, el.distance_at(eq, tk - el.t0[eq]), move_len)
     q0 = _points(program, el, eq, np.zeros(eq.size), move_len)
-    extra_t = [tk]
-    extra_world = [wp + wq - q0]
-    # How far the path strays from the chords between samples (see Samples).
-    sag_mm = sag_deg = 0.0
+    # How far the path strays from the chords between samples (see Samples): on the arcs
+    # (G2/G3 pieces and blend arcs) by their radius and the turn between samples, in the
+    # parabolic blends by their acceleration and the time between samples.
     on_arc = ~np.isnan(arc[el.move, 2]) & ~el.arc
-    if on_arc.any():
-        r = np.maximum(arc[el.move[on_arc], 3], arc[el.move[on_arc], 4])
-        turn = np.abs(arc[el.move[on_arc], 2]) * share[on_arc] / n_el[on_arc]
-        sag_mm = max(sag_mm, float(np.max(r * (1.0 - np.cos(0.5 * turn)))))
-    if el.arc.any():
-        r = el.radius[el.arc]
-        turn = el.length[el.arc] / (r * n_el[el.arc])
-        sag_mm = max(sag_mm, float(np.max(r * (1.0 - np.cos(0.5 * turn)))))
-    if p.size:
-        unit = (end - start) / np.where(move_len > 0, move_len, 1.0)[:, None]
-        accel = -el.accel[p, None] * unit[el.move[p]] + el.slope[q, None] * unit[el.move[q]]
-        dt = (hi - lo) / k
-        sag_mm = max(sag_mm, float(np.max(np.linalg.norm(accel[:, :3], axis=1) * dt**2 / 8)))
-        sag_deg = float(np.max(np.linalg.norm(accel[:, 3:], axis=1) * dt**2 / 8))
-    extra_e = [np.where(tk < 0.5 * (lo + hi)[which], ep, eq)]
-    e_all = np.concatenate([idx[keep], *extra_e])
-    t_all = np.concatenate([t[keep], *extra_t])
-    w_all = np.vstack([world[keep], *extra_world])
+    radius = np.concatenate(
+        [np.maximum(arc[el.move[on_arc], 3], arc[el.move[on_arc], 4]), el.radius[el.arc]]
+    )
+    turn = np.concatenate(
+        [
+            np.abs(arc[el.move[on_arc], 2]) * share[on_arc] / n_el[on_arc],
+            el.length[el.arc] / (el.radius[el.arc] * n_el[el.arc]),
+        ]
+    )
+    sag_mm = float(np.max(radius * (1.0 - np.cos(0.5 * turn)), initial=0.0))
+    unit = (end - start) / np.where(move_len > 0, move_len, 1.0)[:, None]
+    accel = -el.accel[p, None] * unit[el.move[p]] + el.slope[q, None] * unit[el.move[q]]
+    strays = ((hi - lo) / k) ** 2 / 8
+    sag_mm = max(sag_mm, float(np.max(np.linalg.norm(accel[:, :3], axis=1) * strays, initial=0)))
+    sag_deg = float(np.max(np.linalg.norm(accel[:, 3:], axis=1) * strays, initial=0.0))
     # Moves that do not move stand at their end point when the planner reaches them.
     still_moves = np.flatnonzero(profile.length <= 0.0)
     reached = np.searchsorted(el.move, still_moves)
@@ -307,12 +303,13 @@ def sample_program(
         el.t0[np.minimum(reached, el.move.size - 1)],
         el.t0[-1] + el.duration[-1] if el.move.size else 0.0,
     )
-    order = np.argsort(
-        np.concatenate([t_all, t_still]) if still_moves.size else t_all, kind="stable"
-    )
-    move_of = np.concatenate([el.move[e_all], still_moves])[order]
-    t_sorted = np.concatenate([t_all, t_still])[order]
-    w_sorted = np.vstack([w_all, end[still_moves]])[order]
+    # Every sample in time order: the elements' own, the blends', the standing moves'.
+    t_all = np.concatenate([t[keep], tk, t_still])
+    order = np.argsort(t_all, kind="stable")
+    in_blend = np.where(tk < 0.5 * (lo + hi)[which], ep, eq)
+    move_of = np.concatenate([el.move[idx[keep]], el.move[in_blend], still_moves])[order]
+    t_sorted = t_all[order]
+    w_sorted = np.vstack([world[keep], wp + wq - q0, end[still_moves]])[order]
     # Joined moves are one motion (speeds and accelerations run on across their joins).
     chain = np.zeros(len(program.moves), dtype=np.int64)
     chain[moving] = np.concatenate([[0], np.cumsum(~joined[:-1])]) + 1

@@ -147,11 +147,9 @@ def read_tool_table(path: Path) -> dict[int, float]:
 def read_tool_table_text(path: Path) -> str:
     """The text of a tool table file; InputError when it cannot be read as UTF-8."""
     try:
-        text = Path(path).read_text(encoding="utf-8")
+        return Path(path).read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError("--tool-table", str(path), "must be a readable UTF-8 tool table") from exc
-    _tool_words(text, str(path))  # every line checked now, before any work
-    return text
 
 
 def parse_tool_table(text: str, path: str) -> dict[int, float]:

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from powerhead._atomic import write_text_atomic
-from powerhead.exceptions import InputError
+from powerhead.exceptions import InputError, shown
 from powerhead.numbers import parse_float_cells
 from powerhead.types import FloatArray
 
@@ -95,10 +95,9 @@ def read_columns(
         cells = [row[j].strip() if j < len(row) else "" for row in rows]
         values, bad = parse_float_cells(cells)
         if bad is not None:
-            cell = cells[bad] if len(cells[bad]) <= 40 else cells[bad][:37] + "..."
             raise InputError(
                 f"{path.name} row {bad + 1} column {col}",
-                cell,
+                shown(cells[bad]),
                 "must be a finite decimal number (e.g. 0.6269)",
             )
         out[col] = values

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import math
 from pathlib import Path
 from typing import Any
 
@@ -98,7 +97,7 @@ def _tools(specs: list[str]) -> dict[int, float]:
             t, value = parse_int(number), parse_float(length)
         except ValueError as exc:
             raise InputError("--tool", spec, "must be T:LEN, e.g. 2:50.0 (tool 2, 50 mm)") from exc
-        if not (t > 0 and math.isfinite(value) and abs(value) < 1e4):
+        if not (t > 0 and abs(value) < 1e4):
             raise InputError("--tool", spec, "needs a tool number > 0 and a length below 10 m")
         out[t] = value
     return out
@@ -110,17 +109,17 @@ def _folder(path: Path) -> Path:
     return path
 
 
-def _start(spec: str | None) -> tuple[float, float, float, float, float] | None:
-    if spec is None:
-        return None
-    parts = spec.split(",")
+def _five(flag: str, spec: str, names: str) -> tuple[float, float, float, float, float]:
+    """The five comma-separated finite numbers of ``spec``; InputError naming ``flag``."""
     try:
-        values = tuple(parse_float(p) for p in parts)
+        a, b, c, d, e = (parse_float(p) for p in spec.split(","))
     except ValueError:
-        values = ()
-    if len(values) != 5 or not all(math.isfinite(v) for v in values):
-        raise InputError("--from", spec, "must be five finite numbers X,Y,Z,A,B (mm, deg)")
-    return values
+        raise InputError(flag, spec, f"must be five finite numbers {names}") from None
+    return a, b, c, d, e
+
+
+def _start(spec: str | None) -> tuple[float, float, float, float, float] | None:
+    return None if spec is None else _five("--from", spec, "X,Y,Z,A,B (mm, deg)")
 
 
 def _start_joints(
@@ -129,13 +128,7 @@ def _start_joints(
     """The world pose (mm, deg) of the joints ``spec`` = tx,ty,q1,q2,q3 (mm)."""
     from powerhead.kinematics.machine_kinematics import machine_forward
 
-    parts = spec.split(",")
-    try:
-        values = [parse_float(p) for p in parts]
-    except ValueError:
-        values = []
-    if len(values) != 5 or not all(math.isfinite(v) for v in values):
-        raise InputError("--from-joints", spec, "must be five finite numbers TX,TY,Q1,Q2,Q3 (mm)")
+    values = _five("--from-joints", spec, "TX,TY,Q1,Q2,Q3 (mm)")
     lo, hi = head.limits.q_min * 1e3, head.limits.q_max * 1e3
     if not all(lo <= q <= hi for q in values[2:]):
         raise InputError(
@@ -205,6 +198,7 @@ def run(args: argparse.Namespace) -> int:
         table, table_name = read_tool_table_text(args.tool_table), str(args.tool_table)
     else:
         table, table_name = TOOL_TABLE, "the exported machine's tool.tbl"
+    lengths, diameters = parse_tool_table(table, table_name), tool_diameters(table, table_name)
     start = _start(args.start)
     if args.start_joints is not None:
         start = _start_joints(args.start_joints, head, machine)
@@ -215,8 +209,8 @@ def run(args: argparse.Namespace) -> int:
         step_mm=args.step_mm,
         step_deg=args.step_deg,
         methods=args.method or (),
-        tool_lengths_mm={**parse_tool_table(table, table_name), **_tools(args.tool)},
-        tool_diameters_mm=tool_diameters(table, table_name),
+        tool_lengths_mm={**lengths, **_tools(args.tool)},
+        tool_diameters_mm=diameters,
         start=start,
         subroutine_path=tuple(_folder(d) for d in args.subroutine_path),
     )

@@ -40,7 +40,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from powerhead.exceptions import InputError
+from powerhead.exceptions import InputError, shown
 from powerhead.numbers import finite_value
 from powerhead.robot import head_file
 from powerhead.robot.head import Head
@@ -125,10 +125,7 @@ def _table(doc: dict[str, Any], name: str, required: bool = True) -> dict[str, A
 def _number(key: str, value: object, low: float = -math.inf, high: float = math.inf) -> float:
     out = finite_value(value)
     if out is None:
-        text = repr(value)
-        raise InputError(
-            key, text if len(text) <= 40 else text[:37] + "...", "must be a finite number"
-        )
+        raise InputError(key, shown(value), "must be a finite number")
     if not low <= out <= high:
         raise InputError(key, value, f"must lie in [{low:g}, {high:g}]")
     return out

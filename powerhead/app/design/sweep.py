@@ -37,13 +37,13 @@ _ADDRESS = re.compile(r"(tcp|tls)://(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9.-]+):([0-9]{1
 
 
 def _probe(address: str) -> None:
-    """InputError unless a tcp:// scheduler answers: a Dask scheduler sends its handshake as
+    """InputError unless ``address`` is a scheduler address (:func:`check_scheduler`) and, for
+    tcp://, the scheduler answers: a Dask scheduler sends its handshake as
     soon as it accepts a connection; a server that accepts and stays silent would hang the
     client for ever."""
-    m = _ADDRESS.match(address)
-    if m is None or m.group(1) != "tcp":
+    scheme, host, port = check_scheduler(address)
+    if scheme != "tcp":
         return
-    host, port = m.group(2).strip("[]"), int(m.group(3))
     try:
         with socket.create_connection((host, port), timeout=CONNECT_SECONDS) as sock:
             sock.settimeout(CONNECT_SECONDS)
@@ -58,9 +58,9 @@ def _probe(address: str) -> None:
         raise InputError("--scheduler", address, f"cannot be reached ({exc})") from exc
 
 
-def check_scheduler(address: str) -> None:
-    """InputError unless ``address`` is a Dask scheduler address tcp://HOST:PORT (or tls://;
-    an IPv6 host in brackets), checked before anything starts."""
+def check_scheduler(address: str) -> tuple[str, str, int]:
+    """(scheme, host, port) of a Dask scheduler address tcp://HOST:PORT (or tls://; an IPv6
+    host in brackets), checked before anything starts; InputError otherwise."""
     m = _ADDRESS.match(address)
     if not m or not 1 <= int(m.group(3)) <= 65535:
         raise InputError(
@@ -69,6 +69,7 @@ def check_scheduler(address: str) -> None:
             "must be a scheduler address tcp://HOST:PORT (e.g. "
             "tcp://127.0.0.1:8786; IPv6 as tcp://[::1]:8786)",
         )
+    return m.group(1), m.group(2).strip("[]"), int(m.group(3))
 
 
 @dataclass
@@ -223,7 +224,6 @@ class Engine:
         from distributed import Client, LocalCluster
 
         if scheduler is not None:
-            check_scheduler(scheduler)
             _probe(scheduler)
             try:
                 client = Client(scheduler, timeout=CONNECT_SECONDS)
