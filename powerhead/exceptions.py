@@ -104,3 +104,8 @@ class CertificationError(PowerheadError):
     def __init__(self, reason: str) -> None:
         self.reason = reason
         super().__init__(reason)
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, turned into an exception where a command must stop its helpers first (a Dask
+    cluster); the CLI exits with 143, as a shell does for a process that SIGTERM ended."""

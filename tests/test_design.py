@@ -148,27 +148,74 @@ def test_a_killed_worker_loses_no_design(cluster, tmp_path: Path) -> None:  # ty
     assert sorted(r["id"] for r in stored) == sorted({design_id(d) for d in designs})
 
 
-def test_resume_after_the_client_is_killed(tmp_path: Path) -> None:
+def _session(sid: int) -> list[str]:
+    """The live (not zombie) processes of session ``sid``, as "pid command"."""
+    found = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            text = stat.read_text()
+        except OSError:
+            continue
+        fields = text[text.rindex(")") + 2 :].split()
+        if int(fields[3]) == sid and fields[0] != "Z":
+            found.append(f"{stat.parent.name} {text[text.index('(') : text.rindex(')') + 1]}")
+    return found
+
+
+def _start_design(cmd: list[str], tmp: Path) -> subprocess.Popen[bytes]:
+    return subprocess.Popen(
+        cmd, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        env={**os.environ, "TMPDIR": str(tmp)},
+    )  # fmt: skip
+
+
+def _wait_until(what: str, done, seconds: float = 180.0) -> None:  # type: ignore[no-untyped-def]
+    deadline = time.monotonic() + seconds
+    while not done():
+        if time.monotonic() > deadline:
+            pytest.fail(f"{what} within {seconds:.0f} s")
+        time.sleep(0.1)
+
+
+def _left_behind(proc: subprocess.Popen[bytes], tmp: Path) -> None:
+    """After the client ``proc`` ended: no process of its session, nothing in its TMPDIR."""
+    _wait_until("no worker, watcher or tracker left", lambda: not _session(proc.pid), 30.0)
+    _wait_until("the scratch folder removed", lambda: not any(tmp.iterdir()), 30.0)
+
+
+def test_killing_the_client_leaves_nothing_and_it_resumes(tmp_path: Path) -> None:
+    """SIGKILL, then SIGTERM, of the design process alone (not its group): its workers, the
+    scratch watcher and multiprocessing's tracker go, the scratch folder goes, and a resumed
+    sweep keeps the designs stored before the kill."""
     spec_path = _spec(tmp_path, 10)
-    out = tmp_path / "out"
+    out, tmp = tmp_path / "out", tmp_path / "tmp"
+    tmp.mkdir()
     cmd = [sys.executable, "-m", "powerhead.app.cli_entry", "design", str(spec_path), "--out", str(out),
            "--workers", "2", "--quiet"]  # fmt: skip
-    proc = subprocess.Popen(
-        cmd, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
-    )
+    proc = _start_design(cmd, tmp)
     try:
-        deadline = time.monotonic() + 180
-        while time.monotonic() < deadline:
-            if (out / RESULTS).exists() and len(_rows(out / RESULTS)) >= 3:
-                break
-            time.sleep(0.2)
-        else:
-            pytest.fail("the sweep stored no designs in 180 s")
+        _wait_until(
+            "three designs stored",
+            lambda: (out / RESULTS).exists() and len(_rows(out / RESULTS)) >= 3,
+        )
+        assert len(_session(proc.pid)) >= 4, _session(proc.pid)  # client, watcher, 2 workers
     finally:
-        os.killpg(proc.pid, signal.SIGKILL)  # the client and its local workers, at once
+        proc.kill()
         proc.wait()
+    _left_behind(proc, tmp)
     before = {r["id"]: r for r in _rows(out / RESULTS)}
     assert 3 <= len(before) < 11
+    # SIGTERM while the resumed sweep's cluster runs: exit 143 after stopping everything.
+    proc = _start_design([*cmd, "--resume"], tmp)
+    try:
+        _wait_until("the workers started", lambda: len(_session(proc.pid)) >= 4)
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=60) == 143
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    _left_behind(proc, tmp)
     assert (
         main(["design", str(spec_path), "--out", str(out), "--workers", "2", "--resume", "--quiet"])
         == 0

@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from typing import NoReturn
 
 from powerhead import __version__
-from powerhead.exceptions import PowerheadError
+from powerhead.exceptions import PowerheadError, Terminated
 
 #: Each command's name and its module under powerhead.app.commands, in the order of --help.
 #: A run imports only its own command's module (the others load heavy libraries).
@@ -88,6 +88,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         where = f" {exc.filename!r}" if exc.filename else ""
         print(f"powerhead: error: cannot use{where}: {exc.strerror or exc}", file=sys.stderr)
         return 2
+    except Terminated:
+        print("powerhead: terminated", file=sys.stderr)
+        return 143
     except KeyboardInterrupt:
         print("powerhead: interrupted", file=sys.stderr)
         return 130

@@ -37,6 +37,7 @@ def run(args: argparse.Namespace) -> int:
     from powerhead.app.design.spec import load_spec
     from powerhead.app.design.sweep import RESULTS, Engine, Store, check_scheduler, run_sweep
     from powerhead.app.output_dir import output_directory
+    from powerhead.app.signals import sigterm_raises
 
     spec = load_spec(args.spec)
     if args.workers is not None and not 1 <= args.workers <= 256:
@@ -55,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
         )
     if args.resume:
         Store.check(out / RESULTS, spec)
-    with output_directory(out):
+    with output_directory(out), sigterm_raises():
         engine = Engine.start(args.scheduler, args.workers)
         try:
             if engine.dashboard and not args.quiet:

@@ -27,6 +27,7 @@ from distributed.diagnostics.plugin import WorkerPlugin
 
 from powerhead.app.design.metrics import design_id, evaluate_design, warm
 from powerhead.app.design.spec import METRICS, DesignSpec
+from powerhead.app.reaper import Scratch
 from powerhead.exceptions import InputError
 
 #: The results file: one row per design, appended as results arrive.
@@ -218,9 +219,13 @@ class Engine:
 
     client: Any
     cluster: Any
+    scratch: Scratch | None = None
 
     @classmethod
     def start(cls, scheduler: str | None, workers: int | None) -> Engine:
+        """Connect to ``scheduler``, or start a local cluster of ``workers`` processes whose
+        scratch folder goes with it however this process ends (:class:`~powerhead.app.reaper.Scratch`)."""
+        import dask
         from distributed import Client, LocalCluster
 
         if scheduler is not None:
@@ -229,16 +234,24 @@ class Engine:
                 client = Client(scheduler, timeout=CONNECT_SECONDS)
             except (OSError, ValueError) as exc:
                 raise InputError("--scheduler", scheduler, f"cannot be reached ({exc})") from exc
-            cluster = None
+            engine = cls(client, None)
         else:
             n = workers or os.cpu_count() or 1
-            cluster = LocalCluster(
-                n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                dashboard_address="127.0.0.1:0", silence_logs=50,
-            )  # fmt: skip
-            client = Client(cluster)
-        client.register_plugin(WarmPlugin())
-        return cls(client, cluster)
+            engine = cls(None, None, Scratch("powerhead-dask-"))
+            try:
+                # The scheduler's folder too (it reads the config, not local_directory).
+                dask.config.set({"temporary-directory": str(engine.scratch.path)})  # type: ignore[union-attr]
+                engine.cluster = LocalCluster(
+                    n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                    dashboard_address="127.0.0.1:0", silence_logs=50,
+                    local_directory=str(engine.scratch.path),  # type: ignore[union-attr]
+                )  # fmt: skip
+                engine.client = Client(engine.cluster)
+            except BaseException:
+                engine.close()
+                raise
+        engine.client.register_plugin(WarmPlugin())
+        return engine
 
     @property
     def dashboard(self) -> str | None:
@@ -246,9 +259,15 @@ class Engine:
         return str(link) if link else None
 
     def close(self) -> None:
-        self.client.close()
-        if self.cluster is not None:
-            self.cluster.close()
+        """Stop the client, then the cluster and its scratch folder if this engine made them."""
+        try:
+            if self.client is not None:
+                self.client.close()
+            if self.cluster is not None:
+                self.cluster.close()
+        finally:
+            if self.scratch is not None:
+                self.scratch.close()
 
     def evaluate(
         self, settings: dict[str, Any], designs: list[dict[str, float]], store: Store,
