@@ -18,3 +18,15 @@ def test_bench_smoke(capsys: pytest.CaptureFixture[str]) -> None:
     assert data["fk_max_residual_m"] <= 1e-12
     assert data["machine"]["cores"] >= 1 and data["scaling"]
     assert set(data["verdicts"].values()) <= {"met", "MISSED", "reference", "not measured"}
+
+
+def test_memory_bench_measures_a_session(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """The memory harness runs a command with its interpreter child (nc runs rs274) and reports
+    a plausible peak; the full sizes run in `powerhead bench --memory`."""
+    from powerhead.app.memory_bench import CASES, LIMIT_MB, measure
+
+    case = next(c for c in CASES if c.name == "nc (samples)")
+    got = measure(case, tmp_path, 0.002)
+    assert got.expected and got.status == 0
+    assert 60.0 < got.peak_mb < LIMIT_MB  # Python with numpy is over 60 MB resident
+    assert (tmp_path / "ns" / "summary.json").is_file()

@@ -218,3 +218,21 @@ def test_frozen_sensor_is_a_fault_only_when_asked() -> None:
     moving = LimitGuard(check, HEAD.limits.q_min, HEAD.limits.q_max, GuardConfig(stuck_samples=5))
     path = [_legs(0.7, 20 + 0.001 * k, 0) for k in range(50)]
     assert all(moving.step(k * 1e-3, *p).state == "OK" for k, p in enumerate(path))
+
+
+def test_path_check_in_blocks_is_the_whole_check(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Memory stays O(block): the dense path is checked in blocks, and blocks of 777 poses give
+    exactly what one block of every pose gives (first violation, smallest margin, counts)."""
+    from powerhead.app.check_store import check_for
+    from powerhead.limits.paths import path_check
+
+    rng = np.random.default_rng(2)
+    z = 0.62 + 0.2 * rng.random(40)
+    theta, psi = np.radians(60 * rng.random(40)), np.radians(360 * rng.random(40))
+    check = check_for("paper", HEAD)
+    whole = check_path(HEAD, z, theta, psi, 0.001, check=check)
+    monkeypatch.setattr(path_check, "BLOCK", 777)
+    blocks = check_path(HEAD, z, theta, psi, 0.001, check=check)
+    assert whole.n_checked > 20 * 777 and whole.violation is not None
+    assert whole.check_false_accepts > 0
+    assert blocks == whole

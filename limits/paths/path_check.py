@@ -63,12 +63,30 @@ class PathResult:
 
 #: The most poses a path check interpolates (bounded time and memory).
 MAX_PATH_POSES = 5_000_000
+#: Dense poses evaluated at once: memory stays O(block), not O(poses).
+BLOCK = 65_536
 
 
-def interpolate(
-    head: Head, z: FloatArray, theta: FloatArray, psi: FloatArray, step: float
-) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
-    """Dense poses along a path: (segment index, fraction, z, θ, ψ), each (M,)."""
+@dataclass(frozen=True)
+class Dense:
+    """How a path of N waypoints is cut: segment k holds ``counts[k]`` poses, the first at
+    ``offsets[k]`` in dense order; one more pose, the last waypoint, closes the path."""
+
+    w: FloatArray
+    counts: np.ndarray
+    offsets: np.ndarray
+
+    @property
+    def size(self) -> int:
+        return int(self.offsets[-1]) + 1
+
+
+def cut(head: Head, z: FloatArray, theta: FloatArray, psi: FloatArray, step: float) -> Dense:
+    """Cut each segment so that no step moves the tool point by more than ``step`` (m).
+
+    Raises:
+        InputError: the path would take over :data:`MAX_PATH_POSES` poses.
+    """
     w = tool_axis(theta, psi)
     cos_ang = np.clip(np.einsum("ij,ij->i", w[:-1], w[1:]), -1.0, 1.0)
     # The tool point moves by at most |Δz| + (e + a)·angle along a segment.
@@ -81,16 +99,20 @@ def interpolate(
             "--step-mm", step * 1e3,
             f"gives over {MAX_PATH_POSES} poses along this path: choose a larger step",
         )  # fmt: skip
-    seg_idx, frac = [], []
-    for k, c in enumerate(counts):
-        n = max(1, int(c))
-        seg_idx.append(np.full(n, k))
-        frac.append(np.arange(n) / n)
-    seg_idx.append(np.array([len(z) - 2]))
-    frac.append(np.array([1.0]))
-    sidx = np.concatenate(seg_idx).astype(int)
-    f = np.concatenate(frac)
-    w0, w1 = w[sidx], w[sidx + 1]
+    n = np.maximum(counts, 1.0).astype(np.int64)
+    return Dense(w, n, np.concatenate([[0], np.cumsum(n)]))
+
+
+def dense_poses(
+    dense: Dense, z: FloatArray, start: int, stop: int
+) -> tuple[np.ndarray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Dense poses ``start``..``stop`` − 1 of a cut path: (segment index, fraction, z, θ, ψ)."""
+    idx = np.arange(start, stop)
+    last = dense.counts.size - 1
+    sidx = np.minimum(np.searchsorted(dense.offsets, idx, side="right") - 1, last)
+    f = (idx - dense.offsets[sidx]) / dense.counts[sidx]
+    f = np.where(idx == dense.offsets[-1], 1.0, f)  # the closing waypoint
+    w0, w1 = dense.w[sidx], dense.w[sidx + 1]
     cos_a = np.clip(np.einsum("ij,ij->i", w0, w1), -1.0, 1.0)
     ang = np.arccos(cos_a)
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -105,6 +127,14 @@ def interpolate(
     return sidx, f, zi, th, ps
 
 
+def interpolate(
+    head: Head, z: FloatArray, theta: FloatArray, psi: FloatArray, step: float
+) -> tuple[np.ndarray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Every dense pose of a path at once: (segment index, fraction, z, θ, ψ), each (M,)."""
+    dense = cut(head, z, theta, psi, step)
+    return dense_poses(dense, z, 0, dense.size)
+
+
 def check_path(
     head: Head,
     z: FloatArray,
@@ -115,41 +145,48 @@ def check_path(
     check: Check | None = None,
 ) -> PathResult:
     """Check a path of waypoints (z_platform m, θ rad, ψ rad), ``step`` in m, against every
-    margin; with ``check``, also say what that leg-length check decides on each pose's legs."""
+    margin, :data:`BLOCK` poses at a time; with ``check``, also say what that leg-length check
+    decides on each pose's legs."""
     box = box or OperatingBox()
-    if len(z) < 2:
-        sidx, f, zi, th, ps = np.zeros(1, int), np.zeros(1), z, theta, psi
-    else:
-        sidx, f, zi, th, ps = interpolate(head, z, theta, psi, step)
-    m = np.vstack([constraint_margins(head, zi, th, ps).values, box.margins(zi, th)])
     names = EXACT_NAMES
-    worst = np.min(np.where(np.isnan(m), -np.inf, m), axis=0)
-    bad = np.flatnonzero(worst < 0.0)
-    violation = None
-    if bad.size:
-        i = int(bad[0])
-        row = int(np.argmin(np.where(np.isnan(m[:, i]), -np.inf, m[:, i])))
-        violation = PathViolation(
-            segment=int(sidx[i]),
-            fraction=float(f[i]),
-            z_platform=float(zi[i]),
-            theta=float(th[i]),
-            psi=float(ps[i]),
-            constraint=names[row],
-            margin=float(m[row, i]),
-        )
-    k = int(np.argmin(worst))
-    binding = names[int(np.argmin(np.where(np.isnan(m[:, k]), -np.inf, m[:, k])))]
+    if len(z) < 2:
+        dense = None
+        total = 1
+    else:
+        dense = cut(head, z, theta, psi, step)
+        total = dense.size
+    best, binding = math.inf, names[0]
+    violation: PathViolation | None = None
+    rejects = false_accepts = 0
+    for start in range(0, total, BLOCK):
+        stop = min(start + BLOCK, total)
+        if dense is None:
+            sidx, f, zi, th, ps = np.zeros(1, int), np.zeros(1), z, theta, psi
+        else:
+            sidx, f, zi, th, ps = dense_poses(dense, z, start, stop)
+        m = np.vstack([constraint_margins(head, zi, th, ps).values, box.margins(zi, th)])
+        m = np.where(np.isnan(m), -np.inf, m)
+        worst = m.min(axis=0)
+        k = int(np.argmin(worst))
+        if worst[k] < best:
+            best, binding = float(worst[k]), names[int(np.argmin(m[:, k]))]
+        bad = np.flatnonzero(worst < 0.0)
+        if bad.size and violation is None:
+            i = int(bad[0])
+            row = int(np.argmin(m[:, i]))
+            violation = PathViolation(
+                segment=int(sidx[i]),
+                fraction=float(f[i]),
+                z_platform=float(zi[i]),
+                theta=float(th[i]),
+                psi=float(ps[i]),
+                constraint=names[row],
+                margin=float(m[row, i]),
+            )
+        if check is not None:
+            accepted = check.inside(leg_lengths(head, zi, th, ps))
+            rejects += int((~accepted).sum())
+            false_accepts += int((accepted & (worst < 0.0)).sum())
     if check is None:
-        return PathResult(len(z), int(zi.size), float(worst.min()), binding, violation)
-    accepted = check.inside(leg_lengths(head, zi, th, ps))
-    return PathResult(
-        len(z),
-        int(zi.size),
-        float(worst.min()),
-        binding,
-        violation,
-        check.name,
-        int((~accepted).sum()),
-        int((accepted & (worst < 0.0)).sum()),
-    )
+        return PathResult(len(z), total, best, binding, violation)
+    return PathResult(len(z), total, best, binding, violation, check.name, rejects, false_accepts)
