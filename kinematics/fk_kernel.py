@@ -20,8 +20,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
 
+from powerhead.kernels import kernel, prange
 from powerhead.robot.head import Head
 from powerhead.types import FloatArray
 
@@ -51,7 +51,7 @@ def fk_params(head: Head) -> FloatArray:
     return p
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@kernel(cache=True, inline="always", error_model="numpy")
 def legs_into(p, z, u, v, wk):  # type: ignore[no-untyped-def]
     """Leg lengths (m) and leg vectors of the pose (z, u, v) into wk; returns 1."""
     a = p[_A]
@@ -74,7 +74,7 @@ def legs_into(p, z, u, v, wk):  # type: ignore[no-untyped-def]
     return 1
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@kernel(cache=True, inline="always", error_model="numpy")
 def legs2_into(p, z, u, v, wk):  # type: ignore[no-untyped-def]
     """Squared leg lengths (m²) and leg vectors of the pose (z, u, v) into wk; returns 1."""
     a = p[_A]
@@ -97,7 +97,7 @@ def legs2_into(p, z, u, v, wk):  # type: ignore[no-untyped-def]
     return 1
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@kernel(cache=True, inline="always", error_model="numpy")
 def jacobian_into(p, u, v, wk):  # type: ignore[no-untyped-def]
     """½·∂|L_i|²/∂(z, u, v) = L_i·∂L_i/∂(z, u, v) (m, m², m²) at the pose whose leg vectors
     ``legs2_into`` left in wk, into wk; returns 1."""
@@ -129,7 +129,7 @@ def jacobian_into(p, u, v, wk):  # type: ignore[no-untyped-def]
     return 1
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@kernel(cache=True, inline="always", error_model="numpy")
 def _max3(a, b, c):  # type: ignore[no-untyped-def]
     m = a
     if b > m:
@@ -139,7 +139,7 @@ def _max3(a, b, c):  # type: ignore[no-untyped-def]
     return m
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@kernel(cache=True, inline="always", error_model="numpy")
 def fk_start(p, q1, q2, q3, x):  # type: ignore[no-untyped-def]
     """Closed-form start of the FK into x (z, u, v; residual inf, 0 iterations); returns 0,
     or -1 when a leg is NaN, infinite or not > 0 (m)."""
@@ -173,7 +173,7 @@ def fk_start(p, q1, q2, q3, x):  # type: ignore[no-untyped-def]
     return 0
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@kernel(cache=True, inline="always", error_model="numpy")
 def fk_step(p, q1, q2, q3, tol, wk, x):  # type: ignore[no-untyped-def]
     """One Newton iteration from the pose in x on the squared equations |L_i(x)|² = q_i²:
     1 when every leg there is within ``tol`` (m) of its length (the legs into wk and the
@@ -242,7 +242,7 @@ def fk_step(p, q1, q2, q3, tol, wk, x):  # type: ignore[no-untyped-def]
     return 0
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@kernel(cache=True, inline="always", error_model="numpy")
 def fk_finish(p, q1, q2, q3, status, tol, sin_wm, wk, x):  # type: ignore[no-untyped-def]
     """Verdict of an FK whose iterations ended with ``status`` (that of the last
     :func:`fk_step`, 0 when the iterations ran out): 1 converged in the working mode (every
@@ -265,7 +265,7 @@ def fk_finish(p, q1, q2, q3, status, tol, sin_wm, wk, x):  # type: ignore[no-unt
     return 1
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def fk_solve(p, q1, q2, q3, tol, max_iter, sin_wm, wk, x):  # type: ignore[no-untyped-def]
     """Newton FK of legs (m): 1 when converged in the working mode (every leg within ``tol``
     m, z > 0, |s| < ``sin_wm``), else 0. x gets z, u, v, the residual (m, inf when it
@@ -280,7 +280,7 @@ def fk_solve(p, q1, q2, q3, tol, max_iter, sin_wm, wk, x):  # type: ignore[no-un
     return fk_finish(p, q1, q2, q3, status, tol, sin_wm, wk, x)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def fk_solve_from(p, q1, q2, q3, z, u, v, tol, max_iter, sin_wm, wk, x):  # type: ignore[no-untyped-def]
     """:func:`fk_solve` started from the pose (z, u, v) instead of the closed form: for legs
     close to those of a pose just solved (a probe, a braking point), Newton needs fewer steps.
@@ -304,7 +304,7 @@ def fk_solve_from(p, q1, q2, q3, z, u, v, tol, max_iter, sin_wm, wk, x):  # type
 # -- the batch form (numba only, not part of the controller core) ------------------------------
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def fk_block(p, q, lo, hi, tol, max_iter, qmin, qmax, st, xs):  # type: ignore[no-untyped-def]
     """The FK of samples lo..hi-1 of q, in lockstep: :func:`fk_start` and :func:`fk_step` with
     the same arithmetic, lane by lane, written without branches on lane-local arrays so that
@@ -457,7 +457,7 @@ def fk_block(p, q, lo, hi, tol, max_iter, qmin, qmax, st, xs):  # type: ignore[n
         )
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def fk_lane(p, q, k, j, tol, sin_wm, st, xs, wk, x):  # type: ignore[no-untyped-def]
     """:func:`fk_finish` of lane j of a block (sample k), with its FK result copied into x and,
     for a converged lane, the legs of its pose into wk (:func:`legs_into` repeats the last
@@ -473,7 +473,7 @@ def fk_lane(p, q, k, j, tol, sin_wm, st, xs, wk, x):  # type: ignore[no-untyped-
     return fk_finish(p, q[k, 0], q[k, 1], q[k, 2], status, tol, sin_wm, wk, x)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def nutation_of_tilt(u, v):  # type: ignore[no-untyped-def]
     """(θ, ψ) in rad of one tilt (u, v): the scalar form of
     :func:`~powerhead.kinematics.attitude.nutation_from_tilt` (ψ in [0, 2π), 0 at θ = 0), with
@@ -490,7 +490,7 @@ def nutation_of_tilt(u, v):  # type: ignore[no-untyped-def]
     return theta, psi
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@kernel(cache=True, parallel=True, error_model="numpy")
 def fk_batch(p, q, tol, max_iter, sin_wm, x, converged):  # type: ignore[no-untyped-def]
     """Newton FK of N samples (N, 3) on both cores: x (N, 7) = z, u, v, residual, steps, θ, ψ
     (ψ in [0, 2π), 0 at θ = 0, as :func:`~powerhead.kinematics.attitude.nutation_from_tilt`);
@@ -517,7 +517,7 @@ def fk_batch(p, q, tol, max_iter, sin_wm, x, converged):  # type: ignore[no-unty
             row[5], row[6] = nutation_of_tilt(row[_XU], row[_XV])
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@kernel(cache=True, parallel=True, error_model="numpy")
 def fk_batch_scalar(p, q, tol, max_iter, sin_wm, x, converged):  # type: ignore[no-untyped-def]
     """:func:`fk_solve` sample by sample into x (N, 5) and converged (N,): the reference the
     tests hold :func:`fk_batch` to, bit for bit."""

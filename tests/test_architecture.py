@@ -37,6 +37,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
             "powerhead.timing",
             "powerhead._atomic",
             "powerhead.numbers",
+            "powerhead.kernels",
         ),
     ),
     ("robot", ("powerhead.robot",)),

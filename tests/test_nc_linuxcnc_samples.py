@@ -19,7 +19,7 @@ from powerhead.app.nc_check import check_nc_file
 from powerhead.app.rs274 import parse_tool_table, tool_diameters, tool_table
 from powerhead.exceptions import InputError
 from powerhead.kinematics.machine_kinematics import machine_inverse
-from powerhead.limits.controller.linuxcnc import TOOL_TABLE
+from powerhead.limits.controller.tool_table import TOOL_TABLE
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine
 

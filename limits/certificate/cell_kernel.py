@@ -16,8 +16,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
 
+from powerhead.kernels import kernel, prange
 from powerhead.kinematics.fk_kernel import _WLX, _WLY, _WLZ, _WQ, N_WORK, legs_into
 from powerhead.limits.checks.certified_kernel import (
     CT_HEAD,
@@ -51,13 +51,13 @@ ROUND_M = 1e-12
 _BLOCK = 256
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@kernel(cache=True, inline="always", error_model="numpy")
 def _rejects(r_lo, r_hi, r_max, i_min, d_max):  # type: ignore[no-untyped-def]
     """r > R, r < R_in or R < R_in throughout, from the extremes of R, R_in and R − R_in."""
     return r_lo > r_max + ROUND_R or r_hi < i_min - ROUND_R or d_max < -2.0 * ROUND_R
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def rect_rejected(ct, u_lo, u_hi, v_lo, v_hi, r_lo, r_hi):  # type: ignore[no-untyped-def]
     """True when the check rejects every (s, c, r) with (u, v) in [u_lo, u_hi] × [v_lo, v_hi]
     (table coordinates inside [0, n_s] × [0, n_c]) and r in [r_lo, r_hi]: in every table cell
@@ -109,7 +109,7 @@ def rect_rejected(ct, u_lo, u_hi, v_lo, v_hi, r_lo, r_hi):  # type: ignore[no-un
     return True
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def cos_bounds(centre, half, out):  # type: ignore[no-untyped-def]
     """out[0], out[1] = the min and max of cos over [centre − half, centre + half] (rad)."""
     if half >= math.pi:
@@ -135,7 +135,7 @@ def cos_bounds(centre, half, out):  # type: ignore[no-untyped-def]
     return 1
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def settle_cell(p, geo, ct, z, th, ps, hz, ht, hp, wk, wk2, m, cb):  # type: ignore[no-untyped-def]
     """1 when every pose of the cell meets every Table 1 limit and the box, 2 when the check
     rejects the legs of every pose of the cell, 0 when neither is proven."""
@@ -269,7 +269,7 @@ def settle_cell(p, geo, ct, z, th, ps, hz, ht, hp, wk, wk2, m, cb):  # type: ign
     return 0
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@kernel(cache=True, parallel=True, error_model="numpy")
 def settle_cells(p, geo, ct, cells, hw, code):  # type: ignore[no-untyped-def]
     """:func:`settle_cell` of every cell (N, 3) with half-widths hw (N, 3) into code (N,)."""
     n = cells.shape[0]

@@ -31,7 +31,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+
+from powerhead.kernels import kernel, prange
 
 CT_QMIN, CT_QMAX, CT_SLO, CT_INVDS, CT_NS, CT_NC, CT_INVDC, CT_INNER = 0, 1, 2, 3, 4, 5, 6, 7
 CT_HEAD = 8
@@ -45,7 +46,7 @@ N_MARGINS = 4
 _BLOCK = 512
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@kernel(cache=True, inline="always", error_model="numpy")
 def _bilerp(ct, node, stride, t, w):  # type: ignore[no-untyped-def]
     """Bilinear value at (t, w) ∈ [0, 1]² of the table cell whose first node is ct[node] (a
     row of the table is ``stride`` nodes long)."""
@@ -54,7 +55,7 @@ def _bilerp(ct, node, stride, t, w):  # type: ignore[no-untyped-def]
     return a0 + t * (a1 - a0)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def certified_eval(ct, q1, q2, q3, out):  # type: ignore[no-untyped-def]
     """The certified check of legs q1..q3 (m): 1 inside, 0 outside; out[0..5] get s, r, c,
     R, R_in and u (NaN where a step is not reached: a leg outside the stroke leaves all NaN,
@@ -110,7 +111,7 @@ def certified_eval(ct, q1, q2, q3, out):  # type: ignore[no-untyped-def]
     return 1
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def certified_decide(ct, q1, q2, q3):  # type: ignore[no-untyped-def]
     """The decision alone: 1 inside, 0 outside."""
     out = np.empty(N_PIECES)
@@ -120,7 +121,7 @@ def certified_decide(ct, q1, q2, q3):  # type: ignore[no-untyped-def]
 # -- batch forms, for Python only ---------------------------------------------------------------
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@kernel(cache=True, parallel=True, error_model="numpy")
 def certified_batch(ct, q, inside):  # type: ignore[no-untyped-def]
     """Decisions of N samples (N, 3) into ``inside`` (N,), blocks in parallel."""
     n = q.shape[0]
@@ -131,7 +132,7 @@ def certified_batch(ct, q, inside):  # type: ignore[no-untyped-def]
             inside[k] = certified_eval(ct, q[k, 0], q[k, 1], q[k, 2], out) == 1
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@kernel(cache=True, parallel=True, error_model="numpy")
 def certified_pieces_batch(ct, q, inside, pieces):  # type: ignore[no-untyped-def]
     """Decisions and pieces (N, 6) of N samples (N, 3), as the proof's repair and the tests read
     them."""
@@ -142,7 +143,7 @@ def certified_pieces_batch(ct, q, inside, pieces):  # type: ignore[no-untyped-de
             inside[k] = certified_eval(ct, q[k, 0], q[k, 1], q[k, 2], pieces[k]) == 1
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def certified_margins(ct, q1, q2, q3, pieces, m):  # type: ignore[no-untyped-def]
     """The margins (m) of legs q1..q3 judged into ``pieces``, into m[0..3]: stroke, s range,
     outer (R − r) and inner (r − R_in, where R_in > 0); NaN where a step was not reached (all of
@@ -164,7 +165,7 @@ def certified_margins(ct, q1, q2, q3, pieces, m):  # type: ignore[no-untyped-def
     return 1
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def _smallest(m):  # type: ignore[no-untyped-def]
     """The smallest of the margins m[0..3] that were reached; −inf for a NaN leg."""
     if not (m[0] == m[0]):
@@ -176,7 +177,7 @@ def _smallest(m):  # type: ignore[no-untyped-def]
     return best
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def certified_judge(ct, q1, q2, q3, q, h, first, inside, smallest):  # type: ignore[no-untyped-def]
     """:func:`certified_eval` of (q1, q2, q3) and its margins (:func:`certified_margins`) into
     ``first`` (pieces, then margins: 10 values); then for a few samples q (N, 3), serially, the
@@ -213,7 +214,7 @@ def certified_judge(ct, q1, q2, q3, q, h, first, inside, smallest):  # type: ign
     return decision + 2 * bits
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def powerhead_check(ct, q1, q2, q3):  # type: ignore[no-untyped-def]
     """The certified check as export-check writes it: legs in m; 1 inside, 0 outside."""
     return certified_decide(ct, q1, q2, q3)

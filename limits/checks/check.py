@@ -29,6 +29,9 @@ from typing import Literal, NamedTuple, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+#: The leg-length checks by name, as the command line spells them.
+METHODS = ("exact", "paper", "certified")
+
 Unit = Literal["m", "rad", "m/s", "m/s2"]
 
 

@@ -4,10 +4,10 @@ compares like for like with the certified check's kernel
 
 from __future__ import annotations
 
-from numba import njit, prange
+from powerhead.kernels import kernel, prange
 
 
-@njit(cache=True, parallel=True)
+@kernel(cache=True, parallel=True)
 def paper_batch(q, q_min, q_max, qp_max, out):  # type: ignore[no-untyped-def]
     for k in prange(q.shape[0]):
         q1, q2, q3 = q[k, 0], q[k, 1], q[k, 2]

@@ -27,8 +27,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
 
+from powerhead.kernels import kernel, prange
 from powerhead.kinematics.fk_kernel import (
     _A,
     _B,
@@ -100,7 +100,7 @@ def kernel_params(head: Head, box: OperatingBox, theta_wm: float) -> FloatArray:
     return p
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@kernel(cache=True, inline="always", error_model="numpy")
 def seg_dist2(p0x, p0y, p0z, p1x, p1y, p1z, q0x, q0y, q0z, q1x, q1y, q1z):  # type: ignore[no-untyped-def]
     """Squared distance (m²) between the segments p0-p1 and q0-q1."""
     d1x = p1x - p0x
@@ -134,7 +134,7 @@ def seg_dist2(p0x, p0y, p0z, p1x, p1y, p1z, q0x, q0y, q0z, q1x, q1y, q1z):  # ty
     return dx * dx + dy * dy + dz * dz
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@kernel(cache=True, inline="always", error_model="numpy")
 def _clamp01(x):  # type: ignore[no-untyped-def]
     if x < 0.0:
         return 0.0
@@ -143,7 +143,7 @@ def _clamp01(x):  # type: ignore[no-untyped-def]
     return x
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def margins_into(p, z, u, v, wk, out):  # type: ignore[no-untyped-def]
     """The 22 Table 1 margins and 3 box margins (m or rad) of the pose (z, u, v), whose legs
     ``legs_into`` left in wk, into out[0..24]; returns 1."""
@@ -207,7 +207,7 @@ def margins_into(p, z, u, v, wk, out):  # type: ignore[no-untyped-def]
     return 1
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def exact_eval(p, q1, q2, q3, wk, x, out):  # type: ignore[no-untyped-def]
     """The exact check of one sample with its margins: 1 inside, 0 outside, -1 when the FK
     did not converge (out[0..24] NaN then). out[25..27] get the FK pose (z, u, v)."""
@@ -226,7 +226,7 @@ def exact_eval(p, q1, q2, q3, wk, x, out):  # type: ignore[no-untyped-def]
     return 1
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def exact_eval_from(p, q1, q2, q3, z, u, v, wk, x, out):  # type: ignore[no-untyped-def]
     """:func:`exact_eval` with the FK started from the pose (z, u, v) (a sample just solved
     whose legs differ from these by a probe step or a braking distance)."""
@@ -245,7 +245,7 @@ def exact_eval_from(p, q1, q2, q3, z, u, v, wk, x, out):  # type: ignore[no-unty
     return 1
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def exact_directions(p, margins, h, wk, m):  # type: ignore[no-untyped-def]
     """Direction bits of a sample that the exact check judged (margins[0..27]: its 25 margins
     and its FK pose z, u, v; wk: its work array), for probe steps of h (m) on each leg: bit 2i
@@ -328,7 +328,7 @@ def exact_directions(p, margins, h, wk, m):  # type: ignore[no-untyped-def]
     return bits
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def exact_decide(p, q1, q2, q3, wk, x):  # type: ignore[no-untyped-def]
     """The exact check's decision alone, without trigonometry: 1 inside, 0 outside (NaN,
     outside the stroke, FK not converging, or any limit broken)."""
@@ -339,7 +339,7 @@ def exact_decide(p, q1, q2, q3, wk, x):  # type: ignore[no-untyped-def]
     return decide_pose(p, wk, x)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def exact_decide_from(p, q1, q2, q3, z, u, v, wk, x):  # type: ignore[no-untyped-def]
     """:func:`exact_decide` with the FK started from the pose (z, u, v): the guard's test of
     its braking point, whose legs are near those of the sample just solved."""
@@ -350,7 +350,7 @@ def exact_decide_from(p, q1, q2, q3, z, u, v, wk, x):  # type: ignore[no-untyped
     return decide_pose(p, wk, x)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@kernel(cache=True, inline="always", error_model="numpy")
 def stroke_ok(p, q1, q2, q3):  # type: ignore[no-untyped-def]
     """1 when every measured leg lies in the stroke (m), else 0 (NaN: 0)."""
     qmin = p[_QMIN]
@@ -362,7 +362,7 @@ def stroke_ok(p, q1, q2, q3):  # type: ignore[no-untyped-def]
     return 1
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@kernel(cache=True, inline="always", error_model="numpy")
 def decide_pose(p, wk, x):  # type: ignore[no-untyped-def]
     """1 when the converged FK pose in x (legs in wk) meets every limit, else 0."""
     qmin = p[_QMIN]
@@ -438,7 +438,7 @@ def decide_pose(p, wk, x):  # type: ignore[no-untyped-def]
 _BLOCK = 256
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def decide_block(p, st, xs, m, out):  # type: ignore[no-untyped-def]
     """:func:`fk_finish` and :func:`decide_pose` of the m lanes of a block whose FK converged
     (status 1), on the FK results xs (N_FK, m): out[j] = 1 inside, 0 outside (and 0 for every
@@ -518,7 +518,7 @@ def decide_block(p, st, xs, m, out):  # type: ignore[no-untyped-def]
         out[j] = 1 if ok else 0
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@kernel(cache=True, parallel=True, error_model="numpy")
 def exact_batch(p, q, inside):  # type: ignore[no-untyped-def]
     """Decisions of N samples (N, 3) into ``inside`` (N,), in parallel: :func:`exact_decide`'s,
     with the stroke test and the Newton iterations of a block of samples run in lockstep
@@ -547,7 +547,7 @@ def exact_batch(p, q, inside):  # type: ignore[no-untyped-def]
                 inside[k] = ok[j] == 1
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@kernel(cache=True, parallel=True, error_model="numpy")
 def exact_batch_scalar(p, q, inside):  # type: ignore[no-untyped-def]
     """:func:`exact_decide` sample by sample: the reference the tests hold :func:`exact_batch`
     to, decision for decision."""
@@ -557,7 +557,7 @@ def exact_batch_scalar(p, q, inside):  # type: ignore[no-untyped-def]
         inside[k] = exact_decide(p, q[k, 0], q[k, 1], q[k, 2], wk, x) == 1
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def exact_judge(p, q1, q2, q3, q, h, first, converged, inside, smallest):  # type: ignore[no-untyped-def]
     """:func:`exact_eval` of (q1, q2, q3) into ``first``; then for a few samples q (N, 3),
     serially, with the FK started from that sample's pose when it converged: whether the FK

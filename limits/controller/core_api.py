@@ -15,8 +15,8 @@ guard take legs in m, times in s and speeds in m/s.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from powerhead.kernels import kernel
 from powerhead.limits.checks.exact_kernel import (
     N_FK,
     N_OUT,
@@ -40,7 +40,7 @@ from powerhead.limits.paths.machine_kernel import (
 )
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def powerhead_inverse(p, mc, world, joints):  # type: ignore[no-untyped-def]
     """world[5] (X, Y, Z mm; A, B deg) → joints[5] (tx, ty, q1, q2, q3 mm): 0 ok, -1
     unreachable (joints NaN)."""
@@ -48,7 +48,7 @@ def powerhead_inverse(p, mc, world, joints):  # type: ignore[no-untyped-def]
     return machine_inverse_into(p, mc, world, joints, wk)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def powerhead_forward(p, mc, joints, world, iters):  # type: ignore[no-untyped-def]
     """joints[5] (mm) → world[5] (mm, deg) by the Newton FK: 0 ok, -1 not converged (world
     NaN, never a pose); iters[0] gets the Newton steps taken."""
@@ -59,7 +59,7 @@ def powerhead_forward(p, mc, joints, world, iters):  # type: ignore[no-untyped-d
     return r
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def powerhead_check_exact(p, q1, q2, q3):  # type: ignore[no-untyped-def]
     """The exact check of legs q1..q3 (m): 1 inside, 0 outside, NaN or not converged."""
     wk = np.empty(N_WORK)
@@ -67,13 +67,13 @@ def powerhead_check_exact(p, q1, q2, q3):  # type: ignore[no-untyped-def]
     return exact_decide(p, q1, q2, q3, wk, x)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def powerhead_check(p, q1, q2, q3):  # type: ignore[no-untyped-def]
     """The exact check as export-check writes it: powerhead_check_exact."""
     return powerhead_check_exact(p, q1, q2, q3)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def powerhead_margins(p, q1, q2, q3, margins):  # type: ignore[no-untyped-def]
     """The 25 margins (m or rad) and the FK pose (z m, u, v) of legs q1..q3 (m) into
     margins[28]: 1 inside, 0 outside, -1 FK not converged (margins NaN)."""
@@ -82,13 +82,13 @@ def powerhead_margins(p, q1, q2, q3, margins):  # type: ignore[no-untyped-def]
     return exact_eval(p, q1, q2, q3, wk, x, margins)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def powerhead_guard_reset(st):  # type: ignore[no-untyped-def]
     """Start (or restart) a guard: forget the previous sample. Returns 0."""
     return guard_reset(st)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def powerhead_guard_step(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out):  # type: ignore[no-untyped-def]
     """One guard step (the order of its tests is in powerhead_core.h): returns 0 OK, 1 WARN,
     2 LIMIT, 3 FAULT; out[29] gets state, reason, smallest margin, direction bits, margins."""
@@ -99,7 +99,7 @@ def powerhead_guard_step(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out):  # ty
     return guard_step(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out, wk, x, m, scratch)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def powerhead_kins_inverse(p, mc, world, tool_mm, joints):  # type: ignore[no-untyped-def]
     """LinuxCNC's kinematicsInverse: world[5] is the controlled point that LinuxCNC plans, the
     tool tip (X, Y, Z mm; A, B deg) shifted up by the tool length ``tool_mm`` along Z, as G43
@@ -120,7 +120,7 @@ def powerhead_kins_inverse(p, mc, world, tool_mm, joints):  # type: ignore[no-un
     return 0
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def powerhead_kins_forward(p, mc, joints, tool_mm, world, iters):  # type: ignore[no-untyped-def]
     """LinuxCNC's kinematicsForward, the inverse of :func:`powerhead_kins_inverse`: joints[5]
     (mm) → world[5], the tip shifted up by ``tool_mm``; 0, or -1 when the FK did not converge
@@ -133,13 +133,13 @@ def powerhead_kins_forward(p, mc, joints, tool_mm, world, iters):  # type: ignor
     return r
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def powerhead_machine_guard_reset(st, ms):  # type: ignore[no-untyped-def]
     """Start (or restart) the machine's guard: forget every sample, release any stop."""
     return machine_guard_reset(st, ms)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def powerhead_machine_guard_step(p, g, mc, st, ms, t, q1, q2, q3, axes, homed, out):  # type: ignore[no-untyped-def]
     """One step of the machine's guard: time t (s), legs q (m), commanded axes[5] (mm, deg),
     homed 1/0; returns 0 OK, 1 WARN, 2 LIMIT, 3 FAULT; out gets the guard's outputs, then the

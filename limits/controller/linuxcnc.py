@@ -33,6 +33,7 @@ from powerhead.limits.checks.exact_kernel import N_MARGINS
 from powerhead.limits.controller.codegen import label
 from powerhead.limits.controller.core_files import core_files
 from powerhead.limits.controller.machine_guard_kernel import N_MACHINE_STATE, StopModel
+from powerhead.limits.controller.tool_table import TOOL_TABLE
 from powerhead.limits.guard.guard_kernel import N_GUARD_STATE
 from powerhead.limits.guard.limit_guard import GuardConfig
 from powerhead.limits.paths.axis_limits import AxisLimits, machine_axis_limits
@@ -496,10 +497,6 @@ _POSTGUI = """# Loaded once halui runs (AXIS loads it; so does headless.py): the
 net powerhead-abort => halui.abort
 """
 
-#: A tool table in LinuxCNC's format: T1 is the bare spindle (the gauge point), T2 an example.
-TOOL_TABLE = """T1 P1 Z0.000000 D0.000000 ;no tool: the spindle's gauge point
-T2 P2 Z50.000000 D10.000000 ;example: a 50 mm tool
-"""
 
 _RUN = """#!/bin/sh
 # Runs this machine: ./run.sh (with LinuxCNC's AXIS display) or ./run.sh --headless [SCRIPT]

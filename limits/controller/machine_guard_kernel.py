@@ -42,8 +42,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
+from powerhead.kernels import kernel
 from powerhead.limits.checks.exact_kernel import (
     N_FK,
     N_MARGINS,
@@ -108,7 +108,7 @@ class StopModel:
     hold_time: float = 0.25
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def machine_guard_reset(st, ms):  # type: ignore[no-untyped-def]
     """Forget every previous sample and release any stop; returns 0."""
     guard_reset(st)
@@ -117,7 +117,7 @@ def machine_guard_reset(st, ms):  # type: ignore[no-untyped-def]
     return 0
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def stop_time(mc, ms, t, axes):  # type: ignore[no-untyped-def]
     """The bound T (s) on the time the planner takes to stop the world axes moving from the
     previous sample to ``axes`` (mm, deg): max_j |ẋ_j| / (κ·A_j); inf for a non-finite
@@ -135,7 +135,7 @@ def stop_time(mc, ms, t, axes):  # type: ignore[no-untyped-def]
     return worst
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def _way_out(p, q1, q2, q3, w, reach, m, wk, x):  # type: ignore[no-untyped-def]
     """1 when the legs moved on by w·reach·f (f = 1/4 … 1) leave the protected set, else 0;
     the FK starts from the sample's pose in m."""
@@ -149,7 +149,7 @@ def _way_out(p, q1, q2, q3, w, reach, m, wk, x):  # type: ignore[no-untyped-def]
     return 0
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def _lowers_margin(p, q1, q2, q3, w, reach, m, wk, x, scratch):  # type: ignore[no-untyped-def]
     """1 when the legs moved on by w·reach have a smaller smallest margin than the sample's
     (or no FK), else 0."""
@@ -172,7 +172,7 @@ def _lowers_margin(p, q1, q2, q3, w, reach, m, wk, x, scratch):  # type: ignore[
     return 0
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def machine_guard_judge(p, g, mc, st, ms, t, q1, q2, q3, axes, homed, out, wk, x, m, scratch):  # type: ignore[no-untyped-def]
     """One step of the machine's guard (the module's steps 1-4) at time t (s), legs q (m),
     commanded world axes[5] (mm, deg), ``homed`` 1 once every joint is homed: returns the
@@ -238,7 +238,7 @@ def machine_guard_judge(p, g, mc, st, ms, t, q1, q2, q3, axes, homed, out, wk, x
     return state
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def machine_guard_step(p, g, mc, st, ms, t, q1, q2, q3, axes, homed, out):  # type: ignore[no-untyped-def]
     """:func:`machine_guard_judge` with its scratch arrays."""
     wk = np.empty(N_WORK)

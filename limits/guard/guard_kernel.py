@@ -32,8 +32,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from powerhead.kernels import kernel
 from powerhead.limits.checks.exact_kernel import (
     N_MARGINS,
     exact_decide_from,
@@ -115,7 +115,7 @@ def guard_vector(
     )
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def guard_reset(st):  # type: ignore[no-untyped-def]
     """Forget the previous sample; returns 0."""
     st[_SHAVE] = 0.0
@@ -127,14 +127,14 @@ def guard_reset(st):  # type: ignore[no-untyped-def]
     return 0
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@kernel(cache=True, inline="always", error_model="numpy")
 def _verdict(out, state, reason):  # type: ignore[no-untyped-def]
     out[_GOSTATE] = state
     out[_GOREASON] = reason
     return state
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def _smallest(m):  # type: ignore[no-untyped-def]
     best = m[0]
     for j in range(1, N_MARGINS):
@@ -147,7 +147,7 @@ def _smallest(m):  # type: ignore[no-untyped-def]
 PENDING = -1
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def guard_judge(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out, wk, x, m, scratch, w):  # type: ignore[no-untyped-def]
     """Every test of :func:`guard_step` before the braking test, in its order: returns FAULT
     or LIMIT (outside) with the verdict in out, or PENDING for an inside sample (margins,
@@ -220,7 +220,7 @@ def guard_judge(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out, wk, x, m, scrat
     return PENDING
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def guard_inside(g, out):  # type: ignore[no-untyped-def]
     """The verdict on an inside sample whose braking test passed: WARN within the warning
     band, else OK."""
@@ -229,7 +229,7 @@ def guard_inside(g, out):  # type: ignore[no-untyped-def]
     return _verdict(out, OK, R_NONE)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def guard_step(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out, wk, x, m, scratch):  # type: ignore[no-untyped-def]
     """Judge one sample at time t (s) with legs q (m) and, when ``has_v`` is 1, leg speeds v
     (m/s): returns the state (0 OK, 1 WARN, 2 LIMIT, 3 FAULT); out gets the state, the reason,

@@ -42,8 +42,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
+from powerhead.kernels import kernel, run_small
 from powerhead.types import FloatArray
 
 #: The planner's servo period, s (the exported machine's).
@@ -138,7 +138,11 @@ class Elements:
         return np.clip(s, 0.0, self.length[e])
 
 
-@njit(cache=True, error_model="numpy")
+#: Up to this many moves the planner runs as plain Python (no numba start-up, about 1.5 s).
+PYTHON_MOVES = 512
+
+
+@kernel(cache=True, error_model="numpy")
 def _inscribed(n, bound):  # type: ignore[no-untyped-def]
     """``calculateInscribedDiameter``: the smallest axis bound projected into the plane of
     unit normal ``n``."""
@@ -149,7 +153,7 @@ def _inscribed(n, bound):  # type: ignore[no-untyped-def]
     return out
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def _join(  # type: ignore[no-untyped-def]
     i, j, trimmed_i, L, nominal, tgt, vlim, acc, u0, u1, rotary, circular, tol, acc_b, vel_b
 ):
@@ -207,12 +211,12 @@ def _join(  # type: ignore[no-untyped-def]
     return PARABOLIC, kink, _KINK_RATIO, 0.0, 0.0, 0.0, 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def _peak(a, length, vs, vf, vmax):  # type: ignore[no-untyped-def]
     return min(vmax, math.sqrt(max(a * length + 0.5 * (vs * vs + vf * vf), 0.0)))
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def _plan(  # type: ignore[no-untyped-def]
     L,
     tgt,
@@ -405,7 +409,8 @@ def plan_elements(
     out_i = np.zeros((2 * m, 3), dtype=np.int64)
     out_f = np.zeros((2 * m, 24))
     f8 = np.ascontiguousarray
-    n = _plan(
+    n = run_small(
+        _plan, m <= PYTHON_MOVES,
         f8(length, dtype=float), f8(target, dtype=float), f8(vlimit, dtype=float),
         f8(accel, dtype=float), f8(u_start, dtype=float), f8(u_end, dtype=float),
         f8(corner, dtype=float), f8(rotary, dtype=np.bool_), f8(circular, dtype=np.bool_),

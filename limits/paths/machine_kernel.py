@@ -12,8 +12,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
 
+from powerhead.kernels import kernel, prange
 from powerhead.kinematics.fk_kernel import _A, _E, FK_MAX_ITER, N_WORK, fk_solve, legs_into
 from powerhead.limits.checks.box import OperatingBox
 from powerhead.limits.checks.exact_kernel import N_MARGINS, kernel_params, margins_into
@@ -29,7 +29,7 @@ def machine_params(head: Head) -> FloatArray:
     return kernel_params(head, OperatingBox(), 0.5 * math.pi)
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@kernel(cache=True, parallel=True, error_model="numpy")
 def machine_batch(  # type: ignore[no-untyped-def]
     p, a, e, q_min, z_zero, world, tool_mm, joints, margins, reachable, smallest, row
 ):
@@ -81,7 +81,7 @@ def machine_batch(  # type: ignore[no-untyped-def]
         row[k] = at
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def machine_rows(joints, t, move, limits, smallest, row, col_min, col_at, offset, v, acc):  # type: ignore[no-untyped-def]
     """The machine's 10 margin rows of N samples, folded into ``smallest``/``row`` (N,) and the
     per-row minima ``col_min``/``col_at`` (rows ``offset`` on); leg speeds ``v`` and
@@ -157,7 +157,7 @@ def machine_vector(
     )
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def machine_inverse_into(p, mc, world, joints, wk):  # type: ignore[no-untyped-def]
     """Joints (mm) of a world sample X, Y, Z (mm), A, B (deg) with the machine vector's tool
     length: :func:`machine_inverse_tool_into`."""
@@ -165,7 +165,7 @@ def machine_inverse_into(p, mc, world, joints, wk):  # type: ignore[no-untyped-d
     return machine_inverse_tool_into(p, mc, world, mc[_MTOOL], joints, wk, x)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def machine_inverse_tool_into(p, mc, world, tool, joints, wk, x):  # type: ignore[no-untyped-def]
     """Joints (mm) of a world sample X, Y, Z (mm), A, B (deg), the tool tip, with a tool of
     length ``tool`` (m) along the tool axis beyond the gauge point: 0, or -1 when the pose has
@@ -208,14 +208,14 @@ def machine_inverse_tool_into(p, mc, world, tool, joints, wk, x):  # type: ignor
     return 0
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def machine_forward_into(p, mc, joints, world, wk, x):  # type: ignore[no-untyped-def]
     """World X, Y, Z (mm), A, B (deg) of joints (mm) with the machine vector's tool length:
     :func:`machine_forward_tool_into`."""
     return machine_forward_tool_into(p, mc, joints, mc[_MTOOL], world, wk, x)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(cache=True, error_model="numpy")
 def machine_forward_tool_into(p, mc, joints, tool, world, wk, x):  # type: ignore[no-untyped-def]
     """World X, Y, Z (mm), A, B (deg) of the tool tip, for joints tx, ty, q1..q3 (mm) and a
     tool of length ``tool`` (m), by the Newton FK (legs to 1e-14 m, θ < 90°): 0, or -1 when it

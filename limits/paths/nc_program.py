@@ -31,6 +31,7 @@ import numpy as np
 
 from powerhead.constraints.margins import MARGIN_NAMES
 from powerhead.exceptions import InputError, PlannerError
+from powerhead.kernels import run_small
 from powerhead.limits.checks.check import Check, Unit, angle_unit
 from powerhead.limits.paths.axis_limits import AxisLimits, machine_axis_limits
 from powerhead.limits.paths.blending import Elements, plan_elements
@@ -65,6 +66,9 @@ TOOL_AT_TILT = "tool length changed at a tilt"
 MIN_STEP_MM = 1e-3
 MIN_STEP_DEG = 1e-3
 MAX_SAMPLES = 4_000_000
+#: Up to this many samples the kernels run as plain Python: about 0.15 ms a sample, against
+#: numba's start-up of about 1.5 s in each process (:func:`powerhead.kernels.run_small`).
+PYTHON_SAMPLES = 4096
 #: Samples per block of the compiled kernel (bounded memory for the margins).
 _BLOCK = 262_144
 
@@ -415,11 +419,14 @@ def check_program(
         col_at[cols] = np.where(improve, at + sl.start, col_at[cols])
 
     params = machine_params(head)
+    small = n <= PYTHON_SAMPLES
     margins = np.empty((N_TABLE1, min(n, _BLOCK)))
     for start in range(0, n, _BLOCK):
         sl = slice(start, min(start + _BLOCK, n))
         c = sl.stop - sl.start
-        machine_batch(
+        run_small(
+            machine_batch,
+            small,
             params,
             head.a,
             head.e,
@@ -448,7 +455,9 @@ def check_program(
             machine.leg_accel_max,
         ]
     )
-    machine_rows(
+    run_small(
+        machine_rows,
+        small,
         joints,
         smp.t,
         smp.motion,

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from powerhead._atomic import write_text_atomic
-from powerhead.app.check_store import cache_dir
+from powerhead.app.user_cache import cache_dir
 from powerhead.limits.checks.box import OperatingBox
 from powerhead.limits.paths import axis_limits
 from powerhead.limits.paths.axis_limits import MAX_TOOL_MM, AxisLimits, machine_axis_limits

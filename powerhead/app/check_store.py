@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 from collections.abc import Callable
 from functools import cache
 from importlib import resources
@@ -24,10 +23,11 @@ from pathlib import Path
 
 from powerhead._atomic import write_text_atomic
 from powerhead.app.progress import progress_bar
+from powerhead.app.user_cache import cache_dir
 from powerhead.exceptions import InputError
 from powerhead.limits.checks.box import PAPER_BOX, OperatingBox
 from powerhead.limits.checks.certified_check import CertifiedCheck
-from powerhead.limits.checks.check import Check
+from powerhead.limits.checks.check import METHODS, Check
 from powerhead.limits.checks.exact_check import ExactCheck
 from powerhead.limits.checks.paper_check import PaperCheck
 from powerhead.limits.checks.thresholds import is_paper_head
@@ -84,15 +84,6 @@ def shipped_name(head: Head, box: OperatingBox) -> str | None:
     if box == PAPER_BOX:
         return SHIPPED["paper_box"]
     return None
-
-
-def cache_dir() -> Path:
-    """The user cache directory of certified checks (see the module docstring)."""
-    if os.environ.get("POWERHEAD_CACHE"):
-        return Path(os.environ["POWERHEAD_CACHE"])
-    if os.environ.get("XDG_CACHE_HOME"):
-        return Path(os.environ["XDG_CACHE_HOME"]) / "powerhead"
-    return Path.home() / ".cache" / "powerhead"
 
 
 _ORIGIN: dict[str, dict[str, object]] = {}
@@ -202,7 +193,6 @@ def stored_form(check: CertifiedCheck, key: str | None = None) -> dict[str, obje
 
 
 #: The checks a user can choose by name.
-METHODS = ("exact", "paper", "certified")
 
 
 def check_for(method: str, head: Head, box: OperatingBox | None = None) -> Check:

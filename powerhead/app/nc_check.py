@@ -6,7 +6,6 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from powerhead.app.axis_store import axis_limits_for
-from powerhead.app.check_store import check_for
 from powerhead.app.rs274 import interpret
 from powerhead.limits.checks.check import Check
 from powerhead.limits.paths.canonical import program_from_calls
@@ -43,6 +42,10 @@ def check_nc_file(
     machine = machine or Machine()
     calls = interpret(Path(program), tool_lengths_mm, subroutine_path, tool_diameters_mm)
     moves = program_from_calls(calls, start)
-    checks: dict[str, Check] = {m: check_for(m, head) for m in dict.fromkeys(methods)}
+    checks: dict[str, Check] = {}
+    if methods:
+        from powerhead.app.check_store import check_for
+
+        checks = {m: check_for(m, head) for m in dict.fromkeys(methods)}
     limits = axis_limits_for(head, machine)
     return check_program(head, machine, moves, step_mm, step_deg, checks, limits)

@@ -9,11 +9,10 @@ from typing import Any
 import numpy as np
 
 from powerhead.app.arguments import float_in
-from powerhead.app.check_store import METHODS
 from powerhead.app.commands.common import add_head_option, load_head, print_json
 from powerhead.app.paths import input_file, output_dir
 from powerhead.exceptions import InputError
-from powerhead.limits.checks.check import format_margin
+from powerhead.limits.checks.check import METHODS, format_margin
 from powerhead.numbers import parse_float, parse_int
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine
@@ -183,7 +182,7 @@ def summary_of(result: Any, program: Path) -> dict[str, Any]:
 def run(args: argparse.Namespace) -> int:
     from powerhead.app.nc_check import check_nc_file
     from powerhead.app.rs274 import parse_tool_table, read_tool_table_text, tool_diameters
-    from powerhead.limits.controller.linuxcnc import TOOL_TABLE
+    from powerhead.limits.controller.tool_table import TOOL_TABLE
     from powerhead.limits.paths.nc_program import TOOL_AT_TILT, unit_of
     from powerhead.robot.head_file import load_machine
 

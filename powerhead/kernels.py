@@ -1,0 +1,138 @@
+"""Kernels that cost nothing until they run: numba for real work, plain Python for a few samples.
+
+Every compiled function of powerhead is written in the core subset (see
+:mod:`powerhead.limits.controller.core`) and decorated with :func:`kernel` instead of
+``numba.njit``. Importing a kernel module does not import numba: numba, its LLVM target and the
+libraries it loads take over a second to start in each process, more than a small job needs.
+
+- A call outside :func:`small_work` switches numba on for the whole process: every kernel gets
+  its ``numba.njit`` dispatcher (compiled, or loaded from numba's on-disk cache, on its first
+  call), and every module global that names a kernel, or :func:`prange`, is rebound to the
+  dispatcher, or to ``numba.prange``, so that compiled kernels call compiled kernels.
+- :func:`run_small` runs a kernel as the Python it is written in, its callees too, while numba
+  is off: the same IEEE double arithmetic, the same libm. Where Python would raise and numba
+  (``error_model="numpy"``) gives inf or NaN (a division by zero, ``math.sqrt`` of a negative,
+  an overflow), the call is run again under numba, so both give one answer. The kernels it is
+  used for write their outputs from their inputs only, so the second run overwrites the
+  first's partial outputs.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import sys
+import threading
+from collections.abc import Callable, Iterable, Iterator
+from typing import Any
+
+import numpy as np
+
+#: What plain Python raises where a numba kernel (error_model="numpy") returns inf or NaN.
+PYTHON_ONLY_ERRORS = (ArithmeticError, ValueError)
+
+_LOCK = threading.RLock()
+_KERNELS: list[Kernel] = []
+_state = threading.local()
+_numba_on = False
+
+
+def prange(*args: int) -> Iterable[int]:
+    """``range`` in plain Python, rebound to ``numba.prange`` when numba switches on."""
+    return range(*args)
+
+
+_PLAIN_PRANGE = prange
+
+
+class Kernel:
+    """A core function: its Python (``py_func``) and, once numba is on, its dispatcher."""
+
+    def __init__(self, fn: Callable[..., Any], options: dict[str, Any]) -> None:
+        self.py_func = fn
+        self.options = options
+        self.dispatcher: Any = None
+        functools.update_wrapper(self, fn)
+
+    def __call__(self, *args: Any) -> Any:
+        if getattr(_state, "python", False) and not _numba_on:
+            return self.py_func(*args)
+        if self.dispatcher is None:
+            switch_on()
+        return self.dispatcher(*args)
+
+    def __repr__(self) -> str:
+        return f"<kernel {self.py_func.__module__}.{self.py_func.__qualname__}>"
+
+
+def kernel(fn: Callable[..., Any] | None = None, **options: Any) -> Any:
+    """``@kernel`` or ``@kernel(cache=True, parallel=True, error_model="numpy")``: the
+    options are numba.njit's. Once numba is on, the dispatcher itself is returned."""
+
+    def wrap(f: Callable[..., Any]) -> Any:
+        with _LOCK:
+            if _numba_on:
+                import numba
+
+                return numba.njit(**options)(f)
+            k = Kernel(f, options)
+            _KERNELS.append(k)
+            return k
+
+    return wrap(fn) if fn is not None else wrap
+
+
+def numba_is_on() -> bool:
+    """Whether this process has switched numba on."""
+    return _numba_on
+
+
+def switch_on() -> None:
+    """Import numba, give every kernel its dispatcher and rebind the modules' globals."""
+    global _numba_on
+    with _LOCK:
+        if _numba_on:
+            return
+        import numba
+
+        plain = _PLAIN_PRANGE
+        for k in _KERNELS:
+            k.dispatcher = numba.njit(**k.options)(k.py_func)
+        for module in list(sys.modules.values()):
+            names = getattr(module, "__dict__", None)
+            if not isinstance(names, dict) or not _ours(module):
+                continue
+            for name, value in list(names.items()):
+                if isinstance(value, Kernel):
+                    names[name] = value.dispatcher
+                elif value is plain:
+                    names[name] = numba.prange
+        _numba_on = True
+
+
+def _ours(module: Any) -> bool:
+    name = getattr(module, "__name__", "") or ""
+    return name == "powerhead" or name.startswith("powerhead.")
+
+
+@contextlib.contextmanager
+def _python() -> Iterator[None]:
+    previous = getattr(_state, "python", False)
+    _state.python = True
+    try:
+        with np.errstate(all="ignore"):  # numba's error_model="numpy" is silent too
+            yield
+    finally:
+        _state.python = previous
+
+
+def run_small(fn: Any, small: bool, *args: Any) -> Any:
+    """``fn(*args)``, as plain Python when ``small`` and numba is off (see the module
+    docstring), else under numba."""
+    if small and not _numba_on and isinstance(fn, Kernel):
+        try:
+            with _python():
+                return fn.py_func(*args)
+        except PYTHON_ONLY_ERRORS:
+            pass
+    return fn(*args)
