@@ -117,3 +117,34 @@ def test_save_is_atomic_on_failure(tmp_path: Path, monkeypatch: pytest.MonkeyPat
         head_file.save(Head(a=0.3, b=0.3), path)
     assert path.read_text() == before
     assert [p.name for p in tmp_path.iterdir()] == ["h.toml"]
+
+
+def test_csv_columns_read_back_as_written() -> None:
+    """The column-wise CSV writer: every cell reads back through the csv module as the value
+    it was (floats to 15 digits, bools 1/0, text with commas, quotes and newlines quoted)."""
+    import csv
+    import io
+
+    import numpy as np
+
+    from powerhead.app.table_io import format_csv
+
+    rng = np.random.default_rng(0)
+    n = 400
+    cols = {
+        "f": rng.normal(size=n) * 10.0 ** rng.integers(-9, 9, n),
+        "i": rng.integers(-5, 5, n),
+        "b": rng.random(n) > 0.5,
+        "s": np.array(["x,y", 'q"r', "", "a\nb", " s "] * (n // 5), dtype=object),
+        "mixed": [1.5, "t", True, np.float64(2.0)] * (n // 4),
+        "special": np.array([np.inf, -np.inf, np.nan, -0.0] * (n // 4)),
+    }
+    rows = list(csv.reader(io.StringIO(format_csv(cols))))
+    assert rows[0] == list(cols) and len(rows) == n + 1
+    got = list(zip(*rows[1:], strict=True))
+    assert np.allclose(np.array(got[0], dtype=float), cols["f"], rtol=1e-14, atol=0.0)
+    assert [int(x) for x in got[1]] == cols["i"].tolist()
+    assert [x == "1" for x in got[2]] == cols["b"].tolist()
+    assert list(got[3]) == cols["s"].tolist()
+    assert list(got[4]) == ["1.5", "t", "1", "2"] * (n // 4)
+    assert list(got[5]) == ["inf", "-inf", "nan", "-0"] * (n // 4)

@@ -138,8 +138,9 @@ class Elements:
         return np.clip(s, 0.0, self.length[e])
 
 
-#: Up to this many moves the planner runs as plain Python (no numba start-up, about 1.5 s).
-PYTHON_MOVES = 512
+#: Up to this many moves the planner runs as plain Python, about 0.2 ms a move, against
+#: numba's start-up of about 1.5 s in each process.
+PYTHON_MOVES = 2048
 
 
 @kernel(cache=True, error_model="numpy")

@@ -68,7 +68,7 @@ MIN_STEP_DEG = 1e-3
 MAX_SAMPLES = 4_000_000
 #: Up to this many samples the kernels run as plain Python: about 0.15 ms a sample, against
 #: numba's start-up of about 1.5 s in each process (:func:`powerhead.kernels.run_small`).
-PYTHON_SAMPLES = 4096
+PYTHON_SAMPLES = 8192
 #: Samples per block of the compiled kernel (bounded memory for the margins).
 _BLOCK = 262_144
 

@@ -13,6 +13,7 @@ import platform
 import resource
 import shutil
 import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -61,7 +62,9 @@ TARGETS: list[tuple[str, str, float, str]] = [
     ("workspace_s", "<=", 60.0, "s"),
     ("workspace_peak_mb", "<=", 2000.0, "MB"),
     ("nc_samples_per_s", ">=", 1e6, "samples/s, after rs274"),
-    ("nc_program_s", "<=", 30.0, "s, 1e5 lines, end to end"),
+    ("nc_program_s", "<=", 30.0, "s, 1e5 lines, end to end, in process"),
+    ("nc_cli_10_lines_s", "<=", 0.5, "s, `powerhead nc` on 10 lines, warm"),
+    ("nc_cli_1e5_lines_out_s", "<=", 3.0, "s, `powerhead nc --out` on 1e5 lines, warm"),
 ]
 
 
@@ -304,6 +307,26 @@ def nc_timing(lines: int, repeat: int) -> tuple[float, float, int]:
     return n / best_seconds(lambda: check_program(head, mach, program), repeat), end_to_end, n
 
 
+def nc_cli_seconds(lines: int, out: bool, repeat: int) -> float:
+    """Best wall seconds of ``powerhead nc`` (a fresh process, as a user runs it) on
+    :func:`nc_program_text` of ``lines`` lines, with ``--out`` or not, after one warm-up run
+    (numba's and the axis limits' caches filled); NaN without rs274."""
+    if shutil.which("rs274") is None:
+        return math.nan
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "program.ngc"
+        path.write_text(nc_program_text(lines), encoding="utf-8")
+        argv = [sys.executable, "-m", "powerhead.app.cli_entry", "nc", str(path)]
+        best = math.inf
+        for k in range(repeat + 1):
+            extra = ["--out", str(Path(tmp) / f"out{k}")] if out else []
+            start = time.perf_counter()
+            subprocess.run([*argv, *extra], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            if k:
+                best = min(best, time.perf_counter() - start)
+    return best
+
+
 def run_bench(quick: bool = False, tiny: bool = False) -> dict[str, Any]:
     """Every figure of the table (see TARGETS), plus scaling."""
     head = Head()
@@ -364,6 +387,10 @@ def run_bench(quick: bool = False, tiny: bool = False) -> dict[str, Any]:
     res["nc_samples_per_s"], res["nc_program_s"], res["nc_samples"] = nc_timing(
         1_000 if tiny else 100_000, repeat
     )
+
+    # The program's header is 3 lines: 7 moves make a 10-line program.
+    res["nc_cli_10_lines_s"] = nc_cli_seconds(7, False, 1 if tiny else 3)
+    res["nc_cli_1e5_lines_out_s"] = nc_cli_seconds(100 if tiny else 100_000, True, 1)
 
     # Scaling with N (IK, FK, exact) and with the workspace resolution.
     sizes = (

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
-import trimesh
 from matplotlib.figure import Figure
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
@@ -18,6 +18,9 @@ from powerhead._atomic import atomic_path
 from powerhead.constraints.margins import LEG_FAMILIES, MARGIN_FAMILY
 from powerhead.robot.head import Head
 from powerhead.workspace.boundary_search import Workspace
+
+if TYPE_CHECKING:  # trimesh takes over a second to import; nc's plots do not need it
+    import trimesh
 
 FAMILY_COLORS = dict(
     zip(

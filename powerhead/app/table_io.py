@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import csv
 import io
+import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -105,16 +106,38 @@ def read_columns(
 
 
 def format_csv(columns: Mapping[str, Sequence[object] | FloatArray]) -> str:
-    """Render columns of equal length as CSV text; floats with 15 significant digits."""
+    """Render columns of equal length as CSV text; floats with 15 significant digits, bools as
+    1/0, text quoted as the csv module quotes it (QUOTE_MINIMAL). Whole columns are formatted at
+    once (a million-row table in seconds, not minutes)."""
     names = list(columns)
-    n = len(next(iter(columns.values()))) if columns else 0
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(names)
-    cols = [list(columns[name]) for name in names]
-    for i in range(n):
-        writer.writerow([_cell(col[i]) for col in cols])
-    return buf.getvalue()
+    if len(names) < 2:  # csv quotes a lone empty field: keep its rules for one column
+        col = list(columns[names[0]]) if names else []
+        for value in col:
+            writer.writerow([_cell(value)])
+        return buf.getvalue()
+    cells = [_column_cells(columns[name]) for name in names]
+    body = "\n".join(map(",".join, zip(*cells, strict=True)))
+    return buf.getvalue() + (body + "\n" if body else "")
+
+
+_FLOAT = "{:.15g}".format
+_SPECIAL = re.compile(r'[,"\n]')  # what csv's QUOTE_MINIMAL quotes with lineterminator \n
+
+
+def _column_cells(values: Sequence[object] | FloatArray) -> list[str]:
+    """One column's cells as text (see :func:`format_csv`)."""
+    if isinstance(values, np.ndarray) and values.ndim == 1:
+        kind = values.dtype.kind
+        if kind == "b":
+            return np.where(values, "1", "0").tolist()
+        if kind == "f":
+            return list(map(_FLOAT, values.tolist()))
+        if kind in "iu":
+            return list(map(str, values.tolist()))
+    return [_quoted(_cell(v)) for v in values]
 
 
 def _cell(value: object) -> str:
@@ -123,6 +146,12 @@ def _cell(value: object) -> str:
     if isinstance(value, float | np.floating):
         return format(float(value), ".15g")
     return str(value)
+
+
+def _quoted(text: str) -> str:
+    if _SPECIAL.search(text):
+        return '"' + text.replace('"', '""') + '"'
+    return text
 
 
 def write_columns(path: str | Path, columns: Mapping[str, Sequence[object] | FloatArray]) -> None:

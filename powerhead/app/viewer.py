@@ -22,6 +22,7 @@ import contextlib
 import io
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import matplotlib
 
@@ -30,7 +31,6 @@ import matplotlib.pyplot as plt
 import meshcat
 import meshcat.geometry as g
 import numpy as np
-import trimesh
 from meshcat.animation import Animation
 
 from powerhead._atomic import write_text_atomic
@@ -40,6 +40,9 @@ from powerhead.exceptions import InputError
 from powerhead.kinematics.inverse import inverse_kinematics
 from powerhead.robot.head import Head
 from powerhead.types import FloatArray
+
+if TYPE_CHECKING:  # trimesh takes over a second to import; only an envelope needs it
+    import trimesh
 
 COLORS = {"green": 0x2CA02C, "amber": 0xFF9F1A, "red": 0xD62728}
 ROOT = "powerhead"
@@ -315,6 +318,8 @@ def overlay_html(frames: list[PoseFrame]) -> str:
 
 def load_envelope(workspace_dir: Path) -> trimesh.Trimesh:
     """The envelope mesh written by ``powerhead workspace`` (envelope.stl)."""
+    import trimesh
+
     path = Path(workspace_dir) / "envelope.stl"
     if not path.is_file():
         raise InputError(str(path), None, "not found: run `powerhead workspace --out DIR` first")
