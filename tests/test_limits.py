@@ -211,3 +211,25 @@ def test_compiled_exact_kernel_equals_numpy() -> None:
             assert abs(result.pose["theta"] - numpy_result.theta[i]) <= 1e-12
         else:
             assert result.margins == {} and not result.inside
+
+
+def test_evaluation_in_blocks_is_the_whole_evaluation(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Memory stays O(block): the margins of the evaluation's samples are taken in blocks, and
+    blocks of 3001 give exactly what one block gives (counts, rates, the worst false accept)."""
+    from powerhead.limits.checks import evaluation
+
+    head, box = Head(), OperatingBox()
+    checks = {"paper": PaperCheck.for_head(head, box)}
+
+    def stable(report: dict) -> dict:  # type: ignore[type-arg]
+        return {
+            k: stable(v) if isinstance(v, dict) else v
+            for k, v in report.items()
+            if "per_s" not in k and "ratio" not in k and "speedup" not in k
+        }
+
+    whole = stable(evaluate(head, checks, box, n=30_000, seed=4, repeat=1))
+    monkeypatch.setattr(evaluation, "BLOCK", 3001)
+    blocks = stable(evaluate(head, checks, box, n=30_000, seed=4, repeat=1))
+    assert whole["paper"]["false_accepts"] > 0 and "worst_false_accept" in whole["paper"]
+    assert blocks == whole

@@ -42,6 +42,10 @@ class Samples:
     q: np.ndarray
 
 
+#: Samples whose margins are evaluated at once.
+BLOCK = 262_144
+
+
 def draw(head: Head, n: int, seed: int) -> Samples:
     rng = np.random.default_rng(seed)
     z = rng.uniform(*SAMPLE_BOX["z_platform"], n)
@@ -69,12 +73,20 @@ def evaluate(
     samples = draw(head, n, seed)
     exact = ExactCheck(head, box)
     truth, exact_rate = _timed(exact.inside, samples.q, repeat=1)
-    # How far outside each sample is: its most negative margin (Table 1 rows and the box).
-    margins = constraint_margins(head, samples.z_platform, samples.theta, samples.psi).values
-    all_margins = np.vstack([margins, box.margins(samples.z_platform, samples.theta)])
+    # How far outside each sample is: its most negative margin (Table 1 rows and the box) and
+    # that margin's row, a block at a time (memory O(block), not 27 rows of every sample).
     names = EXACT_NAMES
     clear_at = np.array([CLEAR_ANGLE if angle_unit(n) == "rad" else CLEAR_LENGTH for n in names])
-    clear = truth & (all_margins > clear_at[:, None]).all(axis=0)
+    smallest, row_of = np.empty(n), np.empty(n, dtype=np.intp)
+    clear = np.empty(n, dtype=bool)
+    for start in range(0, n, BLOCK):
+        sl = slice(start, min(start + BLOCK, n))
+        z, th, ps = samples.z_platform[sl], samples.theta[sl], samples.psi[sl]
+        m = np.vstack([constraint_margins(head, z, th, ps).values, box.margins(z, th)])
+        smallest[sl] = m.min(axis=0)  # NaN where a margin is NaN, as argmin then points to it
+        row_of[sl] = np.argmin(m, axis=0)
+        clear[sl] = (m > clear_at[:, None]).all(axis=0)
+    clear &= truth
     report: dict[str, Any] = {
         "samples": n,
         "seed": seed,
@@ -108,17 +120,16 @@ def evaluate(
             "exact_cost_ratio": rate / exact_rate,
         }
         if fa.any():
-            worst_margin = all_margins[:, fa].min(axis=0)
-            k = int(np.argmin(worst_margin))
+            k = int(np.argmin(smallest[fa]))
             i = int(np.flatnonzero(fa)[k])
-            row = int(np.argmin(all_margins[:, i]))
+            row = int(row_of[i])
             entry["worst_false_accept"] = {
                 "z_platform": float(samples.z_platform[i]),
                 "theta_deg": float(np.degrees(samples.theta[i])),
                 "psi_deg": float(np.degrees(samples.psi[i])),
                 "q": samples.q[i].tolist(),
                 "constraint": names[row],
-                "margin": float(all_margins[row, i]),
+                "margin": float(smallest[i]),
                 "units": angle_unit(names[row]),
             }
         report[name] = entry

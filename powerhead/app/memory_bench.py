@@ -126,8 +126,9 @@ def _nc_bytes(folder: Path, scale: float) -> list[str]:
 def _nc_samples(folder: Path, scale: float) -> list[str]:
     from powerhead.limits.paths.nc_program import MAX_SAMPLES
 
-    # Long feed moves, 1 mm steps, the samples just under their cap.
-    moves = max(2, int(0.95 * MAX_SAMPLES * scale / 180.0))
+    # Long feed moves (181 mm), 1 mm steps, the samples just under their cap (which counts
+    # two a step, for the blends).
+    moves = max(2, int(0.49 * MAX_SAMPLES * scale / 181.0))
     lines = [
         f"G1 X{90.0 if k % 2 else -90.0:.1f} Y{(k % 5) * 10.0 - 20.0:.1f}" for k in range(moves)
     ]

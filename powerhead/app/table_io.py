@@ -9,12 +9,12 @@ from __future__ import annotations
 import csv
 import io
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 
-from powerhead._atomic import write_text_atomic
+from powerhead._atomic import atomic_path
 from powerhead.exceptions import InputError, shown
 from powerhead.numbers import parse_float_cells
 from powerhead.types import FloatArray
@@ -105,22 +105,34 @@ def read_columns(
     return out
 
 
-def format_csv(columns: Mapping[str, Sequence[object] | FloatArray]) -> str:
-    """Render columns of equal length as CSV text; floats with 15 significant digits, bools as
-    1/0, text quoted as the csv module quotes it (QUOTE_MINIMAL). Whole columns are formatted at
-    once (a million-row table in seconds, not minutes)."""
+#: Rows formatted at once: memory O(block), and whole columns of a block at a time.
+CSV_BLOCK = 65_536
+
+
+def csv_chunks(columns: Mapping[str, Sequence[object] | FloatArray]) -> Iterator[str]:
+    """CSV text of columns of equal length, in pieces of :data:`CSV_BLOCK` rows: floats with
+    15 significant digits, bools as 1/0, text quoted as the csv module quotes it
+    (QUOTE_MINIMAL)."""
     names = list(columns)
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(names)
     if len(names) < 2:  # csv quotes a lone empty field: keep its rules for one column
-        col = list(columns[names[0]]) if names else []
-        for value in col:
+        for value in list(columns[names[0]]) if names else []:
             writer.writerow([_cell(value)])
-        return buf.getvalue()
-    cells = [_column_cells(columns[name]) for name in names]
-    body = "\n".join(map(",".join, zip(*cells, strict=True)))
-    return buf.getvalue() + (body + "\n" if body else "")
+        yield buf.getvalue()
+        return
+    yield buf.getvalue()
+    n = len(columns[names[0]])
+    for start in range(0, n, CSV_BLOCK):
+        sl = slice(start, min(start + CSV_BLOCK, n))
+        cells = [_column_cells(columns[name][sl]) for name in names]
+        yield "\n".join(map(",".join, zip(*cells, strict=True))) + "\n"
+
+
+def format_csv(columns: Mapping[str, Sequence[object] | FloatArray]) -> str:
+    """Render columns of equal length as CSV text (see :func:`csv_chunks`)."""
+    return "".join(csv_chunks(columns))
 
 
 _FLOAT = "{:.15g}".format
@@ -155,5 +167,8 @@ def _quoted(text: str) -> str:
 
 
 def write_columns(path: str | Path, columns: Mapping[str, Sequence[object] | FloatArray]) -> None:
-    """Write columns to a CSV file atomically (see :func:`format_csv`)."""
-    write_text_atomic(Path(path), format_csv(columns))
+    """Write columns to a CSV file atomically, a block of rows at a time (see
+    :func:`csv_chunks`)."""
+    with atomic_path(Path(path)) as tmp, tmp.open("w", encoding="utf-8", newline="") as f:
+        for chunk in csv_chunks(columns):
+            f.write(chunk)
