@@ -2,7 +2,7 @@
 machine (real, headless LinuxCNC; :mod:`tests.linuxcnc_machine`).
 
 Under G61 (exact stops): mm and inch, linear, rotary-only and mixed moves, inverse time (G93),
-rapids, arcs in the three planes; each program's duration is held to 1 % of LinuxCNC's. Under
+feed per revolution (G95), rapids, arcs in the three planes; each program's duration is held to 1 % of LinuxCNC's. Under
 G64 and G64 P (blended corners): blend arcs in and out of the axis planes, tangent joins, a
 zig-zag of short moves, parabolic blends of rotary and mixed moves, a reversal, a dwell, inch;
 each duration is held to 3 %. In both, the joints LinuxCNC commands at every servo period are
@@ -49,6 +49,19 @@ PROGRAMS = {
         "G1 X0 Z0 A0 B0 F400",
     ],
     "inverse_time": ["G21 G90 G61 G93", "G1 X10 Y5 F6", "G1 A5 B5 F4", "G1 X0 Y0 A0 B0 F3", "G94"],
+    # Feed per revolution follows the spindle's speed feedback (the exported machine's is its
+    # command): 0.5 mm/rev and 0.1 deg/rev at 1200 rev/min, in mm and in inch.
+    "per_revolution": [
+        "G21 G90 G61",
+        "S1200 M3",
+        "G95 G1 X20 Y10 F0.5",
+        "G1 A5 F0.1",
+        "G20",
+        "G1 X0.2 Y0 F0.01",
+        "G21",
+        "G94 G1 X0 Y0 A0 F900",
+        "M5",
+    ],
     "rapids": ["G21 G90 G61", "G0 X30 Z20", "G0 A15 B-10", "G0 X0 Z0 A0 B0"],
     "arcs": [
         "G21 G90 G61 F400",

@@ -506,3 +506,29 @@ def test_the_bound_between_samples_holds_on_arcs(tmp_path: Path) -> None:
     strays = 10.0 - np.linalg.norm(mid - [0.0, 0.0], axis=1)
     assert strays.max() <= res.samples.sag_mm * (1 + 1e-9)
     assert strays.max() >= 0.99 * res.samples.sag_mm  # the bound is the real one, not loose
+
+
+def test_feed_per_revolution_follows_the_spindle(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """G95: F mm (or deg) per revolution times the spindle's S rev/min; with the spindle
+    stopped LinuxCNC waits forever, so the program is not judged (exit 3), and G95 under G96
+    (the speed follows the radius) is not modelled either."""
+    text = "G21 G90 G61\nS1200 M3\nG95 G1 X20 F0.5\nG1 A6 F0.1\nG94 G1 X0 A0 F600\nM5\nM2\n"
+    res = check_nc_file(_program(tmp_path, "rev", text), HEAD)
+    assert not res.unmodelled
+    end = {line: res.samples.t[res.samples.line == line][-1] for line in (3, 4)}
+    # 20 mm at 600 mm/min and 6 deg at 120 deg/min, each with its ramps (exact stops).
+    assert end[3] == pytest.approx(2.0, abs=0.05)
+    assert end[4] - end[3] == pytest.approx(3.0, abs=0.05)
+    stopped = "G21 G90\nS1200\nG95 G1 X20 F0.5\nG94\nM2\n"
+    path = _program(tmp_path, "stopped", stopped)
+    res = check_nc_file(path, HEAD)
+    assert res.unmodelled == {
+        "G95 with the spindle stopped (LinuxCNC waits for the spindle forever)": 3
+    }
+    assert main(["nc", str(path)]) == 3
+    assert "NOT JUDGED" in capsys.readouterr().out
+    css = "G21 G90\nG96 D2000 S100 M3\nG1 X10 F100\nG95 G1 X20 F0.5\nG94 G97 S500\nM5\nM2\n"
+    res = check_nc_file(_program(tmp_path, "css", css), HEAD)
+    assert res.unmodelled == {"G95 under G96 (the spindle speed follows the radius)": 4}

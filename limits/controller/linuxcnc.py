@@ -490,6 +490,11 @@ net powerhead-abort {hal}.0.guard-abort
 net estop-loop iocontrol.0.user-enable-out => iocontrol.0.emc-enable-in
 net tool-prep-loop iocontrol.0.tool-prepare => iocontrol.0.tool-prepared
 net tool-change-loop iocontrol.0.tool-change => iocontrol.0.tool-changed
+
+# The simulated spindle's speed feedback is its command (rev/s); a real machine wires its
+# encoder's speed to spindle.0.speed-in. Feed per revolution (G95) follows this feedback:
+# without it a G95 move waits for the spindle forever.
+net spindle-rps spindle.0.speed-out-rps => spindle.0.speed-in
 """
 
 _POSTGUI = """# Loaded once halui runs (AXIS loads it; so does headless.py): the guard's abort request

@@ -203,6 +203,24 @@ def program_from_calls(
     exact_stop = False  # LinuxCNC starts in G64
     tolerance = 0.0  # mm
     dwell = 0.0  # s, before the next move
+    per_rev = False  # G95: the feed is per spindle revolution
+    rpm, spindle_on = 0.0, False  # the spindle's commanded speed, rev/min, and whether it turns
+    css = False  # G96: the spindle's speed follows the tool's radius
+
+    def feeds(line: int) -> tuple[float, float]:
+        """The feeds of a move (mm/min, deg/min): per revolution under G95, times the speed
+        that the exported machine's spindle feedback reports (its command)."""
+        if not per_rev:
+            return feed, feed_angular
+        if not spindle_on or rpm == 0.0:
+            unmodelled.setdefault(
+                "G95 with the spindle stopped (LinuxCNC waits for the spindle forever)", line
+            )
+            return feed, feed_angular
+        if css:
+            unmodelled.setdefault("G95 under G96 (the spindle speed follows the radius)", line)
+        return feed * rpm, feed_angular * rpm
+
     stop = False  # a call since the last move stops the machine
     tool = 0.0  # mm
     plane = _PLANES["CANON_PLANE_XY"]
@@ -249,15 +267,16 @@ def program_from_calls(
             if values[5] != 0.0:
                 unmodelled.setdefault("C axis (the head has no spin axis)", call.line)
             kind = "rapid" if name == "STRAIGHT_TRAVERSE" else "feed"
+            f_lin, f_ang = feeds(call.line) if kind == "feed" else (feed, feed_angular)
             moves.append(
                 Move(
                     call.line,
                     kind,
                     tuple(begin),
                     tuple(end),
-                    None if kind == "rapid" else feed,
+                    None if kind == "rapid" else f_lin,
                     tool,
-                    feed_angular=feed_angular,
+                    feed_angular=f_ang,
                     exact_stop=exact_stop,
                     tolerance=tolerance,
                     dwell=dwell,
@@ -288,16 +307,17 @@ def program_from_calls(
                 sweep -= 2 * math.pi * (-turns - 1)
             r0 = math.hypot(begin[i] - ci, begin[j] - cj)
             r1 = math.hypot(end[i] - ci, end[j] - cj)
+            f_lin, f_ang = feeds(call.line)
             moves.append(
                 Move(
                     call.line,
                     "arc",
                     tuple(begin),
                     tuple(end),
-                    feed,
+                    f_lin,
                     tool,
                     (i, j, k, ci, cj, sweep, r0, r1),
-                    feed_angular,
+                    f_ang,
                     exact_stop,
                     tolerance,
                     dwell,
@@ -309,8 +329,19 @@ def program_from_calls(
             if _floats(call, 1)[0] != 0.0:
                 unmodelled.setdefault("SET_XY_ROTATION (G10 L2 R)", call.line)
         elif name == "SET_FEED_MODE":
-            if any(a not in ("0",) for a in call.args):
-                unmodelled.setdefault("SET_FEED_MODE (inverse time or per revolution)", call.line)
+            mode = call.args[1].strip() if len(call.args) > 1 else "0"
+            if mode not in ("0", "1"):
+                unmodelled.setdefault(f"SET_FEED_MODE({', '.join(call.args)})", call.line)
+            per_rev = mode == "1"
+        elif name == "SET_SPINDLE_SPEED":
+            rpm = abs(_floats(call, 2)[1])
+        elif name in ("START_SPINDLE_CLOCKWISE", "START_SPINDLE_COUNTERCLOCKWISE"):
+            spindle_on = True
+        elif name == "STOP_SPINDLE_TURNING":
+            spindle_on = False
+        elif name == "SET_SPINDLE_MODE":
+            given = CanonicalCall(call.line, call.name, tuple(" ".join(call.args).split())[1:2])
+            css = bool(given.args) and _floats(given, 1)[0] != 0.0
         elif name not in _NEUTRAL:
             unmodelled.setdefault(name, call.line)
         if name not in _NO_STOP:

@@ -163,6 +163,16 @@ def _view(folder: Path, scale: float) -> list[str]:
     return ["view", "--workspace", str(ws), "--html", str(folder / "view.html")]
 
 
+def _view_replay(folder: Path, scale: float) -> list[str]:
+    legs = _legs(folder, _rows(scale), t=True)
+    return ["view", "--replay", str(legs), "--html", str(folder / "replay.html")]
+
+
+def _view_path(folder: Path, scale: float) -> list[str]:
+    poses = _poses(folder, _rows(scale), 1.0)
+    return ["view", "--path", str(poses), "--html", str(folder / "path.html")]
+
+
 def _report(folder: Path, scale: float) -> list[str]:
     return ["report", "--samples", _samples(scale), "--resolution", _resolution(scale),
             "--out", str(folder / "report"), "--quiet"]  # fmt: skip
@@ -196,6 +206,8 @@ CASES = (
     Case("evaluate", "--samples", _evaluate),
     Case("workspace", "finest resolution", _workspace),
     Case("view --workspace", "finest workspace", _view),
+    Case("view --replay", "rows", _view_replay),
+    Case("view --path", "rows", _view_path),
     Case("report", "--samples, finest resolution", _report),
     Case("validate", "--poses", _validate),
     Case("export-linuxcnc --head", "head-file bytes", _head),
