@@ -106,6 +106,11 @@ class CertificationError(PowerheadError):
         super().__init__(reason)
 
 
+class ProofStopped(CertificationError):
+    """A certified check's derivation stopped at its time or memory limit: not a property of the
+    head (another try with more time may prove it), so it is never cached as a failure."""
+
+
 class Terminated(KeyboardInterrupt):
     """SIGTERM, turned into an exception where a command must stop its helpers first (a Dask
     cluster); the CLI exits with 143, as a shell does for a process that SIGTERM ended."""

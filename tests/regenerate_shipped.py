@@ -18,7 +18,9 @@ DATA = Path(__file__).resolve().parents[1] / "powerhead" / "data"
 def main() -> None:
     for name, box in (("whole", OperatingBox()), ("paper_box", PAPER_BOX)):
         check = derive_certified_check(Head(), box, progress=lambda f, m: print(f"  {m}", end="\r"))
-        (DATA / SHIPPED[name]).write_text(json.dumps(stored_form(check), indent=1) + "\n")
+        (DATA / SHIPPED[name]).write_text(
+            json.dumps(stored_form(check, Head(), box), indent=1) + "\n"
+        )
         seconds = check.certificate["seconds"]
         print(f"wrote powerhead/data/{SHIPPED[name]} ({seconds:.0f} s, {check.layout()})")
 

@@ -21,12 +21,13 @@ from powerhead.app.check_store import (
     stored_form,
 )
 from powerhead.exceptions import CertificationError
-from powerhead.limits.checks.box import OperatingBox
+from powerhead.limits.checks.box import PAPER_BOX, OperatingBox
 from powerhead.robot.head import Head, Limits
 
 HEAD = Head()
-#: A box of the paper's head that ships no check.
-BOX = OperatingBox(0.60, 0.80, math.radians(35.0))
+#: A box of the paper's head that ships no check. It holds the paper's box, so the paper box's
+#: shipped check, which accepts nothing outside that, is a sound stand-in for BOX's entry.
+BOX = OperatingBox(0.60, 0.80, math.radians(40.0))
 
 
 def test_cache_directory_follows_the_environment(
@@ -57,28 +58,95 @@ def test_shipped_check_is_verified_and_named(monkeypatch: pytest.MonkeyPatch) ->
     assert check.certificate["proven"] is True
 
 
+def _rebound(entry: dict) -> dict:  # type: ignore[type-arg]
+    """An edited entry with every hash recomputed, as a careful forger would."""
+    entry["hash"] = check_hash(check_store.CertifiedCheck.from_dict(entry["check"]))
+    entry["binding"] = check_store.binding_hash(entry)
+    return entry
+
+
 def test_cache_entry_is_used_only_when_it_verifies(
     monkeypatch: pytest.MonkeyPatch, tmp_path: Path
 ) -> None:
     monkeypatch.setenv("POWERHEAD_CACHE", str(tmp_path))
     monkeypatch.setattr(check_store, "_MEMO", {})
-    proven = certified_check_for(HEAD)  # any proven check serves to exercise the store
+    proven = certified_check_for(HEAD, PAPER_BOX)  # sound for BOX too (see BOX)
     key = cache_key(HEAD, BOX)
-    entry = stored_form(proven, key)
+    entry = stored_form(proven, HEAD, BOX, key)
     path = tmp_path / f"certified_{key}.json"
     path.write_text(json.dumps(entry))
     assert certified_check_for(HEAD, BOX) == proven
     assert provenance(HEAD, BOX)["source"] == "cache"
-    # Tampered table, a wrong key, or a check that is not proven: never used.
-    tampered = json.loads(json.dumps(entry))
-    tampered["check"]["outer"][3][0] += 1e-3
-    unproven = json.loads(json.dumps(entry))
-    unproven["check"]["certificate"]["proven"] = False
-    unproven["hash"] = check_hash(check_store.CertifiedCheck.from_dict(unproven["check"]))
-    wrong_key = dict(entry, key="0" * 20)
-    for bad in (tampered, unproven, wrong_key, {"version": "1"}, "not an entry"):
-        assert check_store._verified(bad, key) is None
-    assert check_store._verified(entry, key) == proven
+    assert check_store._verified(entry, HEAD, BOX, key) == proven
+
+    def edited(change) -> dict:  # type: ignore[no-untyped-def, type-arg]
+        e = json.loads(json.dumps(entry))
+        change(e)
+        return e
+
+    # Every outer node moved out by 10 mm, hashes recomputed: the spot check finds it.
+    def widen(e: dict) -> None:  # type: ignore[type-arg]
+        e["check"]["outer"] = [[x + 0.01 for x in row] for row in e["check"]["outer"]]
+        _rebound(e)
+
+    with pytest.raises(CertificationError, match="seeded poses that the exact check rejects"):
+        check_store.entry_of(edited(widen), HEAD, BOX, key)
+    other = dataclasses.replace(HEAD, name="other", e=0.52)
+    other_key = cache_key(other, BOX)
+    # The paper head's entry with another head's key written in (hashes recomputed), or
+    # offered for another head: refused.
+    forged = edited(lambda e: _rebound(e.update(key=other_key) or e))
+    with pytest.raises(CertificationError, match="made for another head"):
+        check_store.entry_of(forged, other, BOX, other_key)
+    with pytest.raises(CertificationError, match="binding hash"):
+        check_store.entry_of(edited(lambda e: e.update(key=other_key)), other, BOX, other_key)
+    with pytest.raises(CertificationError, match="another box"):
+        check_store.entry_of(entry, HEAD, OperatingBox(), key)
+    # A table edited without its hashes, an unproven check, a wrong key, junk: never used.
+    tampered = edited(lambda e: e["check"]["outer"][3].__setitem__(0, 1.0))
+    unproven = edited(lambda e: _rebound(e["check"]["certificate"].update(proven=False) or e))
+    for bad in (tampered, unproven, dict(entry, key="0" * 20), {"version": "1"}, "not an entry"):
+        assert check_store._verified(bad, HEAD, BOX, key) is None
+    # A truncated cache file is re-derived, not used: here the derivation is the fit's failure
+    # for an empty workspace, which shows the entry was not taken.
+    path.write_text(json.dumps(entry)[:5000])
+    monkeypatch.setattr(check_store, "_MEMO", {})
+    calls = []
+
+    def derive(*args, **kwargs):  # type: ignore[no-untyped-def]
+        calls.append(args)
+        return proven
+
+    monkeypatch.setattr("powerhead.limits.certificate.proof.derive_certified_check", derive)
+    assert certified_check_for(HEAD, BOX) == proven and len(calls) == 1
+    assert check_store._verified(json.loads(path.read_text()), HEAD, BOX, key) == proven
+
+
+def test_a_proof_stopped_by_its_limit_is_not_cached(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    """A try that runs out of time says so, and the next call tries again."""
+    from powerhead.exceptions import ProofStopped
+    from powerhead.limits.certificate import proof
+    from powerhead.limits.certificate.fit import settings_for
+
+    monkeypatch.setenv("POWERHEAD_CACHE", str(tmp_path))
+    monkeypatch.setattr(check_store, "_MEMO", {})
+    quick = dataclasses.replace(settings_for(BOX), max_seconds=0.0, max_tries=1)
+    with pytest.raises(ProofStopped, match="time limit of 0 s") as stopped:
+        proof.derive_certified_check(HEAD, BOX, quick)
+    real = proof.derive_certified_check
+
+    def derive(head, box, progress=None):  # type: ignore[no-untyped-def]
+        return real(head, box, quick, progress)
+
+    monkeypatch.setattr("powerhead.limits.certificate.proof.derive_certified_check", derive)
+    for _ in range(2):  # not "cached in": tried again each time
+        with pytest.raises(ProofStopped) as again:
+            certified_check_for(HEAD, BOX)
+        assert "cached in" not in str(again.value)
+    assert str(stopped.value).split(";")[1] == str(again.value).split(";")[1]
+    assert not list(tmp_path.glob("certified_*.json"))
 
 
 def test_failure_is_cached_with_its_reason(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
@@ -94,3 +162,33 @@ def test_failure_is_cached_with_its_reason(monkeypatch: pytest.MonkeyPatch, tmp_
     )
     with pytest.raises(CertificationError, match="cached in"):
         certified_check_for(empty)
+
+
+def test_verify_reproves_a_stored_check_and_refuses_an_edited_one(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`powerhead verify` on what `export-check --lang json` writes: the proof runs again (here
+    stopped by a 1 s limit: the full proof is tests/regenerate_shipped.py's), an edited file is
+    refused, and a file that is no stored check is bad input."""
+    from powerhead.app.cli import main
+
+    entry = tmp_path / "box.json"
+    box = ["--z-platform-range", "0.624", "0.754", "--theta-max-deg", "39"]
+    assert main(["export-check", "--lang", "json", "--method", "certified", *box,
+                 "--out", str(entry)]) == 0  # fmt: skip
+    stored = json.loads(entry.read_text())
+    assert check_store.entry_of(stored, HEAD, PAPER_BOX, None).certificate["proven"] is True
+    capsys.readouterr()
+    assert main(["verify", str(entry), "--max-seconds", "1", "--json"]) == 1
+    out = json.loads(capsys.readouterr().out)
+    assert out["verdict"] == "not proven" and out["stopped_by"] == "time"
+    assert 0.0 < out["unsettled_volume_fraction"] < 1.0 and out["cells_checked"] > 0
+    stored["check"]["outer"] = [[x + 0.01 for x in row] for row in stored["check"]["outer"]]
+    entry.write_text(json.dumps(_rebound(stored)))
+    assert main(["verify", str(entry)]) == 1
+    assert "REFUSED" in capsys.readouterr().out
+    entry.write_text(json.dumps(stored)[:-40])
+    assert main(["verify", str(entry)]) == 2
+    assert "is not a JSON stored check" in capsys.readouterr().err
+    assert main(["export-check", "--lang", "json", "--method", "paper",
+                 "--out", str(tmp_path / "p.json")]) == 2  # fmt: skip

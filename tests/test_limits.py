@@ -128,7 +128,7 @@ def test_shipped_box_check_is_the_current_fit() -> None:
     assert cert["proven"] is True and cert["attempt"] == 1 and cert["repaired_samples"] == 0
     boundary = sample_boundary(Head(), ExactCheck(Head(), PAPER_BOX), settings_for(PAPER_BOX))
     assert fit_check(Head(), boundary, cert["slack_m"]) == shipped
-    assert json.loads(json.dumps(stored_form(shipped)))["check"]["outer"] == [
+    assert json.loads(json.dumps(stored_form(shipped, Head(), PAPER_BOX)))["check"]["outer"] == [
         list(c) for c in shipped.outer
     ]
 

@@ -74,7 +74,7 @@ from typing import Any
 
 import numpy as np
 
-from powerhead.exceptions import CertificationError
+from powerhead.exceptions import CertificationError, ProofStopped
 from powerhead.kinematics.inverse import leg_lengths
 from powerhead.limits.certificate.cell_kernel import (
     G_A,
@@ -103,6 +103,9 @@ THETA_DOMAIN = float(WORKING_MODE_THETA_MAX)
 PSI_DOMAIN = math.pi / 3.0
 #: Cells refined at a time.
 PROOF_CHUNK = 1_000_000
+#: The most unsettled cells the proof keeps (48 bytes each: about 0.5 GB): past it the region
+#: does not settle at this slack, and the proof stops rather than grow without bound.
+MAX_OPEN_CELLS = 10_000_000
 
 Progress = Callable[[float, str], None]
 
@@ -162,6 +165,8 @@ def prove(
     work = [(cells[code == 0], h[code == 0])]
     largest = 0
     reported = start
+    stopped = ""
+    pending = len(work[0][0])
     while work:
         c, hh = work.pop()
         if len(c) > PROOF_CHUNK:
@@ -171,10 +176,12 @@ def prove(
             )
             continue
         now = time.perf_counter()
-        if total > fit.max_cells or now > deadline:
+        if total > fit.max_cells or now > deadline or pending > MAX_OPEN_CELLS:
             work.append((c, hh))
+            stopped = "cells" if total > fit.max_cells else "time" if now > deadline else "memory"
             break
         left, left_h, tested = _split(p, geo, ct, head, c, hh)
+        pending += len(left) - len(c)
         total += tested
         open_volume -= float(np.prod(2 * hh, axis=1).sum() - np.prod(2 * left_h, axis=1).sum())
         largest = max(largest, len(left))
@@ -182,7 +189,6 @@ def prove(
             work.append((left, left_h))
         if progress is not None and (now - reported > 0.5 or not work):
             reported = now
-            pending = sum(len(w[0]) for w in work)
             progress(1.0 - open_volume / volume, f"{total} cells tested, {pending} open")
     seconds = time.perf_counter() - start
     if not work:
@@ -191,6 +197,7 @@ def prove(
     left_h = np.concatenate([w[1] for w in work])
     return {
         "proven": False,
+        "stopped_by": stopped,
         "cells_checked": total,
         "seconds": seconds,
         "unsettled": len(left),
@@ -259,20 +266,25 @@ def derive_certified_check(
     fit: FitSettings | None = None,
     progress: Progress | None = None,
 ) -> CertifiedCheck:
-    """Fit the tables for ``head`` and ``box`` and prove them; raises CertificationError with
-    the reason when no check is proven within the settings' tries and time.
+    """Fit the tables for ``head`` and ``box`` and prove them; each try (fit and proof) has
+    ``fit.max_seconds`` of its own, so a repair always gets its try.
 
     About 1 to 5 minutes for the paper's head on 2 cores (the whole workspace is the longer).
+
+    Raises:
+        ProofStopped: the last try stopped at its time, cell or memory limit (more time may
+            prove it: not a property of the head).
+        CertificationError: no check proven within the settings' tries.
     """
     box = box or OperatingBox()
     fit = fit or settings_for(box)
     exact = ExactCheck(head, box)
     start = time.perf_counter()
-    deadline = start + fit.max_seconds
     bd = sample_boundary(head, exact, fit)
     slack = np.full(bd.u.size, fit.slack)
     summary: dict[str, Any] = {}
     for attempt in range(fit.max_tries):
+        deadline = time.perf_counter() + fit.max_seconds
         check = fit_check(head, bd, slack)
         summary = prove(head, check, box, fit, progress, deadline)
         summary.update(
@@ -291,11 +303,17 @@ def derive_certified_check(
         if summary["proven"]:
             return replace(check, certificate=summary)
         cells, _ = summary.pop("unsettled_cells")
-        if time.perf_counter() > deadline:
-            break
         slack = _repair_slack(head, check, bd, slack, cells)
-    raise CertificationError(
+    what = (
         f"head {head.name!r}: no certified check proven ({summary.get('unsettled')} cells, "
         f"{100 * summary.get('unsettled_volume_fraction', 0.0):.2g} % of the domain, unsettled "
-        f"after {summary.get('attempt')} fits and {time.perf_counter() - start:.0f} s)"
+        f"after {summary.get('attempt')} fits and {time.perf_counter() - start:.0f} s"
     )
+    limit = {
+        "time": f"each try's time limit of {fit.max_seconds:g} s",
+        "memory": f"the bound of {MAX_OPEN_CELLS} open cells",
+        "cells": f"the limit of {fit.max_cells} cells tested",
+    }.get(summary.get("stopped_by", ""))
+    if limit:
+        raise ProofStopped(f"{what}; the last try stopped at {limit})")
+    raise CertificationError(what + ")")

@@ -6,14 +6,23 @@ and checks they are current), and the others are cached as JSON in the user cach
 ``$POWERHEAD_CACHE`` if set, else ``$XDG_CACHE_HOME/powerhead``, else ``~/.cache/powerhead``.
 An entry is keyed by a hash of the head description, the box and the check's code version (the
 source of the fit, the proof and the check's arithmetic), so a change to any of them never
-reuses a stale entry. An entry is used only when its key, the hash of its check and its
-``proven`` flag verify; anything else is ignored (and re-derived). A derivation that fails is
-cached too, with its reason, so that a head with no certified check says so at once the next
-time. :func:`provenance` tells where the check of a (head, box) came from in this process.
+reuses a stale entry.
+
+An entry binds what it was proven for: the head (its description), the box, its key and its
+tables, under one hash. It is used only when that hash verifies, the head and box are the ones
+asked for, its ``proven`` flag is set and a spot check holds: on :data:`SPOT_SAMPLES` seeded
+poses it accepts no pose that the exact check rejects (a table edited with its hash recomputed,
+or another head's entry, falsely accepts thousands of them). Anything else is ignored and
+re-derived. The spot check is no proof; ``powerhead verify FILE`` re-runs the proof on a stored
+check. A derivation that fails for the head (an empty workspace) is cached with its reason, so
+that the next call says so at once; one stopped by its time or memory limit is not, since that
+is no property of the head. :func:`provenance` tells where the check of a (head, box) came from
+in this process.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 from collections.abc import Callable
@@ -24,7 +33,7 @@ from pathlib import Path
 from powerhead._atomic import write_text_atomic
 from powerhead.app.progress import progress_bar
 from powerhead.app.user_cache import cache_dir
-from powerhead.exceptions import InputError
+from powerhead.exceptions import InputError, PowerheadError, ProofStopped
 from powerhead.limits.checks.box import PAPER_BOX, OperatingBox
 from powerhead.limits.checks.certified_check import CertifiedCheck
 from powerhead.limits.checks.check import METHODS, Check
@@ -35,7 +44,9 @@ from powerhead.robot import head_file
 from powerhead.robot.head import Head
 
 #: Bump when the stored form changes; the code hash below covers the fit and the proof.
-CHECK_VERSION = "3"
+CHECK_VERSION = "4"
+#: Seeded poses on which a loaded check must accept nothing that the exact check rejects.
+SPOT_SAMPLES = 20_000
 
 SHIPPED = {
     "whole": "certified_paper_whole.json",
@@ -70,9 +81,20 @@ def cache_key(head: Head, box: OperatingBox) -> str:
 
 
 def check_hash(check: CertifiedCheck) -> str:
-    """SHA-256 of a check's canonical JSON (its table and certificate): what a cache entry and
-    the report name it by."""
+    """SHA-256 of a check's canonical JSON (its table and certificate): what the report names
+    it by."""
     text = json.dumps(check.to_dict(), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def _box_form(box: OperatingBox) -> dict[str, float | None]:
+    return {"z_min": box.z_min, "z_max": box.z_max, "theta_max": box.theta_max}
+
+
+def binding_hash(entry: dict[str, object]) -> str:
+    """SHA-256 over what an entry binds: its key, head, box and check, canonical JSON."""
+    bound = {k: entry.get(k) for k in ("version", "key", "head", "box", "check")}
+    text = json.dumps(bound, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
@@ -96,19 +118,70 @@ def provenance(head: Head, box: OperatingBox | None = None) -> dict[str, object]
     return dict(_ORIGIN.get(cache_key(head, box or OperatingBox()), {}))
 
 
-def _verified(stored: object, key: str | None) -> CertifiedCheck | None:
-    """The check of a stored entry, or None unless its key (when given), hash and proof hold."""
+def _same_head(text: object, head: Head) -> bool:
+    """Whether a stored head description has ``head``'s geometry and limits (names aside)."""
+    if not isinstance(text, str):
+        return False
+    try:
+        stored = head_file.loads(text)
+    except (ValueError, PowerheadError):
+        return False
+    return dataclasses.replace(stored, name=head.name) == head
+
+
+def entry_of(stored: object, head: Head, box: OperatingBox, key: str | None) -> CertifiedCheck:
+    """The check of a stored entry made for ``head`` and ``box`` (and ``key``, when given).
+
+    Raises:
+        CertificationError: saying what does not hold (version, binding hash, head, box, key,
+            proven flag, spot check).
+    """
+    from powerhead.exceptions import CertificationError
+
+    def no(why: str) -> CertificationError:
+        return CertificationError(f"stored check refused: {why}")
+
     if not isinstance(stored, dict) or stored.get("version") != CHECK_VERSION:
-        return None
+        raise no(f"not a stored check of version {CHECK_VERSION}")
+    if stored.get("binding") != binding_hash(stored):
+        raise no("its binding hash does not match its key, head, box and tables")
     if key is not None and stored.get("key") != key:
-        return None
+        raise no("its key is another head's, box's or code version's")
+    if not _same_head(stored.get("head"), head):
+        raise no("it was made for another head")
+    if stored.get("box") != _box_form(box):
+        raise no("it was made for another box")
     try:
         check = CertifiedCheck.from_dict(stored["check"])
-    except (KeyError, TypeError, ValueError):
-        return None
+    except (KeyError, TypeError, ValueError) as exc:
+        raise no(f"its tables do not read ({exc})") from exc
     if stored.get("hash") != check_hash(check) or check.certificate.get("proven") is not True:
-        return None
+        raise no("its check is not marked proven, or its hash does not match")
+    bad = spot_false_accepts(check, head, box)
+    if bad:
+        raise no(f"it accepts {bad} of {SPOT_SAMPLES} seeded poses that the exact check rejects")
     return check
+
+
+def spot_false_accepts(check: CertifiedCheck, head: Head, box: OperatingBox) -> int:
+    """How many of :data:`SPOT_SAMPLES` seeded poses ``check`` accepts and the exact check of
+    (head, box) rejects: 0 for a proven check of them."""
+    from powerhead.limits.checks.evaluation import draw
+
+    q = draw(head, SPOT_SAMPLES, seed=20261217).q
+    return int((check.inside(q) & ~ExactCheck(head, box).inside(q)).sum())
+
+
+def _verified(
+    stored: object, head: Head, box: OperatingBox, key: str | None
+) -> CertifiedCheck | None:
+    """The check of a stored entry, or None when :func:`entry_of` refuses it."""
+    from powerhead.exceptions import CertificationError
+
+    try:
+        return entry_of(stored, head, box, key)
+    except CertificationError:
+        return None
 
 
 def _read(path: Path) -> object:
@@ -145,14 +218,14 @@ def certified_check_for(
     if name is not None:
         data = resources.files("powerhead").joinpath("data", name)
         if data.is_file():
-            check = _verified(json.loads(data.read_text(encoding="utf-8")), None)
+            check = _verified(json.loads(data.read_text(encoding="utf-8")), head, box, None)
             origin = {"source": "shipped", "path": f"powerhead/data/{name}"}
     cached = cache_dir() / f"certified_{key}.json"
     if check is None and cached.is_file():
         stored = _read(cached)
         if isinstance(stored, dict) and stored.get("key") == key and "failure" in stored:
             raise CertificationError(f"{stored['failure']} (cached in {cached})")
-        check = _verified(stored, key)
+        check = _verified(stored, head, box, key)
         origin = {"source": "cache", "path": str(cached)}
     if check is None:
         from powerhead.limits.certificate.proof import derive_certified_check  # scipy: only here
@@ -165,10 +238,12 @@ def certified_check_for(
                     )
             else:
                 check = derive_certified_check(head, box, progress=progress)
+        except ProofStopped:
+            raise  # its time or memory ran out: no property of the head, so not cached
         except CertificationError as exc:
             _store(cached, {"version": CHECK_VERSION, "key": key, "failure": str(exc)})
             raise
-        _store(cached, stored_form(check, key))
+        _store(cached, stored_form(check, head, box, key))
         origin = {"source": "proved in this run", "path": str(cached)}
     origin["hash"] = check_hash(check)
     _ORIGIN[key] = origin
@@ -183,16 +258,21 @@ def _store(path: Path, entry: dict[str, object]) -> None:
         pass  # a read-only home is no reason to fail; the result is still returned
 
 
-def stored_form(check: CertifiedCheck, key: str | None = None) -> dict[str, object]:
-    """The JSON form of a check as shipped (no key) or cached (keyed), with its hash."""
-    out: dict[str, object] = {"version": CHECK_VERSION, "hash": check_hash(check)}
-    if key is not None:
-        out["key"] = key
-    out["check"] = check.to_dict()
+def stored_form(
+    check: CertifiedCheck, head: Head, box: OperatingBox, key: str | None = None
+) -> dict[str, object]:
+    """The JSON form of a check of (head, box) as shipped (no key) or cached (keyed): the head's
+    description, the box, the check and its hash, bound by :func:`binding_hash`."""
+    out: dict[str, object] = {
+        "version": CHECK_VERSION,
+        "key": key,
+        "head": head_file.dumps(head),
+        "box": _box_form(box),
+        "hash": check_hash(check),
+        "check": check.to_dict(),
+    }
+    out["binding"] = binding_hash(out)
     return out
-
-
-#: The checks a user can choose by name.
 
 
 def check_for(method: str, head: Head, box: OperatingBox | None = None) -> Check:

@@ -32,6 +32,7 @@ COMMANDS = {
     "path": "path",
     "nc": "nc",
     "export-check": "export_check",
+    "verify": "verify",
     "export-linuxcnc": "export_linuxcnc",
     "view": "view",
     "report": "report",

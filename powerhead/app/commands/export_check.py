@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import json
 
 from powerhead._atomic import write_text_atomic
-from powerhead.app.check_store import certified_check_for
+from powerhead.app.check_store import certified_check_for, stored_form
 from powerhead.app.commands.common import add_box_options, add_head_option, box_from_args, load_head
 from powerhead.app.paths import output_file
+from powerhead.exceptions import InputError
 from powerhead.limits.checks.paper_check import PaperCheck
 from powerhead.limits.controller.codegen import paper_program, render_c, render_st
 from powerhead.limits.controller.core_files import (
@@ -28,7 +30,10 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     )
     add_head_option(p)
     add_box_options(p)
-    p.add_argument("--lang", choices=("c", "st"), required=True)
+    p.add_argument(
+        "--lang", choices=("c", "st", "json"), required=True,
+        help="json: the certified check as powerhead stores it, for `powerhead verify`",
+    )  # fmt: skip
     p.add_argument("--method", choices=("paper", "certified", "exact"), required=True)
     p.add_argument("--out", type=output_file, metavar="FILE", required=True)
     p.set_defaults(func=run)
@@ -37,6 +42,13 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 def run(args: argparse.Namespace) -> int:
     head = load_head(args)
     box = box_from_args(args)
+    if args.lang == "json":
+        if args.method != "certified":
+            raise InputError("--lang", "json", "goes with --method certified (a stored check)")
+        check = certified_check_for(head, box)
+        write_text_atomic(args.out, json.dumps(stored_form(check, head, box), indent=1) + "\n")
+        print(f"wrote the certified check of head {head.name!r} as JSON to {args.out}")
+        return 0
     if args.method == "exact":
         text = exact_check_c(head, box) if args.lang == "c" else exact_check_st(head, box)
     elif args.method == "certified":
