@@ -195,6 +195,31 @@ def _head(folder: Path, scale: float) -> list[str]:
     return ["export-linuxcnc", "--head", str(path), "--out", str(folder / "lcnc")]
 
 
+def _urdf(folder: Path, scale: float) -> list[str]:
+    return ["urdf", "--out", str(folder / "head.urdf")]
+
+
+def _thresholds(folder: Path, scale: float) -> list[str]:
+    return ["thresholds", "--z-platform-range", "0.624", "0.754", "--theta-max-deg", "39"]
+
+
+def _export_check(folder: Path, scale: float) -> list[str]:
+    return ["export-check", "--lang", "st", "--method", "certified", "--out", str(folder / "c.st")]
+
+
+def _design(folder: Path, scale: float) -> list[str]:
+    """Four designs on one worker: a sweep's client and worker, not its cap (see CASES)."""
+    spec = folder / "spec.toml"
+    spec.write_text(
+        '[parameters]\na = [0.23, 0.28]\n\n[sampling]\nmethod = "lhs"\nn = 4\nseed = 3\n\n'
+        '[objectives]\nmaximize = ["dexterous_volume_l"]\n\n[metrics]\nsamples = 2000\n',
+        encoding="utf-8",
+    )
+    return ["design", str(spec), "--out", str(folder / "d"), "--workers", "1", "--quiet"]
+
+
+#: Every command with an input a cap bounds, at that cap; ``design`` runs four designs (its cap,
+#: 10⁵ designs, takes days: its client keeps a row per design, each worker one design at a time).
 CASES = (
     Case("check --legs", "rows", _check),
     Case("fk --legs", "rows", _fk),
@@ -211,6 +236,10 @@ CASES = (
     Case("report", "--samples, finest resolution", _report),
     Case("validate", "--poses", _validate),
     Case("export-linuxcnc --head", "head-file bytes", _head),
+    Case("urdf", "no input", _urdf),
+    Case("thresholds", "no input", _thresholds),
+    Case("export-check", "no input", _export_check),
+    Case("design", "4 designs, 1 worker (not its cap)", _design),
 )
 
 
