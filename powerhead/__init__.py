@@ -26,7 +26,8 @@ if not (_here / "robot").is_dir() and (_here.parent / "robot" / "head.py").is_fi
 # The names below load on first use (PEP 562), so that ``import powerhead`` and the CLI start
 # fast; type checkers read the imports under TYPE_CHECKING.
 if TYPE_CHECKING:
-    from powerhead.app.check_store import METHODS, certified_check_for, check_for
+    from powerhead.app.check_store import certified_check_for, check_for
+    from powerhead.app.nc_check import check_nc_file
     from powerhead.constraints.margins import MARGIN_NAMES, Margins, constraint_margins, margins_of
     from powerhead.exceptions import (
         CertificationError,
@@ -47,20 +48,28 @@ if TYPE_CHECKING:
     from powerhead.kinematics.forward import ForwardSolution, forward_kinematics, forward_pose
     from powerhead.kinematics.inverse import InverseSolution, inverse_kinematics, leg_lengths
     from powerhead.kinematics.jacobian import leg_jacobian
+    from powerhead.kinematics.machine_kinematics import machine_forward, machine_inverse
     from powerhead.limits.checks.box import PAPER_BOX, OperatingBox
     from powerhead.limits.checks.certified_check import CertifiedCheck
-    from powerhead.limits.checks.check import Check, CheckResult
+    from powerhead.limits.checks.check import METHODS, Check, CheckResult
     from powerhead.limits.checks.exact_check import ExactCheck
     from powerhead.limits.checks.paper_check import PaperCheck
     from powerhead.limits.checks.thresholds import PAPER_THRESHOLDS, Thresholds, derive_thresholds
+    from powerhead.limits.controller.core_files import core_files, core_st
+    from powerhead.limits.controller.linuxcnc import linuxcnc_files
     from powerhead.limits.guard.limit_guard import GuardConfig, GuardResult, LimitGuard
+    from powerhead.limits.paths.nc_program import ProgramResult
     from powerhead.limits.paths.path_check import PathResult, check_path
     from powerhead.limits.paths.replay import Replay, replay
     from powerhead.robot.head import CollisionSizes, Head, Limits, paper_head
     from powerhead.robot.head_file import dumps as dump_head
     from powerhead.robot.head_file import load as load_head
+    from powerhead.robot.head_file import load_machine
     from powerhead.robot.head_file import loads as parse_head
     from powerhead.robot.head_file import save as save_head
+    from powerhead.robot.machine import Machine
+    from powerhead.robot.urdf_reader import head_from_urdf
+    from powerhead.robot.urdf_writer import urdf_string, write_urdf
     from powerhead.workspace.boundary_search import Workspace, compute_workspace
 
 _LAZY: dict[str, tuple[str, str]] = {
@@ -90,7 +99,7 @@ _LAZY: dict[str, tuple[str, str]] = {
     "LimitGuard": ("powerhead.limits.guard.limit_guard", "LimitGuard"),
     "Limits": ("powerhead.robot.head", "Limits"),
     "MARGIN_NAMES": ("powerhead.constraints.margins", "MARGIN_NAMES"),
-    "METHODS": ("powerhead.app.check_store", "METHODS"),
+    "METHODS": ("powerhead.limits.checks.check", "METHODS"),
     "Margins": ("powerhead.constraints.margins", "Margins"),
     "OperatingBox": ("powerhead.limits.checks.box", "OperatingBox"),
     "PAPER_BOX": ("powerhead.limits.checks.box", "PAPER_BOX"),

@@ -90,6 +90,29 @@ class ConvergenceError(PowerheadError, RuntimeError):
         )
 
 
+class ToolMissingError(PowerheadError, RuntimeError):
+    """A program powerhead runs (LinuxCNC's rs274) is not installed; the message says how to
+    install it. The machine's set-up, not the user's input."""
+
+
+class ToolTimeoutError(PowerheadError, RuntimeError):
+    """A program powerhead runs did not finish within its time limit (s)."""
+
+    def __init__(self, what: str, seconds: float) -> None:
+        self.seconds = seconds
+        super().__init__(f"{what} took over {seconds:g} s and was stopped")
+
+
+class CoreSubsetError(Exception):
+    """A kernel uses Python outside the core subset that the translator renders as C and ST.
+
+    A developer's error, found when the kernels are translated: not a PowerheadError, so the
+    CLI shows it as the defect it is rather than as bad input."""
+
+    def __init__(self, name: str, where: object, what: str) -> None:
+        super().__init__(f"{name} ({shown(where)}): {what}")
+
+
 class PlannerError(PowerheadError, RuntimeError):
     """The trajectory model could not time a program (no verdict is given then)."""
 

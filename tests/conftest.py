@@ -1,4 +1,4 @@
-"""Shared fixtures: the paper's head, seeded random poses, the paper's tables."""
+"""Shared fixtures: the paper's head, seeded random poses, the paper's tables, one report."""
 
 from __future__ import annotations
 
@@ -92,3 +92,15 @@ def run_c_check(exe: Path, q: np.ndarray) -> np.ndarray:
     data = np.ascontiguousarray(q, dtype="<f8").tobytes()
     out = subprocess.run([str(exe)], input=data, capture_output=True, check=True).stdout
     return np.frombuffer(out, dtype=np.uint8) == ord("1")
+
+
+@pytest.fixture(scope="session")
+def report_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """One coarse report of the paper's head, built once for the tests that read it (the report
+    and figure tests); they must not write into it."""
+    from powerhead.app.cli import main
+
+    out = tmp_path_factory.mktemp("report")
+    argv = ["report", "--out", str(out), "--samples", "100000", "--resolution", "coarse", "--quiet"]
+    assert main(argv) == 0
+    return out

@@ -7,6 +7,7 @@ module graph (imports inside functions included) has no cycle.
 from __future__ import annotations
 
 import ast
+import importlib
 from pathlib import Path
 
 import pytest
@@ -151,3 +152,32 @@ def test_public_api_names_exist() -> None:
     for name in ph.__all__:
         assert getattr(ph, name) is not None, name
     assert not hasattr(ph, "no_such_name")
+
+
+def test_the_public_api_is_one_list() -> None:
+    """The facade names each public name three times (the TYPE_CHECKING imports that type
+    checkers read, the lazy table that loads it, __all__): the three agree, name for name and
+    module for module, so no public name is ``Any`` to a type checker."""
+    import powerhead
+
+    tree = ast.parse(Path(str(powerhead.__file__)).read_text(encoding="utf-8"))
+    typed: dict[str, tuple[str, str]] = {}
+    lazy: dict[str, tuple[str, str]] = {}
+    listed: list[str] = []
+    for node in tree.body:
+        if isinstance(node, ast.If) and getattr(node.test, "id", "") == "TYPE_CHECKING":
+            for imp in node.body:
+                assert isinstance(imp, ast.ImportFrom) and imp.module
+                for alias in imp.names:
+                    typed[alias.asname or alias.name] = (imp.module, alias.name)
+        target = node.target if isinstance(node, ast.AnnAssign) else None
+        if isinstance(node, ast.Assign):
+            target = node.targets[0]
+        if isinstance(target, ast.Name) and target.id == "_LAZY":
+            lazy = ast.literal_eval(node.value)  # type: ignore[union-attr, arg-type]
+        if isinstance(target, ast.Name) and target.id == "__all__":
+            listed = ast.literal_eval(node.value)  # type: ignore[union-attr, arg-type]
+    assert typed == lazy
+    assert sorted(listed) == sorted([*lazy, "__version__"]) and len(listed) == len(set(listed))
+    for name, (module, attr) in lazy.items():
+        assert getattr(importlib.import_module(module), attr) is getattr(powerhead, name), name

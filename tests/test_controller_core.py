@@ -18,11 +18,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from powerhead.exceptions import CoreSubsetError
 from powerhead.kinematics.inverse import leg_lengths
 from powerhead.kinematics.machine_kinematics import machine_forward, machine_inverse
 from powerhead.limits.checks.box import PAPER_BOX
 from powerhead.limits.checks.exact_check import ExactCheck
-from powerhead.limits.controller.core import CoreProgram, CoreSubsetError
+from powerhead.limits.controller.core import CoreProgram
 from powerhead.limits.controller.core_files import core_files, core_st, exact_check_c
 from powerhead.limits.guard.guard_kernel import N_GUARD_OUT, REASON_NAMES, STATE_NAMES
 from powerhead.limits.guard.limit_guard import GuardConfig, LimitGuard

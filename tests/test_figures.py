@@ -97,16 +97,6 @@ def test_envelope_sections_are_closed_loops_in_their_planes(tmp_path: Path) -> N
 CHROMIUM = "/usr/bin/chromium"
 
 
-@pytest.fixture(scope="module")
-def report_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    from powerhead.app.cli import main
-
-    out = tmp_path_factory.mktemp("report")
-    argv = ["report", "--out", str(out), "--samples", "100000", "--resolution", "coarse", "--quiet"]
-    assert main(argv) == 0
-    return out
-
-
 def _not_blank(path: Path) -> None:
     img = mpimg.imread(path)[..., :3]
     assert img.std() > 0.05, f"{path.name} is flat"

@@ -532,3 +532,17 @@ def test_feed_per_revolution_follows_the_spindle(
     css = "G21 G90\nG96 D2000 S100 M3\nG1 X10 F100\nG95 G1 X20 F0.5\nG94 G97 S500\nM5\nM2\n"
     res = check_nc_file(_program(tmp_path, "css", css), HEAD)
     assert res.unmodelled == {"G95 under G96 (the spindle speed follows the radius)": 4}
+
+
+def test_a_missing_interpreter_is_the_machines_set_up_not_bad_input(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from powerhead.exceptions import InputError, ToolMissingError
+
+    monkeypatch.setenv("PATH", str(tmp_path))
+    with pytest.raises(ToolMissingError, match="apt-get install") as missing:
+        check_nc_file(NC / "arc_xz.ngc")
+    assert not isinstance(missing.value, InputError)
+    assert main(["nc", str(NC / "arc_xz.ngc")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "rs274 is not installed" in err[0]

@@ -11,27 +11,6 @@ from powerhead.app.cli import main
 from powerhead.app.report import render_markdown
 
 
-@pytest.fixture(scope="module")
-def report_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    out = tmp_path_factory.mktemp("report")
-    assert (
-        main(
-            [
-                "report",
-                "--out",
-                str(out),
-                "--samples",
-                "100000",
-                "--resolution",
-                "coarse",
-                "--quiet",
-            ]
-        )
-        == 0
-    )
-    return out
-
-
 def test_report_files(report_dir: Path) -> None:
     summary = json.loads((report_dir / "summary.json").read_text())
     for rel in summary["files"].values():

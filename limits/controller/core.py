@@ -45,7 +45,7 @@ from typing import Any
 
 import numpy as np
 
-from powerhead.exceptions import InputError
+from powerhead.exceptions import CoreSubsetError
 
 #: Parameter vectors that become constant tables of the generated code.
 TABLES = ("p", "mc", "g", "ct")
@@ -70,10 +70,6 @@ ST_BIG = "1.0E308"
 #: Held around ast.parse: in CPython 3.11 two threads parsing at once can fail with
 #: "AST constructor recursion depth mismatch".
 _PARSE_LOCK = threading.Lock()
-
-
-class CoreSubsetError(InputError):
-    """A core function uses Python outside the core subset."""
 
 
 @dataclass

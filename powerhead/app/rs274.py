@@ -21,7 +21,7 @@ import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
-from powerhead.exceptions import InputError
+from powerhead.exceptions import InputError, ToolMissingError, ToolTimeoutError
 from powerhead.limits.paths.canonical import CanonicalCall
 
 #: How to get the interpreter on Debian.
@@ -59,10 +59,10 @@ def _die_with_parent(parent: int) -> Callable[[], None]:
 
 
 def find_rs274() -> str:
-    """The path of ``rs274``; InputError with the install line when it is missing."""
+    """The path of ``rs274``; ToolMissingError with the install line when it is missing."""
     exe = shutil.which("rs274")
     if exe is None:
-        raise InputError("rs274", None, INSTALL_HINT)
+        raise ToolMissingError(INSTALL_HINT)
     return exe
 
 
@@ -261,9 +261,7 @@ def interpret(
                 preexec_fn=_die_with_parent(os.getpid()),
             )  # fmt: skip
         except subprocess.TimeoutExpired as exc:
-            raise InputError(
-                str(program), None, f"the interpreter took over {TIMEOUT:g} s"
-            ) from exc
+            raise ToolTimeoutError(f"{program}: the interpreter", TIMEOUT) from exc
         program_path = path["program"]
     calls: list[CanonicalCall] = []
     last = 0  # a call without a block number is the last numbered line's (a subroutine's)
