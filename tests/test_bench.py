@@ -9,11 +9,17 @@ import pytest
 from powerhead.app.bench import TARGETS
 from powerhead.app.cli import main
 
+#: Figures that only the full run measures (minutes each).
+FULL_RUN_ONLY = {"proof_s", "proof_peak_mb"}
+
 
 def test_bench_smoke(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["bench", "--tiny", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     for key, *_ in TARGETS:
+        if key in FULL_RUN_ONLY:
+            assert data["verdicts"][key] == "not measured", key
+            continue
         assert key in data and data[key] is not None and data[key] > 0, key
     assert data["fk_max_residual_m"] <= 1e-12
     assert data["machine"]["cores"] >= 1 and data["scaling"]

@@ -64,6 +64,8 @@ TARGETS: list[tuple[str, str, float, str]] = [
     ("nc_samples_per_s", ">=", 1e6, "samples/s, after rs274"),
     ("nc_program_s", "<=", 30.0, "s, 1e5 lines, end to end, in process"),
     ("nc_cli_10_lines_s", "<=", 0.5, "s, `powerhead nc` on 10 lines, warm"),
+    ("proof_s", "<=", 300.0, "s, paper box's check derived and proven (full run only)"),
+    ("proof_peak_mb", "<=", 2000.0, "MB, that derivation's peak"),
     ("nc_cli_1e5_lines_out_s", "<=", 3.0, "s, `powerhead nc --out` on 1e5 lines, warm"),
 ]
 
@@ -253,6 +255,27 @@ def reference_timing(n: int, seed: int = 3) -> dict[str, float]:
     return {"reference_ik_ms": (t1 - t0) / n * 1e3, "reference_fk_ms": (t2 - t1) / n * 1e3}
 
 
+def proof_timing(box: str) -> tuple[float, float, int]:
+    """Seconds, peak RSS (MB) and cells tested of deriving and proving the paper's head's
+    certified check over ``box`` ("paper" or "whole"), from nothing, in a fresh process."""
+    code = (
+        "import time, resource\n"
+        "from powerhead.limits.certificate.proof import derive_certified_check\n"
+        "from powerhead.limits.checks.box import PAPER_BOX, OperatingBox\n"
+        "from powerhead.robot.head import Head\n"
+        f"box = PAPER_BOX if {box!r} == 'paper' else OperatingBox()\n"
+        "t = time.perf_counter(); c = derive_certified_check(Head(), box)\n"
+        "dt = time.perf_counter() - t\n"
+        "print(dt, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,"
+        " c.certificate['cells_checked'])\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    ).stdout
+    seconds, peak, cells = out.split()
+    return float(seconds), float(peak), int(cells)
+
+
 def workspace_timing(resolution: str) -> tuple[float, float, int]:
     """Seconds, peak RSS (MB) and poses evaluated of one workspace run, in a fresh process."""
     import sys
@@ -402,7 +425,10 @@ def run_bench(quick: bool = False, tiny: bool = False) -> dict[str, Any]:
     for size in sizes:
         scaling.append(_scaling_row(head, exact, size))
     res["scaling"] = scaling
+    res["proof_s"] = res["proof_peak_mb"] = math.nan
     if not (quick or tiny):
+        # Deriving a head's certified check from nothing: minutes, so only in the full run.
+        res["proof_s"], res["proof_peak_mb"], res["proof_cells"] = proof_timing("paper")
         res["workspace_scaling"] = {
             r: workspace_timing(r)[0] for r in ("coarse", "default", "fine")
         }
