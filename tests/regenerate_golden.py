@@ -9,8 +9,7 @@ from pathlib import Path
 from powerhead.app.check_store import certified_check_for
 from powerhead.limits.checks.box import PAPER_BOX, OperatingBox
 from powerhead.limits.checks.paper_check import PaperCheck
-from powerhead.limits.controller.codegen import paper_program, render_st
-from powerhead.limits.controller.core_files import certified_check_st, core_st
+from powerhead.limits.controller.core_files import certified_check_st, core_st, paper_check_st
 from powerhead.robot.head import Head
 
 DATA = Path(__file__).parent / "data"
@@ -24,7 +23,7 @@ def main() -> None:
         "golden_core_paper.st": core_st(head),
         "golden_core_box.st": core_st(head, GOLDEN_BOX),
         "golden_certified_paper.st": certified_check_st(certified_check_for(head, PAPER_BOX)),
-        "golden_paper.st": render_st(paper_program(PaperCheck.for_head(head))),
+        "golden_paper.st": paper_check_st(PaperCheck.for_head(head)),
     }
     for name, text in files.items():
         (DATA / name).write_text(text)

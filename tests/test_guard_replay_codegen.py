@@ -17,8 +17,12 @@ from powerhead.kinematics.inverse import leg_lengths
 from powerhead.limits.checks.box import PAPER_BOX
 from powerhead.limits.checks.exact_check import ExactCheck
 from powerhead.limits.checks.paper_check import PaperCheck
-from powerhead.limits.controller.codegen import paper_program, render_c, render_st
-from powerhead.limits.controller.core_files import certified_check_c, certified_check_st
+from powerhead.limits.controller.core_files import (
+    certified_check_c,
+    certified_check_st,
+    paper_check_c,
+    paper_check_st,
+)
 from powerhead.limits.guard.limit_guard import GuardConfig, LimitGuard
 from powerhead.limits.paths.path_check import check_path
 from powerhead.robot.head import Head
@@ -155,7 +159,7 @@ def test_c_certified_equals_python(tmp_path: Path) -> None:
 
 def test_c_paper_equals_python(tmp_path: Path) -> None:
     check = PaperCheck.for_head(HEAD)
-    exe = compile_c_check(tmp_path, render_c(paper_program(check)))
+    exe = compile_c_check(tmp_path, paper_check_c(check))
     q = _test_legs(100_000)
     assert (run_c_check(exe, q) == check.inside(q)).all()
 
@@ -165,10 +169,7 @@ def test_structured_text_golden_files() -> None:
         certified_check_st(certified_check_for(HEAD, PAPER_BOX))
         == (DATA / "golden_certified_paper.st").read_text()
     )
-    assert (
-        render_st(paper_program(PaperCheck.for_head(HEAD)))
-        == (DATA / "golden_paper.st").read_text()
-    )
+    assert paper_check_st(PaperCheck.for_head(HEAD)) == (DATA / "golden_paper.st").read_text()
 
 
 def test_export_check_cli(tmp_path: Path) -> None:

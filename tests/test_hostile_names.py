@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 from conftest import build_core_library
 
-from powerhead.limits.controller.codegen import LABEL_LENGTH, label
+from powerhead.limits.controller.core import LABEL_LENGTH, label
 from powerhead.limits.controller.core_files import (
     core_files,
     core_st,

@@ -10,12 +10,14 @@ A NaN leg is outside.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from powerhead.limits.checks.box import PAPER_BOX, OperatingBox
 from powerhead.limits.checks.check import CheckResult, Judgement, MarginSummary
+from powerhead.limits.checks.check_kernels import paper_batch, paper_decide, paper_params
 from powerhead.limits.checks.thresholds import (
     PAPER_THRESHOLDS,
     Thresholds,
@@ -53,26 +55,25 @@ class PaperCheck:
             return cls(PAPER_THRESHOLDS, box)
         return cls(derive_thresholds(head, box), box)
 
+    @cached_property
+    def params(self) -> np.ndarray:
+        """The decision's table (Q_min, Q_max, Q'_max), m (:mod:`.check_kernels`)."""
+        t = self.thresholds
+        return paper_params(t.Q_min, t.Q_max, t.Qp_max)
+
     def inside(self, q: ArrayLike) -> NDArray[np.bool_]:
         """(N,) decision for legs ``q`` (N, 3) in m, by the compiled kernel on both cores."""
-        from powerhead.limits.checks.check_kernels import paper_batch
-
         q = np.ascontiguousarray(np.atleast_2d(np.asarray(q, dtype=float)))
-        t = self.thresholds
         out = np.empty(q.shape[0], dtype=np.bool_)
-        paper_batch(q, t.Q_min, t.Q_max, t.Qp_max, out)
+        paper_batch(q, self.params, out)
         return out
 
     def evaluate(self, q1: float, q2: float, q3: float) -> CheckResult:
-        """One sample's decision (the form a PLC runs) and its three margins (m); NaN is outside."""
+        """One sample's decision (the form a PLC runs: the kernel's own Python) and its three
+        margins (m); NaN is outside."""
         th = self.thresholds
         total = q1 + q2 + q3
-        inside = bool(
-            th.Q_min <= total <= th.Q_max
-            and abs(q1 - q2) <= th.Qp_max
-            and abs(q2 - q3) <= th.Qp_max
-            and abs(q3 - q1) <= th.Qp_max
-        )
+        inside = paper_decide.py_func(self.params, float(q1), float(q2), float(q3)) == 1
         margins = {
             "Q_min": total - th.Q_min,
             "Q_max": th.Q_max - total,
@@ -89,17 +90,7 @@ class PaperCheck:
             small = m["Q_min"]
             for name in ("Q_max", "Qp_max"):
                 small = np.where(m[name] < small, m[name], small)
-            th = self.thresholds
-            q1, q2, q3 = rows[:, 0], rows[:, 1], rows[:, 2]
-            total = q1 + q2 + q3
-            inside = (
-                (th.Q_min <= total)
-                & (total <= th.Q_max)
-                & (np.abs(q1 - q2) <= th.Qp_max)
-                & (np.abs(q2 - q3) <= th.Qp_max)
-                & (np.abs(q3 - q1) <= th.Qp_max)
-            )
-        return np.ones(len(rows), dtype=np.bool_), inside, small
+        return np.ones(len(rows), dtype=np.bool_), self.inside(rows), small
 
     def judge(
         self, q1: float, q2: float, q3: float, rows: ArrayLike, probe: float = 0.0

@@ -47,6 +47,23 @@ import numpy as np
 
 from powerhead.exceptions import CoreSubsetError
 
+#: The characters of a user's text (a head name) that may appear in a generated file: no quote,
+#: backslash, asterisk, dollar, backtick, semicolon or line break, so it can close no comment
+#: (C ``*/``, Structured Text ``*)``), string or HAL/INI line, and starts no code.
+_LABEL_CHARS = frozenset(
+    "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789 _.,:+-=()[]#%/@"
+)
+#: The longest label written.
+LABEL_LENGTH = 60
+
+
+def label(text: str) -> str:
+    """``text`` as it may appear in a generated file (a comment, a title string): each other
+    character becomes ``_``, and a long text is cut (ending in ``...``)."""
+    safe = "".join(c if c in _LABEL_CHARS else "_" for c in text)
+    return safe if len(safe) <= LABEL_LENGTH else safe[: LABEL_LENGTH - 3] + "..."
+
+
 #: Parameter vectors that become constant tables of the generated code.
 TABLES = ("p", "mc", "g", "ct")
 #: Scalar parameters that are ints.

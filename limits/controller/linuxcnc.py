@@ -30,7 +30,7 @@ from powerhead.limits.checks.box import OperatingBox
 from powerhead.limits.checks.check import angle_unit
 from powerhead.limits.checks.exact_check import EXACT_NAMES, ExactCheck
 from powerhead.limits.checks.exact_kernel import N_MARGINS
-from powerhead.limits.controller.codegen import label
+from powerhead.limits.controller.core import label
 from powerhead.limits.controller.core_files import core_files
 from powerhead.limits.controller.machine_guard_kernel import N_MACHINE_STATE, StopModel
 from powerhead.limits.controller.tool_table import TOOL_TABLE

@@ -28,8 +28,12 @@ from powerhead.limits.checks.box import OperatingBox
 from powerhead.limits.checks.evaluation import draw
 from powerhead.limits.checks.exact_check import ExactCheck
 from powerhead.limits.checks.paper_check import PaperCheck
-from powerhead.limits.controller.codegen import paper_program, render_c
-from powerhead.limits.controller.core_files import certified_check_c, core_files, exact_check_c
+from powerhead.limits.controller.core_files import (
+    certified_check_c,
+    core_files,
+    exact_check_c,
+    paper_check_c,
+)
 from powerhead.limits.controller.linuxcnc import linuxcnc_files
 from powerhead.limits.guard.limit_guard import LimitGuard
 from powerhead.robot.head import Head
@@ -393,7 +397,7 @@ def run_bench(quick: bool = False, tiny: bool = False) -> dict[str, Any]:
     with tempfile.TemporaryDirectory() as tmp:
         q_c = q[: min(n, 1_000_000)]
         res["c_check_ns"] = _c_check_ns(certified_check_c(certified), q_c, Path(tmp))
-        res["c_paper_check_ns"] = _c_check_ns(render_c(paper_program(paper)), q_c, Path(tmp))
+        res["c_paper_check_ns"] = _c_check_ns(paper_check_c(paper), q_c, Path(tmp))
         res["c_exact_check_ns"] = _c_check_ns(exact_check_c(head), q_c, Path(tmp))
         res["c_guard_step_ns"] = _c_guard_ns(head, circle, Path(tmp), dt_circle)
         res["c_guard_near_ns"] = _c_guard_ns(head, near, Path(tmp), 1e-3)

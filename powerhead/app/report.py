@@ -42,8 +42,12 @@ from powerhead.limits.checks.evaluation import evaluate
 from powerhead.limits.checks.exact_check import ExactCheck
 from powerhead.limits.checks.paper_check import PaperCheck
 from powerhead.limits.checks.thresholds import PAPER_THRESHOLDS, derive_thresholds, is_paper_head
-from powerhead.limits.controller.codegen import paper_program, render_c, render_st
-from powerhead.limits.controller.core_files import certified_check_c, certified_check_st
+from powerhead.limits.controller.core_files import (
+    certified_check_c,
+    certified_check_st,
+    paper_check_c,
+    paper_check_st,
+)
 from powerhead.limits.guard.limit_guard import LimitGuard
 from powerhead.limits.paths.replay import replay
 from powerhead.robot.head import Head
@@ -249,10 +253,9 @@ def build_report(
     # 7. Controller code
     cdir = out / "controller"
     cdir.mkdir(exist_ok=True)
-    paper_program_ = paper_program(paper_check)
     for method, c_text, st_text in (
         ("certified", certified_check_c(certified), certified_check_st(certified)),
-        ("paper", render_c(paper_program_), render_st(paper_program_)),
+        ("paper", paper_check_c(paper_check), paper_check_st(paper_check)),
     ):
         write_text_atomic(cdir / f"check_{method}.c", c_text)
         write_text_atomic(cdir / f"check_{method}.st", st_text)

@@ -11,12 +11,13 @@ from powerhead.app.commands.common import add_box_options, add_head_option, box_
 from powerhead.app.paths import output_file
 from powerhead.exceptions import InputError
 from powerhead.limits.checks.paper_check import PaperCheck
-from powerhead.limits.controller.codegen import paper_program, render_c, render_st
 from powerhead.limits.controller.core_files import (
     certified_check_c,
     certified_check_st,
     exact_check_c,
     exact_check_st,
+    paper_check_c,
+    paper_check_st,
 )
 
 
@@ -55,8 +56,8 @@ def run(args: argparse.Namespace) -> int:
         check = certified_check_for(head, box)
         text = certified_check_c(check) if args.lang == "c" else certified_check_st(check)
     else:
-        program = paper_program(PaperCheck.for_head(head, box))
-        text = render_c(program) if args.lang == "c" else render_st(program)
+        paper = PaperCheck.for_head(head, box)
+        text = paper_check_c(paper) if args.lang == "c" else paper_check_st(paper)
     write_text_atomic(args.out, text)
     print(
         f"wrote the {args.method} check of head {head.name!r} as {args.lang.upper()} to {args.out}"
