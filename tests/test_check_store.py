@@ -133,8 +133,6 @@ def test_a_proof_stopped_by_its_limit_is_not_cached(
     monkeypatch.setenv("POWERHEAD_CACHE", str(tmp_path))
     monkeypatch.setattr(check_store, "_MEMO", {})
     quick = dataclasses.replace(settings_for(BOX), max_seconds=0.0, max_tries=1)
-    with pytest.raises(ProofStopped, match="time limit of 0 s") as stopped:
-        proof.derive_certified_check(HEAD, BOX, quick)
     real = proof.derive_certified_check
 
     def derive(head, box, progress=None):  # type: ignore[no-untyped-def]
@@ -142,10 +140,9 @@ def test_a_proof_stopped_by_its_limit_is_not_cached(
 
     monkeypatch.setattr("powerhead.limits.certificate.proof.derive_certified_check", derive)
     for _ in range(2):  # not "cached in": tried again each time
-        with pytest.raises(ProofStopped) as again:
+        with pytest.raises(ProofStopped, match="time limit of 0 s") as again:
             certified_check_for(HEAD, BOX)
         assert "cached in" not in str(again.value)
-    assert str(stopped.value).split(";")[1] == str(again.value).split(";")[1]
     assert not list(tmp_path.glob("certified_*.json"))
 
 

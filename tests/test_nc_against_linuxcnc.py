@@ -48,7 +48,13 @@ PROGRAMS = {
         "G1 X-5 Z20 A-8 B6 F200",
         "G1 X0 Z0 A0 B0 F400",
     ],
-    "inverse_time": ["G21 G90 G61 G93", "G1 X10 Y5 F6", "G1 A5 B5 F4", "G1 X0 Y0 A0 B0 F3", "G94"],
+    "inverse_time": [
+        "G21 G90 G61 G93",
+        "G1 X10 Y5 F60",
+        "G1 A5 B5 F40",
+        "G1 X0 Y0 A0 B0 F30",
+        "G94",
+    ],
     # Feed per revolution follows the spindle's speed feedback (the exported machine's is its
     # command): 0.5 mm/rev and 0.1 deg/rev at 1200 rev/min, in mm and in inch.
     "per_revolution": [
@@ -117,21 +123,37 @@ def _programs() -> dict[str, list[str]]:
     return {**PROGRAMS, **{name: lines for name, (_, lines) in BLENDED.items()}}
 
 
-def _plan(files: dict[str, str]) -> tuple[list[str], dict[str, object]]:
-    cmds = ["home"]
-    for name, lines in _programs().items():
-        files[f"{name}.ngc"] = _text(lines)
-        cmds += [f"program {name}.ngc", "wait 0.3"]
-    return cmds, {}
+#: The programs shared out between two machines that run at once, about 50 s of motion each.
+MACHINES = {
+    "nc_a": ["rotary_inch", "mixed", "inverse_time", "per_revolution", "linear_mm"],
+    "nc_b": ["linear_inch", "rapids", "arcs", *BLENDED],
+}
 
 
-register("nc", HEAD, _plan)
+def _plan_of(names: list[str]):  # type: ignore[no-untyped-def]
+    def plan(files: dict[str, str]) -> tuple[list[str], dict[str, object]]:
+        cmds = ["home"]
+        for name in names:
+            files[f"{name}.ngc"] = _text(_programs()[name])
+            cmds += [f"program {name}.ngc", "wait 0.3"]
+        return cmds, {}
+
+    return plan
+
+
+for _tag, _names in MACHINES.items():
+    register(_tag, HEAD, _plan_of(_names))
 
 
 @pytest.fixture(scope="module")
-def recorded() -> Run:
-    """The programs run on the exported machine (at once with the other machines' runs)."""
-    return runs()["nc"][0]
+def recorded() -> dict[str, Run]:
+    """The programs run on the exported machines (at once with the other machines' runs), by
+    machine."""
+    return {tag: runs()[tag][0] for tag in MACHINES}
+
+
+def _machine(name: str) -> str:
+    return next(tag for tag, names in MACHINES.items() if name in names)
 
 
 @pytest.fixture(scope="module")
@@ -160,25 +182,29 @@ def _bursts(run: Run) -> list[tuple[int, int]]:
     return list(zip(starts.tolist(), ends.tolist(), strict=True))
 
 
-def test_every_program_ran(recorded: Run) -> None:
-    for r in recorded.results:
-        assert r["ok"], r
-    assert len(_bursts(recorded)) == len(_programs())
+def test_every_program_ran(recorded: dict[str, Run]) -> None:
+    assert sorted(n for names in MACHINES.values() for n in names) == sorted(_programs())
+    for tag, run in recorded.items():
+        for r in run.results:
+            assert r["ok"], r
+        assert len(_bursts(run)) == len(MACHINES[tag])
 
 
-def _burst(recorded: Run, name: str) -> tuple[int, int]:
-    return _bursts(recorded)[list(_programs()).index(name)]
+def _burst(recorded: dict[str, Run], name: str) -> tuple[Run, int, int]:
+    run = recorded[_machine(name)]
+    first, last = _bursts(run)[MACHINES[_machine(name)].index(name)]
+    return run, first, last
 
 
 @pytest.mark.parametrize(
     ("name", "rel"), [(n, 0.01) for n in PROGRAMS] + [(n, 0.03) for n in BLENDED]
 )
 def test_duration_within_1_percent_under_g61_and_3_percent_under_g64(
-    recorded: Run, predicted: dict[str, ProgramResult], name: str, rel: float
+    recorded: dict[str, Run], predicted: dict[str, ProgramResult], name: str, rel: float
 ) -> None:
-    first, last = _burst(recorded, name)
+    run, first, last = _burst(recorded, name)
     # A dwell's rest is inside the burst: the machine stands still there.
-    measured = (last - first + 1) * recorded.period
+    measured = (last - first + 1) * run.period
     assert predicted[name].duration == pytest.approx(measured, rel=rel), (
         predicted[name].duration,
         measured,
@@ -187,11 +213,11 @@ def test_duration_within_1_percent_under_g61_and_3_percent_under_g64(
 
 @pytest.mark.parametrize("name", list(_programs()))
 def test_joints_at_the_same_path_point_within_10_um(
-    recorded: Run, predicted: dict[str, ProgramResult], name: str
+    recorded: dict[str, Run], predicted: dict[str, ProgramResult], name: str
 ) -> None:
-    first, last = _burst(recorded, name)
-    world = np.column_stack([recorded.column(a) for a in "XYZAB"])
-    joints = np.column_stack([recorded.column(j) for j in ("tx", "ty", "q1", "q2", "q3")])
+    run, first, last = _burst(recorded, name)
+    world = np.column_stack([run.column(a) for a in "XYZAB"])
+    joints = np.column_stack([run.column(j) for j in ("tx", "ty", "q1", "q2", "q3")])
     nc = predicted[name]
     # The recorded joints trail the planned axes by 3 servo periods (the cubic interpolation).
     k = np.arange(first, last - 3)

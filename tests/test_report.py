@@ -29,6 +29,14 @@ def test_report_files(report_dir: Path) -> None:
     index = (report_dir / "index.html").read_text()
     for rel in summary["files"].values():
         assert f'href="{rel}"' in index
+    # Every picture is shown once, each with a caption that says what it shows.
+    from powerhead.app.report import FIGURE_CAPTIONS
+
+    pngs = [rel for rel in summary["files"].values() if rel.endswith(".png")]
+    for rel in pngs:
+        assert index.count(f'src="{rel}"') == 1, rel
+        shown_in_own_section = rel.startswith(("figures/", "experiment/"))
+        assert shown_in_own_section or Path(rel).name in FIGURE_CAPTIONS, rel
 
 
 def test_report_key_numbers(report_dir: Path) -> None:
@@ -42,6 +50,9 @@ def test_report_key_numbers(report_dir: Path) -> None:
     md = (report_dir / "summary.md").read_text()
     assert md.index("Cross-validation passed") < md.index("## Key numbers")
     assert "false accepts" in md
+    # The heading is followed by its numbers, not by another section.
+    after = [x for x in md.split("## Key numbers", 1)[1].splitlines() if x.strip()]
+    assert after[0].startswith("- "), after[:3]
 
 
 def _evaluation() -> dict[str, object]:

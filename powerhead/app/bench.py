@@ -334,10 +334,10 @@ def nc_timing(lines: int, repeat: int) -> tuple[float, float, int]:
     return n / best_seconds(lambda: check_program(head, mach, program), repeat), end_to_end, n
 
 
-def nc_cli_seconds(lines: int, out: bool, repeat: int) -> float:
+def nc_cli_seconds(lines: int, out: bool, repeat: int, warm: bool = True) -> float:
     """Best wall seconds of ``powerhead nc`` (a fresh process, as a user runs it) on
     :func:`nc_program_text` of ``lines`` lines, with ``--out`` or not, after one warm-up run
-    (numba's and the axis limits' caches filled); NaN without rs274."""
+    (numba's and the axis limits' caches filled; ``warm=False`` skips it); NaN without rs274."""
     if shutil.which("rs274") is None:
         return math.nan
     with tempfile.TemporaryDirectory() as tmp:
@@ -345,7 +345,7 @@ def nc_cli_seconds(lines: int, out: bool, repeat: int) -> float:
         path.write_text(nc_program_text(lines), encoding="utf-8")
         argv = [sys.executable, "-m", "powerhead.app.cli_entry", "nc", str(path)]
         best = math.inf
-        for k in range(repeat + 1):
+        for k in range(repeat + 1) if warm else range(1, repeat + 1):
             extra = ["--out", str(Path(tmp) / f"out{k}")] if out else []
             start = time.perf_counter()
             subprocess.run([*argv, *extra], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -416,8 +416,8 @@ def run_bench(quick: bool = False, tiny: bool = False) -> dict[str, Any]:
     )
 
     # The program's header is 3 lines: 7 moves make a 10-line program.
-    res["nc_cli_10_lines_s"] = nc_cli_seconds(7, False, 1 if tiny else 3)
-    res["nc_cli_1e5_lines_out_s"] = nc_cli_seconds(100 if tiny else 100_000, True, 1)
+    res["nc_cli_10_lines_s"] = nc_cli_seconds(7, False, 1 if tiny else 3, warm=not tiny)
+    res["nc_cli_1e5_lines_out_s"] = nc_cli_seconds(100 if tiny else 100_000, True, 1, not tiny)
 
     # Scaling with N (IK, FK, exact) and with the workspace resolution.
     sizes = (

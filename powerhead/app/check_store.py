@@ -29,6 +29,7 @@ from collections.abc import Callable
 from functools import cache
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 from powerhead._atomic import write_text_atomic
 from powerhead.app.progress import progress_bar
@@ -233,9 +234,7 @@ def certified_check_for(
         try:
             if progress is None:
                 with progress_bar(1000, f"proving {head.name!r}", unit="‰ of poses") as bar:
-                    check = derive_certified_check(
-                        head, box, progress=lambda f, _: bar.update(int(1000 * f) - bar.n)
-                    )
+                    check = derive_certified_check(head, box, progress=proof_progress(bar))
             else:
                 check = derive_certified_check(head, box, progress=progress)
         except ProofStopped:
@@ -249,6 +248,17 @@ def certified_check_for(
     _ORIGIN[key] = origin
     _MEMO[key] = check
     return check
+
+
+def proof_progress(bar: Any) -> Callable[[float, str], None]:
+    """A proof's progress on a tqdm ``bar`` of 1000 (‰ of the domain settled, so tqdm's
+    estimate of the time left follows the settled fraction), its cells in the postfix."""
+
+    def show(fraction: float, text: str) -> None:
+        bar.update(int(1000 * fraction) - bar.n)
+        bar.set_postfix_str(text, refresh=False)
+
+    return show
 
 
 def _store(path: Path, entry: dict[str, object]) -> None:

@@ -28,6 +28,7 @@ from powerhead.app.table_io import write_columns
 from powerhead.kinematics.inverse import inverse_kinematics
 from powerhead.limits.checks.thresholds import Thresholds
 from powerhead.robot.head import Head
+from powerhead.robot.machine import Machine
 from powerhead.types import FloatArray
 
 Z_TOOL = 1.1687
@@ -117,10 +118,16 @@ def explanation(summary: dict[str, Any]) -> str:
 
 
 def write_experiment(
-    head: Head, out: Path, thresholds: Thresholds, leg_speed_max: float
+    head: Head,
+    out: Path,
+    thresholds: Thresholds,
+    leg_speed_max: float,
+    machine_leg_speed: float | None = None,
 ) -> dict[str, Any]:
     """experiment.csv, experiment.json and the figures (Fig. 5 and Figs. 10-12 analogues, leg
-    speeds) into ``out``; returns the summary with the files."""
+    speeds) into ``out``; returns the summary with the files. The leg speeds are drawn against
+    the machine's leg limit (m/s; default the [machine] table's) and the guard's fault
+    threshold ``leg_speed_max`` (m/s)."""
     out.mkdir(parents=True, exist_ok=True)
     run = reconstruct(head)
     t, q, psi = run["t"], run["q"], run["psi"]
@@ -184,9 +191,16 @@ def write_experiment(
     ax = axes[1, 1]
     for i in range(3):
         ax.plot(t, 1e3 * speed[:, i], lw=1, label=f"dq{i + 1}/dt")
+    machine_max = Machine().leg_speed_max if machine_leg_speed is None else machine_leg_speed
     for sign in (1, -1):
-        ax.axhline(sign * 1e3 * leg_speed_max, color="tab:red", lw=1, ls="--")
-    ax.set_title(f"Leg speeds (limit ±{1e3 * leg_speed_max:.0f} mm/s)")
+        ax.axhline(sign * 1e3 * machine_max, color="tab:red", lw=1, ls="--",
+                   label="machine's leg limit" if sign > 0 else None)  # fmt: skip
+        ax.axhline(sign * 1e3 * leg_speed_max, color="tab:gray", lw=1, ls=":",
+                   label="guard's fault threshold" if sign > 0 else None)  # fmt: skip
+    ax.set_title(
+        f"Leg speeds (machine limit ±{1e3 * machine_max:.0f} mm/s, "
+        f"guard fault ±{1e3 * leg_speed_max:.0f} mm/s)"
+    )
     ax.set_xlabel("t [s]")
     ax.set_ylabel("speed [mm/s]")
     ax.legend(fontsize=7)

@@ -17,6 +17,7 @@ from matplotlib.colors import ListedColormap
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 from matplotlib.projections.polar import PolarAxes
+from matplotlib.ticker import FuncFormatter
 
 from powerhead.app.plots import save
 from powerhead.app.table_io import write_columns
@@ -124,6 +125,7 @@ def plot_attitude_maps(maps: list[AttitudeMap], path: Path) -> None:
             fontsize=10,
         )
         ax.set_rlim(0, th_d[-1])
+        ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"θ {v:.0f}°"))
         ax.set_rlabel_position(100)
         ax.tick_params(labelsize=8)
     handles: list[Any] = [Patch(facecolor=c, edgecolor="0.4", label=lab) for lab, c in CATEGORIES]

@@ -154,7 +154,7 @@ def plot_polar(ws: Workspace, path: Path, n_curves: int = 7) -> None:
             np.append(ws.psi, ws.psi[0]),
             np.append(r, r[0]),
             color=cmap(n / max(1, len(picks) - 1)),
-            label=f"z = {ws.z[k]:.3f} m",
+            label=f"z_platform = {ws.z[k]:.3f} m",
         )
     ax.set_title("reachable θ_max [deg] against ψ")
     ax.legend(loc="lower left", bbox_to_anchor=(1.02, 0.0), fontsize=8)
@@ -205,7 +205,7 @@ def plot_dexterous(ws: Workspace, path: Path) -> None:
 
 def plot_table2(head: Head, table: dict[str, np.ndarray], path: Path) -> None:
     """Table 2 reproduction: Q max/min over ψ against the paper's values."""
-    fig, ax = plt.subplots(figsize=(7, 4.5))
+    fig, ax = plt.subplots(figsize=(9, 4.5))
     for t in np.unique(table["theta_deg"]):
         sel = table["theta_deg"] == t
         z = table["z_platform"][sel]
@@ -223,9 +223,10 @@ def plot_table2(head: Head, table: dict[str, np.ndarray], path: Path) -> None:
     ax.set_ylabel("Q − 3·z_platform [m]")
     ax.set_title(
         "Table 2: leg sum max (o paper, — ours) and min (x paper, -- ours); "
-        f"largest gap {err:.1e} m"
+        f"largest gap {err:.1e} m",
+        fontsize=9,
     )
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.02, 0.5))
     ax.grid(alpha=0.3)
     save(fig, path)
 
@@ -236,7 +237,10 @@ def plot_table3(head: Head, table: dict[str, np.ndarray], path: Path) -> None:
     for z in np.unique(table["z_platform"]):
         sel = table["z_platform"] == z
         line = ax.plot(
-            table["theta_deg"][sel], table["Qp_max_powerhead"][sel], "-", label=f"z = {z:.4f} m"
+            table["theta_deg"][sel],
+            table["Qp_max_powerhead"][sel],
+            "-",
+            label=f"z_platform = {z:.4f} m",
         )[0]
         ax.plot(
             table["theta_deg"][sel], table["Qp_max"][sel], "o", mfc="none", color=line.get_color()
@@ -265,15 +269,20 @@ def _plottable(q: np.ndarray) -> np.ndarray:
     return np.where(np.isfinite(q) & (np.abs(q) < 1e3), q, np.nan)
 
 
+#: The legs' colours in the replay figures: none of them is a guard state's colour.
+LEG_COLORS = ("tab:blue", "tab:purple", "tab:brown")
+
+
 def plot_replay_legs(t: np.ndarray, q: np.ndarray, states: list[str], path: Path) -> None:
     """Fig. 10: the leg lengths over time, samples coloured by the guard's state."""
     q = _plottable(q)
     fig, ax = plt.subplots(figsize=(7, 4))
     for i in range(3):
-        ax.plot(np.arange(len(t)), q[:, i], "-", lw=1, label=f"q{i + 1}")
-    ax.scatter(
-        np.arange(len(t)), q.max(axis=1), s=8, c=_state_colors(states), label="state (max leg)"
-    )
+        ax.plot(np.arange(len(t)), q[:, i], "-", lw=1, color=LEG_COLORS[i], label=f"q{i + 1}")
+    colors = _state_colors(states)
+    ax.scatter(np.arange(len(t)), q.max(axis=1), s=8, c=colors, zorder=3)
+    for state in dict.fromkeys(states):  # one legend entry per state present
+        ax.scatter([], [], s=8, c=_state_colors([state]), label=f"guard: {state} (longest leg)")
     ax.set_xlabel("sample")
     ax.set_ylabel("leg length [m]")
     ax.set_title("Leg lengths (cf. the paper's Fig. 10)")
@@ -286,15 +295,23 @@ def plot_replay_speeds(t: np.ndarray, q: np.ndarray, speed_max: float, path: Pat
     """The legs' speeds between samples (mm/s), with the guard's largest credible speed."""
     q = _plottable(q)
     fig, ax = plt.subplots(figsize=(7, 4))
+    dt = np.diff(t)
     with np.errstate(invalid="ignore", divide="ignore"):
-        v = np.diff(q, axis=0) / np.diff(t)[:, None]
+        v = np.diff(q, axis=0) / dt[:, None]
+    # No line across a gap in the record (over 5 times the typical step): the speed there is
+    # an average over the gap, drawn as a lone point.
+    gap = dt > 5.0 * np.median(dt) if dt.size else np.zeros(0, dtype=bool)
     for i in range(3):
-        ax.plot(t[1:], 1e3 * v[:, i], ".-", ms=3, lw=1, label=f"dq{i + 1}/dt")
+        ax.plot(t[1:], 1e3 * v[:, i], ".", ms=3, color=LEG_COLORS[i])
+        line = np.where(gap, np.nan, 1e3 * v[:, i])
+        ax.plot(t[1:], line, "-", lw=1, color=LEG_COLORS[i], label=f"dq{i + 1}/dt")
     for sign in (1.0, -1.0):
         ax.axhline(sign * 1e3 * speed_max, color="tab:red", ls="--", lw=1)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("leg speed [mm/s]")
-    ax.set_title(f"Leg speeds between samples (limit ±{1e3 * speed_max:.0f} mm/s)")
+    ax.set_title(
+        f"Leg speeds between samples (guard's fault threshold ±{1e3 * speed_max:.0f} mm/s)"
+    )
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     save(fig, path)

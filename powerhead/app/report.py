@@ -421,6 +421,33 @@ def _verdict(s: dict[str, Any]) -> str:
     return "CROSS-VALIDATION FAILED: " + "; ".join(failed) + ". Do not trust the numbers below."
 
 
+#: What each plot of the report shows and how to read it, by file name.
+FIGURE_CAPTIONS = {
+    "envelope.png": "the reachable workspace's envelope (the tool point's positions, m) from "
+    "three viewpoints; shading follows the surface's slope, not a margin.",
+    "theta_max_polar.png": "the largest reachable nutation θ (deg, radial) for each precession "
+    "ψ around, one curve per platform height z_platform (m).",
+    "dexterous_theta_max.png": "the dexterous θ_max (deg: the largest θ reachable at every ψ) "
+    "against the platform height z_platform (m), each point coloured by the limit that binds "
+    "it; the grey curve is the largest θ reachable at some ψ.",
+    "sections.png": "sections of the workspace at several tool heights z_tool (m): inside each "
+    "filled region the tool point is reachable.",
+    "table2_leg_sum.png": "the paper's Table 2 reproduced: the largest and smallest leg sum Q "
+    "over ψ, drawn as Q − 3·z_platform (m) against z_platform, one colour per θ; the markers "
+    "are the paper's values (o largest, x smallest).",
+    "table3_leg_difference.png": "the paper's Table 3 reproduced: the largest leg difference "
+    "Q'_max over ψ (m) against θ, one curve per z_platform, the paper's values as markers.",
+    "fig10_legs.png": "the experiment's leg lengths (m) sample by sample, as in the paper's Fig. "
+    "10; the dots give the guard's state at each sample on the longest leg.",
+    "fig11_leg_sum.png": "Q = q1 + q2 + q3 (m) per sample against the paper's thresholds Q_min "
+    "and Q_max (cf. Fig. 11): inside the band, the paper's check accepts the sum.",
+    "fig12_leg_differences.png": "the pairwise leg differences (m) per sample against ±Q'_max "
+    "(cf. Fig. 12).",
+    "leg_speeds.png": "the legs' speeds between consecutive samples (mm/s) against the guard's "
+    "fault threshold; no line is drawn across a gap in the record.",
+}
+
+
 def render_markdown(s: dict[str, Any]) -> str:
     """summary.md: verdict, key numbers, cross-validation table, file list."""
     lines = [
@@ -431,8 +458,8 @@ def render_markdown(s: dict[str, Any]) -> str:
         "## Key numbers",
         "",
     ]
-    if "figures" in s:
-        lines[5:5] = [
+    if "figures" in s:  # before "## Key numbers", whose items follow it
+        lines[4:4] = [
             "## The paper's check, pictured",
             "",
             "![attitude maps](figures/attitude_maps.png)",
@@ -491,10 +518,17 @@ def render_html(s: dict[str, Any]) -> str:
     links = "".join(
         f'<li><a href="{esc(p)}">{esc(label)}</a></li>' for label, p in s["files"].items()
     )
-    top = {"figures/attitude_maps.png", "figures/theta_reach.png"}
+    # Shown in their own sections above: not again under "Plots".
+    top = {
+        "figures/attitude_maps.png",
+        "figures/theta_reach.png",
+        "experiment/experiment.png",
+        "experiment/fig5_legs_vs_psi.png",
+    }
     images = "".join(
-        f'<figure><img src="{esc(p)}" alt="{esc(label)}" style="max-width:640px">'
-        f"<figcaption>{esc(label)}</figcaption></figure>"
+        f'<figure><img src="{esc(p)}" alt="{esc(label)}" style="max-width:900px;width:100%">'
+        f"<figcaption><b>{esc(p)}</b>: {esc(FIGURE_CAPTIONS.get(Path(p).name, label))}"
+        "</figcaption></figure>"
         for label, p in s["files"].items()
         if p.endswith(".png") and p not in top
     )

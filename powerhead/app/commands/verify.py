@@ -35,7 +35,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 def run(args: argparse.Namespace) -> int:
     import dataclasses
 
-    from powerhead.app.check_store import entry_of
+    from powerhead.app.check_store import entry_of, proof_progress
     from powerhead.app.progress import progress_bar
     from powerhead.limits.certificate.fit import settings_for
     from powerhead.limits.certificate.proof import prove
@@ -74,9 +74,8 @@ def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     with progress_bar(1000, f"re-proving {head.name!r}", unit="‰ of poses") as bar:
         summary = prove(
-            head, check, box, fit, lambda f, _: bar.update(int(1000 * f) - bar.n),
-            deadline=start + args.max_seconds,
-        )  # fmt: skip
+            head, check, box, fit, proof_progress(bar), deadline=start + args.max_seconds
+        )
     summary.pop("unsettled_cells", None)
     outcome.update(
         verdict="proven" if summary["proven"] else "not proven",
