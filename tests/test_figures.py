@@ -177,3 +177,35 @@ def test_viewer_page_in_chromium(report_dir: Path, tmp_path: Path) -> None:
     assert errors == []
     assert info["legend"] and "binding" in info["label"] and "deg" in info["label"]
     _not_blank(tmp_path / "view.png")
+
+
+def test_a_section_with_a_hole_fills_only_the_ring() -> None:
+    """The sections plot fills a region from its loops, whatever their orientation: a loop
+    inside another is a hole. Drawn by Agg, as the figure is, and read back pixel by pixel."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    from matplotlib.patches import PathPatch
+
+    from powerhead.app.plots import _region_path
+
+    outer = np.array([[0.0, 0.0], [0.0, 4.0], [4.0, 4.0], [4.0, 0.0]])  # clockwise
+    hole = np.array([[1.0, 1.0], [1.0, 3.0], [3.0, 3.0], [3.0, 1.0]])  # clockwise too
+    island = np.array([[1.5, 1.5], [2.5, 1.5], [2.5, 2.5], [1.5, 2.5]])  # inside the hole
+    fig = Figure(figsize=(4, 4), dpi=50)
+    canvas = FigureCanvasAgg(fig)
+    ax = fig.add_axes((0.0, 0.0, 1.0, 1.0))
+    ax.set_xlim(-1, 5)
+    ax.set_ylim(-1, 5)
+    ax.axis("off")
+    ax.add_patch(PathPatch(_region_path([outer, hole, island]), facecolor="black", lw=0))
+    canvas.draw()
+    image = np.asarray(canvas.buffer_rgba())
+
+    def filled(x: float, y: float) -> bool:
+        px, py = ax.transData.transform((x, y))
+        return bool(image[image.shape[0] - 1 - int(py), int(px), 0] < 128)
+
+    assert filled(0.5, 0.5) and filled(3.5, 2.0)  # the ring
+    assert not filled(1.2, 2.0)  # the hole
+    assert filled(2.0, 2.0)  # the island inside the hole
+    assert not filled(4.5, 4.5)

@@ -35,8 +35,10 @@ def check_nc_file(
     lengths and diameters (cutter compensation) are in mm.
 
     Raises:
-        InputError: a missing file, the interpreter missing or stopping on an error, a step
-            that is not positive or is absurdly small.
+        InputError: a missing file, the interpreter stopping on an error in the program, a
+            step that is not positive or is absurdly small.
+        ToolMissingError: rs274 is not installed (the message says how to install it).
+        ToolTimeoutError: the interpreter ran past its time limit.
     """
     head = head or Head()
     machine = machine or Machine()

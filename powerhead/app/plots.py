@@ -12,6 +12,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.patches import PathPatch
+from matplotlib.path import Path as MplPath
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
 from powerhead._atomic import atomic_path
@@ -117,26 +119,65 @@ def envelope_sections(mesh: trimesh.Trimesh, levels: np.ndarray) -> dict[str, np
     return {k: np.asarray(v) for k, v in cols.items()}
 
 
+def _region_path(loops: list[np.ndarray]) -> MplPath:
+    """One filled region from its boundary loops (k, 2): a loop inside an odd number of the
+    others is a hole. Outer loops run counter-clockwise and holes clockwise, so the region fills
+    alike under the nonzero and the even-odd rule."""
+    shapes = [MplPath(loop) for loop in loops]
+    parts = []
+    for i, loop in enumerate(loops):
+        depth = sum(shapes[j].contains_point(loop[0]) for j in range(len(loops)) if j != i)
+        x, y = loop[:, 0], loop[:, 1]
+        ccw = 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y)) > 0.0
+        hole = depth % 2 == 1
+        parts.append(loop if ccw != hole else loop[::-1])
+    verts = np.concatenate([np.vstack([p, p[:1]]) for p in parts])
+    codes = np.concatenate(
+        [[MplPath.MOVETO] + [MplPath.LINETO] * (len(p) - 1) + [MplPath.CLOSEPOLY] for p in parts]
+    )
+    return MplPath(verts, codes)
+
+
 def plot_sections(ws: Workspace, sections: dict[str, np.ndarray], path: Path) -> None:
-    """The tool-point workspace cut at several z_tool, like the paper's Fig. 4 stereogram."""
+    """The tool-point workspace cut at several z_tool, like the paper's Fig. 4 stereogram: one
+    panel per height, the reachable region filled."""
     levels = np.unique(sections["z_tool"])
-    fig, ax = plt.subplots(figsize=(7, 6.5))
+    cols = 3
+    rows = max(1, math.ceil(len(levels) / cols))
+    fig, axes = plt.subplots(
+        rows, cols, figsize=(4.2 * cols, 4.0 * rows), squeeze=False, constrained_layout=True
+    )
     cmap = plt.get_cmap("viridis")
     span = max(np.ptp(levels), 1e-12) if levels.size else 1.0
-    for z in levels:
+    pad = 0.02
+    lim_x = (sections["x"].min() - pad, sections["x"].max() + pad) if levels.size else (-1, 1)
+    lim_y = (sections["y"].min() - pad, sections["y"].max() + pad) if levels.size else (-1, 1)
+    for ax, z in zip(axes.ravel(), levels, strict=False):
         color = cmap((z - levels.min()) / span)
-        first = True
-        for loop in np.unique(sections["loop"][sections["z_tool"] == z]):
-            sel = sections["loop"] == loop
-            ax.plot(sections["x"][sel], sections["y"][sel], color=color, lw=1.4,
-                    label=f"z_tool = {z:.3f} m" if first else None)  # fmt: skip
-            first = False
-    ax.set_aspect("equal")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.02, 0.5))
-    ax.set_title(f"Sections of the tool-point workspace, head {ws.head.name!r}")
+        at = sections["z_tool"] == z
+        loops = [
+            np.column_stack([sections["x"][at & (sections["loop"] == k)],
+                             sections["y"][at & (sections["loop"] == k)]])
+            for k in np.unique(sections["loop"][at])
+        ]  # fmt: skip
+        loops = [lp for lp in loops if len(lp) >= 3]
+        if loops:
+            ax.add_patch(PathPatch(_region_path(loops), facecolor=color, alpha=0.35, lw=0))
+            for lp in loops:
+                ax.plot(*np.vstack([lp, lp[:1]]).T, color=color, lw=1.2)
+        ax.set_xlim(*lim_x)
+        ax.set_ylim(*lim_y)
+        ax.set_aspect("equal")
+        ax.set_title(f"z_tool = {z:.3f} m", fontsize=10)
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.grid(alpha=0.3)
+    for ax in axes.ravel()[len(levels) :]:
+        ax.set_visible(False)
+    fig.suptitle(
+        f"Sections of the tool-point workspace of head {ws.head.name!r}: "
+        "the tool point is reachable inside each filled region"
+    )
     save(fig, path)
 
 
