@@ -148,3 +148,23 @@ def test_csv_columns_read_back_as_written() -> None:
     assert list(got[3]) == cols["s"].tolist()
     assert list(got[4]) == ["1.5", "t", "1", "2"] * (n // 4)
     assert list(got[5]) == ["inf", "-inf", "nan", "-0"] * (n // 4)
+
+
+def test_json_is_indented_when_small_and_compact_when_large(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Both read back as the same values; numpy arrays go over as lists, NaN and inf as null."""
+    import json
+
+    import numpy as np
+
+    from powerhead.app import json_io
+
+    data = {"a": np.array([1.0, np.nan, np.inf]), "b": np.arange(3), "c": np.array([True])}
+    want = {"a": [1.0, None, None], "b": [0, 1, 2], "c": [True]}
+    json_io.write_json(tmp_path / "small.json", data)
+    monkeypatch.setattr(json_io, "INDENT_UP_TO", 10)
+    json_io.write_json(tmp_path / "large.json", data)
+    small, large = (tmp_path / "small.json").read_text(), (tmp_path / "large.json").read_text()
+    assert json.loads(small) == json.loads(large) == want
+    assert "\n  " in small and large.count("\n") == 1

@@ -19,6 +19,12 @@ def to_jsonable(value: Any) -> Any:
     if isinstance(value, list | tuple):
         return [to_jsonable(v) for v in value]
     if isinstance(value, np.ndarray):
+        if value.dtype.kind in "biu":
+            return value.tolist()
+        if value.dtype.kind == "f":
+            if np.isfinite(value).all():
+                return value.tolist()
+            return np.where(np.isfinite(value), value, None).tolist()
         return to_jsonable(value.tolist())
     if isinstance(value, np.bool_ | bool):
         return bool(value)
@@ -30,6 +36,16 @@ def to_jsonable(value: Any) -> Any:
     return value
 
 
+#: Above this size (characters, compact) a document is written compact: Python's JSON encoder
+#: indents only in pure Python, ten times slower, and nobody reads megabytes by eye.
+INDENT_UP_TO = 1_000_000
+
+
 def write_json(path: Path, data: Any) -> None:
-    """Write ``data`` as indented JSON to ``path``, atomically."""
-    write_text_atomic(Path(path), json.dumps(to_jsonable(data), indent=2) + "\n")
+    """Write ``data`` as JSON to ``path``, atomically: indented, or compact past
+    :data:`INDENT_UP_TO` characters."""
+    plain = to_jsonable(data)
+    text = json.dumps(plain, separators=(",", ":"))
+    if len(text) <= INDENT_UP_TO:
+        text = json.dumps(plain, indent=2)
+    write_text_atomic(Path(path), text + "\n")

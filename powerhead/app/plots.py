@@ -392,6 +392,24 @@ def plot_replay_differences(t: np.ndarray, q: np.ndarray, thresholds: object, pa
     save(fig, path)
 
 
+#: Past this many samples a curve is drawn as its envelope: the smallest and largest value in
+#: each of ENVELOPE_BINS stretches of time, which is what a screen's pixels show anyway.
+ENVELOPE_BINS = 2000
+
+
+def _envelope(t: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(t, y) to draw: the samples themselves, or past 4·ENVELOPE_BINS samples each bin's
+    smallest and largest value (NaN ignored; a bin of NaN stays NaN) at the bin's first time."""
+    n = len(t)
+    if n <= 4 * ENVELOPE_BINS:
+        return t, y
+    starts = np.linspace(0, n, ENVELOPE_BINS, endpoint=False).astype(np.intp)
+    with np.errstate(invalid="ignore"):
+        low = np.fmin.reduceat(y, starts)
+        high = np.fmax.reduceat(y, starts)
+    return np.repeat(t[starts], 2), np.column_stack([low, high]).ravel()
+
+
 def plot_nc_program(
     t: np.ndarray,
     line: np.ndarray,
@@ -410,9 +428,9 @@ def plot_nc_program(
     fig, axes = plt.subplots(5, 1, figsize=(8, 11), sharex=True)
     ax_q, ax_v, ax_a, ax_len, ax_ang = axes
     for i in range(3):
-        ax_q.plot(t, joints[:, 2 + i], lw=1, label=f"q{i + 1}")
-        ax_v.plot(t, 1e3 * leg_speed[:, i], lw=1, label=f"dq{i + 1}/dt")
-        ax_a.plot(t, 1e3 * leg_accel[:, i], lw=1, label=f"d²q{i + 1}/dt²")
+        ax_q.plot(*_envelope(t, joints[:, 2 + i]), lw=1, label=f"q{i + 1}")
+        ax_v.plot(*_envelope(t, 1e3 * leg_speed[:, i]), lw=1, label=f"dq{i + 1}/dt")
+        ax_a.plot(*_envelope(t, 1e3 * leg_accel[:, i]), lw=1, label=f"d²q{i + 1}/dt²")
     ax_q.set_ylabel("leg length [mm]")
     for ax, limit, unit in ((ax_v, speed_max, "mm/s"), (ax_a, accel_max, "mm/s²")):
         for sign in (1.0, -1.0):
@@ -421,10 +439,11 @@ def plot_nc_program(
     for ax, values, unit in ((ax_len, 1e3 * length_margin, "mm"),
                              (ax_ang, np.degrees(angle_margin), "deg")):  # fmt: skip
         m = np.where(np.isfinite(values), values, np.nan)
-        ax.plot(t, m, lw=1, color="tab:blue")
+        ax.plot(*_envelope(t, m), lw=1, color="tab:blue")
         ax.axhline(0.0, color="tab:red", lw=1)
-        bad = ~(values >= 0)
-        if bad.any():
+        bad = np.flatnonzero(~(values >= 0))
+        if bad.size:
+            bad = bad[:: max(1, bad.size // (4 * ENVELOPE_BINS))]  # where, not how many
             ax.scatter(
                 t[bad], np.nan_to_num(m[bad], nan=0.0), s=6, color="tab:red", label="outside"
             )

@@ -149,6 +149,10 @@ def _column_cells(values: Sequence[object] | FloatArray) -> list[str]:
             return list(map(_FLOAT, values.tolist()))
         if kind in "iu":
             return list(map(str, values.tolist()))
+        if kind == "U":  # text: each distinct value quoted once (a column of names repeats)
+            distinct, inverse = np.unique(values, return_inverse=True)
+            cells = np.array([_quoted(str(v)) for v in distinct.tolist()], dtype=object)
+            return cells[inverse].tolist()
     return [_quoted(_cell(v)) for v in values]
 
 
