@@ -24,7 +24,9 @@ def to_jsonable(value: Any) -> Any:
         if value.dtype.kind == "f":
             if np.isfinite(value).all():
                 return value.tolist()
-            return np.where(np.isfinite(value), value, None).tolist()
+            out = value.astype(object)
+            out[~np.isfinite(value)] = None
+            return out.tolist()
         return to_jsonable(value.tolist())
     if isinstance(value, np.bool_ | bool):
         return bool(value)
