@@ -5,7 +5,7 @@ Every compiled function of powerhead is written in the core subset (see
 ``numba.njit``. Importing a kernel module does not import numba: numba, its LLVM target and the
 libraries it loads take over a second to start in each process, more than a small job needs.
 
-- A call outside :func:`small_work` switches numba on for the whole process: every kernel gets
+- A call outside :func:`run_small` switches numba on for the whole process: every kernel gets
   its ``numba.njit`` dispatcher (compiled, or loaded from numba's on-disk cache, on its first
   call), and every module global that names a kernel, or :func:`prange`, is rebound to the
   dispatcher, or to ``numba.prange``, so that compiled kernels call compiled kernels.
@@ -80,11 +80,6 @@ def kernel(fn: Callable[..., Any] | None = None, **options: Any) -> Any:
             return k
 
     return wrap(fn) if fn is not None else wrap
-
-
-def numba_is_on() -> bool:
-    """Whether this process has switched numba on."""
-    return _numba_on
 
 
 def switch_on() -> None:

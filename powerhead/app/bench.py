@@ -273,17 +273,11 @@ def proof_timing(box: str) -> tuple[float, float, int]:
         "print(dt, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,"
         " c.certificate['cells_checked'])\n"
     )
-    out = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, check=True
-    ).stdout
-    seconds, peak, cells = out.split()
-    return float(seconds), float(peak), int(cells)
+    return _fresh_process(code)
 
 
 def workspace_timing(resolution: str) -> tuple[float, float, int]:
     """Seconds, peak RSS (MB) and poses evaluated of one workspace run, in a fresh process."""
-    import sys
-
     code = (
         "import time, resource\n"
         "from powerhead.workspace.boundary_search import compute_workspace\n"
@@ -291,11 +285,16 @@ def workspace_timing(resolution: str) -> tuple[float, float, int]:
         f"t = time.perf_counter(); ws = compute_workspace(Head(), {resolution!r}); dt = time.perf_counter() - t\n"
         "print(dt, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, ws.n_evaluated)\n"
     )
+    return _fresh_process(code)
+
+
+def _fresh_process(code: str) -> tuple[float, float, int]:
+    """Run ``code``, which prints seconds, peak RSS (MB) and a count, in a fresh Python."""
     out = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, check=True
     ).stdout
-    seconds, peak, poses = out.split()
-    return float(seconds), float(peak), int(poses)
+    seconds, peak, count = out.split()
+    return float(seconds), float(peak), int(count)
 
 
 def nc_program_text(lines: int) -> str:
