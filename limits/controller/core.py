@@ -357,6 +357,77 @@ class CoreProgram:
                 return f.ret
         raise f.fail(f.node, "a core function returns a value")
 
+    def callees_first(self) -> list[str]:
+        """Every function after the functions it calls (Structured Text declares before use)."""
+        out: list[str] = []
+        seen: set[str] = set()
+
+        def visit(name: str) -> None:
+            if name in seen:
+                return
+            seen.add(name)
+            f = self.fns[name]
+            for sub in ast.walk(f.node):
+                if isinstance(sub, ast.Call) and (g := self.callee(f, sub)) is not None:
+                    visit(g.name)
+            out.append(name)
+
+        for name in self.order:
+            visit(name)
+        return out
+
+    def array_sizes(
+        self, public: dict[str, dict[str, int]]
+    ) -> tuple[dict[tuple[str, str], int], dict[tuple[str, str], int]]:
+        """The length of every array parameter and local array, keyed (function, name), and
+        the lengths ``public`` gives the roots' array parameters.
+
+        An array passed to a parameter shares its type: the arrays joined by calls form one
+        class, as long as its longest member (a local array, or a root's parameter). A root's
+        parameter shorter than its class is copied in and out of a local of the class's length
+        (the callees read and write only its first elements, as they do in Python). Structured
+        Text of edition 2 needs the lengths: it has no ``ARRAY[*]``.
+        """
+        parent: dict[tuple[str, str], tuple[str, str]] = {}
+
+        def find(key: tuple[str, str]) -> tuple[str, str]:
+            while parent.setdefault(key, key) != key:
+                key = parent[key]
+            return key
+
+        known: dict[tuple[str, str], int] = {}
+        pinned: dict[tuple[str, str], int] = {}
+        for f in self.fns.values():
+            for name, size in f.local_arrays.items():
+                known[(f.name, name)] = size
+            for prm in f.params:
+                if f.kinds[prm] == "array":
+                    find((f.name, prm))
+            for prm, size in public.get(f.cname, {}).items() if f.name in self.roots else ():
+                if f.kinds.get(prm) == "array":
+                    known[(f.name, prm)] = pinned[(f.name, prm)] = size
+            for sub in ast.walk(f.node):
+                if isinstance(sub, ast.Call) and (g := self.callee(f, sub)) is not None:
+                    for prm, arg in zip(g.params, sub.args, strict=False):
+                        if g.kinds[prm] == "array":
+                            if not isinstance(arg, ast.Name):
+                                raise f.fail(sub, f"pass a named array to {g.name}({prm})")
+                            a, b = find((f.name, arg.id)), find((g.name, prm))
+                            if a != b:
+                                parent[a] = b
+        longest: dict[tuple[str, str], int] = {}
+        for key, size in known.items():
+            root = find(key)
+            longest[root] = max(longest.get(root, 0), size)
+        sizes: dict[tuple[str, str], int] = {}
+        for key in list(parent):
+            root = find(key)
+            if root not in longest:
+                f = self.fns[key[0]]
+                raise f.fail(f.node, f"the length of array {key[1]} is not known")
+            sizes[key] = longest[root]
+        return sizes, pinned
+
     def _infer_written(self) -> None:
         for f in self.fns.values():
             for sub in ast.walk(f.node):
@@ -402,6 +473,12 @@ def _st_float(x: float) -> str:
             mant += ".0"
         return f"{mant}E{exp}"
     return text if "." in text else text + ".0"
+
+
+def _st_literal(x: float) -> str:
+    """A constant for an initialiser: the same number as :func:`_st_float`, never bracketed."""
+    text = _st_float(x)
+    return text[1:-1] if text.startswith("(") else text
 
 
 def _comment(text: str) -> str:
@@ -802,14 +879,85 @@ class _CPrinter(_Printer):
         return lines
 
 
+@dataclass(frozen=True)
+class STNames:
+    """The names of one Structured Text export, so that several sit in one PLC project.
+
+    Attributes:
+        ns: the export's namespace, in every internal name (``ph_<ns>_...``), its array types
+            (``ph_<ns>_vec<N>``) and its table readers (``ph_<ns>_table_<name>``).
+        rename_roots: whether the public functions ``powerhead_<x>`` become
+            ``powerhead_<ns>_<x>`` (the single-check exports) or keep their names (the core).
+    """
+
+    ns: str
+    rename_roots: bool = True
+
+    def function(self, prog: CoreProgram, f: _Fn) -> str:
+        if f.name in prog.roots:
+            rest = f.cname.removeprefix("powerhead_")
+            return f"powerhead_{self.ns}_{rest}" if self.rename_roots else f.cname
+        rest = f.cname.removeprefix("ph_")
+        return f"ph_{rest}" if rest.startswith(f"{self.ns}_") else f"ph_{self.ns}_{rest}"
+
+    def vec(self, size: int) -> str:
+        return f"ph_{self.ns}_vec{size}"
+
+    def table(self, name: str) -> str:
+        return f"ph_{self.ns}_table_{name}"
+
+    @property
+    def atan2(self) -> str:
+        return f"ph_{self.ns}_atan2"
+
+
+#: Values per row of a table reader's constant rows, and per line of text.
+ST_TABLE_ROW = 16
+ST_VALUES_PER_LINE = 4
+
+
 class _STPrinter(_Printer):
     lang = "st"
     and_ = "AND"
     or_ = "OR"
 
+    def __init__(
+        self,
+        prog: CoreProgram,
+        f: _Fn,
+        names: STNames | None = None,
+        sizes: dict[tuple[str, str], int] | None = None,
+        pinned: dict[tuple[str, str], int] | None = None,
+    ) -> None:
+        super().__init__(prog, f)
+        self.names = names or STNames("core", rename_roots=False)
+        self.sizes = sizes or {}
+        #: A root's array parameter shorter than its class: (its length) for copying.
+        self.copies = {
+            prm: n
+            for (fn, prm), n in (pinned or {}).items()
+            if fn == f.name and n != self.sizes.get((fn, prm))
+        }
+
     def var(self, name: str) -> str:
         name = "ph_it" if name == "_" else name
+        if name in getattr(self, "copies", {}):
+            return name + "_w"
         return name + "_v" if name.lower() in _ST_RESERVED else name
+
+    def param(self, name: str) -> str:
+        """A parameter's own name (a copied array's working local is :meth:`var`)."""
+        return name + "_v" if name.lower() in _ST_RESERVED else name
+
+    def copy(self, prm: str, inward: bool, ind: str) -> list[str]:
+        n = self.copies[prm]
+        own, work = self.param(prm), self.var(prm)
+        dst, src = (work, own) if inward else (own, work)
+        return [
+            f"{ind}FOR ph_k := 0 TO {n - 1} DO",
+            f"{ind}    {dst}[ph_k] := {src}[ph_k];",
+            f"{ind}END_FOR;",
+        ]
 
     def float_lit(self, x: float) -> str:
         return _st_float(x)
@@ -837,13 +985,14 @@ class _STPrinter(_Printer):
         return f"{self.var(name)}.{_struct_fields()[idx]}"
 
     def table_elem(self, name: str, idx: str) -> str:
-        return f"PH_{name.upper()}[{idx}]"
+        return f"{self.names.table(name)}({idx})"
 
     def elem(self, name: str, kind: str, idx: str) -> str:
         return self.var(name) if kind == "iarray" else f"{self.var(name)}[{idx}]"
 
     def core_call(self, g: _Fn, pairs: list[tuple[str, str]]) -> str:
-        return f"{g.cname}({', '.join(f'{self.var(k)} := {v}' for k, v in pairs)})"
+        name = self.names.function(self.prog, g)
+        return f"{name}({', '.join(f'{self.var(k)} := {v}' for k, v in pairs)})"
 
     def call_stmt(self, g: _Fn, text: str) -> str:
         name = "ph_ret_i" if g.ret == "int" else "ph_ret_d"
@@ -851,7 +1000,8 @@ class _STPrinter(_Printer):
         return f"{name} := {text};"
 
     def math(self, name: str, args: list[str]) -> str:
-        return f"{_MATH_ST[name]}({', '.join(args)})"
+        func = self.names.atan2 if name == "atan2" else _MATH_ST[name]
+        return f"{func}({', '.join(args)})"
 
     def isfinite(self, text: str) -> str:
         return f"(ABS({text}) < {ST_BIG})"
@@ -876,16 +1026,27 @@ class _STPrinter(_Printer):
         return "EXIT;"
 
     def return_(self, value: str, ind: str) -> list[str]:
-        return [f"{ind}{self.f.cname} := {value};", f"{ind}RETURN;"]
+        name = self.names.function(self.prog, self.f)
+        if not self.copies:
+            return [f"{ind}{name} := {value};", f"{ind}RETURN;"]
+        ret = "ph_ret_i" if self.f.ret == "int" else "ph_ret_d"
+        self.discard.add(ret)
+        out = [f"{ind}{ret} := {value};"]
+        for prm in self.copies:
+            out += self.copy(prm, False, ind)
+        return [*out, f"{ind}{name} := {ret};", f"{ind}RETURN;"]
+
+    def array_type(self, name: str) -> str:
+        size = self.sizes.get((self.f.name, name))
+        return self.names.vec(size) if size else "ARRAY[*] OF LREAL"
 
     def function(self) -> list[str]:
         f = self.f
-        body = self.stmts(f.node.body, "    ")
+        body = [line for prm in self.copies for line in self.copy(prm, True, "    ")]
+        body += self.stmts(f.node.body, "    ")
         ret = "DINT" if f.ret == "int" else "LREAL"
-        lines = [
-            f"(* {f.doc.splitlines()[0] if f.doc else f.name} *)",
-            f"FUNCTION {f.cname} : {ret}",
-        ]
+        name = self.names.function(self.prog, f)
+        lines = [f"(* {_comment(_first_paragraph(f.doc) or f.name)} *)", f"FUNCTION {name} : {ret}"]
         ins = [p for p in f.params if f.kinds[p] in ("double", "int")]
         refs = [p for p in f.params if f.kinds[p] in ("array", "iarray", "struct")]
         if ins:
@@ -899,43 +1060,76 @@ class _STPrinter(_Printer):
             lines.append("VAR_IN_OUT")
             for prm in refs:
                 kind = f.kinds[prm]
-                typ = {"array": "ARRAY[*] OF LREAL", "iarray": "DINT", "struct": STRUCT_TYPE}[kind]
-                lines.append(f"    {self.var(prm)} : {typ};")
-            lines.append("END_VAR")
-        tables = sorted(
-            {
-                s.value.id
-                for s in ast.walk(f.node)
-                if isinstance(s, ast.Subscript)
-                and isinstance(s.value, ast.Name)
-                and f.kinds.get(s.value.id) == "table"
-            }
-        )
-        if tables:
-            lines.append("VAR CONSTANT")
-            for name in tables:
-                values = self.prog.tables[name]
-                items = ", ".join(_st_float(float(v)) for v in values)
-                lines.append(
-                    f"    PH_{name.upper()} : ARRAY[0..{len(values) - 1}] OF LREAL := [{items}];"
-                )
+                typ = {"iarray": "DINT", "struct": STRUCT_TYPE}.get(kind) or self.array_type(prm)
+                if prm in self.copies:
+                    typ = self.names.vec(self.copies[prm])
+                lines.append(f"    {self.param(prm)} : {typ};")
             lines.append("END_VAR")
         local_d = [self.var(n) for n, k in f.local_types.items() if k == "double"]
         local_i = [self.var(n) for n, k in f.local_types.items() if k == "int"]
         local_i += sorted(n for n in self.discard if n.endswith("_i"))
         local_d += sorted(n for n in self.discard if n.endswith("_d"))
-        if local_d or local_i or f.local_arrays:
+        local_i += ["ph_k"] if self.copies else []
+        if local_d or local_i or f.local_arrays or self.copies:
             lines.append("VAR")
             if local_d:
                 lines.append(f"    {', '.join(local_d)} : LREAL;")
             if local_i:
                 lines.append(f"    {', '.join(local_i)} : DINT;")
-            for n, size in f.local_arrays.items():
-                lines.append(f"    {self.var(n)} : ARRAY[0..{size - 1}] OF LREAL;")
+            for n in f.local_arrays:
+                lines.append(f"    {self.var(n)} : {self.array_type(n)};")
+            for prm in self.copies:
+                lines.append(f"    {self.var(prm)} : {self.array_type(prm)};")
             lines.append("END_VAR")
         lines += body
         lines.append("END_FUNCTION")
         return lines
+
+
+def _first_paragraph(doc: str) -> str:
+    """A docstring's first paragraph on one line: a whole sentence for a comment."""
+    para = doc.strip().split("\n\n", 1)[0]
+    return " ".join(para.split())
+
+
+def _st_table_reader(names: STNames, table: str, values: np.ndarray) -> list[str]:
+    """One function returning element i of a constant table (−1.0E308 outside 0..N−1).
+
+    The values sit in rows of :data:`ST_TABLE_ROW` constants: an initialiser of a few values
+    is read fast by every parser (the Earley parser of blark takes time cubic in a list's
+    length), and the table appears once however many functions read it.
+    """
+    func = names.table(table)
+    n = len(values)
+    lines = [
+        f"(* Element i (0..{n - 1}) of the constant table {table}: {n} values in rows of "
+        f"{ST_TABLE_ROW}; -{ST_BIG} outside. *)",
+        f"FUNCTION {func} : LREAL",
+        "VAR_INPUT",
+        "    i : DINT;",
+        "END_VAR",
+        "VAR CONSTANT",
+    ]
+    rows = range(0, n, ST_TABLE_ROW)
+    for r, start in enumerate(rows):
+        row = [_st_literal(float(v)) for v in values[start : start + ST_TABLE_ROW]]
+        lines.append(f"    R{r} : ARRAY[0..{len(row) - 1}] OF LREAL := [")
+        chunks = [
+            ", ".join(row[k : k + ST_VALUES_PER_LINE])
+            for k in range(0, len(row), ST_VALUES_PER_LINE)
+        ]
+        lines.append("        " + ",\n        ".join(chunks) + "];")
+    lines.append("END_VAR")
+    lines.append(f"IF i < 0 OR i > {n - 1} THEN")
+    lines.append(f"    {func} := {_st_float(-math.inf)};")
+    lines.append("    RETURN;")
+    lines.append("END_IF;")
+    lines.append(f"CASE i / {ST_TABLE_ROW} OF")
+    for r, _ in enumerate(rows):
+        lines.append(f"    {r}: {func} := R{r}[i MOD {ST_TABLE_ROW}];")
+    lines.append("END_CASE;")
+    lines.append("END_FUNCTION")
+    return lines
 
 
 def render_core_c(
@@ -1015,44 +1209,60 @@ def prototypes_c(prog: CoreProgram, public_sizes: dict[str, dict[str, int]]) -> 
     return out
 
 
-_ST_ATAN2 = """(* atan2(y, x) in rad, from ATAN: the C library's quadrants *)
-FUNCTION ph_atan2 : LREAL
+_ST_ATAN2 = """(* atan2(y, x) in rad, from ATAN: the C library's quadrants. *)
+FUNCTION {name} : LREAL
 VAR_INPUT
     y, x : LREAL;
 END_VAR
 IF x > 0.0 THEN
-    ph_atan2 := ATAN(y / x);
+    {name} := ATAN(y / x);
 ELSIF x < 0.0 THEN
     IF y >= 0.0 THEN
-        ph_atan2 := ATAN(y / x) + 3.141592653589793;
+        {name} := ATAN(y / x) + 3.141592653589793;
     ELSE
-        ph_atan2 := ATAN(y / x) - 3.141592653589793;
+        {name} := ATAN(y / x) - 3.141592653589793;
     END_IF;
 ELSIF y > 0.0 THEN
-    ph_atan2 := 1.5707963267948966;
+    {name} := 1.5707963267948966;
 ELSIF y < 0.0 THEN
-    ph_atan2 := -1.5707963267948966;
+    {name} := -1.5707963267948966;
 ELSE
-    ph_atan2 := 0.0;
+    {name} := 0.0;
 END_IF;
 END_FUNCTION
 """
 
 
-def render_core_st(prog: CoreProgram, banner: str) -> str:
-    """The Structured Text: the state type, ph_atan2, then every function."""
-    lines = [f"(* {line} *)" for line in banner.splitlines() if line]
+def render_core_st(
+    prog: CoreProgram,
+    banner: str,
+    names: STNames,
+    public_sizes: dict[str, dict[str, int]] | None = None,
+) -> str:
+    """The Structured Text, every name declared before its use: the types (the guard's state
+    record, one fixed-length array type per length), the table readers, the atan2 helper,
+    then the functions, each after the functions it calls.
+
+    Only edition-2 forms are written: fixed-length arrays (no ``ARRAY[*]``), unsigned or plain
+    constants in initialisers, and each export's own names (:class:`STNames`).
+    """
+    sizes, pinned = prog.array_sizes(public_sizes or {})
+    lines = [f"(* {_comment(line)} *)" for line in banner.splitlines() if line]
+    lengths = sorted({*sizes.values(), *pinned.values()})
+    for n in lengths:  # one type per TYPE block: TwinCAT takes no more
+        lines += ["TYPE", f"    {names.vec(n)} : ARRAY[0..{n - 1}] OF LREAL;", "END_TYPE", ""]
     if any(f.kinds.get(STRUCT_PARAM) == "struct" for f in prog.fns.values()):
-        lines.append(f"TYPE {STRUCT_TYPE} :")
-        lines.append("STRUCT")
-        lines += [f"    {name} : LREAL;" for name in _struct_fields()]
-        lines.append("END_STRUCT")
-        lines.append("END_TYPE")
-        lines.append("")
+        lines += ["TYPE", f"    {STRUCT_TYPE} :", "    STRUCT"]
+        lines += [f"        {name} : LREAL;" for name in _struct_fields()]
+        lines += ["    END_STRUCT;", "END_TYPE", ""]
+    for name, values in prog.tables.items():
+        if any(f.kinds.get(name) == "table" for f in prog.fns.values()):
+            lines += _st_table_reader(names, name, values)
+            lines.append("")
     uses_atan2 = "atan2" in "".join(ast.unparse(f.node) for f in prog.fns.values())
     if uses_atan2:
-        lines.append(_ST_ATAN2)
-    for n in prog.order:
-        lines += _STPrinter(prog, prog.fns[n]).function()
+        lines.append(_ST_ATAN2.format(name=names.atan2))
+    for fn_name in prog.callees_first():
+        lines += _STPrinter(prog, prog.fns[fn_name], names, sizes, pinned).function()
         lines.append("")
     return "\n".join(lines)

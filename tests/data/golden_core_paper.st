@@ -6,169 +6,129 @@
 (* Guard: warn band 0.005, max leg speed 0.5 m/s, deceleration 2.0 m/s^2, *)
 (* stroke tolerance 0.002 m, probe 0.0001 m, stuck samples 0. *)
 (* Compile with -std=c99 (no FMA contraction); link with -lm. *)
-TYPE powerhead_guard_state :
-STRUCT
-    have_last : LREAL;
-    last_t : LREAL;
-    last_q1 : LREAL;
-    last_q2 : LREAL;
-    last_q3 : LREAL;
-    repeats : LREAL;
-END_STRUCT
+TYPE
+    ph_core_vec4 : ARRAY[0..3] OF LREAL;
 END_TYPE
 
-(* atan2(y, x) in rad, from ATAN: the C library's quadrants *)
-FUNCTION ph_atan2 : LREAL
+TYPE
+    ph_core_vec5 : ARRAY[0..4] OF LREAL;
+END_TYPE
+
+TYPE
+    ph_core_vec24 : ARRAY[0..23] OF LREAL;
+END_TYPE
+
+TYPE
+    ph_core_vec28 : ARRAY[0..27] OF LREAL;
+END_TYPE
+
+TYPE
+    ph_core_vec29 : ARRAY[0..28] OF LREAL;
+END_TYPE
+
+TYPE
+    ph_core_vec78 : ARRAY[0..77] OF LREAL;
+END_TYPE
+
+TYPE
+    powerhead_guard_state :
+    STRUCT
+        have_last : LREAL;
+        last_t : LREAL;
+        last_q1 : LREAL;
+        last_q2 : LREAL;
+        last_q3 : LREAL;
+        repeats : LREAL;
+    END_STRUCT;
+END_TYPE
+
+(* Element i (0..28) of the constant table p: 29 values in rows of 16; -1.0E308 outside. *)
+FUNCTION ph_core_table_p : LREAL
+VAR_INPUT
+    i : DINT;
+END_VAR
+VAR CONSTANT
+    R0 : ARRAY[0..15] OF LREAL := [
+        0.25, 0.25, 0.4835, 0.1,
+        6.123233995736766E-17, 0.8660254037844387, -0.8660254037844385, -1.0,
+        0.49999999999999983, 0.5000000000000003, 0.4, 0.915,
+        -0.20943951023931956, 0.05235987755982989, 0.7853981633974483, 1.5707963267948966];
+    R1 : ARRAY[0..12] OF LREAL := [
+        0.15, 1.25, -1.0E308, 1.0E308,
+        1.0E308, 0.9659258262890683, 1.0E-12, -0.21255656167002213,
+        0.05240777928304121, 0.7071067811865475, 1.633123935319537E+16, 0.0225,
+        2.0];
+END_VAR
+IF i < 0 OR i > 28 THEN
+    ph_core_table_p := (-1.0E308);
+    RETURN;
+END_IF;
+CASE i / 16 OF
+    0: ph_core_table_p := R0[i MOD 16];
+    1: ph_core_table_p := R1[i MOD 16];
+END_CASE;
+END_FUNCTION
+
+(* Element i (0..7) of the constant table g: 8 values in rows of 16; -1.0E308 outside. *)
+FUNCTION ph_core_table_g : LREAL
+VAR_INPUT
+    i : DINT;
+END_VAR
+VAR CONSTANT
+    R0 : ARRAY[0..7] OF LREAL := [
+        0.005, 0.5, 2.0, 0.002,
+        0.0001, 0.0, 0.4, 0.915];
+END_VAR
+IF i < 0 OR i > 7 THEN
+    ph_core_table_g := (-1.0E308);
+    RETURN;
+END_IF;
+CASE i / 16 OF
+    0: ph_core_table_g := R0[i MOD 16];
+END_CASE;
+END_FUNCTION
+
+(* atan2(y, x) in rad, from ATAN: the C library's quadrants. *)
+FUNCTION ph_core_atan2 : LREAL
 VAR_INPUT
     y, x : LREAL;
 END_VAR
 IF x > 0.0 THEN
-    ph_atan2 := ATAN(y / x);
+    ph_core_atan2 := ATAN(y / x);
 ELSIF x < 0.0 THEN
     IF y >= 0.0 THEN
-        ph_atan2 := ATAN(y / x) + 3.141592653589793;
+        ph_core_atan2 := ATAN(y / x) + 3.141592653589793;
     ELSE
-        ph_atan2 := ATAN(y / x) - 3.141592653589793;
+        ph_core_atan2 := ATAN(y / x) - 3.141592653589793;
     END_IF;
 ELSIF y > 0.0 THEN
-    ph_atan2 := 1.5707963267948966;
+    ph_core_atan2 := 1.5707963267948966;
 ELSIF y < 0.0 THEN
-    ph_atan2 := -1.5707963267948966;
+    ph_core_atan2 := -1.5707963267948966;
 ELSE
-    ph_atan2 := 0.0;
+    ph_core_atan2 := 0.0;
 END_IF;
 END_FUNCTION
 
-(* The exact check of legs q1..q3 (m): 1 inside, 0 outside, NaN or not converged. *)
-FUNCTION powerhead_check_exact : DINT
+(* _clamp01 *)
+FUNCTION ph_core_clamp01 : LREAL
 VAR_INPUT
-    q1 : LREAL;
-    q2 : LREAL;
-    q3 : LREAL;
+    x : LREAL;
 END_VAR
-VAR
-    wk : ARRAY[0..23] OF LREAL;
-    x : ARRAY[0..4] OF LREAL;
-END_VAR
-    powerhead_check_exact := ph_exact_decide(q1 := q1, q2 := q2, q3 := q3, wk := wk, x := x);
-    RETURN;
-END_FUNCTION
-
-(* The exact check's decision alone, without trigonometry: 1 inside, 0 outside (NaN, *)
-FUNCTION ph_exact_decide : DINT
-VAR_INPUT
-    q1 : LREAL;
-    q2 : LREAL;
-    q3 : LREAL;
-END_VAR
-VAR_IN_OUT
-    wk : ARRAY[*] OF LREAL;
-    x : ARRAY[*] OF LREAL;
-END_VAR
-VAR CONSTANT
-    PH_P : ARRAY[0..28] OF LREAL := [0.25, 0.25, 0.4835, 0.1, 6.123233995736766E-17, 0.8660254037844387, -0.8660254037844385, -1.0, 0.49999999999999983, 0.5000000000000003, 0.4, 0.915, -0.20943951023931956, 0.05235987755982989, 0.7853981633974483, 1.5707963267948966, 0.15, 1.25, (-1.0E308), 1.0E308, 1.0E308, 0.9659258262890683, 1.0E-12, -0.21255656167002213, 0.05240777928304121, 0.7071067811865475, 1.633123935319537E+16, 0.0225, 2.0];
-END_VAR
-    IF (ph_stroke_ok(q1 := q1, q2 := q2, q3 := q3) = 0) THEN
-        ph_exact_decide := 0;
+    IF (x < 0.0) THEN
+        ph_core_clamp01 := 0.0;
         RETURN;
     END_IF;
-    IF (ph_fk_solve(q1 := q1, q2 := q2, q3 := q3, tol := PH_P[22], max_iter := 30, sin_wm := PH_P[21], wk := wk, x := x) = 0) THEN
-        ph_exact_decide := 0;
+    IF (x > 1.0) THEN
+        ph_core_clamp01 := 1.0;
         RETURN;
     END_IF;
-    ph_exact_decide := ph_decide_pose(wk := wk, x := x);
-    RETURN;
-END_FUNCTION
-
-(* 1 when the converged FK pose in x (legs in wk) meets every limit, else 0. *)
-FUNCTION ph_decide_pose : DINT
-VAR_IN_OUT
-    wk : ARRAY[*] OF LREAL;
-    x : ARRAY[*] OF LREAL;
-END_VAR
-VAR CONSTANT
-    PH_P : ARRAY[0..28] OF LREAL := [0.25, 0.25, 0.4835, 0.1, 6.123233995736766E-17, 0.8660254037844387, -0.8660254037844385, -1.0, 0.49999999999999983, 0.5000000000000003, 0.4, 0.915, -0.20943951023931956, 0.05235987755982989, 0.7853981633974483, 1.5707963267948966, 0.15, 1.25, (-1.0E308), 1.0E308, 1.0E308, 0.9659258262890683, 1.0E-12, -0.21255656167002213, 0.05240777928304121, 0.7071067811865475, 1.633123935319537E+16, 0.0225, 2.0];
-END_VAR
-VAR
-    qmin, qmax, z, u, v, e, c, a, b, l_back, k, ox, oy, rx, ry, lx, ly, lz, q, lh, d, g, inv_q, nx, ny, nz, w_dot_t, w_dot_r, w_dot_n, bx, by_v, d2 : LREAL;
-    i : DINT;
-END_VAR
-    qmin := PH_P[10];
-    qmax := PH_P[11];
-    z := x[0];
-    u := x[1];
-    v := x[2];
-    e := PH_P[2];
-    c := SQRT(((1.0 - (u * u)) - (v * v)));
-    IF (NOT ((z + (e * c)) <= PH_P[17])) THEN
-        ph_decide_pose := 0;
-        RETURN;
-    END_IF;
-    IF (NOT ((PH_P[18] <= z) AND (z <= PH_P[19]))) THEN
-        ph_decide_pose := 0;
-        RETURN;
-    END_IF;
-    IF (NOT (SQRT(((u * u) + (v * v))) <= PH_P[28])) THEN
-        ph_decide_pose := 0;
-        RETURN;
-    END_IF;
-    a := PH_P[0];
-    b := PH_P[1];
-    l_back := PH_P[3];
-    k := (1.0 / (1.0 + c));
-    ox := (((a * k) * u) * v);
-    oy := (((0.5 * a) * k) * ((u * u) - (v * v)));
-    FOR i := 0 TO 3 - 1 DO
-        rx := PH_P[(4 + i)];
-        ry := PH_P[(7 + i)];
-        lx := wk[(3 + i)];
-        ly := wk[(6 + i)];
-        lz := wk[(9 + i)];
-        q := wk[(0 + i)];
-        IF (NOT ((qmin <= q) AND (q <= qmax))) THEN
-            ph_decide_pose := 0;
-            RETURN;
-        END_IF;
-        lh := ((lx * rx) + (ly * ry));
-        IF (NOT (lz > 0.0)) THEN
-            ph_decide_pose := 0;
-            RETURN;
-        END_IF;
-        IF (NOT (((PH_P[23] * lz) <= lh) AND (lh <= (PH_P[24] * lz)))) THEN
-            ph_decide_pose := 0;
-            RETURN;
-        END_IF;
-        d := ((u * rx) + (v * ry));
-        g := ((u * ry) - (v * rx));
-        inv_q := (1.0 / q);
-        nx := (lx * inv_q);
-        ny := (ly * inv_q);
-        nz := (lz * inv_q);
-        w_dot_t := (((nx * (((-c) * ry) - ((k * u) * g))) + (ny * ((c * rx) - ((k * v) * g)))) + (nz * d));
-        IF (NOT (ABS(w_dot_t) <= PH_P[25])) THEN
-            ph_decide_pose := 0;
-            RETURN;
-        END_IF;
-        w_dot_r := (((nx * ((c * rx) + ((k * u) * d))) + (ny * ((c * ry) + ((k * v) * d)))) + (nz * g));
-        w_dot_n := (((nx * v) - (ny * u)) + (nz * c));
-        IF (NOT (ABS(w_dot_r) <= (PH_P[26] * w_dot_n))) THEN
-            ph_decide_pose := 0;
-            RETURN;
-        END_IF;
-        bx := (b * rx);
-        by_v := (b * ry);
-        d2 := ph_seg_dist2(p0x := (ox - (l_back * v)), p0y := (oy + (l_back * u)), p0z := (z - (l_back * c)), p1x := (ox + (e * v)), p1y := (oy - (e * u)), p1z := (z + (e * c)), q0x := bx, q0y := by_v, q0z := 0.0, q1x := (bx + lx), q1y := (by_v + ly), q1z := lz);
-        IF (NOT (d2 >= PH_P[27])) THEN
-            ph_decide_pose := 0;
-            RETURN;
-        END_IF;
-    END_FOR;
-    ph_decide_pose := 1;
+    ph_core_clamp01 := x;
     RETURN;
 END_FUNCTION
 
 (* Squared distance (m²) between the segments p0-p1 and q0-q1. *)
-FUNCTION ph_seg_dist2 : LREAL
+FUNCTION ph_core_seg_dist2 : LREAL
 VAR_INPUT
     p0x : LREAL;
     p0y : LREAL;
@@ -204,108 +164,139 @@ END_VAR
     s := 0.0;
     IF (denom > ((1.0E-14 * a) * e)) THEN
         s := (((b * f) - (c * e)) / denom);
-        s := ph_clamp01(x := s);
+        s := ph_core_clamp01(x := s);
     END_IF;
     t := (((b * s) + f) / e);
     IF (t < 0.0) THEN
-        s := ph_clamp01(x := ((-c) / a));
+        s := ph_core_clamp01(x := ((-c) / a));
     ELSIF (t > 1.0) THEN
-        s := ph_clamp01(x := ((b - c) / a));
+        s := ph_core_clamp01(x := ((b - c) / a));
     END_IF;
-    t := ph_clamp01(x := t);
+    t := ph_core_clamp01(x := t);
     dx := ((rx + (s * d1x)) - (t * d2x));
     dy := ((ry + (s * d1y)) - (t * d2y));
     dz := ((rz + (s * d1z)) - (t * d2z));
-    ph_seg_dist2 := (((dx * dx) + (dy * dy)) + (dz * dz));
+    ph_core_seg_dist2 := (((dx * dx) + (dy * dy)) + (dz * dz));
     RETURN;
 END_FUNCTION
 
-(* _clamp01 *)
-FUNCTION ph_clamp01 : LREAL
-VAR_INPUT
-    x : LREAL;
+(* 1 when the converged FK pose in x (legs in wk) meets every limit, else 0. *)
+FUNCTION ph_core_decide_pose : DINT
+VAR_IN_OUT
+    wk : ph_core_vec24;
+    x : ph_core_vec5;
 END_VAR
-    IF (x < 0.0) THEN
-        ph_clamp01 := 0.0;
+VAR
+    qmin, qmax, z, u, v, e, c, a, b, l_back, k, ox, oy, rx, ry, lx, ly, lz, q, lh, d, g, inv_q, nx, ny, nz, w_dot_t, w_dot_r, w_dot_n, bx, by_v, d2 : LREAL;
+    i : DINT;
+END_VAR
+    qmin := ph_core_table_p(10);
+    qmax := ph_core_table_p(11);
+    z := x[0];
+    u := x[1];
+    v := x[2];
+    e := ph_core_table_p(2);
+    c := SQRT(((1.0 - (u * u)) - (v * v)));
+    IF (NOT ((z + (e * c)) <= ph_core_table_p(17))) THEN
+        ph_core_decide_pose := 0;
         RETURN;
     END_IF;
-    IF (x > 1.0) THEN
-        ph_clamp01 := 1.0;
+    IF (NOT ((ph_core_table_p(18) <= z) AND (z <= ph_core_table_p(19)))) THEN
+        ph_core_decide_pose := 0;
         RETURN;
     END_IF;
-    ph_clamp01 := x;
+    IF (NOT (SQRT(((u * u) + (v * v))) <= ph_core_table_p(28))) THEN
+        ph_core_decide_pose := 0;
+        RETURN;
+    END_IF;
+    a := ph_core_table_p(0);
+    b := ph_core_table_p(1);
+    l_back := ph_core_table_p(3);
+    k := (1.0 / (1.0 + c));
+    ox := (((a * k) * u) * v);
+    oy := (((0.5 * a) * k) * ((u * u) - (v * v)));
+    FOR i := 0 TO 3 - 1 DO
+        rx := ph_core_table_p((4 + i));
+        ry := ph_core_table_p((7 + i));
+        lx := wk[(3 + i)];
+        ly := wk[(6 + i)];
+        lz := wk[(9 + i)];
+        q := wk[(0 + i)];
+        IF (NOT ((qmin <= q) AND (q <= qmax))) THEN
+            ph_core_decide_pose := 0;
+            RETURN;
+        END_IF;
+        lh := ((lx * rx) + (ly * ry));
+        IF (NOT (lz > 0.0)) THEN
+            ph_core_decide_pose := 0;
+            RETURN;
+        END_IF;
+        IF (NOT (((ph_core_table_p(23) * lz) <= lh) AND (lh <= (ph_core_table_p(24) * lz)))) THEN
+            ph_core_decide_pose := 0;
+            RETURN;
+        END_IF;
+        d := ((u * rx) + (v * ry));
+        g := ((u * ry) - (v * rx));
+        inv_q := (1.0 / q);
+        nx := (lx * inv_q);
+        ny := (ly * inv_q);
+        nz := (lz * inv_q);
+        w_dot_t := (((nx * (((-c) * ry) - ((k * u) * g))) + (ny * ((c * rx) - ((k * v) * g)))) + (nz * d));
+        IF (NOT (ABS(w_dot_t) <= ph_core_table_p(25))) THEN
+            ph_core_decide_pose := 0;
+            RETURN;
+        END_IF;
+        w_dot_r := (((nx * ((c * rx) + ((k * u) * d))) + (ny * ((c * ry) + ((k * v) * d)))) + (nz * g));
+        w_dot_n := (((nx * v) - (ny * u)) + (nz * c));
+        IF (NOT (ABS(w_dot_r) <= (ph_core_table_p(26) * w_dot_n))) THEN
+            ph_core_decide_pose := 0;
+            RETURN;
+        END_IF;
+        bx := (b * rx);
+        by_v := (b * ry);
+        d2 := ph_core_seg_dist2(p0x := (ox - (l_back * v)), p0y := (oy + (l_back * u)), p0z := (z - (l_back * c)), p1x := (ox + (e * v)), p1y := (oy - (e * u)), p1z := (z + (e * c)), q0x := bx, q0y := by_v, q0z := 0.0, q1x := (bx + lx), q1y := (by_v + ly), q1z := lz);
+        IF (NOT (d2 >= ph_core_table_p(27))) THEN
+            ph_core_decide_pose := 0;
+            RETURN;
+        END_IF;
+    END_FOR;
+    ph_core_decide_pose := 1;
     RETURN;
 END_FUNCTION
 
 (* 1 when every measured leg lies in the stroke (m), else 0 (NaN: 0). *)
-FUNCTION ph_stroke_ok : DINT
+FUNCTION ph_core_stroke_ok : DINT
 VAR_INPUT
     q1 : LREAL;
     q2 : LREAL;
     q3 : LREAL;
-END_VAR
-VAR CONSTANT
-    PH_P : ARRAY[0..28] OF LREAL := [0.25, 0.25, 0.4835, 0.1, 6.123233995736766E-17, 0.8660254037844387, -0.8660254037844385, -1.0, 0.49999999999999983, 0.5000000000000003, 0.4, 0.915, -0.20943951023931956, 0.05235987755982989, 0.7853981633974483, 1.5707963267948966, 0.15, 1.25, (-1.0E308), 1.0E308, 1.0E308, 0.9659258262890683, 1.0E-12, -0.21255656167002213, 0.05240777928304121, 0.7071067811865475, 1.633123935319537E+16, 0.0225, 2.0];
 END_VAR
 VAR
     qmin, qmax : LREAL;
 END_VAR
-    qmin := PH_P[10];
-    qmax := PH_P[11];
+    qmin := ph_core_table_p(10);
+    qmax := ph_core_table_p(11);
     IF (NOT ((qmin <= q1) AND (q1 <= qmax) AND (qmin <= q2) AND (q2 <= qmax))) THEN
-        ph_stroke_ok := 0;
+        ph_core_stroke_ok := 0;
         RETURN;
     END_IF;
     IF (NOT ((qmin <= q3) AND (q3 <= qmax))) THEN
-        ph_stroke_ok := 0;
+        ph_core_stroke_ok := 0;
         RETURN;
     END_IF;
-    ph_stroke_ok := 1;
+    ph_core_stroke_ok := 1;
     RETURN;
 END_FUNCTION
 
-(* Newton FK of legs (m): 1 when converged in the working mode (every leg within ``tol`` *)
-FUNCTION ph_fk_solve : DINT
-VAR_INPUT
-    q1 : LREAL;
-    q2 : LREAL;
-    q3 : LREAL;
-    tol : LREAL;
-    max_iter : DINT;
-    sin_wm : LREAL;
-END_VAR
-VAR_IN_OUT
-    wk : ARRAY[*] OF LREAL;
-    x : ARRAY[*] OF LREAL;
-END_VAR
-VAR
-    status, ph_it : DINT;
-END_VAR
-    status := ph_fk_start(q1 := q1, q2 := q2, q3 := q3, x := x);
-    IF (status = 0) THEN
-        FOR ph_it := 0 TO max_iter - 1 DO
-            status := ph_fk_step(q1 := q1, q2 := q2, q3 := q3, tol := tol, wk := wk, x := x);
-            IF (status <> 0) THEN
-                EXIT;
-            END_IF;
-        END_FOR;
-    END_IF;
-    ph_fk_solve := ph_fk_finish(q1 := q1, q2 := q2, q3 := q3, status := status, tol := tol, sin_wm := sin_wm, wk := wk, x := x);
-    RETURN;
-END_FUNCTION
-
-(* Closed-form start of the FK into x (z, u, v; residual inf, 0 iterations); returns 0, *)
-FUNCTION ph_fk_start : DINT
+(* Closed-form start of the FK into x (z, u, v; residual inf, 0 iterations); returns 0, or -1 when a leg is NaN, infinite or not > 0 (m). *)
+FUNCTION ph_core_fk_start : DINT
 VAR_INPUT
     q1 : LREAL;
     q2 : LREAL;
     q3 : LREAL;
 END_VAR
 VAR_IN_OUT
-    x : ARRAY[*] OF LREAL;
-END_VAR
-VAR CONSTANT
-    PH_P : ARRAY[0..28] OF LREAL := [0.25, 0.25, 0.4835, 0.1, 6.123233995736766E-17, 0.8660254037844387, -0.8660254037844385, -1.0, 0.49999999999999983, 0.5000000000000003, 0.4, 0.915, -0.20943951023931956, 0.05235987755982989, 0.7853981633974483, 1.5707963267948966, 0.15, 1.25, (-1.0E308), 1.0E308, 1.0E308, 0.9659258262890683, 1.0E-12, -0.21255656167002213, 0.05240777928304121, 0.7071067811865475, 1.633123935319537E+16, 0.0225, 2.0];
+    x : ph_core_vec5;
 END_VAR
 VAR
     mean, scale, su, sv, u, v, s, f, ab, z2 : LREAL;
@@ -316,17 +307,17 @@ END_VAR
     x[3] := 1.0E308;
     x[4] := 0.0;
     IF (NOT ((q1 > 0.0) AND (q2 > 0.0) AND (q3 > 0.0))) THEN
-        ph_fk_start := (-1);
+        ph_core_fk_start := (-1);
         RETURN;
     END_IF;
     IF (NOT (ABS(((q1 + q2) + q3)) < 1.0E308)) THEN
-        ph_fk_start := (-1);
+        ph_core_fk_start := (-1);
         RETURN;
     END_IF;
     mean := (((q1 + q2) + q3) / 3.0);
-    scale := (2.0 / (3.0 * PH_P[0]));
-    su := ((((q1 - mean) * PH_P[7]) + ((q2 - mean) * PH_P[8])) + ((q3 - mean) * PH_P[9]));
-    sv := ((((q1 - mean) * PH_P[4]) + ((q2 - mean) * PH_P[5])) + ((q3 - mean) * PH_P[6]));
+    scale := (2.0 / (3.0 * ph_core_table_p(0)));
+    su := ((((q1 - mean) * ph_core_table_p(7)) + ((q2 - mean) * ph_core_table_p(8))) + ((q3 - mean) * ph_core_table_p(9)));
+    sv := ((((q1 - mean) * ph_core_table_p(4)) + ((q2 - mean) * ph_core_table_p(5))) + ((q3 - mean) * ph_core_table_p(6)));
     u := (scale * su);
     v := (-(scale * sv));
     s := SQRT(((u * u) + (v * v)));
@@ -335,7 +326,7 @@ END_VAR
         u := (u * f);
         v := (v * f);
     END_IF;
-    ab := (PH_P[0] - PH_P[1]);
+    ab := (ph_core_table_p(0) - ph_core_table_p(1));
     z2 := ((mean * mean) - (ab * ab));
     IF (z2 < 1.0E-06) THEN
         z2 := 1.0E-06;
@@ -343,80 +334,31 @@ END_VAR
     x[0] := SQRT(z2);
     x[1] := u;
     x[2] := v;
-    ph_fk_start := 0;
-    RETURN;
-END_FUNCTION
-
-(* Verdict of an FK whose iterations ended with ``status`` (that of the last *)
-FUNCTION ph_fk_finish : DINT
-VAR_INPUT
-    q1 : LREAL;
-    q2 : LREAL;
-    q3 : LREAL;
-    status : DINT;
-    tol : LREAL;
-    sin_wm : LREAL;
-END_VAR
-VAR_IN_OUT
-    wk : ARRAY[*] OF LREAL;
-    x : ARRAY[*] OF LREAL;
-END_VAR
-VAR
-    res : LREAL;
-    ph_ret_i : DINT;
-END_VAR
-    IF (status <> 1) THEN
-        ph_ret_i := ph_legs_into(z := x[0], u := x[1], v := x[2], wk := wk);
-        res := ph_max3(a := ABS((wk[0] - q1)), b := ABS((wk[(0 + 1)] - q2)), c := ABS((wk[(0 + 2)] - q3)));
-        IF (NOT (ABS(res) < 1.0E308)) THEN
-            res := 1.0E308;
-        END_IF;
-        x[3] := res;
-        IF (status = (-1)) THEN
-            ph_fk_finish := 0;
-            RETURN;
-        END_IF;
-        IF (NOT (res <= tol)) THEN
-            ph_fk_finish := 0;
-            RETURN;
-        END_IF;
-    END_IF;
-    IF (NOT (x[0] > 0.0)) THEN
-        ph_fk_finish := 0;
-        RETURN;
-    END_IF;
-    IF (NOT (SQRT(((x[1] * x[1]) + (x[2] * x[2]))) < sin_wm)) THEN
-        ph_fk_finish := 0;
-        RETURN;
-    END_IF;
-    ph_fk_finish := 1;
+    ph_core_fk_start := 0;
     RETURN;
 END_FUNCTION
 
 (* Leg lengths (m) and leg vectors of the pose (z, u, v) into wk; returns 1. *)
-FUNCTION ph_legs_into : DINT
+FUNCTION ph_core_legs_into : DINT
 VAR_INPUT
     z : LREAL;
     u : LREAL;
     v : LREAL;
 END_VAR
 VAR_IN_OUT
-    wk : ARRAY[*] OF LREAL;
-END_VAR
-VAR CONSTANT
-    PH_P : ARRAY[0..28] OF LREAL := [0.25, 0.25, 0.4835, 0.1, 6.123233995736766E-17, 0.8660254037844387, -0.8660254037844385, -1.0, 0.49999999999999983, 0.5000000000000003, 0.4, 0.915, -0.20943951023931956, 0.05235987755982989, 0.7853981633974483, 1.5707963267948966, 0.15, 1.25, (-1.0E308), 1.0E308, 1.0E308, 0.9659258262890683, 1.0E-12, -0.21255656167002213, 0.05240777928304121, 0.7071067811865475, 1.633123935319537E+16, 0.0225, 2.0];
+    wk : ph_core_vec24;
 END_VAR
 VAR
     a, b, c, k, rx, ry, d, lx, ly, lz : LREAL;
     i : DINT;
 END_VAR
-    a := PH_P[0];
-    b := PH_P[1];
+    a := ph_core_table_p(0);
+    b := ph_core_table_p(1);
     c := SQRT(((1.0 - (u * u)) - (v * v)));
     k := (1.0 / (1.0 + c));
     FOR i := 0 TO 3 - 1 DO
-        rx := PH_P[(4 + i)];
-        ry := PH_P[(7 + i)];
+        rx := ph_core_table_p((4 + i));
+        ry := ph_core_table_p((7 + i));
         d := ((u * rx) + (v * ry));
         lx := ((a * ((k * (u * (v + d))) + (c * rx))) - (b * rx));
         ly := ((a * ((k * ((0.5 * ((u * u) - (v * v))) + (v * d))) + (c * ry))) - (b * ry));
@@ -428,12 +370,12 @@ END_VAR
     END_FOR;
     wk[21] := c;
     wk[22] := k;
-    ph_legs_into := 1;
+    ph_core_legs_into := 1;
     RETURN;
 END_FUNCTION
 
 (* _max3 *)
-FUNCTION ph_max3 : LREAL
+FUNCTION ph_core_max3 : LREAL
 VAR_INPUT
     a : LREAL;
     b : LREAL;
@@ -449,12 +391,137 @@ END_VAR
     IF (c > m) THEN
         m := c;
     END_IF;
-    ph_max3 := m;
+    ph_core_max3 := m;
     RETURN;
 END_FUNCTION
 
-(* One Newton iteration from the pose in x on the squared equations |L_i(x)|² = q_i²: *)
-FUNCTION ph_fk_step : DINT
+(* Verdict of an FK whose iterations ended with status (that of the last fk_step, 0 when the iterations ran out): 1 converged in the working mode (every leg within tol m, z > 0, |s| < sin_wm), else 0. Unless it converged, the legs of the last pose and their residual (inf when not finite) are computed into wk and x. *)
+FUNCTION ph_core_fk_finish : DINT
+VAR_INPUT
+    q1 : LREAL;
+    q2 : LREAL;
+    q3 : LREAL;
+    status : DINT;
+    tol : LREAL;
+    sin_wm : LREAL;
+END_VAR
+VAR_IN_OUT
+    wk : ph_core_vec24;
+    x : ph_core_vec5;
+END_VAR
+VAR
+    res : LREAL;
+    ph_ret_i : DINT;
+END_VAR
+    IF (status <> 1) THEN
+        ph_ret_i := ph_core_legs_into(z := x[0], u := x[1], v := x[2], wk := wk);
+        res := ph_core_max3(a := ABS((wk[0] - q1)), b := ABS((wk[(0 + 1)] - q2)), c := ABS((wk[(0 + 2)] - q3)));
+        IF (NOT (ABS(res) < 1.0E308)) THEN
+            res := 1.0E308;
+        END_IF;
+        x[3] := res;
+        IF (status = (-1)) THEN
+            ph_core_fk_finish := 0;
+            RETURN;
+        END_IF;
+        IF (NOT (res <= tol)) THEN
+            ph_core_fk_finish := 0;
+            RETURN;
+        END_IF;
+    END_IF;
+    IF (NOT (x[0] > 0.0)) THEN
+        ph_core_fk_finish := 0;
+        RETURN;
+    END_IF;
+    IF (NOT (SQRT(((x[1] * x[1]) + (x[2] * x[2]))) < sin_wm)) THEN
+        ph_core_fk_finish := 0;
+        RETURN;
+    END_IF;
+    ph_core_fk_finish := 1;
+    RETURN;
+END_FUNCTION
+
+(* Squared leg lengths (m²) and leg vectors of the pose (z, u, v) into wk; returns 1. *)
+FUNCTION ph_core_legs2_into : DINT
+VAR_INPUT
+    z : LREAL;
+    u : LREAL;
+    v : LREAL;
+END_VAR
+VAR_IN_OUT
+    wk : ph_core_vec24;
+END_VAR
+VAR
+    a, b, c, k, rx, ry, d, lx, ly, lz : LREAL;
+    i : DINT;
+END_VAR
+    a := ph_core_table_p(0);
+    b := ph_core_table_p(1);
+    c := SQRT(((1.0 - (u * u)) - (v * v)));
+    k := (1.0 / (1.0 + c));
+    FOR i := 0 TO 3 - 1 DO
+        rx := ph_core_table_p((4 + i));
+        ry := ph_core_table_p((7 + i));
+        d := ((u * rx) + (v * ry));
+        lx := ((a * ((k * (u * (v + d))) + (c * rx))) - (b * rx));
+        ly := ((a * ((k * ((0.5 * ((u * u) - (v * v))) + (v * d))) + (c * ry))) - (b * ry));
+        lz := (z + (a * ((u * ry) - (v * rx))));
+        wk[(0 + i)] := (((lx * lx) + (ly * ly)) + (lz * lz));
+        wk[(3 + i)] := lx;
+        wk[(6 + i)] := ly;
+        wk[(9 + i)] := lz;
+    END_FOR;
+    wk[21] := c;
+    wk[22] := k;
+    ph_core_legs2_into := 1;
+    RETURN;
+END_FUNCTION
+
+(* ½·∂|L_i|²/∂(z, u, v) = L_i·∂L_i/∂(z, u, v) (m, m², m²) at the pose whose leg vectors legs2_into left in wk, into wk; returns 1. *)
+FUNCTION ph_core_jacobian_into : DINT
+VAR_INPUT
+    u : LREAL;
+    v : LREAL;
+END_VAR
+VAR_IN_OUT
+    wk : ph_core_vec24;
+END_VAR
+VAR
+    a, c, k, inv_c, dc_u, dc_v, kk, dk_u, dk_v, rx, ry, d, px, py, lx, ly, lz, dlx_u, dlx_v, dly_u, dly_v : LREAL;
+    i : DINT;
+END_VAR
+    a := ph_core_table_p(0);
+    c := wk[21];
+    k := wk[22];
+    inv_c := (1.0 / c);
+    dc_u := ((-u) * inv_c);
+    dc_v := ((-v) * inv_c);
+    kk := ((k * k) * inv_c);
+    dk_u := (kk * u);
+    dk_v := (kk * v);
+    FOR i := 0 TO 3 - 1 DO
+        rx := ph_core_table_p((4 + i));
+        ry := ph_core_table_p((7 + i));
+        d := ((u * rx) + (v * ry));
+        px := (u * (v + d));
+        py := ((0.5 * ((u * u) - (v * v))) + (v * d));
+        lx := wk[(3 + i)];
+        ly := wk[(6 + i)];
+        lz := wk[(9 + i)];
+        dlx_u := (a * (((dk_u * px) + (k * ((v + d) + (u * rx)))) + (dc_u * rx)));
+        dlx_v := (a * (((dk_v * px) + ((k * u) * (1.0 + ry))) + (dc_v * rx)));
+        dly_u := (a * (((dk_u * py) + (k * (u + (v * rx)))) + (dc_u * ry)));
+        dly_v := (a * (((dk_v * py) + (k * ((d - v) + (v * ry)))) + (dc_v * ry)));
+        wk[(12 + (3 * i))] := lz;
+        wk[((12 + (3 * i)) + 1)] := (((lx * dlx_u) + (ly * dly_u)) + ((lz * a) * ry));
+        wk[((12 + (3 * i)) + 2)] := (((lx * dlx_v) + (ly * dly_v)) - ((lz * a) * rx));
+    END_FOR;
+    ph_core_jacobian_into := 1;
+    RETURN;
+END_FUNCTION
+
+(* One Newton iteration from the pose in x on the squared equations |L_i(x)|² = q_i²: 1 when every leg there is within tol (m) of its length (the legs into wk and the residual into x), -1 when the iteration broke down (non-finite, singular), else 0 after moving x by the Newton step (with the tilt pull-back). The legs' square roots are taken only where |L_i|² − q_i² ≤ 4·tol·q_i, without which no leg can be within tol. *)
+FUNCTION ph_core_fk_step : DINT
 VAR_INPUT
     q1 : LREAL;
     q2 : LREAL;
@@ -462,8 +529,8 @@ VAR_INPUT
     tol : LREAL;
 END_VAR
 VAR_IN_OUT
-    wk : ARRAY[*] OF LREAL;
-    x : ARRAY[*] OF LREAL;
+    wk : ph_core_vec24;
+    x : ph_core_vec5;
 END_VAR
 VAR
     z, u, v, d0, d1, d2, near, l0, l1, l2, res, r0, r1, r2, ja, jb, jc, jd, je, jf, jg, jh, ji, co0, co1, co2, det, inv, x0, x1, x2, zn, un, vn, s2_new, target, shrink : LREAL;
@@ -472,12 +539,12 @@ END_VAR
     z := x[0];
     u := x[1];
     v := x[2];
-    ph_ret_i := ph_legs2_into(z := z, u := u, v := v, wk := wk);
+    ph_ret_i := ph_core_legs2_into(z := z, u := u, v := v, wk := wk);
     d0 := (wk[0] - (q1 * q1));
     d1 := (wk[(0 + 1)] - (q2 * q2));
     d2 := (wk[(0 + 2)] - (q3 * q3));
     IF (NOT (ABS(((d0 + d1) + d2)) < 1.0E308)) THEN
-        ph_fk_step := (-1);
+        ph_core_fk_step := (-1);
         RETURN;
     END_IF;
     near := (4.0 * tol);
@@ -485,17 +552,17 @@ END_VAR
         l0 := SQRT(wk[0]);
         l1 := SQRT(wk[(0 + 1)]);
         l2 := SQRT(wk[(0 + 2)]);
-        res := ph_max3(a := ABS((l0 - q1)), b := ABS((l1 - q2)), c := ABS((l2 - q3)));
+        res := ph_core_max3(a := ABS((l0 - q1)), b := ABS((l1 - q2)), c := ABS((l2 - q3)));
         IF (res <= tol) THEN
             wk[0] := l0;
             wk[(0 + 1)] := l1;
             wk[(0 + 2)] := l2;
             x[3] := res;
-            ph_fk_step := 1;
+            ph_core_fk_step := 1;
             RETURN;
         END_IF;
     END_IF;
-    ph_ret_i := ph_jacobian_into(u := u, v := v, wk := wk);
+    ph_ret_i := ph_core_jacobian_into(u := u, v := v, wk := wk);
     r0 := (0.5 * d0);
     r1 := (0.5 * d1);
     r2 := (0.5 * d2);
@@ -513,7 +580,7 @@ END_VAR
     co2 := ((jd * jh) - (je * jg));
     det := (((ja * co0) + (jb * co1)) + (jc * co2));
     IF (det = 0.0) THEN
-        ph_fk_step := (-1);
+        ph_core_fk_step := (-1);
         RETURN;
     END_IF;
     inv := (1.0 / det);
@@ -531,182 +598,104 @@ END_VAR
         vn := (vn * shrink);
     END_IF;
     IF (NOT ((ABS(zn) < 1.0E308) AND (ABS(un) < 1.0E308) AND (ABS(vn) < 1.0E308))) THEN
-        ph_fk_step := (-1);
+        ph_core_fk_step := (-1);
         RETURN;
     END_IF;
     x[0] := zn;
     x[1] := un;
     x[2] := vn;
     x[4] := (x[4] + 1.0);
-    ph_fk_step := 0;
+    ph_core_fk_step := 0;
     RETURN;
 END_FUNCTION
 
-(* Squared leg lengths (m²) and leg vectors of the pose (z, u, v) into wk; returns 1. *)
-FUNCTION ph_legs2_into : DINT
-VAR_INPUT
-    z : LREAL;
-    u : LREAL;
-    v : LREAL;
-END_VAR
-VAR_IN_OUT
-    wk : ARRAY[*] OF LREAL;
-END_VAR
-VAR CONSTANT
-    PH_P : ARRAY[0..28] OF LREAL := [0.25, 0.25, 0.4835, 0.1, 6.123233995736766E-17, 0.8660254037844387, -0.8660254037844385, -1.0, 0.49999999999999983, 0.5000000000000003, 0.4, 0.915, -0.20943951023931956, 0.05235987755982989, 0.7853981633974483, 1.5707963267948966, 0.15, 1.25, (-1.0E308), 1.0E308, 1.0E308, 0.9659258262890683, 1.0E-12, -0.21255656167002213, 0.05240777928304121, 0.7071067811865475, 1.633123935319537E+16, 0.0225, 2.0];
-END_VAR
-VAR
-    a, b, c, k, rx, ry, d, lx, ly, lz : LREAL;
-    i : DINT;
-END_VAR
-    a := PH_P[0];
-    b := PH_P[1];
-    c := SQRT(((1.0 - (u * u)) - (v * v)));
-    k := (1.0 / (1.0 + c));
-    FOR i := 0 TO 3 - 1 DO
-        rx := PH_P[(4 + i)];
-        ry := PH_P[(7 + i)];
-        d := ((u * rx) + (v * ry));
-        lx := ((a * ((k * (u * (v + d))) + (c * rx))) - (b * rx));
-        ly := ((a * ((k * ((0.5 * ((u * u) - (v * v))) + (v * d))) + (c * ry))) - (b * ry));
-        lz := (z + (a * ((u * ry) - (v * rx))));
-        wk[(0 + i)] := (((lx * lx) + (ly * ly)) + (lz * lz));
-        wk[(3 + i)] := lx;
-        wk[(6 + i)] := ly;
-        wk[(9 + i)] := lz;
-    END_FOR;
-    wk[21] := c;
-    wk[22] := k;
-    ph_legs2_into := 1;
-    RETURN;
-END_FUNCTION
-
-(* ½·∂|L_i|²/∂(z, u, v) = L_i·∂L_i/∂(z, u, v) (m, m², m²) at the pose whose leg vectors *)
-FUNCTION ph_jacobian_into : DINT
-VAR_INPUT
-    u : LREAL;
-    v : LREAL;
-END_VAR
-VAR_IN_OUT
-    wk : ARRAY[*] OF LREAL;
-END_VAR
-VAR CONSTANT
-    PH_P : ARRAY[0..28] OF LREAL := [0.25, 0.25, 0.4835, 0.1, 6.123233995736766E-17, 0.8660254037844387, -0.8660254037844385, -1.0, 0.49999999999999983, 0.5000000000000003, 0.4, 0.915, -0.20943951023931956, 0.05235987755982989, 0.7853981633974483, 1.5707963267948966, 0.15, 1.25, (-1.0E308), 1.0E308, 1.0E308, 0.9659258262890683, 1.0E-12, -0.21255656167002213, 0.05240777928304121, 0.7071067811865475, 1.633123935319537E+16, 0.0225, 2.0];
-END_VAR
-VAR
-    a, c, k, inv_c, dc_u, dc_v, kk, dk_u, dk_v, rx, ry, d, px, py, lx, ly, lz, dlx_u, dlx_v, dly_u, dly_v : LREAL;
-    i : DINT;
-END_VAR
-    a := PH_P[0];
-    c := wk[21];
-    k := wk[22];
-    inv_c := (1.0 / c);
-    dc_u := ((-u) * inv_c);
-    dc_v := ((-v) * inv_c);
-    kk := ((k * k) * inv_c);
-    dk_u := (kk * u);
-    dk_v := (kk * v);
-    FOR i := 0 TO 3 - 1 DO
-        rx := PH_P[(4 + i)];
-        ry := PH_P[(7 + i)];
-        d := ((u * rx) + (v * ry));
-        px := (u * (v + d));
-        py := ((0.5 * ((u * u) - (v * v))) + (v * d));
-        lx := wk[(3 + i)];
-        ly := wk[(6 + i)];
-        lz := wk[(9 + i)];
-        dlx_u := (a * (((dk_u * px) + (k * ((v + d) + (u * rx)))) + (dc_u * rx)));
-        dlx_v := (a * (((dk_v * px) + ((k * u) * (1.0 + ry))) + (dc_v * rx)));
-        dly_u := (a * (((dk_u * py) + (k * (u + (v * rx)))) + (dc_u * ry)));
-        dly_v := (a * (((dk_v * py) + (k * ((d - v) + (v * ry)))) + (dc_v * ry)));
-        wk[(12 + (3 * i))] := lz;
-        wk[((12 + (3 * i)) + 1)] := (((lx * dlx_u) + (ly * dly_u)) + ((lz * a) * ry));
-        wk[((12 + (3 * i)) + 2)] := (((lx * dlx_v) + (ly * dly_v)) - ((lz * a) * rx));
-    END_FOR;
-    ph_jacobian_into := 1;
-    RETURN;
-END_FUNCTION
-
-(* The 25 margins (m or rad) and the FK pose (z m, u, v) of legs q1..q3 (m) into *)
-FUNCTION powerhead_margins : DINT
+(* Newton FK of legs (m): 1 when converged in the working mode (every leg within tol m, z > 0, |s| < sin_wm), else 0. x gets z, u, v, the residual (m, inf when it diverged) and the Newton steps taken; wk holds the legs and leg vectors of the final pose. At most max_iter steps: it never iterates without bound. *)
+FUNCTION ph_core_fk_solve : DINT
 VAR_INPUT
     q1 : LREAL;
     q2 : LREAL;
     q3 : LREAL;
+    tol : LREAL;
+    max_iter : DINT;
+    sin_wm : LREAL;
 END_VAR
 VAR_IN_OUT
-    margins : ARRAY[*] OF LREAL;
+    wk : ph_core_vec24;
+    x : ph_core_vec5;
 END_VAR
 VAR
-    wk : ARRAY[0..23] OF LREAL;
-    x : ARRAY[0..4] OF LREAL;
+    status, ph_it : DINT;
 END_VAR
-    powerhead_margins := ph_exact_eval(q1 := q1, q2 := q2, q3 := q3, wk := wk, x := x, out := margins);
-    RETURN;
-END_FUNCTION
-
-(* The exact check of one sample with its margins: 1 inside, 0 outside, -1 when the FK *)
-FUNCTION ph_exact_eval : DINT
-VAR_INPUT
-    q1 : LREAL;
-    q2 : LREAL;
-    q3 : LREAL;
-END_VAR
-VAR_IN_OUT
-    wk : ARRAY[*] OF LREAL;
-    x : ARRAY[*] OF LREAL;
-    out : ARRAY[*] OF LREAL;
-END_VAR
-VAR CONSTANT
-    PH_P : ARRAY[0..28] OF LREAL := [0.25, 0.25, 0.4835, 0.1, 6.123233995736766E-17, 0.8660254037844387, -0.8660254037844385, -1.0, 0.49999999999999983, 0.5000000000000003, 0.4, 0.915, -0.20943951023931956, 0.05235987755982989, 0.7853981633974483, 1.5707963267948966, 0.15, 1.25, (-1.0E308), 1.0E308, 1.0E308, 0.9659258262890683, 1.0E-12, -0.21255656167002213, 0.05240777928304121, 0.7071067811865475, 1.633123935319537E+16, 0.0225, 2.0];
-END_VAR
-VAR
-    ok, j, ph_ret_i : DINT;
-END_VAR
-    ok := ph_fk_solve(q1 := q1, q2 := q2, q3 := q3, tol := PH_P[22], max_iter := 30, sin_wm := PH_P[21], wk := wk, x := x);
-    out[25] := x[0];
-    out[(25 + 1)] := x[1];
-    out[(25 + 2)] := x[2];
-    IF (ok = 0) THEN
-        FOR j := 0 TO 25 - 1 DO
-            out[j] := (-1.0E308);
+    status := ph_core_fk_start(q1 := q1, q2 := q2, q3 := q3, x := x);
+    IF (status = 0) THEN
+        FOR ph_it := 0 TO max_iter - 1 DO
+            status := ph_core_fk_step(q1 := q1, q2 := q2, q3 := q3, tol := tol, wk := wk, x := x);
+            IF (status <> 0) THEN
+                EXIT;
+            END_IF;
         END_FOR;
-        ph_exact_eval := (-1);
+    END_IF;
+    ph_core_fk_solve := ph_core_fk_finish(q1 := q1, q2 := q2, q3 := q3, status := status, tol := tol, sin_wm := sin_wm, wk := wk, x := x);
+    RETURN;
+END_FUNCTION
+
+(* The exact check's decision alone, without trigonometry: 1 inside, 0 outside (NaN, outside the stroke, FK not converging, or any limit broken). *)
+FUNCTION ph_core_exact_decide : DINT
+VAR_INPUT
+    q1 : LREAL;
+    q2 : LREAL;
+    q3 : LREAL;
+END_VAR
+VAR_IN_OUT
+    wk : ph_core_vec24;
+    x : ph_core_vec5;
+END_VAR
+    IF (ph_core_stroke_ok(q1 := q1, q2 := q2, q3 := q3) = 0) THEN
+        ph_core_exact_decide := 0;
         RETURN;
     END_IF;
-    ph_ret_i := ph_margins_into(z := x[0], u := x[1], v := x[2], wk := wk, out := out);
-    FOR j := 0 TO 25 - 1 DO
-        IF (NOT (out[j] >= 0.0)) THEN
-            ph_exact_eval := 0;
-            RETURN;
-        END_IF;
-    END_FOR;
-    ph_exact_eval := 1;
+    IF (ph_core_fk_solve(q1 := q1, q2 := q2, q3 := q3, tol := ph_core_table_p(22), max_iter := 30, sin_wm := ph_core_table_p(21), wk := wk, x := x) = 0) THEN
+        ph_core_exact_decide := 0;
+        RETURN;
+    END_IF;
+    ph_core_exact_decide := ph_core_decide_pose(wk := wk, x := x);
     RETURN;
 END_FUNCTION
 
-(* The 22 Table 1 margins and 3 box margins (m or rad) of the pose (z, u, v), whose legs *)
-FUNCTION ph_margins_into : DINT
+(* The exact check of legs q1..q3 (m): 1 inside, 0 outside, NaN or not converged. *)
+FUNCTION powerhead_check_exact : DINT
+VAR_INPUT
+    q1 : LREAL;
+    q2 : LREAL;
+    q3 : LREAL;
+END_VAR
+VAR
+    wk : ph_core_vec24;
+    x : ph_core_vec5;
+END_VAR
+    powerhead_check_exact := ph_core_exact_decide(q1 := q1, q2 := q2, q3 := q3, wk := wk, x := x);
+    RETURN;
+END_FUNCTION
+
+(* The 22 Table 1 margins and 3 box margins (m or rad) of the pose (z, u, v), whose legs legs_into left in wk, into out[0..24]; returns 1. *)
+FUNCTION ph_core_margins_into : DINT
 VAR_INPUT
     z : LREAL;
     u : LREAL;
     v : LREAL;
 END_VAR
 VAR_IN_OUT
-    wk : ARRAY[*] OF LREAL;
-    out : ARRAY[*] OF LREAL;
-END_VAR
-VAR CONSTANT
-    PH_P : ARRAY[0..28] OF LREAL := [0.25, 0.25, 0.4835, 0.1, 6.123233995736766E-17, 0.8660254037844387, -0.8660254037844385, -1.0, 0.49999999999999983, 0.5000000000000003, 0.4, 0.915, -0.20943951023931956, 0.05235987755982989, 0.7853981633974483, 1.5707963267948966, 0.15, 1.25, (-1.0E308), 1.0E308, 1.0E308, 0.9659258262890683, 1.0E-12, -0.21255656167002213, 0.05240777928304121, 0.7071067811865475, 1.633123935319537E+16, 0.0225, 2.0];
+    wk : ph_core_vec24;
+    out : ph_core_vec78;
 END_VAR
 VAR
     b, e, l_back, a, c, k, ox, oy, sx, sy, sz, px, py, pz, rx, ry, d, g, lx, ly, lz, q, theta_i, inv_q, nx, ny, nz, w_dot_t, w_dot_r, w_dot_n, alpha_i, beta_i, bx, by_v, delta, s, cc : LREAL;
     i : DINT;
 END_VAR
-    b := PH_P[1];
-    e := PH_P[2];
-    l_back := PH_P[3];
-    a := PH_P[0];
+    b := ph_core_table_p(1);
+    e := ph_core_table_p(2);
+    l_back := ph_core_table_p(3);
+    a := ph_core_table_p(0);
     c := SQRT(((1.0 - (u * u)) - (v * v)));
     k := (1.0 / (1.0 + c));
     ox := (((a * k) * u) * v);
@@ -718,15 +707,15 @@ END_VAR
     py := (oy - (e * u));
     pz := (z + (e * c));
     FOR i := 0 TO 3 - 1 DO
-        rx := PH_P[(4 + i)];
-        ry := PH_P[(7 + i)];
+        rx := ph_core_table_p((4 + i));
+        ry := ph_core_table_p((7 + i));
         d := ((u * rx) + (v * ry));
         g := ((u * ry) - (v * rx));
         lx := wk[(3 + i)];
         ly := wk[(6 + i)];
         lz := wk[(9 + i)];
         q := wk[(0 + i)];
-        theta_i := ph_atan2(((lx * rx) + (ly * ry)), lz);
+        theta_i := ph_core_atan2(((lx * rx) + (ly * ry)), lz);
         inv_q := (1.0 / q);
         nx := (lx * inv_q);
         ny := (ly * inv_q);
@@ -741,45 +730,100 @@ END_VAR
             w_dot_t := (-1.0);
         END_IF;
         alpha_i := ASIN(w_dot_t);
-        beta_i := ph_atan2(w_dot_r, w_dot_n);
+        beta_i := ph_core_atan2(w_dot_r, w_dot_n);
         bx := (b * rx);
         by_v := (b * ry);
-        delta := SQRT(ph_seg_dist2(p0x := sx, p0y := sy, p0z := sz, p1x := px, p1y := py, p1z := pz, q0x := bx, q0y := by_v, q0z := 0.0, q1x := (bx + lx), q1y := (by_v + ly), q1z := lz));
-        out[i] := (q - PH_P[10]);
-        out[(3 + i)] := (PH_P[11] - q);
-        out[(6 + i)] := (theta_i - PH_P[12]);
-        out[(9 + i)] := (PH_P[13] - theta_i);
-        out[(12 + i)] := (PH_P[14] - ABS(alpha_i));
-        out[(15 + i)] := (PH_P[15] - ABS(beta_i));
-        out[(18 + i)] := (delta - PH_P[16]);
+        delta := SQRT(ph_core_seg_dist2(p0x := sx, p0y := sy, p0z := sz, p1x := px, p1y := py, p1z := pz, q0x := bx, q0y := by_v, q0z := 0.0, q1x := (bx + lx), q1y := (by_v + ly), q1z := lz));
+        out[i] := (q - ph_core_table_p(10));
+        out[(3 + i)] := (ph_core_table_p(11) - q);
+        out[(6 + i)] := (theta_i - ph_core_table_p(12));
+        out[(9 + i)] := (ph_core_table_p(13) - theta_i);
+        out[(12 + i)] := (ph_core_table_p(14) - ABS(alpha_i));
+        out[(15 + i)] := (ph_core_table_p(15) - ABS(beta_i));
+        out[(18 + i)] := (delta - ph_core_table_p(16));
     END_FOR;
-    out[21] := (PH_P[17] - (z + (e * c)));
-    out[22] := (z - PH_P[18]);
-    out[23] := (PH_P[19] - z);
+    out[21] := (ph_core_table_p(17) - (z + (e * c)));
+    out[22] := (z - ph_core_table_p(18));
+    out[23] := (ph_core_table_p(19) - z);
     out[24] := 1.0E308;
-    IF (PH_P[20] < 1.0E308) THEN
+    IF (ph_core_table_p(20) < 1.0E308) THEN
         s := SQRT(((u * u) + (v * v)));
         cc := (1.0 - (s * s));
         IF (cc < 0.0) THEN
             cc := 0.0;
         END_IF;
-        out[24] := (PH_P[20] - ph_atan2(s, SQRT(cc)));
+        out[24] := (ph_core_table_p(20) - ph_core_atan2(s, SQRT(cc)));
     END_IF;
-    ph_margins_into := 1;
+    ph_core_margins_into := 1;
     RETURN;
 END_FUNCTION
 
-(* Start (or restart) a guard: forget the previous sample. Returns 0. *)
-FUNCTION powerhead_guard_reset : DINT
-VAR_IN_OUT
-    st : powerhead_guard_state;
+(* The exact check of one sample with its margins: 1 inside, 0 outside, -1 when the FK did not converge (out[0..24] NaN then). out[25..27] get the FK pose (z, u, v). *)
+FUNCTION ph_core_exact_eval : DINT
+VAR_INPUT
+    q1 : LREAL;
+    q2 : LREAL;
+    q3 : LREAL;
 END_VAR
-    powerhead_guard_reset := ph_guard_reset(st := st);
+VAR_IN_OUT
+    wk : ph_core_vec24;
+    x : ph_core_vec5;
+    out : ph_core_vec78;
+END_VAR
+VAR
+    ok, j, ph_ret_i : DINT;
+END_VAR
+    ok := ph_core_fk_solve(q1 := q1, q2 := q2, q3 := q3, tol := ph_core_table_p(22), max_iter := 30, sin_wm := ph_core_table_p(21), wk := wk, x := x);
+    out[25] := x[0];
+    out[(25 + 1)] := x[1];
+    out[(25 + 2)] := x[2];
+    IF (ok = 0) THEN
+        FOR j := 0 TO 25 - 1 DO
+            out[j] := (-1.0E308);
+        END_FOR;
+        ph_core_exact_eval := (-1);
+        RETURN;
+    END_IF;
+    ph_ret_i := ph_core_margins_into(z := x[0], u := x[1], v := x[2], wk := wk, out := out);
+    FOR j := 0 TO 25 - 1 DO
+        IF (NOT (out[j] >= 0.0)) THEN
+            ph_core_exact_eval := 0;
+            RETURN;
+        END_IF;
+    END_FOR;
+    ph_core_exact_eval := 1;
+    RETURN;
+END_FUNCTION
+
+(* The 25 margins (m or rad) and the FK pose (z m, u, v) of legs q1..q3 (m) into margins[28]: 1 inside, 0 outside, -1 FK not converged (margins NaN). *)
+FUNCTION powerhead_margins : DINT
+VAR_INPUT
+    q1 : LREAL;
+    q2 : LREAL;
+    q3 : LREAL;
+END_VAR
+VAR_IN_OUT
+    margins : ph_core_vec28;
+END_VAR
+VAR
+    ph_ret_i, ph_k : DINT;
+    wk : ph_core_vec24;
+    x : ph_core_vec5;
+    margins_w : ph_core_vec78;
+END_VAR
+    FOR ph_k := 0 TO 27 DO
+        margins_w[ph_k] := margins[ph_k];
+    END_FOR;
+    ph_ret_i := ph_core_exact_eval(q1 := q1, q2 := q2, q3 := q3, wk := wk, x := x, out := margins_w);
+    FOR ph_k := 0 TO 27 DO
+        margins[ph_k] := margins_w[ph_k];
+    END_FOR;
+    powerhead_margins := ph_ret_i;
     RETURN;
 END_FUNCTION
 
 (* Forget the previous sample; returns 0. *)
-FUNCTION ph_guard_reset : DINT
+FUNCTION ph_core_guard_reset : DINT
 VAR_IN_OUT
     st : powerhead_guard_state;
 END_VAR
@@ -789,222 +833,23 @@ END_VAR
     st.last_q2 := 0.0;
     st.last_q3 := 0.0;
     st.repeats := 0.0;
-    ph_guard_reset := 0;
+    ph_core_guard_reset := 0;
     RETURN;
 END_FUNCTION
 
-(* One guard step (the order of its tests is in powerhead_core.h): returns 0 OK, 1 WARN, *)
-FUNCTION powerhead_guard_step : DINT
-VAR_INPUT
-    t : LREAL;
-    q1 : LREAL;
-    q2 : LREAL;
-    q3 : LREAL;
-    v1 : LREAL;
-    v2 : LREAL;
-    v3 : LREAL;
-    has_v : DINT;
-END_VAR
+(* Start (or restart) a guard: forget the previous sample. Returns 0. *)
+FUNCTION powerhead_guard_reset : DINT
 VAR_IN_OUT
     st : powerhead_guard_state;
-    out : ARRAY[*] OF LREAL;
 END_VAR
-VAR
-    wk : ARRAY[0..23] OF LREAL;
-    x : ARRAY[0..4] OF LREAL;
-    m : ARRAY[0..27] OF LREAL;
-    scratch : ARRAY[0..77] OF LREAL;
-END_VAR
-    powerhead_guard_step := ph_guard_step(st := st, t := t, q1 := q1, q2 := q2, q3 := q3, v1 := v1, v2 := v2, v3 := v3, has_v := has_v, out := out, wk := wk, x := x, m := m, scratch := scratch);
-    RETURN;
-END_FUNCTION
-
-(* Judge one sample at time t (s) with legs q (m) and, when ``has_v`` is 1, leg speeds v *)
-FUNCTION ph_guard_step : DINT
-VAR_INPUT
-    t : LREAL;
-    q1 : LREAL;
-    q2 : LREAL;
-    q3 : LREAL;
-    v1 : LREAL;
-    v2 : LREAL;
-    v3 : LREAL;
-    has_v : DINT;
-END_VAR
-VAR_IN_OUT
-    st : powerhead_guard_state;
-    out : ARRAY[*] OF LREAL;
-    wk : ARRAY[*] OF LREAL;
-    x : ARRAY[*] OF LREAL;
-    m : ARRAY[*] OF LREAL;
-    scratch : ARRAY[*] OF LREAL;
-END_VAR
-VAR CONSTANT
-    PH_G : ARRAY[0..7] OF LREAL := [0.005, 0.5, 2.0, 0.002, 0.0001, 0.0, 0.4, 0.915];
-END_VAR
-VAR
-    two_dec, d1, d2, d3, z, u, v : LREAL;
-    r : DINT;
-    w : ARRAY[0..3] OF LREAL;
-END_VAR
-    r := ph_guard_judge(st := st, t := t, q1 := q1, q2 := q2, q3 := q3, v1 := v1, v2 := v2, v3 := v3, has_v := has_v, out := out, wk := wk, x := x, m := m, scratch := scratch, w := w);
-    IF (r <> -1) THEN
-        ph_guard_step := r;
-        RETURN;
-    END_IF;
-    IF (w[3] = 1.0) THEN
-        two_dec := (2.0 * PH_G[2]);
-        d1 := ((w[0] * w[0]) / two_dec);
-        d2 := ((w[1] * w[1]) / two_dec);
-        d3 := ((w[2] * w[2]) / two_dec);
-        IF (w[0] < 0.0) THEN
-            d1 := (-d1);
-        END_IF;
-        IF (w[1] < 0.0) THEN
-            d2 := (-d2);
-        END_IF;
-        IF (w[2] < 0.0) THEN
-            d3 := (-d3);
-        END_IF;
-        z := m[25];
-        u := m[(25 + 1)];
-        v := m[(25 + 2)];
-        IF (ph_exact_decide_from(q1 := (q1 + d1), q2 := (q2 + d2), q3 := (q3 + d3), z := z, u := u, v := v, wk := wk, x := x) <> 1) THEN
-            ph_guard_step := ph_verdict(out := out, state := 2, reason := 9);
-            RETURN;
-        END_IF;
-    END_IF;
-    ph_guard_step := ph_guard_inside(out := out);
-    RETURN;
-END_FUNCTION
-
-(* Every test of :func:`guard_step` before the braking test, in its order: returns FAULT *)
-FUNCTION ph_guard_judge : DINT
-VAR_INPUT
-    t : LREAL;
-    q1 : LREAL;
-    q2 : LREAL;
-    q3 : LREAL;
-    v1 : LREAL;
-    v2 : LREAL;
-    v3 : LREAL;
-    has_v : DINT;
-END_VAR
-VAR_IN_OUT
-    st : powerhead_guard_state;
-    out : ARRAY[*] OF LREAL;
-    wk : ARRAY[*] OF LREAL;
-    x : ARRAY[*] OF LREAL;
-    m : ARRAY[*] OF LREAL;
-    scratch : ARRAY[*] OF LREAL;
-    w : ARRAY[*] OF LREAL;
-END_VAR
-VAR CONSTANT
-    PH_G : ARRAY[0..7] OF LREAL := [0.005, 0.5, 2.0, 0.002, 0.0001, 0.0, 0.4, 0.915];
-END_VAR
-VAR
-    lo, hi, dt, j1, j2, j3, jump, margin : LREAL;
-    j, r : DINT;
-END_VAR
-    out[2] := (-1.0E308);
-    out[3] := 0.0;
-    w[3] := 0.0;
-    FOR j := 0 TO 25 - 1 DO
-        out[(4 + j)] := (-1.0E308);
-    END_FOR;
-    IF (NOT ((ABS(t) < 1.0E308) AND (ABS(q1) < 1.0E308) AND (ABS(q2) < 1.0E308) AND (ABS(q3) < 1.0E308))) THEN
-        ph_guard_judge := ph_verdict(out := out, state := 3, reason := 1);
-        RETURN;
-    END_IF;
-    IF (has_v = 1) THEN
-        IF (NOT ((ABS(v1) < 1.0E308) AND (ABS(v2) < 1.0E308) AND (ABS(v3) < 1.0E308))) THEN
-            ph_guard_judge := ph_verdict(out := out, state := 3, reason := 1);
-            RETURN;
-        END_IF;
-    END_IF;
-    lo := (PH_G[6] - PH_G[3]);
-    hi := (PH_G[7] + PH_G[3]);
-    IF (NOT ((lo <= q1) AND (q1 <= hi) AND (lo <= q2) AND (q2 <= hi) AND (lo <= q3) AND (q3 <= hi))) THEN
-        ph_guard_judge := ph_verdict(out := out, state := 3, reason := 2);
-        RETURN;
-    END_IF;
-    w[0] := v1;
-    w[1] := v2;
-    w[2] := v3;
-    w[3] := SEL((has_v = 1), 0.0, 1.0);
-    IF (st.have_last = 1.0) THEN
-        dt := (t - st.last_t);
-        IF (dt < 0.0) THEN
-            ph_guard_judge := ph_verdict(out := out, state := 3, reason := 3);
-            RETURN;
-        END_IF;
-        IF (dt = 0.0) THEN
-            ph_guard_judge := ph_verdict(out := out, state := 3, reason := 4);
-            RETURN;
-        END_IF;
-        j1 := ABS((q1 - st.last_q1));
-        j2 := ABS((q2 - st.last_q2));
-        j3 := ABS((q3 - st.last_q3));
-        jump := j1;
-        IF (j2 > jump) THEN
-            jump := j2;
-        END_IF;
-        IF (j3 > jump) THEN
-            jump := j3;
-        END_IF;
-        IF (jump > ((PH_G[1] * dt) + 1.0E-09)) THEN
-            ph_guard_judge := ph_verdict(out := out, state := 3, reason := 5);
-            RETURN;
-        END_IF;
-        IF ((q1 = st.last_q1) AND (q2 = st.last_q2) AND (q3 = st.last_q3)) THEN
-            st.repeats := (st.repeats + 1.0);
-        ELSE
-            st.repeats := 0.0;
-        END_IF;
-        IF ((PH_G[5] > 0.0) AND (st.repeats >= PH_G[5])) THEN
-            st.last_t := t;
-            ph_guard_judge := ph_verdict(out := out, state := 3, reason := 6);
-            RETURN;
-        END_IF;
-        IF (has_v = 0) THEN
-            w[0] := ((q1 - st.last_q1) / dt);
-            w[1] := ((q2 - st.last_q2) / dt);
-            w[2] := ((q3 - st.last_q3) / dt);
-            w[3] := 1.0;
-        END_IF;
-    END_IF;
-    st.have_last := 1.0;
-    st.last_t := t;
-    st.last_q1 := q1;
-    st.last_q2 := q2;
-    st.last_q3 := q3;
-    r := ph_exact_eval(q1 := q1, q2 := q2, q3 := q3, wk := wk, x := x, out := m);
-    IF (r = (-1)) THEN
-        ph_guard_judge := ph_verdict(out := out, state := 3, reason := 7);
-        RETURN;
-    END_IF;
-    margin := ph_smallest(m := m);
-    FOR j := 0 TO 25 - 1 DO
-        out[(4 + j)] := m[j];
-    END_FOR;
-    out[2] := margin;
-    IF ((r = 1) AND (margin >= PH_G[0])) THEN
-        out[3] := DINT_TO_LREAL(63);
-    ELSE
-        out[3] := DINT_TO_LREAL(ph_exact_directions(margins := m, h := PH_G[4], wk := wk, m := scratch));
-    END_IF;
-    IF (r = 0) THEN
-        ph_guard_judge := ph_verdict(out := out, state := 2, reason := 8);
-        RETURN;
-    END_IF;
-    ph_guard_judge := -1;
+    powerhead_guard_reset := ph_core_guard_reset(st := st);
     RETURN;
 END_FUNCTION
 
 (* _smallest *)
-FUNCTION ph_smallest : LREAL
+FUNCTION ph_core_smallest : LREAL
 VAR_IN_OUT
-    m : ARRAY[*] OF LREAL;
+    m : ph_core_vec78;
 END_VAR
 VAR
     best : LREAL;
@@ -1016,34 +861,34 @@ END_VAR
             best := m[j];
         END_IF;
     END_FOR;
-    ph_smallest := best;
+    ph_core_smallest := best;
     RETURN;
 END_FUNCTION
 
 (* _verdict *)
-FUNCTION ph_verdict : DINT
+FUNCTION ph_core_verdict : DINT
 VAR_INPUT
     state : DINT;
     reason : DINT;
 END_VAR
 VAR_IN_OUT
-    out : ARRAY[*] OF LREAL;
+    out : ph_core_vec29;
 END_VAR
     out[0] := DINT_TO_LREAL(state);
     out[1] := DINT_TO_LREAL(reason);
-    ph_verdict := state;
+    ph_core_verdict := state;
     RETURN;
 END_FUNCTION
 
-(* Direction bits of a sample that the exact check judged (margins[0..27]: its 25 margins *)
-FUNCTION ph_exact_directions : DINT
+(* Direction bits of a sample that the exact check judged (margins[0..27]: its 25 margins and its FK pose z, u, v; wk: its work array), for probe steps of h (m) on each leg: bit 2i when leg i+1 may lengthen, bit 2i+1 when it may shorten. A step is free when, to first order, it keeps every margin >= 0 or raises the smallest one: each margin's gradient in the legs is its gradient in the pose (forward differences, 1e-7) times the inverse of the FK Jacobian ∂q/∂(z, u, v) at the pose. Margins that are not finite (an unbounded box) are left out. Returns 0 when the Jacobian is singular. *)
+FUNCTION ph_core_exact_directions : DINT
 VAR_INPUT
     h : LREAL;
 END_VAR
 VAR_IN_OUT
-    margins : ARRAY[*] OF LREAL;
-    wk : ARRAY[*] OF LREAL;
-    m : ARRAY[*] OF LREAL;
+    margins : ph_core_vec78;
+    wk : ph_core_vec24;
+    m : ph_core_vec78;
 END_VAR
 VAR
     z, u, v, ja, jb, jc, jd, je, jf, jg, jh, ji, det, inv, k00, k01, k02, k10, k11, k12, k20, k21, k22, eps, smallest, step_v, low, m0, gz, gu, gv, gq, moved : LREAL;
@@ -1052,8 +897,8 @@ END_VAR
     z := margins[25];
     u := margins[(25 + 1)];
     v := margins[(25 + 2)];
-    ph_ret_i := ph_legs_into(z := z, u := u, v := v, wk := wk);
-    ph_ret_i := ph_jacobian_into(u := u, v := v, wk := wk);
+    ph_ret_i := ph_core_legs_into(z := z, u := u, v := v, wk := wk);
+    ph_ret_i := ph_core_jacobian_into(u := u, v := v, wk := wk);
     ja := (wk[12] / wk[0]);
     jb := (wk[(12 + 1)] / wk[0]);
     jc := (wk[(12 + 2)] / wk[0]);
@@ -1065,7 +910,7 @@ END_VAR
     ji := (wk[(12 + 8)] / wk[(0 + 2)]);
     det := (((ja * ((je * ji) - (jf * jh))) - (jb * ((jd * ji) - (jf * jg)))) + (jc * ((jd * jh) - (je * jg))));
     IF (NOT ((det <> 0.0) AND (ABS(det) < 1.0E308))) THEN
-        ph_exact_directions := 0;
+        ph_core_exact_directions := 0;
         RETURN;
     END_IF;
     inv := (1.0 / det);
@@ -1079,18 +924,18 @@ END_VAR
     k21 := (((jb * jg) - (ja * jh)) * inv);
     k22 := (((ja * je) - (jb * jd)) * inv);
     eps := 1.0E-07;
-    ph_ret_i := ph_legs_into(z := (z + eps), u := u, v := v, wk := wk);
-    ph_ret_i := ph_margins_into(z := (z + eps), u := u, v := v, wk := wk, out := m);
+    ph_ret_i := ph_core_legs_into(z := (z + eps), u := u, v := v, wk := wk);
+    ph_ret_i := ph_core_margins_into(z := (z + eps), u := u, v := v, wk := wk, out := m);
     FOR j := 0 TO 25 - 1 DO
         m[(28 + j)] := m[j];
     END_FOR;
-    ph_ret_i := ph_legs_into(z := z, u := (u + eps), v := v, wk := wk);
-    ph_ret_i := ph_margins_into(z := z, u := (u + eps), v := v, wk := wk, out := m);
+    ph_ret_i := ph_core_legs_into(z := z, u := (u + eps), v := v, wk := wk);
+    ph_ret_i := ph_core_margins_into(z := z, u := (u + eps), v := v, wk := wk, out := m);
     FOR j := 0 TO 25 - 1 DO
         m[((28 + 25) + j)] := m[j];
     END_FOR;
-    ph_ret_i := ph_legs_into(z := z, u := u, v := (v + eps), wk := wk);
-    ph_ret_i := ph_margins_into(z := z, u := u, v := (v + eps), wk := wk, out := m);
+    ph_ret_i := ph_core_legs_into(z := z, u := u, v := (v + eps), wk := wk);
+    ph_ret_i := ph_core_margins_into(z := z, u := u, v := (v + eps), wk := wk, out := m);
     smallest := margins[0];
     FOR j := 1 TO 25 - 1 DO
         IF (margins[j] < smallest) THEN
@@ -1131,57 +976,145 @@ END_VAR
             bit := (bit * 2);
         END_FOR;
     END_FOR;
-    ph_exact_directions := bits;
+    ph_core_exact_directions := bits;
     RETURN;
 END_FUNCTION
 
-(* The verdict on an inside sample whose braking test passed: WARN within the warning *)
-FUNCTION ph_guard_inside : DINT
-VAR_IN_OUT
-    out : ARRAY[*] OF LREAL;
-END_VAR
-VAR CONSTANT
-    PH_G : ARRAY[0..7] OF LREAL := [0.005, 0.5, 2.0, 0.002, 0.0001, 0.0, 0.4, 0.915];
-END_VAR
-    IF (out[2] < PH_G[0]) THEN
-        ph_guard_inside := ph_verdict(out := out, state := 1, reason := 10);
-        RETURN;
-    END_IF;
-    ph_guard_inside := ph_verdict(out := out, state := 0, reason := 0);
-    RETURN;
-END_FUNCTION
-
-(* :func:`exact_decide` with the FK started from the pose (z, u, v): the guard's test of *)
-FUNCTION ph_exact_decide_from : DINT
+(* Every test of guard_step before the braking test, in its order: returns FAULT or LIMIT (outside) with the verdict in out, or PENDING for an inside sample (margins, smallest margin and directions in out, pose in m). w[0..2] get the leg speeds (m/s: given, or the backward differences) and w[3] 1 when they are known, else 0. *)
+FUNCTION ph_core_guard_judge : DINT
 VAR_INPUT
+    t : LREAL;
     q1 : LREAL;
     q2 : LREAL;
     q3 : LREAL;
-    z : LREAL;
-    u : LREAL;
-    v : LREAL;
+    v1 : LREAL;
+    v2 : LREAL;
+    v3 : LREAL;
+    has_v : DINT;
 END_VAR
 VAR_IN_OUT
-    wk : ARRAY[*] OF LREAL;
-    x : ARRAY[*] OF LREAL;
+    st : powerhead_guard_state;
+    out : ph_core_vec29;
+    wk : ph_core_vec24;
+    x : ph_core_vec5;
+    m : ph_core_vec78;
+    scratch : ph_core_vec78;
+    w : ph_core_vec4;
 END_VAR
-VAR CONSTANT
-    PH_P : ARRAY[0..28] OF LREAL := [0.25, 0.25, 0.4835, 0.1, 6.123233995736766E-17, 0.8660254037844387, -0.8660254037844385, -1.0, 0.49999999999999983, 0.5000000000000003, 0.4, 0.915, -0.20943951023931956, 0.05235987755982989, 0.7853981633974483, 1.5707963267948966, 0.15, 1.25, (-1.0E308), 1.0E308, 1.0E308, 0.9659258262890683, 1.0E-12, -0.21255656167002213, 0.05240777928304121, 0.7071067811865475, 1.633123935319537E+16, 0.0225, 2.0];
+VAR
+    lo, hi, dt, j1, j2, j3, jump, margin : LREAL;
+    j, r : DINT;
 END_VAR
-    IF (ph_stroke_ok(q1 := q1, q2 := q2, q3 := q3) = 0) THEN
-        ph_exact_decide_from := 0;
+    out[2] := (-1.0E308);
+    out[3] := 0.0;
+    w[3] := 0.0;
+    FOR j := 0 TO 25 - 1 DO
+        out[(4 + j)] := (-1.0E308);
+    END_FOR;
+    IF (NOT ((ABS(t) < 1.0E308) AND (ABS(q1) < 1.0E308) AND (ABS(q2) < 1.0E308) AND (ABS(q3) < 1.0E308))) THEN
+        ph_core_guard_judge := ph_core_verdict(out := out, state := 3, reason := 1);
         RETURN;
     END_IF;
-    IF (ph_fk_solve_from(q1 := q1, q2 := q2, q3 := q3, z := z, u := u, v := v, tol := PH_P[22], max_iter := 30, sin_wm := PH_P[21], wk := wk, x := x) = 0) THEN
-        ph_exact_decide_from := 0;
+    IF (has_v = 1) THEN
+        IF (NOT ((ABS(v1) < 1.0E308) AND (ABS(v2) < 1.0E308) AND (ABS(v3) < 1.0E308))) THEN
+            ph_core_guard_judge := ph_core_verdict(out := out, state := 3, reason := 1);
+            RETURN;
+        END_IF;
+    END_IF;
+    lo := (ph_core_table_g(6) - ph_core_table_g(3));
+    hi := (ph_core_table_g(7) + ph_core_table_g(3));
+    IF (NOT ((lo <= q1) AND (q1 <= hi) AND (lo <= q2) AND (q2 <= hi) AND (lo <= q3) AND (q3 <= hi))) THEN
+        ph_core_guard_judge := ph_core_verdict(out := out, state := 3, reason := 2);
         RETURN;
     END_IF;
-    ph_exact_decide_from := ph_decide_pose(wk := wk, x := x);
+    w[0] := v1;
+    w[1] := v2;
+    w[2] := v3;
+    w[3] := SEL((has_v = 1), 0.0, 1.0);
+    IF (st.have_last = 1.0) THEN
+        dt := (t - st.last_t);
+        IF (dt < 0.0) THEN
+            ph_core_guard_judge := ph_core_verdict(out := out, state := 3, reason := 3);
+            RETURN;
+        END_IF;
+        IF (dt = 0.0) THEN
+            ph_core_guard_judge := ph_core_verdict(out := out, state := 3, reason := 4);
+            RETURN;
+        END_IF;
+        j1 := ABS((q1 - st.last_q1));
+        j2 := ABS((q2 - st.last_q2));
+        j3 := ABS((q3 - st.last_q3));
+        jump := j1;
+        IF (j2 > jump) THEN
+            jump := j2;
+        END_IF;
+        IF (j3 > jump) THEN
+            jump := j3;
+        END_IF;
+        IF (jump > ((ph_core_table_g(1) * dt) + 1.0E-09)) THEN
+            ph_core_guard_judge := ph_core_verdict(out := out, state := 3, reason := 5);
+            RETURN;
+        END_IF;
+        IF ((q1 = st.last_q1) AND (q2 = st.last_q2) AND (q3 = st.last_q3)) THEN
+            st.repeats := (st.repeats + 1.0);
+        ELSE
+            st.repeats := 0.0;
+        END_IF;
+        IF ((ph_core_table_g(5) > 0.0) AND (st.repeats >= ph_core_table_g(5))) THEN
+            st.last_t := t;
+            ph_core_guard_judge := ph_core_verdict(out := out, state := 3, reason := 6);
+            RETURN;
+        END_IF;
+        IF (has_v = 0) THEN
+            w[0] := ((q1 - st.last_q1) / dt);
+            w[1] := ((q2 - st.last_q2) / dt);
+            w[2] := ((q3 - st.last_q3) / dt);
+            w[3] := 1.0;
+        END_IF;
+    END_IF;
+    st.have_last := 1.0;
+    st.last_t := t;
+    st.last_q1 := q1;
+    st.last_q2 := q2;
+    st.last_q3 := q3;
+    r := ph_core_exact_eval(q1 := q1, q2 := q2, q3 := q3, wk := wk, x := x, out := m);
+    IF (r = (-1)) THEN
+        ph_core_guard_judge := ph_core_verdict(out := out, state := 3, reason := 7);
+        RETURN;
+    END_IF;
+    margin := ph_core_smallest(m := m);
+    FOR j := 0 TO 25 - 1 DO
+        out[(4 + j)] := m[j];
+    END_FOR;
+    out[2] := margin;
+    IF ((r = 1) AND (margin >= ph_core_table_g(0))) THEN
+        out[3] := DINT_TO_LREAL(63);
+    ELSE
+        out[3] := DINT_TO_LREAL(ph_core_exact_directions(margins := m, h := ph_core_table_g(4), wk := wk, m := scratch));
+    END_IF;
+    IF (r = 0) THEN
+        ph_core_guard_judge := ph_core_verdict(out := out, state := 2, reason := 8);
+        RETURN;
+    END_IF;
+    ph_core_guard_judge := -1;
     RETURN;
 END_FUNCTION
 
-(* :func:`fk_solve` started from the pose (z, u, v) instead of the closed form: for legs *)
-FUNCTION ph_fk_solve_from : DINT
+(* The verdict on an inside sample whose braking test passed: WARN within the warning band, else OK. *)
+FUNCTION ph_core_guard_inside : DINT
+VAR_IN_OUT
+    out : ph_core_vec29;
+END_VAR
+    IF (out[2] < ph_core_table_g(0)) THEN
+        ph_core_guard_inside := ph_core_verdict(out := out, state := 1, reason := 10);
+        RETURN;
+    END_IF;
+    ph_core_guard_inside := ph_core_verdict(out := out, state := 0, reason := 0);
+    RETURN;
+END_FUNCTION
+
+(* fk_solve started from the pose (z, u, v) instead of the closed form: for legs close to those of a pose just solved (a probe, a braking point), Newton needs fewer steps. A NaN, infinite or non-positive leg is not solved (0). *)
+FUNCTION ph_core_fk_solve_from : DINT
 VAR_INPUT
     q1 : LREAL;
     q2 : LREAL;
@@ -1194,8 +1127,8 @@ VAR_INPUT
     sin_wm : LREAL;
 END_VAR
 VAR_IN_OUT
-    wk : ARRAY[*] OF LREAL;
-    x : ARRAY[*] OF LREAL;
+    wk : ph_core_vec24;
+    x : ph_core_vec5;
 END_VAR
 VAR
     status, ph_it : DINT;
@@ -1211,12 +1144,120 @@ END_VAR
     END_IF;
     IF (status = 0) THEN
         FOR ph_it := 0 TO max_iter - 1 DO
-            status := ph_fk_step(q1 := q1, q2 := q2, q3 := q3, tol := tol, wk := wk, x := x);
+            status := ph_core_fk_step(q1 := q1, q2 := q2, q3 := q3, tol := tol, wk := wk, x := x);
             IF (status <> 0) THEN
                 EXIT;
             END_IF;
         END_FOR;
     END_IF;
-    ph_fk_solve_from := ph_fk_finish(q1 := q1, q2 := q2, q3 := q3, status := status, tol := tol, sin_wm := sin_wm, wk := wk, x := x);
+    ph_core_fk_solve_from := ph_core_fk_finish(q1 := q1, q2 := q2, q3 := q3, status := status, tol := tol, sin_wm := sin_wm, wk := wk, x := x);
+    RETURN;
+END_FUNCTION
+
+(* exact_decide with the FK started from the pose (z, u, v): the guard's test of its braking point, whose legs are near those of the sample just solved. *)
+FUNCTION ph_core_exact_decide_from : DINT
+VAR_INPUT
+    q1 : LREAL;
+    q2 : LREAL;
+    q3 : LREAL;
+    z : LREAL;
+    u : LREAL;
+    v : LREAL;
+END_VAR
+VAR_IN_OUT
+    wk : ph_core_vec24;
+    x : ph_core_vec5;
+END_VAR
+    IF (ph_core_stroke_ok(q1 := q1, q2 := q2, q3 := q3) = 0) THEN
+        ph_core_exact_decide_from := 0;
+        RETURN;
+    END_IF;
+    IF (ph_core_fk_solve_from(q1 := q1, q2 := q2, q3 := q3, z := z, u := u, v := v, tol := ph_core_table_p(22), max_iter := 30, sin_wm := ph_core_table_p(21), wk := wk, x := x) = 0) THEN
+        ph_core_exact_decide_from := 0;
+        RETURN;
+    END_IF;
+    ph_core_exact_decide_from := ph_core_decide_pose(wk := wk, x := x);
+    RETURN;
+END_FUNCTION
+
+(* Judge one sample at time t (s) with legs q (m) and, when has_v is 1, leg speeds v (m/s): returns the state (0 OK, 1 WARN, 2 LIMIT, 3 FAULT); out gets the state, the reason, the smallest margin, the direction bits and the 25 margins (NaN when not judged). m holds the sample's margins and pose (N_OUT doubles), scratch N_OUT + 50 doubles. *)
+FUNCTION ph_core_guard_step : DINT
+VAR_INPUT
+    t : LREAL;
+    q1 : LREAL;
+    q2 : LREAL;
+    q3 : LREAL;
+    v1 : LREAL;
+    v2 : LREAL;
+    v3 : LREAL;
+    has_v : DINT;
+END_VAR
+VAR_IN_OUT
+    st : powerhead_guard_state;
+    out : ph_core_vec29;
+    wk : ph_core_vec24;
+    x : ph_core_vec5;
+    m : ph_core_vec78;
+    scratch : ph_core_vec78;
+END_VAR
+VAR
+    two_dec, d1, d2, d3, z, u, v : LREAL;
+    r : DINT;
+    w : ph_core_vec4;
+END_VAR
+    r := ph_core_guard_judge(st := st, t := t, q1 := q1, q2 := q2, q3 := q3, v1 := v1, v2 := v2, v3 := v3, has_v := has_v, out := out, wk := wk, x := x, m := m, scratch := scratch, w := w);
+    IF (r <> -1) THEN
+        ph_core_guard_step := r;
+        RETURN;
+    END_IF;
+    IF (w[3] = 1.0) THEN
+        two_dec := (2.0 * ph_core_table_g(2));
+        d1 := ((w[0] * w[0]) / two_dec);
+        d2 := ((w[1] * w[1]) / two_dec);
+        d3 := ((w[2] * w[2]) / two_dec);
+        IF (w[0] < 0.0) THEN
+            d1 := (-d1);
+        END_IF;
+        IF (w[1] < 0.0) THEN
+            d2 := (-d2);
+        END_IF;
+        IF (w[2] < 0.0) THEN
+            d3 := (-d3);
+        END_IF;
+        z := m[25];
+        u := m[(25 + 1)];
+        v := m[(25 + 2)];
+        IF (ph_core_exact_decide_from(q1 := (q1 + d1), q2 := (q2 + d2), q3 := (q3 + d3), z := z, u := u, v := v, wk := wk, x := x) <> 1) THEN
+            ph_core_guard_step := ph_core_verdict(out := out, state := 2, reason := 9);
+            RETURN;
+        END_IF;
+    END_IF;
+    ph_core_guard_step := ph_core_guard_inside(out := out);
+    RETURN;
+END_FUNCTION
+
+(* One guard step (the order of its tests is in powerhead_core.h): returns 0 OK, 1 WARN, 2 LIMIT, 3 FAULT; out[29] gets state, reason, smallest margin, direction bits, margins. *)
+FUNCTION powerhead_guard_step : DINT
+VAR_INPUT
+    t : LREAL;
+    q1 : LREAL;
+    q2 : LREAL;
+    q3 : LREAL;
+    v1 : LREAL;
+    v2 : LREAL;
+    v3 : LREAL;
+    has_v : DINT;
+END_VAR
+VAR_IN_OUT
+    st : powerhead_guard_state;
+    out : ph_core_vec29;
+END_VAR
+VAR
+    wk : ph_core_vec24;
+    x : ph_core_vec5;
+    m : ph_core_vec78;
+    scratch : ph_core_vec78;
+END_VAR
+    powerhead_guard_step := ph_core_guard_step(st := st, t := t, q1 := q1, q2 := q2, q3 := q3, v1 := v1, v2 := v2, v3 := v3, has_v := has_v, out := out, wk := wk, x := x, m := m, scratch := scratch);
     RETURN;
 END_FUNCTION
