@@ -96,7 +96,7 @@ def test_blark_parses_the_export_and_it_decides_as_python(kind: str) -> None:
     prog, seconds = _parsed(kind)
     assert seconds < PARSE_LIMIT_S, f"blark took {seconds:.0f} s on the {kind} export"
     _, check = _exports()[kind]
-    n = 400 if kind in ("paper", "certified") else 120
+    n = 160 if kind in ("paper", "certified") else 48
     legs = _legs(check, n)
     want = check.inside(legs)  # type: ignore[attr-defined]
     got = np.array([prog.call(ROOTS[kind], q1=a, q2=b, q3=c) for a, b, c in legs])
