@@ -334,7 +334,9 @@ def test_rotary_feeds_are_degrees_per_minute_in_inch_too(tmp_path: Path) -> None
     # thousandth of the servo period (the axis limits pass through printed INI values).
     lim = machine_axis_limits(HEAD, MACHINE)
     res = check_nc_file(_program(tmp_path, "rot", "G20 G90\nG1 A5 F60\nM2\n"), HEAD)
-    assert res.duration == pytest.approx(5.0 / 1.0 + 1.0 / (0.5 * lim.acceleration[3]), rel=0, abs=1e-6)
+    assert res.duration == pytest.approx(
+        5.0 / 1.0 + 1.0 / (0.5 * lim.acceleration[3]), rel=0, abs=1e-6
+    )
     res = check_nc_file(_program(tmp_path, "ab", "G21 G90 G61\nG1 A3 B3 F120\nM2\n"), HEAD)
     length, v = math.hypot(3.0, 3.0), 2.0  # deg, deg/s
     a = length / max(3.0 / lim.acceleration[3], 3.0 / lim.acceleration[4])
