@@ -893,10 +893,14 @@ class STNames:
     ns: str
     rename_roots: bool = True
 
+    def root(self, cname: str) -> str:
+        """The ST name of the public function whose C name is ``cname``."""
+        rest = cname.removeprefix("powerhead_")
+        return f"powerhead_{self.ns}_{rest}" if self.rename_roots else cname
+
     def function(self, prog: CoreProgram, f: _Fn) -> str:
         if f.name in prog.roots:
-            rest = f.cname.removeprefix("powerhead_")
-            return f"powerhead_{self.ns}_{rest}" if self.rename_roots else f.cname
+            return self.root(f.cname)
         rest = f.cname.removeprefix("ph_")
         return f"ph_{rest}" if rest.startswith(f"{self.ns}_") else f"ph_{self.ns}_{rest}"
 
