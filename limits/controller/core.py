@@ -39,7 +39,7 @@ import inspect
 import math
 import textwrap
 import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -130,9 +130,8 @@ class CoreProgram:
             self._load(r)
         self._infer_kinds()
         # Callees first, so that a local assigned a call's result gets the callee's type.
-        done: set[str] = set()
-        for name in self.order:
-            self._type_function(self.fns[name], done)
+        for name in self.callees_first():
+            self._type_function(self.fns[name])
         self._infer_written()
         # Render every function once, so that anything outside the subset is refused here.
         for name in self.order:
@@ -287,13 +286,7 @@ class CoreProgram:
             return "double"
         raise f.fail(node, f"{type(node).__name__} is not in the core subset")
 
-    def _type_function(self, f: _Fn, done: set[str]) -> None:
-        if f.name in done:
-            return
-        done.add(f.name)
-        for sub in ast.walk(f.node):
-            if isinstance(sub, ast.Call) and (g := self.callee(f, sub)) is not None:
-                self._type_function(g, done)
+    def _type_function(self, f: _Fn) -> None:
         self._infer_locals(f)
         self._infer_return(f, set())
 
@@ -357,6 +350,12 @@ class CoreProgram:
                 return f.ret
         raise f.fail(f.node, "a core function returns a value")
 
+    def calls(self, f: _Fn) -> Iterator[tuple[ast.Call, _Fn]]:
+        """Each call in ``f`` to a core function, with that function."""
+        for sub in ast.walk(f.node):
+            if isinstance(sub, ast.Call) and (g := self.callee(f, sub)) is not None:
+                yield sub, g
+
     def callees_first(self) -> list[str]:
         """Every function after the functions it calls (Structured Text declares before use)."""
         out: list[str] = []
@@ -366,10 +365,8 @@ class CoreProgram:
             if name in seen:
                 return
             seen.add(name)
-            f = self.fns[name]
-            for sub in ast.walk(f.node):
-                if isinstance(sub, ast.Call) and (g := self.callee(f, sub)) is not None:
-                    visit(g.name)
+            for _, g in self.calls(self.fns[name]):
+                visit(g.name)
             out.append(name)
 
         for name in self.order:
@@ -406,15 +403,14 @@ class CoreProgram:
             for prm, size in public.get(f.cname, {}).items() if f.name in self.roots else ():
                 if f.kinds.get(prm) == "array":
                     known[(f.name, prm)] = pinned[(f.name, prm)] = size
-            for sub in ast.walk(f.node):
-                if isinstance(sub, ast.Call) and (g := self.callee(f, sub)) is not None:
-                    for prm, arg in zip(g.params, sub.args, strict=False):
-                        if g.kinds[prm] == "array":
-                            if not isinstance(arg, ast.Name):
-                                raise f.fail(sub, f"pass a named array to {g.name}({prm})")
-                            a, b = find((f.name, arg.id)), find((g.name, prm))
-                            if a != b:
-                                parent[a] = b
+            for call, g in self.calls(f):
+                for prm, arg in zip(g.params, call.args, strict=False):
+                    if g.kinds[prm] == "array":
+                        if not isinstance(arg, ast.Name):
+                            raise f.fail(call, f"pass a named array to {g.name}({prm})")
+                        a, b = find((f.name, arg.id)), find((g.name, prm))
+                        if a != b:
+                            parent[a] = b
         longest: dict[tuple[str, str], int] = {}
         for key, size in known.items():
             root = find(key)
