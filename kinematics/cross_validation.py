@@ -151,7 +151,7 @@ def _yourdfpy_chain(robot: yourdfpy.URDF, link: str, cfg: dict[str, float]) -> n
     """
     by_child = {j.child: j for j in robot.robot.joints}
     chain = []
-    while link in by_child:
+    while link in by_child and link != w.BASE_LINK:  # a z-up file's world root aside
         joint = by_child[link]
         chain.append(joint)
         link = joint.parent

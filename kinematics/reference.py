@@ -29,7 +29,7 @@ import pinocchio as pin
 from powerhead.exceptions import ConvergenceError, InputError, UrdfError
 from powerhead.robot import urdf_writer as w
 from powerhead.robot.head import Head
-from powerhead.robot.urdf_reader import LoopJoint, read_loop_joints
+from powerhead.robot.urdf_reader import LoopJoint, head_frame_xml, read_loop_joints
 from powerhead.types import FloatArray
 
 #: Residual tolerance of the reference solvers, in m (and dimensionless for the tool axis).
@@ -76,7 +76,7 @@ class ReferenceModel:
     def __init__(self, urdf_xml: str, head: Head, loops: list[LoopJoint]) -> None:
         self.head = head
         self.urdf_xml = urdf_xml
-        self.model = pin.buildModelFromXML(urdf_xml)
+        self.model = pin.buildModelFromXML(head_frame_xml(urdf_xml))
         self.data = self.model.createData()
         self.loops = loops
         self.constraints: list[pin.PointAnchorConstraintModel | pin.FrameAnchorConstraintModel] = []
@@ -117,7 +117,7 @@ class ReferenceModel:
     @classmethod
     def from_head(cls, head: Head) -> ReferenceModel:
         """The reference model of a head description (through its generated URDF)."""
-        xml = w.urdf_string(head)
+        xml = w.urdf_string(head, z_up=False)
         return cls(xml, head, read_loop_joints("<generated>", _xml_root(xml)))
 
     @classmethod

@@ -68,6 +68,7 @@ if TYPE_CHECKING:
     from powerhead.robot.head_file import loads as parse_head
     from powerhead.robot.head_file import save as save_head
     from powerhead.robot.machine import Machine
+    from powerhead.robot.mjcf_writer import mjcf_string, write_mjcf
     from powerhead.robot.urdf_reader import head_from_urdf
     from powerhead.robot.urdf_writer import urdf_string, write_urdf
     from powerhead.workspace.boundary_search import Workspace, compute_workspace
@@ -134,6 +135,8 @@ _LAZY: dict[str, tuple[str, str]] = {
     "save_head": ("powerhead.robot.head_file", "save"),
     "head_from_urdf": ("powerhead.robot.urdf_reader", "head_from_urdf"),
     "urdf_string": ("powerhead.robot.urdf_writer", "urdf_string"),
+    "mjcf_string": ("powerhead.robot.mjcf_writer", "mjcf_string"),
+    "write_mjcf": ("powerhead.robot.mjcf_writer", "write_mjcf"),
     "write_urdf": ("powerhead.robot.urdf_writer", "write_urdf"),
     "tool_axis": ("powerhead.kinematics.attitude", "tool_axis"),
     "z_platform_from_tool": ("powerhead.kinematics.attitude", "z_platform_from_tool"),
@@ -213,6 +216,7 @@ __all__ = [
     "machine_forward",
     "machine_inverse",
     "margins_of",
+    "mjcf_string",
     "nutation_from_attitude",
     "paper_head",
     "parse_head",
@@ -220,6 +224,7 @@ __all__ = [
     "save_head",
     "tool_axis",
     "urdf_string",
+    "write_mjcf",
     "write_urdf",
     "z_platform_from_tool",
     "z_tool_from_platform",

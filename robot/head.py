@@ -12,9 +12,10 @@ B_i = b [cos φ_i, sin φ_i, 0] and, in the moving frame, A_i0 = a [cos φ_i, si
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 
 from powerhead.exceptions import HeadDescriptionError
+from powerhead.robot.bodies import CollisionSizes, check_clearance
 
 #: Structural angles φ_i = 2π(i−1)/3 − π/2 of the paper (Eq. 4), in rad.
 PAPER_PHI: tuple[float, float, float] = (
@@ -96,33 +97,6 @@ class Limits:
 
 
 @dataclass(frozen=True)
-class CollisionSizes:
-    """Radii and lengths of the bodies drawn and collided in the URDF, in m.
-
-    Attributes:
-        spindle_radius: radius of the spindle body, from S = O' − l·w to the tool point P.
-        leg_rod_radius: radius of each leg's moving rod (towards A_i).
-        leg_cylinder_radius: radius of each leg's cylinder (housing, from B_i).
-        leg_cylinder_length: length of each leg's cylinder from B_i along the leg.
-        leg_rod_length: length of each leg's rod, back from A_i along the leg.
-        platform_thickness: thickness of the static and moving platform plates.
-
-    The rod may not pass B_i at full retraction (rod ≤ q_min); :class:`Head` checks it.
-    """
-
-    spindle_radius: float = 0.06
-    leg_rod_radius: float = 0.025
-    leg_cylinder_radius: float = 0.045
-    leg_cylinder_length: float = 0.55
-    leg_rod_length: float = 0.40
-    platform_thickness: float = 0.03
-
-    def __post_init__(self) -> None:
-        for f in fields(self):
-            _check_positive(f"collision.{f.name}", getattr(self, f.name))
-
-
-@dataclass(frozen=True)
 class Head:
     """One 1T2R power head.
 
@@ -172,13 +146,19 @@ class Head:
             raise HeadDescriptionError("limits", self.limits, "must be a Limits")
         if not isinstance(self.collision, CollisionSizes):
             raise HeadDescriptionError("collision", self.collision, "must be a CollisionSizes")
-        col, lim = self.collision, self.limits
-        if col.leg_rod_length > lim.q_min:
-            raise HeadDescriptionError(
-                "collision.leg_rod_length",
-                col.leg_rod_length,
-                f"must be <= limits.q_min = {lim.q_min!r} m (the rod may not pass B_i)",
-            )
+        check_clearance(self)
+
+    def same_kinematics(self, other: Head) -> bool:
+        """Whether ``other`` has this head's geometry and Table 1 limits: everything the
+        kinematics and the limit checks depend on (the name and the bodies' sizes aside)."""
+        return (self.a, self.b, self.e, self.l, self.phi, self.limits) == (
+            other.a,
+            other.b,
+            other.e,
+            other.l,
+            other.phi,
+            other.limits,
+        )
 
 
 def paper_head() -> Head:

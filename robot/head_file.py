@@ -1,11 +1,12 @@
 """TOML reading and writing of a :class:`~powerhead.robot.head.Head`.
 
-The file has a top-level ``name`` and three tables, every key required::
+The file has a top-level ``name`` and three tables, every key required but
+``collision.density``::
 
     name = "paper"
     [geometry]      # a, b, e, l in m; phi_deg = [-90.0, 30.0, 150.0]
     [limits]        # q_min, q_max, delta_min, z_tool_max in m; *_deg angles in degrees
-    [collision]     # radii and lengths in m
+    [collision]     # radii and lengths in m; optional density in kg/m³
     [machine]       # optional: the 5-axis machine around the head (table, leg speeds, rapids)
 
 An angle may be given as ``<key>_deg`` or ``<key>_rad`` (never both). The writer uses degrees
@@ -111,8 +112,12 @@ def head_from_mapping(doc: dict[str, Any]) -> Head:
     _reject_unknown(limits_t, "limits")
 
     collision_values = {
-        f.name: _take_length(collision_t, "collision", f.name) for f in fields(CollisionSizes)
+        f.name: _take_length(collision_t, "collision", f.name)
+        for f in fields(CollisionSizes)
+        if f.name != "density"
     }
+    if "density" in collision_t:  # optional, kg/m³ (default steel)
+        collision_values["density"] = _number("collision.density", collision_t.pop("density"))
     _reject_unknown(collision_t, "collision")
 
     return Head(
@@ -236,7 +241,7 @@ def dumps(head: Head, machine: Machine | None = None) -> str:
     if machine is not None:
         lines += [
             "[machine]  # z_zero and the table's travel in m, leg speed m/s, acceleration m/s²,"
-            " rapid feed m/s",
+            " force N, rapid feed m/s",
             *(f"{f.name} = {getattr(machine, f.name)!r}" for f in fields(Machine)),
             "",
         ]

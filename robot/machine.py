@@ -26,6 +26,8 @@ class Machine:
             parasitic motion at the paper's tilts).
         leg_speed_max: the fastest a leg may move, m/s.
         leg_accel_max: the largest leg acceleration, m/s².
+        leg_force_max: the largest push or pull of a leg's actuator, N (default 20 kN, an
+            assumption: the paper gives none); the URDF's and MJCF's leg effort limit.
         rapid_feed: the table's fastest speed (its joints' MAX_VELOCITY), m/s; rapids run at
             the world axes' limits derived from it and the legs' (see
             :mod:`powerhead.limits.paths.axis_limits`).
@@ -38,6 +40,7 @@ class Machine:
     ty_max: float = 0.5
     leg_speed_max: float = 0.25
     leg_accel_max: float = 2.5
+    leg_force_max: float = 20000.0
     rapid_feed: float = 10.0 / 60.0
 
     def __post_init__(self) -> None:
@@ -47,7 +50,7 @@ class Machine:
                 raise HeadDescriptionError(f"machine.{name}", value, "must be a number")
             if not math.isfinite(value):
                 raise HeadDescriptionError(f"machine.{name}", value, "must be finite")
-        for name in ("z_zero", "leg_speed_max", "leg_accel_max", "rapid_feed"):
+        for name in ("z_zero", "leg_speed_max", "leg_accel_max", "leg_force_max", "rapid_feed"):
             if not getattr(self, name) > 0:
                 raise HeadDescriptionError(f"machine.{name}", getattr(self, name), "must be > 0")
         for axis in ("x", "y"):

@@ -186,6 +186,30 @@ def _same(values: list[float], what: str) -> float:
     return values[0]
 
 
+def head_frame_xml(text: str) -> str:
+    """A powerhead URDF's text rooted at ``static_platform`` (the head frame): a ``world``
+    root and its fixed ``world_joint`` are dropped, so frames read in the head frame."""
+    root = etree.fromstring(text.encode("utf-8"))
+    joint = root.find(f"joint[@name='{w.WORLD_JOINT}']")
+    if joint is None:
+        return text
+    child = joint.find("child")
+    parent = joint.find("parent")
+    if (
+        joint.get("type") != "fixed"
+        or child is None
+        or child.get("link") != w.BASE_LINK
+        or parent is None
+    ):
+        raise UrdfError(f"URDF: joint {w.WORLD_JOINT!r} must be a fixed joint to {w.BASE_LINK!r}")
+    root_link = root.find(f"link[@name='{parent.get('link')}']")
+    if root_link is not None:
+        root.remove(root_link)
+    root.remove(joint)
+    data: bytes = etree.tostring(root, xml_declaration=True, encoding="UTF-8")
+    return data.decode("utf-8")
+
+
 def head_from_urdf(path: str | Path) -> Head:
     """Recover the head description a powerhead URDF was generated from, exactly.
 
@@ -213,17 +237,21 @@ def head_from_urdf(path: str | Path) -> Head:
                 f"(a 3-RPS head's cut joint S{i} joins {ends[0]} and {ends[1]})"
             )
 
-    b = _same(
-        [_origin(_find(root, "joint", w.revolute_joint(i)), "xyz")[0] for i in (1, 2, 3)], "b"
-    )
+    mounts = [_find(root, "joint", w.revolute_joint(i)) for i in (1, 2, 3)]
+    for joint in mounts:
+        parent = joint.find("parent")
+        if parent is None or parent.get("link") != w.BASE_LINK:
+            raise UrdfError(
+                f"URDF: joint {joint.get('name')} must hang from {w.BASE_LINK!r} "
+                f"(a powerhead URDF of format {w.FORMAT_VERSION})"
+            )
+    b = _same([math.hypot(*_origin(j, "xyz")[:2]) for j in mounts], "b")
     a_values = [by_name[f"S{i}"].xyz2[0] for i in (2, 3)]
     a_values.append(-_origin(_find(root, "joint", "platform_joint"), "xyz")[0])
     a = _same(a_values, "a")
     e = _origin(_find(root, "joint", "tool_joint"), "xyz")[2]
     l_back = -_origin(_find(root, "joint", "spindle_joint"), "xyz")[2]
-    phi = tuple(
-        _origin(_find(root, "joint", f"{w.mount_link(i)}_joint"), "rpy")[2] for i in (1, 2, 3)
-    )
+    phi = tuple(_origin(j, "rpy")[2] for j in mounts)
     if all(abs(p - q) < 1e-9 for p, q in zip(phi, PAPER_PHI, strict=True)):
         phi = PAPER_PHI
 
@@ -234,9 +262,17 @@ def head_from_urdf(path: str | Path) -> Head:
     theta_hi = _same([limit(w.revolute_joint(i), "upper") for i in (1, 2, 3)], "R upper limit")
     q_lo = _same([limit(w.prismatic_joint(i), "lower") for i in (1, 2, 3)], "P lower limit")
     q_hi = _same([limit(w.prismatic_joint(i), "upper") for i in (1, 2, 3)], "P upper limit")
+    version = root.find("powerhead")
+    if version is None or version.get("version") != w.FORMAT_VERSION:
+        found = None if version is None else version.get("version")
+        raise UrdfError(
+            f"URDF: <powerhead version={found!r}>: this powerhead reads format "
+            f"{w.FORMAT_VERSION!r}; regenerate the file with `powerhead urdf`"
+        )
     extra = root.find("powerhead/limits")
     if extra is None:
         raise UrdfError("URDF: missing <powerhead><limits .../></powerhead> (Table 1 rows)")
+    density = _attr(root.find("powerhead/bodies"), "density", "powerhead bodies")
     spindle_r, _ = _cylinder(root, w.SPINDLE_LINK)
     cyl = [_cylinder(root, w.cylinder_link(i)) for i in (1, 2, 3)]
     rod = [_cylinder(root, w.rod_link(i)) for i in (1, 2, 3)]
@@ -266,6 +302,7 @@ def head_from_urdf(path: str | Path) -> Head:
                 leg_cylinder_length=_same([x for _, x in cyl], "cylinder length"),
                 leg_rod_length=_same([x for _, x in rod], "rod length"),
                 platform_thickness=thickness,
+                density=density,
             ),
         )
     except HeadDescriptionError as exc:

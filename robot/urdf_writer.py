@@ -1,10 +1,13 @@
 """Generation of the closed-loop URDF of a head.
 
-The URDF is a spanning tree rooted at ``static_platform``. Each leg i has a fixed mount at
-the base centre turned by φ_i about z, then
+The URDF is a spanning tree rooted at ``world`` (z up, REP 103), whose fixed joint
+``world_joint`` turns the head frame O-xyz half a turn about x (the head frame's z points from
+the base to the tool, down to the table); ``z_up=False`` roots the tree at ``static_platform``
+in the head frame instead. Each leg i has
 
-- ``R{i}``: revolute about the tangent axis (local y) at B_i = mount · (b, 0, 0); its value is
-  θ_i (positive outward), limited to Table 1's range;
+- ``R{i}``: revolute about the tangent axis at B_i = (b cos φ_i, b sin φ_i, 0), in a frame
+  turned by φ_i about z (local x radial, y tangent); its value is θ_i (positive outward),
+  limited to Table 1's range;
 - ``P{i}``: prismatic along the leg (local z), from q_min to q_max; the ``leg{i}_rod`` frame
   sits at A_i.
 
@@ -14,6 +17,10 @@ workspace) to the ``moving_platform`` at O'. The platform carries the ``spindle`
 back end S = O' − l·w, body from S to P) and the ``tool`` frame at P = O' + e·w, and one
 ``platform_anchor{i}`` frame per leg turned by φ_i, with A_i at (a, 0, 0) in it.
 
+The bodies, their inertials (solid, of the head's density) and their clearance come from
+:mod:`powerhead.robot.bodies`. The legs' effort and velocity limits are the machine's
+``leg_force_max`` and ``leg_speed_max``; the passive joints have no actuator (effort 0).
+
 The cut spherical joints S_2 and S_3 are robot-level loop joints in the syntax of Isaac Sim's
 URDF importer (yourdfpy and Pinocchio skip them while loading)::
 
@@ -22,9 +29,12 @@ URDF importer (yourdfpy and Pinocchio skip them while loading)::
       <link2 link="platform_anchor2" xyz="a 0 0" rpy="0 0 0"/>
     </loop_joint>
 
-Table 1 rows with no URDF element (α_max, β_max, δ_min, z_tool_max) are kept in a robot-level
-``<powerhead>`` element, so :func:`~powerhead.robot.urdf_reader.head_from_urdf` recovers the
-head exactly. Every number is written with ``repr`` and reads back bit for bit.
+Table 1 rows with no URDF element (α_max, β_max, δ_min, z_tool_max), the bodies' density and
+the start state (``<home>``: every joint's value at :func:`~powerhead.robot.bodies.home_state`)
+are kept in a robot-level ``<powerhead>`` element, so
+:func:`~powerhead.robot.urdf_reader.head_from_urdf` recovers the head exactly. A ``<mujoco>``
+element keeps MuJoCo's URDF compiler from fusing the fixed links away. Every number is written
+with ``repr`` and reads back bit for bit.
 """
 
 from __future__ import annotations
@@ -35,16 +45,24 @@ from pathlib import Path
 from lxml import etree
 
 from powerhead._atomic import write_bytes_atomic
+from powerhead.robot import bodies
 from powerhead.robot.head import Head
+from powerhead.robot.machine import Machine
 
 #: Names shared by the writer, the reader and the reference model.
+WORLD_LINK = "world"
+WORLD_JOINT = "world_joint"
 BASE_LINK = "static_platform"
 PLATFORM_LINK = "moving_platform"
 SPINDLE_LINK = "spindle"
 TOOL_LINK = "tool"
 S1_JOINTS = ("S1_y", "S1_x", "S1_z")
 S1_AXES = ("0 1 0", "1 0 0", "0 0 1")
-FORMAT_VERSION = "1"
+FORMAT_VERSION = "2"
+#: Velocity limit written for the passive joints (R_i, S_1), in rad/s: no actuator limits them;
+#: at the legs' speed limit, R_i and the platform turn at under half of it in the paper's
+#: workspace (test).
+PASSIVE_JOINT_SPEED = 10.0
 
 
 def revolute_joint(i: int) -> str:
@@ -55,11 +73,6 @@ def revolute_joint(i: int) -> str:
 def prismatic_joint(i: int) -> str:
     """Name of leg i's prismatic joint."""
     return f"P{i}"
-
-
-def mount_link(i: int) -> str:
-    """Fixed frame at the base centre turned by φ_i."""
-    return f"leg{i}_mount"
 
 
 def cylinder_link(i: int) -> str:
@@ -91,31 +104,42 @@ def _material(name: str, rgba: str) -> etree._Element:
     return mat
 
 
-def _add_cylinder(
-    link: etree._Element, radius: float, length: float, z_center: float, material: str
-) -> None:
-    """Visual and collision cylinder along the link's z, centred at z_center."""
+def _add_body(link: etree._Element, body: bodies.Cylinder, density: float, material: str) -> None:
+    """Inertial, visual and collision of a solid cylinder along the link's z."""
+    inertial = etree.SubElement(link, "inertial")
+    etree.SubElement(inertial, "origin", xyz=_vec(0.0, 0.0, body.z_center), rpy="0 0 0")
+    etree.SubElement(inertial, "mass", value=_num(body.mass(density)))
+    ixx, iyy, izz = body.inertia(density)
+    etree.SubElement(
+        inertial, "inertia", ixx=_num(ixx), ixy="0", ixz="0", iyy=_num(iyy), iyz="0", izz=_num(izz)
+    )
     for tag in ("visual", "collision"):
         el = etree.SubElement(link, tag)
-        etree.SubElement(el, "origin", xyz=_vec(0.0, 0.0, z_center), rpy="0 0 0")
+        etree.SubElement(el, "origin", xyz=_vec(0.0, 0.0, body.z_center), rpy="0 0 0")
         geo = etree.SubElement(el, "geometry")
-        etree.SubElement(geo, "cylinder", radius=_num(radius), length=_num(length))
+        etree.SubElement(geo, "cylinder", radius=_num(body.radius), length=_num(body.length))
         if tag == "visual":
             etree.SubElement(el, "material", name=material)
 
 
-def _add_inertial(link: etree._Element, mass: float = 1e-3) -> None:
+def _add_token_inertial(link: etree._Element) -> None:
     inertial = etree.SubElement(link, "inertial")
     etree.SubElement(inertial, "origin", xyz="0 0 0", rpy="0 0 0")
-    etree.SubElement(inertial, "mass", value=_num(mass))
-    etree.SubElement(
-        inertial, "inertia", ixx="1e-06", ixy="0", ixz="0", iyy="1e-06", iyz="0", izz="1e-06"
-    )
+    etree.SubElement(inertial, "mass", value=_num(bodies.TOKEN_MASS))
+    i = _num(bodies.TOKEN_INERTIA)
+    etree.SubElement(inertial, "inertia", ixx=i, ixy="0", ixz="0", iyy=i, iyz="0", izz=i)
 
 
-def _link(robot: etree._Element, name: str) -> etree._Element:
+def _frame_link(robot: etree._Element, name: str) -> etree._Element:
+    """A link that is only a frame: an explicit zero inertial (a missing one is 1 kg in
+    pybullet)."""
     link = etree.SubElement(robot, "link", name=name)
-    _add_inertial(link)
+    inertial = etree.SubElement(link, "inertial")
+    etree.SubElement(inertial, "origin", xyz="0 0 0", rpy="0 0 0")
+    etree.SubElement(inertial, "mass", value="0.0")
+    etree.SubElement(
+        inertial, "inertia", ixx="0.0", ixy="0", ixz="0", iyy="0.0", iyz="0", izz="0.0"
+    )
     return link
 
 
@@ -128,8 +152,10 @@ def _joint(
     xyz: str = "0 0 0",
     rpy: str = "0 0 0",
     axis: str | None = None,
-    limits: tuple[float, float] | None = None,
+    limits: tuple[float, float, float, float] | None = None,
 ) -> etree._Element:
+    """A joint; ``limits`` = (lower, upper, effort, velocity) in m or rad, N or N·m, m/s or
+    rad/s."""
     joint = etree.SubElement(robot, "joint", name=name, type=kind)
     etree.SubElement(joint, "parent", link=parent)
     etree.SubElement(joint, "child", link=child)
@@ -137,21 +163,38 @@ def _joint(
     if axis is not None:
         etree.SubElement(joint, "axis", xyz=axis)
     if limits is not None:
+        lower, upper, effort, velocity = limits
         etree.SubElement(
             joint,
             "limit",
-            lower=_num(limits[0]),
-            upper=_num(limits[1]),
-            effort="1000.0",
-            velocity="1.0",
+            lower=_num(lower),
+            upper=_num(upper),
+            effort=_num(effort),
+            velocity=_num(velocity),
         )
     return joint
 
 
-def urdf_tree(head: Head) -> etree._Element:
-    """The URDF of ``head`` as an lxml element tree (root ``<robot>``)."""
+def home_joint_values(head: Head) -> dict[str, float]:
+    """Every non-fixed joint's value (m or rad) at the start state
+    :func:`~powerhead.robot.bodies.home_state`: legs equal, platform level, so S_1 only
+    undoes the leg's tilt (S1_y = −θ)."""
+    home = bodies.home_state(head)
+    out: dict[str, float] = {}
+    for i in (1, 2, 3):
+        out[revolute_joint(i)] = home.theta
+        out[prismatic_joint(i)] = home.q
+    out.update({S1_JOINTS[0]: -home.theta, S1_JOINTS[1]: 0.0, S1_JOINTS[2]: 0.0})
+    return out
+
+
+def urdf_tree(head: Head, machine: Machine | None = None, z_up: bool = True) -> etree._Element:
+    """The URDF of ``head`` on ``machine`` (default :class:`Machine`) as an lxml element tree
+    (root ``<robot>``); rooted at ``world`` with z up, or at ``static_platform`` in the head
+    frame when ``z_up`` is false."""
+    machine = machine or Machine()
     lim = head.limits
-    col = head.collision
+    density = head.collision.density
     robot = etree.Element("robot", name=head.name)
     robot.append(
         etree.Comment(" powerhead closed-loop URDF of a 1T2R (3-RPS) head: see urdf/README.md ")
@@ -165,45 +208,30 @@ def urdf_tree(head: Head) -> etree._Element:
     ):
         robot.append(_material(name, rgba))
 
-    base = _link(robot, BASE_LINK)
-    _add_cylinder(
-        base,
-        head.b + col.leg_cylinder_radius,
-        col.platform_thickness,
-        -0.5 * col.platform_thickness,
-        "frame",
-    )
+    if z_up:
+        _frame_link(robot, WORLD_LINK)
+        _joint(robot, WORLD_JOINT, "fixed", WORLD_LINK, BASE_LINK, rpy=_vec(math.pi, 0.0, 0.0))
+    base = etree.SubElement(robot, "link", name=BASE_LINK)
+    _add_body(base, bodies.static_plate(head), density, "frame")
 
+    passive = (0.0, PASSIVE_JOINT_SPEED)
+    leg = (machine.leg_force_max, machine.leg_speed_max)
     for i, phi in enumerate(head.phi, start=1):
-        _link(robot, mount_link(i))
-        _joint(
-            robot,
-            f"{mount_link(i)}_joint",
-            "fixed",
-            BASE_LINK,
-            mount_link(i),
-            rpy=_vec(0.0, 0.0, phi),
-        )
-        cyl = _link(robot, cylinder_link(i))
-        _add_cylinder(
-            cyl,
-            col.leg_cylinder_radius,
-            col.leg_cylinder_length,
-            0.5 * col.leg_cylinder_length,
-            "cylinder",
-        )
+        cyl = etree.SubElement(robot, "link", name=cylinder_link(i))
+        _add_body(cyl, bodies.leg_cylinder(head), density, "cylinder")
         _joint(
             robot,
             revolute_joint(i),
             "revolute",
-            mount_link(i),
+            BASE_LINK,
             cylinder_link(i),
-            xyz=_vec(head.b, 0.0, 0.0),
+            xyz=_vec(head.b * math.cos(phi), head.b * math.sin(phi), 0.0),
+            rpy=_vec(0.0, 0.0, phi),
             axis="0 1 0",
-            limits=(lim.theta_i_min, lim.theta_i_max),
+            limits=(lim.theta_i_min, lim.theta_i_max, *passive),
         )
-        rod = _link(robot, rod_link(i))
-        _add_cylinder(rod, col.leg_rod_radius, col.leg_rod_length, -0.5 * col.leg_rod_length, "rod")
+        rod = etree.SubElement(robot, "link", name=rod_link(i))
+        _add_body(rod, bodies.leg_rod(head), density, "rod")
         _joint(
             robot,
             prismatic_joint(i),
@@ -211,19 +239,19 @@ def urdf_tree(head: Head) -> etree._Element:
             cylinder_link(i),
             rod_link(i),
             axis="0 0 1",
-            limits=(lim.q_min, lim.q_max),
+            limits=(lim.q_min, lim.q_max, *leg),
         )
 
     parent = rod_link(1)
     for j, (name, axis) in enumerate(zip(S1_JOINTS, S1_AXES, strict=True)):
         child = f"leg1_{name.lower()}_link"
-        _link(robot, child)
+        _add_token_inertial(etree.SubElement(robot, "link", name=child))
         bound = math.pi / 2.0 if j == 1 else math.pi
-        _joint(robot, name, "revolute", parent, child, axis=axis, limits=(-bound, bound))
+        _joint(robot, name, "revolute", parent, child, axis=axis, limits=(-bound, bound, *passive))
         parent = child
 
-    plat = _link(robot, PLATFORM_LINK)
-    _add_cylinder(plat, head.a + col.leg_rod_radius, col.platform_thickness, 0.0, "platform")
+    plat = etree.SubElement(robot, "link", name=PLATFORM_LINK)
+    _add_body(plat, bodies.moving_plate(head), density, "platform")
     _joint(
         robot,
         "platform_joint",
@@ -234,7 +262,7 @@ def urdf_tree(head: Head) -> etree._Element:
         rpy=_vec(0.0, 0.0, -head.phi[0]),
     )
     for i, phi in enumerate(head.phi, start=1):
-        _link(robot, anchor_link(i))
+        _frame_link(robot, anchor_link(i))
         _joint(
             robot,
             f"{anchor_link(i)}_joint",
@@ -244,12 +272,12 @@ def urdf_tree(head: Head) -> etree._Element:
             rpy=_vec(0.0, 0.0, phi),
         )
 
-    spindle = _link(robot, SPINDLE_LINK)
-    _add_cylinder(spindle, col.spindle_radius, head.e + head.l, 0.5 * (head.e + head.l), "spindle")
+    spindle = etree.SubElement(robot, "link", name=SPINDLE_LINK)
+    _add_body(spindle, bodies.spindle(head), density, "spindle")
     _joint(
         robot, "spindle_joint", "fixed", PLATFORM_LINK, SPINDLE_LINK, xyz=_vec(0.0, 0.0, -head.l)
     )
-    _link(robot, TOOL_LINK)
+    _frame_link(robot, TOOL_LINK)
     _joint(robot, "tool_joint", "fixed", PLATFORM_LINK, TOOL_LINK, xyz=_vec(0.0, 0.0, head.e))
 
     for i in (2, 3):
@@ -268,17 +296,25 @@ def urdf_tree(head: Head) -> etree._Element:
         delta_min=_num(lim.delta_min),
         z_tool_max=_num(lim.z_tool_max),
     )
+    etree.SubElement(extra, "bodies", density=_num(density))
+    home = etree.SubElement(extra, "home")
+    for name, value in home_joint_values(head).items():
+        etree.SubElement(home, "joint", name=name, value=_num(value))
+    mujoco = etree.SubElement(robot, "mujoco")
+    etree.SubElement(mujoco, "compiler", fusestatic="false", discardvisual="false")
     return robot
 
 
-def urdf_string(head: Head) -> str:
-    """The URDF of ``head`` as text (UTF-8 XML with declaration)."""
+def urdf_string(head: Head, machine: Machine | None = None, z_up: bool = True) -> str:
+    """The URDF of ``head`` as text (UTF-8 XML with declaration); see :func:`urdf_tree`."""
     data: bytes = etree.tostring(
-        urdf_tree(head), pretty_print=True, xml_declaration=True, encoding="UTF-8"
+        urdf_tree(head, machine, z_up), pretty_print=True, xml_declaration=True, encoding="UTF-8"
     )
     return data.decode("utf-8")
 
 
-def write_urdf(head: Head, path: str | Path) -> None:
-    """Write the URDF of ``head`` to ``path`` atomically."""
-    write_bytes_atomic(Path(path), urdf_string(head).encode("utf-8"))
+def write_urdf(
+    head: Head, path: str | Path, machine: Machine | None = None, z_up: bool = True
+) -> None:
+    """Write the URDF of ``head`` to ``path`` atomically; see :func:`urdf_tree`."""
+    write_bytes_atomic(Path(path), urdf_string(head, machine, z_up).encode("utf-8"))

@@ -150,13 +150,5 @@ def derive_thresholds(head: Head, box: OperatingBox = PAPER_BOX, n_rows: int = 5
 
 
 def is_paper_head(head: Head) -> bool:
-    """Whether ``head`` has the paper's geometry and limits (its name aside)."""
-    ref = Head()
-    return (head.a, head.b, head.e, head.l, head.phi, head.limits) == (
-        ref.a,
-        ref.b,
-        ref.e,
-        ref.l,
-        ref.phi,
-        ref.limits,
-    )
+    """Whether ``head`` has the paper's geometry and limits (its name and bodies aside)."""
+    return head.same_kinematics(Head())

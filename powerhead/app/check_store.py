@@ -42,7 +42,7 @@ from powerhead.limits.checks.exact_check import ExactCheck
 from powerhead.limits.checks.paper_check import PaperCheck
 from powerhead.limits.checks.thresholds import is_paper_head
 from powerhead.robot import head_file
-from powerhead.robot.head import Head
+from powerhead.robot.head import CollisionSizes, Head
 
 #: Bump when the stored form changes; the code hash below covers the fit and the proof.
 CHECK_VERSION = "4"
@@ -77,7 +77,8 @@ def _source_digest() -> str:
 
 def cache_key(head: Head, box: OperatingBox) -> str:
     """The key of a (head, box) entry: head description, box and code version, hashed."""
-    text = head_file.dumps(head) + repr(box) + code_version()
+    kinematic = dataclasses.replace(head, name="head", collision=CollisionSizes())
+    text = head_file.dumps(kinematic) + repr(box) + code_version()
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:20]
 
 
@@ -120,14 +121,15 @@ def provenance(head: Head, box: OperatingBox | None = None) -> dict[str, object]
 
 
 def _same_head(text: object, head: Head) -> bool:
-    """Whether a stored head description has ``head``'s geometry and limits (names aside)."""
+    """Whether a stored head description has ``head``'s geometry and limits (its name and
+    bodies aside: the certified check depends on neither)."""
     if not isinstance(text, str):
         return False
     try:
         stored = head_file.loads(text)
     except (ValueError, PowerheadError):
         return False
-    return dataclasses.replace(stored, name=head.name) == head
+    return stored.same_kinematics(head)
 
 
 def entry_of(stored: object, head: Head, box: OperatingBox, key: str | None) -> CertifiedCheck:

@@ -23,6 +23,7 @@ COMMANDS = {
     "fk": "fk",
     "head": "head_template",
     "urdf": "urdf",
+    "mjcf": "mjcf",
     "validate": "validate",
     "workspace": "workspace",
     "thresholds": "thresholds",

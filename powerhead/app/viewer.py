@@ -38,6 +38,7 @@ from powerhead.app.meshcat_server import LoopbackServer
 from powerhead.constraints.margins import MARGIN_NAMES, constraint_margins
 from powerhead.exceptions import InputError
 from powerhead.kinematics.inverse import inverse_kinematics
+from powerhead.robot import bodies
 from powerhead.robot.head import Head
 from powerhead.types import FloatArray
 
@@ -175,7 +176,7 @@ def _body_transforms(head: Head, f: PoseFrame) -> dict[str, FloatArray]:
         out[f"joint_A{i + 1}"] = ta
     plat = np.eye(4)
     plat[:3, :3] = f.static_R_platform @ _align_y(np.array([0.0, 0.0, 1.0]))
-    plat[:3, 3] = f.center
+    plat[:3, 3] = f.center + f.static_R_platform[:, 2] * bodies.moving_plate(head).z_center
     out["moving_platform"] = plat
     out["spindle"] = _segment_transform(f.spindle_back, f.tool)
     tool = np.eye(4)
@@ -228,7 +229,7 @@ def build_scene(
     )
     t = np.eye(4)
     t[:3, :3] = _align_y(np.array([0.0, 0.0, 1.0]))
-    t[2, 3] = -0.5 * col.platform_thickness
+    t[2, 3] = bodies.static_plate(head).z_center
     base.set_transform(t)
     root["moving_platform"].set_object(
         g.Cylinder(col.platform_thickness, head.a + col.leg_rod_radius),

@@ -6,7 +6,22 @@ import argparse
 
 from powerhead.app.commands.common import add_head_option, load_head
 from powerhead.app.paths import output_file
+from powerhead.robot.head_file import load_machine
 from powerhead.robot.urdf_writer import write_urdf
+
+#: ``--frame`` choices: z up with a ``world`` root (REP 103), or the head frame (z to the table).
+FRAMES = ("z-up", "head")
+
+
+def add_frame_option(parser: argparse.ArgumentParser) -> None:
+    """``--frame {z-up,head}``: the frame of the file's root."""
+    parser.add_argument(
+        "--frame",
+        choices=FRAMES,
+        default="z-up",
+        help="z-up (default): a world root with z up, the head hanging from it (REP 103); "
+        "head: rooted at static_platform in the head frame (z from the base to the table)",
+    )
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -14,9 +29,12 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         "urdf",
         help="write the closed-loop URDF of a head",
         description="Generate the closed-loop URDF (spanning tree plus <loop_joint>s S2, S3) of "
-        "a head description.",
+        "a head description: solid bodies that no valid pose makes collide, inertials from the "
+        "head's density, the legs' effort and speed from its [machine] table, and the start "
+        "state in <powerhead><home>. See urdf/README.md.",
     )
     add_head_option(p)
+    add_frame_option(p)
     p.add_argument(
         "--out", type=output_file, metavar="FILE", required=True, help="URDF file to write"
     )
@@ -25,6 +43,6 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
 def run(args: argparse.Namespace) -> int:
     head = load_head(args)
-    write_urdf(head, args.out)
-    print(f"wrote the URDF of head {head.name!r} to {args.out}")
+    write_urdf(head, args.out, load_machine(args.head), z_up=args.frame == "z-up")
+    print(f"wrote the URDF of head {head.name!r} ({args.frame} frame) to {args.out}")
     return 0
