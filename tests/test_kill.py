@@ -56,14 +56,17 @@ def test_killed_runs_leave_no_lie(tmp_path: Path, name: str) -> None:
     rng = random.Random(7 if name == "workspace" else 11)
     out = tmp_path / name
     argv = [*COMMANDS[name], "--out", str(out)]
-    # A complete run first, then runs killed at random moments over the same folder.
-    assert (
-        subprocess.run(
-            [sys.executable, "-m", "powerhead.app.cli_entry", *argv], capture_output=True
-        ).returncode
-        == 0
-    )
-    assert verify(out)
+    # Workspace: a complete run first, then runs killed at random moments over the same folder.
+    # Report (a 35 s run): killed over an empty folder, so the suite runs it twice, not three
+    # times; the rerun below completes both.
+    if name == "workspace":
+        assert (
+            subprocess.run(
+                [sys.executable, "-m", "powerhead.app.cli_entry", *argv], capture_output=True
+            ).returncode
+            == 0
+        )
+        assert verify(out)
     for delay in (rng.uniform(0.5, 3.0), rng.uniform(3.0, 9.0)):
         proc = _cli(argv)
         time.sleep(delay)

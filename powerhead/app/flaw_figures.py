@@ -31,6 +31,9 @@ CATEGORIES = (
     ("inside, rejected by the certified check (false reject)", "#ff9f1a"),
     ("outside, accepted by the paper's check (false accept)", "#d62728"),
 )
+#: The paper's accepted boundary: purple, apart from the false accepts' red (where the paper's
+#: check rejects the centre, a small dashed ring there is its false reject).
+PAPER_BOUNDARY = "#7a0177"
 FAMILY_MARKERS = {
     "q_min": "v",
     "q_max": "^",
@@ -100,7 +103,7 @@ def plot_attitude_maps(maps: list[AttitudeMap], path: Path) -> None:
 
         for grid, color, style in (
             (m.feasible, "black", "solid"),
-            (m.accepted["paper"], "#b42318", "dashed"),
+            (m.accepted["paper"], PAPER_BOUNDARY, "dashed"),
             (m.accepted["certified"], "#1f4e9c", "dotted"),
         ):
             wrapped = np.column_stack([grid, grid[:, :1]]).astype(float)
@@ -109,13 +112,29 @@ def plot_attitude_maps(maps: list[AttitudeMap], path: Path) -> None:
                     psi_c, th_d, wrapped, levels=[0.5], colors=color, linestyles=style,
                     linewidths=1.4,
                 )  # fmt: skip
+        # The certified check's false rejects are thin slivers along the boundary: dots, so
+        # they show at any size.
+        fr = np.argwhere(m.false_rejects("certified"))
+        if fr.size:
+            ax.scatter(
+                m.psi[fr[:, 1]], th_d[fr[:, 0]], s=7, c=CATEGORIES[2][1], edgecolors="#7a4100",
+                linewidths=0.3, zorder=3,
+            )  # fmt: skip
+        # One marker per family and 10° of ψ, at the outermost false accept: the family reads
+        # at a glance instead of merging into a hatch.
         fa = np.argwhere(m.false_accepts("paper"))
+        bins = (m.psi[fa[:, 1]] // np.radians(10.0)).astype(int) if fa.size else fa[:, 0]
         for fam_index in np.unique(m.family[fa[:, 0], fa[:, 1]]) if fa.size else []:
-            sel = fa[m.family[fa[:, 0], fa[:, 1]] == fam_index]
+            mine = m.family[fa[:, 0], fa[:, 1]] == fam_index
+            picks = [
+                fa[mine & (bins == b)][np.argmax(fa[mine & (bins == b)][:, 0])]
+                for b in np.unique(bins[mine])
+            ]
+            sel = np.array(picks)
             fam = FAMILIES[fam_index]
             ax.scatter(
-                m.psi[sel[:, 1]], th_d[sel[:, 0]], s=4, c="#5b0a0a", alpha=0.6,
-                marker=FAMILY_MARKERS.get(fam, "."), linewidths=0.4,
+                m.psi[sel[:, 1]], th_d[sel[:, 0]] + 1.5, s=22, c="#5b0a0a",
+                edgecolors="white", linewidths=0.5, marker=FAMILY_MARKERS.get(fam, "."), zorder=4,
             )  # fmt: skip
         n_fa = int(m.false_accepts("paper").sum())
         n_fr = int(m.false_rejects("certified").sum())
@@ -131,11 +150,11 @@ def plot_attitude_maps(maps: list[AttitudeMap], path: Path) -> None:
     handles: list[Any] = [Patch(facecolor=c, edgecolor="0.4", label=lab) for lab, c in CATEGORIES]
     handles += [
         Line2D([], [], color="black", label="feasible boundary (Table 1)"),
-        Line2D([], [], color="#b42318", ls="--", label="paper's check: accepted boundary"),
+        Line2D([], [], color=PAPER_BOUNDARY, ls="--", label="paper's check: accepted boundary"),
         Line2D([], [], color="#1f4e9c", ls=":", label="certified check: accepted boundary"),
     ]
     handles += [
-        Line2D([], [], ls="", marker=mk, color="#5b0a0a", label=f"false accept breaking {fam}")
+        Line2D([], [], ls="", marker=mk, color="#5b0a0a", label=f"false accepts breaking {fam}")
         for fam, mk in FAMILY_MARKERS.items()
     ]
     fig.legend(handles=handles, loc="lower center", ncol=3, fontsize=8, frameon=False)

@@ -4,16 +4,18 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.collections import PolyCollection
 from matplotlib.figure import Figure
 from matplotlib.patches import PathPatch
 from matplotlib.path import Path as MplPath
+from matplotlib.ticker import MaxNLocator
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
 from powerhead._atomic import atomic_path
@@ -61,38 +63,58 @@ def _coarsened(mesh: trimesh.Trimesh, cell: float) -> trimesh.Trimesh:
     return out
 
 
-#: The envelope's viewpoints: (elevation, azimuth) in degrees, and a name.
-ENVELOPE_VIEWS = ((20.0, -60.0, "oblique"), (0.0, -90.0, "side (x-z)"), (89.0, -90.0, "top (x-y)"))
+def _projected(
+    ax: Any, sub: trimesh.Trimesh, colors: np.ndarray, axes: tuple[int, int], depth: int
+) -> None:
+    """The mesh drawn flat on ``ax``: its triangles projected on the two coordinates ``axes``,
+    far ones first (the viewer looks along +``depth``), edges in the face colour (no moiré
+    from hairline gaps)."""
+    tri = sub.triangles
+    order = np.argsort(-tri[:, :, depth].mean(axis=1))
+    flat = tri[order][:, :, list(axes)]
+    ax.add_collection(
+        PolyCollection(flat, facecolors=colors[order], edgecolors=colors[order], linewidths=0.4)
+    )
+    ax.set_aspect("equal")
+    ax.autoscale_view()
 
 
 def plot_envelope(ws: Workspace, mesh: trimesh.Trimesh, path: Path) -> None:
-    """The tool-point envelope as a shaded surface coloured by height, from three viewpoints
-    (static frame, z_tool drawn downwards as in the machine)."""
-    fig = plt.figure(figsize=(15, 5.4))
+    """The tool-point envelope as a shaded surface coloured by height: an oblique 3-D view,
+    and the side (x–z_tool, seen along +y) and top (x–y, seen from the base along +z) views
+    drawn flat. Head frame, z_tool drawn downwards as in the machine."""
+    fig = plt.figure(figsize=(16, 5.6))
+    fig.subplots_adjust(left=0.02, right=0.9, wspace=0.32)
     sub = _coarsened(mesh, cell=0.007)
     colors = _shade(sub, np.array([0.4, -0.6, -0.7]))
     v = mesh.vertices
-    for k, (elev, azim, name) in enumerate(ENVELOPE_VIEWS):
-        ax = fig.add_subplot(1, 3, k + 1, projection="3d")
-        coll = Poly3DCollection(sub.triangles, facecolors=colors, edgecolor="none")
-        ax.add_collection3d(coll)
-        ax.set_xlim(v[:, 0].min(), v[:, 0].max())
-        ax.set_ylim(v[:, 1].min(), v[:, 1].max())
-        ax.set_zlim(v[:, 2].max(), v[:, 2].min())
-        ax.view_init(elev=elev, azim=azim)
-        ax.set_proj_type("ortho")
-        ax.set_box_aspect((np.ptp(v[:, 0]), np.ptp(v[:, 1]), np.ptp(v[:, 2])))
-        ax.set_xlabel("x [m]")
-        ax.set_ylabel("y [m]")
-        ax.set_zlabel("z_tool [m]")
-        # In the side and top views one axis points at the viewer: hide its ticks.
-        depth = {1: ax.yaxis, 2: ax.zaxis}.get(k)
-        if depth is not None:
-            depth.set_ticks([])
-            depth.label.set_visible(False)
-        ax.set_title(name, fontsize=10)
+    ax = fig.add_subplot(1, 3, 1, projection="3d")
+    ax.add_collection3d(Poly3DCollection(sub.triangles, facecolors=colors, edgecolor="none"))
+    ax.set_xlim(v[:, 0].min(), v[:, 0].max())
+    ax.set_ylim(v[:, 1].min(), v[:, 1].max())
+    ax.set_zlim(v[:, 2].max(), v[:, 2].min())
+    ax.view_init(elev=20.0, azim=-60.0)
+    ax.set_proj_type("ortho")
+    ax.set_box_aspect((np.ptp(v[:, 0]), np.ptp(v[:, 1]), np.ptp(v[:, 2])), zoom=0.8)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z_tool [m]", labelpad=8)
+    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+        axis.set_major_locator(MaxNLocator(4))
+    ax.set_title("oblique", fontsize=10)
+    side = fig.add_subplot(1, 3, 2)
+    _projected(side, sub, colors, (0, 2), depth=1)
+    side.invert_yaxis()
+    side.set_xlabel("x [m]")
+    side.set_ylabel("z_tool [m]")
+    side.set_title("side (x–z_tool), seen along +y; the table is below", fontsize=10)
+    top = fig.add_subplot(1, 3, 3)
+    _projected(top, sub, colors, (0, 1), depth=2)
+    top.set_xlabel("x [m]")
+    top.set_ylabel("y [m]")
+    top.set_title("top (x–y), seen from the base", fontsize=10)
     sm = plt.cm.ScalarMappable(cmap="viridis", norm=plt.Normalize(v[:, 2].min(), v[:, 2].max()))
-    fig.colorbar(sm, ax=fig.axes, shrink=0.6, label="z_tool [m]")
+    fig.colorbar(sm, cax=fig.add_axes((0.92, 0.2, 0.012, 0.6)), label="z_tool [m]")
     fig.suptitle(
         f"Reachable tool-point workspace of head {ws.head.name!r} "
         f"(volume {ws.volume_tool * 1e3:.1f} L), coloured by height"

@@ -381,9 +381,10 @@ def _flaw_caption(s: dict[str, Any]) -> list[str]:
     return [
         f"Attitude maps at z_platform = {heights} m ({c['cells']} grid poses, {c['feasible']} "
         f"feasible): the paper's check accepts {c['paper_false_accepts']} poses that break a "
-        f"Table 1 limit (red, marked by the limit), the certified check "
-        f"{c['certified_false_accepts']}; it rejects {c['certified_false_rejects']} feasible "
-        "ones (orange).",
+        f"Table 1 limit (red; one mark per 10° of ψ names the limit broken), the certified "
+        f"check {c['certified_false_accepts']}; it rejects {c['certified_false_rejects']} "
+        "feasible ones (orange dots). The purple dashes bound what the paper's check accepts: "
+        "inside the black feasible boundary and outside them, it rejects a feasible pose.",
         f"Over {ev['samples']} random poses: the paper's check makes "
         f"{ev['paper']['false_accepts']} false accepts and accepts θ up to "
         f"{ev['paper']['max_theta_accepted_deg']:.1f}°; the certified check makes "
@@ -423,8 +424,9 @@ def _verdict(s: dict[str, Any]) -> str:
 
 #: What each plot of the report shows and how to read it, by file name.
 FIGURE_CAPTIONS = {
-    "envelope.png": "the reachable workspace's envelope (the tool point's positions, m) from "
-    "three viewpoints; shading follows the surface's slope, not a margin.",
+    "envelope.png": "the reachable workspace's envelope (the tool point's positions, m): an "
+    "oblique 3-D view, then the side (x–z_tool) and top (x–y) views drawn flat; colour is the "
+    "height z_tool, shading follows the surface's slope, not a margin.",
     "theta_max_polar.png": "the largest reachable nutation θ (deg, radial) for each precession "
     "ψ around, one curve per platform height z_platform (m).",
     "dexterous_theta_max.png": "the dexterous θ_max (deg: the largest θ reachable at every ψ) "
