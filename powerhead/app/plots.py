@@ -15,7 +15,7 @@ from matplotlib.collections import PolyCollection
 from matplotlib.figure import Figure
 from matplotlib.patches import PathPatch
 from matplotlib.path import Path as MplPath
-from matplotlib.ticker import MaxNLocator
+from matplotlib.ticker import FuncFormatter, MaxNLocator
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
 from powerhead._atomic import atomic_path
@@ -209,9 +209,11 @@ def plot_polar(ws: Workspace, path: Path, n_curves: int = 7) -> None:
     ax = fig.add_subplot(projection="polar")
     picks = np.unique(np.linspace(0, ws.z.size - 1, n_curves).round().astype(int))
     cmap = plt.get_cmap("viridis")
+    skipped: list[str] = []
     for n, k in enumerate(picks):
         r = np.degrees(ws.reachable_theta_max[k])
-        if np.all(np.isnan(r)):
+        if not np.nanmax(r, initial=0.0) >= 0.5:  # no curve to see: only θ ≈ 0, or nothing
+            skipped.append(f"{ws.z[k]:.3f}")
             continue
         ax.plot(
             np.append(ws.psi, ws.psi[0]),
@@ -219,7 +221,9 @@ def plot_polar(ws: Workspace, path: Path, n_curves: int = 7) -> None:
             color=cmap(n / max(1, len(picks) - 1)),
             label=f"z_platform = {ws.z[k]:.3f} m",
         )
-    ax.set_title("reachable θ_max [deg] against ψ")
+    ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:.0f}°"))
+    note = f"\nno pose tilts 0.5° at z_platform = {', '.join(skipped)} m" if skipped else ""
+    ax.set_title(f"reachable θ_max (radial) against ψ, one curve per platform height{note}")
     ax.legend(loc="lower left", bbox_to_anchor=(1.02, 0.0), fontsize=8)
     save(fig, path)
 

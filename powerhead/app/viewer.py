@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -201,13 +202,46 @@ def _states(f: PoseFrame) -> dict[str, str]:
     return out
 
 
+#: The in-scene label panel (width, height) in m, and the scale bar drawn on it, m.
+LABEL_SIZE = (0.9, 0.26)
+SCALE_BAR = 0.2
+
+
 def _label_png(text: str) -> bytes:
-    fig = plt.figure(figsize=(4.5, 1.0), dpi=200)
-    fig.text(0.03, 0.5, text, fontsize=11, va="center", weight="bold")
+    """The label panel's texture: the text, and under it a bar SCALE_BAR long at the panel's
+    true size (the panel is LABEL_SIZE in the scene, so the bar is a ruler at its depth)."""
+    width, height = LABEL_SIZE
+    fig = plt.figure(figsize=(10 * width, 10 * height), dpi=120)
+    fig.text(0.5, 0.68, text, fontsize=34, ha="center", va="center", weight="bold")
+    x0, x1, y = 0.06, 0.06 + SCALE_BAR / width, 0.24
+    fig.add_artist(plt.Line2D([x0, x1], [y, y], color="black", lw=5, transform=fig.transFigure))
+    for x in (x0, x1):
+        fig.add_artist(
+            plt.Line2D([x, x], [y - 0.08, y + 0.08], color="black", lw=3, transform=fig.transFigure)
+        )
+    fig.text(x1 + 0.03, y, f"{1e3 * SCALE_BAR:.0f} mm at this panel", fontsize=28, va="center")
     buf = io.BytesIO()
     fig.savefig(buf, format="png", facecolor="white")
     plt.close(fig)
     return buf.getvalue()
+
+
+#: The default camera, in meshcat's y-up camera frame, and where that puts it in the world.
+CAMERA_POSITION = (1.1, 0.35, 1.25)
+
+
+def label_transform(head: Head) -> FloatArray:
+    """The label panel in the root's frame: upright in the world, above the base, its face
+    turned towards the default camera (a yaw about the world's z)."""
+    cx, _, cz = CAMERA_POSITION
+    yaw = math.atan2(cx, cz)  # the camera's world position is (cx, −cz, cy)
+    world = np.eye(4)
+    world[:3, :3] = [[math.cos(yaw), -math.sin(yaw), 0.0], [math.sin(yaw), math.cos(yaw), 0.0],
+                     [0.0, 0.0, 1.0]]  # fmt: skip
+    world[:3, 3] = [0.0, 0.0, 0.3]
+    root = root_transform(head)
+    world[:3, 3] += root[:3, 3]
+    return np.linalg.inv(root) @ world
 
 
 def build_scene(
@@ -265,16 +299,12 @@ def build_scene(
     text = label_text(frames)
     label = root["label"]
     label.set_object(
-        g.Box([0.9, 0.002, 0.2]),
+        g.Box([LABEL_SIZE[0], 0.002, LABEL_SIZE[1]]),
         g.MeshBasicMaterial(map=g.ImageTexture(image=g.PngImage(_label_png(text)))),
     )
-    lt = np.eye(4)
-    # Upright in the world (the root is turned by π about x), between the head and the camera.
-    lt[:3, 3] = [-0.55, 0.45, -0.15]
-    lt[:3, :3] = np.diag([1.0, -1.0, -1.0])
-    label.set_transform(lt)
+    label.set_transform(label_transform(head))
     # Look at the head from the side and a little from above, close enough to fill the view.
-    vis["/Cameras/default/rotated/<object>"].set_property("position", [1.1, 0.35, 1.25])
+    vis["/Cameras/default/rotated/<object>"].set_property("position", list(CAMERA_POSITION))
     if len(frames) > 1:
         anim = Animation(default_framerate=fps)
         for k, f in enumerate(frames):
