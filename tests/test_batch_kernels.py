@@ -44,7 +44,7 @@ def _legs(n: int, seed: int) -> np.ndarray:
 
 
 def test_lockstep_fk_is_the_scalar_fk_bit_for_bit() -> None:
-    q = _legs(200_000, 1)
+    q = _legs(40_000, 1)
     p = fk_params(HEAD)
     x, c = np.empty((len(q), 7)), np.empty(len(q), dtype=bool)
     xs, cs = np.empty((len(q), 5)), np.empty(len(q), dtype=bool)

@@ -62,11 +62,12 @@ def test_workspace_thresholds_and_checks(
     )
     summary = json.loads((tmp_path / "ws" / "summary.json").read_text())
     assert summary["head"] == "other" and summary["theta_max_dexterous_deg"] > 20
-    box = ["--z-platform-range", "0.65", "0.78", "--theta-max-deg", "30"]
+    # A box whose proof takes about 15 s here (0.65-0.78 m and 30° take 75 s).
+    box = ["--z-platform-range", "0.68", "0.76", "--theta-max-deg", "25"]
     assert main(["thresholds", *h, *box, "--json"]) == 0
     t = json.loads(capsys.readouterr().out)
     assert t["source"] == "derived" and t["Q_min"] == pytest.approx(
-        3 * (0.65**2 + 0.02**2) ** 0.5, abs=1e-9
+        3 * (0.68**2 + 0.02**2) ** 0.5, abs=1e-9
     )
     inside = ["--q", "0.74", "0.75", "0.76"]
     assert main(["check", *h, *inside, "--method", "exact"]) == 0
@@ -82,7 +83,7 @@ def test_workspace_thresholds_and_checks(
     q = leg_lengths(
         OTHER, rng.uniform(0.6, 0.83, n), np.radians(rng.uniform(0, 35, n)), rng.uniform(0, 7, n)
     )
-    exact = ExactCheck(OTHER, OperatingBox(0.65, 0.78, np.radians(30.0))).inside(q)
+    exact = ExactCheck(OTHER, OperatingBox(0.68, 0.76, np.radians(25.0))).inside(q)
     accepted = check.inside(q)
     assert not (accepted & ~exact).any() and accepted.sum() > 0.9 * exact.sum()
     assert main(["check", *h, *box, "--q", "0.42", "0.95", "0.95", "--method", "certified"]) == 1

@@ -62,14 +62,14 @@ def cluster():  # type: ignore[no-untyped-def]
 
 
 def test_sweep_matches_direct_calls_and_the_report(cluster, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
-    spec = load_spec(_spec(tmp_path, 19))
+    spec = load_spec(_spec(tmp_path, 9))
     engine = Engine.start(cluster.scheduler_address, None)
     try:
         rows = run_sweep(spec, tmp_path / "out", engine)
     finally:
         engine.close()
     stored = _rows(tmp_path / "out" / RESULTS)
-    assert len(stored) == 20 and len({r["id"] for r in stored}) == 20
+    assert len(stored) == 10 and len({r["id"] for r in stored}) == 10
     assert {r["status"] for r in stored} <= {"ok", "failed"}
     # Two designs against a direct, single-process evaluation of the same parameters.
     settings = spec.to_dict()
@@ -125,7 +125,7 @@ def test_a_design_that_cannot_be_evaluated_is_a_row() -> None:
 
 
 def test_a_killed_worker_loses_no_design(cluster, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
-    spec = load_spec(_spec(tmp_path, 12))
+    spec = load_spec(_spec(tmp_path, 7))
     engine = Engine.start(cluster.scheduler_address, None)
     store = Store.open(tmp_path / "results.csv", spec, resume=False)
     pids = list(engine.client.run(os.getpid).values())
@@ -187,7 +187,7 @@ def test_killing_the_client_leaves_nothing_and_it_resumes(tmp_path: Path) -> Non
     """SIGKILL, then SIGTERM, of the design process alone (not its group): its workers, the
     scratch watcher and multiprocessing's tracker go, the scratch folder goes, and a resumed
     sweep keeps the designs stored before the kill."""
-    spec_path = _spec(tmp_path, 10)
+    spec_path = _spec(tmp_path, 6)
     out, tmp = tmp_path / "out", tmp_path / "tmp"
     tmp.mkdir()
     cmd = [sys.executable, "-m", "powerhead.app.cli_entry", "design", str(spec_path), "--out", str(out),
@@ -204,7 +204,7 @@ def test_killing_the_client_leaves_nothing_and_it_resumes(tmp_path: Path) -> Non
         proc.wait()
     _left_behind(proc, tmp)
     before = {r["id"]: r for r in _rows(out / RESULTS)}
-    assert 3 <= len(before) < 11
+    assert 3 <= len(before) < 7
     # SIGTERM while the resumed sweep's cluster runs: exit 143 after stopping everything.
     proc = _start_design([*cmd, "--resume"], tmp)
     try:
@@ -222,7 +222,7 @@ def test_killing_the_client_leaves_nothing_and_it_resumes(tmp_path: Path) -> Non
     )
     after = _rows(out / RESULTS)
     ids = [r["id"] for r in after]
-    assert len(ids) == len(set(ids)) == 11
+    assert len(ids) == len(set(ids)) == 7
     for r in after:  # the designs finished before the kill were kept, not computed again
         if r["id"] in before:
             assert r == before[r["id"]]

@@ -166,6 +166,9 @@ def test_report_page_in_chromium(report_dir: Path, tmp_path: Path) -> None:
     srcs = {src: w for src, w in info["images"]}
     assert srcs["figures/attitude_maps.png"] > 0 and srcs["figures/theta_reach.png"] > 0
     assert all(w > 0 for w in srcs.values()), srcs
+    # Every plot the report wrote is on the page, once.
+    pngs = {p.relative_to(report_dir).as_posix() for p in report_dir.rglob("*.png")}
+    assert sorted(src for src, _ in info["images"]) == sorted(pngs)
     assert info["frames"] == [[True, True]]  # the visual check, embedded, with its legend
     _not_blank(tmp_path / "index.png")
 

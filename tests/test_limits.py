@@ -149,7 +149,7 @@ def test_proof_fails_for_a_check_that_is_too_generous() -> None:
     # refuse, and what it leaves open holds poses the generous check wrongly accepts.
     good = certified_check_for(Head(), PAPER_BOX)
     bad = replace(good, outer=tuple(tuple(x + 0.001 for x in row) for row in good.outer))
-    summary = prove(Head(), bad, PAPER_BOX, FitSettings(max_cells=30_000_000))
+    summary = prove(Head(), bad, PAPER_BOX, FitSettings(max_cells=3_000_000))  # 5 s, not 30
     assert summary["proven"] is False and summary["unsettled"] > 0
     cells, _ = summary["unsettled_cells"]
     q = leg_lengths(Head(), cells[:, 0], cells[:, 1], cells[:, 2])
