@@ -43,8 +43,8 @@ LEG_KV = 4.0e4
 #: The S1 ball joint's name (the URDF splits it into S1_y, S1_x, S1_z).
 BALL_JOINT = "S1"
 
-_num = w._num
-_vec = w._vec
+_num = w.xml_number
+_vec = w.xml_vector
 
 
 def _quat_zy(phi: float, theta: float) -> tuple[float, float, float, float]:

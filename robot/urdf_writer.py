@@ -90,12 +90,18 @@ def anchor_link(i: int) -> str:
     return f"platform_anchor{i}"
 
 
-def _num(x: float) -> str:
+def xml_number(x: float) -> str:
+    """A number as an XML attribute: Python's ``repr``, which reads back bit for bit."""
     return repr(float(x))
 
 
-def _vec(*xs: float) -> str:
-    return " ".join(_num(x) for x in xs)
+def xml_vector(*xs: float) -> str:
+    """Numbers as one space-separated XML attribute (see :func:`xml_number`)."""
+    return " ".join(xml_number(x) for x in xs)
+
+
+_num = xml_number
+_vec = xml_vector
 
 
 def _material(name: str, rgba: str) -> etree._Element:

@@ -332,3 +332,23 @@ def test_passive_rates_stay_under_the_urdf_ceiling() -> None:
     assert np.isfinite(r_rate).all() and np.isfinite(w_rate).all()
     assert speed * r_rate.max() < w.PASSIVE_JOINT_SPEED / 2.0, speed * r_rate.max()
     assert speed * w_rate.max() < w.PASSIVE_JOINT_SPEED / 2.0, speed * w_rate.max()
+
+
+def test_cli_writes_both_files_and_says_when_legs_are_not_proven_apart(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from powerhead.app.cli import main
+    from powerhead.robot import head_file
+
+    assert main(["mjcf", "--out", str(tmp_path / "h.xml")]) == 0
+    assert main(["urdf", "--frame", "head", "--out", str(tmp_path / "h.urdf")]) == 0
+    assert "note:" not in capsys.readouterr().err
+    m = mujoco.MjModel.from_xml_path(str(tmp_path / "h.xml"))
+    assert m.opt.gravity[2] == -9.81 and m.neq == 2
+    assert "world" not in (tmp_path / "h.urdf").read_text()
+    narrow = tmp_path / "narrow.toml"
+    head_file.save(Head(name="narrow", a=0.24, b=0.24), narrow)
+    assert bodies.legs_apart(head_file.load(narrow)) is None
+    assert main(["urdf", "--head", str(narrow), "--out", str(tmp_path / "n.urdf")]) == 0
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "do not prove two legs' bodies apart" in err

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from powerhead.app.commands.common import add_head_option, load_head
-from powerhead.app.commands.urdf import add_frame_option
+from powerhead.app.commands.urdf import add_frame_option, note_legs
 from powerhead.app.paths import output_file
 from powerhead.robot.head_file import load_machine
 from powerhead.robot.mjcf_writer import write_mjcf
@@ -31,5 +31,6 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 def run(args: argparse.Namespace) -> int:
     head = load_head(args)
     write_mjcf(head, args.out, load_machine(args.head), z_up=args.frame == "z-up")
+    note_legs(head)
     print(f"wrote the MJCF of head {head.name!r} ({args.frame} frame) to {args.out}")
     return 0

@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 from powerhead.app.commands.common import add_head_option, load_head
 from powerhead.app.paths import output_file
+from powerhead.robot.bodies import legs_apart
+from powerhead.robot.head import Head
 from powerhead.robot.head_file import load_machine
 from powerhead.robot.urdf_writer import write_urdf
 
@@ -22,6 +25,18 @@ def add_frame_option(parser: argparse.ArgumentParser) -> None:
         help="z-up (default): a world root with z up, the head hanging from it (REP 103); "
         "head: rooted at static_platform in the head frame (z from the base to the table)",
     )
+
+
+def note_legs(head: Head) -> None:
+    """Say on stderr when the bodies' sizes alone do not keep two legs apart (every other pair
+    of bodies is proven apart when the head is read: :mod:`powerhead.robot.bodies`)."""
+    if legs_apart(head) is None:
+        print(
+            f"note: head {head.name!r}: the sizes alone do not prove two legs' bodies apart in "
+            "every valid pose (powerhead.robot.bodies.legs_apart); a simulator may find them "
+            "touching",
+            file=sys.stderr,
+        )
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -44,5 +59,6 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 def run(args: argparse.Namespace) -> int:
     head = load_head(args)
     write_urdf(head, args.out, load_machine(args.head), z_up=args.frame == "z-up")
+    note_legs(head)
     print(f"wrote the URDF of head {head.name!r} ({args.frame} frame) to {args.out}")
     return 0
