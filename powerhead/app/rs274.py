@@ -95,22 +95,26 @@ def _blocks(text: str) -> list[tuple[int, str, bool, str | None]]:
     return out
 
 
-def numbered(text: str) -> str:
+def numbered(text: str, blocks: list[tuple[int, str, bool, str | None]] | None = None) -> str:
     """The program with each block numbered ``N<source line>`` (an existing N word replaced).
     Lines end at a newline only, as the interpreter reads them: a form feed or a U+2028 inside
     a comment is part of its line. A subroutine call, and a block that its number would make
-    longer than the interpreter reads (:data:`MAX_LINE`), get a numbered comment before them."""
+    longer than the interpreter reads (:data:`MAX_LINE`), get a numbered comment before them.
+    ``blocks`` is :func:`_blocks` of ``text`` when the caller has it already."""
     out = []
-    for k, line, marker, _ in _blocks(text):
+    for k, line, marker, _ in _blocks(text) if blocks is None else blocks:
         if marker:
             out.append(f"N{k} {_MARKER}")
         out.append(line)
     return "\n".join(out) + "\n"
 
 
-def too_long(text: str) -> int | None:
-    """The first source line longer than the interpreter reads, or None."""
-    for k, _, _, typed in _blocks(text):
+def too_long(
+    text: str, blocks: list[tuple[int, str, bool, str | None]] | None = None
+) -> int | None:
+    """The first source line longer than the interpreter reads, or None (``blocks`` as in
+    :func:`numbered`)."""
+    for k, _, _, typed in _blocks(text) if blocks is None else blocks:
         if typed is not None and len(typed) > MAX_LINE:
             return k
     return None
@@ -191,10 +195,12 @@ def _tool_words(text: str, path: str) -> dict[int, dict[str, float]]:
     return out
 
 
+_ARG_SPLIT = re.compile(r"[,\s]+")
+
+
 def _args(text: str) -> tuple[str, ...]:
     # Arguments are comma-separated; USE_TOOL_LENGTH_OFFSET separates xyz by spaces too.
-    parts = [p.strip() for p in re.split(r"[,\s]+", text.strip()) if p.strip()]
-    return tuple(parts)
+    return tuple(p for p in _ARG_SPLIT.split(text.strip()) if p)
 
 
 def interpret(
@@ -222,7 +228,8 @@ def interpret(
         text = program.read_text(encoding="utf-8")
     except UnicodeDecodeError as exc:
         raise InputError(str(program), None, "is not UTF-8 text") from exc
-    long_line = too_long(text)
+    blocks = _blocks(text)
+    long_line = too_long(text, blocks)
     if long_line is not None:
         raise InputError(
             f"{program} line {long_line}",
@@ -235,7 +242,7 @@ def interpret(
     # closes, whatever ends this process), handed over as /dev/fd/N; and the interpreter dies
     # with this process (a program may loop forever).
     inputs = {
-        "program": numbered(text),
+        "program": numbered(text, blocks),
         "tools": tool_table(tool_lengths_mm or {}, tool_diameters_mm),
         "params": "",
         "ini": "[RS274NGC]\nSUBROUTINE_PATH = " + ":".join(folders) + "\n",
@@ -249,30 +256,38 @@ def interpret(
             handle.seek(0)
             fd[key] = handle.fileno()
         path = {key: f"/dev/fd/{n}" for key, n in fd.items()}
+        # Output into files, read once at the end: a pipe would be read in small pieces
+        # (a 10⁵-line program's output took 2.6 s to read through one, 0.1 s from a file).
+        out_file = stack.enter_context(tempfile.TemporaryFile())
+        err_file = stack.enter_context(tempfile.TemporaryFile())
         try:
-            run = subprocess.run(
+            returncode = subprocess.run(
                 [exe, "-i", path["ini"], "-t", path["tools"], "-v", path["params"],
                  "-g", path["program"]],
-                capture_output=True,
-                text=True,
+                stdout=out_file,
+                stderr=err_file,
                 timeout=TIMEOUT,
                 stdin=subprocess.DEVNULL,
                 pass_fds=tuple(fd.values()),
                 preexec_fn=_die_with_parent(os.getpid()),
-            )  # fmt: skip
+            ).returncode  # fmt: skip
         except subprocess.TimeoutExpired as exc:
             raise ToolTimeoutError(f"{program}: the interpreter", TIMEOUT) from exc
+        out_file.seek(0)
+        err_file.seek(0)
+        stdout = out_file.read().decode("utf-8", errors="replace")
+        stderr = err_file.read().decode("utf-8", errors="replace")
         program_path = path["program"]
     calls: list[CanonicalCall] = []
     last = 0  # a call without a block number is the last numbered line's (a subroutine's)
-    for raw in run.stdout.splitlines():
+    for raw in stdout.splitlines():
         m = _CALL.match(raw)
         if m:
             number, name, args = m.groups()
             last = int(number) if number.isdigit() else last
             calls.append(CanonicalCall(last, name, _args(args)))
-    if run.returncode != 0:
-        message = _error_line(run.stdout + run.stderr, text)
+    if returncode != 0:
+        message = _error_line(stdout + stderr, text)
         raise InputError(str(program), None, message.replace(program_path, program.name))
     return calls
 
