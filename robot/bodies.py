@@ -281,14 +281,27 @@ def legs_apart(head: HeadLike) -> float | None:
     """A lower bound, in m, on the gap between two legs' bodies over the poses that keep
     Table 1, or None when the sizes alone cannot bound it.
 
-    Each leg's axis stays in its own radial plane, at radius ρ = b + s·sin θ_i ≥ ρ_min =
-    b + q_max·min(0, sin θ_i_min); two points in radial planes 120° apart are at least
-    √3·ρ_min apart, so the bodies are √3·ρ_min − 2·r_leg apart. The bound ignores that the
-    platform ties the legs' tops a√3 apart, so it is far below the real gap; Table 1 bounds
-    no tilt, so no tighter bound follows from it alone. None when √3·ρ_min ≤ 2·r_leg.
+    Take X on leg i's axis a distance σ_i back from A_i, and Y on leg j's axis σ_j back from
+    A_j. Two bounds hold at once:
+
+    - the platform is rigid, |A_i − A_j| = a·√3, so |X − Y| ≥ a·√3 − (σ_i + σ_j);
+    - each axis stays in its own radial half-plane, the two 120° apart, so with r the radial
+      coordinates |X − Y|² ≥ r_X² + r_Y² + r_X·r_Y ≥ ¾·(r_X + r_Y)²; along leg i
+      r = b + z·tan θ_i with z the height, tan θ_i ≥ −T (T = tan |θ_i_min| when θ_i_min < 0,
+      else 0) and z_X ≤ q_max − σ_i·cos θ_m (cos θ_m the smallest cos θ_i), so
+      r_X ≥ ρ_0 + T·cos θ_m·σ_i with ρ_0 = b − T·q_max.
+
+    The first falls and the second rises with S = σ_i + σ_j, so the gap between the axes is
+    at least their value where they cross, and the bodies' gap that less 2·r_leg.
     """
     col, lim = head.collision, head.limits
     r_leg = max(col.leg_cylinder_radius, col.leg_rod_radius)
-    rho_min = head.b + lim.q_max * min(0.0, math.sin(lim.theta_i_min))
-    gap = math.sqrt(3.0) * rho_min - 2.0 * r_leg
+    t = math.tan(-lim.theta_i_min) if lim.theta_i_min < 0.0 else 0.0
+    cos_m = min(math.cos(lim.theta_i_min), math.cos(lim.theta_i_max))
+    rho0 = head.b - t * lim.q_max
+    top = math.sqrt(3.0) * head.a
+    # a√3 − S = (√3/2)·(2ρ_0 + T·cos θ_m·S)
+    crossing = (top - math.sqrt(3.0) * rho0) / (1.0 + 0.5 * math.sqrt(3.0) * t * cos_m)
+    axes = top - max(0.0, crossing)
+    gap = axes - 2.0 * r_leg
     return gap if gap > 0.0 else None

@@ -19,6 +19,7 @@ import pytest
 import yourdfpy
 from lxml import etree
 
+from powerhead.collision.segment_distance import segment_distance
 from powerhead.exceptions import HeadDescriptionError
 from powerhead.kinematics.forward import forward_kinematics, forward_pose
 from powerhead.kinematics.inverse import inverse_kinematics
@@ -296,7 +297,26 @@ def test_coal_finds_every_unjointed_pair_of_bodies_apart() -> None:
                 d = coal.distance(s1, t1, s2, t2, coal.DistanceRequest(), coal.DistanceResult())
                 nearest = min(nearest, d)
     assert nearest > 0.0
-    assert bodies.legs_apart(HEAD) is not None
+
+
+@pytest.mark.parametrize(
+    "head", [HEAD, Head(a=0.24, b=0.24), Head(a=0.2, b=0.26)], ids=["paper", "a=b=0.24", "a<b"]
+)
+def test_legs_apart_is_a_lower_bound_on_sampled_poses(head: Head) -> None:
+    # The legs' axes never come closer than the bound on 20 000 valid poses (a different
+    # derivation: the segment distance between the axes of every pair of legs).
+    s = draw(head, 60_000, 17)
+    ok = ExactCheck(head).inside(s.q)
+    ik = inverse_kinematics(head, z_platform=s.z_platform[ok], theta=s.theta[ok], psi=s.psi[ok])
+    axes = min(
+        float(segment_distance(*(tuple(p.T) for p in (ik.b_points[:, i], ik.a_points[:, i],
+                                                      ik.b_points[:, j], ik.a_points[:, j])))[0].min())
+        for i, j in ((0, 1), (1, 2), (2, 0))
+    )  # fmt: skip
+    gap = bodies.legs_apart(head)
+    col = head.collision
+    assert gap is not None and ok.sum() > 15_000
+    assert axes >= gap + 2.0 * max(col.leg_cylinder_radius, col.leg_rod_radius)
 
 
 def test_head_refuses_bodies_that_can_collide() -> None:
@@ -347,7 +367,7 @@ def test_cli_writes_both_files_and_says_when_legs_are_not_proven_apart(
     assert m.opt.gravity[2] == -9.81 and m.neq == 2
     assert "world" not in (tmp_path / "h.urdf").read_text()
     narrow = tmp_path / "narrow.toml"
-    head_file.save(Head(name="narrow", a=0.24, b=0.24), narrow)
+    head_file.save(Head(name="narrow", collision=CollisionSizes(leg_cylinder_radius=0.08)), narrow)
     assert bodies.legs_apart(head_file.load(narrow)) is None
     assert main(["urdf", "--head", str(narrow), "--out", str(tmp_path / "n.urdf")]) == 0
     err = capsys.readouterr().err
