@@ -61,7 +61,8 @@ if TYPE_CHECKING:
     from powerhead.limits.paths.nc_program import ProgramResult
     from powerhead.limits.paths.path_check import PathResult, check_path
     from powerhead.limits.paths.replay import Replay, replay
-    from powerhead.robot.head import CollisionSizes, Head, Limits, paper_head
+    from powerhead.robot.bodies import CollisionSizes
+    from powerhead.robot.head import Head, Limits, paper_head
     from powerhead.robot.head_file import dumps as dump_head
     from powerhead.robot.head_file import load as load_head
     from powerhead.robot.head_file import load_machine
@@ -87,7 +88,7 @@ _LAZY: dict[str, tuple[str, str]] = {
     "CertifiedCheck": ("powerhead.limits.checks.certified_check", "CertifiedCheck"),
     "Check": ("powerhead.limits.checks.check", "Check"),
     "CheckResult": ("powerhead.limits.checks.check", "CheckResult"),
-    "CollisionSizes": ("powerhead.robot.head", "CollisionSizes"),
+    "CollisionSizes": ("powerhead.robot.bodies", "CollisionSizes"),
     "ConvergenceError": ("powerhead.exceptions", "ConvergenceError"),
     "ExactCheck": ("powerhead.limits.checks.exact_check", "ExactCheck"),
     "ForwardSolution": ("powerhead.kinematics.forward", "ForwardSolution"),
