@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import multiprocessing
 import time
+from concurrent.futures import ProcessPoolExecutor
 from functools import cache
 
 import numpy as np
@@ -57,12 +59,24 @@ def _exports() -> dict[str, tuple[str, object]]:
     }
 
 
-@cache
-def _parsed(kind: str) -> tuple[Program, float]:
-    text, _ = _exports()[kind]
+def _timed_parse(text: str, filename: str) -> tuple[Program, float]:
     start = time.perf_counter()
-    prog = parse(text, f"{kind}.st")
+    prog = parse(text, filename)
     return prog, time.perf_counter() - start
+
+
+@cache
+def _all_parsed() -> dict[str, tuple[Program, float]]:
+    """Every export parsed, two at a time in forked processes (blark's parser is pure Python
+    and takes 2 to 40 s an export), largest first; each parse timed in its own process."""
+    texts = {kind: _exports()[kind][0] for kind in ("core", "certified", "exact", "paper")}
+    with ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("fork")) as pool:
+        jobs = {kind: pool.submit(_timed_parse, text, f"{kind}.st") for kind, text in texts.items()}
+        return {kind: job.result() for kind, job in jobs.items()}
+
+
+def _parsed(kind: str) -> tuple[Program, float]:
+    return _all_parsed()[kind]
 
 
 def _legs(check: object, n: int) -> np.ndarray:
