@@ -47,7 +47,7 @@ def _files_are_whole(folder: Path) -> None:
             )
         elif path.suffix == ".json":
             json.loads(data)
-        elif path.suffix in (".csv", ".md", ".html", ".urdf", ".c", ".st"):
+        elif path.suffix in (".csv", ".md", ".html", ".urdf", ".xml", ".c", ".st"):
             assert data.endswith(b"\n") or path.suffix == ".html", path
 
 

@@ -19,6 +19,7 @@ def test_report_files(report_dir: Path) -> None:
         "index.html",
         "summary.md",
         "head.urdf",
+        "head.xml",
         "view.html",
         "controller/check_certified.c",
         "workspace/envelope.stl",

@@ -51,6 +51,8 @@ from powerhead.limits.controller.core_files import (
 from powerhead.limits.guard.limit_guard import LimitGuard
 from powerhead.limits.paths.replay import replay
 from powerhead.robot.head import Head
+from powerhead.robot.machine import Machine
+from powerhead.robot.mjcf_writer import write_mjcf
 from powerhead.robot.urdf_writer import write_urdf
 from powerhead.workspace.boundary_search import compute_workspace
 
@@ -82,8 +84,10 @@ def build_report(
     samples: int = 1_000_000,
     resolution: str = "default",
     step: Callable[[str], None] | None = None,
+    machine: Machine | None = None,
 ) -> dict[str, Any]:
-    """Run every step into ``out``; returns the summary (also written as summary.json)."""
+    """Run every step into ``out``; returns the summary (also written as summary.json).
+    ``machine`` (the head file's [machine] table) sets the URDF's and the MJCF's leg limits."""
     from powerhead.app import plots
 
     def mark(name: str) -> None:
@@ -95,9 +99,11 @@ def build_report(
     files: dict[str, str] = {}
     summary: dict[str, Any] = {"head": head.name, "paper_head": is_paper_head(head)}
 
-    # 1. URDF
-    write_urdf(head, out / "head.urdf")
+    # 1. URDF and MJCF
+    write_urdf(head, out / "head.urdf", machine)
     files["URDF of the head"] = "head.urdf"
+    write_mjcf(head, out / "head.xml", machine)
+    files["MJCF of the head (MuJoCo runs it as written)"] = "head.xml"
     mark("urdf")
 
     # 2. Cross-validation

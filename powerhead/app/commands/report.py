@@ -8,6 +8,7 @@ from powerhead.app.arguments import SAMPLES
 from powerhead.app.commands.common import add_head_option, load_head
 from powerhead.app.paths import output_dir
 from powerhead.app.progress import progress_bar
+from powerhead.robot.head_file import load_machine
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -40,7 +41,12 @@ def run(args: argparse.Namespace) -> int:
             bar.update(1)
 
         summary = build_report(
-            head, args.out, samples=args.samples, resolution=args.resolution, step=step
+            head,
+            args.out,
+            samples=args.samples,
+            resolution=args.resolution,
+            step=step,
+            machine=load_machine(args.head),
         )
     print(
         (args.out / "summary.md")
