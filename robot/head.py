@@ -148,17 +148,14 @@ class Head:
             raise HeadDescriptionError("collision", self.collision, "must be a CollisionSizes")
         check_clearance(self)
 
+    def kinematics(self) -> tuple[float, float, float, float, tuple[float, ...], Limits]:
+        """The geometry and Table 1 limits: everything the kinematics and the limit checks
+        depend on (the name and the bodies' sizes aside)."""
+        return (self.a, self.b, self.e, self.l, self.phi, self.limits)
+
     def same_kinematics(self, other: Head) -> bool:
-        """Whether ``other`` has this head's geometry and Table 1 limits: everything the
-        kinematics and the limit checks depend on (the name and the bodies' sizes aside)."""
-        return (self.a, self.b, self.e, self.l, self.phi, self.limits) == (
-            other.a,
-            other.b,
-            other.e,
-            other.l,
-            other.phi,
-            other.limits,
-        )
+        """Whether ``other`` has this head's :meth:`kinematics`."""
+        return self.kinematics() == other.kinematics()
 
 
 def paper_head() -> Head:

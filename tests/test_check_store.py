@@ -22,6 +22,7 @@ from powerhead.app.check_store import (
 )
 from powerhead.exceptions import CertificationError
 from powerhead.limits.checks.box import PAPER_BOX, OperatingBox
+from powerhead.robot.bodies import CollisionSizes
 from powerhead.robot.head import Head, Limits
 
 HEAD = Head()
@@ -46,6 +47,12 @@ def test_key_changes_with_head_box_and_code(monkeypatch: pytest.MonkeyPatch) -> 
     key = cache_key(HEAD, BOX)
     assert key != cache_key(HEAD, OperatingBox())
     assert key != cache_key(dataclasses.replace(HEAD, e=0.49), BOX)
+    # Names and bodies are not the check's business; a head whose short legs need shorter
+    # bodies than the default ones has a key too.
+    bodies = CollisionSizes(leg_cylinder_length=0.25, leg_rod_length=0.25)
+    assert key == cache_key(dataclasses.replace(HEAD, name="x", collision=bodies), BOX)
+    short = Head(limits=Limits(q_min=0.30), collision=bodies)
+    assert cache_key(short, BOX) != key
     monkeypatch.setattr(check_store, "CHECK_VERSION", "another")
     assert key != cache_key(HEAD, BOX)
 

@@ -22,7 +22,6 @@ in this process.
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import json
 from collections.abc import Callable
@@ -42,7 +41,7 @@ from powerhead.limits.checks.exact_check import ExactCheck
 from powerhead.limits.checks.paper_check import PaperCheck
 from powerhead.limits.checks.thresholds import is_paper_head
 from powerhead.robot import head_file
-from powerhead.robot.head import CollisionSizes, Head
+from powerhead.robot.head import Head
 
 #: Bump when the stored form changes; the code hash below covers the fit and the proof.
 CHECK_VERSION = "4"
@@ -76,9 +75,9 @@ def _source_digest() -> str:
 
 
 def cache_key(head: Head, box: OperatingBox) -> str:
-    """The key of a (head, box) entry: head description, box and code version, hashed."""
-    kinematic = dataclasses.replace(head, name="head", collision=CollisionSizes())
-    text = head_file.dumps(kinematic) + repr(box) + code_version()
+    """The key of a (head, box) entry: the head's kinematics (its name and bodies aside: the
+    check depends on neither), the box and the code version, hashed."""
+    text = repr(head.kinematics()) + repr(box) + code_version()
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:20]
 
 
