@@ -23,6 +23,7 @@ from dataclasses import dataclass, fields
 from typing import Protocol
 
 from powerhead.exceptions import HeadDescriptionError
+from powerhead.robot.values import check_positive
 
 #: Gap between a plate and the joint plane beyond the legs' largest radius, in m: a leg body at
 #: 90° to the plate still clears it by this much.
@@ -63,15 +64,8 @@ class CollisionSizes:
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            value = getattr(self, f.name)
-            key = f"collision.{f.name}"
-            if isinstance(value, bool) or not isinstance(value, int | float):
-                raise HeadDescriptionError(key, value, "must be a number")
-            if not math.isfinite(value):
-                raise HeadDescriptionError(key, value, "must be finite")
-            if value <= 0.0:
-                unit = "density > 0 kg/m³" if f.name == "density" else "length > 0 m"
-                raise HeadDescriptionError(key, value, f"must be a finite {unit}")
+            what = "density > 0 kg/m³" if f.name == "density" else "length > 0 m"
+            check_positive(f"collision.{f.name}", getattr(self, f.name), what)
 
 
 class LimitsLike(Protocol):

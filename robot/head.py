@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 from powerhead.exceptions import HeadDescriptionError
 from powerhead.robot.bodies import CollisionSizes, check_clearance
+from powerhead.robot.values import check_finite, check_positive
 
 #: Structural angles φ_i = 2π(i−1)/3 − π/2 of the paper (Eq. 4), in rad.
 PAPER_PHI: tuple[float, float, float] = (
@@ -25,21 +26,8 @@ PAPER_PHI: tuple[float, float, float] = (
 )
 
 
-def _check_positive(key: str, value: float) -> None:
-    _check_finite(key, value)
-    if value <= 0.0:
-        raise HeadDescriptionError(key, value, "must be a finite length > 0 m")
-
-
-def _check_finite(key: str, value: float) -> None:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise HeadDescriptionError(key, value, "must be a number")
-    if not math.isfinite(value):
-        raise HeadDescriptionError(key, value, "must be finite")
-
-
 def _check_angle(key: str, value: float, low: float, high: float) -> None:
-    _check_finite(key, value)
+    check_finite(key, value)
     if not low <= value <= high:
         raise HeadDescriptionError(
             key,
@@ -73,8 +61,8 @@ class Limits:
     z_tool_max: float = 1.250
 
     def __post_init__(self) -> None:
-        _check_positive("limits.q_min", self.q_min)
-        _check_positive("limits.q_max", self.q_max)
+        check_positive("limits.q_min", self.q_min)
+        check_positive("limits.q_max", self.q_max)
         if self.q_min >= self.q_max:
             raise HeadDescriptionError(
                 "limits.q_min", self.q_min, f"must be below limits.q_max = {self.q_max!r} m"
@@ -90,10 +78,10 @@ class Limits:
             )
         _check_angle("limits.alpha_max", self.alpha_max, 1e-9, half)
         _check_angle("limits.beta_max", self.beta_max, 1e-9, half)
-        _check_finite("limits.delta_min", self.delta_min)
+        check_finite("limits.delta_min", self.delta_min)
         if self.delta_min < 0.0:
             raise HeadDescriptionError("limits.delta_min", self.delta_min, "must be >= 0 m")
-        _check_positive("limits.z_tool_max", self.z_tool_max)
+        check_positive("limits.z_tool_max", self.z_tool_max)
 
 
 @dataclass(frozen=True)
@@ -122,7 +110,7 @@ class Head:
 
     def __post_init__(self) -> None:
         for key in ("a", "b", "e", "l"):
-            _check_positive(f"geometry.{key}", getattr(self, key))
+            check_positive(f"geometry.{key}", getattr(self, key))
         if not isinstance(self.name, str) or not self.name.strip():
             raise HeadDescriptionError("name", self.name, "must be a non-empty string")
         if not self.name.isprintable() or len(self.name) > 200:
@@ -134,7 +122,7 @@ class Head:
         if len(self.phi) != 3:
             raise HeadDescriptionError("geometry.phi", self.phi, "must hold three angles")
         for i, (got, want) in enumerate(zip(self.phi, PAPER_PHI, strict=True)):
-            _check_finite(f"geometry.phi[{i}]", got)
+            check_finite(f"geometry.phi[{i}]", got)
             if abs(got - want) > 1e-12:
                 raise HeadDescriptionError(
                     "geometry.phi",

@@ -9,10 +9,10 @@ table cancels the head's parasitic motion (Eq. 6). A and B are the paper's α an
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 from powerhead.exceptions import HeadDescriptionError
+from powerhead.robot.values import check_finite
 
 
 @dataclass(frozen=True)
@@ -45,11 +45,7 @@ class Machine:
 
     def __post_init__(self) -> None:
         for name in self.__dataclass_fields__:
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | float):
-                raise HeadDescriptionError(f"machine.{name}", value, "must be a number")
-            if not math.isfinite(value):
-                raise HeadDescriptionError(f"machine.{name}", value, "must be finite")
+            check_finite(f"machine.{name}", getattr(self, name))
         for name in ("z_zero", "leg_speed_max", "leg_accel_max", "leg_force_max", "rapid_feed"):
             if not getattr(self, name) > 0:
                 raise HeadDescriptionError(f"machine.{name}", getattr(self, name), "must be > 0")
