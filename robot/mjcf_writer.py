@@ -60,7 +60,11 @@ def _rot_zy(phi: float, theta: float) -> list[list[float]]:
     return [[cp * ct, -sp, cp * st], [sp * ct, cp, sp * st], [-st, 0.0, ct]]
 
 
-def _geom(body: etree._Element, name: str, cyl: bodies.Cylinder, density: float, rgba: str) -> None:
+def _geom(
+    body: etree._Element, name: str, cyl: bodies.Cylinder, density: float, material: str
+) -> None:
+    """Inertial and geom of a solid cylinder, coloured as ``material`` of
+    :data:`~powerhead.robot.urdf_writer.MATERIALS`."""
     ixx, iyy, izz = cyl.inertia(density)
     etree.SubElement(
         body,
@@ -76,7 +80,7 @@ def _geom(body: etree._Element, name: str, cyl: bodies.Cylinder, density: float,
         type="cylinder",
         size=_vec(cyl.radius, 0.5 * cyl.length),
         pos=_vec(0.0, 0.0, cyl.z_center),
-        rgba=rgba,
+        rgba=w.MATERIALS[material],
     )
 
 
@@ -110,7 +114,7 @@ def mjcf_tree(head: Head, machine: Machine | None = None, z_up: bool = True) -> 
 
     world = etree.SubElement(root, "worldbody")
     base = etree.SubElement(world, "body", name=w.BASE_LINK, quat="0 1 0 0" if z_up else "1 0 0 0")
-    _geom(base, w.BASE_LINK, bodies.static_plate(head), density, "0.55 0.57 0.60 1")
+    _geom(base, w.BASE_LINK, bodies.static_plate(head), density, "frame")
     rod1: etree._Element | None = None
     for i, phi in enumerate(head.phi, start=1):
         cyl = etree.SubElement(
@@ -129,7 +133,7 @@ def mjcf_tree(head: Head, machine: Machine | None = None, z_up: bool = True) -> 
             range=_vec(lim.theta_i_min, lim.theta_i_max),
             ref=_num(home.theta),
         )
-        _geom(cyl, w.cylinder_link(i), bodies.leg_cylinder(head), density, "0.25 0.45 0.75 1")
+        _geom(cyl, w.cylinder_link(i), bodies.leg_cylinder(head), density, "cylinder")
         rod = etree.SubElement(cyl, "body", name=w.rod_link(i), pos=_vec(0.0, 0.0, home.q))
         etree.SubElement(
             rod,
@@ -140,7 +144,7 @@ def mjcf_tree(head: Head, machine: Machine | None = None, z_up: bool = True) -> 
             range=_vec(lim.q_min, lim.q_max),
             ref=_num(home.q),
         )
-        _geom(rod, w.rod_link(i), bodies.leg_rod(head), density, "0.80 0.82 0.85 1")
+        _geom(rod, w.rod_link(i), bodies.leg_rod(head), density, "rod")
         if i == 1:
             rod1 = rod
     assert rod1 is not None
@@ -155,7 +159,7 @@ def mjcf_tree(head: Head, machine: Machine | None = None, z_up: bool = True) -> 
         rod1, "body", name=w.PLATFORM_LINK, pos=_vec(*rel), quat=_vec(qw, -qx, -qy, -qz)
     )
     etree.SubElement(plat, "joint", name=BALL_JOINT, type="ball", pos=_vec(*a1))
-    _geom(plat, w.PLATFORM_LINK, bodies.moving_plate(head), density, "0.70 0.55 0.30 1")
+    _geom(plat, w.PLATFORM_LINK, bodies.moving_plate(head), density, "platform")
     for i, phi in enumerate(head.phi, start=1):
         etree.SubElement(
             plat,
@@ -165,7 +169,7 @@ def mjcf_tree(head: Head, machine: Machine | None = None, z_up: bool = True) -> 
             size="0.01",
         )
     spindle = etree.SubElement(plat, "body", name=w.SPINDLE_LINK, pos=_vec(0.0, 0.0, -head.l))
-    _geom(spindle, w.SPINDLE_LINK, bodies.spindle(head), density, "0.30 0.30 0.32 1")
+    _geom(spindle, w.SPINDLE_LINK, bodies.spindle(head), density, "spindle")
     tool = etree.SubElement(plat, "body", name=w.TOOL_LINK, pos=_vec(0.0, 0.0, head.e))
     etree.SubElement(tool, "site", name=w.TOOL_LINK, size="0.01")
 
@@ -200,10 +204,7 @@ def mjcf_tree(head: Head, machine: Machine | None = None, z_up: bool = True) -> 
 
 def mjcf_string(head: Head, machine: Machine | None = None, z_up: bool = True) -> str:
     """The MJCF of ``head`` as text (UTF-8 XML with declaration); see :func:`mjcf_tree`."""
-    data: bytes = etree.tostring(
-        mjcf_tree(head, machine, z_up), pretty_print=True, xml_declaration=True, encoding="UTF-8"
-    )
-    return data.decode("utf-8")
+    return w.xml_text(mjcf_tree(head, machine, z_up))
 
 
 def write_mjcf(

@@ -100,8 +100,23 @@ def xml_vector(*xs: float) -> str:
     return " ".join(xml_number(x) for x in xs)
 
 
+def xml_text(root: etree._Element) -> str:
+    """An element tree as UTF-8 XML text with its declaration, indented."""
+    data: bytes = etree.tostring(root, pretty_print=True, xml_declaration=True, encoding="UTF-8")
+    return data.decode("utf-8")
+
+
 _num = xml_number
 _vec = xml_vector
+
+#: Each body's colour (RGBA) by material name, in the URDF and the MJCF alike.
+MATERIALS = {
+    "frame": "0.55 0.57 0.60 1",
+    "cylinder": "0.25 0.45 0.75 1",
+    "rod": "0.80 0.82 0.85 1",
+    "platform": "0.70 0.55 0.30 1",
+    "spindle": "0.30 0.30 0.32 1",
+}
 
 
 def _material(name: str, rgba: str) -> etree._Element:
@@ -205,13 +220,7 @@ def urdf_tree(head: Head, machine: Machine | None = None, z_up: bool = True) -> 
     robot.append(
         etree.Comment(" powerhead closed-loop URDF of a 1T2R (3-RPS) head: see urdf/README.md ")
     )
-    for name, rgba in (
-        ("frame", "0.55 0.57 0.60 1"),
-        ("cylinder", "0.25 0.45 0.75 1"),
-        ("rod", "0.80 0.82 0.85 1"),
-        ("platform", "0.70 0.55 0.30 1"),
-        ("spindle", "0.30 0.30 0.32 1"),
-    ):
+    for name, rgba in MATERIALS.items():
         robot.append(_material(name, rgba))
 
     if z_up:
@@ -313,10 +322,7 @@ def urdf_tree(head: Head, machine: Machine | None = None, z_up: bool = True) -> 
 
 def urdf_string(head: Head, machine: Machine | None = None, z_up: bool = True) -> str:
     """The URDF of ``head`` as text (UTF-8 XML with declaration); see :func:`urdf_tree`."""
-    data: bytes = etree.tostring(
-        urdf_tree(head, machine, z_up), pretty_print=True, xml_declaration=True, encoding="UTF-8"
-    )
-    return data.decode("utf-8")
+    return xml_text(urdf_tree(head, machine, z_up))
 
 
 def write_urdf(
