@@ -123,14 +123,12 @@ def plot_attitude_maps(maps: list[AttitudeMap], path: Path) -> None:
         # One marker per family and 10° of ψ, at the outermost false accept: the family reads
         # at a glance instead of merging into a hatch.
         fa = np.argwhere(m.false_accepts("paper"))
-        bins = (m.psi[fa[:, 1]] // np.radians(10.0)).astype(int) if fa.size else fa[:, 0]
-        for fam_index in np.unique(m.family[fa[:, 0], fa[:, 1]]) if fa.size else []:
-            mine = m.family[fa[:, 0], fa[:, 1]] == fam_index
-            picks = [
-                fa[mine & (bins == b)][np.argmax(fa[mine & (bins == b)][:, 0])]
-                for b in np.unique(bins[mine])
-            ]
-            sel = np.array(picks)
+        fams = m.family[fa[:, 0], fa[:, 1]]
+        bins = (m.psi[fa[:, 1]] // np.radians(10.0)).astype(int)
+        for fam_index in np.unique(fams):
+            cells, cell_bins = fa[fams == fam_index], bins[fams == fam_index]
+            order = np.lexsort((-cells[:, 0], cell_bins))  # by bin, the largest θ first
+            sel = cells[order][np.unique(cell_bins[order], return_index=True)[1]]
             fam = FAMILIES[fam_index]
             ax.scatter(
                 m.psi[sel[:, 1]], th_d[sel[:, 0]] + 1.5, s=22, c="#5b0a0a",
