@@ -4,10 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from powerhead.app.commands.common import add_head_option, load_head
-from powerhead.app.commands.urdf import add_frame_option, note_legs
-from powerhead.app.paths import output_file
-from powerhead.robot.head_file import load_machine
+from powerhead.app.commands.urdf import add_model_options, write_model
 from powerhead.robot.mjcf_writer import write_mjcf
 
 
@@ -20,17 +17,9 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         "leg, contacts on. MuJoCo and Pinocchio's MJCF reader load it as written. See "
         "urdf/README.md.",
     )
-    add_head_option(p)
-    add_frame_option(p)
-    p.add_argument(
-        "--out", type=output_file, metavar="FILE", required=True, help="MJCF file to write"
-    )
+    add_model_options(p, "MJCF")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    head = load_head(args)
-    write_mjcf(head, args.out, load_machine(args.head), z_up=args.frame == "z-up")
-    note_legs(head)
-    print(f"wrote the MJCF of head {head.name!r} ({args.frame} frame) to {args.out}")
-    return 0
+    return write_model(args, write_mjcf, "MJCF")

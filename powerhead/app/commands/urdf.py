@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Callable
 
 from powerhead.app.commands.common import add_head_option, load_head
 from powerhead.app.paths import output_file
@@ -16,8 +17,10 @@ from powerhead.robot.urdf_writer import write_urdf
 FRAMES = ("z-up", "head")
 
 
-def add_frame_option(parser: argparse.ArgumentParser) -> None:
-    """``--frame {z-up,head}``: the frame of the file's root."""
+def add_model_options(parser: argparse.ArgumentParser, kind: str) -> None:
+    """``--head``, ``--frame {z-up,head}`` (the frame of the file's root) and ``--out FILE``
+    of a command that writes the head as a ``kind`` ("URDF", "MJCF") file."""
+    add_head_option(parser)
     parser.add_argument(
         "--frame",
         choices=FRAMES,
@@ -25,6 +28,19 @@ def add_frame_option(parser: argparse.ArgumentParser) -> None:
         help="z-up (default): a world root with z up, the head hanging from it (REP 103); "
         "head: rooted at static_platform in the head frame (z from the base to the table)",
     )
+    parser.add_argument(
+        "--out", type=output_file, metavar="FILE", required=True, help=f"{kind} file to write"
+    )
+
+
+def write_model(args: argparse.Namespace, writer: Callable[..., None], kind: str) -> int:
+    """Write the head of ``args`` with ``writer`` (:func:`write_urdf` or its MJCF twin), with the
+    head file's machine and the chosen frame, and say so."""
+    head = load_head(args)
+    writer(head, args.out, load_machine(args.head), z_up=args.frame == "z-up")
+    note_legs(head)
+    print(f"wrote the {kind} of head {head.name!r} ({args.frame} frame) to {args.out}")
+    return 0
 
 
 def note_legs(head: Head) -> None:
@@ -48,17 +64,9 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         "head's density, the legs' effort and speed from its [machine] table, and the start "
         "state in <powerhead><home>. See urdf/README.md.",
     )
-    add_head_option(p)
-    add_frame_option(p)
-    p.add_argument(
-        "--out", type=output_file, metavar="FILE", required=True, help="URDF file to write"
-    )
+    add_model_options(p, "URDF")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    head = load_head(args)
-    write_urdf(head, args.out, load_machine(args.head), z_up=args.frame == "z-up")
-    note_legs(head)
-    print(f"wrote the URDF of head {head.name!r} ({args.frame} frame) to {args.out}")
-    return 0
+    return write_model(args, write_urdf, "URDF")
