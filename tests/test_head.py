@@ -150,6 +150,66 @@ def test_csv_columns_read_back_as_written() -> None:
     assert list(got[5]) == ["inf", "-inf", "nan", "-0"] * (n // 4)
 
 
+@pytest.mark.parametrize("decimals", [0, 3, 6, 9, 12])
+def test_csv_fixed_decimals_are_the_values_rounded(decimals: int) -> None:
+    """The character-array path (every column integers, bools, text or floats with fixed
+    decimals) writes each float as Python's %.{d}f would, within one unit of the last decimal
+    (the scaling by 10^d rounds once more), trailing zeros and a bare point dropped; integers,
+    bools, quoted text, NaN and infinities exactly; and it is the path taken."""
+    import csv
+    import io
+
+    import numpy as np
+
+    from powerhead.app import table_io
+    from powerhead.app.table_io import format_csv
+
+    rng = np.random.default_rng(decimals)
+    n = 3000
+    tiny = 10.0 ** -(decimals + 1)
+    edge = [
+        0.0,
+        -0.0,
+        tiny,
+        -tiny,
+        0.5,
+        -0.5,
+        1.0,
+        -1.0,
+        10.0,
+        -100.0,
+        999.5,
+        np.nan,
+        np.inf,
+        -np.inf,
+    ]
+    f = np.concatenate([rng.normal(size=n) * 10.0 ** rng.integers(-decimals - 2, 6, n), edge])
+    m = f.size
+    cols = {
+        "f": f,
+        "i": rng.integers(-(10**12), 10**12, m),
+        "b": rng.random(m) > 0.5,
+        "s": np.array(["x,y", 'q"r', "a\nb", "θ₁ max", "inside"] * m)[:m],
+    }
+    assert table_io._column_chars(cols["f"], decimals) is not None  # the fast path is taken
+    rows = list(csv.reader(io.StringIO(format_csv(cols, {"f": decimals}))))
+    assert rows[0] == list(cols) and len(rows) == m + 1
+    got = list(zip(*rows[1:], strict=True))
+    for value, text in zip(f.tolist(), got[0], strict=True):
+        if not np.isfinite(value):
+            assert text == ("nan" if np.isnan(value) else "inf" if value > 0 else "-inf")
+            continue
+        assert text == text.strip() and not text.startswith("+")
+        if "." in text:
+            assert not text.endswith("0") and len(text.split(".")[1]) <= decimals
+        assert text.lstrip("-")[:1] != "0" or text.lstrip("-") == "0" or text.lstrip("-")[1] == "."
+        assert abs(float(text) - value) <= 10.0**-decimals * (0.5 + 1e-6) + 2e-16 * abs(value)
+        assert text != "-0"
+    assert [int(x) for x in got[1]] == cols["i"].tolist()
+    assert [x == "1" for x in got[2]] == cols["b"].tolist()
+    assert list(got[3]) == cols["s"].tolist()
+
+
 def test_json_is_indented_when_small_and_compact_when_large(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:

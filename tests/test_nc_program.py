@@ -549,3 +549,81 @@ def test_a_missing_interpreter_is_the_machines_set_up_not_bad_input(
     assert main(["nc", str(NC / "arc_xz.ngc")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "rs274 is not installed" in err[0]
+
+
+def _write_syscalls() -> int:
+    """This process's write system calls so far, its reaped children's included (Linux)."""
+    for entry in Path("/proc/self/io").read_text().splitlines():
+        if entry.startswith("syscw:"):
+            return int(entry.split()[1])
+    raise AssertionError("no syscw in /proc/self/io")
+
+
+def test_rs274_output_is_buffered_and_unchanged(tmp_path: Path) -> None:
+    """The preload library keeps rs274's stdout fully buffered: the same bytes on stdout and
+    stderr, a fraction of the write calls (rs274 makes about nine a call unbuffered)."""
+    import os
+    import subprocess
+
+    from powerhead.app.rs274_buffering import buffering_library
+
+    library = buffering_library()
+    assert library is not None and library.is_file(), "a C compiler builds the library"
+    program = tmp_path / "program.ngc"
+    program.write_text(numbered((NC / "helix.ngc").read_text()), encoding="utf-8")
+    outputs, writes = [], []
+    for preload in (None, str(library)):
+        env = {k: v for k, v in os.environ.items() if k != "LD_PRELOAD"}
+        if preload:
+            env["LD_PRELOAD"] = preload
+        before = _write_syscalls()
+        with (tmp_path / "out").open("wb") as out, (tmp_path / "err").open("wb") as err:
+            code = subprocess.run(
+                ["rs274", "-g", str(program)], stdout=out, stderr=err,
+                stdin=subprocess.DEVNULL, env=env,
+            ).returncode  # fmt: skip
+        writes.append(_write_syscalls() - before)
+        outputs.append((code, (tmp_path / "out").read_bytes(), (tmp_path / "err").read_bytes()))
+    assert outputs[0] == outputs[1]
+    assert outputs[0][0] == 0 and b"ARC_FEED" in outputs[0][1] and outputs[0][1].count(b"\n") > 20
+    assert writes[1] * 10 < writes[0], writes
+
+
+def test_program_arrays_and_moves_are_one_program() -> None:
+    """The columnar program, its moves (built from its arrays) and the program of those moves
+    are the same; calls given one by one give the same program as the adapter's columns."""
+    from powerhead.limits.paths.canonical import CanonicalCalls, Program
+
+    for name in ("helix", "offsets", "arc_xz", "tool_length", "inch", "full_turns"):
+        calls = interpret(NC / f"{name}.ngc", {1: 0.0, 2: 50.0})
+        program = program_from_calls(calls, (1.0, 2.0, 3.0, 4.0, 5.0))
+        again = Program.of_moves(program.moves, program.unmodelled, program.units, program.start)
+        one_by_one = program_from_calls(list(calls), (1.0, 2.0, 3.0, 4.0, 5.0))
+        assert isinstance(calls, CanonicalCalls) and program.count == len(program.moves) > 0
+        for other in (again, one_by_one):
+            assert other.arrays.keys() == program.arrays.keys()
+            for key, value in program.arrays.items():
+                np.testing.assert_array_equal(other.arrays[key], value, err_msg=f"{name} {key}")
+                assert other.arrays[key].dtype == value.dtype
+            assert other.unmodelled == program.unmodelled and other.units == program.units
+
+
+def test_a_long_program_checks_the_same_with_the_kernels_started_early(tmp_path: Path) -> None:
+    """A program past WARM_UP_BYTES starts the compiled kernels while rs274 runs; the result
+    is the one the check gives on its own."""
+    from powerhead.app import nc_check
+
+    k = np.arange(2600)
+    body = [
+        f"G1 X{50 * math.sin(i / 50):.3f} Y{(i % 200) - 100:.3f} Z{5 * math.cos(i / 30):.3f} "
+        f"A{10 * math.sin(i / 400):.3f} B{10 * math.cos(i / 300):.3f}"
+        for i in k.tolist()
+    ]
+    path = tmp_path / "long.ngc"
+    path.write_text("\n".join(["G21 G90 F3000", *body, "M2", ""]), encoding="utf-8")
+    assert path.stat().st_size >= nc_check.WARM_UP_BYTES
+    result = check_nc_file(path, HEAD, MACHINE)
+    alone = check_program(HEAD, MACHINE, program_from_calls(interpret(path)))
+    np.testing.assert_array_equal(result.samples.t, alone.samples.t)
+    np.testing.assert_array_equal(result.min_margin, alone.min_margin)
+    assert result.first_violation == alone.first_violation

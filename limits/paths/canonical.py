@@ -29,12 +29,14 @@ Every other call is listed in :attr:`Program.unmodelled`, never dropped silently
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
 
 from powerhead.exceptions import InputError
+from powerhead.types import FloatArray
 
 #: Calls that change nothing the check models (bookkeeping, spindle, coolant, comments...).
 _NEUTRAL = frozenset(
@@ -102,6 +104,40 @@ class CanonicalCall:
     args: tuple[str, ...]
 
 
+def split_args(text: str) -> tuple[str, ...]:
+    """The arguments of a call's text (between its parentheses): comma-separated, and
+    ``USE_TOOL_LENGTH_OFFSET`` separates its x y z by spaces too."""
+    return tuple(text.replace(",", " ").split())
+
+
+@dataclass(frozen=True)
+class CanonicalCalls:
+    """The canonical calls of a program as columns, as an adapter yields them: per call its
+    source line (0 for the interpreter's set-up), its name and the text of its arguments.
+    Iterating gives :class:`CanonicalCall` values."""
+
+    lines: tuple[int, ...]
+    names: tuple[str, ...]
+    texts: tuple[str, ...]
+
+    def __len__(self) -> int:
+        return len(self.names)
+
+    def __iter__(self) -> Iterator[CanonicalCall]:
+        for line, name, text in zip(self.lines, self.names, self.texts, strict=True):
+            yield CanonicalCall(line, name, split_args(text))
+
+    @classmethod
+    def of(cls, calls: Iterable[CanonicalCall]) -> CanonicalCalls:
+        """The columns of a sequence of calls."""
+        listed = list(calls)
+        return cls(
+            tuple(c.line for c in listed),
+            tuple(c.name for c in listed),
+            tuple(", ".join(c.args) for c in listed),
+        )
+
+
 @dataclass(frozen=True)
 class Move:
     """One motion of the program, in world coordinates (mm, deg).
@@ -136,27 +172,77 @@ class Move:
     stop_before: bool = False
 
 
+#: The keys of :attr:`Program.arrays`.
+ARRAY_KEYS = (
+    "start", "end", "rapid", "feed", "feed_angular", "exact_stop", "tolerance", "dwell",
+    "stop_before", "tool", "line", "plane", "arc",
+)  # fmt: skip
+
+
 @dataclass(frozen=True)
 class Program:
-    """The moves of a program and the calls that were not modelled (name → first line)."""
+    """The moves of a program as arrays (see :attr:`arrays`), the calls that were not modelled
+    (name → first line), the length units in force at its end and where its first move starts.
 
-    moves: tuple[Move, ...]
+    ``arrays`` holds, for M moves: start, end (M, 5) X Y Z mm, A B deg; rapid (M,) bool; feed
+    (mm/min, 0 for rapids) and feed_angular (deg/min); exact_stop, stop_before (bool);
+    tolerance (mm), dwell (s), tool (mm); line (int); the arcs' plane indices (M, 3) and
+    (centre i, centre j, sweep rad, r0, r1) (M, 5), NaN for straight moves (see :class:`Move`).
+    """
+
+    arrays: dict[str, np.ndarray]
     unmodelled: dict[str, int] = field(default_factory=dict)
     units: str = "mm"
     start: tuple[float, ...] = (0.0,) * 5
 
+    @property
+    def count(self) -> int:
+        """The number of moves."""
+        return int(self.arrays["line"].size)
+
     @cached_property
-    def arrays(self) -> dict[str, np.ndarray]:
-        """The moves as arrays: start, end (M, 5), rapid (M,), feed, tool, line, and the arcs'
-        plane indices (M, 3) and (centre i, centre j, sweep, r0, r1) (M, 5), NaN for lines."""
-        moves = self.moves
+    def moves(self) -> tuple[Move, ...]:
+        """The moves as :class:`Move` values."""
+        a = self.arrays
+        out = []
+        for k in range(self.count):
+            is_arc = not math.isnan(a["arc"][k, 2])
+            rapid = bool(a["rapid"][k])
+            arc = (*map(int, a["plane"][k]), *map(float, a["arc"][k])) if is_arc else None
+            out.append(
+                Move(
+                    int(a["line"][k]),
+                    "rapid" if rapid else "arc" if is_arc else "feed",
+                    tuple(map(float, a["start"][k])),
+                    tuple(map(float, a["end"][k])),
+                    None if rapid else float(a["feed"][k]),
+                    float(a["tool"][k]),
+                    arc,  # type: ignore[arg-type]
+                    float(a["feed_angular"][k]),
+                    bool(a["exact_stop"][k]),
+                    float(a["tolerance"][k]),
+                    float(a["dwell"][k]),
+                    bool(a["stop_before"][k]),
+                )
+            )
+        return tuple(out)
+
+    @classmethod
+    def of_moves(
+        cls,
+        moves: Sequence[Move],
+        unmodelled: dict[str, int] | None = None,
+        units: str = "mm",
+        start: tuple[float, ...] = (0.0,) * 5,
+    ) -> Program:
+        """The program of a sequence of :class:`Move` values."""
         arc = np.full((len(moves), 5), np.nan)
         plane = np.zeros((len(moves), 3), dtype=np.intp)
         for k, m in enumerate(moves):
             if m.arc is not None:
                 plane[k] = m.arc[:3]
                 arc[k] = m.arc[3:]
-        return {
+        arrays = {
             "start": np.array([m.start for m in moves], dtype=float).reshape(-1, 5),
             "end": np.array([m.end for m in moves], dtype=float).reshape(-1, 5),
             "rapid": np.array([m.kind == "rapid" for m in moves], dtype=bool),
@@ -171,6 +257,7 @@ class Program:
             "plane": plane,
             "arc": arc,
         }
+        return cls(arrays, dict(unmodelled or {}), units, tuple(start))
 
 
 def _floats(call: CanonicalCall, n: int) -> list[float]:
@@ -185,15 +272,48 @@ def _floats(call: CanonicalCall, n: int) -> list[float]:
     return values
 
 
+def _numbers(
+    lines: Sequence[int], names: Sequence[str], texts: Sequence[str], n: int
+) -> FloatArray:
+    """(K, n) the first ``n`` numbers of each of K calls' argument texts, parsed at once;
+    InputError naming the first call whose arguments are not n numbers."""
+    if not texts:
+        return np.zeros((0, n))
+    widths = [t.count(",") for t in texts]
+    width = widths[0] + 1
+    if width >= n and widths.count(width - 1) == len(widths):
+        try:
+            values = np.array(",".join(texts).split(","), dtype=float).reshape(-1, width)
+            return values[:, :n]
+        except ValueError:
+            pass
+    for line, name, text in zip(lines, names, texts, strict=True):
+        _floats(CanonicalCall(line, name, split_args(text)), n)  # raises for the bad one
+    raise InputError(f"line {lines[0]} {names[0]}", texts[0], f"needs {n} numbers")  # unreachable
+
+
 #: Plane → (first, second, axis) indices into X, Y, Z.
 _PLANES = {"CANON_PLANE_XY": (0, 1, 2), "CANON_PLANE_XZ": (2, 0, 1), "CANON_PLANE_YZ": (1, 2, 0)}
+#: Motion calls → kind codes in :func:`program_from_calls`.
+_RAPID, _FEED, _ARC = 0, 1, 2
+_MOTION = {"STRAIGHT_TRAVERSE": _RAPID, "STRAIGHT_FEED": _FEED, "ARC_FEED": _ARC}
+#: The columns of a motion state in :func:`program_from_calls`.
+_SCALE, _OFF, _F, _FA, _EXACT, _TOL, _TOOL, _PLANE, _PER_REV, _SPINDLE, _RPM, _CSS = (
+    0, 1, 6, 7, 8, 9, 10, 11, 14, 15, 16, 17,
+)  # fmt: skip
 
 
 def program_from_calls(
-    calls: list[CanonicalCall], start: tuple[float, ...] | None = None
+    calls: CanonicalCalls | Iterable[CanonicalCall], start: tuple[float, ...] | None = None
 ) -> Program:
-    """The moves of a list of canonical calls (see the module docstring), the first from
-    ``start`` (X, Y, Z mm, A, B deg; default the world origin)."""
+    """The moves of canonical calls (see the module docstring), the first from ``start`` (X, Y,
+    Z mm, A, B deg; default the world origin).
+
+    The calls are read once, in order, for the state they set (units, offsets, feeds, modes,
+    the tool, the plane); each move records the state it runs in, and the moves' numbers are
+    parsed and turned into world coordinates for all moves at once.
+    """
+    columns = calls if isinstance(calls, CanonicalCalls) else CanonicalCalls.of(calls)
     scale = 1.0  # mm per program unit
     units = "mm"
     g5x = [0.0] * 5  # mm and deg
@@ -206,43 +326,37 @@ def program_from_calls(
     per_rev = False  # G95: the feed is per spindle revolution
     rpm, spindle_on = 0.0, False  # the spindle's commanded speed, rev/min, and whether it turns
     css = False  # G96: the spindle's speed follows the tool's radius
-
-    def feeds(line: int) -> tuple[float, float]:
-        """The feeds of a move (mm/min, deg/min): per revolution under G95, times the speed
-        that the exported machine's spindle feedback reports (its command)."""
-        if not per_rev:
-            return feed, feed_angular
-        if not spindle_on or rpm == 0.0:
-            unmodelled.setdefault(
-                "G95 with the spindle stopped (LinuxCNC waits for the spindle forever)", line
-            )
-            return feed, feed_angular
-        if css:
-            unmodelled.setdefault("G95 under G96 (the spindle speed follows the radius)", line)
-        return feed * rpm, feed_angular * rpm
-
     stop = False  # a call since the last move stops the machine
     tool = 0.0  # mm
     plane = _PLANES["CANON_PLANE_XY"]
-    pos: list[float] = list(start) if start is not None else [0.0] * 5  # world, mm and deg
-    moves: list[Move] = []
     unmodelled: dict[str, int] = {}
+    states: list[tuple[float, ...]] = []
+    changed = True  # the state differs from states[-1]
+    moves: list[tuple[int, int, str, int, float, bool]] = []  # line, kind, text, state, dwell, stop
 
-    def world(prog: list[float]) -> list[float]:
-        lin = [scale * prog[k] + g5x[k] + g92[k] for k in range(3)]
-        ang = [prog[k] + g5x[k] + g92[k] for k in (3, 4)]
-        return lin + ang
-
-    for call in calls:
-        name = call.name
+    for line, name, text in zip(columns.lines, columns.names, columns.texts, strict=True):
+        kind = _MOTION.get(name)
+        if kind is not None:
+            if changed:
+                off = [g5x[k] + g92[k] for k in range(5)]
+                states.append(
+                    (scale, *off, feed, feed_angular, exact_stop, tolerance, tool, *plane,
+                     per_rev, spindle_on, rpm, css)
+                )  # fmt: skip
+                changed = False
+            moves.append((line, kind, text, len(states) - 1, dwell, stop))
+            dwell, stop = 0.0, False
+            continue
+        changed = True
+        call = CanonicalCall(line, name, split_args(text))
         if name == "USE_LENGTH_UNITS":
             inch = call.args and "INCH" in call.args[0]
             scale, units = (_INCH, "inch") if inch else (1.0, "mm")
         elif name in ("SET_G5X_OFFSET", "SET_G92_OFFSET"):
             values = _floats(call, 7 if name == "SET_G5X_OFFSET" else 6)
-            off = values[1:6] if name == "SET_G5X_OFFSET" else values[:5]
-            off = [scale * off[k] for k in range(3)] + off[3:5]
-            (g5x if name == "SET_G5X_OFFSET" else g92)[:] = off
+            offset = values[1:6] if name == "SET_G5X_OFFSET" else values[:5]
+            offset = [scale * offset[k] for k in range(3)] + offset[3:5]
+            (g5x if name == "SET_G5X_OFFSET" else g92)[:] = offset
         elif name == "SET_FEED_RATE":
             rate = _floats(call, 1)[0]
             feed, feed_angular = rate * scale, rate
@@ -260,71 +374,6 @@ def program_from_calls(
                 unmodelled.setdefault(f"SELECT_PLANE({', '.join(call.args)})", call.line)
             else:
                 plane = _PLANES[call.args[0]]
-        elif name in ("STRAIGHT_TRAVERSE", "STRAIGHT_FEED"):
-            values = _floats(call, 6)
-            end = world(values[:5])
-            begin = pos
-            if values[5] != 0.0:
-                unmodelled.setdefault("C axis (the head has no spin axis)", call.line)
-            kind = "rapid" if name == "STRAIGHT_TRAVERSE" else "feed"
-            f_lin, f_ang = feeds(call.line) if kind == "feed" else (feed, feed_angular)
-            moves.append(
-                Move(
-                    call.line,
-                    kind,
-                    tuple(begin),
-                    tuple(end),
-                    None if kind == "rapid" else f_lin,
-                    tool,
-                    feed_angular=f_ang,
-                    exact_stop=exact_stop,
-                    tolerance=tolerance,
-                    dwell=dwell,
-                    stop_before=stop,
-                )
-            )
-            pos, dwell, stop = end, 0.0, False
-        elif name == "ARC_FEED":
-            v = _floats(call, 9)
-            i, j, k = plane
-            prog_end = [0.0] * 5
-            prog_end[i], prog_end[j], prog_end[k] = v[0], v[1], v[5]
-            prog_end[3], prog_end[4] = v[6], v[7]
-            end = world(prog_end)
-            begin = pos
-            off = [g5x[m] + g92[m] for m in range(3)]
-            ci, cj = scale * v[2] + off[i], scale * v[3] + off[j]
-            a0 = math.atan2(begin[j] - cj, begin[i] - ci)
-            a1 = math.atan2(end[j] - cj, end[i] - ci)
-            turns = int(v[4])
-            if turns == 0:
-                raise InputError(f"line {call.line} ARC_FEED", call.args, "rotation must not be 0")
-            if turns > 0:
-                sweep = (a1 - a0) % (2 * math.pi) or 2 * math.pi
-                sweep += 2 * math.pi * (turns - 1)
-            else:
-                sweep = -((a0 - a1) % (2 * math.pi) or 2 * math.pi)
-                sweep -= 2 * math.pi * (-turns - 1)
-            r0 = math.hypot(begin[i] - ci, begin[j] - cj)
-            r1 = math.hypot(end[i] - ci, end[j] - cj)
-            f_lin, f_ang = feeds(call.line)
-            moves.append(
-                Move(
-                    call.line,
-                    "arc",
-                    tuple(begin),
-                    tuple(end),
-                    f_lin,
-                    tool,
-                    (i, j, k, ci, cj, sweep, r0, r1),
-                    f_ang,
-                    exact_stop,
-                    tolerance,
-                    dwell,
-                    stop,
-                )
-            )
-            pos, dwell, stop = end, 0.0, False
         elif name == "SET_XY_ROTATION":
             if _floats(call, 1)[0] != 0.0:
                 unmodelled.setdefault("SET_XY_ROTATION (G10 L2 R)", call.line)
@@ -346,6 +395,114 @@ def program_from_calls(
             unmodelled.setdefault(name, call.line)
         if name not in _NO_STOP:
             stop = True
-    program = Program(tuple(moves), unmodelled, units, tuple(start or (0.0,) * 5))
-    _ = program.arrays  # built once, with the moves: the check's hot path reads arrays only
-    return program
+    begin = tuple(start) if start is not None else (0.0,) * 5
+    arrays = _move_arrays(moves, np.array(states, dtype=float).reshape(-1, 18), begin, unmodelled)
+    ordered = dict(sorted(unmodelled.items(), key=lambda kv: kv[1]))
+    return Program(arrays, ordered, units, tuple(float(v) for v in begin))
+
+
+def _move_arrays(
+    moves: list[tuple[int, int, str, int, float, bool]],
+    states: FloatArray,
+    begin: tuple[float, ...],
+    unmodelled: dict[str, int],
+) -> dict[str, np.ndarray]:
+    """:attr:`Program.arrays` of the moves recorded by :func:`program_from_calls`, each with
+    the state it runs in; notes on unmodelled motion go into ``unmodelled``."""
+    m = len(moves)
+    if m:
+        lines_t, kinds_t, texts, sids_t, dwells, stops = zip(*moves, strict=True)
+    else:
+        lines_t, kinds_t, texts, sids_t, dwells, stops = (), (), (), (), (), ()
+    line = np.array(lines_t, dtype=np.int64)
+    kind = np.array(kinds_t, dtype=np.int64)
+    st = states[np.array(sids_t, dtype=np.intp)] if m else np.zeros((0, 18))
+    names = ["ARC_FEED" if k == _ARC else "STRAIGHT_FEED" for k in kinds_t]
+    prog = np.zeros((m, 5))
+    c_axis = np.zeros(m)
+    arc = np.full((m, 5), np.nan)
+    plane = st[:, _PLANE : _PLANE + 3].astype(np.intp)
+    straight = np.flatnonzero(kind != _ARC)
+    arcs = np.flatnonzero(kind == _ARC)
+
+    def pick(rows: np.ndarray, n: int) -> FloatArray:
+        return _numbers(
+            [lines_t[r] for r in rows], [names[r] for r in rows], [texts[r] for r in rows], n
+        )
+
+    v = pick(straight, 6)
+    prog[straight], c_axis[straight] = v[:, :5], v[:, 5]
+    w = pick(arcs, 9)
+    rows = np.arange(arcs.size)
+    pa = plane[arcs]
+    for col, src in ((0, 0), (1, 1), (2, 5)):
+        prog[arcs, pa[:, col]] = w[rows, src]
+    prog[arcs, 3:5], c_axis[arcs] = w[:, 6:8], w[:, 8]
+    scale = st[:, _SCALE]
+    off = st[:, _OFF : _OFF + 5]
+    end = prog + off
+    end[:, :3] = scale[:, None] * prog[:, :3] + off[:, :3]
+    start = np.vstack([np.array([begin], dtype=float), end[:-1]]) if m else np.zeros((0, 5))
+    if np.any(c_axis != 0.0):
+        unmodelled.setdefault(
+            "C axis (the head has no spin axis)", int(line[np.argmax(c_axis != 0.0)])
+        )
+    if arcs.size:
+        i, j = pa[:, 0], pa[:, 1]
+        sa, ea = start[arcs], end[arcs]
+        ci = scale[arcs] * w[:, 2] + off[arcs, i]
+        cj = scale[arcs] * w[:, 3] + off[arcs, j]
+        a0 = np.arctan2(sa[rows, j] - cj, sa[rows, i] - ci)
+        a1 = np.arctan2(ea[rows, j] - cj, ea[rows, i] - ci)
+        turns = np.trunc(w[:, 4])
+        if np.any(turns == 0):
+            bad = int(np.argmax(turns == 0))
+            raise InputError(
+                f"line {lines_t[arcs[bad]]} ARC_FEED",
+                split_args(texts[arcs[bad]]),
+                "rotation must not be 0",
+            )
+        two_pi = 2 * math.pi
+        ccw = np.mod(a1 - a0, two_pi)
+        cw = np.mod(a0 - a1, two_pi)
+        sweep = np.where(
+            turns > 0,
+            np.where(ccw == 0, two_pi, ccw) + two_pi * (turns - 1),
+            -np.where(cw == 0, two_pi, cw) - two_pi * (-turns - 1),
+        )
+        r0 = np.hypot(sa[rows, i] - ci, sa[rows, j] - cj)
+        r1 = np.hypot(ea[rows, i] - ci, ea[rows, j] - cj)
+        arc[arcs] = np.column_stack([ci, cj, sweep, r0, r1])
+    rapid = kind == _RAPID
+    feed, feed_angular = st[:, _F].copy(), st[:, _FA].copy()
+    per_rev = (st[:, _PER_REV] != 0) & ~rapid
+    stopped = per_rev & ((st[:, _SPINDLE] == 0) | (st[:, _RPM] == 0))
+    if stopped.any():
+        unmodelled.setdefault(
+            "G95 with the spindle stopped (LinuxCNC waits for the spindle forever)",
+            int(line[np.argmax(stopped)]),
+        )
+    turning = per_rev & ~stopped
+    if np.any(turning & (st[:, _CSS] != 0)):
+        unmodelled.setdefault(
+            "G95 under G96 (the spindle speed follows the radius)",
+            int(line[np.argmax(turning & (st[:, _CSS] != 0))]),
+        )
+    feed[turning] *= st[turning, _RPM]
+    feed_angular[turning] *= st[turning, _RPM]
+    feed[rapid] = 0.0
+    return {
+        "start": start,
+        "end": end,
+        "rapid": rapid,
+        "feed": feed,
+        "feed_angular": feed_angular,
+        "exact_stop": st[:, _EXACT] != 0,
+        "tolerance": st[:, _TOL].copy(),
+        "dwell": np.array(dwells, dtype=float),
+        "stop_before": np.array(stops, dtype=bool),
+        "tool": st[:, _TOOL].copy(),
+        "line": line,
+        "plane": np.where(kind[:, None] == _ARC, plane, 0).astype(np.intp),
+        "arc": arc,
+    }

@@ -188,7 +188,7 @@ def sample_program(
         raise InputError("--step-mm", step_mm, f"must be a number >= {MIN_STEP_MM} mm")
     if not (math.isfinite(step_deg) and step_deg >= MIN_STEP_DEG):
         raise InputError("--step-deg", step_deg, f"must be a number >= {MIN_STEP_DEG} deg")
-    if not program.moves:  # the machine stands where it is: that pose is what is checked
+    if not program.count:  # the machine stands where it is: that pose is what is checked
         here = np.array([program.start], dtype=float)
         none = np.array([-1])
         return Samples(
@@ -315,7 +315,7 @@ def sample_program(
     t_sorted = t_all[order]
     w_sorted = np.vstack([world[keep], wp + wq - q0, end[still_moves]])[order]
     # Joined moves are one motion (speeds and accelerations run on across their joins).
-    chain = np.zeros(len(program.moves), dtype=np.int64)
+    chain = np.zeros(program.count, dtype=np.int64)
     chain[moving] = np.concatenate([[0], np.cumsum(~joined[:-1])]) + 1
     chain = np.maximum.accumulate(chain)
     return Samples(

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Sequence
 from pathlib import Path
 
 from powerhead.app.axis_store import axis_limits_for
 from powerhead.app.rs274 import interpret
 from powerhead.limits.checks.check import Check
-from powerhead.limits.paths.canonical import program_from_calls
+from powerhead.limits.paths.axis_limits import AxisLimits
+from powerhead.limits.paths.canonical import CanonicalCalls, program_from_calls
 from powerhead.limits.paths.nc_program import ProgramResult, check_program
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine
@@ -42,12 +44,53 @@ def check_nc_file(
     """
     head = head or Head()
     machine = machine or Machine()
-    calls = interpret(Path(program), tool_lengths_mm, subroutine_path, tool_diameters_mm)
-    moves = program_from_calls(calls, start)
-    checks: dict[str, Check] = {}
-    if methods:
-        from powerhead.app.check_store import check_for
-
-        checks = {m: check_for(m, head) for m in dict.fromkeys(methods)}
     limits = axis_limits_for(head, machine)
+    warm = _warm_up(head, machine, limits) if _is_long(Path(program)) else None
+    try:
+        calls = interpret(Path(program), tool_lengths_mm, subroutine_path, tool_diameters_mm)
+        moves = program_from_calls(calls, start)
+        checks: dict[str, Check] = {}
+        if methods:
+            from powerhead.app.check_store import check_for
+
+            checks = {m: check_for(m, head) for m in dict.fromkeys(methods)}
+    finally:
+        if warm is not None:  # never left compiling while this process ends
+            warm.join()
     return check_program(head, machine, moves, step_mm, step_deg, checks, limits)
+
+
+#: Programs of at least this many bytes (about 2 000 lines) start the compiled kernels while
+#: the interpreter runs: they will need them (:data:`~powerhead.limits.paths.nc_program.
+#: PYTHON_SAMPLES`), and loading them takes about a second.
+WARM_UP_BYTES = 64 * 1024
+
+
+def _is_long(program: Path) -> bool:
+    try:
+        return program.stat().st_size >= WARM_UP_BYTES
+    except OSError:
+        return False  # interpret() reports the file
+
+
+def _warm_up(head: Head, machine: Machine, limits: AxisLimits) -> threading.Thread:
+    """A thread that switches numba on and loads the check's kernels, by checking a two-move
+    program, while this process waits for the interpreter (another process, on another core)."""
+    from powerhead.kernels import switch_on
+
+    calls = CanonicalCalls(
+        (1, 2, 3),
+        ("SET_FEED_RATE", "STRAIGHT_FEED", "STRAIGHT_FEED"),
+        ("1000", "1, 0, 0, 1, 0, 0", "0, 1, 0, 0, 1, 0"),
+    )
+
+    def run() -> None:
+        try:
+            switch_on()
+            check_program(head, machine, program_from_calls(calls), limits=limits)
+        except Exception:  # only a head start: the real check reports its errors
+            pass
+
+    thread = threading.Thread(target=run, name="powerhead-kernel-warm-up", daemon=True)
+    thread.start()
+    return thread

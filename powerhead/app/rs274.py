@@ -21,8 +21,9 @@ import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
+from powerhead.app.rs274_buffering import buffering_library
 from powerhead.exceptions import InputError, ToolMissingError, ToolTimeoutError
-from powerhead.limits.paths.canonical import CanonicalCall
+from powerhead.limits.paths.canonical import CanonicalCalls
 
 #: How to get the interpreter on Debian.
 INSTALL_HINT = (
@@ -79,6 +80,11 @@ def _blocks(text: str) -> list[tuple[int, str, bool, str | None]]:
         if not stripped or stripped.startswith("%"):
             out.append((k, line, False, None))
             continue
+        if stripped[0] not in "NnOo/":  # no block number, slash or O-word to look at
+            block = f"N{k} {line.lstrip()}"
+            if len(block) <= MAX_LINE:
+                out.append((k, block, False, line))
+                continue
         typed = line
         m = _BLOCK_NUMBER.match(line)
         if m:
@@ -195,12 +201,22 @@ def _tool_words(text: str, path: str) -> dict[int, dict[str, float]]:
     return out
 
 
-_ARG_SPLIT = re.compile(r"[,\s]+")
+#: Every call line of the output at once (one line each: no pattern crosses a newline).
+_CALLS = re.compile(r"^[ \t]*(?:\d+)[ \t]+N(\S+)[ \t]+([A-Z_0-9]+)\((.*)\)[ \t]*$", re.MULTILINE)
 
 
-def _args(text: str) -> tuple[str, ...]:
-    # Arguments are comma-separated; USE_TOOL_LENGTH_OFFSET separates xyz by spaces too.
-    return tuple(p for p in _ARG_SPLIT.split(text.strip()) if p)
+def parse_calls(stdout: str) -> CanonicalCalls:
+    """The canonical calls in the interpreter's output, each with its source line: a call
+    without a block number (``N.....``) is the last numbered line's (a subroutine's; 0 before
+    the first)."""
+    found = _CALLS.findall(stdout)
+    lines, last = [], 0
+    for number, _, _ in found:
+        if number.isdigit():
+            last = int(number)
+        lines.append(last)
+    names = tuple(name for _, name, _ in found)
+    return CanonicalCalls(tuple(lines), names, tuple(text for _, _, text in found))
 
 
 def interpret(
@@ -208,7 +224,7 @@ def interpret(
     tool_lengths_mm: dict[int, float] | None = None,
     subroutine_path: tuple[Path, ...] = (),
     tool_diameters_mm: dict[int, float] | None = None,
-) -> list[CanonicalCall]:
+) -> CanonicalCalls:
     """The canonical calls of ``program``, each with its source line (0 for set-up calls; a
     subroutine's calls carry the line that called it: a numbered comment goes before each call
     line, so the interpreter's own line counts are mapped back). Subroutine files (``o<name> call``) are
@@ -260,6 +276,10 @@ def interpret(
         # (a 10⁵-line program's output took 2.6 s to read through one, 0.1 s from a file).
         out_file = stack.enter_context(tempfile.TemporaryFile())
         err_file = stack.enter_context(tempfile.TemporaryFile())
+        env = dict(os.environ)
+        library = buffering_library()
+        if library is not None:
+            env["LD_PRELOAD"] = " ".join(p for p in (str(library), env.get("LD_PRELOAD")) if p)
         try:
             returncode = subprocess.run(
                 [exe, "-i", path["ini"], "-t", path["tools"], "-v", path["params"],
@@ -268,6 +288,7 @@ def interpret(
                 stderr=err_file,
                 timeout=TIMEOUT,
                 stdin=subprocess.DEVNULL,
+                env=env,
                 pass_fds=tuple(fd.values()),
                 preexec_fn=_die_with_parent(os.getpid()),
             ).returncode  # fmt: skip
@@ -278,14 +299,7 @@ def interpret(
         stdout = out_file.read().decode("utf-8", errors="replace")
         stderr = err_file.read().decode("utf-8", errors="replace")
         program_path = path["program"]
-    calls: list[CanonicalCall] = []
-    last = 0  # a call without a block number is the last numbered line's (a subroutine's)
-    for raw in stdout.splitlines():
-        m = _CALL.match(raw)
-        if m:
-            number, name, args = m.groups()
-            last = int(number) if number.isdigit() else last
-            calls.append(CanonicalCall(last, name, _args(args)))
+    calls = parse_calls(stdout)
     if returncode != 0:
         message = _error_line(stdout + stderr, text)
         raise InputError(str(program), None, message.replace(program_path, program.name))

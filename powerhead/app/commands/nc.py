@@ -19,6 +19,13 @@ from powerhead.robot.machine import Machine
 
 #: Most poses in the program's Meshcat animation.
 FRAMES = 200
+#: Decimals of samples.csv's float columns: 1e-6 s, mm, deg and mm/s (LinuxCNC itself shows 4),
+#: the smallest margin (m or rad) to 1e-9.
+SAMPLE_DECIMALS = {
+    **dict.fromkeys(("t", "X", "Y", "Z", "A", "B", "tx", "ty", "q1", "q2", "q3"), 6),
+    **dict.fromkeys(("v1_mm_s", "v2_mm_s", "v3_mm_s"), 6),
+    "min_margin": 9,
+}
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -305,6 +312,7 @@ def _write_files(
             "binding": result.binding,
             "state": np.where(result.inside, "inside", "outside"),
         },
+        SAMPLE_DECIMALS,
     )
     plots.plot_nc_program(
         s.t,
