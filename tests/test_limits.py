@@ -156,6 +156,60 @@ def test_proof_fails_for_a_check_that_is_too_generous() -> None:
     assert (bad.inside(q) & ~ExactCheck(Head(), PAPER_BOX).inside(q)).any()
 
 
+def test_last_resort_proves_a_smaller_check_where_the_fit_crosses_the_boundary(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """A deliberately hard case at small size: a fit made to cross the workspace boundary by
+    2 mm in four table cells, so that no proof of it can succeed. The derivation's last resort
+    empties the table cells where the proof is stuck and proves the smaller check: it accepts
+    a subset of the crossing check, none of the poses that check wrongly accepted, no pose
+    outside on 2·10⁵ draws, gives up a stated few per cent of the fit's rays, and says so."""
+    import dataclasses
+    import math
+
+    from powerhead.exceptions import CertificationError
+    from powerhead.limits.certificate import proof
+    from powerhead.limits.checks.evaluation import draw
+
+    head = Head()
+    box = OperatingBox(z_min=0.68, z_max=0.76, theta_max=math.radians(25))
+    fit = dataclasses.replace(settings_for(box), max_tries=1, max_cells=3_000_000)
+    real = proof.fit_check
+
+    def crossing(head_, bd, slack):  # type: ignore[no-untyped-def]
+        across = (np.abs(bd.u - 0.5 * bd.n_s) < 2) & (bd.v < 2)
+        return real(head_, bd, np.where(across, -0.002, slack))
+
+    monkeypatch.setattr(proof, "fit_check", crossing)
+    exact = ExactCheck(head, box)
+    bd = sample_boundary(head, exact, fit)
+    wide = crossing(head, bd, np.full(bd.u.size, fit.slack))
+    first = prove(head, wide, box, fit)
+    assert first["proven"] is False
+    cells, _ = first["unsettled_cells"]
+    stuck = leg_lengths(head, cells[:, 0], cells[:, 1], cells[:, 2])
+    wrong = wide.inside(stuck) & ~exact.inside(stuck)
+    assert wrong.any()  # the crossing check does accept poses outside
+
+    check = proof.derive_certified_check(head, box, fit)
+    last = check.certificate["last_resort"]
+    assert check.certificate["proven"] is True
+    assert 1 <= last["emptied_table_cells"] < 0.05 * last["table_cells"]
+    assert 0.0 < last["feasible_rays_given_up"] < 0.05
+    assert "smaller set (last resort)" in check.describe()
+    from powerhead.limits.controller.core_files import certified_check_c, certified_check_st
+
+    for text in (certified_check_c(check), certified_check_st(check)):
+        assert f"Protected set: {check.describe()}." in text  # the exported files say it too
+    assert not (check.inside(stuck) & wrong).any()
+    q = draw(head, 200_000, seed=11).q
+    inside = check.inside(q)
+    assert not (inside & ~exact.inside(q)).any()
+    assert not (inside & ~wide.inside(q)).any() and inside.sum() > 0.9 * wide.inside(q).sum()
+    with pytest.raises(CertificationError, match="limit of 3000000 cells"):
+        proof.derive_certified_check(head, box, dataclasses.replace(fit, last_resort=False))
+
+
 def test_evaluation_reports_paper_false_accepts(certified: CertifiedCheck) -> None:
     head = Head()
     report = evaluate(

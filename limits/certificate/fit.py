@@ -48,7 +48,9 @@ class FitSettings:
         slack: the fit's margin from the sampled boundary (m, in r).
         max_tries: fits tried, the slack doubled after a failed proof.
         max_cells: the most cells the proof tests.
-        max_seconds: the proof's time limit per try (s).
+        max_seconds: the proof's time limit per try (s), and the last resort's.
+        last_resort: when no try proves, prove a smaller check (see
+            :func:`~powerhead.limits.certificate.proof.derive_certified_check`).
     """
 
     ds: float = 0.002
@@ -60,6 +62,7 @@ class FitSettings:
     max_tries: int = 3
     max_cells: int = 2_000_000_000
     max_seconds: float = 600.0
+    last_resort: bool = True
 
 
 def settings_for(box: OperatingBox) -> FitSettings:

@@ -135,9 +135,14 @@ def prove(
     fit: FitSettings,
     progress: Progress | None = None,
     deadline: float = math.inf,
+    open_cells: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> dict[str, Any]:
     """Cover the domain and settle every cell (see the module docstring); returns a summary
-    with ``"proven": True``, or False with the unsettled cells (centres, half-widths)."""
+    with ``"proven": True``, or False with the unsettled cells (centres, half-widths).
+
+    ``open_cells`` (centres, half-widths) resumes a proof: only they are settled, the rest of
+    the domain being settled already for a check that accepts at least what ``check``
+    accepts (see :func:`_last_resort`)."""
     p = kernel_params(head, box, THETA_DOMAIN)
     geo = _geometry(head)
     ct = check.ct
@@ -155,6 +160,8 @@ def prove(
     cells = np.stack([cz.ravel(), ct_.ravel(), cp.ravel()], axis=1)
     h = np.tile(h0, (len(cells), 1))
     volume = float(np.prod(2 * h0)) * len(cells)
+    if open_cells is not None:
+        cells, h = open_cells
     start = time.perf_counter()
     code = np.empty(len(cells), dtype=np.int64)
     settle_cells(p, geo, ct, cells, h, code)
@@ -235,29 +242,147 @@ def _split(
     return all_c[keep], all_h[keep], len(all_c)
 
 
+def _table_cells_hit(head: Head, check: CertifiedCheck, cells: np.ndarray) -> np.ndarray:
+    """(n_s, n_c) the table cells where the centres of pose ``cells`` map, and their
+    neighbours; a centre whose c is undefined (ρ ≈ 0) marks its whole row of c."""
+    q = leg_lengths(head, cells[:, 0], cells[:, 1], cells[:, 2])
+    _, pieces = check.pieces(q)
+    u = pieces[:, 5]
+    c = pieces[:, 2]
+    n_s, n_c = check.n_s, check.n_c
+    hit = np.zeros((n_s + 2, n_c + 2), dtype=bool)
+    ok = np.isfinite(u) & np.isfinite(c)
+    j = np.clip(np.floor(u[ok]).astype(int), 0, n_s - 1)
+    k = np.clip(np.floor((c[ok] + 1.0) * 0.5 * n_c).astype(int), 0, n_c - 1)
+    for dj in (0, 1, 2):
+        for dk in (0, 1, 2):
+            hit[j + dj, k + dk] = True
+    rows = np.clip(np.floor(u[np.isfinite(u) & ~np.isfinite(c)]).astype(int), 0, n_s - 1)
+    for dj in (0, 1, 2):
+        hit[rows + dj, :] = True
+    return hit[1:-1, 1:-1]
+
+
 def _repair_slack(
     head: Head, check: CertifiedCheck, bd: Boundary, slack: np.ndarray, cells: np.ndarray
 ) -> np.ndarray:
     """The samples' slack (m) doubled in the table cells (and their neighbours) where the
     unsettled cells' centres lie."""
-    q = leg_lengths(head, cells[:, 0], cells[:, 1], cells[:, 2])
-    _, pieces = check.pieces(q)
-    u = pieces[:, 5]
-    c = pieces[:, 2]
-    ok = np.isfinite(u) & np.isfinite(c)
-    j = np.clip(np.floor(u[ok]).astype(int), 0, bd.n_s - 1)
-    k = np.clip(np.floor((c[ok] + 1.0) * 0.5 * bd.n_c).astype(int), 0, bd.n_c - 1)
-    hit = np.zeros((bd.n_s + 2, bd.n_c + 2), dtype=bool)
-    for dj in (0, 1, 2):
-        for dk in (0, 1, 2):
-            hit[j + dj, k + dk] = True
-    hit = hit[1:-1, 1:-1]
+    hit = _table_cells_hit(head, check, cells)
+    return np.where(_samples_in(bd, hit), 2.0 * slack, slack)
+
+
+def _samples_in(bd: Boundary, cells: np.ndarray) -> np.ndarray:
+    """Which of the fit's boundary samples lie in the marked (n_s, n_c) table cells (a sample
+    on a cell's edge belongs to both sides)."""
     sj = np.clip(np.floor(bd.u).astype(int), 0, bd.n_s - 1)
     sk = np.clip(np.floor(bd.v).astype(int), 0, bd.n_c - 1)
-    # A sample on a cell's edge belongs to both sides.
-    mark = hit[sj, sk] | hit[np.clip(sj - (bd.u == sj), 0, None), sk]
-    mark |= hit[sj, np.clip(sk - (bd.v == sk), 0, None)]
-    return np.where(mark, 2.0 * slack, slack)
+    mark = cells[sj, sk] | cells[np.clip(sj - (bd.u == sj), 0, None), sk]
+    mark |= cells[sj, np.clip(sk - (bd.v == sk), 0, None)]
+    return mark
+
+
+#: The outer table's value at the nodes of an emptied table cell (m): every r >= 0 exceeds it.
+EMPTY_R = -1.0
+#: The share of the open cells whose busiest table cells a last-resort round empties.
+HOT_SHARE = 0.5
+
+
+def _hot_table_cells(
+    head: Head, check: CertifiedCheck, cells: np.ndarray, emptied: np.ndarray
+) -> np.ndarray:
+    """(n_s, n_c) the fewest table cells, not yet emptied, in which the centres of
+    :data:`HOT_SHARE` of the open ``cells`` lie, busiest first, with their neighbours; where
+    the proof is stuck, open cells crowd."""
+    q = leg_lengths(head, cells[:, 0], cells[:, 1], cells[:, 2])
+    _, pieces = check.pieces(q)
+    u, c = pieces[:, 5], pieces[:, 2]
+    n_s, n_c = check.n_s, check.n_c
+    ok = np.isfinite(u) & np.isfinite(c)
+    j = np.clip(np.floor(u[ok]).astype(int), 0, n_s - 1)
+    k = np.clip(np.floor((c[ok] + 1.0) * 0.5 * n_c).astype(int), 0, n_c - 1)
+    counts = np.bincount(j * n_c + k, minlength=n_s * n_c).astype(float)
+    counts[emptied.ravel()] = 0.0
+    order = np.argsort(-counts, kind="stable")
+    covered = np.cumsum(counts[order])
+    if covered.size == 0 or covered[-1] == 0:
+        return _table_cells_hit(head, check, cells)
+    take = order[: int(np.searchsorted(covered, HOT_SHARE * covered[-1])) + 1]
+    hot = np.zeros((n_s + 2, n_c + 2), dtype=bool)
+    tj, tk = np.divmod(take, n_c)
+    for dj in (0, 1, 2):
+        for dk in (0, 1, 2):
+            hot[tj + dj, tk + dk] = True
+    return hot[1:-1, 1:-1]
+
+
+def _emptied(check: CertifiedCheck, cells: np.ndarray) -> CertifiedCheck:
+    """``check`` with the outer table at :data:`EMPTY_R` on every node of the marked
+    (n_s, n_c) table cells: it rejects every leg triple there. R only decreases (a bilinear
+    interpolant's weights are >= 0), so it accepts a subset of what ``check`` accepts."""
+    outer = np.array(check.outer, dtype=float)
+    nodes = np.zeros(outer.shape, dtype=bool)
+    for dj in (0, 1):
+        for dk in (0, 1):
+            nodes[dj : dj + cells.shape[0], dk : dk + cells.shape[1]] |= cells
+    outer[nodes] = np.minimum(outer[nodes], EMPTY_R)
+    return replace(check, outer=tuple(tuple(row) for row in outer.tolist()))
+
+
+def _last_resort(
+    head: Head,
+    check: CertifiedCheck,
+    box: OperatingBox,
+    fit: FitSettings,
+    bd: Boundary,
+    open_cells: tuple[np.ndarray, np.ndarray],
+    progress: Progress | None,
+) -> tuple[CertifiedCheck, dict[str, Any]]:
+    """A proven check that accepts less: the table cells where the proof of ``check`` is stuck
+    (where its open cells crowd, :func:`_hot_table_cells`) are emptied (:func:`_emptied`) and
+    only the open cells are proven again, round after round, the emptied set grown by a ring
+    when a round marks nothing new.
+
+    Sound: the cells the earlier rounds settled stay settled for the smaller check (a cell
+    proven feasible does not depend on the check; one proven rejected stays rejected, since R
+    only decreases), so the resumed proof completes a proof of the whole domain. It ends:
+    each round empties at least one more table cell, and a check with every cell emptied
+    rejects every pose. One time limit, ``fit.max_seconds``, covers every round.
+
+    Raises:
+        ProofStopped: the rounds ran past their time limit.
+    """
+    deadline = time.perf_counter() + fit.max_seconds
+    emptied = np.zeros((check.n_s, check.n_c), dtype=bool)
+    summary: dict[str, Any] = {}
+    for rounds in range(1, check.n_s * check.n_c + 2):
+        hit = _hot_table_cells(head, check, open_cells[0], emptied) | emptied
+        if not (hit & ~emptied).any():  # nothing new: grow the emptied set by a ring
+            grown = np.zeros((check.n_s + 2, check.n_c + 2), dtype=bool)
+            for dj in (0, 1, 2):
+                for dk in (0, 1, 2):
+                    grown[dj : dj + check.n_s, dk : dk + check.n_c] |= emptied
+            hit = grown[1:-1, 1:-1] if emptied.any() else np.ones_like(emptied)
+        emptied = hit
+        check = _emptied(check, emptied)
+        summary = prove(head, check, box, fit, progress, deadline, open_cells)
+        if summary["proven"]:
+            feasible = bd.r_out > 0
+            given_up = _samples_in(bd, emptied) & feasible
+            summary["last_resort"] = {
+                "rounds": rounds,
+                "emptied_table_cells": int(emptied.sum()),
+                "table_cells": int(emptied.size),
+                "feasible_rays_given_up": float(given_up.sum() / max(1, feasible.sum())),
+            }
+            return check, summary
+        if summary["stopped_by"] == "time":
+            break
+        open_cells = summary.pop("unsettled_cells")
+    raise ProofStopped(
+        f"head {head.name!r}: the last resort (a smaller check) ran past its time limit of "
+        f"{fit.max_seconds:g} s with {summary.get('unsettled')} cells open"
+    )
 
 
 def derive_certified_check(
@@ -271,10 +396,15 @@ def derive_certified_check(
 
     About 1 to 5 minutes for the paper's head on 2 cores (the whole workspace is the longer).
 
+    When no try proves, the last resort (:func:`_last_resort`, unless ``fit.last_resort`` is
+    off) proves a smaller check: it rejects every leg triple in the table cells where the
+    proof could not settle, and its certificate's ``last_resort`` says how many, and what share
+    of the fit's feasible rays it gives up (``describe()`` states it).
+
     Raises:
-        ProofStopped: the last try stopped at its time, cell or memory limit (more time may
-            prove it: not a property of the head).
-        CertificationError: no check proven within the settings' tries.
+        ProofStopped: the last resort (or, without it, the last try) stopped at its time
+            limit (more time may prove it: not a property of the head).
+        CertificationError: no check proven and the last resort is off.
     """
     box = box or OperatingBox()
     fit = fit or settings_for(box)
@@ -283,37 +413,49 @@ def derive_certified_check(
     bd = sample_boundary(head, exact, fit)
     slack = np.full(bd.u.size, fit.slack)
     summary: dict[str, Any] = {}
+    open_cells: tuple[np.ndarray, np.ndarray] | None = None
     for attempt in range(fit.max_tries):
         deadline = time.perf_counter() + fit.max_seconds
         check = fit_check(head, bd, slack)
         summary = prove(head, check, box, fit, progress, deadline)
-        summary.update(
-            {
-                "attempt": attempt + 1,
-                "slack_m": fit.slack,
-                "largest_slack_m": float(slack.max()),
-                "repaired_samples": int((slack > fit.slack).sum()),
-                "seconds": time.perf_counter() - start,
-                "box": box.describe(),
-                "statement": "every pose (z_platform >= 0, theta <= "
-                f"{math.degrees(THETA_DOMAIN):g} deg) whose legs the check accepts satisfies "
-                "every Table 1 limit" + ("" if box.is_whole_workspace else " and the box"),
-            }
-        )
+        summary.update(_statement(head, box, fit, slack, attempt, start))
         if summary["proven"]:
             return replace(check, certificate=summary)
-        cells, _ = summary.pop("unsettled_cells")
-        slack = _repair_slack(head, check, bd, slack, cells)
+        open_cells = summary.pop("unsettled_cells")
+        if attempt + 1 < fit.max_tries:
+            slack = _repair_slack(head, check, bd, slack, open_cells[0])
     what = (
-        f"head {head.name!r}: no certified check proven ({summary.get('unsettled')} cells, "
-        f"{100 * summary.get('unsettled_volume_fraction', 0.0):.2g} % of the domain, unsettled "
-        f"after {summary.get('attempt')} fits and {time.perf_counter() - start:.0f} s"
+        f"head {head.name!r}: no check proven at the fit's slack ({summary.get('unsettled')} "
+        f"cells, {100 * summary.get('unsettled_volume_fraction', 0.0):.2g} % of the domain, "
+        f"unsettled after {summary.get('attempt')} fits and {time.perf_counter() - start:.0f} s"
     )
     limit = {
         "time": f"each try's time limit of {fit.max_seconds:g} s",
         "memory": f"the bound of {MAX_OPEN_CELLS} open cells",
         "cells": f"the limit of {fit.max_cells} cells tested",
     }.get(summary.get("stopped_by", ""))
-    if limit:
-        raise ProofStopped(f"{what}; the last try stopped at {limit})")
-    raise CertificationError(what + ")")
+    if not fit.last_resort or open_cells is None:
+        if summary.get("stopped_by") == "time":
+            raise ProofStopped(f"{what}; the last try stopped at {limit})")
+        raise CertificationError(what + (f"; stopped at {limit})" if limit else ")"))
+    smaller, last = _last_resort(head, check, box, fit, bd, open_cells, progress)
+    last.update(_statement(head, box, fit, slack, fit.max_tries - 1, start))
+    last["last_resort"]["why"] = what + (f"; stopped at {limit})" if limit else ")")
+    return replace(smaller, certificate=last)
+
+
+def _statement(
+    head: Head, box: OperatingBox, fit: FitSettings, slack: np.ndarray, attempt: int, start: float
+) -> dict[str, Any]:
+    """The certificate's account of a try: which, its slack, the time so far, the claim."""
+    return {
+        "attempt": attempt + 1,
+        "slack_m": fit.slack,
+        "largest_slack_m": float(slack.max()),
+        "repaired_samples": int((slack > fit.slack).sum()),
+        "seconds": time.perf_counter() - start,
+        "box": box.describe(),
+        "statement": "every pose (z_platform >= 0, theta <= "
+        f"{math.degrees(THETA_DOMAIN):g} deg) whose legs the check accepts satisfies "
+        "every Table 1 limit" + ("" if box.is_whole_workspace else " and the box"),
+    }

@@ -148,7 +148,15 @@ class CertifiedCheck:
         """What the check protects: the set its certificate speaks of."""
         box = self.certificate.get("box", "an unrecorded set")
         proven = "proven" if self.certificate.get("proven") is True else "NOT proven"
-        return f"{box}, {proven}"
+        last = self.certificate.get("last_resort")
+        if not isinstance(last, dict):
+            return f"{box}, {proven}"
+        return (
+            f"{box}, {proven} for a smaller set (last resort): the check rejects every leg "
+            f"triple in {last.get('emptied_table_cells')} of its {last.get('table_cells')} "
+            f"table cells, giving up {100 * float(last.get('feasible_rays_given_up', 0)):.3g} % "
+            "of the fit's feasible rays"
+        )
 
     def layout(self) -> str:
         """The table's grid, range, size and slack, for people."""
