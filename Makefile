@@ -10,11 +10,11 @@ $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
 
-# A strict editable install: build/__editable__.* holds a link farm of the mapped packages
-# (powerhead.robot -> robot/ ...), which mypy reads; refreshed on every run so new files count.
+# An editable install of the checkout: powerhead/robot is a symbolic link to robot/ (and so on
+# for each subpackage folder), so Python and mypy read the files where they are.
 install: $(BIN)/python
 	$(BIN)/python -m pip install -q "setuptools>=68" wheel
-	$(BIN)/python -m pip install -q --no-build-isolation -e '.[dev]' --config-settings editable_mode=strict
+	$(BIN)/python -m pip install -q --no-build-isolation -e '.[dev]'
 
 run: install
 	$(BIN)/powerhead report --out $(OUT)/report
@@ -24,7 +24,7 @@ lint: install
 	$(BIN)/ruff format --check .
 
 typecheck: install
-	$(BIN)/mypy build/__editable__.powerhead-*/powerhead
+	$(BIN)/mypy powerhead
 
 # The browser test renders the viewer in Debian's Chromium: install it when it is missing.
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)

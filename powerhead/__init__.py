@@ -13,15 +13,7 @@ Units are SI and angles are radians; see docs/conventions.md for the frames.
 """
 
 import importlib
-from pathlib import Path as _Path
 from typing import TYPE_CHECKING, Any
-
-# The subpackages live beside this folder in the source tree (robot/, kinematics/, ...) and are
-# mapped into powerhead by setuptools' package-dir on install. When powerhead is imported
-# straight from a checkout (the repository root on sys.path), find them there too.
-_here = _Path(__file__).resolve().parent
-if not (_here / "robot").is_dir() and (_here.parent / "robot" / "head.py").is_file():
-    __path__.append(str(_here.parent))
 
 # The names below load on first use (PEP 562), so that ``import powerhead`` and the CLI start
 # fast; type checkers read the imports under TYPE_CHECKING.

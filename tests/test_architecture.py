@@ -16,7 +16,8 @@ import powerhead as ph
 
 ROOT = Path(__file__).resolve().parent.parent
 
-#: Source folder of each mapped package (pyproject's package-dir).
+#: Source folder of each subpackage: the design card's top-level folders, which powerhead/<name>
+#: links to (powerhead/robot -> ../robot, ...).
 SOURCES = {
     "powerhead": ROOT / "powerhead",
     "powerhead.robot": ROOT / "robot",
@@ -95,6 +96,35 @@ def _imports(module: str, path: Path) -> set[str]:
 
 
 GRAPH = {m: _imports(m, p) for m, p in MODULES.items()}
+
+
+def test_subpackages_are_links_to_the_top_level_folders() -> None:
+    """powerhead/robot is a link to robot/ and so on: the design card's folders stay at the
+    top, and the import path is a path on disk that any tool can follow (no mapping)."""
+    pyproject = (ROOT / "pyproject.toml").read_text(encoding="utf-8")
+    assert "package-dir" not in pyproject and "__path__" not in (
+        ROOT / "powerhead" / "__init__.py"
+    ).read_text(encoding="utf-8")
+    for package, folder in SOURCES.items():
+        if package == "powerhead":
+            continue
+        link = ROOT / "powerhead" / package.split(".", 1)[1]
+        assert link.is_symlink() and link.resolve() == folder.resolve(), link
+
+
+@pytest.mark.parametrize("module", sorted(MODULES))
+def test_every_module_is_where_its_name_says(module: str) -> None:
+    """The file a module's dotted name names in the checkout (powerhead/limits/paths/nc_program.py
+    for powerhead.limits.paths.nc_program), as mypy and pyright resolve it, is the one Python
+    imports: the installed package is the checkout itself."""
+    import importlib.util
+
+    parts = module.split(".")
+    as_path = ROOT.joinpath(*parts)
+    on_disk = as_path / "__init__.py" if as_path.is_dir() else as_path.with_suffix(".py")
+    spec = importlib.util.find_spec(module)
+    assert spec is not None and spec.origin is not None
+    assert Path(spec.origin).resolve() == on_disk.resolve() == MODULES[module].resolve()
 
 
 def test_every_module_has_a_layer_and_the_layers_are_documented() -> None:
