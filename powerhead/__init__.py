@@ -12,213 +12,117 @@ The public API in one place::
 Units are SI and angles are radians; see docs/conventions.md for the frames.
 """
 
+import ast
+import functools
 import importlib
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-# The names below load on first use (PEP 562), so that ``import powerhead`` and the CLI start
-# fast; type checkers read the imports under TYPE_CHECKING.
+# The public API, listed once: the imports below. Type checkers read them; at run time each
+# name loads on first use (PEP 562, :func:`__getattr__` reads this list), so that ``import
+# powerhead`` and the CLI start fast.
 if TYPE_CHECKING:
-    from powerhead.app.check_store import certified_check_for, check_for
-    from powerhead.app.nc_check import check_nc_file
-    from powerhead.constraints.margins import MARGIN_NAMES, Margins, constraint_margins, margins_of
-    from powerhead.exceptions import (
-        CertificationError,
-        ConvergenceError,
-        HeadDescriptionError,
-        InputError,
-        PowerheadError,
-        UnreachableError,
-        UrdfError,
-    )
-    from powerhead.kinematics.attitude import (
-        attitude_from_nutation,
-        nutation_from_attitude,
-        tool_axis,
-        z_platform_from_tool,
-        z_tool_from_platform,
-    )
-    from powerhead.kinematics.forward import ForwardSolution, forward_kinematics, forward_pose
-    from powerhead.kinematics.inverse import InverseSolution, inverse_kinematics, leg_lengths
-    from powerhead.kinematics.jacobian import leg_jacobian
-    from powerhead.kinematics.machine_kinematics import machine_forward, machine_inverse
-    from powerhead.limits.checks.box import PAPER_BOX, OperatingBox
-    from powerhead.limits.checks.certified_check import CertifiedCheck
-    from powerhead.limits.checks.check import METHODS, Check, CheckResult
-    from powerhead.limits.checks.exact_check import ExactCheck
-    from powerhead.limits.checks.paper_check import PaperCheck
-    from powerhead.limits.checks.thresholds import PAPER_THRESHOLDS, Thresholds, derive_thresholds
-    from powerhead.limits.controller.core_files import core_files, core_st
-    from powerhead.limits.controller.linuxcnc import linuxcnc_files
-    from powerhead.limits.guard.limit_guard import GuardConfig, GuardResult, LimitGuard
-    from powerhead.limits.paths.nc_program import ProgramResult
-    from powerhead.limits.paths.path_check import PathResult, check_path
-    from powerhead.limits.paths.replay import Replay, replay
-    from powerhead.robot.bodies import CollisionSizes
-    from powerhead.robot.head import Head, Limits, paper_head
-    from powerhead.robot.head_file import dumps as dump_head
-    from powerhead.robot.head_file import load as load_head
-    from powerhead.robot.head_file import load_machine
-    from powerhead.robot.head_file import loads as parse_head
-    from powerhead.robot.head_file import save as save_head
-    from powerhead.robot.machine import Machine
-    from powerhead.robot.mjcf_writer import mjcf_string, write_mjcf
-    from powerhead.robot.urdf_reader import head_from_urdf
-    from powerhead.robot.urdf_writer import urdf_string, write_urdf
-    from powerhead.workspace.boundary_search import Workspace, compute_workspace
+    from powerhead.app.check_store import certified_check_for as certified_check_for
+    from powerhead.app.check_store import check_for as check_for
+    from powerhead.app.nc_check import check_nc_file as check_nc_file
+    from powerhead.constraints.margins import MARGIN_NAMES as MARGIN_NAMES
+    from powerhead.constraints.margins import Margins as Margins
+    from powerhead.constraints.margins import constraint_margins as constraint_margins
+    from powerhead.constraints.margins import margins_of as margins_of
+    from powerhead.exceptions import CertificationError as CertificationError
+    from powerhead.exceptions import ConvergenceError as ConvergenceError
+    from powerhead.exceptions import HeadDescriptionError as HeadDescriptionError
+    from powerhead.exceptions import InputError as InputError
+    from powerhead.exceptions import InternalError as InternalError
+    from powerhead.exceptions import PowerheadError as PowerheadError
+    from powerhead.exceptions import SetupError as SetupError
+    from powerhead.exceptions import UnreachableError as UnreachableError
+    from powerhead.exceptions import UrdfError as UrdfError
+    from powerhead.exceptions import UserInputError as UserInputError
+    from powerhead.kinematics.attitude import attitude_from_nutation as attitude_from_nutation
+    from powerhead.kinematics.attitude import nutation_from_attitude as nutation_from_attitude
+    from powerhead.kinematics.attitude import tool_axis as tool_axis
+    from powerhead.kinematics.attitude import z_platform_from_tool as z_platform_from_tool
+    from powerhead.kinematics.attitude import z_tool_from_platform as z_tool_from_platform
+    from powerhead.kinematics.forward import ForwardSolution as ForwardSolution
+    from powerhead.kinematics.forward import forward_kinematics as forward_kinematics
+    from powerhead.kinematics.forward import forward_pose as forward_pose
+    from powerhead.kinematics.inverse import InverseSolution as InverseSolution
+    from powerhead.kinematics.inverse import inverse_kinematics as inverse_kinematics
+    from powerhead.kinematics.inverse import leg_lengths as leg_lengths
+    from powerhead.kinematics.jacobian import leg_jacobian as leg_jacobian
+    from powerhead.kinematics.machine_kinematics import machine_forward as machine_forward
+    from powerhead.kinematics.machine_kinematics import machine_inverse as machine_inverse
+    from powerhead.limits.checks.box import PAPER_BOX as PAPER_BOX
+    from powerhead.limits.checks.box import OperatingBox as OperatingBox
+    from powerhead.limits.checks.certified_check import CertifiedCheck as CertifiedCheck
+    from powerhead.limits.checks.check import METHODS as METHODS
+    from powerhead.limits.checks.check import Check as Check
+    from powerhead.limits.checks.check import CheckResult as CheckResult
+    from powerhead.limits.checks.exact_check import ExactCheck as ExactCheck
+    from powerhead.limits.checks.paper_check import PaperCheck as PaperCheck
+    from powerhead.limits.checks.thresholds import PAPER_THRESHOLDS as PAPER_THRESHOLDS
+    from powerhead.limits.checks.thresholds import Thresholds as Thresholds
+    from powerhead.limits.checks.thresholds import derive_thresholds as derive_thresholds
+    from powerhead.limits.controller.core_files import core_files as core_files
+    from powerhead.limits.controller.core_files import core_st as core_st
+    from powerhead.limits.controller.linuxcnc import linuxcnc_files as linuxcnc_files
+    from powerhead.limits.guard.limit_guard import GuardConfig as GuardConfig
+    from powerhead.limits.guard.limit_guard import GuardResult as GuardResult
+    from powerhead.limits.guard.limit_guard import LimitGuard as LimitGuard
+    from powerhead.limits.paths.nc_program import ProgramResult as ProgramResult
+    from powerhead.limits.paths.path_check import PathResult as PathResult
+    from powerhead.limits.paths.path_check import check_path as check_path
+    from powerhead.limits.paths.replay import Replay as Replay
+    from powerhead.limits.paths.replay import replay as replay
+    from powerhead.robot.bodies import CollisionSizes as CollisionSizes
+    from powerhead.robot.head import Head as Head
+    from powerhead.robot.head import Limits as Limits
+    from powerhead.robot.head import paper_head as paper_head
+    from powerhead.robot.head_file import dump_head as dump_head
+    from powerhead.robot.head_file import load_head as load_head
+    from powerhead.robot.head_file import load_machine as load_machine
+    from powerhead.robot.head_file import parse_head as parse_head
+    from powerhead.robot.head_file import save_head as save_head
+    from powerhead.robot.machine import Machine as Machine
+    from powerhead.robot.mjcf_writer import mjcf_string as mjcf_string
+    from powerhead.robot.mjcf_writer import write_mjcf as write_mjcf
+    from powerhead.robot.urdf_reader import head_from_urdf as head_from_urdf
+    from powerhead.robot.urdf_writer import urdf_string as urdf_string
+    from powerhead.robot.urdf_writer import write_urdf as write_urdf
+    from powerhead.workspace.boundary_search import Workspace as Workspace
+    from powerhead.workspace.boundary_search import compute_workspace as compute_workspace
 
-_LAZY: dict[str, tuple[str, str]] = {
-    "Machine": ("powerhead.robot.machine", "Machine"),
-    "ProgramResult": ("powerhead.limits.paths.nc_program", "ProgramResult"),
-    "check_nc_file": ("powerhead.app.nc_check", "check_nc_file"),
-    "core_files": ("powerhead.limits.controller.core_files", "core_files"),
-    "core_st": ("powerhead.limits.controller.core_files", "core_st"),
-    "linuxcnc_files": ("powerhead.limits.controller.linuxcnc", "linuxcnc_files"),
-    "load_machine": ("powerhead.robot.head_file", "load_machine"),
-    "machine_forward": ("powerhead.kinematics.machine_kinematics", "machine_forward"),
-    "machine_inverse": ("powerhead.kinematics.machine_kinematics", "machine_inverse"),
-    "CertificationError": ("powerhead.exceptions", "CertificationError"),
-    "CertifiedCheck": ("powerhead.limits.checks.certified_check", "CertifiedCheck"),
-    "Check": ("powerhead.limits.checks.check", "Check"),
-    "CheckResult": ("powerhead.limits.checks.check", "CheckResult"),
-    "CollisionSizes": ("powerhead.robot.bodies", "CollisionSizes"),
-    "ConvergenceError": ("powerhead.exceptions", "ConvergenceError"),
-    "ExactCheck": ("powerhead.limits.checks.exact_check", "ExactCheck"),
-    "ForwardSolution": ("powerhead.kinematics.forward", "ForwardSolution"),
-    "GuardConfig": ("powerhead.limits.guard.limit_guard", "GuardConfig"),
-    "GuardResult": ("powerhead.limits.guard.limit_guard", "GuardResult"),
-    "Head": ("powerhead.robot.head", "Head"),
-    "HeadDescriptionError": ("powerhead.exceptions", "HeadDescriptionError"),
-    "InputError": ("powerhead.exceptions", "InputError"),
-    "InverseSolution": ("powerhead.kinematics.inverse", "InverseSolution"),
-    "LimitGuard": ("powerhead.limits.guard.limit_guard", "LimitGuard"),
-    "Limits": ("powerhead.robot.head", "Limits"),
-    "MARGIN_NAMES": ("powerhead.constraints.margins", "MARGIN_NAMES"),
-    "METHODS": ("powerhead.limits.checks.check", "METHODS"),
-    "Margins": ("powerhead.constraints.margins", "Margins"),
-    "OperatingBox": ("powerhead.limits.checks.box", "OperatingBox"),
-    "PAPER_BOX": ("powerhead.limits.checks.box", "PAPER_BOX"),
-    "PAPER_THRESHOLDS": ("powerhead.limits.checks.thresholds", "PAPER_THRESHOLDS"),
-    "PaperCheck": ("powerhead.limits.checks.paper_check", "PaperCheck"),
-    "PathResult": ("powerhead.limits.paths.path_check", "PathResult"),
-    "PowerheadError": ("powerhead.exceptions", "PowerheadError"),
-    "Replay": ("powerhead.limits.paths.replay", "Replay"),
-    "Thresholds": ("powerhead.limits.checks.thresholds", "Thresholds"),
-    "UnreachableError": ("powerhead.exceptions", "UnreachableError"),
-    "UrdfError": ("powerhead.exceptions", "UrdfError"),
-    "Workspace": ("powerhead.workspace.boundary_search", "Workspace"),
-    "attitude_from_nutation": ("powerhead.kinematics.attitude", "attitude_from_nutation"),
-    "certified_check_for": ("powerhead.app.check_store", "certified_check_for"),
-    "check_for": ("powerhead.app.check_store", "check_for"),
-    "check_path": ("powerhead.limits.paths.path_check", "check_path"),
-    "compute_workspace": ("powerhead.workspace.boundary_search", "compute_workspace"),
-    "constraint_margins": ("powerhead.constraints.margins", "constraint_margins"),
-    "derive_thresholds": ("powerhead.limits.checks.thresholds", "derive_thresholds"),
-    "dump_head": ("powerhead.robot.head_file", "dumps"),
-    "forward_kinematics": ("powerhead.kinematics.forward", "forward_kinematics"),
-    "forward_pose": ("powerhead.kinematics.forward", "forward_pose"),
-    "inverse_kinematics": ("powerhead.kinematics.inverse", "inverse_kinematics"),
-    "leg_jacobian": ("powerhead.kinematics.jacobian", "leg_jacobian"),
-    "leg_lengths": ("powerhead.kinematics.inverse", "leg_lengths"),
-    "load_head": ("powerhead.robot.head_file", "load"),
-    "margins_of": ("powerhead.constraints.margins", "margins_of"),
-    "nutation_from_attitude": ("powerhead.kinematics.attitude", "nutation_from_attitude"),
-    "paper_head": ("powerhead.robot.head", "paper_head"),
-    "parse_head": ("powerhead.robot.head_file", "loads"),
-    "replay": ("powerhead.limits.paths.replay", "replay"),
-    "save_head": ("powerhead.robot.head_file", "save"),
-    "head_from_urdf": ("powerhead.robot.urdf_reader", "head_from_urdf"),
-    "urdf_string": ("powerhead.robot.urdf_writer", "urdf_string"),
-    "mjcf_string": ("powerhead.robot.mjcf_writer", "mjcf_string"),
-    "write_mjcf": ("powerhead.robot.mjcf_writer", "write_mjcf"),
-    "write_urdf": ("powerhead.robot.urdf_writer", "write_urdf"),
-    "tool_axis": ("powerhead.kinematics.attitude", "tool_axis"),
-    "z_platform_from_tool": ("powerhead.kinematics.attitude", "z_platform_from_tool"),
-    "z_tool_from_platform": ("powerhead.kinematics.attitude", "z_tool_from_platform"),
-}
+__version__ = "0.1.0"
+
+
+@functools.cache
+def _api() -> dict[str, tuple[str, str]]:
+    """Each public name → (module, attribute), read from the imports under TYPE_CHECKING
+    above: they are the one list of the public API (type checkers read them; this loads
+    them)."""
+    tree = ast.parse(Path(__file__).read_text(encoding="utf-8"))
+    for node in tree.body:
+        if isinstance(node, ast.If) and getattr(node.test, "id", "") == "TYPE_CHECKING":
+            return {
+                alias.asname or alias.name: (str(imp.module), alias.name)
+                for imp in node.body
+                if isinstance(imp, ast.ImportFrom)
+                for alias in imp.names
+            }
+    raise ImportError("powerhead/__init__.py has lost its TYPE_CHECKING imports")
 
 
 def __getattr__(name: str) -> Any:
-    if name not in _LAZY:
+    if name == "__all__":
+        return sorted([*_api(), "__version__"])
+    if name not in _api():
         raise AttributeError(f"module 'powerhead' has no attribute {name!r}")
-    module, attr = _LAZY[name]
+    module, attr = _api()[name]
     value = getattr(importlib.import_module(module), attr)
     globals()[name] = value
     return value
 
 
 def __dir__() -> list[str]:
-    return sorted(__all__)
-
-
-__version__ = "0.1.0"
-
-__all__ = [
-    "MARGIN_NAMES",
-    "METHODS",
-    "PAPER_BOX",
-    "PAPER_THRESHOLDS",
-    "CertificationError",
-    "CertifiedCheck",
-    "Check",
-    "CheckResult",
-    "CollisionSizes",
-    "ConvergenceError",
-    "ExactCheck",
-    "ForwardSolution",
-    "GuardConfig",
-    "GuardResult",
-    "Head",
-    "HeadDescriptionError",
-    "InputError",
-    "InverseSolution",
-    "LimitGuard",
-    "Limits",
-    "Machine",
-    "Margins",
-    "OperatingBox",
-    "PaperCheck",
-    "PathResult",
-    "PowerheadError",
-    "ProgramResult",
-    "Replay",
-    "Thresholds",
-    "UnreachableError",
-    "UrdfError",
-    "Workspace",
-    "__version__",
-    "attitude_from_nutation",
-    "certified_check_for",
-    "check_for",
-    "check_nc_file",
-    "check_path",
-    "compute_workspace",
-    "constraint_margins",
-    "core_files",
-    "core_st",
-    "derive_thresholds",
-    "dump_head",
-    "forward_kinematics",
-    "forward_pose",
-    "head_from_urdf",
-    "inverse_kinematics",
-    "leg_jacobian",
-    "leg_lengths",
-    "linuxcnc_files",
-    "load_head",
-    "load_machine",
-    "machine_forward",
-    "machine_inverse",
-    "margins_of",
-    "mjcf_string",
-    "nutation_from_attitude",
-    "paper_head",
-    "parse_head",
-    "replay",
-    "save_head",
-    "tool_axis",
-    "urdf_string",
-    "write_mjcf",
-    "write_urdf",
-    "z_platform_from_tool",
-    "z_tool_from_platform",
-]
+    return sorted([*_api(), "__version__"])

@@ -1,10 +1,19 @@
-"""Every error powerhead raises, under one root.
+"""Every error powerhead raises, under one root, in three kinds that say who must act.
+
+- :class:`UserInputError`: the input must change (a head file, a number, a pose, a program);
+  the CLI exits 2.
+- :class:`SetupError`: the machine powerhead runs on must change (a program to install, more
+  time or memory); the input may be fine. The CLI exits 4.
+- :class:`InternalError`: powerhead is wrong (a defect to report); the CLI exits 70 (EX_SOFTWARE
+  of sysexits.h).
 
 Each error keeps the offending values as attributes and its message says what would be valid,
 on one line, so that the CLI can print it as it is.
 """
 
 from __future__ import annotations
+
+from typing import ClassVar
 
 #: The longest a value is shown in a message (a 400-digit number, a 200 kB cell are cut).
 SHOWN_CHARS = 40
@@ -33,10 +42,32 @@ def _describe(name: str, value: object, requirement: str) -> str:
 
 
 class PowerheadError(Exception):
-    """Root of every error raised by powerhead."""
+    """Root of every error raised by powerhead; ``acts`` says who must act: "input",
+    "setup" or "powerhead" (see the module docstring)."""
+
+    acts: ClassVar[str] = "input"
 
 
-class HeadDescriptionError(PowerheadError, ValueError):
+class UserInputError(PowerheadError):
+    """The input must change: it is invalid, or asks for what cannot be."""
+
+    acts: ClassVar[str] = "input"
+
+
+class SetupError(PowerheadError):
+    """The machine powerhead runs on must change: a program is missing, a time or memory
+    limit was reached. The same input may succeed elsewhere or with more time."""
+
+    acts: ClassVar[str] = "setup"
+
+
+class InternalError(PowerheadError):
+    """powerhead itself is wrong: a defect to report (with the command that showed it)."""
+
+    acts: ClassVar[str] = "powerhead"
+
+
+class HeadDescriptionError(UserInputError, ValueError):
     """A head description (TOML file, URDF or constructor arguments) is invalid.
 
     Attributes:
@@ -51,11 +82,11 @@ class HeadDescriptionError(PowerheadError, ValueError):
         super().__init__(_describe(key, value, requirement))
 
 
-class UrdfError(PowerheadError, ValueError):
+class UrdfError(UserInputError, ValueError):
     """A URDF file cannot describe a powerhead head (missing loop joints, unknown links...)."""
 
 
-class InputError(PowerheadError, ValueError):
+class InputError(UserInputError, ValueError):
     """A user-supplied value (pose, leg length, file, column) is unusable.
 
     Attributes:
@@ -70,12 +101,13 @@ class InputError(PowerheadError, ValueError):
         super().__init__(_describe(name, value, requirement))
 
 
-class UnreachableError(PowerheadError, ValueError):
+class UnreachableError(UserInputError, ValueError):
     """A pose or set of leg lengths that no assembly of the head can realise."""
 
 
-class ConvergenceError(PowerheadError, RuntimeError):
-    """An iterative solver stopped without meeting its tolerance.
+class ConvergenceError(UserInputError, RuntimeError):
+    """An iterative solver stopped without meeting its tolerance (the pose or legs asked for are
+    too close to a singularity or the boundary for it).
 
     Attributes:
         residual: the final residual, in m.
@@ -90,12 +122,12 @@ class ConvergenceError(PowerheadError, RuntimeError):
         )
 
 
-class ToolMissingError(PowerheadError, RuntimeError):
+class ToolMissingError(SetupError, RuntimeError):
     """A program powerhead runs (LinuxCNC's rs274) is not installed; the message says how to
     install it. The machine's set-up, not the user's input."""
 
 
-class ToolTimeoutError(PowerheadError, RuntimeError):
+class ToolTimeoutError(SetupError, RuntimeError):
     """A program powerhead runs did not finish within its time limit (s)."""
 
     def __init__(self, what: str, seconds: float) -> None:
@@ -103,22 +135,24 @@ class ToolTimeoutError(PowerheadError, RuntimeError):
         super().__init__(f"{what} took over {seconds:g} s and was stopped")
 
 
-class CoreSubsetError(Exception):
+class CoreSubsetError(InternalError):
     """A kernel uses Python outside the core subset that the translator renders as C and ST.
 
-    A developer's error, found when the kernels are translated: not a PowerheadError, so the
-    CLI shows it as the defect it is rather than as bad input."""
+    A developer's error, found when the kernels are translated: the CLI shows it as the defect
+    it is, never as bad input."""
 
     def __init__(self, name: str, where: object, what: str) -> None:
         super().__init__(f"{name} ({shown(where)}): {what}")
 
 
-class PlannerError(PowerheadError, RuntimeError):
-    """The trajectory model could not time a program (no verdict is given then)."""
+class PlannerError(InternalError, RuntimeError):
+    """The trajectory model could not time a program (no verdict is given then): a case the
+    model should cover and does not."""
 
 
-class CertificationError(PowerheadError):
-    """The certified check could not be proven for a head and box.
+class CertificationError(UserInputError):
+    """The certified check could not be proven for a head and box (e.g. its workspace is
+    empty).
 
     Attributes:
         reason: why, in one line (e.g. "its workspace is empty", or the proof's unsettled cells).
@@ -129,9 +163,11 @@ class CertificationError(PowerheadError):
         super().__init__(reason)
 
 
-class ProofStopped(CertificationError):
+class ProofStopped(CertificationError, SetupError):
     """A certified check's derivation stopped at its time or memory limit: not a property of the
     head (another try with more time may prove it), so it is never cached as a failure."""
+
+    acts: ClassVar[str] = "setup"
 
 
 class Terminated(KeyboardInterrupt):

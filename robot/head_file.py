@@ -256,3 +256,10 @@ def _toml_string(text: str) -> str:
 def save(head: Head, path: str | Path, machine: Machine | None = None) -> None:
     """Write a head description (and its machine) to a TOML file, atomically."""
     write_text_atomic(Path(path), dumps(head, machine))
+
+
+#: The names the public API gives these (``powerhead.load_head`` and so on).
+load_head = load
+parse_head = loads
+dump_head = dumps
+save_head = save

@@ -185,29 +185,73 @@ def test_public_api_names_exist() -> None:
 
 
 def test_the_public_api_is_one_list() -> None:
-    """The facade names each public name three times (the TYPE_CHECKING imports that type
-    checkers read, the lazy table that loads it, __all__): the three agree, name for name and
-    module for module, so no public name is ``Any`` to a type checker."""
+    """The facade names the public API once, as the imports under TYPE_CHECKING that type
+    checkers read; no other list of names is written (the lazy loader and ``__all__`` read those
+    imports), and each name loads as the object its import names."""
     import powerhead
 
     tree = ast.parse(Path(str(powerhead.__file__)).read_text(encoding="utf-8"))
     typed: dict[str, tuple[str, str]] = {}
-    lazy: dict[str, tuple[str, str]] = {}
-    listed: list[str] = []
     for node in tree.body:
         if isinstance(node, ast.If) and getattr(node.test, "id", "") == "TYPE_CHECKING":
             for imp in node.body:
                 assert isinstance(imp, ast.ImportFrom) and imp.module
                 for alias in imp.names:
                     typed[alias.asname or alias.name] = (imp.module, alias.name)
-        target = node.target if isinstance(node, ast.AnnAssign) else None
-        if isinstance(node, ast.Assign):
-            target = node.targets[0]
-        if isinstance(target, ast.Name) and target.id == "_LAZY":
-            lazy = ast.literal_eval(node.value)  # type: ignore[union-attr, arg-type]
-        if isinstance(target, ast.Name) and target.id == "__all__":
-            listed = ast.literal_eval(node.value)  # type: ignore[union-attr, arg-type]
-    assert typed == lazy
-    assert sorted(listed) == sorted([*lazy, "__version__"]) and len(listed) == len(set(listed))
-    for name, (module, attr) in lazy.items():
+        assert not (isinstance(node, ast.Assign | ast.AnnAssign) and isinstance(
+            node.value, ast.Dict | ast.List | ast.Tuple | ast.Set
+        )), f"a second list of names at line {node.lineno}"  # fmt: skip
+    assert len(typed) > 60
+    assert sorted(powerhead.__all__) == sorted([*typed, "__version__"])
+    for name, (module, attr) in typed.items():
         assert getattr(importlib.import_module(module), attr) is getattr(powerhead, name), name
+
+
+def test_every_error_says_who_must_act(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Each error class of powerhead.exceptions is of one kind (the input, the machine's set-up,
+    or powerhead), and the CLI gives each kind its own exit status and one line."""
+    import argparse
+
+    from powerhead import exceptions as ex
+    from powerhead.app import cli
+
+    kinds = {ex.UserInputError: "input", ex.SetupError: "setup", ex.InternalError: "powerhead"}
+    errors = [
+        v for v in vars(ex).values()
+        if isinstance(v, type) and issubclass(v, ex.PowerheadError) and v not in kinds
+        and v is not ex.PowerheadError
+    ]  # fmt: skip
+    assert len(errors) >= 11
+    for error in errors:
+        mine = [kind for kind in kinds if issubclass(error, kind)]
+        assert mine, f"{error.__name__} is of no kind"
+        assert error.acts in {kinds[k] for k in mine}, error.__name__
+    assert ex.ProofStopped.acts == "setup" and ex.CertificationError.acts == "input"
+    assert ex.CoreSubsetError.acts == "powerhead" and ex.ToolMissingError.acts == "setup"
+    for error, status in (
+        (ex.InputError("q1", 2.0, "must be within the stroke"), 2),
+        (ex.ToolTimeoutError("rs274", 120.0), 4),
+        (ex.PlannerError("no time parametrisation"), 70),
+    ):
+
+        def raising(args: argparse.Namespace, error: Exception = error) -> int:
+            raise error
+
+        monkeypatch.setattr(cli, "build_parser", lambda only: _Raising(raising))
+        assert cli.main(["fk"]) == status
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and str(error) in err[0], err
+
+
+class _Raising:
+    """A parser whose command raises (for the CLI's mapping of errors to exit statuses)."""
+
+    def __init__(self, func: object) -> None:
+        self.func = func
+
+    def parse_args(self, argv: list[str]) -> object:
+        import argparse
+
+        return argparse.Namespace(func=self.func)

@@ -545,10 +545,11 @@ def test_a_missing_interpreter_is_the_machines_set_up_not_bad_input(
     monkeypatch.setenv("PATH", str(tmp_path))
     with pytest.raises(ToolMissingError, match="apt-get install") as missing:
         check_nc_file(NC / "arc_xz.ngc")
-    assert not isinstance(missing.value, InputError)
-    assert main(["nc", str(NC / "arc_xz.ngc")]) == 2
+    assert not isinstance(missing.value, InputError) and missing.value.acts == "setup"
+    assert main(["nc", str(NC / "arc_xz.ngc")]) == 4
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "rs274 is not installed" in err[0]
+    assert len(err) == 1 and err[0].startswith("powerhead: set-up error:")
+    assert "rs274 is not installed" in err[0]
 
 
 def _write_syscalls() -> int:

@@ -1,7 +1,8 @@
 """The ``powerhead`` console script: ``main(argv) -> int`` behind it, so tests call it in-process.
 
-Exit status: 0 success, 2 user error (one line on stderr, no traceback); some commands use 1
-for a negative answer (outside a limit, a failed validation).
+Exit status: 0 success; 2 the input must change, 4 the machine's set-up must (a missing program,
+a time limit), 70 a defect in powerhead (one line on stderr each, no traceback); some commands
+use 1 for a negative answer (outside a limit, a failed validation) and nc 3 for "not judged".
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ import argparse
 import importlib
 import os
 import sys
+import traceback
 from collections.abc import Sequence
 from typing import NoReturn
 
@@ -18,6 +20,10 @@ from powerhead.exceptions import PowerheadError, Terminated
 
 #: Each command's name and its module under powerhead.app.commands, in the order of --help.
 #: A run imports only its own command's module (the others load heavy libraries).
+#: Exit status by who must act on an error (powerhead.exceptions): the input, the machine's
+#: set-up, or powerhead (EX_SOFTWARE). 0, 1 and 3 are the commands' own verdicts.
+EXIT_STATUS = {"input": 2, "setup": 4, "powerhead": 70}
+
 COMMANDS = {
     "ik": "ik",
     "fk": "fk",
@@ -77,8 +83,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except PowerheadError as exc:
-        print(f"powerhead: error: {exc}", file=sys.stderr)
-        return 2
+        if exc.acts == "powerhead":
+            if os.environ.get("POWERHEAD_DEBUG"):
+                traceback.print_exc()
+            print(
+                f"powerhead: internal error (a defect in powerhead: please report it with the "
+                f"command; POWERHEAD_DEBUG=1 shows where): {exc}",
+                file=sys.stderr,
+            )
+            return EXIT_STATUS["powerhead"]
+        what = "error" if exc.acts == "input" else "set-up error"
+        print(f"powerhead: {what}: {exc}", file=sys.stderr)
+        return EXIT_STATUS[exc.acts]
     except BrokenPipeError:
         # The reader went away (e.g. `| head`); silence the flush at exit too.
         sys.stdout = open(os.devnull, "w")

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from powerhead.exceptions import PowerheadError
+from powerhead.exceptions import SetupError, UserInputError
 from powerhead.robot import head_file
 from powerhead.robot.head import Head
 
@@ -62,7 +62,7 @@ def evaluate_design(settings: dict[str, Any], params: dict[str, float]) -> dict[
     try:
         head = design_head(settings["base_toml"], params, f"design-{ident}")
         row.update(head_metrics(head, settings))
-    except PowerheadError as exc:
+    except (UserInputError, SetupError) as exc:  # a defect (InternalError) is no design's
         row["status"], row["reason"] = "failed", str(exc)
     row["seconds"] = time.perf_counter() - start
     return row
