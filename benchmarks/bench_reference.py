@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import argparse
 
-from powerhead.app.bench import reference_timing
+from powerhead.app.bench.bench import reference_timing
 
 
 def main() -> None:

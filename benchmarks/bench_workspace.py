@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import argparse
 
-from powerhead.app.bench import workspace_timing
+from powerhead.app.bench.bench import workspace_timing
 
 TARGETS_S = {"coarse": 10.0, "default": 60.0}
 

@@ -22,9 +22,9 @@ from typing import TYPE_CHECKING, Any
 # name loads on first use (PEP 562, :func:`__getattr__` reads this list), so that ``import
 # powerhead`` and the CLI start fast.
 if TYPE_CHECKING:
-    from powerhead.app.check_store import certified_check_for as certified_check_for
-    from powerhead.app.check_store import check_for as check_for
-    from powerhead.app.nc_check import check_nc_file as check_nc_file
+    from powerhead.app.external.nc_check import check_nc_file as check_nc_file
+    from powerhead.app.stores.check_store import certified_check_for as certified_check_for
+    from powerhead.app.stores.check_store import check_for as check_for
     from powerhead.constraints.margins import MARGIN_NAMES as MARGIN_NAMES
     from powerhead.constraints.margins import Margins as Margins
     from powerhead.constraints.margins import constraint_margins as constraint_margins

@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from powerhead.app.check_store import certified_check_for
+from powerhead.app.stores.check_store import certified_check_for
 from powerhead.limits.checks.box import PAPER_BOX, OperatingBox
 from powerhead.limits.checks.paper_check import PaperCheck
 from powerhead.limits.controller.core_files import certified_check_st, core_st, paper_check_st

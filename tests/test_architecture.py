@@ -172,9 +172,9 @@ def test_no_import_cycles() -> None:
 def test_the_rule_catches_a_back_edge(tmp_path: Path) -> None:
     # The reader sees an import inside a function as well as at the top.
     bad = tmp_path / "bad.py"
-    bad.write_text("def f():\n    from powerhead.app.report import build_report\n")
-    assert _imports("powerhead.robot.bad", bad) == {"powerhead.app.report"}
-    assert _layer("powerhead.app.report") > _layer("powerhead.robot.head")
+    bad.write_text("def f():\n    from powerhead.app.reports.report import build_report\n")
+    assert _imports("powerhead.robot.bad", bad) == {"powerhead.app.reports.report"}
+    assert _layer("powerhead.app.reports.report") > _layer("powerhead.robot.head")
 
 
 def test_public_api_names_exist() -> None:
@@ -255,3 +255,16 @@ class _Raising:
         import argparse
 
         return argparse.Namespace(func=self.func)
+
+
+def test_the_application_is_in_rooms() -> None:
+    """powerhead/app/ has no module of its own: each is in a room that docs/architecture.md
+    names and describes."""
+    doc = (ROOT / "docs" / "architecture.md").read_text(encoding="utf-8")
+    app = ROOT / "powerhead" / "app"
+    assert sorted(p.name for p in app.glob("*.py")) == ["__init__.py"]
+    rooms = sorted(p.name for p in app.iterdir() if p.is_dir() and p.name != "__pycache__")
+    assert len(rooms) >= 7
+    for room in rooms:
+        assert f"| `powerhead.app.{room}` |" in doc, room
+        assert (app / room / "__init__.py").is_file(), room

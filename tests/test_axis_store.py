@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from powerhead.app import axis_store
+from powerhead.app.stores import axis_store
 from powerhead.limits.paths.axis_limits import machine_axis_limits
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine

@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from powerhead.app.bench import TARGETS
+from powerhead.app.bench.bench import TARGETS
 from powerhead.app.cli import main
 
 #: Figures that only the full run measures (minutes each).
@@ -29,7 +29,7 @@ def test_bench_smoke(capsys: pytest.CaptureFixture[str]) -> None:
 def test_memory_bench_measures_a_session(tmp_path) -> None:  # type: ignore[no-untyped-def]
     """The memory harness runs a command with its interpreter child (nc runs rs274) and reports
     a plausible peak; the full sizes run in `powerhead bench --memory`."""
-    from powerhead.app.memory_bench import CASES, LIMIT_MB, measure
+    from powerhead.app.bench.memory_bench import CASES, LIMIT_MB, measure
 
     case = next(c for c in CASES if c.name == "nc (samples)")
     got = measure(case, tmp_path, 0.002)

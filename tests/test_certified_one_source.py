@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from conftest import compile_c_check, run_c_check
 
-from powerhead.app.check_store import certified_check_for
+from powerhead.app.stores.check_store import certified_check_for
 from powerhead.kinematics.inverse import leg_lengths
 from powerhead.limits.certificate.cell_kernel import settle_cells
 from powerhead.limits.certificate.fit import ray_legs

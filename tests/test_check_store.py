@@ -11,8 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from powerhead.app import check_store
-from powerhead.app.check_store import (
+from powerhead.app.stores import check_store
+from powerhead.app.stores.check_store import (
     cache_dir,
     cache_key,
     certified_check_for,

@@ -190,7 +190,7 @@ def test_killing_the_client_leaves_nothing_and_it_resumes(tmp_path: Path) -> Non
     spec_path = _spec(tmp_path, 6)
     out, tmp = tmp_path / "out", tmp_path / "tmp"
     tmp.mkdir()
-    cmd = [sys.executable, "-m", "powerhead.app.cli_entry", "design", str(spec_path), "--out", str(out),
+    cmd = [sys.executable, "-m", "powerhead.app.cli", "design", str(spec_path), "--out", str(out),
            "--workers", "2", "--quiet"]  # fmt: skip
     proc = _start_design(cmd, tmp)
     try:

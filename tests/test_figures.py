@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 import trimesh
 
-from powerhead.app.check_store import certified_check_for
-from powerhead.app.experiment import PAPER_DIFFERENCE_RANGE, PAPER_SUM_RANGE, reconstruct
-from powerhead.app.plots import envelope_sections
+from powerhead.app.reports.experiment import PAPER_DIFFERENCE_RANGE, PAPER_SUM_RANGE, reconstruct
+from powerhead.app.reports.plots import envelope_sections
+from powerhead.app.stores.check_store import certified_check_for
 from powerhead.kinematics.inverse import leg_lengths
 from powerhead.limits.checks.attitude_map import FAMILIES, attitude_map, theta_reach
 from powerhead.limits.checks.exact_check import ExactCheck
@@ -77,7 +77,7 @@ def test_experiment_reconstruction_reproduces_the_papers_ranges() -> None:
 
 def test_envelope_sections_are_closed_loops_in_their_planes(tmp_path: Path) -> None:
     ws = compute_workspace(HEAD, "coarse")
-    from powerhead.app.workspace_export import envelope_mesh
+    from powerhead.app.files.workspace_export import envelope_mesh
 
     mesh = envelope_mesh(ws)
     levels = np.array([1.0, 1.1])
@@ -189,7 +189,7 @@ def test_a_section_with_a_hole_fills_only_the_ring() -> None:
     from matplotlib.figure import Figure
     from matplotlib.patches import PathPatch
 
-    from powerhead.app.plots import _region_path
+    from powerhead.app.reports.plots import _region_path
 
     outer = np.array([[0.0, 0.0], [0.0, 4.0], [4.0, 4.0], [4.0, 0.0]])  # clockwise
     hole = np.array([[1.0, 1.0], [1.0, 3.0], [3.0, 3.0], [3.0, 1.0]])  # clockwise too

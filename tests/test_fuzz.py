@@ -130,7 +130,7 @@ def _files(d: Path) -> dict[str, Path]:
 
     f["bad_inertia"].write_text(urdf_string(Head()).replace('ixx="', 'ixx="abc', 1))
     # The most rows a table may have (read, and checked, under the memory limit), and more.
-    from powerhead.app.table_io import MAX_ROWS
+    from powerhead.app.files.table_io import MAX_ROWS
 
     row = "0.6269,0.8121,0.8123\n"
     f["legs_max"].write_text("q1,q2,q3\n" + row * MAX_ROWS)
@@ -358,7 +358,7 @@ def _cases(f: dict[str, Path], d: Path) -> list[tuple[str, list[str], set[int]]]
 def _run(argv: list[str], cwd: Path) -> tuple[int, str, str]:
     try:
         proc = subprocess.run(
-            [sys.executable, "-m", "powerhead.app.cli_entry", *argv],
+            [sys.executable, "-m", "powerhead.app.cli", *argv],
             cwd=cwd,
             capture_output=True,
             text=True,

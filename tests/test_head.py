@@ -127,7 +127,7 @@ def test_csv_columns_read_back_as_written() -> None:
 
     import numpy as np
 
-    from powerhead.app.table_io import format_csv
+    from powerhead.app.files.table_io import format_csv
 
     rng = np.random.default_rng(0)
     n = 400
@@ -161,8 +161,8 @@ def test_csv_fixed_decimals_are_the_values_rounded(decimals: int) -> None:
 
     import numpy as np
 
-    from powerhead.app import table_io
-    from powerhead.app.table_io import format_csv
+    from powerhead.app.files import table_io
+    from powerhead.app.files.table_io import format_csv
 
     rng = np.random.default_rng(decimals)
     n = 3000
@@ -218,7 +218,7 @@ def test_json_is_indented_when_small_and_compact_when_large(
 
     import numpy as np
 
-    from powerhead.app import json_io
+    from powerhead.app.files import json_io
 
     data = {"a": np.array([1.0, np.nan, np.inf]), "b": np.arange(3), "c": np.array([True])}
     want = {"a": [1.0, None, None], "b": [0, 1, 2], "c": [True]}

@@ -13,7 +13,7 @@ import numpy as np
 from conftest import DATA
 
 from powerhead import kernels
-from powerhead.app.nc_check import check_nc_file
+from powerhead.app.external.nc_check import check_nc_file
 from powerhead.limits.paths.machine_kernel import machine_batch, machine_params
 from powerhead.robot.head import Head
 
@@ -25,7 +25,7 @@ CHILD = textwrap.dedent(
     import json, sys
     import numpy as np
     from powerhead import kernels
-    from powerhead.app.nc_check import check_nc_file
+    from powerhead.app.external.nc_check import check_nc_file
     from powerhead.limits.paths.machine_kernel import machine_batch, machine_params
     from powerhead.robot.head import Head
 

@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 
 from powerhead._atomic import TEMP_PREFIX
-from powerhead.app.output_dir import MANIFEST, verify
+from powerhead.app.files.output_dir import MANIFEST, verify
 
 COMMANDS = {
     "workspace": ["workspace", "--resolution", "coarse", "--quiet"],
@@ -29,7 +29,7 @@ COMMANDS = {
 
 def _cli(argv: list[str]) -> subprocess.Popen[bytes]:
     return subprocess.Popen(
-        [sys.executable, "-m", "powerhead.app.cli_entry", *argv],
+        [sys.executable, "-m", "powerhead.app.cli", *argv],
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
     )  # fmt: skip
 
@@ -62,7 +62,7 @@ def test_killed_runs_leave_no_lie(tmp_path: Path, name: str) -> None:
     if name == "workspace":
         assert (
             subprocess.run(
-                [sys.executable, "-m", "powerhead.app.cli_entry", *argv], capture_output=True
+                [sys.executable, "-m", "powerhead.app.cli", *argv], capture_output=True
             ).returncode
             == 0
         )
@@ -75,9 +75,7 @@ def test_killed_runs_leave_no_lie(tmp_path: Path, name: str) -> None:
         _files_are_whole(out)
         # Either the run finished (and its manifest holds) or the folder makes no claim.
         assert verify(out) or not (out / MANIFEST).exists()
-    rerun = subprocess.run(
-        [sys.executable, "-m", "powerhead.app.cli_entry", *argv], capture_output=True
-    )
+    rerun = subprocess.run([sys.executable, "-m", "powerhead.app.cli", *argv], capture_output=True)
     assert rerun.returncode == 0, rerun.stderr[-400:]
     assert verify(out)
     assert not list(out.rglob(f"{TEMP_PREFIX}*")), "temporary files left after the rerun"
@@ -105,7 +103,7 @@ def test_killing_nc_leaves_no_interpreter_and_no_file(tmp_path: Path, sig: int) 
     program.write_text("G21\no100 while [1]\n#1 = [#1 + 1]\no100 endwhile\nM2\n")
     before = set(os.listdir(tempfile.gettempdir()))
     proc = subprocess.Popen(
-        [sys.executable, "-m", "powerhead.app.cli_entry", "nc", str(program)],
+        [sys.executable, "-m", "powerhead.app.cli", "nc", str(program)],
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
     )  # fmt: skip
     deadline = time.monotonic() + 60

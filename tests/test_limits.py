@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from powerhead.app.check_store import SHIPPED, certified_check_for, stored_form
 from powerhead.app.cli import main
-from powerhead.app.paper_tables import read_paper_table
+from powerhead.app.files.paper_tables import read_paper_table
+from powerhead.app.stores.check_store import SHIPPED, certified_check_for, stored_form
 from powerhead.kinematics.inverse import leg_lengths
 from powerhead.limits.certificate.fit import FitSettings, fit_check, sample_boundary, settings_for
 from powerhead.limits.certificate.proof import prove

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from powerhead.app.cli import main
-from powerhead.app.output_dir import verify
+from powerhead.app.files.output_dir import verify
 from powerhead.kinematics.machine_kinematics import machine_forward, machine_inverse
 from powerhead.limits.checks.exact_check import ExactCheck
 from powerhead.limits.controller.linuxcnc import linuxcnc_files

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from powerhead.app.nc_check import check_nc_file
+from powerhead.app.external.nc_check import check_nc_file
 from powerhead.constraints.margins import margins_of
 from powerhead.kinematics.attitude import attitude_from_nutation, nutation_from_attitude
 from powerhead.kinematics.machine_kinematics import machine_inverse

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from powerhead.app.nc_check import check_nc_file
+from powerhead.app.external.nc_check import check_nc_file
 from powerhead.limits.paths.nc_program import ProgramResult
 from powerhead.robot.head import Head
 from tests.linuxcnc_machine import Run, register, runs, unavailable

@@ -14,9 +14,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from powerhead.app.commands.nc import verdict_of
-from powerhead.app.nc_check import check_nc_file
-from powerhead.app.rs274 import parse_tool_table, tool_diameters, tool_table
+from powerhead.app.cli.commands.nc import verdict_of
+from powerhead.app.external.nc_check import check_nc_file
+from powerhead.app.external.rs274 import parse_tool_table, tool_diameters, tool_table
 from powerhead.exceptions import InputError
 from powerhead.kinematics.machine_kinematics import machine_inverse
 from powerhead.limits.controller.tool_table import TOOL_TABLE

@@ -13,8 +13,8 @@ import pytest
 from conftest import DATA
 
 from powerhead.app.cli import main
-from powerhead.app.nc_check import check_nc_file
-from powerhead.app.rs274 import interpret, numbered, read_tool_table
+from powerhead.app.external.nc_check import check_nc_file
+from powerhead.app.external.rs274 import interpret, numbered, read_tool_table
 from powerhead.exceptions import HeadDescriptionError, InputError
 from powerhead.kinematics.forward import forward_kinematics
 from powerhead.kinematics.machine_kinematics import machine_forward, machine_inverse
@@ -457,7 +457,7 @@ def test_a_dwell_adds_its_time_and_stops_the_blend(tmp_path: Path) -> None:
 def test_the_start_can_be_given_as_the_machines_joints(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    from powerhead.app.commands.nc import _start_joints
+    from powerhead.app.cli.commands.nc import _start_joints
     from powerhead.kinematics.machine_kinematics import machine_inverse
 
     # The joints LinuxCNC shows at a tilted pose give that pose back (by the FK).
@@ -480,7 +480,7 @@ def test_the_start_can_be_given_as_the_machines_joints(
 
 
 def test_lines_as_long_as_the_interpreter_reads_keep_their_line(tmp_path: Path) -> None:
-    from powerhead.app.rs274 import MAX_LINE
+    from powerhead.app.external.rs274 import MAX_LINE
 
     # 252 characters: what rs274 reads; numbering it would make it too long for rs274, so it
     # goes unnumbered after a numbered comment, and its move still carries line 3.
@@ -566,7 +566,7 @@ def test_rs274_output_is_buffered_and_unchanged(tmp_path: Path) -> None:
     import os
     import subprocess
 
-    from powerhead.app.rs274_buffering import buffering_library
+    from powerhead.app.external.rs274_buffering import buffering_library
 
     library = buffering_library()
     assert library is not None and library.is_file(), "a C compiler builds the library"
@@ -612,7 +612,7 @@ def test_program_arrays_and_moves_are_one_program() -> None:
 def test_a_long_program_checks_the_same_with_the_kernels_started_early(tmp_path: Path) -> None:
     """A program past WARM_UP_BYTES starts the compiled kernels while rs274 runs; the result
     is the one the check gives on its own."""
-    from powerhead.app import nc_check
+    from powerhead.app.external import nc_check
 
     k = np.arange(2600)
     body = [

@@ -12,7 +12,7 @@ import pytest
 from conftest import DATA
 
 from powerhead.app.cli import main
-from powerhead.app.output_dir import MANIFEST, output_directory, verify
+from powerhead.app.files.output_dir import MANIFEST, output_directory, verify
 from powerhead.exceptions import InputError
 
 

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from powerhead.app.cli import main
-from powerhead.app.report import render_markdown
+from powerhead.app.reports.report import render_markdown
 
 
 def test_report_files(report_dir: Path) -> None:
@@ -31,7 +31,7 @@ def test_report_files(report_dir: Path) -> None:
     for rel in summary["files"].values():
         assert f'href="{rel}"' in index
     # Every picture is shown once, each with a caption that says what it shows.
-    from powerhead.app.report import FIGURE_CAPTIONS
+    from powerhead.app.reports.report import FIGURE_CAPTIONS
 
     pngs = [rel for rel in summary["files"].values() if rel.endswith(".png")]
     for rel in pngs:
@@ -94,7 +94,7 @@ def test_failed_cross_validation_is_said_first() -> None:
 def test_report_exit_status_follows_the_cross_validation(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    import powerhead.app.report as report
+    import powerhead.app.reports.report as report
 
     monkeypatch.setattr(report, "COAL_BOUND", 0.0)  # an impossible bound: the comparison fails
     assert (

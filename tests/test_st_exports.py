@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 from st_eval import Program, parse
 
-from powerhead.app.check_store import certified_check_for
+from powerhead.app.stores.check_store import certified_check_for
 from powerhead.limits.checks.box import PAPER_BOX
 from powerhead.limits.checks.certified_check import CertifiedCheck
 from powerhead.limits.checks.exact_check import ExactCheck

@@ -174,7 +174,7 @@ def test_live_mode_binds_loopback_and_cleans_up(stop: str) -> None:
     cmd = [
         sys.executable,
         "-m",
-        "powerhead.app.cli_entry",
+        "powerhead.app.cli",
         "view",
         "--seconds",
         "30" if stop != "timeout" else "3",
@@ -218,9 +218,9 @@ def test_live_mode_binds_loopback_and_cleans_up(stop: str) -> None:
 
 def _is_meshcat_server(pid: int) -> bool:
     try:
-        return "powerhead.app.meshcat_server" in Path(f"/proc/{pid}/cmdline").read_bytes().decode(
-            errors="replace"
-        )
+        return "powerhead.app.browser.meshcat_server" in Path(
+            f"/proc/{pid}/cmdline"
+        ).read_bytes().decode(errors="replace")
     except OSError:
         return False
 

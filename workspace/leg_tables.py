@@ -3,7 +3,7 @@
 Table 2: Q = q1 + q2 + q3, its max and min over ψ ∈ [0°, 360°), per (z_platform, θ).
 Table 3: Q', the largest difference between two legs over ψ, per (z_platform, θ).
 The thresholds of the paper's check (:mod:`powerhead.limits.checks.thresholds`) are taken from
-them; :mod:`powerhead.app.paper_tables` sets them beside the paper's printed values.
+them; :mod:`powerhead.app.files.paper_tables` sets them beside the paper's printed values.
 """
 
 from __future__ import annotations

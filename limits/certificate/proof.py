@@ -162,6 +162,16 @@ def prove(
     volume = float(np.prod(2 * h0)) * len(cells)
     if open_cells is not None:
         cells, h = open_cells
+        if time.perf_counter() > deadline:  # no time to resume: all of them stay open
+            return {
+                "proven": False,
+                "stopped_by": "time",
+                "cells_checked": 0,
+                "seconds": 0.0,
+                "unsettled": len(cells),
+                "unsettled_volume_fraction": float(np.prod(2 * h, axis=1).sum()) / volume,
+                "unsettled_cells": (cells, h),
+            }
     start = time.perf_counter()
     code = np.empty(len(cells), dtype=np.int64)
     settle_cells(p, geo, ct, cells, h, code)

@@ -1,6 +1,6 @@
 """Canonical machining calls (LinuxCNC's canonical interface) → the moves of a program.
 
-An interpreter adapter (``powerhead.app.rs274``) yields :class:`CanonicalCall` values; this module
+An interpreter adapter (``powerhead.app.external.rs274``) yields :class:`CanonicalCall` values; this module
 turns them into :class:`Move` values in the world coordinates of the machine (X, Y, Z in mm of
 the work frame, A, B in degrees), as LinuxCNC moves them:
 

@@ -18,8 +18,8 @@ from powerhead._atomic import write_text_atomic
 from powerhead.app.design.metrics import design_head
 from powerhead.app.design.spec import METRICS, DesignSpec
 from powerhead.app.design.sweep import pareto_rows
-from powerhead.app.plots import save
-from powerhead.app.table_io import write_columns
+from powerhead.app.files.table_io import write_columns
+from powerhead.app.reports.plots import save
 from powerhead.robot import head_file
 
 #: How many of the front's designs are written as head files.

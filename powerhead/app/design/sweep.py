@@ -27,7 +27,7 @@ from distributed.diagnostics.plugin import WorkerPlugin
 
 from powerhead.app.design.metrics import design_id, evaluate_design, warm
 from powerhead.app.design.spec import METRICS, DesignSpec
-from powerhead.app.reaper import Scratch
+from powerhead.app.files.reaper import Scratch
 from powerhead.exceptions import InputError
 
 #: The results file: one row per design, appended as results arrive.
@@ -224,7 +224,7 @@ class Engine:
     @classmethod
     def start(cls, scheduler: str | None, workers: int | None) -> Engine:
         """Connect to ``scheduler``, or start a local cluster of ``workers`` processes whose
-        scratch folder goes with it however this process ends (:class:`~powerhead.app.reaper.Scratch`)."""
+        scratch folder goes with it however this process ends (:class:`~powerhead.app.files.reaper.Scratch`)."""
         import dask
         from distributed import Client, LocalCluster
 

@@ -1,0 +1,104 @@
+"""Options and helpers shared by the subcommands: the head file, the pose, JSON output."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from typing import Any
+
+from powerhead.app.cli.arguments import NUMBER
+from powerhead.app.cli.paths import input_file
+from powerhead.app.files.json_io import to_jsonable
+from powerhead.exceptions import InputError
+from powerhead.kinematics.inverse import resolve_pose
+from powerhead.robot import head_file
+from powerhead.robot.head import Head
+
+
+def add_head_option(parser: argparse.ArgumentParser) -> None:
+    """``--head FILE``: a TOML head description (default: the paper's head)."""
+    parser.add_argument(
+        "--head",
+        type=input_file,
+        metavar="FILE",
+        help="head description (TOML); default: the paper's head",
+    )
+
+
+def load_head(args: argparse.Namespace) -> Head:
+    """The head named by ``--head``, or the paper's."""
+    if args.head is None:
+        return Head()
+    return head_file.load(args.head)
+
+
+def add_pose_options(parser: argparse.ArgumentParser) -> None:
+    """POSE: ``--z-platform M`` or ``--z-tool M``, and ``--theta-deg``/``--psi-deg``
+    (or ``--alpha-deg``/``--beta-deg``, the attitude of Eq. 2)."""
+    group = parser.add_argument_group("pose (give one height and one attitude)")
+    group.add_argument("--z-platform", type=NUMBER, metavar="M", help="height of O' in m")
+    group.add_argument("--z-tool", type=NUMBER, metavar="M", help="height of the tool point in m")
+    group.add_argument("--theta-deg", type=NUMBER, metavar="D", help="nutation θ in degrees")
+    group.add_argument("--psi-deg", type=NUMBER, metavar="D", help="precession ψ in degrees")
+    group.add_argument("--alpha-deg", type=NUMBER, metavar="D", help="α of Eq. (2) in degrees")
+    group.add_argument("--beta-deg", type=NUMBER, metavar="D", help="β of Eq. (2) in degrees")
+
+
+def has_pose(args: argparse.Namespace) -> bool:
+    """Whether any pose option was given."""
+    return any(
+        getattr(args, k) is not None
+        for k in ("z_platform", "z_tool", "theta_deg", "psi_deg", "alpha_deg", "beta_deg")
+    )
+
+
+def pose_from_args(head: Head, args: argparse.Namespace) -> tuple[float, float, float]:
+    """(z_platform [m], θ [rad], ψ [rad]) from the POSE options; InputError when incomplete."""
+    if (args.z_platform is None) == (args.z_tool is None):
+        raise InputError("pose", None, "give exactly one of --z-platform and --z-tool")
+    nutation = args.theta_deg is not None or args.psi_deg is not None
+    attitude = args.alpha_deg is not None or args.beta_deg is not None
+    if nutation == attitude:
+        raise InputError(
+            "pose", None, "give --theta-deg and --psi-deg, or --alpha-deg and --beta-deg"
+        )
+    kwargs: dict[str, Any] = {"z_platform": args.z_platform, "z_tool": args.z_tool}
+    if nutation:
+        if args.theta_deg is None or args.psi_deg is None:
+            raise InputError("pose", None, "give both --theta-deg and --psi-deg")
+        kwargs["theta"] = math.radians(args.theta_deg)
+        kwargs["psi"] = math.radians(args.psi_deg)
+    else:
+        if args.alpha_deg is None or args.beta_deg is None:
+            raise InputError("pose", None, "give both --alpha-deg and --beta-deg")
+        kwargs["alpha"] = math.radians(args.alpha_deg)
+        kwargs["beta"] = math.radians(args.beta_deg)
+    zp, th, ps = resolve_pose(head, **kwargs)
+    return float(zp[0]), float(th[0]), float(ps[0])
+
+
+def print_json(data: dict[str, Any]) -> None:
+    """Print ``data`` as indented JSON on stdout."""
+    json.dump(to_jsonable(data), sys.stdout, indent=2)
+    sys.stdout.write("\n")
+
+
+def add_box_options(parser: argparse.ArgumentParser) -> None:
+    """``--z-platform-range A B`` and ``--theta-max-deg D``: the operating box to protect."""
+    parser.add_argument(
+        "--z-platform-range", type=NUMBER, nargs=2, metavar=("A", "B"), help="z_platform range, m"
+    )
+    parser.add_argument("--theta-max-deg", type=NUMBER, metavar="D", help="largest θ, degrees")
+
+
+def box_from_args(args: argparse.Namespace) -> Any:
+    """The OperatingBox of the box options (the whole workspace when none is given)."""
+    from powerhead.limits.checks.box import OperatingBox
+
+    z = args.z_platform_range
+    theta = None if args.theta_max_deg is None else math.radians(args.theta_max_deg)
+    if z is None:
+        return OperatingBox(theta_max=theta)
+    return OperatingBox(z[0], z[1], theta)

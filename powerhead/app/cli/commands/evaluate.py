@@ -1,0 +1,87 @@
+"""``powerhead evaluate``: every cheap check judged against the exact one, speed included."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from powerhead.app.cli.arguments import SAMPLES, SEED
+from powerhead.app.cli.commands.common import (
+    add_box_options,
+    add_head_option,
+    box_from_args,
+    load_head,
+    print_json,
+)
+from powerhead.app.stores.check_store import certified_check_for
+from powerhead.exceptions import InputError
+from powerhead.limits.checks.check import Check
+from powerhead.limits.checks.evaluation import evaluate
+from powerhead.limits.checks.paper_check import PaperCheck
+
+
+def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    p = sub.add_parser(
+        "evaluate",
+        help="measure the paper check and the certified check against the exact one",
+        description="Sample poses over and around the workspace (z_platform 0.50-0.85 m, "
+        "θ 0-55°, ψ 0-360°) and report, per check, true/false accepts and rejects, the worst "
+        "false accept, the largest θ accepted and the speed.",
+    )
+    add_head_option(p)
+    add_box_options(p)
+    p.add_argument("--samples", type=SAMPLES, default=1_000_000, metavar="N")
+    p.add_argument("--seed", type=SEED, default=0, metavar="S")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.samples < 1000:
+        raise InputError("--samples", args.samples, "must be >= 1000")
+    head = load_head(args)
+    box = box_from_args(args)
+    checks: dict[str, Check] = {
+        "paper": PaperCheck.for_head(head, box),
+        "certified": certified_check_for(head, box),
+    }
+    report = evaluate(head, checks, box, n=args.samples, seed=args.seed)
+    if args.json:
+        print_json(report)
+        return 0
+    print(render(report))
+    return 0
+
+
+def render(report: dict[str, Any]) -> str:
+    """The evaluation as text, with a plain verdict on the paper's check."""
+    lines = [
+        f"{report['samples']} poses (seed {report['seed']}), {report['feasible_samples']} feasible; "
+        f"protected set: {report['protected_set']}",
+        f"  exact check: {report['exact']['samples_per_s']:.3g} samples/s",
+    ]
+    for name in ("paper", "certified"):
+        e = report[name]
+        lines.append(
+            f"  {name:<9} accepts {e['true_accepts'] + e['false_accepts']}: false accepts {e['false_accepts']}, "
+            f"false rejects {e['false_rejects']} ({100 * e['false_reject_rate_of_feasible']:.2f} % of feasible), "
+            f"max θ accepted {e['max_theta_accepted_deg']:.2f}°, {e['samples_per_s']:.3g} samples/s "
+            f"({e['exact_cost_ratio']:.1f}x the exact check)"
+        )
+        worst = e.get("worst_false_accept")
+        if worst:
+            lines.append(
+                f"    worst false accept: z_platform {worst['z_platform']:.4f} m, θ {worst['theta_deg']:.2f}°, "
+                f"ψ {worst['psi_deg']:.1f}° breaks {worst['constraint']} by {-worst['margin']:.4g} {worst['units']}"
+            )
+    paper = report["paper"]
+    if paper["false_accepts"]:
+        lines.append(
+            f"  VERDICT: the paper's check accepts {paper['false_accepts']} poses outside the protected set; "
+            "it does not by itself protect the head's limits."
+        )
+    lines.append(
+        f"  speed: the paper's check is {paper['speedup_vs_exact_percent']:.2f} % faster than the exact check here "
+        f"(the paper claims {paper['paper_claim_percent']} % against its inverse-solution judgement)."
+    )
+    return "\n".join(lines)

@@ -1,0 +1,96 @@
+"""An NC program file, checked: LinuxCNC's interpreter, then the dense check of every move."""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Sequence
+from pathlib import Path
+
+from powerhead.app.external.rs274 import interpret
+from powerhead.app.stores.axis_store import axis_limits_for
+from powerhead.limits.checks.check import Check
+from powerhead.limits.paths.axis_limits import AxisLimits
+from powerhead.limits.paths.canonical import CanonicalCalls, program_from_calls
+from powerhead.limits.paths.nc_program import ProgramResult, check_program
+from powerhead.robot.head import Head
+from powerhead.robot.machine import Machine
+
+
+def check_nc_file(
+    program: str | Path,
+    head: Head | None = None,
+    machine: Machine | None = None,
+    *,
+    step_mm: float = 1.0,
+    step_deg: float = 0.5,
+    methods: Sequence[str] = (),
+    tool_lengths_mm: dict[int, float] | None = None,
+    start: tuple[float, float, float, float, float] | None = None,
+    subroutine_path: tuple[Path, ...] = (),
+    tool_diameters_mm: dict[int, float] | None = None,
+) -> ProgramResult:
+    """Check the G-code file ``program`` on ``head`` (default: the paper's) and ``machine``
+    (default: :class:`~powerhead.robot.machine.Machine`); ``methods`` names leg-length checks
+    ("paper", "certified", "exact") whose verdicts along the program are reported too; the
+    first move starts at ``start`` (X, Y, Z mm, A, B deg; default the home pose, the origin);
+    subroutine files are looked for in ``subroutine_path``, then beside the program; tool
+    lengths and diameters (cutter compensation) are in mm.
+
+    Raises:
+        InputError: a missing file, the interpreter stopping on an error in the program, a
+            step that is not positive or is absurdly small.
+        ToolMissingError: rs274 is not installed (the message says how to install it).
+        ToolTimeoutError: the interpreter ran past its time limit.
+    """
+    head = head or Head()
+    machine = machine or Machine()
+    limits = axis_limits_for(head, machine)
+    warm = _warm_up(head, machine, limits) if _is_long(Path(program)) else None
+    try:
+        calls = interpret(Path(program), tool_lengths_mm, subroutine_path, tool_diameters_mm)
+        moves = program_from_calls(calls, start)
+        checks: dict[str, Check] = {}
+        if methods:
+            from powerhead.app.stores.check_store import check_for
+
+            checks = {m: check_for(m, head) for m in dict.fromkeys(methods)}
+    finally:
+        if warm is not None:  # never left compiling while this process ends
+            warm.join()
+    return check_program(head, machine, moves, step_mm, step_deg, checks, limits)
+
+
+#: Programs of at least this many bytes (about 2 000 lines) start the compiled kernels while
+#: the interpreter runs: they will need them (:data:`~powerhead.limits.paths.nc_program.
+#: PYTHON_SAMPLES`), and loading them takes about a second.
+WARM_UP_BYTES = 64 * 1024
+
+
+def _is_long(program: Path) -> bool:
+    try:
+        return program.stat().st_size >= WARM_UP_BYTES
+    except OSError:
+        return False  # interpret() reports the file
+
+
+def _warm_up(head: Head, machine: Machine, limits: AxisLimits) -> threading.Thread:
+    """A thread that switches numba on and loads the check's kernels, by checking a two-move
+    program, while this process waits for the interpreter (another process, on another core)."""
+    from powerhead.kernels import switch_on
+
+    calls = CanonicalCalls(
+        (1, 2, 3),
+        ("SET_FEED_RATE", "STRAIGHT_FEED", "STRAIGHT_FEED"),
+        ("1000", "1, 0, 0, 1, 0, 0", "0, 1, 0, 0, 1, 0"),
+    )
+
+    def run() -> None:
+        try:
+            switch_on()
+            check_program(head, machine, program_from_calls(calls), limits=limits)
+        except Exception:  # only a head start: the real check reports its errors
+            pass
+
+    thread = threading.Thread(target=run, name="powerhead-kernel-warm-up", daemon=True)
+    thread.start()
+    return thread
