@@ -26,7 +26,7 @@ from powerhead.collision.segment_distance import point_line_distance, segment_di
 from powerhead.kinematics.attitude import nutation_from_tilt, tilt_from_nutation
 from powerhead.kinematics.inverse import InverseSolution, solution_from_tilt
 from powerhead.robot.head import Head
-from powerhead.types import FloatArray
+from powerhead.types import FloatArray, Unit
 
 #: Constraint families, in the order of the rows for each leg.
 LEG_FAMILIES = ("q_min", "q_max", "theta_min", "theta_max", "alpha", "beta", "delta")
@@ -44,6 +44,21 @@ MARGIN_NAMES: tuple[str, ...] = (
     *(_TEMPLATES[fam].format(i=i) for fam in LEG_FAMILIES for i in (1, 2, 3)),
     "z_tool",
 )
+#: The unit of each family's rows.
+FAMILY_UNITS: dict[str, Unit] = {
+    "q_min": "m",
+    "q_max": "m",
+    "theta_min": "rad",
+    "theta_max": "rad",
+    "alpha": "rad",
+    "beta": "rad",
+    "delta": "m",
+}
+#: The unit of each of the 22 margins, by name (declared: never guessed from a name).
+MARGIN_UNITS: dict[str, Unit] = {
+    **{_TEMPLATES[fam].format(i=i): FAMILY_UNITS[fam] for fam in LEG_FAMILIES for i in (1, 2, 3)},
+    "z_tool": "m",
+}
 #: Family of each row (e.g. "delta" for delta2), to group the binding constraints.
 MARGIN_FAMILY: tuple[str, ...] = (*(fam for fam in LEG_FAMILIES for _ in range(3)), "z_tool")
 

@@ -34,10 +34,10 @@ N_WORK = 24
 N_FK = 5
 #: Doubles of the geometry prefix of a parameter vector.
 N_GEOMETRY = 10
-_A, _B, _E, _L = 0, 1, 2, 3
-_RX, _RY = 4, 7  # cos φ_i, sin φ_i (3 each)
-_WQ, _WLX, _WLY, _WLZ, _WJ, _WC, _WK = 0, 3, 6, 9, 12, 21, 22
-_XZ, _XU, _XV, _XRES, _XIT = 0, 1, 2, 3, 4
+PG_A, PG_B, PG_E, PG_L = 0, 1, 2, 3
+PG_RX, PG_RY = 4, 7  # cos φ_i, sin φ_i (3 each)
+WK_Q, WK_LX, WK_LY, WK_LZ, WK_J, WK_C, WK_K = 0, 3, 6, 9, 12, 21, 22
+XS_Z, XS_U, XS_V, XS_RES, XS_IT = 0, 1, 2, 3, 4
 #: Samples per lockstep block in the parallel loop.
 _BLOCK = 256
 
@@ -45,55 +45,55 @@ _BLOCK = 256
 def fk_params(head: Head) -> FloatArray:
     """The geometry of a head as the kernels' parameter vector (m, and cos/sin φ_i)."""
     p = np.zeros(N_GEOMETRY)
-    p[_A], p[_B], p[_E], p[_L] = head.a, head.b, head.e, head.l
-    p[_RX : _RX + 3] = np.cos(head.phi)
-    p[_RY : _RY + 3] = np.sin(head.phi)
+    p[PG_A], p[PG_B], p[PG_E], p[PG_L] = head.a, head.b, head.e, head.l
+    p[PG_RX : PG_RX + 3] = np.cos(head.phi)
+    p[PG_RY : PG_RY + 3] = np.sin(head.phi)
     return p
 
 
 @kernel(cache=True, inline="always", error_model="numpy")
 def legs_into(p, z, u, v, wk):  # type: ignore[no-untyped-def]
     """Leg lengths (m) and leg vectors of the pose (z, u, v) into wk; returns 1."""
-    a = p[_A]
-    b = p[_B]
+    a = p[PG_A]
+    b = p[PG_B]
     c = math.sqrt(1.0 - u * u - v * v)
     k = 1.0 / (1.0 + c)
     for i in range(3):
-        rx = p[_RX + i]
-        ry = p[_RY + i]
+        rx = p[PG_RX + i]
+        ry = p[PG_RY + i]
         d = u * rx + v * ry
         lx = a * (k * (u * (v + d)) + c * rx) - b * rx
         ly = a * (k * (0.5 * (u * u - v * v) + v * d) + c * ry) - b * ry
         lz = z + a * (u * ry - v * rx)
-        wk[_WQ + i] = math.sqrt(lx * lx + ly * ly + lz * lz)
-        wk[_WLX + i] = lx
-        wk[_WLY + i] = ly
-        wk[_WLZ + i] = lz
-    wk[_WC] = c
-    wk[_WK] = k
+        wk[WK_Q + i] = math.sqrt(lx * lx + ly * ly + lz * lz)
+        wk[WK_LX + i] = lx
+        wk[WK_LY + i] = ly
+        wk[WK_LZ + i] = lz
+    wk[WK_C] = c
+    wk[WK_K] = k
     return 1
 
 
 @kernel(cache=True, inline="always", error_model="numpy")
 def legs2_into(p, z, u, v, wk):  # type: ignore[no-untyped-def]
     """Squared leg lengths (m²) and leg vectors of the pose (z, u, v) into wk; returns 1."""
-    a = p[_A]
-    b = p[_B]
+    a = p[PG_A]
+    b = p[PG_B]
     c = math.sqrt(1.0 - u * u - v * v)
     k = 1.0 / (1.0 + c)
     for i in range(3):
-        rx = p[_RX + i]
-        ry = p[_RY + i]
+        rx = p[PG_RX + i]
+        ry = p[PG_RY + i]
         d = u * rx + v * ry
         lx = a * (k * (u * (v + d)) + c * rx) - b * rx
         ly = a * (k * (0.5 * (u * u - v * v) + v * d) + c * ry) - b * ry
         lz = z + a * (u * ry - v * rx)
-        wk[_WQ + i] = lx * lx + ly * ly + lz * lz
-        wk[_WLX + i] = lx
-        wk[_WLY + i] = ly
-        wk[_WLZ + i] = lz
-    wk[_WC] = c
-    wk[_WK] = k
+        wk[WK_Q + i] = lx * lx + ly * ly + lz * lz
+        wk[WK_LX + i] = lx
+        wk[WK_LY + i] = ly
+        wk[WK_LZ + i] = lz
+    wk[WK_C] = c
+    wk[WK_K] = k
     return 1
 
 
@@ -101,9 +101,9 @@ def legs2_into(p, z, u, v, wk):  # type: ignore[no-untyped-def]
 def jacobian_into(p, u, v, wk):  # type: ignore[no-untyped-def]
     """½·∂|L_i|²/∂(z, u, v) = L_i·∂L_i/∂(z, u, v) (m, m², m²) at the pose whose leg vectors
     ``legs2_into`` left in wk, into wk; returns 1."""
-    a = p[_A]
-    c = wk[_WC]
-    k = wk[_WK]
+    a = p[PG_A]
+    c = wk[WK_C]
+    k = wk[WK_K]
     inv_c = 1.0 / c
     dc_u = -u * inv_c
     dc_v = -v * inv_c
@@ -111,21 +111,21 @@ def jacobian_into(p, u, v, wk):  # type: ignore[no-untyped-def]
     dk_u = kk * u
     dk_v = kk * v
     for i in range(3):
-        rx = p[_RX + i]
-        ry = p[_RY + i]
+        rx = p[PG_RX + i]
+        ry = p[PG_RY + i]
         d = u * rx + v * ry
         px = u * (v + d)
         py = 0.5 * (u * u - v * v) + v * d
-        lx = wk[_WLX + i]
-        ly = wk[_WLY + i]
-        lz = wk[_WLZ + i]
+        lx = wk[WK_LX + i]
+        ly = wk[WK_LY + i]
+        lz = wk[WK_LZ + i]
         dlx_u = a * (dk_u * px + k * (v + d + u * rx) + dc_u * rx)
         dlx_v = a * (dk_v * px + k * u * (1.0 + ry) + dc_v * rx)
         dly_u = a * (dk_u * py + k * (u + v * rx) + dc_u * ry)
         dly_v = a * (dk_v * py + k * (d - v + v * ry) + dc_v * ry)
-        wk[_WJ + 3 * i] = lz
-        wk[_WJ + 3 * i + 1] = lx * dlx_u + ly * dly_u + lz * a * ry
-        wk[_WJ + 3 * i + 2] = lx * dlx_v + ly * dly_v - lz * a * rx
+        wk[WK_J + 3 * i] = lz
+        wk[WK_J + 3 * i + 1] = lx * dlx_u + ly * dly_u + lz * a * ry
+        wk[WK_J + 3 * i + 2] = lx * dlx_v + ly * dly_v - lz * a * rx
     return 1
 
 
@@ -143,19 +143,19 @@ def _max3(a, b, c):  # type: ignore[no-untyped-def]
 def fk_start(p, q1, q2, q3, x):  # type: ignore[no-untyped-def]
     """Closed-form start of the FK into x (z, u, v; residual inf, 0 iterations); returns 0,
     or -1 when a leg is NaN, infinite or not > 0 (m)."""
-    x[_XZ] = math.nan
-    x[_XU] = math.nan
-    x[_XV] = math.nan
-    x[_XRES] = math.inf
-    x[_XIT] = 0.0
+    x[XS_Z] = math.nan
+    x[XS_U] = math.nan
+    x[XS_V] = math.nan
+    x[XS_RES] = math.inf
+    x[XS_IT] = 0.0
     if not (q1 > 0.0 and q2 > 0.0 and q3 > 0.0):
         return -1
     if not math.isfinite(q1 + q2 + q3):
         return -1
     mean = (q1 + q2 + q3) / 3.0
-    scale = 2.0 / (3.0 * p[_A])
-    su = (q1 - mean) * p[_RY] + (q2 - mean) * p[_RY + 1] + (q3 - mean) * p[_RY + 2]
-    sv = (q1 - mean) * p[_RX] + (q2 - mean) * p[_RX + 1] + (q3 - mean) * p[_RX + 2]
+    scale = 2.0 / (3.0 * p[PG_A])
+    su = (q1 - mean) * p[PG_RY] + (q2 - mean) * p[PG_RY + 1] + (q3 - mean) * p[PG_RY + 2]
+    sv = (q1 - mean) * p[PG_RX] + (q2 - mean) * p[PG_RX + 1] + (q3 - mean) * p[PG_RX + 2]
     u = scale * su
     v = -(scale * sv)
     s = math.sqrt(u * u + v * v)
@@ -163,13 +163,13 @@ def fk_start(p, q1, q2, q3, x):  # type: ignore[no-untyped-def]
         f = 0.9 / s
         u = u * f
         v = v * f
-    ab = p[_A] - p[_B]
+    ab = p[PG_A] - p[PG_B]
     z2 = mean * mean - ab * ab
     if z2 < 1e-6:
         z2 = 1e-6
-    x[_XZ] = math.sqrt(z2)
-    x[_XU] = u
-    x[_XV] = v
+    x[XS_Z] = math.sqrt(z2)
+    x[XS_U] = u
+    x[XS_V] = v
     return 0
 
 
@@ -180,40 +180,40 @@ def fk_step(p, q1, q2, q3, tol, wk, x):  # type: ignore[no-untyped-def]
     residual into x), -1 when the iteration broke down (non-finite, singular), else 0 after
     moving x by the Newton step (with the tilt pull-back). The legs' square roots are taken
     only where |L_i|² − q_i² ≤ 4·tol·q_i, without which no leg can be within ``tol``."""
-    z = x[_XZ]
-    u = x[_XU]
-    v = x[_XV]
+    z = x[XS_Z]
+    u = x[XS_U]
+    v = x[XS_V]
     legs2_into(p, z, u, v, wk)
-    d0 = wk[_WQ] - q1 * q1
-    d1 = wk[_WQ + 1] - q2 * q2
-    d2 = wk[_WQ + 2] - q3 * q3
+    d0 = wk[WK_Q] - q1 * q1
+    d1 = wk[WK_Q + 1] - q2 * q2
+    d2 = wk[WK_Q + 2] - q3 * q3
     if not math.isfinite(d0 + d1 + d2):
         return -1
     near = 4.0 * tol
     if abs(d0) <= near * q1 and abs(d1) <= near * q2 and abs(d2) <= near * q3:
-        l0 = math.sqrt(wk[_WQ])
-        l1 = math.sqrt(wk[_WQ + 1])
-        l2 = math.sqrt(wk[_WQ + 2])
+        l0 = math.sqrt(wk[WK_Q])
+        l1 = math.sqrt(wk[WK_Q + 1])
+        l2 = math.sqrt(wk[WK_Q + 2])
         res = _max3(abs(l0 - q1), abs(l1 - q2), abs(l2 - q3))
         if res <= tol:
-            wk[_WQ] = l0
-            wk[_WQ + 1] = l1
-            wk[_WQ + 2] = l2
-            x[_XRES] = res
+            wk[WK_Q] = l0
+            wk[WK_Q + 1] = l1
+            wk[WK_Q + 2] = l2
+            x[XS_RES] = res
             return 1
     jacobian_into(p, u, v, wk)
     r0 = 0.5 * d0
     r1 = 0.5 * d1
     r2 = 0.5 * d2
-    ja = wk[_WJ]
-    jb = wk[_WJ + 1]
-    jc = wk[_WJ + 2]
-    jd = wk[_WJ + 3]
-    je = wk[_WJ + 4]
-    jf = wk[_WJ + 5]
-    jg = wk[_WJ + 6]
-    jh = wk[_WJ + 7]
-    ji = wk[_WJ + 8]
+    ja = wk[WK_J]
+    jb = wk[WK_J + 1]
+    jc = wk[WK_J + 2]
+    jd = wk[WK_J + 3]
+    je = wk[WK_J + 4]
+    jf = wk[WK_J + 5]
+    jg = wk[WK_J + 6]
+    jh = wk[WK_J + 7]
+    ji = wk[WK_J + 8]
     co0 = je * ji - jf * jh
     co1 = jf * jg - jd * ji
     co2 = jd * jh - je * jg
@@ -235,10 +235,10 @@ def fk_step(p, q1, q2, q3, tol, wk, x):  # type: ignore[no-untyped-def]
         vn = vn * shrink
     if not (math.isfinite(zn) and math.isfinite(un) and math.isfinite(vn)):
         return -1
-    x[_XZ] = zn
-    x[_XU] = un
-    x[_XV] = vn
-    x[_XIT] = x[_XIT] + 1.0
+    x[XS_Z] = zn
+    x[XS_U] = un
+    x[XS_V] = vn
+    x[XS_IT] = x[XS_IT] + 1.0
     return 0
 
 
@@ -249,18 +249,18 @@ def fk_finish(p, q1, q2, q3, status, tol, sin_wm, wk, x):  # type: ignore[no-unt
     leg within ``tol`` m, z > 0, |s| < ``sin_wm``), else 0. Unless it converged, the legs of
     the last pose and their residual (inf when not finite) are computed into wk and x."""
     if status != 1:
-        legs_into(p, x[_XZ], x[_XU], x[_XV], wk)
-        res = _max3(abs(wk[_WQ] - q1), abs(wk[_WQ + 1] - q2), abs(wk[_WQ + 2] - q3))
+        legs_into(p, x[XS_Z], x[XS_U], x[XS_V], wk)
+        res = _max3(abs(wk[WK_Q] - q1), abs(wk[WK_Q + 1] - q2), abs(wk[WK_Q + 2] - q3))
         if not math.isfinite(res):
             res = math.inf
-        x[_XRES] = res
+        x[XS_RES] = res
         if status == -1:
             return 0
         if not res <= tol:
             return 0
-    if not x[_XZ] > 0.0:
+    if not x[XS_Z] > 0.0:
         return 0
-    if not math.sqrt(x[_XU] * x[_XU] + x[_XV] * x[_XV]) < sin_wm:
+    if not math.sqrt(x[XS_U] * x[XS_U] + x[XS_V] * x[XS_V]) < sin_wm:
         return 0
     return 1
 
@@ -285,11 +285,11 @@ def fk_solve_from(p, q1, q2, q3, z, u, v, tol, max_iter, sin_wm, wk, x):  # type
     """:func:`fk_solve` started from the pose (z, u, v) instead of the closed form: for legs
     close to those of a pose just solved (a probe, a braking point), Newton needs fewer steps.
     A NaN, infinite or non-positive leg is not solved (0)."""
-    x[_XZ] = z
-    x[_XU] = u
-    x[_XV] = v
-    x[_XRES] = math.inf
-    x[_XIT] = 0.0
+    x[XS_Z] = z
+    x[XS_U] = u
+    x[XS_V] = v
+    x[XS_RES] = math.inf
+    x[XS_IT] = 0.0
     status = 0
     if not (q1 > 0.0 and q2 > 0.0 and q3 > 0.0 and math.isfinite(q1 + q2 + q3)):
         status = -1
@@ -312,10 +312,10 @@ def fk_block(p, q, lo, hi, tol, max_iter, qmin, qmax, st, xs):  # type: ignore[n
     on any leg is not solved (status -2). Per lane j = k − lo: st[j] the status
     :func:`fk_finish` takes; xs[:, j] the FK result (z, u, v, residual, steps). The tests hold
     it bit for bit to :func:`fk_solve`."""
-    a = p[_A]
-    b = p[_B]
-    rx0, rx1, rx2 = p[_RX], p[_RX + 1], p[_RX + 2]
-    ry0, ry1, ry2 = p[_RY], p[_RY + 1], p[_RY + 2]
+    a = p[PG_A]
+    b = p[PG_B]
+    rx0, rx1, rx2 = p[PG_RX], p[PG_RX + 1], p[PG_RX + 2]
+    ry0, ry1, ry2 = p[PG_RY], p[PG_RY + 1], p[PG_RY + 2]
     m = hi - lo
     mt2 = MAX_TILT * MAX_TILT
     near = 4.0 * tol
@@ -326,17 +326,17 @@ def fk_block(p, q, lo, hi, tol, max_iter, qmin, qmax, st, xs):  # type: ignore[n
     for j in range(m):
         q1, q2, q3 = q[lo + j, 0], q[lo + j, 1], q[lo + j, 2]
         Q1[j], Q2[j], Q3[j] = q1, q2, q3
-        x[_XZ] = math.nan
-        x[_XU] = math.nan
-        x[_XV] = math.nan
-        x[_XRES] = math.inf
-        x[_XIT] = 0.0
+        x[XS_Z] = math.nan
+        x[XS_U] = math.nan
+        x[XS_V] = math.nan
+        x[XS_RES] = math.inf
+        x[XS_IT] = 0.0
         status = -2
         if qmin <= q1 and q1 <= qmax and qmin <= q2 and q2 <= qmax:
             if qmin <= q3 and q3 <= qmax:
                 status = fk_start(p, q1, q2, q3, x)
         S[j] = status
-        Z[j], U[j], V[j], RES[j], IT[j] = x[_XZ], x[_XU], x[_XV], x[_XRES], x[_XIT]
+        Z[j], U[j], V[j], RES[j], IT[j] = x[XS_Z], x[XS_U], x[XS_V], x[XS_RES], x[XS_IT]
     for _ in range(max_iter):
         busy = 0
         for j in range(m):
@@ -448,7 +448,7 @@ def fk_block(p, q, lo, hi, tol, max_iter, qmin, qmax, st, xs):  # type: ignore[n
             break
     for j in range(m):
         st[j] = S[j]
-        xs[_XZ, j], xs[_XU, j], xs[_XV, j], xs[_XRES, j], xs[_XIT, j] = (
+        xs[XS_Z, j], xs[XS_U, j], xs[XS_V, j], xs[XS_RES, j], xs[XS_IT, j] = (
             Z[j],
             U[j],
             V[j],
@@ -469,7 +469,7 @@ def fk_lane(p, q, k, j, tol, sin_wm, st, xs, wk, x):  # type: ignore[no-untyped-
     if status == -2:
         return 0
     if status == 1:
-        legs_into(p, x[_XZ], x[_XU], x[_XV], wk)
+        legs_into(p, x[XS_Z], x[XS_U], x[XS_V], wk)
     return fk_finish(p, q[k, 0], q[k, 1], q[k, 2], status, tol, sin_wm, wk, x)
 
 
@@ -510,11 +510,11 @@ def fk_batch(p, q, tol, max_iter, sin_wm, x, converged):  # type: ignore[no-unty
             if st[j] == 1:  # fk_finish of a converged lane: the working-mode test alone
                 for f in range(N_FK):
                     row[f] = xs[f, j]
-                u, v = row[_XU], row[_XV]
-                converged[k] = row[_XZ] > 0.0 and math.sqrt(u * u + v * v) < sin_wm
+                u, v = row[XS_U], row[XS_V]
+                converged[k] = row[XS_Z] > 0.0 and math.sqrt(u * u + v * v) < sin_wm
             else:
                 converged[k] = fk_lane(p, q, k, j, tol, sin_wm, st, xs, wk, row) == 1
-            row[5], row[6] = nutation_of_tilt(row[_XU], row[_XV])
+            row[5], row[6] = nutation_of_tilt(row[XS_U], row[XS_V])
 
 
 @kernel(cache=True, parallel=True, error_model="numpy")

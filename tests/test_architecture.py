@@ -268,3 +268,62 @@ def test_the_application_is_in_rooms() -> None:
     for room in rooms:
         assert f"| `powerhead.app.{room}` |" in doc, room
         assert (app / room / "__init__.py").is_file(), room
+
+
+def test_every_margin_declares_its_unit() -> None:
+    """Each table of margins declares its rows' units beside their names; the lookup reads
+    those declarations and refuses a name none declares (no unit is guessed from a name)."""
+    from powerhead.constraints.margins import MARGIN_NAMES, MARGIN_UNITS
+    from powerhead.exceptions import InternalError
+    from powerhead.limits.checks.box import BOX_NAMES, BOX_UNITS
+    from powerhead.limits.checks.check import margin_unit
+    from powerhead.limits.paths.nc_program import MACHINE_NAMES, MACHINE_UNITS, NC_NAMES, unit_of
+
+    assert list(MARGIN_UNITS) == list(MARGIN_NAMES) and list(BOX_UNITS) == list(BOX_NAMES)
+    assert list(MACHINE_UNITS) == list(MACHINE_NAMES)
+    assert [margin_unit(n) for n in ("q1_min", "theta2_max", "alpha3", "delta1", "z_tool")] == [
+        "m", "rad", "rad", "m", "m",
+    ]  # fmt: skip
+    assert margin_unit("box_theta_max") == "rad" and unit_of("q2_speed") == "m/s"
+    assert {unit_of(n) for n in NC_NAMES} == {"m", "rad", "m/s", "m/s2"}
+    for name in ("theta_fake", "q1_speed_max", ""):
+        with pytest.raises(InternalError, match="no declared unit"):
+            margin_unit(name)
+    source = (ROOT / "limits" / "checks" / "check.py").read_text(encoding="utf-8")
+    assert 'startswith(("theta"' not in source
+
+
+def test_no_private_name_is_imported_across_modules() -> None:
+    """A kernel's table offsets and helpers that another module uses are public names of the
+    module that owns the table (PG_A, WK_Q, GO_STATE...): no module imports another's
+    underscore names."""
+    found = []
+    for module, path in MODULES.items():
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("powerhead"):
+                private = [a.name for a in node.names if a.name.startswith("_")]
+                private = [n for n in private if not n.startswith("__")]
+                if private:
+                    found.append((module, node.module, private))
+    assert not found, found
+
+
+def test_kernel_tables_are_laid_out_once() -> None:
+    """Each kernel table's offsets are one set of named constants in the module that owns it,
+    distinct and inside the table's declared size."""
+    from powerhead.kinematics import fk_kernel as fk
+    from powerhead.limits.guard import guard_kernel as gk
+
+    tables = {
+        "PG_": (fk, fk.N_GEOMETRY),
+        "WK_": (fk, fk.N_WORK),
+        "XS_": (fk, fk.N_FK),
+        "GO_": (gk, gk.N_GUARD_OUT),
+        "G_": (gk, 8),
+    }
+    for prefix, (module, size) in tables.items():
+        offsets = {k: v for k, v in vars(module).items() if k.startswith(prefix) and k.isupper()}
+        assert offsets, prefix
+        values = list(offsets.values())
+        assert all(isinstance(v, int) and 0 <= v < size for v in values), (prefix, offsets)
+        assert len(set(values)) == len(values), (prefix, offsets)

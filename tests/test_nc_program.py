@@ -304,7 +304,7 @@ def test_without_the_interpreter_nc_says_how_to_install_it(
     monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
     monkeypatch.setenv("PATH", "/nonexistent")
-    assert main(["nc", str(NC / "helix.ngc")]) == 2
+    assert main(["nc", str(NC / "helix.ngc")]) == 4  # the set-up, not the input
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "apt-get install" in err[0] and "linuxcnc-uspace" in err[0]
     # The rest of powerhead works without it.

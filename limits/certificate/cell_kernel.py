@@ -5,7 +5,7 @@ centre's legs and margins come from the exact check's own kernels
 (:func:`~powerhead.kinematics.fk_kernel.legs_into`,
 :func:`~powerhead.limits.checks.exact_kernel.margins_into`); the certified check's tables are
 read from its table vector ``ct`` with the kernel's own interpolation
-(:func:`~powerhead.limits.checks.certified_kernel._bilerp`). The change of every quantity over
+(:func:`~powerhead.limits.checks.certified_kernel.bilerp`). The change of every quantity over
 the cell is bounded by the sup of its derivatives over the cell (θ⁺ = the cell's largest θ, h
 the half-widths); :mod:`powerhead.limits.certificate.proof` gives the bounds and why they hold.
 Code: 1 proven feasible, 2 proven rejected, 0 open.
@@ -18,7 +18,7 @@ import math
 import numpy as np
 
 from powerhead.kernels import kernel, prange
-from powerhead.kinematics.fk_kernel import _WLX, _WLY, _WLZ, _WQ, N_WORK, legs_into
+from powerhead.kinematics.fk_kernel import N_WORK, WK_LX, WK_LY, WK_LZ, WK_Q, legs_into
 from powerhead.limits.checks.certified_kernel import (
     CT_HEAD,
     CT_INNER,
@@ -30,7 +30,7 @@ from powerhead.limits.checks.certified_kernel import (
     CT_QMIN,
     CT_SLO,
     INV_SQRT_3_2,
-    _bilerp,
+    bilerp,
 )
 from powerhead.limits.checks.exact_kernel import N_MARGINS, margins_into
 
@@ -99,8 +99,8 @@ def rect_rejected(ct, u_lo, u_hi, v_lo, v_hi, r_lo, r_hi):  # type: ignore[no-un
                 t = t0 if a == 0 else t1
                 for b in range(2):
                     w = w0 if b == 0 else w1
-                    x = _bilerp(ct, o, row, t, w)
-                    y = _bilerp(ct, o2, row, t, w)
+                    x = bilerp(ct, o, row, t, w)
+                    y = bilerp(ct, o2, row, t, w)
                     r_max = max(r_max, x)
                     i_min = min(i_min, y)
                     d_max = max(d_max, x - y)
@@ -162,17 +162,17 @@ def settle_cell(p, geo, ct, z, th, ps, hz, ht, hp, wk, wk2, m, cb):  # type: ign
     feas = True
     tilt = 0.0
     for i in range(3):
-        q = wk[_WQ + i]
+        q = wk[WK_Q + i]
         if not (q - hz > move_a):
             feas = False
             tilt = 0.5 * math.pi
             continue
         # The leg direction turns by the z move's part across the leg (the leg is Θ_c from ez),
         # then by the rest: atan(h_z·sin Θ_c/(q − h_z)) + asin(move/(q − h_z)).
-        lh = math.sqrt(wk[_WLX + i] * wk[_WLX + i] + wk[_WLY + i] * wk[_WLY + i])
+        lh = math.sqrt(wk[WK_LX + i] * wk[WK_LX + i] + wk[WK_LY + i] * wk[WK_LY + i])
         phi_w = math.atan(hz * (lh / q) / (q - hz)) + math.asin(move_a / (q - hz))
         ang = phi_w + phi_r
-        tilt = max(tilt, math.acos(min(1.0, abs(wk[_WLZ + i]) / q)) + phi_w)
+        tilt = max(tilt, math.acos(min(1.0, abs(wk[WK_LZ + i]) / q)) + phi_w)
         if m[6 + i] - phi_w < ROUND_M or m[9 + i] - phi_w < ROUND_M:
             feas = False
         if m[12 + i] - ang < ROUND_M:
@@ -183,7 +183,7 @@ def settle_cell(p, geo, ct, z, th, ps, hz, ht, hp, wk, wk2, m, cb):  # type: ign
         elif m[15 + i] - ang / math.cos(lat) < ROUND_M:
             feas = False
         # δ: the z move translates S, P and A_i alike (B_i stays), changing δ by at most h_z;
-        # the rest moves the segments' ends by the non-z parts of ε_S, ε_P and ε_A.
+        # the rest moves the segments' ends by the non-z parts of ε_S, ε_P and εPG_A.
         if m[18 + i] - (max(eps_s, eps_p) + eps_a - hz) < ROUND_M:
             feas = False
     if m[21] - (hz + e * sin_t * ht) < ROUND_M:
@@ -194,15 +194,15 @@ def settle_cell(p, geo, ct, z, th, ps, hz, ht, hp, wk, wk2, m, cb):  # type: ign
         return 1
     # -- rejected: the check fails for every leg triple within eps of the cell's legs ----------
     eps = eps_a + LEG_SLOP
-    q1 = wk[_WQ]
-    q2 = wk[_WQ + 1]
-    q3 = wk[_WQ + 2]
+    q1 = wk[WK_Q]
+    q2 = wk[WK_Q + 1]
+    q3 = wk[WK_Q + 2]
     if not (math.isfinite(q1) and math.isfinite(q2) and math.isfinite(q3)):
         return 0
     lo = ct[CT_QMIN]
     hi = ct[CT_QMAX]
     for i in range(3):
-        q = wk[_WQ + i]
+        q = wk[WK_Q + i]
         if q + eps < lo or q - eps > hi:
             return 2
     s = (q1 + q2 + q3) / 3.0
@@ -228,7 +228,7 @@ def settle_cell(p, geo, ct, z, th, ps, hz, ht, hp, wk, wk2, m, cb):  # type: ign
         pc = ps + (hp if corner // 4 == 1 else -hp)
         stc = math.sin(tc)
         legs_into(p, zc, stc * math.cos(pc), stc * math.sin(pc), wk2)
-        sc = (wk2[_WQ] + wk2[_WQ + 1] + wk2[_WQ + 2]) / 3.0
+        sc = (wk2[WK_Q] + wk2[WK_Q + 1] + wk2[WK_Q + 2]) / 3.0
         s_min = min(s_min, sc)
         s_max = max(s_max, sc)
     s_min = max(s_min - rem, s - eps) - LEG_SLOP

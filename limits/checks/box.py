@@ -8,13 +8,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from powerhead.exceptions import InputError
-from powerhead.types import FloatArray
+from powerhead.types import FloatArray, Unit
 
 #: The smallest θ_max (rad) and z span (m) of a box: below them the box is degenerate.
 MIN_THETA = math.radians(0.1)
 MIN_SPAN = 1e-4
 #: Names of the box's three margins: z_platform above z_min, below z_max, θ below θ_max.
 BOX_NAMES = ("box_z_min", "box_z_max", "box_theta_max")
+#: The units of the box's margins.
+BOX_UNITS: dict[str, Unit] = {"box_z_min": "m", "box_z_max": "m", "box_theta_max": "rad"}
 
 
 @dataclass(frozen=True)

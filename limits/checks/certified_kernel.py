@@ -5,7 +5,7 @@ numba compiles these functions for Python (``CertifiedCheck.inside``, ``evaluate
 ``pieces``, which the proof's repair reads), and the code generator translates the same functions
 into C99 and Structured Text, with the check's table ``ct`` as a constant table. The proof's cell
 test (:mod:`powerhead.limits.certificate.cell_kernel`) reads the same table with the same
-interpolation (:func:`_bilerp`). So the proven check, the check that runs in Python and the check
+interpolation (:func:`bilerp`). So the proven check, the check that runs in Python and the check
 in the controller are one source.
 
 The check, on legs q1, q2, q3 (m):
@@ -47,7 +47,7 @@ _BLOCK = 512
 
 
 @kernel(cache=True, inline="always", error_model="numpy")
-def _bilerp(ct, node, stride, t, w):  # type: ignore[no-untyped-def]
+def bilerp(ct, node, stride, t, w):  # type: ignore[no-untyped-def]
     """Bilinear value at (t, w) ∈ [0, 1]² of the table cell whose first node is ct[node] (a
     row of the table is ``stride`` nodes long)."""
     a0 = ct[node] + w * (ct[node + 1] - ct[node])
@@ -100,8 +100,8 @@ def certified_eval(ct, q1, q2, q3, out):  # type: ignore[no-untyped-def]
     o = CT_HEAD + j * row + k
     t = u - j
     w = v - k
-    outer = _bilerp(ct, o, row, t, w)
-    inner = _bilerp(ct, o + int(ct[CT_INNER]), row, t, w)
+    outer = bilerp(ct, o, row, t, w)
+    inner = bilerp(ct, o + int(ct[CT_INNER]), row, t, w)
     out[3] = outer
     out[4] = inner
     if r > outer:
@@ -166,7 +166,7 @@ def certified_margins(ct, q1, q2, q3, pieces, m):  # type: ignore[no-untyped-def
 
 
 @kernel(cache=True, error_model="numpy")
-def _smallest(m):  # type: ignore[no-untyped-def]
+def smallest_reached(m):  # type: ignore[no-untyped-def]
     """The smallest of the margins m[0..3] that were reached; −inf for a NaN leg."""
     if not (m[0] == m[0]):
         return -math.inf
@@ -192,11 +192,11 @@ def certified_judge(ct, q1, q2, q3, q, h, first, inside, smallest):  # type: ign
         first[i] = pieces[i]
     for i in range(N_MARGINS):
         first[N_PIECES + i] = m[i]
-    margin = _smallest(m)
+    margin = smallest_reached(m)
     for k in range(q.shape[0]):
         inside[k] = certified_eval(ct, q[k, 0], q[k, 1], q[k, 2], pieces) == 1
         certified_margins(ct, q[k, 0], q[k, 1], q[k, 2], pieces, m)
-        smallest[k] = _smallest(m)
+        smallest[k] = smallest_reached(m)
     bits = 0
     if h > 0.0:
         bit = 1
@@ -208,7 +208,7 @@ def certified_judge(ct, q1, q2, q3, q, h, first, inside, smallest):  # type: ign
                 c = q3 + step if i == 2 else q3
                 ok = certified_eval(ct, a, b, c, pieces)
                 certified_margins(ct, a, b, c, pieces, m)
-                if ok == 1 or _smallest(m) > margin:
+                if ok == 1 or smallest_reached(m) > margin:
                     bits += bit
                 bit *= 2
     return decision + 2 * bits

@@ -24,15 +24,18 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Literal, NamedTuple, Protocol, runtime_checkable
+from typing import NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from powerhead.constraints.margins import MARGIN_UNITS
+from powerhead.exceptions import InternalError
+from powerhead.limits.checks.box import BOX_UNITS
+from powerhead.types import Unit as Unit
+
 #: The leg-length checks by name, as the command line spells them.
 METHODS = ("exact", "paper", "certified")
-
-Unit = Literal["m", "rad", "m/s", "m/s2"]
 
 
 @dataclass(frozen=True)
@@ -82,9 +85,16 @@ def format_margin(value: float, unit: Unit) -> str:
     return f"{1000.0 * value:.3f} mm"
 
 
-def angle_unit(name: str) -> Unit:
-    """The unit of a margin by its name: rad for joint-angle and tilt rows, m otherwise."""
-    return "rad" if name.startswith(("theta", "alpha", "beta", "box_theta")) else "m"
+def margin_unit(name: str, *declared: Mapping[str, Unit]) -> Unit:
+    """The unit of the margin ``name`` as its table declares it: the 22 Table 1 rows
+    (:data:`~powerhead.constraints.margins.MARGIN_UNITS`), the box's
+    (:data:`~powerhead.limits.checks.box.BOX_UNITS`), then the ``declared`` tables given (a
+    check's or the NC check's own rows). InternalError for a name no table declares: a unit is
+    never guessed from a name."""
+    for table in (MARGIN_UNITS, BOX_UNITS, *declared):
+        if name in table:
+            return table[name]
+    raise InternalError(f"the margin {name!r} has no declared unit")
 
 
 @runtime_checkable

@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 from powerhead.constraints.margins import constraint_margins
 from powerhead.kinematics.inverse import leg_lengths
 from powerhead.limits.checks.box import OperatingBox
-from powerhead.limits.checks.check import Check, angle_unit
+from powerhead.limits.checks.check import Check, margin_unit
 from powerhead.limits.checks.exact_check import EXACT_NAMES, ExactCheck
 from powerhead.robot.head import Head
 from powerhead.timing import best_seconds
@@ -76,7 +76,7 @@ def evaluate(
     # How far outside each sample is: its most negative margin (Table 1 rows and the box) and
     # that margin's row, a block at a time (memory O(block), not 27 rows of every sample).
     names = EXACT_NAMES
-    clear_at = np.array([CLEAR_ANGLE if angle_unit(n) == "rad" else CLEAR_LENGTH for n in names])
+    clear_at = np.array([CLEAR_ANGLE if margin_unit(n) == "rad" else CLEAR_LENGTH for n in names])
     smallest, row_of = np.empty(n), np.empty(n, dtype=np.intp)
     clear = np.empty(n, dtype=bool)
     for start in range(0, n, BLOCK):
@@ -130,7 +130,7 @@ def evaluate(
                 "q": samples.q[i].tolist(),
                 "constraint": names[row],
                 "margin": float(smallest[i]),
-                "units": angle_unit(names[row]),
+                "units": margin_unit(names[row]),
             }
         report[name] = entry
     if "paper" in report:

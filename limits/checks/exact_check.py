@@ -21,7 +21,7 @@ from powerhead.constraints.margins import MARGIN_NAMES, margins_of
 from powerhead.kinematics.fk_kernel import nutation_of_tilt
 from powerhead.kinematics.forward import forward_kinematics_numpy
 from powerhead.limits.checks.box import BOX_NAMES, OperatingBox
-from powerhead.limits.checks.check import CheckResult, Judgement, angle_unit
+from powerhead.limits.checks.check import CheckResult, Judgement, margin_unit
 from powerhead.robot.head import Head
 from powerhead.types import FloatArray
 
@@ -144,7 +144,7 @@ def _judge_kernel() -> tuple[Any, int]:
 
 
 #: Units of the exact check's margins, by name.
-EXACT_UNITS = {name: angle_unit(name) for name in EXACT_NAMES}
+EXACT_UNITS = {name: margin_unit(name) for name in EXACT_NAMES}
 
 
 def pose_of(out: Sequence[float]) -> dict[str, float]:

@@ -30,25 +30,25 @@ import numpy as np
 
 from powerhead.kernels import kernel, prange
 from powerhead.kinematics.fk_kernel import (
-    _A,
-    _B,
-    _E,
-    _L,
-    _RX,
-    _RY,
-    _WJ,
-    _WLX,
-    _WLY,
-    _WLZ,
-    _WQ,
-    _XU,
-    _XV,
-    _XZ,
     FK_MAX_ITER,
     FK_TOLERANCE,
     N_FK,
     N_GEOMETRY,
     N_WORK,
+    PG_A,
+    PG_B,
+    PG_E,
+    PG_L,
+    PG_RX,
+    PG_RY,
+    WK_J,
+    WK_LX,
+    WK_LY,
+    WK_LZ,
+    WK_Q,
+    XS_U,
+    XS_V,
+    XS_Z,
     fk_block,
     fk_lane,
     fk_params,
@@ -147,10 +147,10 @@ def _clamp01(x):  # type: ignore[no-untyped-def]
 def margins_into(p, z, u, v, wk, out):  # type: ignore[no-untyped-def]
     """The 22 Table 1 margins and 3 box margins (m or rad) of the pose (z, u, v), whose legs
     ``legs_into`` left in wk, into out[0..24]; returns 1."""
-    b = p[_B]
-    e = p[_E]
-    l_back = p[_L]
-    a = p[_A]
+    b = p[PG_B]
+    e = p[PG_E]
+    l_back = p[PG_L]
+    a = p[PG_A]
     c = math.sqrt(1.0 - u * u - v * v)
     k = 1.0 / (1.0 + c)
     ox = a * k * u * v
@@ -162,14 +162,14 @@ def margins_into(p, z, u, v, wk, out):  # type: ignore[no-untyped-def]
     py = oy - e * u
     pz = z + e * c
     for i in range(3):
-        rx = p[_RX + i]
-        ry = p[_RY + i]
+        rx = p[PG_RX + i]
+        ry = p[PG_RY + i]
         d = u * rx + v * ry
         g = u * ry - v * rx
-        lx = wk[_WLX + i]
-        ly = wk[_WLY + i]
-        lz = wk[_WLZ + i]
-        q = wk[_WQ + i]
+        lx = wk[WK_LX + i]
+        ly = wk[WK_LY + i]
+        lz = wk[WK_LZ + i]
+        q = wk[WK_Q + i]
         theta_i = math.atan2(lx * rx + ly * ry, lz)
         inv_q = 1.0 / q
         nx = lx * inv_q
@@ -212,14 +212,14 @@ def exact_eval(p, q1, q2, q3, wk, x, out):  # type: ignore[no-untyped-def]
     """The exact check of one sample with its margins: 1 inside, 0 outside, -1 when the FK
     did not converge (out[0..24] NaN then). out[25..27] get the FK pose (z, u, v)."""
     ok = fk_solve(p, q1, q2, q3, p[_TOL], FK_MAX_ITER, p[_SINWM], wk, x)
-    out[N_MARGINS] = x[_XZ]
-    out[N_MARGINS + 1] = x[_XU]
-    out[N_MARGINS + 2] = x[_XV]
+    out[N_MARGINS] = x[XS_Z]
+    out[N_MARGINS + 1] = x[XS_U]
+    out[N_MARGINS + 2] = x[XS_V]
     if ok == 0:
         for j in range(N_MARGINS):
             out[j] = math.nan
         return -1
-    margins_into(p, x[_XZ], x[_XU], x[_XV], wk, out)
+    margins_into(p, x[XS_Z], x[XS_U], x[XS_V], wk, out)
     for j in range(N_MARGINS):
         if not out[j] >= 0.0:
             return 0
@@ -231,14 +231,14 @@ def exact_eval_from(p, q1, q2, q3, z, u, v, wk, x, out):  # type: ignore[no-unty
     """:func:`exact_eval` with the FK started from the pose (z, u, v) (a sample just solved
     whose legs differ from these by a probe step or a braking distance)."""
     ok = fk_solve_from(p, q1, q2, q3, z, u, v, p[_TOL], FK_MAX_ITER, p[_SINWM], wk, x)
-    out[N_MARGINS] = x[_XZ]
-    out[N_MARGINS + 1] = x[_XU]
-    out[N_MARGINS + 2] = x[_XV]
+    out[N_MARGINS] = x[XS_Z]
+    out[N_MARGINS + 1] = x[XS_U]
+    out[N_MARGINS + 2] = x[XS_V]
     if ok == 0:
         for j in range(N_MARGINS):
             out[j] = math.nan
         return -1
-    margins_into(p, x[_XZ], x[_XU], x[_XV], wk, out)
+    margins_into(p, x[XS_Z], x[XS_U], x[XS_V], wk, out)
     for j in range(N_MARGINS):
         if not out[j] >= 0.0:
             return 0
@@ -260,15 +260,15 @@ def exact_directions(p, margins, h, wk, m):  # type: ignore[no-untyped-def]
     legs_into(p, z, u, v, wk)
     jacobian_into(p, u, v, wk)
     # J = ∂q_i/∂x_j = (L_i·∂L_i/∂x_j) / q_i, then its inverse by cofactors.
-    ja = wk[_WJ] / wk[_WQ]
-    jb = wk[_WJ + 1] / wk[_WQ]
-    jc = wk[_WJ + 2] / wk[_WQ]
-    jd = wk[_WJ + 3] / wk[_WQ + 1]
-    je = wk[_WJ + 4] / wk[_WQ + 1]
-    jf = wk[_WJ + 5] / wk[_WQ + 1]
-    jg = wk[_WJ + 6] / wk[_WQ + 2]
-    jh = wk[_WJ + 7] / wk[_WQ + 2]
-    ji = wk[_WJ + 8] / wk[_WQ + 2]
+    ja = wk[WK_J] / wk[WK_Q]
+    jb = wk[WK_J + 1] / wk[WK_Q]
+    jc = wk[WK_J + 2] / wk[WK_Q]
+    jd = wk[WK_J + 3] / wk[WK_Q + 1]
+    je = wk[WK_J + 4] / wk[WK_Q + 1]
+    jf = wk[WK_J + 5] / wk[WK_Q + 1]
+    jg = wk[WK_J + 6] / wk[WK_Q + 2]
+    jh = wk[WK_J + 7] / wk[WK_Q + 2]
+    ji = wk[WK_J + 8] / wk[WK_Q + 2]
     det = ja * (je * ji - jf * jh) - jb * (jd * ji - jf * jg) + jc * (jd * jh - je * jg)
     if not (det != 0.0 and math.isfinite(det)):
         return 0
@@ -367,10 +367,10 @@ def decide_pose(p, wk, x):  # type: ignore[no-untyped-def]
     """1 when the converged FK pose in x (legs in wk) meets every limit, else 0."""
     qmin = p[_QMIN]
     qmax = p[_QMAX]
-    z = x[_XZ]
-    u = x[_XU]
-    v = x[_XV]
-    e = p[_E]
+    z = x[XS_Z]
+    u = x[XS_U]
+    v = x[XS_V]
+    e = p[PG_E]
     c = math.sqrt(1.0 - u * u - v * v)
     if not z + e * c <= p[_ZMAX]:
         return 0
@@ -378,19 +378,19 @@ def decide_pose(p, wk, x):  # type: ignore[no-untyped-def]
         return 0
     if not math.sqrt(u * u + v * v) <= p[_SBTH]:
         return 0
-    a = p[_A]
-    b = p[_B]
-    l_back = p[_L]
+    a = p[PG_A]
+    b = p[PG_B]
+    l_back = p[PG_L]
     k = 1.0 / (1.0 + c)
     ox = a * k * u * v
     oy = 0.5 * a * k * (u * u - v * v)
     for i in range(3):
-        rx = p[_RX + i]
-        ry = p[_RY + i]
-        lx = wk[_WLX + i]
-        ly = wk[_WLY + i]
-        lz = wk[_WLZ + i]
-        q = wk[_WQ + i]
+        rx = p[PG_RX + i]
+        ry = p[PG_RY + i]
+        lx = wk[WK_LX + i]
+        ly = wk[WK_LY + i]
+        lz = wk[WK_LZ + i]
+        q = wk[WK_Q + i]
         if not (qmin <= q and q <= qmax):
             return 0
         lh = lx * rx + ly * ry
@@ -445,14 +445,14 @@ def decide_block(p, st, xs, m, out):  # type: ignore[no-untyped-def]
     other status). The same arithmetic as the scalar functions (the legs of
     :func:`legs_into`, the limits, :func:`seg_dist2`), written without branches so that the
     compiler runs several lanes per vector instruction; the tests hold it to them."""
-    a, b, e, l_back = p[_A], p[_B], p[_E], p[_L]
+    a, b, e, l_back = p[PG_A], p[PG_B], p[PG_E], p[PG_L]
     qmin, qmax, zmax = p[_QMIN], p[_QMAX], p[_ZMAX]
     bzmin, bzmax, sbth, sinwm = p[_BZMIN], p[_BZMAX], p[_SBTH], p[_SINWM]
     tthmin, tthmax, samax, tbmax, dmin2 = p[_TTHMIN], p[_TTHMAX], p[_SAMAX], p[_TBMAX], p[_DMIN2]
     for j in range(m):
-        z = xs[_XZ, j]
-        u = xs[_XU, j]
-        v = xs[_XV, j]
+        z = xs[XS_Z, j]
+        u = xs[XS_U, j]
+        v = xs[XS_V, j]
         sabs = math.sqrt(u * u + v * v)
         ok = (st[j] == 1) & (z > 0.0) & (sabs < sinwm)
         c = math.sqrt(1.0 - u * u - v * v)
@@ -468,8 +468,8 @@ def decide_block(p, st, xs, m, out):  # type: ignore[no-untyped-def]
         d1z = (z + e * c) - s0z
         aa = d1x * d1x + d1y * d1y + d1z * d1z
         for i in range(3):  # fully unrolled by the compiler (a constant trip count)
-            rx = p[_RX + i]
-            ry = p[_RY + i]
+            rx = p[PG_RX + i]
+            ry = p[PG_RY + i]
             d = u * rx + v * ry
             lx = a * (k * (u * (v + d)) + c * rx) - b * rx
             ly = a * (k * (0.5 * (u * u - v * v) + v * d) + c * ry) - b * ry

@@ -27,7 +27,7 @@ from powerhead.exceptions import InputError
 from powerhead.kinematics.forward import FK_MAX_ITER
 from powerhead.kinematics.machine_kinematics import machine_inverse
 from powerhead.limits.checks.box import OperatingBox
-from powerhead.limits.checks.check import angle_unit
+from powerhead.limits.checks.check import margin_unit
 from powerhead.limits.checks.exact_check import EXACT_NAMES, ExactCheck
 from powerhead.limits.checks.exact_kernel import N_MARGINS
 from powerhead.limits.controller.core import label
@@ -42,8 +42,8 @@ from powerhead.robot.machine import Machine
 
 COMPONENT = "powerhead_kins"
 #: The exact check's margins in metres (the others are in radians), by the one unit rule of
-#: :func:`~powerhead.limits.checks.check.angle_unit`: the stroke, δ, z_tool and the box's z.
-LENGTH_ROWS = tuple(k for k, name in enumerate(EXACT_NAMES) if angle_unit(name) == "m")
+#: :func:`~powerhead.limits.checks.check.margin_unit`: the stroke, δ, z_tool and the box's z.
+LENGTH_ROWS = tuple(k for k, name in enumerate(EXACT_NAMES) if margin_unit(name) == "m")
 _LENGTH_ROWS = ", ".join("1" if j in LENGTH_ROWS else "0" for j in range(N_MARGINS))
 #: The servo period of the example configuration, ns (1 kHz).
 SERVO_PERIOD_NS = 1_000_000

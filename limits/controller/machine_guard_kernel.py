@@ -53,11 +53,11 @@ from powerhead.limits.checks.exact_kernel import (
     exact_eval_from,
 )
 from powerhead.limits.guard.guard_kernel import (
-    _GODIRS,
-    _GOM,
-    _GOMARGIN,
-    _GOREASON,
     FAULT,
+    GO_DIRS,
+    GO_M,
+    GO_MARGIN,
+    GO_REASON,
     LIMIT,
     N_GUARD_OUT,
     N_SCRATCH,
@@ -65,13 +65,13 @@ from powerhead.limits.guard.guard_kernel import (
     R_BRAKING,
     R_JUMP,
     R_NOT_HOMED,
-    _smallest,
-    _verdict,
     guard_inside,
     guard_judge,
     guard_reset,
+    set_verdict,
+    smallest_margin,
 )
-from powerhead.limits.paths.machine_kernel import _MACC, _MHOLD, _MKAPPA, _MLAT, _MSTILL
+from powerhead.limits.paths.machine_kernel import MC_ACC, MC_HOLD, MC_KAPPA, MC_LAT, MC_STILL
 
 # The step's own state ms: whether a previous sample exists, its time (s), its world axes, the
 # stop being held (1/0), and how long the legs have been at rest while it is held (s).
@@ -129,7 +129,7 @@ def stop_time(mc, ms, t, axes):  # type: ignore[no-untyped-def]
     for j in range(5):
         if not math.isfinite(axes[j]):
             return math.inf
-        r = abs(axes[j] - ms[_MSX + j]) / dt / (mc[_MKAPPA] * mc[_MACC + j])
+        r = abs(axes[j] - ms[_MSX + j]) / dt / (mc[MC_KAPPA] * mc[MC_ACC + j])
         if r > worst:
             worst = r
     return worst
@@ -167,7 +167,7 @@ def _lowers_margin(p, q1, q2, q3, w, reach, m, wk, x, scratch):  # type: ignore[
     )
     if r == -1:
         return 1
-    if _smallest(scratch) < _smallest(m):
+    if smallest_margin(scratch) < smallest_margin(m):
         return 1
     return 0
 
@@ -183,11 +183,11 @@ def machine_guard_judge(p, g, mc, st, ms, t, q1, q2, q3, axes, homed, out, wk, x
         out[N_GUARD_OUT + j] = 0.0
     if homed == 0:
         machine_guard_reset(st, ms)
-        out[_GOMARGIN] = math.nan
-        out[_GODIRS] = 0.0
+        out[GO_MARGIN] = math.nan
+        out[GO_DIRS] = 0.0
         for j in range(N_MARGINS):
-            out[_GOM + j] = math.nan
-        return _verdict(out, FAULT, R_NOT_HOMED)
+            out[GO_M + j] = math.nan
+        return set_verdict(out, FAULT, R_NOT_HOMED)
     dt = 0.0
     if ms[_MSHAVE] == 1.0 and t > ms[_MST]:
         dt = t - ms[_MST]
@@ -200,9 +200,9 @@ def machine_guard_judge(p, g, mc, st, ms, t, q1, q2, q3, axes, homed, out, wk, x
     moving = 0
     if w[3] == 1.0:
         for i in range(3):
-            if abs(w[i]) > mc[_MSTILL]:
+            if abs(w[i]) > mc[MC_STILL]:
                 moving = 1
-    reach = mc[_MLAT] + 0.5 * tstop
+    reach = mc[MC_LAT] + 0.5 * tstop
     fastest = 0.0
     if moving == 1:
         for i in range(3):
@@ -213,7 +213,7 @@ def machine_guard_judge(p, g, mc, st, ms, t, q1, q2, q3, axes, homed, out, wk, x
     stop = 0
     if state == PENDING:
         if moving == 1 and _way_out(p, q1, q2, q3, w, reach, m, wk, x) == 1:
-            state = _verdict(out, LIMIT, R_BRAKING)
+            state = set_verdict(out, LIMIT, R_BRAKING)
             stop = 1
         else:
             state = guard_inside(g, out)
@@ -221,7 +221,7 @@ def machine_guard_judge(p, g, mc, st, ms, t, q1, q2, q3, axes, homed, out, wk, x
         if moving == 1 and _lowers_margin(p, q1, q2, q3, w, reach, m, wk, x, scratch) == 1:
             stop = 1
     elif state == FAULT:
-        if moving == 1 or out[_GOREASON] == R_JUMP:
+        if moving == 1 or out[GO_REASON] == R_JUMP:
             stop = 1
     if stop == 1:
         ms[_MSHOLD] = 1.0
@@ -231,7 +231,7 @@ def machine_guard_judge(p, g, mc, st, ms, t, q1, q2, q3, axes, homed, out, wk, x
             ms[_MSREST] = 0.0
         else:
             ms[_MSREST] = ms[_MSREST] + dt
-        if ms[_MSREST] >= mc[_MHOLD]:
+        if ms[_MSREST] >= mc[MC_HOLD]:
             ms[_MSHOLD] = 0.0
     out[_MOSTOP] = ms[_MSHOLD]
     out[_MOABORT] = ms[_MSHOLD]

@@ -75,7 +75,7 @@ REASON_NAMES = (
 ALL_DIRECTIONS = 63
 
 # Settings vector g.
-_GWARN, _GSPEED, _GDECEL, _GTOL, _GPROBE, _GSTUCK, _GQMIN, _GQMAX = range(8)
+G_WARN, G_SPEED, G_DECEL, G_TOL, G_PROBE, G_STUCK, G_QMIN, G_QMAX = range(8)
 N_GUARD_PARAMS = 8
 # State record st.
 _SHAVE, _ST, _SQ1, _SQ2, _SQ3, _SREP = range(6)
@@ -83,7 +83,7 @@ N_GUARD_STATE = 6
 #: Field names of the state record, in order (the C struct and the ST type use them).
 STATE_FIELDS = ("have_last", "last_t", "last_q1", "last_q2", "last_q3", "repeats")
 # Output vector: state, reason, smallest margin, direction bits, then the 25 margins.
-_GOSTATE, _GOREASON, _GOMARGIN, _GODIRS, _GOM = 0, 1, 2, 3, 4
+GO_STATE, GO_REASON, GO_MARGIN, GO_DIRS, GO_M = 0, 1, 2, 3, 4
 N_GUARD_OUT = 4 + N_MARGINS
 #: Doubles of the step's scratch: a margins vector and two more rows of margins.
 N_SCRATCH = N_MARGINS + 3 + 2 * N_MARGINS
@@ -128,14 +128,14 @@ def guard_reset(st):  # type: ignore[no-untyped-def]
 
 
 @kernel(cache=True, inline="always", error_model="numpy")
-def _verdict(out, state, reason):  # type: ignore[no-untyped-def]
-    out[_GOSTATE] = state
-    out[_GOREASON] = reason
+def set_verdict(out, state, reason):  # type: ignore[no-untyped-def]
+    out[GO_STATE] = state
+    out[GO_REASON] = reason
     return state
 
 
 @kernel(cache=True, error_model="numpy")
-def _smallest(m):  # type: ignore[no-untyped-def]
+def smallest_margin(m):  # type: ignore[no-untyped-def]
     best = m[0]
     for j in range(1, N_MARGINS):
         if m[j] < best:
@@ -153,20 +153,20 @@ def guard_judge(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out, wk, x, m, scrat
     or LIMIT (outside) with the verdict in out, or PENDING for an inside sample (margins,
     smallest margin and directions in out, pose in m). w[0..2] get the leg speeds (m/s: given,
     or the backward differences) and w[3] 1 when they are known, else 0."""
-    out[_GOMARGIN] = math.nan
-    out[_GODIRS] = 0.0
+    out[GO_MARGIN] = math.nan
+    out[GO_DIRS] = 0.0
     w[3] = 0.0
     for j in range(N_MARGINS):
-        out[_GOM + j] = math.nan
+        out[GO_M + j] = math.nan
     if not (math.isfinite(t) and math.isfinite(q1) and math.isfinite(q2) and math.isfinite(q3)):
-        return _verdict(out, FAULT, R_NONFINITE)
+        return set_verdict(out, FAULT, R_NONFINITE)
     if has_v == 1:
         if not (math.isfinite(v1) and math.isfinite(v2) and math.isfinite(v3)):
-            return _verdict(out, FAULT, R_NONFINITE)
-    lo = g[_GQMIN] - g[_GTOL]
-    hi = g[_GQMAX] + g[_GTOL]
+            return set_verdict(out, FAULT, R_NONFINITE)
+    lo = g[G_QMIN] - g[G_TOL]
+    hi = g[G_QMAX] + g[G_TOL]
     if not (lo <= q1 and q1 <= hi and lo <= q2 and q2 <= hi and lo <= q3 and q3 <= hi):
-        return _verdict(out, FAULT, R_STROKE)
+        return set_verdict(out, FAULT, R_STROKE)
     w[0] = v1
     w[1] = v2
     w[2] = v3
@@ -174,9 +174,9 @@ def guard_judge(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out, wk, x, m, scrat
     if st[_SHAVE] == 1.0:
         dt = t - st[_ST]
         if dt < 0.0:
-            return _verdict(out, FAULT, R_BACKWARDS)
+            return set_verdict(out, FAULT, R_BACKWARDS)
         if dt == 0.0:
-            return _verdict(out, FAULT, R_STALE)
+            return set_verdict(out, FAULT, R_STALE)
         j1 = abs(q1 - st[_SQ1])
         j2 = abs(q2 - st[_SQ2])
         j3 = abs(q3 - st[_SQ3])
@@ -185,15 +185,15 @@ def guard_judge(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out, wk, x, m, scrat
             jump = j2
         if j3 > jump:
             jump = j3
-        if jump > g[_GSPEED] * dt + 1e-9:
-            return _verdict(out, FAULT, R_JUMP)
+        if jump > g[G_SPEED] * dt + 1e-9:
+            return set_verdict(out, FAULT, R_JUMP)
         if q1 == st[_SQ1] and q2 == st[_SQ2] and q3 == st[_SQ3]:
             st[_SREP] = st[_SREP] + 1.0
         else:
             st[_SREP] = 0.0
-        if g[_GSTUCK] > 0.0 and st[_SREP] >= g[_GSTUCK]:
+        if g[G_STUCK] > 0.0 and st[_SREP] >= g[G_STUCK]:
             st[_ST] = t
-            return _verdict(out, FAULT, R_STUCK)
+            return set_verdict(out, FAULT, R_STUCK)
         if has_v == 0:
             w[0] = (q1 - st[_SQ1]) / dt
             w[1] = (q2 - st[_SQ2]) / dt
@@ -206,17 +206,17 @@ def guard_judge(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out, wk, x, m, scrat
     st[_SQ3] = q3
     r = exact_eval(p, q1, q2, q3, wk, x, m)
     if r == -1:
-        return _verdict(out, FAULT, R_FK)
-    margin = _smallest(m)
+        return set_verdict(out, FAULT, R_FK)
+    margin = smallest_margin(m)
     for j in range(N_MARGINS):
-        out[_GOM + j] = m[j]
-    out[_GOMARGIN] = margin
-    if r == 1 and margin >= g[_GWARN]:
-        out[_GODIRS] = ALL_DIRECTIONS
+        out[GO_M + j] = m[j]
+    out[GO_MARGIN] = margin
+    if r == 1 and margin >= g[G_WARN]:
+        out[GO_DIRS] = ALL_DIRECTIONS
     else:
-        out[_GODIRS] = exact_directions(p, m, g[_GPROBE], wk, scratch)
+        out[GO_DIRS] = exact_directions(p, m, g[G_PROBE], wk, scratch)
     if r == 0:
-        return _verdict(out, LIMIT, R_OUTSIDE)
+        return set_verdict(out, LIMIT, R_OUTSIDE)
     return PENDING
 
 
@@ -224,9 +224,9 @@ def guard_judge(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out, wk, x, m, scrat
 def guard_inside(g, out):  # type: ignore[no-untyped-def]
     """The verdict on an inside sample whose braking test passed: WARN within the warning
     band, else OK."""
-    if out[_GOMARGIN] < g[_GWARN]:
-        return _verdict(out, WARN, R_WARN)
-    return _verdict(out, OK, R_NONE)
+    if out[GO_MARGIN] < g[G_WARN]:
+        return set_verdict(out, WARN, R_WARN)
+    return set_verdict(out, OK, R_NONE)
 
 
 @kernel(cache=True, error_model="numpy")
@@ -240,7 +240,7 @@ def guard_step(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out, wk, x, m, scratc
     if r != PENDING:
         return r
     if w[3] == 1.0:
-        two_dec = 2.0 * g[_GDECEL]
+        two_dec = 2.0 * g[G_DECEL]
         d1 = w[0] * w[0] / two_dec
         d2 = w[1] * w[1] / two_dec
         d3 = w[2] * w[2] / two_dec
@@ -254,5 +254,5 @@ def guard_step(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out, wk, x, m, scratc
         u = m[N_MARGINS + 1]
         v = m[N_MARGINS + 2]
         if exact_decide_from(p, q1 + d1, q2 + d2, q3 + d3, z, u, v, wk, x) != 1:
-            return _verdict(out, LIMIT, R_BRAKING)
+            return set_verdict(out, LIMIT, R_BRAKING)
     return guard_inside(g, out)

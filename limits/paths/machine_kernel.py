@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 from powerhead.kernels import kernel, prange
-from powerhead.kinematics.fk_kernel import _A, _E, FK_MAX_ITER, N_WORK, fk_solve, legs_into
+from powerhead.kinematics.fk_kernel import FK_MAX_ITER, N_WORK, PG_A, PG_E, fk_solve, legs_into
 from powerhead.limits.checks.box import OperatingBox
 from powerhead.limits.checks.exact_kernel import N_MARGINS, kernel_params, margins_into
 from powerhead.robot.head import Head
@@ -130,8 +130,8 @@ def machine_rows(joints, t, move, limits, smallest, row, col_min, col_at, offset
 #: axis's acceleration the planner is sure to brake with, the five world axes' accelerations
 #: (X, Y, Z in mm/s², A, B in deg/s²), the leg speed below which a leg is at rest (m/s) and
 #: how long the machine must stay at rest before a stop is released (s).
-_MZ0, _MTOOL, _MLAT, _MKAPPA, _MACC = 0, 1, 2, 3, 4
-_MSTILL, _MHOLD = 9, 10
+_MZ0, _MTOOL, MC_LAT, MC_KAPPA, MC_ACC = 0, 1, 2, 3, 4
+MC_STILL, MC_HOLD = 9, 10
 N_MACHINE_PARAMS = 11
 #: Degrees per radian and radians per degree.
 _DEG = 180.0 / math.pi
@@ -179,7 +179,7 @@ def machine_inverse_tool_into(p, mc, world, tool, joints, wk, x):  # type: ignor
     ca = math.cos(alpha)
     v = ca * math.sin(beta)
     c = ca * math.cos(beta)
-    reach = tool + p[_E]
+    reach = tool + p[PG_E]
     zp = mc[_MZ0] - 1e-3 * world[2] - reach * c
     ok = 1
     if not math.isfinite(tool):
@@ -197,7 +197,7 @@ def machine_inverse_tool_into(p, mc, world, tool, joints, wk, x):  # type: ignor
     x[0] = zp
     x[1] = u
     x[2] = v
-    a = p[_A]
+    a = p[PG_A]
     kk = 1.0 / (1.0 + c)
     tip_x = a * kk * u * v + reach * v
     tip_y = 0.5 * a * kk * (u * u - v * v) - reach * u
@@ -233,8 +233,8 @@ def machine_forward_tool_into(p, mc, joints, tool, world, wk, x):  # type: ignor
     v = x[2]
     c = math.sqrt(1.0 - u * u - v * v)
     k = 1.0 / (1.0 + c)
-    a = p[_A]
-    reach = tool + p[_E]
+    a = p[PG_A]
+    reach = tool + p[PG_E]
     tip_x = a * k * u * v + reach * v
     tip_y = 0.5 * a * k * (u * u - v * v) - reach * u
     tip_z = z + reach * c

@@ -32,7 +32,7 @@ import numpy as np
 from powerhead.constraints.margins import MARGIN_NAMES
 from powerhead.exceptions import InputError, PlannerError
 from powerhead.kernels import run_small
-from powerhead.limits.checks.check import Check, Unit, angle_unit
+from powerhead.limits.checks.check import Check, Unit, margin_unit
 from powerhead.limits.paths.axis_limits import AxisLimits, machine_axis_limits
 from powerhead.limits.paths.blending import Elements, plan_elements
 from powerhead.limits.paths.canonical import Program
@@ -58,8 +58,8 @@ MACHINE_NAMES = (
 )
 NC_NAMES = (*MARGIN_NAMES, *MACHINE_NAMES)
 #: The Table 1 rows in metres and in radians.
-_LENGTH_ROWS = [k for k, name in enumerate(MARGIN_NAMES) if angle_unit(name) == "m"]
-_ANGLE_ROWS = [k for k, name in enumerate(MARGIN_NAMES) if angle_unit(name) == "rad"]
+_LENGTH_ROWS = [k for k, name in enumerate(MARGIN_NAMES) if margin_unit(name) == "m"]
+_ANGLE_ROWS = [k for k, name in enumerate(MARGIN_NAMES) if margin_unit(name) == "rad"]
 #: The verdict on a tool-length change (G43, G49) with the tool axis tilted.
 TOOL_AT_TILT = "tool length changed at a tilt"
 #: Smallest step accepted (mm and deg) and most samples in one program.
@@ -73,13 +73,17 @@ PYTHON_SAMPLES = 8192
 _BLOCK = 262_144
 
 
+#: The units of the machine's rows.
+MACHINE_UNITS: dict[str, Unit] = {
+    **dict.fromkeys(("tx_min", "tx_max", "ty_min", "ty_max"), "m"),
+    **{f"q{i}_speed": "m/s" for i in (1, 2, 3)},
+    **{f"q{i}_accel": "m/s2" for i in (1, 2, 3)},
+}
+
+
 def unit_of(name: str) -> Unit:
-    """The unit of an NC margin: m, rad, m/s or m/s²."""
-    if name.endswith("_speed"):
-        return "m/s"
-    if name.endswith("_accel"):
-        return "m/s2"
-    return angle_unit(name)
+    """The unit of an NC margin as declared: the Table 1 rows' and the machine's."""
+    return margin_unit(name, MACHINE_UNITS)
 
 
 @dataclass(frozen=True)

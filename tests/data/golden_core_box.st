@@ -846,8 +846,8 @@ END_VAR
     RETURN;
 END_FUNCTION
 
-(* _smallest *)
-FUNCTION ph_core_smallest : LREAL
+(* smallest_margin *)
+FUNCTION ph_core_smallest_margin : LREAL
 VAR_IN_OUT
     m : ph_core_vec78;
 END_VAR
@@ -861,12 +861,12 @@ END_VAR
             best := m[j];
         END_IF;
     END_FOR;
-    ph_core_smallest := best;
+    ph_core_smallest_margin := best;
     RETURN;
 END_FUNCTION
 
-(* _verdict *)
-FUNCTION ph_core_verdict : DINT
+(* set_verdict *)
+FUNCTION ph_core_set_verdict : DINT
 VAR_INPUT
     state : DINT;
     reason : DINT;
@@ -876,7 +876,7 @@ VAR_IN_OUT
 END_VAR
     out[0] := DINT_TO_LREAL(state);
     out[1] := DINT_TO_LREAL(reason);
-    ph_core_verdict := state;
+    ph_core_set_verdict := state;
     RETURN;
 END_FUNCTION
 
@@ -1012,19 +1012,19 @@ END_VAR
         out[(4 + j)] := (-1.0E308);
     END_FOR;
     IF (NOT ((ABS(t) < 1.0E308) AND (ABS(q1) < 1.0E308) AND (ABS(q2) < 1.0E308) AND (ABS(q3) < 1.0E308))) THEN
-        ph_core_guard_judge := ph_core_verdict(out := out, state := 3, reason := 1);
+        ph_core_guard_judge := ph_core_set_verdict(out := out, state := 3, reason := 1);
         RETURN;
     END_IF;
     IF (has_v = 1) THEN
         IF (NOT ((ABS(v1) < 1.0E308) AND (ABS(v2) < 1.0E308) AND (ABS(v3) < 1.0E308))) THEN
-            ph_core_guard_judge := ph_core_verdict(out := out, state := 3, reason := 1);
+            ph_core_guard_judge := ph_core_set_verdict(out := out, state := 3, reason := 1);
             RETURN;
         END_IF;
     END_IF;
     lo := (ph_core_table_g(6) - ph_core_table_g(3));
     hi := (ph_core_table_g(7) + ph_core_table_g(3));
     IF (NOT ((lo <= q1) AND (q1 <= hi) AND (lo <= q2) AND (q2 <= hi) AND (lo <= q3) AND (q3 <= hi))) THEN
-        ph_core_guard_judge := ph_core_verdict(out := out, state := 3, reason := 2);
+        ph_core_guard_judge := ph_core_set_verdict(out := out, state := 3, reason := 2);
         RETURN;
     END_IF;
     w[0] := v1;
@@ -1034,11 +1034,11 @@ END_VAR
     IF (st.have_last = 1.0) THEN
         dt := (t - st.last_t);
         IF (dt < 0.0) THEN
-            ph_core_guard_judge := ph_core_verdict(out := out, state := 3, reason := 3);
+            ph_core_guard_judge := ph_core_set_verdict(out := out, state := 3, reason := 3);
             RETURN;
         END_IF;
         IF (dt = 0.0) THEN
-            ph_core_guard_judge := ph_core_verdict(out := out, state := 3, reason := 4);
+            ph_core_guard_judge := ph_core_set_verdict(out := out, state := 3, reason := 4);
             RETURN;
         END_IF;
         j1 := ABS((q1 - st.last_q1));
@@ -1052,7 +1052,7 @@ END_VAR
             jump := j3;
         END_IF;
         IF (jump > ((ph_core_table_g(1) * dt) + 1.0E-09)) THEN
-            ph_core_guard_judge := ph_core_verdict(out := out, state := 3, reason := 5);
+            ph_core_guard_judge := ph_core_set_verdict(out := out, state := 3, reason := 5);
             RETURN;
         END_IF;
         IF ((q1 = st.last_q1) AND (q2 = st.last_q2) AND (q3 = st.last_q3)) THEN
@@ -1062,7 +1062,7 @@ END_VAR
         END_IF;
         IF ((ph_core_table_g(5) > 0.0) AND (st.repeats >= ph_core_table_g(5))) THEN
             st.last_t := t;
-            ph_core_guard_judge := ph_core_verdict(out := out, state := 3, reason := 6);
+            ph_core_guard_judge := ph_core_set_verdict(out := out, state := 3, reason := 6);
             RETURN;
         END_IF;
         IF (has_v = 0) THEN
@@ -1079,10 +1079,10 @@ END_VAR
     st.last_q3 := q3;
     r := ph_core_exact_eval(q1 := q1, q2 := q2, q3 := q3, wk := wk, x := x, out := m);
     IF (r = (-1)) THEN
-        ph_core_guard_judge := ph_core_verdict(out := out, state := 3, reason := 7);
+        ph_core_guard_judge := ph_core_set_verdict(out := out, state := 3, reason := 7);
         RETURN;
     END_IF;
-    margin := ph_core_smallest(m := m);
+    margin := ph_core_smallest_margin(m := m);
     FOR j := 0 TO 25 - 1 DO
         out[(4 + j)] := m[j];
     END_FOR;
@@ -1093,7 +1093,7 @@ END_VAR
         out[3] := DINT_TO_LREAL(ph_core_exact_directions(margins := m, h := ph_core_table_g(4), wk := wk, m := scratch));
     END_IF;
     IF (r = 0) THEN
-        ph_core_guard_judge := ph_core_verdict(out := out, state := 2, reason := 8);
+        ph_core_guard_judge := ph_core_set_verdict(out := out, state := 2, reason := 8);
         RETURN;
     END_IF;
     ph_core_guard_judge := -1;
@@ -1106,10 +1106,10 @@ VAR_IN_OUT
     out : ph_core_vec29;
 END_VAR
     IF (out[2] < ph_core_table_g(0)) THEN
-        ph_core_guard_inside := ph_core_verdict(out := out, state := 1, reason := 10);
+        ph_core_guard_inside := ph_core_set_verdict(out := out, state := 1, reason := 10);
         RETURN;
     END_IF;
-    ph_core_guard_inside := ph_core_verdict(out := out, state := 0, reason := 0);
+    ph_core_guard_inside := ph_core_set_verdict(out := out, state := 0, reason := 0);
     RETURN;
 END_FUNCTION
 
@@ -1228,7 +1228,7 @@ END_VAR
         u := m[(25 + 1)];
         v := m[(25 + 2)];
         IF (ph_core_exact_decide_from(q1 := (q1 + d1), q2 := (q2 + d2), q3 := (q3 + d3), z := z, u := u, v := v, wk := wk, x := x) <> 1) THEN
-            ph_core_guard_step := ph_core_verdict(out := out, state := 2, reason := 9);
+            ph_core_guard_step := ph_core_set_verdict(out := out, state := 2, reason := 9);
             RETURN;
         END_IF;
     END_IF;

@@ -319,10 +319,10 @@ def build_scene(
 
 def label_text(frames: list[PoseFrame]) -> str:
     """The binding constraint of the scene's worst pose and its margin, with units."""
-    from powerhead.limits.checks.check import angle_unit, format_margin
+    from powerhead.limits.checks.check import format_margin, margin_unit
 
     worst = min(frames, key=lambda f: f.margin)
-    margin = format_margin(worst.margin, angle_unit(worst.binding))
+    margin = format_margin(worst.margin, margin_unit(worst.binding))
     state = "OUTSIDE" if worst.margin < 0 else "inside"
     return f"{state}: binding {worst.binding}, margin {margin}"
 

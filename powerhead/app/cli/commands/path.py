@@ -21,7 +21,7 @@ from powerhead.app.stores.check_store import METHODS, check_for
 from powerhead.exceptions import InputError
 from powerhead.kinematics.attitude import z_platform_from_tool
 from powerhead.kinematics.inverse import MAX_HEIGHT
-from powerhead.limits.checks.check import angle_unit, format_margin
+from powerhead.limits.checks.check import format_margin, margin_unit
 from powerhead.limits.paths.path_check import check_path
 
 
@@ -103,13 +103,13 @@ def run(args: argparse.Namespace) -> int:
     elif v is None:
         print(
             f"path inside: {result.n_checked} poses checked, smallest margin "
-            f"{result.min_constraint} = {format_margin(result.min_margin, angle_unit(result.min_constraint))}"
+            f"{result.min_constraint} = {format_margin(result.min_margin, margin_unit(result.min_constraint))}"
         )
     else:
         print(
             f"path leaves the workspace in segment {v.segment + 1} at {100 * v.fraction:.1f} %: "
             f"z_platform {v.z_platform:.4f} m, θ {math.degrees(v.theta):.3f}°, ψ {math.degrees(v.psi):.2f}°, "
-            f"{v.constraint} margin {format_margin(v.margin, angle_unit(v.constraint))}"
+            f"{v.constraint} margin {format_margin(v.margin, margin_unit(v.constraint))}"
         )
     if check is not None and not args.json:
         print(
