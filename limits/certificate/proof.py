@@ -255,21 +255,23 @@ def _split(
 def _table_cells_hit(head: Head, check: CertifiedCheck, cells: np.ndarray) -> np.ndarray:
     """(n_s, n_c) the table cells where the centres of pose ``cells`` map, and their
     neighbours; a centre whose c is undefined (ρ ≈ 0) marks its whole row of c."""
-    q = leg_lengths(head, cells[:, 0], cells[:, 1], cells[:, 2])
-    _, pieces = check.pieces(q)
-    u = pieces[:, 5]
-    c = pieces[:, 2]
     n_s, n_c = check.n_s, check.n_c
     hit = np.zeros((n_s + 2, n_c + 2), dtype=bool)
-    ok = np.isfinite(u) & np.isfinite(c)
-    j = np.clip(np.floor(u[ok]).astype(int), 0, n_s - 1)
-    k = np.clip(np.floor((c[ok] + 1.0) * 0.5 * n_c).astype(int), 0, n_c - 1)
-    for dj in (0, 1, 2):
-        for dk in (0, 1, 2):
-            hit[j + dj, k + dk] = True
-    rows = np.clip(np.floor(u[np.isfinite(u) & ~np.isfinite(c)]).astype(int), 0, n_s - 1)
-    for dj in (0, 1, 2):
-        hit[rows + dj, :] = True
+    for start in range(0, len(cells), PROOF_CHUNK):  # bounded memory: a chunk's legs at a time
+        part = cells[start : start + PROOF_CHUNK]
+        q = leg_lengths(head, part[:, 0], part[:, 1], part[:, 2])
+        _, pieces = check.pieces(q)
+        u = pieces[:, 5]
+        c = pieces[:, 2]
+        ok = np.isfinite(u) & np.isfinite(c)
+        j = np.clip(np.floor(u[ok]).astype(int), 0, n_s - 1)
+        k = np.clip(np.floor((c[ok] + 1.0) * 0.5 * n_c).astype(int), 0, n_c - 1)
+        for dj in (0, 1, 2):
+            for dk in (0, 1, 2):
+                hit[j + dj, k + dk] = True
+        rows = np.clip(np.floor(u[np.isfinite(u) & ~np.isfinite(c)]).astype(int), 0, n_s - 1)
+        for dj in (0, 1, 2):
+            hit[rows + dj, :] = True
     return hit[1:-1, 1:-1]
 
 
@@ -304,14 +306,17 @@ def _hot_table_cells(
     """(n_s, n_c) the fewest table cells, not yet emptied, in which the centres of
     :data:`HOT_SHARE` of the open ``cells`` lie, busiest first, with their neighbours; where
     the proof is stuck, open cells crowd."""
-    q = leg_lengths(head, cells[:, 0], cells[:, 1], cells[:, 2])
-    _, pieces = check.pieces(q)
-    u, c = pieces[:, 5], pieces[:, 2]
     n_s, n_c = check.n_s, check.n_c
-    ok = np.isfinite(u) & np.isfinite(c)
-    j = np.clip(np.floor(u[ok]).astype(int), 0, n_s - 1)
-    k = np.clip(np.floor((c[ok] + 1.0) * 0.5 * n_c).astype(int), 0, n_c - 1)
-    counts = np.bincount(j * n_c + k, minlength=n_s * n_c).astype(float)
+    counts = np.zeros(n_s * n_c)
+    for start in range(0, len(cells), PROOF_CHUNK):  # bounded memory: a chunk's legs at a time
+        part = cells[start : start + PROOF_CHUNK]
+        q = leg_lengths(head, part[:, 0], part[:, 1], part[:, 2])
+        _, pieces = check.pieces(q)
+        u, c = pieces[:, 5], pieces[:, 2]
+        ok = np.isfinite(u) & np.isfinite(c)
+        j = np.clip(np.floor(u[ok]).astype(int), 0, n_s - 1)
+        k = np.clip(np.floor((c[ok] + 1.0) * 0.5 * n_c).astype(int), 0, n_c - 1)
+        counts += np.bincount(j * n_c + k, minlength=n_s * n_c)
     counts[emptied.ravel()] = 0.0
     order = np.argsort(-counts, kind="stable")
     covered = np.cumsum(counts[order])
