@@ -287,3 +287,23 @@ def test_evaluation_in_blocks_is_the_whole_evaluation(monkeypatch: pytest.Monkey
     blocks = stable(evaluate(head, checks, box, n=30_000, seed=4, repeat=1))
     assert whole["paper"]["false_accepts"] > 0 and "worst_false_accept" in whole["paper"]
     assert blocks == whole
+
+
+def test_rays_are_judged_alike_in_chunks(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The fit's radial sweep judges its rays a chunk at a time (bounded memory); the feasible
+    intervals are the same, bit for bit, whatever the chunk."""
+    from powerhead.limits.certificate import fit as fit_module
+
+    head = Head()
+    exact = ExactCheck(head, PAPER_BOX)
+    rng = np.random.default_rng(3)
+    s = rng.uniform(0.62, 0.78, 700)
+    gamma = rng.uniform(0.0, np.pi / 3.0, 700)
+    settings = replace(settings_for(PAPER_BOX), n_r=32, bisect=8)
+    r_max = fit_module.r_limit(head)
+    whole = fit_module.ray_intervals(exact, s, gamma, r_max, settings)
+    monkeypatch.setattr(fit_module, "RAY_CHUNK", 97)
+    chunked = fit_module.ray_intervals(exact, s, gamma, r_max, settings)
+    for a, b in zip(whole, chunked, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert np.isfinite(whole[1]).sum() > 100  # the sweep found feasible rays to compare

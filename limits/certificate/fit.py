@@ -85,15 +85,23 @@ def r_limit(head: Head) -> float:
     return 2.0 / 3.0 * (head.limits.q_max - head.limits.q_min)
 
 
+#: Rays judged at a time on the radial grid (with n_r = 128: 2.6·10⁶ legs, about 60 MB).
+RAY_CHUNK = 20_000
+
+
 def ray_intervals(
     exact: ExactCheck, s: FloatArray, gamma: FloatArray, r_max: float, fit: FitSettings
 ) -> tuple[FloatArray, FloatArray]:
     """First feasible interval [r_in, r_out] (m) of every ray (s_n, γ_n); NaN where none."""
     n = s.size
     r_grid = np.linspace(0.0, r_max, fit.n_r)
-    ok = exact.inside(
-        ray_legs(np.repeat(s, fit.n_r), np.tile(r_grid, n), np.repeat(gamma, fit.n_r))
-    ).reshape(n, fit.n_r)
+    ok = np.empty((n, fit.n_r), dtype=bool)
+    for a in range(0, n, RAY_CHUNK):  # bounded memory: RAY_CHUNK rays' legs at a time
+        b = min(n, a + RAY_CHUNK)
+        legs = ray_legs(
+            np.repeat(s[a:b], fit.n_r), np.tile(r_grid, b - a), np.repeat(gamma[a:b], fit.n_r)
+        )
+        ok[a:b] = exact.inside(legs).reshape(b - a, fit.n_r)
     has = ok.any(axis=1)
     first = np.argmax(ok, axis=1)
     after = (np.arange(fit.n_r)[None, :] > first[:, None]) & ~ok

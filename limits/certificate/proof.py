@@ -102,10 +102,10 @@ THETA_DOMAIN = float(WORKING_MODE_THETA_MAX)
 #: The ψ range the proof covers (the head's D3 symmetry gives the rest).
 PSI_DOMAIN = math.pi / 3.0
 #: Cells refined at a time.
-PROOF_CHUNK = 1_000_000
-#: The most unsettled cells the proof keeps (48 bytes each: about 0.5 GB): past it the region
+PROOF_CHUNK = 500_000
+#: The most unsettled cells the proof keeps (48 bytes each: about 0.2 GB): past it the region
 #: does not settle at this slack, and the proof stops rather than grow without bound.
-MAX_OPEN_CELLS = 10_000_000
+MAX_OPEN_CELLS = 4_000_000
 
 Progress = Callable[[float, str], None]
 
