@@ -68,7 +68,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import replace
 from typing import Any
 
@@ -252,27 +252,41 @@ def _split(
     return all_c[keep], all_h[keep], len(all_c)
 
 
-def _table_cells_hit(head: Head, check: CertifiedCheck, cells: np.ndarray) -> np.ndarray:
-    """(n_s, n_c) the table cells where the centres of pose ``cells`` map, and their
-    neighbours; a centre whose c is undefined (ρ ≈ 0) marks its whole row of c."""
+def _table_indices(
+    head: Head, check: CertifiedCheck, cells: np.ndarray
+) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """Per chunk of pose ``cells`` (bounded memory: a chunk's legs at a time), the table cells
+    (j, k) where the centres map, and the rows j of the centres whose c is undefined (ρ ≈ 0)."""
     n_s, n_c = check.n_s, check.n_c
-    hit = np.zeros((n_s + 2, n_c + 2), dtype=bool)
-    for start in range(0, len(cells), PROOF_CHUNK):  # bounded memory: a chunk's legs at a time
+    for start in range(0, len(cells), PROOF_CHUNK):
         part = cells[start : start + PROOF_CHUNK]
-        q = leg_lengths(head, part[:, 0], part[:, 1], part[:, 2])
-        _, pieces = check.pieces(q)
-        u = pieces[:, 5]
-        c = pieces[:, 2]
+        _, pieces = check.pieces(leg_lengths(head, part[:, 0], part[:, 1], part[:, 2]))
+        u, c = pieces[:, 5], pieces[:, 2]
         ok = np.isfinite(u) & np.isfinite(c)
         j = np.clip(np.floor(u[ok]).astype(int), 0, n_s - 1)
         k = np.clip(np.floor((c[ok] + 1.0) * 0.5 * n_c).astype(int), 0, n_c - 1)
-        for dj in (0, 1, 2):
-            for dk in (0, 1, 2):
-                hit[j + dj, k + dk] = True
         rows = np.clip(np.floor(u[np.isfinite(u) & ~np.isfinite(c)]).astype(int), 0, n_s - 1)
-        for dj in (0, 1, 2):
-            hit[rows + dj, :] = True
-    return hit[1:-1, 1:-1]
+        yield j, k, rows
+
+
+def _with_neighbours(marked: np.ndarray) -> np.ndarray:
+    """The marked (n_s, n_c) table cells and the eight around each."""
+    n_s, n_c = marked.shape
+    grown = np.zeros((n_s + 2, n_c + 2), dtype=bool)
+    for dj in (0, 1, 2):
+        for dk in (0, 1, 2):
+            grown[dj : dj + n_s, dk : dk + n_c] |= marked
+    return grown[1:-1, 1:-1]
+
+
+def _table_cells_hit(head: Head, check: CertifiedCheck, cells: np.ndarray) -> np.ndarray:
+    """(n_s, n_c) the table cells where the centres of pose ``cells`` map, and their
+    neighbours; a centre whose c is undefined (ρ ≈ 0) marks its whole row of c."""
+    hit = np.zeros((check.n_s, check.n_c), dtype=bool)
+    for j, k, rows in _table_indices(head, check, cells):
+        hit[j, k] = True
+        hit[rows, :] = True
+    return _with_neighbours(hit)
 
 
 def _repair_slack(
@@ -306,29 +320,19 @@ def _hot_table_cells(
     """(n_s, n_c) the fewest table cells, not yet emptied, in which the centres of
     :data:`HOT_SHARE` of the open ``cells`` lie, busiest first, with their neighbours; where
     the proof is stuck, open cells crowd."""
-    n_s, n_c = check.n_s, check.n_c
-    counts = np.zeros(n_s * n_c)
-    for start in range(0, len(cells), PROOF_CHUNK):  # bounded memory: a chunk's legs at a time
-        part = cells[start : start + PROOF_CHUNK]
-        q = leg_lengths(head, part[:, 0], part[:, 1], part[:, 2])
-        _, pieces = check.pieces(q)
-        u, c = pieces[:, 5], pieces[:, 2]
-        ok = np.isfinite(u) & np.isfinite(c)
-        j = np.clip(np.floor(u[ok]).astype(int), 0, n_s - 1)
-        k = np.clip(np.floor((c[ok] + 1.0) * 0.5 * n_c).astype(int), 0, n_c - 1)
-        counts += np.bincount(j * n_c + k, minlength=n_s * n_c)
+    n_c = check.n_c
+    counts = np.zeros(check.n_s * n_c)
+    for j, k, _ in _table_indices(head, check, cells):
+        counts += np.bincount(j * n_c + k, minlength=counts.size)
     counts[emptied.ravel()] = 0.0
     order = np.argsort(-counts, kind="stable")
     covered = np.cumsum(counts[order])
     if covered.size == 0 or covered[-1] == 0:
         return _table_cells_hit(head, check, cells)
     take = order[: int(np.searchsorted(covered, HOT_SHARE * covered[-1])) + 1]
-    hot = np.zeros((n_s + 2, n_c + 2), dtype=bool)
-    tj, tk = np.divmod(take, n_c)
-    for dj in (0, 1, 2):
-        for dk in (0, 1, 2):
-            hot[tj + dj, tk + dk] = True
-    return hot[1:-1, 1:-1]
+    hot = np.zeros(counts.size, dtype=bool)
+    hot[take] = True
+    return _with_neighbours(hot.reshape(check.n_s, n_c))
 
 
 def _emptied(check: CertifiedCheck, cells: np.ndarray) -> CertifiedCheck:
@@ -373,11 +377,7 @@ def _last_resort(
     for rounds in range(1, check.n_s * check.n_c + 2):
         hit = _hot_table_cells(head, check, open_cells[0], emptied) | emptied
         if not (hit & ~emptied).any():  # nothing new: grow the emptied set by a ring
-            grown = np.zeros((check.n_s + 2, check.n_c + 2), dtype=bool)
-            for dj in (0, 1, 2):
-                for dk in (0, 1, 2):
-                    grown[dj : dj + check.n_s, dk : dk + check.n_c] |= emptied
-            hit = grown[1:-1, 1:-1] if emptied.any() else np.ones_like(emptied)
+            hit = _with_neighbours(emptied) if emptied.any() else np.ones_like(emptied)
         emptied = hit
         check = _emptied(check, emptied)
         summary = prove(head, check, box, fit, progress, deadline, open_cells)
@@ -417,8 +417,9 @@ def derive_certified_check(
     of the fit's feasible rays it gives up (``describe()`` states it).
 
     Raises:
-        ProofStopped: the last resort (or, without it, the last try) stopped at its time
-            limit (more time may prove it: not a property of the head).
+        ProofStopped: the last resort stopped at its time limit, or, without it, the last try
+            at its time, cell or memory limit (more time may prove it: not a property of the
+            head).
         CertificationError: no check proven and the last resort is off.
     """
     box = box or OperatingBox()
@@ -450,9 +451,9 @@ def derive_certified_check(
         "cells": f"the limit of {fit.max_cells} cells tested",
     }.get(summary.get("stopped_by", ""))
     if not fit.last_resort or open_cells is None:
-        if summary.get("stopped_by") == "time":
+        if limit:  # its time, cell or memory limit: no property of the head
             raise ProofStopped(f"{what}; the last try stopped at {limit})")
-        raise CertificationError(what + (f"; stopped at {limit})" if limit else ")"))
+        raise CertificationError(what + ")")
     smaller, last = _last_resort(head, check, box, fit, bd, open_cells, progress)
     last.update(_statement(head, box, fit, slack, fit.max_tries - 1, start))
     last["last_resort"]["why"] = what + (f"; stopped at {limit})" if limit else ")")
