@@ -35,7 +35,8 @@ TIMEOUT = 120.0
 #: The largest program powerhead reads, bytes.
 MAX_PROGRAM_BYTES = 64 * 1024 * 1024
 
-_CALL = re.compile(r"^\s*\d+\s+N(\S+)\s+([A-Z_0-9]+)\((.*)\)\s*$")
+#: A call line of the interpreter's output (one line each: no pattern crosses a newline).
+_CALLS = re.compile(r"^[ \t]*(?:\d+)[ \t]+N(\S+)[ \t]+([A-Z_0-9]+)\((.*)\)[ \t]*$", re.MULTILINE)
 _BLOCK_NUMBER = re.compile(r"^(\s*/?\s*)[Nn]\s*\d+\s*", re.ASCII)
 #: A subroutine call (``o<name> call``, ``o100 call``): the interpreter prints no block number
 #: for what the subroutine does, so a comment line numbered with the call's line goes first.
@@ -201,10 +202,6 @@ def _tool_words(text: str, path: str) -> dict[int, dict[str, float]]:
     return out
 
 
-#: Every call line of the output at once (one line each: no pattern crosses a newline).
-_CALLS = re.compile(r"^[ \t]*(?:\d+)[ \t]+N(\S+)[ \t]+([A-Z_0-9]+)\((.*)\)[ \t]*$", re.MULTILINE)
-
-
 def parse_calls(stdout: str) -> CanonicalCalls:
     """The canonical calls in the interpreter's output, each with its source line: a call
     without a block number (``N.....``) is the last numbered line's (a subroutine's; 0 before
@@ -309,7 +306,7 @@ def interpret(
 def _error_line(output: str, source: str) -> str:
     """ "line 5: <the interpreter's message>" from the interpreter's output."""
     lines = [ln.strip() for ln in output.splitlines() if ln.strip()]
-    lines = [ln for ln in lines if not _CALL.match(ln) and ln != "executing"]
+    lines = [ln for ln in lines if not _CALLS.match(ln) and ln != "executing"]
     message = lines[0] if lines else "the interpreter stopped without a message"
     where = ""
     called = re.search(r"from line: (\d+)", message)  # a subroutine not found: its call

@@ -139,7 +139,10 @@ def csv_chunks(
         if all(f is not None for f in fast):
             yield _joined_chars(fast)  # type: ignore[arg-type]
             continue
-        cells = [_column_cells(columns[name][sl], places.get(name)) for name in names]
+        cells = [
+            _column_cells(columns[name][sl]) if f is None else _cells_of(f)
+            for name, f in zip(names, fast, strict=True)
+        ]
         yield "\n".join(map(",".join, zip(*cells, strict=True))) + "\n"
 
 
@@ -270,17 +273,18 @@ _FLOAT = "{:.15g}".format
 _SPECIAL = re.compile(r'[,"\n]')  # what csv's QUOTE_MINIMAL quotes with lineterminator \n
 
 
-def _column_cells(values: Sequence[object] | FloatArray, decimals: int | None = None) -> list[str]:
-    """One column's cells as text (see :func:`format_csv`)."""
+def _cells_of(chars: _Chars) -> list[str]:
+    """A column's cells as text from its characters (see :func:`_column_chars`)."""
+    return [bytes(c[k]).decode("utf-8") for c, k in zip(*chars, strict=True)]
+
+
+def _column_cells(values: Sequence[object] | FloatArray) -> list[str]:
+    """One column's cells as text, cell by cell (see :func:`format_csv`)."""
     if isinstance(values, np.ndarray) and values.ndim == 1:
         kind = values.dtype.kind
         if kind == "b":
             return np.where(values, "1", "0").tolist()
         if kind == "f":
-            if decimals is not None:
-                chars = _column_chars(values, decimals)
-                if chars is not None:
-                    return [bytes(c[k]).decode() for c, k in zip(*chars, strict=True)]
             return list(map(_FLOAT, values.tolist()))
         if kind in "iu":
             return list(map(str, values.tolist()))
