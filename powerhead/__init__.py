@@ -23,8 +23,6 @@ from typing import TYPE_CHECKING, Any
 # powerhead`` and the CLI start fast.
 if TYPE_CHECKING:
     from powerhead.app.external.nc_check import check_nc_file as check_nc_file
-    from powerhead.app.stores.check_store import certified_check_for as certified_check_for
-    from powerhead.app.stores.check_store import check_for as check_for
     from powerhead.constraints.margins import MARGIN_NAMES as MARGIN_NAMES
     from powerhead.constraints.margins import Margins as Margins
     from powerhead.constraints.margins import constraint_margins as constraint_margins
@@ -75,6 +73,8 @@ if TYPE_CHECKING:
     from powerhead.limits.paths.path_check import check_path as check_path
     from powerhead.limits.paths.replay import Replay as Replay
     from powerhead.limits.paths.replay import replay as replay
+    from powerhead.limits.stores.check_store import certified_check_for as certified_check_for
+    from powerhead.limits.stores.check_store import check_for as check_for
     from powerhead.robot.bodies import CollisionSizes as CollisionSizes
     from powerhead.robot.head import Head as Head
     from powerhead.robot.head import Limits as Limits

@@ -6,10 +6,10 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from powerhead.app.stores.check_store import certified_check_for
 from powerhead.limits.checks.box import PAPER_BOX, OperatingBox
 from powerhead.limits.checks.paper_check import PaperCheck
 from powerhead.limits.controller.core_files import certified_check_st, core_st, paper_check_st
+from powerhead.limits.stores.check_store import certified_check_for
 from powerhead.robot.head import Head
 
 DATA = Path(__file__).parent / "data"

@@ -7,9 +7,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from powerhead.app.stores.check_store import SHIPPED, stored_form
 from powerhead.limits.certificate.proof import derive_certified_check
 from powerhead.limits.checks.box import PAPER_BOX, OperatingBox
+from powerhead.limits.stores.check_store import SHIPPED, stored_form
 from powerhead.robot.head import Head
 
 DATA = Path(__file__).resolve().parents[1] / "powerhead" / "data"

@@ -40,6 +40,8 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
             "powerhead._atomic",
             "powerhead.numbers",
             "powerhead.kernels",
+            "powerhead.user_cache",
+            "powerhead.progress",
         ),
     ),
     ("robot", ("powerhead.robot",)),
@@ -52,6 +54,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("guard", ("powerhead.limits.guard",)),
     ("paths", ("powerhead.limits.paths",)),
     ("controller", ("powerhead.limits.controller",)),
+    ("stores", ("powerhead.limits.stores",)),
     ("app", ("powerhead.app", "powerhead.limits", "powerhead")),
 ]
 
@@ -268,6 +271,10 @@ def test_the_application_is_in_rooms() -> None:
     for room in rooms:
         assert f"| `powerhead.app.{room}` |" in doc, room
         assert (app / room / "__init__.py").is_file(), room
+    # Making a check is below the application: every caller (the CLI, the facade, a script)
+    # makes it the same way, and the application owns no stored state.
+    assert _layer("powerhead.limits.stores.check_store") < _layer("powerhead.app.cli")
+    assert not (app / "stores").exists()
 
 
 def test_every_margin_declares_its_unit() -> None:

@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from powerhead.app.stores import axis_store
 from powerhead.limits.paths.axis_limits import machine_axis_limits
+from powerhead.limits.stores import axis_store
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine
 

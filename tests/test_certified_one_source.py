@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 from conftest import compile_c_check, run_c_check
 
-from powerhead.app.stores.check_store import certified_check_for
 from powerhead.kinematics.inverse import leg_lengths
 from powerhead.limits.certificate.cell_kernel import settle_cells
 from powerhead.limits.certificate.fit import ray_legs
@@ -20,6 +19,7 @@ from powerhead.limits.checks.box import OperatingBox
 from powerhead.limits.checks.certified_check import CertifiedCheck
 from powerhead.limits.checks.exact_kernel import kernel_params
 from powerhead.limits.controller.core_files import certified_check_c
+from powerhead.limits.stores.check_store import certified_check_for
 from powerhead.robot.head import Head
 
 N = 1_000_000

@@ -11,8 +11,10 @@ from pathlib import Path
 
 import pytest
 
-from powerhead.app.stores import check_store
-from powerhead.app.stores.check_store import (
+from powerhead.exceptions import CertificationError
+from powerhead.limits.checks.box import PAPER_BOX, OperatingBox
+from powerhead.limits.stores import check_store
+from powerhead.limits.stores.check_store import (
     cache_dir,
     cache_key,
     certified_check_for,
@@ -20,8 +22,6 @@ from powerhead.app.stores.check_store import (
     provenance,
     stored_form,
 )
-from powerhead.exceptions import CertificationError
-from powerhead.limits.checks.box import PAPER_BOX, OperatingBox
 from powerhead.robot.bodies import CollisionSizes
 from powerhead.robot.head import Head, Limits
 

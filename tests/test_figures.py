@@ -15,11 +15,11 @@ import trimesh
 
 from powerhead.app.reports.experiment import PAPER_DIFFERENCE_RANGE, PAPER_SUM_RANGE, reconstruct
 from powerhead.app.reports.plots import envelope_sections
-from powerhead.app.stores.check_store import certified_check_for
 from powerhead.kinematics.inverse import leg_lengths
 from powerhead.limits.checks.attitude_map import FAMILIES, attitude_map, theta_reach
 from powerhead.limits.checks.exact_check import ExactCheck
 from powerhead.limits.checks.paper_check import PaperCheck
+from powerhead.limits.stores.check_store import certified_check_for
 from powerhead.robot.head import Head
 from powerhead.workspace.boundary_search import compute_workspace
 

@@ -11,7 +11,6 @@ import pytest
 from conftest import DATA, compile_c_check, run_c_check
 
 from powerhead.app.cli import main
-from powerhead.app.stores.check_store import certified_check_for
 from powerhead.exceptions import InputError
 from powerhead.kinematics.inverse import leg_lengths
 from powerhead.limits.checks.box import PAPER_BOX
@@ -25,6 +24,7 @@ from powerhead.limits.controller.core_files import (
 )
 from powerhead.limits.guard.limit_guard import GuardConfig, LimitGuard
 from powerhead.limits.paths.path_check import check_path
+from powerhead.limits.stores.check_store import certified_check_for
 from powerhead.robot.head import Head
 
 HEAD = Head()
@@ -224,8 +224,8 @@ def test_frozen_sensor_is_a_fault_only_when_asked() -> None:
 def test_path_check_in_blocks_is_the_whole_check(monkeypatch: pytest.MonkeyPatch) -> None:
     """Memory stays O(block): the dense path is checked in blocks, and blocks of 777 poses give
     exactly what one block of every pose gives (first violation, smallest margin, counts)."""
-    from powerhead.app.stores.check_store import check_for
     from powerhead.limits.paths import path_check
+    from powerhead.limits.stores.check_store import check_for
 
     rng = np.random.default_rng(2)
     z = 0.62 + 0.2 * rng.random(40)

@@ -12,7 +12,6 @@ import pytest
 
 from powerhead.app.cli import main
 from powerhead.app.files.paper_tables import read_paper_table
-from powerhead.app.stores.check_store import SHIPPED, certified_check_for, stored_form
 from powerhead.kinematics.inverse import leg_lengths
 from powerhead.limits.certificate.fit import FitSettings, fit_check, sample_boundary, settings_for
 from powerhead.limits.certificate.proof import prove
@@ -22,6 +21,7 @@ from powerhead.limits.checks.evaluation import evaluate
 from powerhead.limits.checks.exact_check import ExactCheck
 from powerhead.limits.checks.paper_check import PaperCheck
 from powerhead.limits.checks.thresholds import PAPER_THRESHOLDS, derive_thresholds
+from powerhead.limits.stores.check_store import SHIPPED, certified_check_for, stored_form
 from powerhead.robot.head import Head
 from powerhead.workspace.boundary_search import compute_workspace
 

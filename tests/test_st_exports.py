@@ -19,7 +19,6 @@ import numpy as np
 import pytest
 from st_eval import Program, parse
 
-from powerhead.app.stores.check_store import certified_check_for
 from powerhead.limits.checks.box import PAPER_BOX
 from powerhead.limits.checks.certified_check import CertifiedCheck
 from powerhead.limits.checks.exact_check import ExactCheck
@@ -30,6 +29,7 @@ from powerhead.limits.controller.core_files import (
     exact_check_st,
     paper_check_st,
 )
+from powerhead.limits.stores.check_store import certified_check_for
 from powerhead.robot.head import paper_head
 
 HEAD = paper_head()

@@ -21,7 +21,6 @@ from typing import Any
 
 import numpy as np
 
-from powerhead.app.stores.check_store import certified_check_for
 from powerhead.kinematics.forward import forward_kinematics
 from powerhead.kinematics.inverse import leg_lengths
 from powerhead.limits.checks.box import OperatingBox
@@ -36,6 +35,7 @@ from powerhead.limits.controller.core_files import (
 )
 from powerhead.limits.controller.linuxcnc import linuxcnc_files
 from powerhead.limits.guard.limit_guard import LimitGuard
+from powerhead.limits.stores.check_store import certified_check_for
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine
 from powerhead.timing import best_seconds

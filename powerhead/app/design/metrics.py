@@ -121,7 +121,7 @@ def head_metrics(head: Head, settings: dict[str, Any]) -> dict[str, float]:
     paper = PaperCheck.for_head(head).inside(q)
     out["paper_false_accept_rate"] = float((paper & ~truth).mean())
     if settings.get("certified"):
-        from powerhead.app.stores.check_store import certified_check_for
+        from powerhead.limits.stores.check_store import certified_check_for
 
         certified = certified_check_for(head).inside(q)
         out["certified_false_reject_rate"] = float((~certified & truth).sum() / max(1, truth.sum()))

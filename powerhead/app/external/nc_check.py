@@ -7,11 +7,11 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from powerhead.app.external.rs274 import interpret
-from powerhead.app.stores.axis_store import axis_limits_for
 from powerhead.limits.checks.check import Check
 from powerhead.limits.paths.axis_limits import AxisLimits
 from powerhead.limits.paths.canonical import CanonicalCalls, program_from_calls
 from powerhead.limits.paths.nc_program import ProgramResult, check_program
+from powerhead.limits.stores.axis_store import axis_limits_for
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine
 
@@ -51,7 +51,7 @@ def check_nc_file(
         moves = program_from_calls(calls, start)
         checks: dict[str, Check] = {}
         if methods:
-            from powerhead.app.stores.check_store import check_for
+            from powerhead.limits.stores.check_store import check_for
 
             checks = {m: check_for(m, head) for m in dict.fromkeys(methods)}
     finally:

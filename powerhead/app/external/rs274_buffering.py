@@ -21,7 +21,7 @@ import subprocess
 from pathlib import Path
 
 from powerhead._atomic import atomic_path
-from powerhead.app.files.user_cache import cache_dir
+from powerhead.user_cache import cache_dir
 
 #: The preload library's source (C99, POSIX ``dlsym``).
 SOURCE = r"""

@@ -29,7 +29,6 @@ from powerhead.app.files.table_io import write_columns
 from powerhead.app.files.workspace_export import write_workspace
 from powerhead.app.reports.experiment import write_experiment
 from powerhead.app.reports.flaw_figures import map_counts, write_flaw_figures
-from powerhead.app.stores.check_store import certified_check_for, provenance
 from powerhead.collision.coal_distance import CoalDelta
 from powerhead.constraints.margins import spindle_leg_distance
 from powerhead.kinematics.cross_validation import cross_validate, random_poses
@@ -50,6 +49,7 @@ from powerhead.limits.controller.core_files import (
 )
 from powerhead.limits.guard.limit_guard import LimitGuard
 from powerhead.limits.paths.replay import replay
+from powerhead.limits.stores.check_store import certified_check_for, provenance
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine
 from powerhead.robot.mjcf_writer import write_mjcf

@@ -17,8 +17,8 @@ from powerhead.app.cli.commands.common import (
 )
 from powerhead.app.cli.paths import input_file, output_file
 from powerhead.app.files.table_io import read_columns, write_columns
-from powerhead.app.stores.check_store import METHODS, check_for
 from powerhead.exceptions import InputError
+from powerhead.limits.stores.check_store import METHODS, check_for
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:

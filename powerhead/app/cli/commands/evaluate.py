@@ -13,11 +13,11 @@ from powerhead.app.cli.commands.common import (
     load_head,
     print_json,
 )
-from powerhead.app.stores.check_store import certified_check_for
 from powerhead.exceptions import InputError
 from powerhead.limits.checks.check import Check
 from powerhead.limits.checks.evaluation import evaluate
 from powerhead.limits.checks.paper_check import PaperCheck
+from powerhead.limits.stores.check_store import certified_check_for
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:

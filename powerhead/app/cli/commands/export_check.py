@@ -13,7 +13,6 @@ from powerhead.app.cli.commands.common import (
     load_head,
 )
 from powerhead.app.cli.paths import output_file
-from powerhead.app.stores.check_store import certified_check_for, stored_form
 from powerhead.exceptions import InputError
 from powerhead.limits.checks.paper_check import PaperCheck
 from powerhead.limits.controller.core_files import (
@@ -24,6 +23,7 @@ from powerhead.limits.controller.core_files import (
     paper_check_c,
     paper_check_st,
 )
+from powerhead.limits.stores.check_store import certified_check_for, stored_form
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:

@@ -17,12 +17,12 @@ from powerhead.app.cli.commands.common import (
 )
 from powerhead.app.cli.paths import input_file
 from powerhead.app.files.table_io import read_columns
-from powerhead.app.stores.check_store import METHODS, check_for
 from powerhead.exceptions import InputError
 from powerhead.kinematics.attitude import z_platform_from_tool
 from powerhead.kinematics.inverse import MAX_HEIGHT
 from powerhead.limits.checks.check import format_margin, margin_unit
 from powerhead.limits.paths.path_check import check_path
+from powerhead.limits.stores.check_store import METHODS, check_for
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:

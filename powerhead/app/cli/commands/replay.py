@@ -17,11 +17,11 @@ from powerhead.app.cli.commands.common import (
 from powerhead.app.cli.paths import input_file, output_dir
 from powerhead.app.files.json_io import write_json
 from powerhead.app.files.table_io import read_columns, write_columns
-from powerhead.app.stores.check_store import check_for
 from powerhead.exceptions import InputError
 from powerhead.limits.checks.paper_check import PaperCheck
 from powerhead.limits.guard.limit_guard import GuardConfig, LimitGuard
 from powerhead.limits.paths.replay import replay
+from powerhead.limits.stores.check_store import check_for
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:

@@ -7,7 +7,7 @@ import argparse
 from powerhead.app.cli.arguments import SAMPLES
 from powerhead.app.cli.commands.common import add_head_option, load_head
 from powerhead.app.cli.paths import output_dir
-from powerhead.app.cli.progress import progress_bar
+from powerhead.progress import progress_bar
 from powerhead.robot.head_file import load_machine
 
 

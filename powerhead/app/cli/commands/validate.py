@@ -8,8 +8,8 @@ from dataclasses import asdict
 from powerhead.app.cli.arguments import SEED, int_in
 from powerhead.app.cli.commands.common import add_head_option, load_head, print_json
 from powerhead.app.cli.paths import input_file
-from powerhead.app.cli.progress import progress_bar
 from powerhead.exceptions import InputError
+from powerhead.progress import progress_bar
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:

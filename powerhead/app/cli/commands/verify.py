@@ -35,11 +35,11 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 def run(args: argparse.Namespace) -> int:
     import dataclasses
 
-    from powerhead.app.cli.progress import progress_bar
-    from powerhead.app.stores.check_store import entry_of, proof_progress
     from powerhead.limits.certificate.fit import settings_for
     from powerhead.limits.certificate.proof import prove
     from powerhead.limits.checks.box import OperatingBox
+    from powerhead.limits.stores.check_store import entry_of, proof_progress
+    from powerhead.progress import progress_bar
     from powerhead.robot import head_file
 
     try:

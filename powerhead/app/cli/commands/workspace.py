@@ -7,7 +7,7 @@ import time
 
 from powerhead.app.cli.commands.common import add_head_option, load_head
 from powerhead.app.cli.paths import output_dir
-from powerhead.app.cli.progress import progress_bar
+from powerhead.progress import progress_bar
 from powerhead.workspace.boundary_search import RESOLUTIONS, compute_workspace
 
 

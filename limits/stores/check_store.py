@@ -31,8 +31,6 @@ from pathlib import Path
 from typing import Any
 
 from powerhead._atomic import write_text_atomic
-from powerhead.app.cli.progress import progress_bar
-from powerhead.app.files.user_cache import cache_dir
 from powerhead.exceptions import InputError, PowerheadError, ProofStopped
 from powerhead.limits.checks.box import PAPER_BOX, OperatingBox
 from powerhead.limits.checks.certified_check import CertifiedCheck
@@ -40,8 +38,10 @@ from powerhead.limits.checks.check import METHODS, Check
 from powerhead.limits.checks.exact_check import ExactCheck
 from powerhead.limits.checks.paper_check import PaperCheck
 from powerhead.limits.checks.thresholds import is_paper_head
+from powerhead.progress import progress_bar
 from powerhead.robot import head_file
 from powerhead.robot.head import Head
+from powerhead.user_cache import cache_dir
 
 #: Bump when the stored form changes; the code hash below covers the fit and the proof.
 CHECK_VERSION = "4"

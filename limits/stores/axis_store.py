@@ -18,13 +18,13 @@ from pathlib import Path
 import numpy as np
 
 from powerhead._atomic import write_text_atomic
-from powerhead.app.files.user_cache import cache_dir
 from powerhead.limits.checks.box import OperatingBox
 from powerhead.limits.paths import axis_limits
 from powerhead.limits.paths.axis_limits import MAX_TOOL_MM, AxisLimits, machine_axis_limits
 from powerhead.robot import head_file
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine
+from powerhead.user_cache import cache_dir
 
 _FIELDS = ("lower", "upper", "velocity", "acceleration", "joint_speed", "joint_accel")
 
