@@ -142,7 +142,9 @@ class CoreSubsetError(InternalError):
     it is, never as bad input."""
 
     def __init__(self, name: str, where: object, what: str) -> None:
-        super().__init__(f"{name} ({shown(where)}): {what}")
+        # A place (file:line, another function) is shown whole: it is what the developer needs.
+        place = where if isinstance(where, str) else shown(where)
+        super().__init__(f"{name} ({place}): {what}")
 
 
 class PlannerError(InternalError, RuntimeError):

@@ -93,7 +93,7 @@ _PARSE_LOCK = threading.Lock()
 class _Fn:
     """One parsed core function."""
 
-    name: str
+    name: str  # the key: module and qualified name
     cname: str
     node: ast.FunctionDef
     glb: dict[str, Any]
@@ -107,6 +107,7 @@ class _Fn:
     written: set[str] = field(default_factory=set)
     doc: str = ""
     where: tuple[str, int] = ("", 1)
+    short: str = ""  # the Python name, for comments
 
     def fail(self, node: ast.AST, what: str) -> CoreSubsetError:
         line = getattr(node, "lineno", 1) - 1 + self.where[1]
@@ -129,6 +130,7 @@ class CoreProgram:
         for r in roots:
             self._load(r)
         self._infer_kinds()
+        self._check_array_arguments()
         # Callees first, so that a local assigned a call's result gets the callee's type.
         for name in self.callees_first():
             self._type_function(self.fns[name])
@@ -142,14 +144,36 @@ class CoreProgram:
 
     @staticmethod
     def _key(obj: Any) -> str:
+        """A function's key: its module and qualified name (two modules may each have a
+        ``_smallest``; they are two functions)."""
         fn = _py_func(obj) or obj
-        return str(fn.__name__)
+        return f"{fn.__module__}.{fn.__qualname__}"
+
+    def _cname(self, fn: Callable[..., Any], key: str) -> str:
+        """The C name: ``powerhead_<x>`` for a public function, ``ph_<name>`` for the others;
+        an internal name another function already has gets its module's name in it, and two
+        public functions of one name are refused."""
+        short = fn.__name__
+        if short.startswith("powerhead_"):
+            cname = short
+        else:
+            cname = "ph_" + short.lstrip("_")
+        taken = {f.cname: f.name for f in self.fns.values()}
+        if cname in taken and short.startswith("powerhead_"):
+            raise CoreSubsetError(
+                f"core function {key}", taken[cname], f"has the public name {cname} too"
+            )
+        if cname in taken:
+            cname = f"ph_{fn.__module__.rsplit('.', 1)[-1]}_{short.lstrip('_')}"
+        if cname in taken:
+            raise CoreSubsetError(f"core function {key}", taken[cname], f"has the C name {cname}")
+        return cname
 
     def _load(self, obj: Any) -> None:
         fn = _py_func(obj)
         if fn is None:
             raise CoreSubsetError("core root", obj, "must be a numba-compiled core function")
-        name = fn.__name__
+        name = self._key(fn)
         if name in self.fns:
             return
         lines, first = inspect.getsourcelines(fn)
@@ -157,11 +181,12 @@ class CoreProgram:
             tree = ast.parse(textwrap.dedent("".join(lines)))
         node = tree.body[0]
         assert isinstance(node, ast.FunctionDef)
-        cname = name if name.startswith("powerhead_") else "ph_" + name.lstrip("_")
+        cname = self._cname(fn, name)
         doc = ast.get_docstring(node) or ""
         where = (inspect.getsourcefile(fn) or "?", first)
         f = _Fn(name, cname, node, fn.__globals__, [a.arg for a in node.args.args], doc=doc)
         f.where = where
+        f.short = fn.__name__
         self.fns[name] = f
         self.order.append(name)
         for sub in ast.walk(node):
@@ -175,7 +200,7 @@ class CoreProgram:
             target = f.glb.get(call.func.id)
             py = _py_func(target)
             if py is not None:
-                return self.fns[py.__name__]
+                return self.fns[self._key(py)]
         return None
 
     # -- typing ------------------------------------------------------------------------------
@@ -271,7 +296,8 @@ class CoreProgram:
             a, b = self.type_of(f, node.body), self.type_of(f, node.orelse)
             return "int" if a == b == "int" else "double"
         if isinstance(node, ast.Subscript):
-            assert isinstance(node.value, ast.Name)
+            if not isinstance(node.value, ast.Name):
+                raise f.fail(node, "index a named array")
             return "int" if f.kinds.get(node.value.id) == "iarray" else "double"
         if isinstance(node, ast.Call):
             g = self.callee(f, node)
@@ -372,6 +398,14 @@ class CoreProgram:
         for name in self.order:
             visit(name)
         return out
+
+    def _check_array_arguments(self) -> None:
+        """An array parameter gets a named array (C passes a pointer, ST a variable)."""
+        for f in self.fns.values():
+            for call, g in self.calls(f):
+                for prm, arg in zip(g.params, call.args, strict=False):
+                    if g.kinds[prm] in ("array", "iarray") and not isinstance(arg, ast.Name):
+                        raise f.fail(call, f"pass a named array to {g.short}({prm})")
 
     def array_sizes(
         self, public: dict[str, dict[str, int]]
@@ -1046,7 +1080,10 @@ class _STPrinter(_Printer):
         body += self.stmts(f.node.body, "    ")
         ret = "DINT" if f.ret == "int" else "LREAL"
         name = self.names.function(self.prog, f)
-        lines = [f"(* {_comment(_first_paragraph(f.doc) or f.name)} *)", f"FUNCTION {name} : {ret}"]
+        lines = [
+            f"(* {_comment(_first_paragraph(f.doc) or f.short)} *)",
+            f"FUNCTION {name} : {ret}",
+        ]
         ins = [p for p in f.params if f.kinds[p] in ("double", "int")]
         refs = [p for p in f.params if f.kinds[p] in ("array", "iarray", "struct")]
         if ins:
@@ -1184,7 +1221,7 @@ def render_core_c(
         if f.doc:
             lines.append("/* " + _comment(f.doc.splitlines()[0]) + " */")
         static = "" if n in prog.roots else "static "
-        lines.append(static + pr.signature(sizes.get(n)))
+        lines.append(static + pr.signature(sizes.get(f.cname)))
         lines.append("{")
         lines += pr.body()
         lines.append("}")
@@ -1204,7 +1241,7 @@ def prototypes_c(prog: CoreProgram, public_sizes: dict[str, dict[str, int]]) -> 
         doc = _comment(" ".join(f.doc.split()))
         if doc:
             out.append(f"/* {doc} */")
-        out.append(_CPrinter(prog, f).signature(public_sizes.get(n)) + ";")
+        out.append(_CPrinter(prog, f).signature(public_sizes.get(f.cname)) + ";")
         out.append("")
     return out
 
