@@ -22,6 +22,7 @@ import math
 import numpy as np
 
 from powerhead.kernels import kernel, prange
+from powerhead.kinematics.leg_formula import leg_xy, leg_z, tilt_x, tilt_y
 from powerhead.robot.head import Head
 from powerhead.types import FloatArray
 
@@ -61,10 +62,9 @@ def legs_into(p, z, u, v, wk):  # type: ignore[no-untyped-def]
     for i in range(3):
         rx = p[PG_RX + i]
         ry = p[PG_RY + i]
-        d = u * rx + v * ry
-        lx = a * (k * (u * (v + d)) + c * rx) - b * rx
-        ly = a * (k * (0.5 * (u * u - v * v) + v * d) + c * ry) - b * ry
-        lz = z + a * (u * ry - v * rx)
+        lx = leg_xy(a, b, rx, c, k, tilt_x(rx, ry, u, v))
+        ly = leg_xy(a, b, ry, c, k, tilt_y(rx, ry, u, v))
+        lz = leg_z(a, rx, ry, z, u, v)
         wk[WK_Q + i] = math.sqrt(lx * lx + ly * ly + lz * lz)
         wk[WK_LX + i] = lx
         wk[WK_LY + i] = ly
@@ -84,10 +84,9 @@ def legs2_into(p, z, u, v, wk):  # type: ignore[no-untyped-def]
     for i in range(3):
         rx = p[PG_RX + i]
         ry = p[PG_RY + i]
-        d = u * rx + v * ry
-        lx = a * (k * (u * (v + d)) + c * rx) - b * rx
-        ly = a * (k * (0.5 * (u * u - v * v) + v * d) + c * ry) - b * ry
-        lz = z + a * (u * ry - v * rx)
+        lx = leg_xy(a, b, rx, c, k, tilt_x(rx, ry, u, v))
+        ly = leg_xy(a, b, ry, c, k, tilt_y(rx, ry, u, v))
+        lz = leg_z(a, rx, ry, z, u, v)
         wk[WK_Q + i] = lx * lx + ly * ly + lz * lz
         wk[WK_LX + i] = lx
         wk[WK_LY + i] = ly
@@ -114,8 +113,8 @@ def jacobian_into(p, u, v, wk):  # type: ignore[no-untyped-def]
         rx = p[PG_RX + i]
         ry = p[PG_RY + i]
         d = u * rx + v * ry
-        px = u * (v + d)
-        py = 0.5 * (u * u - v * v) + v * d
+        px = tilt_x(rx, ry, u, v)
+        py = tilt_y(rx, ry, u, v)
         lx = wk[WK_LX + i]
         ly = wk[WK_LY + i]
         lz = wk[WK_LZ + i]
@@ -344,18 +343,15 @@ def fk_block(p, q, lo, hi, tol, max_iter, qmin, qmax, st, xs):  # type: ignore[n
             z, u, v = Z[j], U[j], V[j]
             c = math.sqrt(1.0 - u * u - v * v)
             k = 1.0 / (1.0 + c)
-            d = u * rx0 + v * ry0
-            lx0 = a * (k * (u * (v + d)) + c * rx0) - b * rx0
-            ly0 = a * (k * (0.5 * (u * u - v * v) + v * d) + c * ry0) - b * ry0
-            lz0 = z + a * (u * ry0 - v * rx0)
-            d = u * rx1 + v * ry1
-            lx1 = a * (k * (u * (v + d)) + c * rx1) - b * rx1
-            ly1 = a * (k * (0.5 * (u * u - v * v) + v * d) + c * ry1) - b * ry1
-            lz1 = z + a * (u * ry1 - v * rx1)
-            d = u * rx2 + v * ry2
-            lx2 = a * (k * (u * (v + d)) + c * rx2) - b * rx2
-            ly2 = a * (k * (0.5 * (u * u - v * v) + v * d) + c * ry2) - b * ry2
-            lz2 = z + a * (u * ry2 - v * rx2)
+            lx0 = leg_xy(a, b, rx0, c, k, tilt_x(rx0, ry0, u, v))
+            ly0 = leg_xy(a, b, ry0, c, k, tilt_y(rx0, ry0, u, v))
+            lz0 = leg_z(a, rx0, ry0, z, u, v)
+            lx1 = leg_xy(a, b, rx1, c, k, tilt_x(rx1, ry1, u, v))
+            ly1 = leg_xy(a, b, ry1, c, k, tilt_y(rx1, ry1, u, v))
+            lz1 = leg_z(a, rx1, ry1, z, u, v)
+            lx2 = leg_xy(a, b, rx2, c, k, tilt_x(rx2, ry2, u, v))
+            ly2 = leg_xy(a, b, ry2, c, k, tilt_y(rx2, ry2, u, v))
+            lz2 = leg_z(a, rx2, ry2, z, u, v)
             l20 = lx0 * lx0 + ly0 * ly0 + lz0 * lz0
             l21 = lx1 * lx1 + ly1 * ly1 + lz1 * lz1
             l22 = lx2 * lx2 + ly2 * ly2 + lz2 * lz2
@@ -381,8 +377,8 @@ def fk_block(p, q, lo, hi, tol, max_iter, qmin, qmax, st, xs):  # type: ignore[n
             dk_u = kk * u
             dk_v = kk * v
             d = u * rx0 + v * ry0
-            px = u * (v + d)
-            py = 0.5 * (u * u - v * v) + v * d
+            px = tilt_x(rx0, ry0, u, v)
+            py = tilt_y(rx0, ry0, u, v)
             dlx_u = a * (dk_u * px + k * (v + d + u * rx0) + dc_u * rx0)
             dlx_v = a * (dk_v * px + k * u * (1.0 + ry0) + dc_v * rx0)
             dly_u = a * (dk_u * py + k * (u + v * rx0) + dc_u * ry0)
@@ -391,8 +387,8 @@ def fk_block(p, q, lo, hi, tol, max_iter, qmin, qmax, st, xs):  # type: ignore[n
             jb = lx0 * dlx_u + ly0 * dly_u + lz0 * a * ry0
             jc = lx0 * dlx_v + ly0 * dly_v - lz0 * a * rx0
             d = u * rx1 + v * ry1
-            px = u * (v + d)
-            py = 0.5 * (u * u - v * v) + v * d
+            px = tilt_x(rx1, ry1, u, v)
+            py = tilt_y(rx1, ry1, u, v)
             dlx_u = a * (dk_u * px + k * (v + d + u * rx1) + dc_u * rx1)
             dlx_v = a * (dk_v * px + k * u * (1.0 + ry1) + dc_v * rx1)
             dly_u = a * (dk_u * py + k * (u + v * rx1) + dc_u * ry1)
@@ -401,8 +397,8 @@ def fk_block(p, q, lo, hi, tol, max_iter, qmin, qmax, st, xs):  # type: ignore[n
             je = lx1 * dlx_u + ly1 * dly_u + lz1 * a * ry1
             jf = lx1 * dlx_v + ly1 * dly_v - lz1 * a * rx1
             d = u * rx2 + v * ry2
-            px = u * (v + d)
-            py = 0.5 * (u * u - v * v) + v * d
+            px = tilt_x(rx2, ry2, u, v)
+            py = tilt_y(rx2, ry2, u, v)
             dlx_u = a * (dk_u * px + k * (v + d + u * rx2) + dc_u * rx2)
             dlx_v = a * (dk_v * px + k * u * (1.0 + ry2) + dc_v * rx2)
             dly_u = a * (dk_u * py + k * (u + v * rx2) + dc_u * ry2)

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from powerhead.kinematics import leg_formula as lf
 from powerhead.robot.head import Head
 from powerhead.types import FloatArray
 
@@ -54,10 +55,9 @@ def leg_vectors(head: Head, z: FloatArray, u: FloatArray, v: FloatArray) -> LegV
     rx, ry = leg_directions(head)
     c = cos_tilt(u, v)
     k = 1.0 / (1.0 + c)
-    d = u * rx + v * ry
-    lx = a * (k * u * (v + d) + c * rx) - b * rx
-    ly = a * (k * (0.5 * (u * u - v * v) + v * d) + c * ry) - b * ry
-    lz = z + a * (u * ry - v * rx)
+    lx = lf.leg_xy.py_func(a, b, rx, c, k, lf.tilt_x.py_func(rx, ry, u, v))
+    ly = lf.leg_xy.py_func(a, b, ry, c, k, lf.tilt_y.py_func(rx, ry, u, v))
+    lz = lf.leg_z.py_func(a, rx, ry, z, u, v)
     return LegVectors(lx, ly, lz)
 
 
@@ -91,11 +91,11 @@ def leg_squares_and_half_gradient(
     c = cos_tilt(u, v)
     k = 1.0 / (1.0 + c)
     d = u * rx + v * ry
-    px = u * (v + d)
-    py = 0.5 * (u * u - v * v) + v * d
-    lx = a * (k * px + c * rx) - b * rx
-    ly = a * (k * py + c * ry) - b * ry
-    lz = z + a * (u * ry - v * rx)
+    px = lf.tilt_x.py_func(rx, ry, u, v)
+    py = lf.tilt_y.py_func(rx, ry, u, v)
+    lx = lf.leg_xy.py_func(a, b, rx, c, k, px)
+    ly = lf.leg_xy.py_func(a, b, ry, c, k, py)
+    lz = lf.leg_z.py_func(a, rx, ry, z, u, v)
     l2 = lx * lx + ly * ly + lz * lz
     inv_c = 1.0 / c
     dc_u = -u * inv_c

@@ -57,6 +57,7 @@ from powerhead.kinematics.fk_kernel import (
     jacobian_into,
     legs_into,
 )
+from powerhead.kinematics.leg_formula import leg_xy, leg_z, tilt_x, tilt_y
 from powerhead.limits.checks.box import OperatingBox
 from powerhead.robot.head import Head
 from powerhead.types import FloatArray
@@ -471,9 +472,9 @@ def decide_block(p, st, xs, m, out):  # type: ignore[no-untyped-def]
             rx = p[PG_RX + i]
             ry = p[PG_RY + i]
             d = u * rx + v * ry
-            lx = a * (k * (u * (v + d)) + c * rx) - b * rx
-            ly = a * (k * (0.5 * (u * u - v * v) + v * d) + c * ry) - b * ry
-            lz = z + a * (u * ry - v * rx)
+            lx = leg_xy(a, b, rx, c, k, tilt_x(rx, ry, u, v))
+            ly = leg_xy(a, b, ry, c, k, tilt_y(rx, ry, u, v))
+            lz = leg_z(a, rx, ry, z, u, v)
             q = math.sqrt(lx * lx + ly * ly + lz * lz)
             lh = lx * rx + ly * ry
             ok = ok & (qmin <= q) & (q <= qmax) & (lz > 0.0)

@@ -338,6 +338,58 @@ END_VAR
     RETURN;
 END_FUNCTION
 
+(* L_x (r = rx, t = t_x) or L_y (r = ry, t = t_y): a·(k·t + c·r) − b·r, m. *)
+FUNCTION ph_core_leg_xy : LREAL
+VAR_INPUT
+    a : LREAL;
+    b : LREAL;
+    r : LREAL;
+    c : LREAL;
+    k : LREAL;
+    t : LREAL;
+END_VAR
+    ph_core_leg_xy := ((a * ((k * t) + (c * r))) - (b * r));
+    RETURN;
+END_FUNCTION
+
+(* L_z = z + a·(u·ry − v·rx), m. *)
+FUNCTION ph_core_leg_z : LREAL
+VAR_INPUT
+    a : LREAL;
+    rx : LREAL;
+    ry : LREAL;
+    z : LREAL;
+    u : LREAL;
+    v : LREAL;
+END_VAR
+    ph_core_leg_z := (z + (a * ((u * ry) - (v * rx))));
+    RETURN;
+END_FUNCTION
+
+(* t_x = u·(v + d), d = u·rx + v·ry (dimensionless). *)
+FUNCTION ph_core_tilt_x : LREAL
+VAR_INPUT
+    rx : LREAL;
+    ry : LREAL;
+    u : LREAL;
+    v : LREAL;
+END_VAR
+    ph_core_tilt_x := (u * (v + ((u * rx) + (v * ry))));
+    RETURN;
+END_FUNCTION
+
+(* t_y = ½·(u² − v²) + v·d, d = u·rx + v·ry (dimensionless). *)
+FUNCTION ph_core_tilt_y : LREAL
+VAR_INPUT
+    rx : LREAL;
+    ry : LREAL;
+    u : LREAL;
+    v : LREAL;
+END_VAR
+    ph_core_tilt_y := ((0.5 * ((u * u) - (v * v))) + (v * ((u * rx) + (v * ry))));
+    RETURN;
+END_FUNCTION
+
 (* Leg lengths (m) and leg vectors of the pose (z, u, v) into wk; returns 1. *)
 FUNCTION ph_core_legs_into : DINT
 VAR_INPUT
@@ -349,7 +401,7 @@ VAR_IN_OUT
     wk : ph_core_vec24;
 END_VAR
 VAR
-    a, b, c, k, rx, ry, d, lx, ly, lz : LREAL;
+    a, b, c, k, rx, ry, lx, ly, lz : LREAL;
     i : DINT;
 END_VAR
     a := ph_core_table_p(0);
@@ -359,10 +411,9 @@ END_VAR
     FOR i := 0 TO 3 - 1 DO
         rx := ph_core_table_p((4 + i));
         ry := ph_core_table_p((7 + i));
-        d := ((u * rx) + (v * ry));
-        lx := ((a * ((k * (u * (v + d))) + (c * rx))) - (b * rx));
-        ly := ((a * ((k * ((0.5 * ((u * u) - (v * v))) + (v * d))) + (c * ry))) - (b * ry));
-        lz := (z + (a * ((u * ry) - (v * rx))));
+        lx := ph_core_leg_xy(a := a, b := b, r := rx, c := c, k := k, t := ph_core_tilt_x(rx := rx, ry := ry, u := u, v := v));
+        ly := ph_core_leg_xy(a := a, b := b, r := ry, c := c, k := k, t := ph_core_tilt_y(rx := rx, ry := ry, u := u, v := v));
+        lz := ph_core_leg_z(a := a, rx := rx, ry := ry, z := z, u := u, v := v);
         wk[(0 + i)] := SQRT((((lx * lx) + (ly * ly)) + (lz * lz)));
         wk[(3 + i)] := lx;
         wk[(6 + i)] := ly;
@@ -452,7 +503,7 @@ VAR_IN_OUT
     wk : ph_core_vec24;
 END_VAR
 VAR
-    a, b, c, k, rx, ry, d, lx, ly, lz : LREAL;
+    a, b, c, k, rx, ry, lx, ly, lz : LREAL;
     i : DINT;
 END_VAR
     a := ph_core_table_p(0);
@@ -462,10 +513,9 @@ END_VAR
     FOR i := 0 TO 3 - 1 DO
         rx := ph_core_table_p((4 + i));
         ry := ph_core_table_p((7 + i));
-        d := ((u * rx) + (v * ry));
-        lx := ((a * ((k * (u * (v + d))) + (c * rx))) - (b * rx));
-        ly := ((a * ((k * ((0.5 * ((u * u) - (v * v))) + (v * d))) + (c * ry))) - (b * ry));
-        lz := (z + (a * ((u * ry) - (v * rx))));
+        lx := ph_core_leg_xy(a := a, b := b, r := rx, c := c, k := k, t := ph_core_tilt_x(rx := rx, ry := ry, u := u, v := v));
+        ly := ph_core_leg_xy(a := a, b := b, r := ry, c := c, k := k, t := ph_core_tilt_y(rx := rx, ry := ry, u := u, v := v));
+        lz := ph_core_leg_z(a := a, rx := rx, ry := ry, z := z, u := u, v := v);
         wk[(0 + i)] := (((lx * lx) + (ly * ly)) + (lz * lz));
         wk[(3 + i)] := lx;
         wk[(6 + i)] := ly;
@@ -503,8 +553,8 @@ END_VAR
         rx := ph_core_table_p((4 + i));
         ry := ph_core_table_p((7 + i));
         d := ((u * rx) + (v * ry));
-        px := (u * (v + d));
-        py := ((0.5 * ((u * u) - (v * v))) + (v * d));
+        px := ph_core_tilt_x(rx := rx, ry := ry, u := u, v := v);
+        py := ph_core_tilt_y(rx := rx, ry := ry, u := u, v := v);
         lx := wk[(3 + i)];
         ly := wk[(6 + i)];
         lz := wk[(9 + i)];
