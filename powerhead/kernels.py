@@ -9,6 +9,9 @@ libraries it loads take over a second to start in each process, more than a smal
   its ``numba.njit`` dispatcher (compiled, or loaded from numba's on-disk cache, on its first
   call), and every module global that names a kernel, or :func:`prange`, is rebound to the
   dispatcher, or to ``numba.prange``, so that compiled kernels call compiled kernels.
+- numba's on-disk cache is kept in a folder named by a digest of every source file of the
+  package (:func:`cache_folder`): numba keys a cached function on its own file alone, so a
+  kernel whose callee in another module changed would otherwise load the old compiled code.
 - :func:`run_small` runs a kernel as the Python it is written in, its callees too, while numba
   is off: the same IEEE double arithmetic, the same libm. Where Python would raise and numba
   (``error_model="numpy"``) gives inf or NaN (a division by zero, ``math.sqrt`` of a negative,
@@ -21,9 +24,13 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import hashlib
+import os
+import shutil
 import sys
 import threading
 from collections.abc import Callable, Iterable, Iterator
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -90,6 +97,8 @@ def switch_on() -> None:
             return
         import numba
 
+        if not os.environ.get("NUMBA_CACHE_DIR"):  # the user's own choice stands
+            numba.config.CACHE_DIR = str(cache_folder())  # type: ignore[attr-defined]
         plain = _PLAIN_PRANGE
         for k in _KERNELS:
             k.dispatcher = numba.njit(**k.options)(k.py_func)
@@ -103,6 +112,40 @@ def switch_on() -> None:
                 elif value is plain:
                     names[name] = numba.prange
         _numba_on = True
+
+
+#: The folder of the package's source (its subpackages are links to the top-level folders).
+_PACKAGE = Path(__file__).resolve().parent
+
+
+def source_digest(root: Path = _PACKAGE) -> str:
+    """SHA-256 (16 hex digits) of every ``.py`` file under ``root`` (links followed), by path
+    and content."""
+    h = hashlib.sha256()
+    files = []
+    for folder, dirs, names in os.walk(root, followlinks=True):
+        dirs[:] = sorted(d for d in dirs if d != "__pycache__")
+        files += [Path(folder) / n for n in names if n.endswith(".py")]
+    for path in sorted(files):
+        h.update(str(path.relative_to(root)).encode("utf-8") + b"\0")
+        h.update(path.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def cache_folder() -> Path:
+    """numba's cache folder for this source: ``__pycache__/numba-<digest>`` beside the package
+    (the user cache folder when that cannot be written); older digests' folders are removed."""
+    base = _PACKAGE / "__pycache__"
+    if not os.access(_PACKAGE, os.W_OK) or (base.exists() and not os.access(base, os.W_OK)):
+        from powerhead.user_cache import cache_dir
+
+        base = cache_dir() / "numba"
+    folder = base / f"numba-{source_digest()}"
+    if not folder.is_dir():
+        for old in base.glob("numba-*") if base.is_dir() else ():
+            shutil.rmtree(old, ignore_errors=True)  # another source's code: never loaded again
+        folder.mkdir(parents=True, exist_ok=True)
+    return folder
 
 
 def _ours(module: Any) -> bool:

@@ -8,6 +8,7 @@ import json
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import numpy as np
 from conftest import DATA
@@ -80,3 +81,25 @@ def test_plain_python_kernels_give_numbas_answer() -> None:
     for a, b in zip(child["batch"], [joints, margins, reach, small], strict=True):
         assert _same(a, b)
     assert reach.tolist() == [True, False, False]
+
+
+def test_numba_cache_is_named_by_the_whole_source(tmp_path: Path) -> None:
+    """numba keys a cached function on its own file only; powerhead keeps the cache in a folder
+    named by a digest of every source file, so a change in a callee's module (the guard's
+    settings layout, say) can never leave a caller's old compiled code in use."""
+    import os
+
+    import numba
+
+    from powerhead.kernels import cache_folder, source_digest, switch_on
+
+    (tmp_path / "a.py").write_text("X = 1\n")
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "b.py").write_text("Y = 2\n")
+    first = source_digest(tmp_path)
+    (tmp_path / "sub" / "b.py").write_text("Y = 3\n")  # a callee's module changes
+    assert source_digest(tmp_path) != first
+    switch_on()
+    if not os.environ.get("NUMBA_CACHE_DIR"):
+        assert numba.config.CACHE_DIR == str(cache_folder())
+        assert cache_folder().name == f"numba-{source_digest()}"
