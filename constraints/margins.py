@@ -20,11 +20,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from powerhead.collision.segment_distance import point_line_distance, segment_distance
 from powerhead.kinematics.attitude import nutation_from_tilt, tilt_from_nutation
 from powerhead.kinematics.inverse import InverseSolution, solution_from_tilt
+from powerhead.margin_table import MarginTable
 from powerhead.robot.head import Head
 from powerhead.types import FloatArray, Unit
 
@@ -64,38 +65,13 @@ MARGIN_FAMILY: tuple[str, ...] = (*(fam for fam in LEG_FAMILIES for _ in range(3
 
 
 @dataclass(frozen=True)
-class Margins:
-    """The 22 margins of N poses.
+class Margins(MarginTable):
+    """The 22 margins of N poses, a :class:`~powerhead.margin_table.MarginTable` whose rows
+    are :data:`MARGIN_NAMES` with :data:`MARGIN_UNITS`: ``Margins(values)``, values (22, N),
+    m or rad."""
 
-    Attributes:
-        values: (22, N) margins, rows in :data:`MARGIN_NAMES` order, m or rad.
-    """
-
-    values: FloatArray
-
-    @property
-    def names(self) -> tuple[str, ...]:
-        return MARGIN_NAMES
-
-    def min(self) -> FloatArray:
-        """(N,) the smallest margin of each pose (NaN poses give NaN)."""
-        return np.min(self.values, axis=0)
-
-    def feasible(self) -> NDArray[np.bool_]:
-        """(N,) True where every margin is >= 0; False where any is negative or NaN."""
-        return np.all(self.values >= 0.0, axis=0)
-
-    def binding_index(self) -> NDArray[np.intp]:
-        """(N,) row index of the smallest margin."""
-        return np.argmin(np.where(np.isnan(self.values), -np.inf, self.values), axis=0)
-
-    def binding(self) -> list[str]:
-        """Name of the smallest margin of each pose."""
-        return [MARGIN_NAMES[i] for i in self.binding_index()]
-
-    def as_dict(self) -> dict[str, FloatArray]:
-        """Margins by name, each (N,)."""
-        return {name: self.values[k] for k, name in enumerate(MARGIN_NAMES)}
+    names: tuple[str, ...] = MARGIN_NAMES
+    units: tuple[Unit, ...] = tuple(MARGIN_UNITS.values())
 
 
 def margins_of(head: Head, sol: InverseSolution) -> Margins:

@@ -42,6 +42,8 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
             "powerhead.kernels",
             "powerhead.user_cache",
             "powerhead.progress",
+            "powerhead.margin_rule",
+            "powerhead.margin_table",
         ),
     ),
     ("robot", ("powerhead.robot",)),
@@ -326,7 +328,7 @@ def test_kernel_tables_are_laid_out_once() -> None:
         "WK_": (fk, fk.N_WORK),
         "XS_": (fk, fk.N_FK),
         "GO_": (gk, gk.N_GUARD_OUT),
-        "G_": (gk, 8),
+        "G_": (gk, gk.N_GUARD_PARAMS),
     }
     for prefix, (module, size) in tables.items():
         offsets = {k: v for k, v in vars(module).items() if k.startswith(prefix) and k.isupper()}
@@ -334,3 +336,100 @@ def test_kernel_tables_are_laid_out_once() -> None:
         values = list(offsets.values())
         assert all(isinstance(v, int) and 0 <= v < size for v in values), (prefix, offsets)
         assert len(set(values)) == len(values), (prefix, offsets)
+
+
+#: Each shared rule: the module that writes it, and patterns of its arithmetic or its tests that
+#: no other module may write (each found once in the owner).
+SHARED_RULES: dict[str, tuple[str, tuple[str, ...]]] = {
+    "smallest margin": (
+        "powerhead.margin_rule",
+        (r"if not \(m\[j\] == m\[j\]\):", r"if m\[j\] < m\[best\]:"),
+    ),
+    "leg vector": (
+        "powerhead.kinematics.leg_formula",
+        (
+            r"0\.5 \* \(u \* u - v \* v\) \+ v \* \(u \* rx \+ v \* ry\)",
+            r"u \* \(v \+ \(u \* rx \+ v \* ry\)\)",
+            r"a \* \(k \* t \+ c \* r\) - b \* r",
+            r"z \+ a \* \(u \* ry - v \* rx\)",
+        ),
+    ),
+    "guard's order of tests": (
+        "powerhead.limits.guard.guard_kernel",
+        (
+            r"if dt < 0\.0:",
+            r"if dt == 0\.0:",
+            r"\* dt \+ 1e-9",
+            r"return R_OUTSIDE",
+            r"return R_BRAKING",
+            r"return R_WARN",
+        ),
+    ),
+}
+
+
+def test_each_shared_rule_is_written_once() -> None:
+    """The smallest margin, the leg vector and the guard's order of tests are each written in
+    one module (the rest call it): their patterns occur once there and nowhere else; and no
+    other module defines a function of its own for the smallest margin."""
+    import re
+
+    for rule, (owner, patterns) in SHARED_RULES.items():
+        for pattern in patterns:
+            where = {
+                module: len(re.findall(pattern, path.read_text(encoding="utf-8")))
+                for module, path in MODULES.items()
+            }
+            found = {m: n for m, n in where.items() if n}
+            assert found == {owner: 1}, (rule, pattern, found)
+    for module, path in MODULES.items():
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        for node in ast.walk(tree):
+            if isinstance(node, ast.FunctionDef) and "smallest" in node.name:
+                if module == "powerhead.margin_rule":
+                    continue
+                # Only a wrapper that calls the rule: CheckResult.smallest, MarginTable.smallest.
+                calls = {
+                    n.func.id
+                    for n in ast.walk(node)
+                    if isinstance(n, ast.Call) and isinstance(n.func, ast.Name)
+                }
+                assert calls & {"smallest_item", "smallest_rows"}, (module, node.name)
+
+
+def test_the_rule_check_catches_a_second_copy() -> None:
+    """The pattern check sees a copy of the leg formula or of the NaN rule (so it can fail)."""
+    import re
+
+    copy = "ly = a * (k * (0.5 * (u * u - v * v) + v * (u * rx + v * ry)) + c * ry) - b * ry"
+    assert re.findall(SHARED_RULES["leg vector"][1][0], copy)
+    nan_rule = "        if not (m[j] == m[j]):\n            return j"
+    assert re.findall(SHARED_RULES["smallest margin"][1][0], nan_rule)
+
+
+def test_margins_of_many_samples_have_one_shape() -> None:
+    """Table 1's margins, the exact check's and the paper check's come back as one type, a
+    MarginTable: (R, N) values, R names, R declared units, the one smallest-margin rule."""
+    import numpy as np
+
+    from powerhead.constraints.margins import constraint_margins
+    from powerhead.kinematics.inverse import leg_lengths
+    from powerhead.limits.checks.exact_check import ExactCheck
+    from powerhead.limits.checks.paper_check import PaperCheck
+    from powerhead.margin_table import MarginTable
+    from powerhead.robot.head import Head
+
+    head = Head()
+    z, th, ps = np.array([0.6, 0.7]), np.radians([10.0, 30.0]), np.radians([0.0, 40.0])
+    q = leg_lengths(head, z, th, ps)
+    tables = [
+        constraint_margins(head, z, th, ps),
+        ExactCheck(head).margins(q),
+        PaperCheck.for_head(head).margins(q),
+    ]
+    for table in tables:
+        assert isinstance(table, MarginTable)
+        assert table.values.shape == (len(table.names), 2) and len(table.units) == len(table.names)
+        assert set(table.units) <= {"m", "rad"}
+        index, value = table.smallest()
+        assert np.array_equal(value, table.values[index, [0, 1]])

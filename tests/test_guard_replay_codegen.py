@@ -192,6 +192,8 @@ def test_export_check_cli(tmp_path: Path) -> None:
     [
         ({"warn_band": -1.0}, "warn_band"),
         ({"warn_band": float("nan")}, "warn_band"),
+        ({"warn_band_angle": 0.0}, "warn_band_angle"),
+        ({"warn_band_angle": float("inf")}, "warn_band_angle"),
         ({"max_leg_speed": 0.0}, "max_leg_speed"),
         ({"deceleration": float("inf")}, "deceleration"),
         ({"probe": 0.01}, "probe"),  # as wide as the band: directions would be judged outside it
@@ -237,3 +239,40 @@ def test_path_check_in_blocks_is_the_whole_check(monkeypatch: pytest.MonkeyPatch
     assert whole.n_checked > 20 * 777 and whole.violation is not None
     assert whole.check_false_accepts > 0
     assert blocks == whole
+
+
+def test_each_margin_is_held_to_the_band_of_its_unit() -> None:
+    """The warning band has one value per unit: a pose whose smallest margin is an angle of
+    m_a rad (every length margin clear of 1 mm) is OK under an angle band below m_a and WARN,
+    naming that angle row, under one above it, whatever the length band; the settings vector
+    gives each exact margin row its unit's band, as the controller reads it."""
+    from powerhead.limits.checks.check import margin_unit
+    from powerhead.limits.checks.exact_check import EXACT_NAMES
+    from powerhead.limits.guard import guard_kernel as gk
+    from powerhead.limits.stores.check_store import check_for
+
+    check = check_for("exact", HEAD)
+    pose = None
+    for th in np.linspace(20.0, 45.0, 120):
+        result = check.evaluate(*_legs(0.7, float(th), 10.0))
+        lengths = [v for n, v in result.margins.items() if result.units[n] == "m"]
+        name, value = result.smallest() or ("", 0.0)
+        if result.inside and result.units[name] == "rad" and min(lengths) > 1e-3:
+            pose, angle_row, m_a = _legs(0.7, float(th), 10.0), name, value
+            break
+    assert pose is not None
+
+    def state(band_angle: float) -> tuple[str, str]:
+        cfg = GuardConfig(warn_band=5e-4, warn_band_angle=band_angle)
+        guard = LimitGuard(check, HEAD.limits.q_min, HEAD.limits.q_max, cfg)
+        r = guard.step(0.0, *pose)
+        return r.state, r.reason
+
+    assert state(0.5 * m_a)[0] == "OK"
+    warn, reason = state(2.0 * m_a)
+    assert warn == "WARN" and reason.endswith(f"rad of {angle_row}"), reason
+    g = gk.guard_vector(0.004, 0.03, 0.5, 2.0, 0.002, 1e-4, 0, 0.5, 0.9)
+    bands = g[gk.G_BANDS :]
+    assert len(bands) == len(EXACT_NAMES)
+    for name, band in zip(EXACT_NAMES, bands, strict=True):
+        assert band == (0.03 if margin_unit(name) == "rad" else 0.004), name

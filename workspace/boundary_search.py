@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 from powerhead.chunks import map_chunks
 from powerhead.constraints.margins import MARGIN_FAMILY, MARGIN_NAMES, margins_from_tilt
 from powerhead.exceptions import UnreachableError
+from powerhead.margin_rule import ordered, smallest_rows
 from powerhead.robot.head import Head
 from powerhead.types import FloatArray
 
@@ -130,8 +131,7 @@ def _min_margin_fn(head: Head) -> Callable[[FloatArray, FloatArray, FloatArray],
     def fn(z: FloatArray, theta: FloatArray, psi: FloatArray) -> FloatArray:
         s = np.sin(theta)
         m = margins_from_tilt(head, z, s * np.cos(psi), s * np.sin(psi)).values
-        out = m.min(axis=0)
-        return np.where(np.isnan(out), -np.inf, out)
+        return ordered(smallest_rows(m)[1])
 
     return fn
 
@@ -140,7 +140,7 @@ def _binding_fn(head: Head) -> Callable[[FloatArray, FloatArray, FloatArray], Fl
     def fn(z: FloatArray, theta: FloatArray, psi: FloatArray) -> FloatArray:
         s = np.sin(theta)
         m = margins_from_tilt(head, z, s * np.cos(psi), s * np.sin(psi)).values
-        return np.argmin(np.where(np.isnan(m), -np.inf, m), axis=0).astype(float)
+        return smallest_rows(m)[0].astype(float)
 
     return fn
 

@@ -103,7 +103,8 @@ class CertifiedCheck:
         """One sample's decision and margins (m), by the kernel that ``inside`` runs.
 
         The margins are ``stroke``, ``s_range``, ``outer`` (R − r) and, where R_in > 0,
-        ``inner`` (r − R_in). NaN legs are outside, with NaN margins.
+        ``inner`` (r − R_in), each where the decision reached it. NaN legs are outside, with
+        NaN margins.
         """
         return self.judge(q1, q2, q3, _NO_ROWS).result
 
@@ -121,10 +122,10 @@ class CertifiedCheck:
         code = k.certified_judge(
             self.ct, float(q1), float(q2), float(q3), q, float(probe), first, ins, small
         )
-        stroke, s_range, outer, inner = first[k.N_PIECES :].tolist()
-        margins = {"stroke": stroke, "s_range": s_range, "outer": outer}
-        if not math.isnan(inner):
-            margins["inner"] = inner
+        values = dict(zip(_UNITS, first[k.N_PIECES :].tolist(), strict=True))
+        # A row the kernel did not reach (or that does not apply: no inner radius) is +inf
+        # there, and left out here; NaN (a NaN leg) stays: unknown.
+        margins = {name: m for name, m in values.items() if m != math.inf}
         result = CheckResult(code % 2 == 1, True, margins, _UNITS)
         bits = code // 2 if probe > 0.0 else None
         return Judgement(result, (np.ones(n, dtype=np.bool_), ins, small), bits)

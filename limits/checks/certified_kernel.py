@@ -33,6 +33,7 @@ import math
 import numpy as np
 
 from powerhead.kernels import kernel, prange
+from powerhead.margin_rule import smallest_of
 
 CT_QMIN, CT_QMAX, CT_SLO, CT_INVDS, CT_NS, CT_NC, CT_INVDC, CT_INNER = 0, 1, 2, 3, 4, 5, 6, 7
 CT_HEAD = 8
@@ -146,12 +147,15 @@ def certified_pieces_batch(ct, q, inside, pieces):  # type: ignore[no-untyped-de
 @kernel(cache=True, error_model="numpy")
 def certified_margins(ct, q1, q2, q3, pieces, m):  # type: ignore[no-untyped-def]
     """The margins (m) of legs q1..q3 judged into ``pieces``, into m[0..3]: stroke, s range,
-    outer (R − r) and inner (r − R_in, where R_in > 0); NaN where a step was not reached (all of
-    them for a NaN leg). Returns 1."""
+    outer (R − r) and inner (r − R_in, where R_in > 0); +inf where a step was not reached or
+    does not apply (it bounds nothing), NaN for all four when a leg is NaN (unknown).
+    Returns 1."""
     for i in range(N_MARGINS):
         m[i] = math.nan
     if not (q1 == q1 and q2 == q2 and q3 == q3):
         return 1
+    for i in range(N_MARGINS):
+        m[i] = math.inf
     lo = ct[CT_QMIN]
     hi = ct[CT_QMAX]
     m[0] = min(q1 - lo, q2 - lo, q3 - lo, hi - q1, hi - q2, hi - q3)
@@ -163,18 +167,6 @@ def certified_margins(ct, q1, q2, q3, pieces, m):  # type: ignore[no-untyped-def
         if pieces[4] > 0.0:
             m[3] = pieces[1] - pieces[4]
     return 1
-
-
-@kernel(cache=True, error_model="numpy")
-def smallest_reached(m):  # type: ignore[no-untyped-def]
-    """The smallest of the margins m[0..3] that were reached; −inf for a NaN leg."""
-    if not (m[0] == m[0]):
-        return -math.inf
-    best = m[0]
-    for i in range(1, N_MARGINS):
-        if m[i] == m[i] and m[i] < best:
-            best = m[i]
-    return best
 
 
 @kernel(cache=True, error_model="numpy")
@@ -192,11 +184,11 @@ def certified_judge(ct, q1, q2, q3, q, h, first, inside, smallest):  # type: ign
         first[i] = pieces[i]
     for i in range(N_MARGINS):
         first[N_PIECES + i] = m[i]
-    margin = smallest_reached(m)
+    margin = smallest_of(m, N_MARGINS)
     for k in range(q.shape[0]):
         inside[k] = certified_eval(ct, q[k, 0], q[k, 1], q[k, 2], pieces) == 1
         certified_margins(ct, q[k, 0], q[k, 1], q[k, 2], pieces, m)
-        smallest[k] = smallest_reached(m)
+        smallest[k] = smallest_of(m, N_MARGINS)
     bits = 0
     if h > 0.0:
         bit = 1
@@ -208,7 +200,7 @@ def certified_judge(ct, q1, q2, q3, q, h, first, inside, smallest):  # type: ign
                 c = q3 + step if i == 2 else q3
                 ok = certified_eval(ct, a, b, c, pieces)
                 certified_margins(ct, a, b, c, pieces, m)
-                if ok == 1 or smallest_reached(m) > margin:
+                if ok == 1 or smallest_of(m, N_MARGINS) > margin:
                     bits += bit
                 bit *= 2
     return decision + 2 * bits

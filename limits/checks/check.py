@@ -32,6 +32,7 @@ from numpy.typing import ArrayLike, NDArray
 from powerhead.constraints.margins import MARGIN_UNITS
 from powerhead.exceptions import InternalError
 from powerhead.limits.checks.box import BOX_UNITS
+from powerhead.margin_rule import smallest_item
 from powerhead.types import Unit as Unit
 
 #: The leg-length checks by name, as the command line spells them.
@@ -59,15 +60,10 @@ class CheckResult:
     pose: Mapping[str, float] = field(default_factory=dict)
 
     def smallest(self) -> tuple[str, float] | None:
-        """(name, value) of the smallest margin, or None when there are none. A NaN margin is
-        the smallest of all (it is unknown)."""
-        if not self.margins:
-            return None
-        name = min(
-            self.margins,
-            key=lambda k: -math.inf if math.isnan(self.margins[k]) else self.margins[k],
-        )
-        return name, self.margins[name]
+        """(name, value) of the smallest margin by the one rule
+        (:mod:`powerhead.margin_rule`: a NaN margin, unknown, is the smallest of all), or None
+        when there are none."""
+        return smallest_item(self.margins) if self.margins else None
 
     def describe(self, name: str) -> str:
         """One margin for people: "delta1 = 12.345 mm" or "theta2_max = 1.234 deg"."""
@@ -134,15 +130,3 @@ class Judgement(NamedTuple):
     result: CheckResult
     summary: MarginSummary
     directions: int | None
-
-
-def smallest_in_order(values: Mapping[str, float]) -> tuple[str, float]:
-    """(name, value) of the smallest margin as the guard takes it: the first, replaced by every
-    later one that is smaller (so a leading NaN stays, a later NaN is passed over; ("", NaN)
-    when there are none). This is what ``min`` does with ``<``; the name is the first with
-    that value."""
-    if not values:
-        return "", math.nan
-    vals = list(values.values())
-    best = min(vals)
-    return list(values)[vals.index(best)], best

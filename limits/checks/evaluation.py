@@ -23,6 +23,7 @@ from powerhead.kinematics.inverse import leg_lengths
 from powerhead.limits.checks.box import OperatingBox
 from powerhead.limits.checks.check import Check, margin_unit
 from powerhead.limits.checks.exact_check import EXACT_NAMES, ExactCheck
+from powerhead.margin_rule import smallest_rows
 from powerhead.robot.head import Head
 from powerhead.timing import best_seconds
 
@@ -83,8 +84,7 @@ def evaluate(
         sl = slice(start, min(start + BLOCK, n))
         z, th, ps = samples.z_platform[sl], samples.theta[sl], samples.psi[sl]
         m = np.vstack([constraint_margins(head, z, th, ps).values, box.margins(z, th)])
-        smallest[sl] = m.min(axis=0)  # NaN where a margin is NaN, as argmin then points to it
-        row_of[sl] = np.argmin(m, axis=0)
+        row_of[sl], smallest[sl] = smallest_rows(m)
         clear[sl] = (m > clear_at[:, None]).all(axis=0)
     clear &= truth
     report: dict[str, Any] = {

@@ -17,40 +17,45 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from powerhead.chunks import CHUNK
-from powerhead.constraints.margins import MARGIN_NAMES, margins_of
+from powerhead.constraints.margins import MARGIN_NAMES, MARGIN_UNITS, margins_of
 from powerhead.kinematics.fk_kernel import nutation_of_tilt
 from powerhead.kinematics.forward import forward_kinematics_numpy
-from powerhead.limits.checks.box import BOX_NAMES, OperatingBox
-from powerhead.limits.checks.check import CheckResult, Judgement, margin_unit
+from powerhead.limits.checks.box import BOX_NAMES, BOX_UNITS, OperatingBox
+from powerhead.limits.checks.check import CheckResult, Judgement
+from powerhead.margin_table import MarginTable
 from powerhead.robot.head import Head
-from powerhead.types import FloatArray
+from powerhead.types import FloatArray, Unit
 
 #: The working mode the exact check accepts: θ below 75° (rad). The head's other assembly
 #: with the same legs has its platform nearly flipped (θ > 80° for the paper's head).
 WORKING_MODE_THETA_MAX = np.radians(75.0)
 
 
-@dataclass(frozen=True)
-class ExactMargins:
-    """Margins of N samples by the numpy reference: (25, N) rows MARGIN_NAMES + BOX_NAMES,
-    NaN where the FK failed, and the FK poses (z_platform [m], θ, ψ [rad], (N,) each)."""
+#: Names of the exact check's 25 margins, in row order, and their units.
+EXACT_NAMES: tuple[str, ...] = (*MARGIN_NAMES, *BOX_NAMES)
+EXACT_UNITS: tuple[Unit, ...] = (*MARGIN_UNITS.values(), *BOX_UNITS.values())
 
-    values: FloatArray
-    converged: NDArray[np.bool_]
-    z_platform: FloatArray
-    theta: FloatArray
-    psi: FloatArray
+
+@dataclass(frozen=True)
+class ExactMargins(MarginTable):
+    """Margins of N samples by the numpy reference, a
+    :class:`~powerhead.margin_table.MarginTable` of (25, N) rows :data:`EXACT_NAMES`, NaN
+    where the FK failed, with the FK poses (z_platform [m], θ, ψ [rad], (N,) each)."""
+
+    names: tuple[str, ...] = EXACT_NAMES
+    units: tuple[Unit, ...] = EXACT_UNITS
+    converged: NDArray[np.bool_] = field(kw_only=True)
+    z_platform: FloatArray = field(kw_only=True)
+    theta: FloatArray = field(kw_only=True)
+    psi: FloatArray = field(kw_only=True)
 
     @property
     def inside(self) -> NDArray[np.bool_]:
         return self.converged & np.all(self.values >= 0.0, axis=0)
 
     def margins(self, i: int = 0) -> dict[str, float]:
-        return {n: float(self.values[k, i]) for k, n in enumerate(EXACT_NAMES)}
-
-
-#: Names of the exact check's 25 margins, in row order.
-EXACT_NAMES: tuple[str, ...] = (*MARGIN_NAMES, *BOX_NAMES)
+        """Sample i's margins by name (:meth:`~powerhead.margin_table.MarginTable.at`)."""
+        return self.at(i)
 
 
 @dataclass(frozen=True)
@@ -84,7 +89,7 @@ class ExactCheck:
             values[:, sl] = np.where(ok, rows, np.nan)
             conv[sl] = ok
             z[sl], th[sl], ps[sl] = fk.z_platform, fk.theta, fk.psi
-        return ExactMargins(values, conv, z, th, ps)
+        return ExactMargins(values, converged=conv, z_platform=z, theta=th, psi=ps)
 
     @cached_property
     def _params(self) -> FloatArray:
@@ -128,7 +133,7 @@ class ExactCheck:
             return Judgement(CheckResult(False, False), summary, None)
         values = out.tolist()
         margins = dict(zip(EXACT_NAMES, values, strict=False))
-        result = CheckResult(code % 4 == 1, True, margins, EXACT_UNITS, pose_of(values))
+        result = CheckResult(code % 4 == 1, True, margins, EXACT_UNIT_OF, pose_of(values))
         return Judgement(result, summary, code // 4 if probe > 0.0 else None)
 
 
@@ -144,7 +149,7 @@ def _judge_kernel() -> tuple[Any, int]:
 
 
 #: Units of the exact check's margins, by name.
-EXACT_UNITS = {name: margin_unit(name) for name in EXACT_NAMES}
+EXACT_UNIT_OF: dict[str, Unit] = dict(zip(EXACT_NAMES, EXACT_UNITS, strict=True))
 
 
 def pose_of(out: Sequence[float]) -> dict[str, float]:

@@ -24,8 +24,11 @@ from powerhead.limits.checks.thresholds import (
     derive_thresholds,
     is_paper_head,
 )
+from powerhead.margin_table import MarginTable
 from powerhead.robot.head import Head
-from powerhead.types import FloatArray
+
+#: The paper's three conditions, the rows of :meth:`PaperCheck.margins`.
+PAPER_NAMES = ("Q_min", "Q_max", "Qp_max")
 
 
 @dataclass(frozen=True)
@@ -71,25 +74,17 @@ class PaperCheck:
     def evaluate(self, q1: float, q2: float, q3: float) -> CheckResult:
         """One sample's decision (the form a PLC runs: the kernel's own Python) and its three
         margins (m); NaN is outside."""
-        th = self.thresholds
-        total = q1 + q2 + q3
         inside = paper_decide.py_func(self.params, float(q1), float(q2), float(q3)) == 1
-        margins = {
-            "Q_min": total - th.Q_min,
-            "Q_max": th.Q_max - total,
-            "Qp_max": th.Qp_max - max(abs(q1 - q2), abs(q2 - q3), abs(q3 - q1)),
-        }
-        return CheckResult(inside, True, margins, dict.fromkeys(margins, "m"))
+        with np.errstate(invalid="ignore"):
+            table = self.margins([[q1, q2, q3]])
+        return CheckResult(inside, True, table.at(0), table.unit_of())
 
     def _summary(self, q: ArrayLike) -> MarginSummary:
         """(judged, inside, smallest margin) of samples (N, 3): what ``evaluate`` says of each
         row (the smallest of Q_min, Q_max, Qp_max, the first kept where they tie)."""
         rows = np.atleast_2d(np.asarray(q, dtype=float))
         with np.errstate(invalid="ignore"):
-            m = self.margins(rows)
-            small = m["Q_min"]
-            for name in ("Q_max", "Qp_max"):
-                small = np.where(m[name] < small, m[name], small)
+            small = self.margins(rows).min()
         return np.ones(len(rows), dtype=np.bool_), self.inside(rows), small
 
     def judge(
@@ -98,10 +93,12 @@ class PaperCheck:
         """``evaluate(q1, q2, q3)`` and the summary of ``rows``; no predicted directions."""
         return Judgement(self.evaluate(q1, q2, q3), self._summary(rows), None)
 
-    def margins(self, q: ArrayLike) -> dict[str, FloatArray]:
-        """Signed margins of the paper's three conditions, (N,) each, in m."""
+    def margins(self, q: ArrayLike) -> MarginTable:
+        """Signed margins of the paper's three conditions for legs q (N, 3): rows Q_min, Q_max,
+        Qp_max, (3, N), m."""
         q = np.atleast_2d(np.asarray(q, dtype=float))
         t = self.thresholds
         total = q.sum(axis=1)
         diff = np.abs(q - np.roll(q, 1, axis=1)).max(axis=1)
-        return {"Q_min": total - t.Q_min, "Q_max": t.Q_max - total, "Qp_max": t.Qp_max - diff}
+        values = np.stack([total - t.Q_min, t.Q_max - total, t.Qp_max - diff])
+        return MarginTable(values, PAPER_NAMES, ("m", "m", "m"))

@@ -68,7 +68,19 @@ def label(text: str) -> str:
 TABLES = ("p", "mc", "g", "ct")
 #: Scalar parameters that are ints.
 INT_PARAMS = frozenset(
-    {"max_iter", "status", "has_v", "state", "reason", "node", "stride", "homed"}
+    {
+        "max_iter",
+        "status",
+        "has_v",
+        "state",
+        "reason",
+        "node",
+        "stride",
+        "homed",
+        "count",
+        "first_row",
+        "first_band",
+    }
 )
 #: Int array parameters (pointers to int in C).
 INT_ARRAYS = frozenset({"iters"})

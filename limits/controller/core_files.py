@@ -86,6 +86,7 @@ def _tables(
         "mc": machine_vector(machine.z_zero, tool_length, **stop_kw),
         "g": guard_vector(
             guard.warn_band,
+            guard.warn_band_angle,
             guard.max_leg_speed,
             guard.deceleration,
             guard.stroke_tolerance,
@@ -109,7 +110,8 @@ def _banner(
             f"working mode theta < {math.degrees(float(WORKING_MODE_THETA_MAX)):g} deg; "
             f"FK: at most {FK_MAX_ITER} Newton steps.",
             f"Machine: z_zero = {machine.z_zero!r} m, tool length {tool!r} m.",
-            f"Guard: warn band {guard.warn_band!r}, max leg speed {guard.max_leg_speed!r} m/s, "
+            f"Guard: warn band {guard.warn_band!r} m (lengths), {guard.warn_band_angle!r} rad "
+            f"(angles), max leg speed {guard.max_leg_speed!r} m/s,",
             f"deceleration {guard.deceleration!r} m/s^2,",
             f"stroke tolerance {guard.stroke_tolerance!r} m, probe {guard.probe!r} m, "
             f"stuck samples {guard.stuck_samples}.",

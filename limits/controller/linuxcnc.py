@@ -679,7 +679,8 @@ printf 'home\nmdi G1 Z-20 A10 F600\nmdi G1 A60\n' > commands.txt
   `guard-brake-mm` (the way the legs would still travel, mm), `guard-stop-time` (s) and
   `guard-directions` (bit 2i: leg i+1 may lengthen, bit 2i+1: shorten).
 
-The guard's settings: warning band {guard.warn_band} (m or rad), fastest credible leg speed
+The guard's settings: warning band {guard.warn_band} m for length margins and
+{guard.warn_band_angle} rad for angle margins, fastest credible leg speed
 {guard.max_leg_speed} m/s, stroke tolerance {guard.stroke_tolerance} m; the stop model: latency
 {stop.latency * 1e3:g} ms, braking at {stop.brake_fraction:g} of the move's acceleration, at rest
 below {stop.still_speed * 1e3:g} mm/s, hold {stop.hold_time:g} s. They are compiled in; regenerate to

@@ -68,10 +68,11 @@ from powerhead.limits.guard.guard_kernel import (
     guard_inside,
     guard_judge,
     guard_reset,
+    judged_reason,
     set_verdict,
-    smallest_margin,
 )
 from powerhead.limits.paths.machine_kernel import MC_ACC, MC_HOLD, MC_KAPPA, MC_LAT, MC_STILL
+from powerhead.margin_rule import smallest_of
 
 # The step's own state ms: whether a previous sample exists, its time (s), its world axes, the
 # stop being held (1/0), and how long the legs have been at rest while it is held (s).
@@ -167,7 +168,7 @@ def _lowers_margin(p, q1, q2, q3, w, reach, m, wk, x, scratch):  # type: ignore[
     )
     if r == -1:
         return 1
-    if smallest_margin(scratch) < smallest_margin(m):
+    if smallest_of(scratch, N_MARGINS) < smallest_of(m, N_MARGINS):
         return 1
     return 0
 
@@ -212,7 +213,10 @@ def machine_guard_judge(p, g, mc, st, ms, t, q1, q2, q3, axes, homed, out, wk, x
     out[_MOTIME] = tstop
     stop = 0
     if state == PENDING:
+        braking = 1
         if moving == 1 and _way_out(p, q1, q2, q3, w, reach, m, wk, x) == 1:
+            braking = 0
+        if judged_reason(1, braking, 0) == R_BRAKING:
             state = set_verdict(out, LIMIT, R_BRAKING)
             stop = 1
         else:

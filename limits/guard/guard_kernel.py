@@ -16,7 +16,8 @@ the vector ``g`` of :func:`guard_vector`. One call judges one sample, in this or
 3. the sample becomes the previous one; the exact check (FK, then every margin) judges it:
    FAULT when the FK does not converge, LIMIT outside; with speeds, LIMIT when the legs moved
    on by their braking distance v²/(2·deceleration) are not inside; WARN when the smallest
-   margin (m or rad) is below the warning band; otherwise OK.
+   margin is within the warning band of its unit (m for lengths, rad for angles); otherwise
+   OK.
 
 With the state come the margins and, as bits, the directions of each leg that lead back
 inside (bit 2i: leg i+1 lengthening, bit 2i+1: shortening): beyond the warning band all six;
@@ -40,6 +41,7 @@ from powerhead.limits.checks.exact_kernel import (
     exact_directions,
     exact_eval,
 )
+from powerhead.margin_rule import smallest_of
 
 # States and reasons (the return value and out[_GO_REASON]).
 OK, WARN, LIMIT, FAULT = 0, 1, 2, 3
@@ -74,11 +76,13 @@ REASON_NAMES = (
 )
 ALL_DIRECTIONS = 63
 
-# Settings vector g.
-G_WARN, G_SPEED, G_DECEL, G_TOL, G_PROBE, G_STUCK, G_QMIN, G_QMAX = range(8)
-N_GUARD_PARAMS = 8
+# Settings vector g: the warning bands (m for lengths, rad for angles), the speed, deceleration,
+# tolerance and probe, the stuck count, the stroke, then each exact margin row's band (its unit's).
+G_WARN, G_WARN_ANGLE, G_SPEED, G_DECEL, G_TOL, G_PROBE, G_STUCK, G_QMIN, G_QMAX = range(9)
+G_BANDS = 9
+N_GUARD_PARAMS = G_BANDS + N_MARGINS
 # State record st.
-_SHAVE, _ST, _SQ1, _SQ2, _SQ3, _SREP = range(6)
+ST_HAVE, ST_T, ST_Q1, ST_Q2, ST_Q3, ST_REPEATS = range(6)
 N_GUARD_STATE = 6
 #: Field names of the state record, in order (the C struct and the ST type use them).
 STATE_FIELDS = ("have_last", "last_t", "last_q1", "last_q2", "last_q3", "repeats")
@@ -91,6 +95,7 @@ N_SCRATCH = N_MARGINS + 3 + 2 * N_MARGINS
 
 def guard_vector(
     warn_band: float,
+    warn_band_angle: float,
     max_leg_speed: float,
     deceleration: float,
     stroke_tolerance: float,
@@ -99,10 +104,15 @@ def guard_vector(
     q_min: float,
     q_max: float,
 ) -> np.ndarray:
-    """The settings vector g (m, m/s, m/s², m, m, samples, m, m)."""
+    """The settings vector g (m, rad, m/s, m/s², m, m, samples, m, m, then N_MARGINS bands):
+    each exact margin row gets the band of its declared unit."""
+    from powerhead.limits.checks.exact_check import EXACT_UNITS
+
+    bands = [warn_band_angle if unit == "rad" else warn_band for unit in EXACT_UNITS]
     return np.array(
         [
             warn_band,
+            warn_band_angle,
             max_leg_speed,
             deceleration,
             stroke_tolerance,
@@ -110,6 +120,7 @@ def guard_vector(
             stuck_samples,
             q_min,
             q_max,
+            *bands,
         ],
         dtype=float,
     )
@@ -118,12 +129,12 @@ def guard_vector(
 @kernel(cache=True, error_model="numpy")
 def guard_reset(st):  # type: ignore[no-untyped-def]
     """Forget the previous sample; returns 0."""
-    st[_SHAVE] = 0.0
-    st[_ST] = 0.0
-    st[_SQ1] = 0.0
-    st[_SQ2] = 0.0
-    st[_SQ3] = 0.0
-    st[_SREP] = 0.0
+    st[ST_HAVE] = 0.0
+    st[ST_T] = 0.0
+    st[ST_Q1] = 0.0
+    st[ST_Q2] = 0.0
+    st[ST_Q3] = 0.0
+    st[ST_REPEATS] = 0.0
     return 0
 
 
@@ -134,97 +145,130 @@ def set_verdict(out, state, reason):  # type: ignore[no-untyped-def]
     return state
 
 
-@kernel(cache=True, error_model="numpy")
-def smallest_margin(m):  # type: ignore[no-untyped-def]
-    best = m[0]
-    for j in range(1, N_MARGINS):
-        if m[j] < best:
-            best = m[j]
-    return best
-
-
 #: guard_judge's return value for an inside sample whose verdict waits for the braking test.
 PENDING = -1
 
 
 @kernel(cache=True, error_model="numpy")
-def guard_judge(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out, wk, x, m, scratch, w):  # type: ignore[no-untyped-def]
-    """Every test of :func:`guard_step` before the braking test, in its order: returns FAULT
-    or LIMIT (outside) with the verdict in out, or PENDING for an inside sample (margins,
-    smallest margin and directions in out, pose in m). w[0..2] get the leg speeds (m/s: given,
-    or the backward differences) and w[3] 1 when they are known, else 0."""
-    out[GO_MARGIN] = math.nan
-    out[GO_DIRS] = 0.0
+def sample_tests(g, st, t, q1, q2, q3, v1, v2, v3, has_v, w):  # type: ignore[no-untyped-def]
+    """Steps 1 and 2 of the guard's order (the module docstring), for every guard (this
+    module's, and :class:`~powerhead.limits.guard.limit_guard.LimitGuard` with any check):
+    returns the reason of the FAULT, or R_NONE when the sample may be judged, having made it
+    the previous one. w[0..2] get the leg speeds (m/s: given, or the backward differences) and
+    w[3] 1 when they are known, else 0."""
     w[3] = 0.0
-    for j in range(N_MARGINS):
-        out[GO_M + j] = math.nan
     if not (math.isfinite(t) and math.isfinite(q1) and math.isfinite(q2) and math.isfinite(q3)):
-        return set_verdict(out, FAULT, R_NONFINITE)
+        return R_NONFINITE
     if has_v == 1:
         if not (math.isfinite(v1) and math.isfinite(v2) and math.isfinite(v3)):
-            return set_verdict(out, FAULT, R_NONFINITE)
+            return R_NONFINITE
     lo = g[G_QMIN] - g[G_TOL]
     hi = g[G_QMAX] + g[G_TOL]
     if not (lo <= q1 and q1 <= hi and lo <= q2 and q2 <= hi and lo <= q3 and q3 <= hi):
-        return set_verdict(out, FAULT, R_STROKE)
+        return R_STROKE
     w[0] = v1
     w[1] = v2
     w[2] = v3
     w[3] = 1.0 if has_v == 1 else 0.0
-    if st[_SHAVE] == 1.0:
-        dt = t - st[_ST]
+    if st[ST_HAVE] == 1.0:
+        dt = t - st[ST_T]
         if dt < 0.0:
-            return set_verdict(out, FAULT, R_BACKWARDS)
+            return R_BACKWARDS
         if dt == 0.0:
-            return set_verdict(out, FAULT, R_STALE)
-        j1 = abs(q1 - st[_SQ1])
-        j2 = abs(q2 - st[_SQ2])
-        j3 = abs(q3 - st[_SQ3])
+            return R_STALE
+        j1 = abs(q1 - st[ST_Q1])
+        j2 = abs(q2 - st[ST_Q2])
+        j3 = abs(q3 - st[ST_Q3])
         jump = j1
         if j2 > jump:
             jump = j2
         if j3 > jump:
             jump = j3
         if jump > g[G_SPEED] * dt + 1e-9:
-            return set_verdict(out, FAULT, R_JUMP)
-        if q1 == st[_SQ1] and q2 == st[_SQ2] and q3 == st[_SQ3]:
-            st[_SREP] = st[_SREP] + 1.0
+            return R_JUMP
+        if q1 == st[ST_Q1] and q2 == st[ST_Q2] and q3 == st[ST_Q3]:
+            st[ST_REPEATS] = st[ST_REPEATS] + 1.0
         else:
-            st[_SREP] = 0.0
-        if g[G_STUCK] > 0.0 and st[_SREP] >= g[G_STUCK]:
-            st[_ST] = t
-            return set_verdict(out, FAULT, R_STUCK)
+            st[ST_REPEATS] = 0.0
+        if g[G_STUCK] > 0.0 and st[ST_REPEATS] >= g[G_STUCK]:
+            st[ST_T] = t
+            return R_STUCK
         if has_v == 0:
-            w[0] = (q1 - st[_SQ1]) / dt
-            w[1] = (q2 - st[_SQ2]) / dt
-            w[2] = (q3 - st[_SQ3]) / dt
+            w[0] = (q1 - st[ST_Q1]) / dt
+            w[1] = (q2 - st[ST_Q2]) / dt
+            w[2] = (q3 - st[ST_Q3]) / dt
             w[3] = 1.0
-    st[_SHAVE] = 1.0
-    st[_ST] = t
-    st[_SQ1] = q1
-    st[_SQ2] = q2
-    st[_SQ3] = q3
+    st[ST_HAVE] = 1.0
+    st[ST_T] = t
+    st[ST_Q1] = q1
+    st[ST_Q2] = q2
+    st[ST_Q3] = q3
+    return R_NONE
+
+
+@kernel(cache=True, inline="always", error_model="numpy")
+def in_band(m, first_row, g, first_band, count):  # type: ignore[no-untyped-def]
+    """1 when a margin m[first_row + j] lies below its warning band g[first_band + j]
+    (j < count; each band in its margin's unit: m or rad; g the settings vector, or any
+    vector of bands), else 0."""
+    for j in range(count):
+        if m[first_row + j] < g[first_band + j]:
+            return 1
+    return 0
+
+
+@kernel(cache=True, inline="always", error_model="numpy")
+def judged_reason(inside, braking_inside, near):  # type: ignore[no-untyped-def]
+    """Step 3 of the guard's order once its check has judged the sample (for every guard):
+    R_OUTSIDE when it is not inside (1), then R_BRAKING when its braking point is not
+    (braking_inside 0; 1 when the speeds are unknown or the point was not needed), then R_WARN
+    when a margin is within its warning band (near 1, :func:`in_band`), else R_NONE (OK)."""
+    if inside != 1:
+        return R_OUTSIDE
+    if braking_inside != 1:
+        return R_BRAKING
+    if near == 1:
+        return R_WARN
+    return R_NONE
+
+
+#: The state of each reason of :func:`sample_tests` and :func:`judged_reason`.
+REASON_STATES = (OK, FAULT, FAULT, FAULT, FAULT, FAULT, FAULT, FAULT, LIMIT, LIMIT, WARN, FAULT)
+
+
+@kernel(cache=True, error_model="numpy")
+def guard_judge(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out, wk, x, m, scratch, w):  # type: ignore[no-untyped-def]
+    """Every test of :func:`guard_step` before the braking test, in its order: returns FAULT
+    or LIMIT (outside) with the verdict in out, or PENDING for an inside sample (margins,
+    smallest margin and directions in out, pose in m). w as in :func:`sample_tests`."""
+    out[GO_MARGIN] = math.nan
+    out[GO_DIRS] = 0.0
+    for j in range(N_MARGINS):
+        out[GO_M + j] = math.nan
+    reason = sample_tests(g, st, t, q1, q2, q3, v1, v2, v3, has_v, w)
+    if reason != R_NONE:
+        return set_verdict(out, FAULT, reason)
     r = exact_eval(p, q1, q2, q3, wk, x, m)
     if r == -1:
         return set_verdict(out, FAULT, R_FK)
-    margin = smallest_margin(m)
+    margin = smallest_of(m, N_MARGINS)
     for j in range(N_MARGINS):
         out[GO_M + j] = m[j]
     out[GO_MARGIN] = margin
-    if r == 1 and margin >= g[G_WARN]:
+    if r == 1 and in_band(m, 0, g, G_BANDS, N_MARGINS) == 0:
         out[GO_DIRS] = ALL_DIRECTIONS
     else:
         out[GO_DIRS] = exact_directions(p, m, g[G_PROBE], wk, scratch)
     if r == 0:
-        return set_verdict(out, LIMIT, R_OUTSIDE)
+        return set_verdict(out, LIMIT, judged_reason(0, 1, 0))
     return PENDING
 
 
 @kernel(cache=True, error_model="numpy")
 def guard_inside(g, out):  # type: ignore[no-untyped-def]
-    """The verdict on an inside sample whose braking test passed: WARN within the warning
-    band, else OK."""
-    if out[GO_MARGIN] < g[G_WARN]:
+    """The verdict on an inside sample whose braking test passed: WARN when a margin is within
+    its unit's warning band, else OK."""
+    if judged_reason(1, 1, in_band(out, GO_M, g, G_BANDS, N_MARGINS)) == R_WARN:
         return set_verdict(out, WARN, R_WARN)
     return set_verdict(out, OK, R_NONE)
 
@@ -253,6 +297,7 @@ def guard_step(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out, wk, x, m, scratc
         z = m[N_MARGINS]
         u = m[N_MARGINS + 1]
         v = m[N_MARGINS + 2]
-        if exact_decide_from(p, q1 + d1, q2 + d2, q3 + d3, z, u, v, wk, x) != 1:
+        braking = exact_decide_from(p, q1 + d1, q2 + d2, q3 + d3, z, u, v, wk, x)
+        if judged_reason(1, braking, 0) == R_BRAKING:
             return set_verdict(out, LIMIT, R_BRAKING)
     return guard_inside(g, out)

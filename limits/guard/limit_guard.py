@@ -18,6 +18,13 @@ leg that way stays inside or raises the smallest margin: the exact check predict
 order from its margins' gradients (as the C core does), the other checks evaluate the probe
 steps. The check judges the sample, the braking point and the directions in one call
 (:meth:`~powerhead.limits.checks.check.Check.judge`).
+
+The order of the tests is the controller's, written once in
+:mod:`~powerhead.limits.guard.guard_kernel`: this class runs its
+:func:`~powerhead.limits.guard.guard_kernel.sample_tests` (the faults and the previous
+sample) and :func:`~powerhead.limits.guard.guard_kernel.judged_reason` (outside, braking,
+warning band) as plain Python, and adds only the words of each reason and the call to its
+check; the smallest margin is :mod:`powerhead.margin_rule`'s.
 """
 
 from __future__ import annotations
@@ -25,10 +32,14 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Literal, cast
 
-from powerhead.exceptions import InputError
-from powerhead.limits.checks.check import Check, MarginSummary, smallest_in_order
+import numpy as np
+
+from powerhead.exceptions import InputError, InternalError
+from powerhead.limits.checks.check import Check, MarginSummary
+from powerhead.limits.guard import guard_kernel as gk
+from powerhead.margin_rule import smallest_item
 
 State = Literal["OK", "WARN", "LIMIT", "FAULT"]
 _ALL_FREE: dict[str, tuple[str, ...]] = {f"q{i}": ("+", "-") for i in (1, 2, 3)}
@@ -56,8 +67,10 @@ class GuardConfig:
     """Settings of a LimitGuard.
 
     Attributes:
-        warn_band: margin (m, or rad for angle rows of the exact check) below which an inside
-            sample is WARN.
+        warn_band: length margin (m) below which an inside sample is WARN.
+        warn_band_angle: angle margin (rad: the revolute, α and β rows, the box's tilt) below
+            which an inside sample is WARN. Each margin is held to the band of its declared
+            unit (:attr:`~powerhead.limits.checks.check.CheckResult.units`).
         max_leg_speed: fastest credible leg speed, m/s; faster jumps are FAULT.
         deceleration: braking deceleration of a leg, m/s².
         stroke_tolerance: how far outside [q_min, q_max] a reading may be before it is not a
@@ -71,6 +84,7 @@ class GuardConfig:
     """
 
     warn_band: float = 0.005
+    warn_band_angle: float = 0.005
     max_leg_speed: float = 0.5
     deceleration: float = 2.0
     stroke_tolerance: float = 0.002
@@ -86,7 +100,9 @@ class GuardConfig:
             raise InputError(
                 "stuck_samples", self.stuck_samples, "must be a whole number >= 0 (0: off)"
             )
-        for name in ("warn_band", "max_leg_speed", "deceleration", "stroke_tolerance", "probe"):
+        names = ("warn_band", "warn_band_angle", "max_leg_speed", "deceleration",
+                 "stroke_tolerance", "probe")  # fmt: skip
+        for name in names:
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
                 raise InputError(name, value, "must be a finite number > 0")
@@ -130,20 +146,55 @@ class LimitGuard:
         self.check = check
         self.q_min, self.q_max = q_min, q_max
         self.config = config or GuardConfig()
-        self._last_t: float | None = None
-        self._last_q: tuple[float, float, float] | None = None
-        self._repeats = 0
+        cfg = self.config
+        self._g = gk.guard_vector(
+            cfg.warn_band, cfg.warn_band_angle, cfg.max_leg_speed, cfg.deceleration,
+            cfg.stroke_tolerance,
+            cfg.probe, cfg.stuck_samples, q_min, q_max,
+        )  # fmt: skip
+        self._state = np.zeros(gk.N_GUARD_STATE)
         self._near = False
 
     def reset(self) -> None:
         """Forget the previous sample (e.g. after a deliberate stop)."""
-        self._last_t = None
-        self._last_q = None
-        self._repeats = 0
+        gk.guard_reset.py_func(self._state)
         self._near = False
 
     def _fault(self, reason: str) -> GuardResult:
         return GuardResult("FAULT", reason, math.nan)
+
+    def _fault_text(
+        self,
+        reason: int,
+        t: float,
+        q: tuple[float, float, float],
+        v: tuple[float, float, float] | None,
+        had_previous: bool,
+        previous: tuple[float, tuple[float, ...]],
+    ) -> str:
+        """The words of a FAULT of :func:`~.guard_kernel.sample_tests`, with its values."""
+        cfg = self.config
+        last_t, last_q = previous
+        if reason == gk.R_NONFINITE:
+            return f"non-finite input {(t, *q, *(v or ()))}"
+        if reason == gk.R_STROKE:
+            tol = cfg.stroke_tolerance
+            lo, hi = self.q_min - tol, self.q_max + tol
+            i = next(k for k, qi in enumerate(q) if not lo <= qi <= hi)
+            return (
+                f"q{i + 1} = {q[i]!r} m is not a physical length "
+                f"(stroke [{self.q_min}, {self.q_max}] m ± {tol} m)"
+            )
+        assert had_previous, reason
+        if reason == gk.R_BACKWARDS:
+            return f"time went backwards ({last_t!r} s -> {t!r} s)"
+        if reason == gk.R_STALE:
+            return f"stale sample (timestamp {t!r} s repeated)"
+        if reason == gk.R_JUMP:
+            jump = max(abs(a - b) for a, b in zip(q, last_q, strict=True))
+            return f"legs jumped {jump:.4g} m in {t - last_t:.4g} s (max {cfg.max_leg_speed} m/s)"
+        repeats = int(self._state[gk.ST_REPEATS])
+        return f"legs repeated {repeats} times unchanged: the sensor looks frozen"
 
     def step(
         self,
@@ -158,38 +209,21 @@ class LimitGuard:
         q = (q1, q2, q3)
         if v is not None and len(v) != 3:
             return self._fault(f"leg speeds {v!r}: give three, one per leg (m/s)")
-        if not _all_finite(t, q1, q2, q3, v):
-            return self._fault(f"non-finite input {(t, *q, *(v or ()))}")
-        tol = cfg.stroke_tolerance
-        lo, hi = self.q_min - tol, self.q_max + tol
-        if not (lo <= q1 <= hi and lo <= q2 <= hi and lo <= q3 <= hi):
-            i = next(k for k, qi in enumerate(q) if not lo <= qi <= hi)
-            return self._fault(
-                f"q{i + 1} = {q[i]!r} m is not a physical length "
-                f"(stroke [{self.q_min}, {self.q_max}] m ± {tol} m)"
+        # Steps 1 and 2 of the order, as the controller's guard takes them (one definition).
+        previous = (self._state[gk.ST_T], tuple(self._state[gk.ST_Q1 : gk.ST_Q3 + 1].tolist()))
+        had_previous = self._state[gk.ST_HAVE] == 1.0
+        w = [0.0, 0.0, 0.0, 0.0]
+        speeds = (0.0, 0.0, 0.0) if v is None else tuple(v)
+        with np.errstate(all="ignore"):
+            reason = int(
+                gk.sample_tests.py_func(
+                    self._g, self._state, t, q1, q2, q3, *speeds, 0 if v is None else 1, w
+                )
             )
-        last_t, last_q = self._last_t, self._last_q
-        if last_t is not None and last_q is not None:
-            dt = t - last_t
-            if dt < 0.0:
-                return self._fault(f"time went backwards ({last_t!r} s -> {t!r} s)")
-            if dt == 0.0:
-                return self._fault(f"stale sample (timestamp {t!r} s repeated)")
-            p1, p2, p3 = last_q
-            jump = max(abs(q1 - p1), abs(q2 - p2), abs(q3 - p3))
-            if jump > cfg.max_leg_speed * dt + 1e-9:
-                return self._fault(
-                    f"legs jumped {jump:.4g} m in {dt:.4g} s (max {cfg.max_leg_speed} m/s)"
-                )
-            self._repeats = self._repeats + 1 if q == last_q else 0
-            if cfg.stuck_samples and self._repeats >= cfg.stuck_samples:
-                self._last_t = t
-                return self._fault(
-                    f"legs repeated {self._repeats} times unchanged: the sensor looks frozen"
-                )
-            if v is None:
-                v = ((q1 - p1) / dt, (q2 - p2) / dt, (q3 - p3) / dt)
-        self._last_t, self._last_q = t, q
+        if reason != gk.R_NONE:
+            return self._fault(self._fault_text(reason, t, q, v, had_previous, previous))
+        if w[3] == 1.0:
+            v = (w[0], w[1], w[2])
         # One call judges the sample, its braking point and, when the previous sample was
         # within the warning band (this one likely is too), the directions back inside.
         ahead = self._ahead(q, v)
@@ -197,9 +231,10 @@ class LimitGuard:
         if not result.converged:
             return self._fault("forward kinematics did not converge")
         margins, inside = result.margins, result.inside
-        worst, margin = smallest_in_order(margins)
+        worst, margin = smallest_item(margins)
         # Beyond the warning band (far wider than the probe) every motion keeps it inside.
-        free = inside and margin >= cfg.warn_band
+        near_row = self._near_row(margins, result.units, worst)
+        free = inside and near_row is None
         self._near = not free
         if free:
             directions = _ALL_FREE
@@ -209,17 +244,37 @@ class LimitGuard:
                     1:
                 ]
             directions = _FROM_BITS[bits] if bits is not None else self._directions(judged, margin)
-        if not inside:
-            return GuardResult("LIMIT", "outside the protected set", margin, margins, directions)
-        if v is not None and not judged[1][-1]:
-            return GuardResult(
-                "LIMIT", "would leave within the braking distance", margin, margins, directions
-            )
-        if margin < cfg.warn_band:
-            return GuardResult(
-                "WARN", f"within {cfg.warn_band} of {worst}", margin, margins, directions
-            )
-        return GuardResult("OK", "", margin, margins, directions)
+        braking = 0 if v is not None and not judged[1][-1] else 1
+        near = 0 if near_row is None else 1
+        reason = int(gk.judged_reason.py_func(1 if inside else 0, braking, near))
+        state = cast(State, gk.STATE_NAMES[gk.REASON_STATES[reason]])
+        text = ""
+        if reason == gk.R_WARN and near_row is not None:
+            unit = result.units[near_row]
+            text = f"within {self._band(unit)} {unit} of {near_row}"
+        return GuardResult(state, text or gk.REASON_NAMES[reason], margin, margins, directions)
+
+    def _band(self, unit: str) -> float:
+        """The warning band of a margin in ``unit`` (m or rad)."""
+        return self.config.warn_band_angle if unit == "rad" else self.config.warn_band
+
+    def _near_row(
+        self, margins: Mapping[str, float], units: Mapping[str, str], worst: str
+    ) -> str | None:
+        """A margin within its unit's warning band (the controller's
+        :func:`~.guard_kernel.in_band`): the smallest, ``worst``, when it is, else the first
+        that is; None when none is."""
+        names = list(margins)
+        values = [float(margins[n]) for n in names]
+        missing = [n for n in names if n not in units]
+        if missing:
+            raise InternalError(f"{self.check.name} check", missing, "declares no unit for them")
+        bands = [self._band(units[n]) for n in names]
+        order = sorted(range(len(names)), key=lambda j: names[j] != worst)
+        for j in order:  # the smallest first, for the message
+            if gk.in_band.py_func(values, j, bands, j, 1) == 1:
+                return names[j]
+        return None
 
     def _ahead(
         self, q: tuple[float, float, float], v: tuple[float, float, float] | None

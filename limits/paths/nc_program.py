@@ -43,6 +43,7 @@ from powerhead.limits.paths.machine_kernel import (
     machine_rows,
 )
 from powerhead.limits.paths.planner import MIN_DISPLACEMENT, move_profile
+from powerhead.margin_rule import smallest_rows
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine
 from powerhead.types import FloatArray
@@ -445,8 +446,8 @@ def check_program(
             row[sl],
         )
         fold_rows(sl, margins[:, :c], 0)
-        length_margin[sl] = margins[_LENGTH_ROWS, :c].min(axis=0)
-        angle_margin[sl] = margins[_ANGLE_ROWS, :c].min(axis=0)
+        length_margin[sl] = smallest_rows(margins[_LENGTH_ROWS, :c])[1]
+        angle_margin[sl] = smallest_rows(margins[_ANGLE_ROWS, :c])[1]
     q = joints[:, 2:] * 1e-3
     v, acc = np.empty((n, 3)), np.empty((n, 3))
     machine_limits = np.array(

@@ -20,6 +20,7 @@ from powerhead.kinematics.inverse import leg_lengths
 from powerhead.limits.checks.box import OperatingBox
 from powerhead.limits.checks.check import Check
 from powerhead.limits.checks.exact_check import EXACT_NAMES
+from powerhead.margin_rule import ordered, smallest_rows
 from powerhead.robot.head import Head
 from powerhead.types import FloatArray
 
@@ -165,15 +166,15 @@ def check_path(
         else:
             sidx, f, zi, th, ps = dense_poses(dense, z, start, stop)
         m = np.vstack([constraint_margins(head, zi, th, ps).values, box.margins(zi, th)])
-        m = np.where(np.isnan(m), -np.inf, m)
-        worst = m.min(axis=0)
+        rows, smallest = smallest_rows(m)
+        worst = ordered(smallest)
         k = int(np.argmin(worst))
         if worst[k] < best:
-            best, binding = float(worst[k]), names[int(np.argmin(m[:, k]))]
+            best, binding = float(worst[k]), names[int(rows[k])]
         bad = np.flatnonzero(worst < 0.0)
         if bad.size and violation is None:
             i = int(bad[0])
-            row = int(np.argmin(m[:, i]))
+            row = int(rows[i])
             violation = PathViolation(
                 segment=int(sidx[i]),
                 fraction=float(f[i]),

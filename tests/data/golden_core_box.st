@@ -3,7 +3,8 @@
 (* stroke [0.4, 0.915] m; box: z_platform 0.6..0.8 m, theta <= 35 deg; *)
 (* working mode theta < 75 deg; FK: at most 30 Newton steps. *)
 (* Machine: z_zero = 1.1687 m, tool length 0.0 m. *)
-(* Guard: warn band 0.005, max leg speed 0.5 m/s, deceleration 2.0 m/s^2, *)
+(* Guard: warn band 0.005 m (lengths), 0.005 rad (angles), max leg speed 0.5 m/s, *)
+(* deceleration 2.0 m/s^2, *)
 (* stroke tolerance 0.002 m, probe 0.0001 m, stuck samples 0. *)
 (* Compile with -std=c99 (no FMA contraction); link with -lm. *)
 TYPE
@@ -69,22 +70,33 @@ CASE i / 16 OF
 END_CASE;
 END_FUNCTION
 
-(* Element i (0..7) of the constant table g: 8 values in rows of 16; -1.0E308 outside. *)
+(* Element i (0..33) of the constant table g: 34 values in rows of 16; -1.0E308 outside. *)
 FUNCTION ph_core_table_g : LREAL
 VAR_INPUT
     i : DINT;
 END_VAR
 VAR CONSTANT
-    R0 : ARRAY[0..7] OF LREAL := [
-        0.005, 0.5, 2.0, 0.002,
-        0.0001, 0.0, 0.4, 0.915];
+    R0 : ARRAY[0..15] OF LREAL := [
+        0.005, 0.005, 0.5, 2.0,
+        0.002, 0.0001, 0.0, 0.4,
+        0.915, 0.005, 0.005, 0.005,
+        0.005, 0.005, 0.005, 0.005];
+    R1 : ARRAY[0..15] OF LREAL := [
+        0.005, 0.005, 0.005, 0.005,
+        0.005, 0.005, 0.005, 0.005,
+        0.005, 0.005, 0.005, 0.005,
+        0.005, 0.005, 0.005, 0.005];
+    R2 : ARRAY[0..1] OF LREAL := [
+        0.005, 0.005];
 END_VAR
-IF i < 0 OR i > 7 THEN
+IF i < 0 OR i > 33 THEN
     ph_core_table_g := (-1.0E308);
     RETURN;
 END_IF;
 CASE i / 16 OF
     0: ph_core_table_g := R0[i MOD 16];
+    1: ph_core_table_g := R1[i MOD 16];
+    2: ph_core_table_g := R2[i MOD 16];
 END_CASE;
 END_FUNCTION
 
@@ -896,22 +908,130 @@ END_VAR
     RETURN;
 END_FUNCTION
 
-(* smallest_margin *)
-FUNCTION ph_core_smallest_margin : LREAL
+(* Steps 1 and 2 of the guard's order (the module docstring), for every guard (this module's, and ~powerhead.limits.guard.limit_guard.LimitGuard with any check): returns the reason of the FAULT, or R_NONE when the sample may be judged, having made it the previous one. w[0..2] get the leg speeds (m/s: given, or the backward differences) and w[3] 1 when they are known, else 0. *)
+FUNCTION ph_core_sample_tests : DINT
+VAR_INPUT
+    t : LREAL;
+    q1 : LREAL;
+    q2 : LREAL;
+    q3 : LREAL;
+    v1 : LREAL;
+    v2 : LREAL;
+    v3 : LREAL;
+    has_v : DINT;
+END_VAR
+VAR_IN_OUT
+    st : powerhead_guard_state;
+    w : ph_core_vec4;
+END_VAR
+VAR
+    lo, hi, dt, j1, j2, j3, jump : LREAL;
+END_VAR
+    w[3] := 0.0;
+    IF (NOT ((ABS(t) < 1.0E308) AND (ABS(q1) < 1.0E308) AND (ABS(q2) < 1.0E308) AND (ABS(q3) < 1.0E308))) THEN
+        ph_core_sample_tests := 1;
+        RETURN;
+    END_IF;
+    IF (has_v = 1) THEN
+        IF (NOT ((ABS(v1) < 1.0E308) AND (ABS(v2) < 1.0E308) AND (ABS(v3) < 1.0E308))) THEN
+            ph_core_sample_tests := 1;
+            RETURN;
+        END_IF;
+    END_IF;
+    lo := (ph_core_table_g(7) - ph_core_table_g(4));
+    hi := (ph_core_table_g(8) + ph_core_table_g(4));
+    IF (NOT ((lo <= q1) AND (q1 <= hi) AND (lo <= q2) AND (q2 <= hi) AND (lo <= q3) AND (q3 <= hi))) THEN
+        ph_core_sample_tests := 2;
+        RETURN;
+    END_IF;
+    w[0] := v1;
+    w[1] := v2;
+    w[2] := v3;
+    w[3] := SEL((has_v = 1), 0.0, 1.0);
+    IF (st.have_last = 1.0) THEN
+        dt := (t - st.last_t);
+        IF (dt < 0.0) THEN
+            ph_core_sample_tests := 3;
+            RETURN;
+        END_IF;
+        IF (dt = 0.0) THEN
+            ph_core_sample_tests := 4;
+            RETURN;
+        END_IF;
+        j1 := ABS((q1 - st.last_q1));
+        j2 := ABS((q2 - st.last_q2));
+        j3 := ABS((q3 - st.last_q3));
+        jump := j1;
+        IF (j2 > jump) THEN
+            jump := j2;
+        END_IF;
+        IF (j3 > jump) THEN
+            jump := j3;
+        END_IF;
+        IF (jump > ((ph_core_table_g(2) * dt) + 1.0E-09)) THEN
+            ph_core_sample_tests := 5;
+            RETURN;
+        END_IF;
+        IF ((q1 = st.last_q1) AND (q2 = st.last_q2) AND (q3 = st.last_q3)) THEN
+            st.repeats := (st.repeats + 1.0);
+        ELSE
+            st.repeats := 0.0;
+        END_IF;
+        IF ((ph_core_table_g(6) > 0.0) AND (st.repeats >= ph_core_table_g(6))) THEN
+            st.last_t := t;
+            ph_core_sample_tests := 6;
+            RETURN;
+        END_IF;
+        IF (has_v = 0) THEN
+            w[0] := ((q1 - st.last_q1) / dt);
+            w[1] := ((q2 - st.last_q2) / dt);
+            w[2] := ((q3 - st.last_q3) / dt);
+            w[3] := 1.0;
+        END_IF;
+    END_IF;
+    st.have_last := 1.0;
+    st.last_t := t;
+    st.last_q1 := q1;
+    st.last_q2 := q2;
+    st.last_q3 := q3;
+    ph_core_sample_tests := 0;
+    RETURN;
+END_FUNCTION
+
+(* The index of the smallest of m[0..count-1] (count ≥ 1) by the rule of this module. *)
+FUNCTION ph_core_smallest_index : DINT
+VAR_INPUT
+    count : DINT;
+END_VAR
 VAR_IN_OUT
     m : ph_core_vec78;
 END_VAR
 VAR
-    best : LREAL;
-    j : DINT;
+    best, j : DINT;
 END_VAR
-    best := m[0];
-    FOR j := 1 TO 25 - 1 DO
-        IF (m[j] < best) THEN
-            best := m[j];
+    best := 0;
+    FOR j := 0 TO count - 1 DO
+        IF (NOT (m[j] = m[j])) THEN
+            ph_core_smallest_index := j;
+            RETURN;
+        END_IF;
+        IF (m[j] < m[best]) THEN
+            best := j;
         END_IF;
     END_FOR;
-    ph_core_smallest_margin := best;
+    ph_core_smallest_index := best;
+    RETURN;
+END_FUNCTION
+
+(* The smallest of m[0..count-1] (count ≥ 1): NaN when one is NaN. *)
+FUNCTION ph_core_smallest_of : LREAL
+VAR_INPUT
+    count : DINT;
+END_VAR
+VAR_IN_OUT
+    m : ph_core_vec78;
+END_VAR
+    ph_core_smallest_of := m[ph_core_smallest_index(m := m, count := count)];
     RETURN;
 END_FUNCTION
 
@@ -922,7 +1042,7 @@ VAR_INPUT
     reason : DINT;
 END_VAR
 VAR_IN_OUT
-    out : ph_core_vec29;
+    out : ph_core_vec78;
 END_VAR
     out[0] := DINT_TO_LREAL(state);
     out[1] := DINT_TO_LREAL(reason);
@@ -1030,7 +1150,53 @@ END_VAR
     RETURN;
 END_FUNCTION
 
-(* Every test of guard_step before the braking test, in its order: returns FAULT or LIMIT (outside) with the verdict in out, or PENDING for an inside sample (margins, smallest margin and directions in out, pose in m). w[0..2] get the leg speeds (m/s: given, or the backward differences) and w[3] 1 when they are known, else 0. *)
+(* 1 when a margin m[first_row + j] lies below its warning band g[first_band + j] (j < count; each band in its margin's unit: m or rad; g the settings vector, or any vector of bands), else 0. *)
+FUNCTION ph_core_in_band : DINT
+VAR_INPUT
+    first_row : DINT;
+    first_band : DINT;
+    count : DINT;
+END_VAR
+VAR_IN_OUT
+    m : ph_core_vec78;
+END_VAR
+VAR
+    j : DINT;
+END_VAR
+    FOR j := 0 TO count - 1 DO
+        IF (m[(first_row + j)] < ph_core_table_g((first_band + j))) THEN
+            ph_core_in_band := 1;
+            RETURN;
+        END_IF;
+    END_FOR;
+    ph_core_in_band := 0;
+    RETURN;
+END_FUNCTION
+
+(* Step 3 of the guard's order once its check has judged the sample (for every guard): R_OUTSIDE when it is not inside (1), then R_BRAKING when its braking point is not (braking_inside 0; 1 when the speeds are unknown or the point was not needed), then R_WARN when a margin is within its warning band (near 1, in_band), else R_NONE (OK). *)
+FUNCTION ph_core_judged_reason : DINT
+VAR_INPUT
+    inside : LREAL;
+    braking_inside : LREAL;
+    near : LREAL;
+END_VAR
+    IF (inside <> DINT_TO_LREAL(1)) THEN
+        ph_core_judged_reason := 8;
+        RETURN;
+    END_IF;
+    IF (braking_inside <> DINT_TO_LREAL(1)) THEN
+        ph_core_judged_reason := 9;
+        RETURN;
+    END_IF;
+    IF (near = DINT_TO_LREAL(1)) THEN
+        ph_core_judged_reason := 10;
+        RETURN;
+    END_IF;
+    ph_core_judged_reason := 0;
+    RETURN;
+END_FUNCTION
+
+(* Every test of guard_step before the braking test, in its order: returns FAULT or LIMIT (outside) with the verdict in out, or PENDING for an inside sample (margins, smallest margin and directions in out, pose in m). w as in sample_tests. *)
 FUNCTION ph_core_guard_judge : DINT
 VAR_INPUT
     t : LREAL;
@@ -1044,7 +1210,7 @@ VAR_INPUT
 END_VAR
 VAR_IN_OUT
     st : powerhead_guard_state;
-    out : ph_core_vec29;
+    out : ph_core_vec78;
     wk : ph_core_vec24;
     x : ph_core_vec5;
     m : ph_core_vec78;
@@ -1052,110 +1218,48 @@ VAR_IN_OUT
     w : ph_core_vec4;
 END_VAR
 VAR
-    lo, hi, dt, j1, j2, j3, jump, margin : LREAL;
-    j, r : DINT;
+    margin : LREAL;
+    j, reason, r : DINT;
 END_VAR
     out[2] := (-1.0E308);
     out[3] := 0.0;
-    w[3] := 0.0;
     FOR j := 0 TO 25 - 1 DO
         out[(4 + j)] := (-1.0E308);
     END_FOR;
-    IF (NOT ((ABS(t) < 1.0E308) AND (ABS(q1) < 1.0E308) AND (ABS(q2) < 1.0E308) AND (ABS(q3) < 1.0E308))) THEN
-        ph_core_guard_judge := ph_core_set_verdict(out := out, state := 3, reason := 1);
+    reason := ph_core_sample_tests(st := st, t := t, q1 := q1, q2 := q2, q3 := q3, v1 := v1, v2 := v2, v3 := v3, has_v := has_v, w := w);
+    IF (reason <> 0) THEN
+        ph_core_guard_judge := ph_core_set_verdict(out := out, state := 3, reason := reason);
         RETURN;
     END_IF;
-    IF (has_v = 1) THEN
-        IF (NOT ((ABS(v1) < 1.0E308) AND (ABS(v2) < 1.0E308) AND (ABS(v3) < 1.0E308))) THEN
-            ph_core_guard_judge := ph_core_set_verdict(out := out, state := 3, reason := 1);
-            RETURN;
-        END_IF;
-    END_IF;
-    lo := (ph_core_table_g(6) - ph_core_table_g(3));
-    hi := (ph_core_table_g(7) + ph_core_table_g(3));
-    IF (NOT ((lo <= q1) AND (q1 <= hi) AND (lo <= q2) AND (q2 <= hi) AND (lo <= q3) AND (q3 <= hi))) THEN
-        ph_core_guard_judge := ph_core_set_verdict(out := out, state := 3, reason := 2);
-        RETURN;
-    END_IF;
-    w[0] := v1;
-    w[1] := v2;
-    w[2] := v3;
-    w[3] := SEL((has_v = 1), 0.0, 1.0);
-    IF (st.have_last = 1.0) THEN
-        dt := (t - st.last_t);
-        IF (dt < 0.0) THEN
-            ph_core_guard_judge := ph_core_set_verdict(out := out, state := 3, reason := 3);
-            RETURN;
-        END_IF;
-        IF (dt = 0.0) THEN
-            ph_core_guard_judge := ph_core_set_verdict(out := out, state := 3, reason := 4);
-            RETURN;
-        END_IF;
-        j1 := ABS((q1 - st.last_q1));
-        j2 := ABS((q2 - st.last_q2));
-        j3 := ABS((q3 - st.last_q3));
-        jump := j1;
-        IF (j2 > jump) THEN
-            jump := j2;
-        END_IF;
-        IF (j3 > jump) THEN
-            jump := j3;
-        END_IF;
-        IF (jump > ((ph_core_table_g(1) * dt) + 1.0E-09)) THEN
-            ph_core_guard_judge := ph_core_set_verdict(out := out, state := 3, reason := 5);
-            RETURN;
-        END_IF;
-        IF ((q1 = st.last_q1) AND (q2 = st.last_q2) AND (q3 = st.last_q3)) THEN
-            st.repeats := (st.repeats + 1.0);
-        ELSE
-            st.repeats := 0.0;
-        END_IF;
-        IF ((ph_core_table_g(5) > 0.0) AND (st.repeats >= ph_core_table_g(5))) THEN
-            st.last_t := t;
-            ph_core_guard_judge := ph_core_set_verdict(out := out, state := 3, reason := 6);
-            RETURN;
-        END_IF;
-        IF (has_v = 0) THEN
-            w[0] := ((q1 - st.last_q1) / dt);
-            w[1] := ((q2 - st.last_q2) / dt);
-            w[2] := ((q3 - st.last_q3) / dt);
-            w[3] := 1.0;
-        END_IF;
-    END_IF;
-    st.have_last := 1.0;
-    st.last_t := t;
-    st.last_q1 := q1;
-    st.last_q2 := q2;
-    st.last_q3 := q3;
     r := ph_core_exact_eval(q1 := q1, q2 := q2, q3 := q3, wk := wk, x := x, out := m);
     IF (r = (-1)) THEN
         ph_core_guard_judge := ph_core_set_verdict(out := out, state := 3, reason := 7);
         RETURN;
     END_IF;
-    margin := ph_core_smallest_margin(m := m);
+    margin := ph_core_smallest_of(m := m, count := 25);
     FOR j := 0 TO 25 - 1 DO
         out[(4 + j)] := m[j];
     END_FOR;
     out[2] := margin;
-    IF ((r = 1) AND (margin >= ph_core_table_g(0))) THEN
+    IF ((r = 1) AND (ph_core_in_band(m := m, first_row := 0, first_band := 9, count := 25) = 0)) THEN
         out[3] := DINT_TO_LREAL(63);
     ELSE
-        out[3] := DINT_TO_LREAL(ph_core_exact_directions(margins := m, h := ph_core_table_g(4), wk := wk, m := scratch));
+        out[3] := DINT_TO_LREAL(ph_core_exact_directions(margins := m, h := ph_core_table_g(5), wk := wk, m := scratch));
     END_IF;
     IF (r = 0) THEN
-        ph_core_guard_judge := ph_core_set_verdict(out := out, state := 2, reason := 8);
+        ph_core_guard_judge := ph_core_set_verdict(out := out, state := 2, reason := ph_core_judged_reason(inside := DINT_TO_LREAL(0), braking_inside := DINT_TO_LREAL(1), near := DINT_TO_LREAL(0)));
         RETURN;
     END_IF;
     ph_core_guard_judge := -1;
     RETURN;
 END_FUNCTION
 
-(* The verdict on an inside sample whose braking test passed: WARN within the warning band, else OK. *)
+(* The verdict on an inside sample whose braking test passed: WARN when a margin is within its unit's warning band, else OK. *)
 FUNCTION ph_core_guard_inside : DINT
 VAR_IN_OUT
-    out : ph_core_vec29;
+    out : ph_core_vec78;
 END_VAR
-    IF (out[2] < ph_core_table_g(0)) THEN
+    IF (ph_core_judged_reason(inside := DINT_TO_LREAL(1), braking_inside := DINT_TO_LREAL(1), near := DINT_TO_LREAL(ph_core_in_band(m := out, first_row := 4, first_band := 9, count := 25))) = 10) THEN
         ph_core_guard_inside := ph_core_set_verdict(out := out, state := 1, reason := 10);
         RETURN;
     END_IF;
@@ -1244,7 +1348,7 @@ VAR_INPUT
 END_VAR
 VAR_IN_OUT
     st : powerhead_guard_state;
-    out : ph_core_vec29;
+    out : ph_core_vec78;
     wk : ph_core_vec24;
     x : ph_core_vec5;
     m : ph_core_vec78;
@@ -1252,7 +1356,7 @@ VAR_IN_OUT
 END_VAR
 VAR
     two_dec, d1, d2, d3, z, u, v : LREAL;
-    r : DINT;
+    r, braking : DINT;
     w : ph_core_vec4;
 END_VAR
     r := ph_core_guard_judge(st := st, t := t, q1 := q1, q2 := q2, q3 := q3, v1 := v1, v2 := v2, v3 := v3, has_v := has_v, out := out, wk := wk, x := x, m := m, scratch := scratch, w := w);
@@ -1261,7 +1365,7 @@ END_VAR
         RETURN;
     END_IF;
     IF (w[3] = 1.0) THEN
-        two_dec := (2.0 * ph_core_table_g(2));
+        two_dec := (2.0 * ph_core_table_g(3));
         d1 := ((w[0] * w[0]) / two_dec);
         d2 := ((w[1] * w[1]) / two_dec);
         d3 := ((w[2] * w[2]) / two_dec);
@@ -1277,7 +1381,8 @@ END_VAR
         z := m[25];
         u := m[(25 + 1)];
         v := m[(25 + 2)];
-        IF (ph_core_exact_decide_from(q1 := (q1 + d1), q2 := (q2 + d2), q3 := (q3 + d3), z := z, u := u, v := v, wk := wk, x := x) <> 1) THEN
+        braking := ph_core_exact_decide_from(q1 := (q1 + d1), q2 := (q2 + d2), q3 := (q3 + d3), z := z, u := u, v := v, wk := wk, x := x);
+        IF (ph_core_judged_reason(inside := DINT_TO_LREAL(1), braking_inside := DINT_TO_LREAL(braking), near := DINT_TO_LREAL(0)) = 9) THEN
             ph_core_guard_step := ph_core_set_verdict(out := out, state := 2, reason := 9);
             RETURN;
         END_IF;
@@ -1303,11 +1408,20 @@ VAR_IN_OUT
     out : ph_core_vec29;
 END_VAR
 VAR
+    ph_ret_i, ph_k : DINT;
     wk : ph_core_vec24;
     x : ph_core_vec5;
     m : ph_core_vec78;
     scratch : ph_core_vec78;
+    out_w : ph_core_vec78;
 END_VAR
-    powerhead_guard_step := ph_core_guard_step(st := st, t := t, q1 := q1, q2 := q2, q3 := q3, v1 := v1, v2 := v2, v3 := v3, has_v := has_v, out := out, wk := wk, x := x, m := m, scratch := scratch);
+    FOR ph_k := 0 TO 28 DO
+        out_w[ph_k] := out[ph_k];
+    END_FOR;
+    ph_ret_i := ph_core_guard_step(st := st, t := t, q1 := q1, q2 := q2, q3 := q3, v1 := v1, v2 := v2, v3 := v3, has_v := has_v, out_w := out_w, wk := wk, x := x, m := m, scratch := scratch);
+    FOR ph_k := 0 TO 28 DO
+        out[ph_k] := out_w[ph_k];
+    END_FOR;
+    powerhead_guard_step := ph_ret_i;
     RETURN;
 END_FUNCTION

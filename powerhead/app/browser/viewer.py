@@ -21,6 +21,7 @@ from __future__ import annotations
 import contextlib
 import io
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -36,7 +37,7 @@ from meshcat.animation import Animation
 
 from powerhead._atomic import write_text_atomic
 from powerhead.app.browser.meshcat_server import LoopbackServer
-from powerhead.constraints.margins import MARGIN_NAMES, constraint_margins
+from powerhead.constraints.margins import MARGIN_NAMES, MARGIN_UNITS, constraint_margins
 from powerhead.exceptions import InputError
 from powerhead.kinematics.inverse import inverse_kinematics
 from powerhead.robot import bodies
@@ -87,20 +88,33 @@ class PoseFrame:
     margin: float
 
 
-def _state(margin: float, band: float) -> str:
-    if not margin >= 0.0:
+def _state(
+    values: Mapping[str, FloatArray], rows: list[str], k: int, bands: Mapping[str, float]
+) -> str:
+    """The colour of pose k by margin rows ``rows``: red when one is below 0 (or unknown),
+    amber when one is within the warning band of its unit (m or rad), else green."""
+    margins = [float(values[r][k]) for r in rows]
+    if not all(m >= 0.0 for m in margins):
         return "red"
-    return "amber" if margin < band else "green"
+    near = any(m < bands[MARGIN_UNITS[r]] for r, m in zip(rows, margins, strict=True))
+    return "amber" if near else "green"
 
 
 def pose_frames(
-    head: Head, z_platform: FloatArray, theta: FloatArray, psi: FloatArray, warn_band: float = 0.005
+    head: Head,
+    z_platform: FloatArray,
+    theta: FloatArray,
+    psi: FloatArray,
+    warn_band: float = 0.005,
+    warn_band_angle: float = 0.005,
 ) -> list[PoseFrame]:
-    """The scene content of N poses (m, rad), with their margin colours."""
+    """The scene content of N poses (m, rad), with their margin colours (warning bands in m
+    for length margins and rad for angle margins)."""
     sol = inverse_kinematics(head, z_platform=z_platform, theta=theta, psi=psi)
     m = constraint_margins(head, sol.z_platform, sol.theta, sol.psi)
     values = m.as_dict()
     binding = m.binding()
+    bands = {"m": warn_band, "rad": warn_band_angle}
     frames = []
     for k in range(sol.q.shape[0]):
         leg_state, b_state, a_state = [], [], []
@@ -114,16 +128,9 @@ def pose_frames(
                 f"beta{i}",
                 f"delta{i}",
             ]
-            leg_state.append(_state(min(float(values[r][k]) for r in rows), warn_band))
-            b_state.append(
-                _state(
-                    min(float(values[f"theta{i}_min"][k]), float(values[f"theta{i}_max"][k])),
-                    warn_band,
-                )
-            )
-            a_state.append(
-                _state(min(float(values[f"alpha{i}"][k]), float(values[f"beta{i}"][k])), warn_band)
-            )
+            leg_state.append(_state(values, rows, k, bands))
+            b_state.append(_state(values, [f"theta{i}_min", f"theta{i}_max"], k, bands))
+            a_state.append(_state(values, [f"alpha{i}", f"beta{i}"], k, bands))
         frames.append(
             PoseFrame(
                 a_points=sol.a_points[k],
@@ -136,7 +143,7 @@ def pose_frames(
                 leg_state=tuple(leg_state),  # type: ignore[arg-type]
                 b_state=tuple(b_state),  # type: ignore[arg-type]
                 a_state=tuple(a_state),  # type: ignore[arg-type]
-                tool_state=_state(float(values["z_tool"][k]), warn_band),
+                tool_state=_state(values, ["z_tool"], k, bands),
                 binding=binding[k],
                 margin=float(m.values[MARGIN_NAMES.index(binding[k]), k]),
             )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 import numpy as np
@@ -42,6 +43,14 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         type=float_in(0.0, 1.0, low_open=True),
         default=GuardConfig.warn_band,
         metavar="M",
+        help="warning band of the length margins, m",
+    )
+    p.add_argument(
+        "--warn-band-deg",
+        type=float_in(0.0, 45.0, low_open=True),
+        default=math.degrees(GuardConfig.warn_band_angle),
+        metavar="DEG",
+        help="warning band of the angle margins (revolute, alpha, beta, box tilt), deg",
     )
     p.add_argument(
         "--max-leg-speed",
@@ -81,7 +90,10 @@ def _run(args: argparse.Namespace) -> int:
     q = np.stack([cols["q1"], cols["q2"], cols["q3"]], axis=1)
     check = check_for(args.method, head, box)
     config = GuardConfig(
-        warn_band=args.warn_band, max_leg_speed=args.max_leg_speed, deceleration=args.deceleration
+        warn_band=args.warn_band,
+        warn_band_angle=math.radians(args.warn_band_deg),
+        max_leg_speed=args.max_leg_speed,
+        deceleration=args.deceleration,
     )
     guard = LimitGuard(check, head.limits.q_min, head.limits.q_max, config)
     result = replay(guard, cols["t"], q)

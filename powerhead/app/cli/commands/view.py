@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import time
 from typing import TYPE_CHECKING
 
@@ -59,6 +60,14 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         type=float_in(0.0, 1.0, low_open=True),
         default=GuardConfig.warn_band,
         metavar="M",
+        help="warning band of the length margins, m",
+    )
+    p.add_argument(
+        "--warn-band-deg",
+        type=float_in(0.0, 45.0, low_open=True),
+        default=math.degrees(GuardConfig.warn_band_angle),
+        metavar="DEG",
+        help="warning band of the angle margins (revolute, alpha, beta, box tilt), deg",
     )
     p.set_defaults(func=run)
 
@@ -79,6 +88,7 @@ def _frames(head: Head, args: argparse.Namespace) -> list[PoseFrame]:
     if sum(given) > 1:
         raise InputError("view", None, "give one of POSE, --replay IN.csv, --path IN.csv")
     band = args.warn_band
+    band_angle = math.radians(args.warn_band_deg)
     if args.replay is not None:
         cols = read_columns(args.replay, ["q1", "q2", "q3"], optional=["t"])
         q = np.stack([cols["q1"], cols["q2"], cols["q3"]], axis=1)
@@ -87,7 +97,7 @@ def _frames(head: Head, args: argparse.Namespace) -> list[PoseFrame]:
             raise UnreachableError(f"{args.replay}: no sample has a working-mode pose")
         ok = np.flatnonzero(fk.converged)
         ok = ok[_evenly(ok.size)]
-        return pose_frames(head, fk.z_platform[ok], fk.theta[ok], fk.psi[ok], band)
+        return pose_frames(head, fk.z_platform[ok], fk.theta[ok], fk.psi[ok], band, band_angle)
     if args.path is not None:
         cols = read_columns(args.path, ["theta_deg", "psi_deg"], any_of=[("z_platform", "z_tool")])
         theta, psi = np.radians(cols["theta_deg"]), np.radians(cols["psi_deg"])
@@ -97,13 +107,15 @@ def _frames(head: Head, args: argparse.Namespace) -> list[PoseFrame]:
             else z_platform_from_tool(cols["z_tool"], theta, head.e)
         )
         if len(z) < 2:
-            return pose_frames(head, z, theta, psi, band)
+            return pose_frames(head, z, theta, psi, band, band_angle)
         _, _, zi, th, ps = interpolate(head, z, theta, psi, 0.005)
         keep = _evenly(zi.size)
-        return pose_frames(head, zi[keep], th[keep], ps[keep], band)
+        return pose_frames(head, zi[keep], th[keep], ps[keep], band, band_angle)
     # Without a pose: the paper's experiment (z_platform 0.75 m, θ = 30°, ψ = 0).
     pose = pose_from_args(head, args) if has_pose(args) else (0.75, float(np.radians(30.0)), 0.0)
-    return pose_frames(head, np.array([pose[0]]), np.array([pose[1]]), np.array([pose[2]]), band)
+    return pose_frames(
+        head, np.array([pose[0]]), np.array([pose[1]]), np.array([pose[2]]), band, band_angle
+    )
 
 
 def run(args: argparse.Namespace) -> int:
