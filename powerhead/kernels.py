@@ -9,9 +9,10 @@ libraries it loads take over a second to start in each process, more than a smal
   its ``numba.njit`` dispatcher (compiled, or loaded from numba's on-disk cache, on its first
   call), and every module global that names a kernel, or :func:`prange`, is rebound to the
   dispatcher, or to ``numba.prange``, so that compiled kernels call compiled kernels.
-- numba's on-disk cache is kept in a folder named by a digest of every source file of the
-  package (:func:`cache_folder`): numba keys a cached function on its own file alone, so a
-  kernel whose callee in another module changed would otherwise load the old compiled code.
+- numba's on-disk cache is kept in a folder named by a digest of the kernels' source files
+  and the modules they import from (:func:`cache_folder`): numba keys a cached function on its
+  own file alone, so a kernel whose callee in another module changed would otherwise load the
+  old compiled code.
 - :func:`run_small` runs a kernel as the Python it is written in, its callees too, while numba
   is off: the same IEEE double arithmetic, the same libm. Where Python would raise and numba
   (``error_model="numpy"``) gives inf or NaN (a division by zero, ``math.sqrt`` of a negative,
@@ -26,6 +27,7 @@ import contextlib
 import functools
 import hashlib
 import os
+import re
 import shutil
 import sys
 import threading
@@ -118,14 +120,31 @@ def switch_on() -> None:
 _PACKAGE = Path(__file__).resolve().parent
 
 
+#: The powerhead modules a source file imports from (``from powerhead.x.y import ...``).
+_IMPORTS = re.compile(r"^\s*from (powerhead(?:\.\w+)+) import", re.MULTILINE)
+
+
 def source_digest(root: Path = _PACKAGE) -> str:
-    """SHA-256 (16 hex digits) of every ``.py`` file under ``root`` (links followed), by path
-    and content."""
+    """SHA-256 (16 hex digits), by path and content, of the ``.py`` files under ``root``
+    (links followed) that define kernels (they import :mod:`powerhead.kernels`) and of the
+    modules those import from: what a compiled kernel can depend on (its callees and the
+    constants it reads), so that editing the CLI or a report does not recompile them."""
     h = hashlib.sha256()
-    files = []
+    sources: dict[str, Path] = {}
     for folder, dirs, names in os.walk(root, followlinks=True):
         dirs[:] = sorted(d for d in dirs if d != "__pycache__")
-        files += [Path(folder) / n for n in names if n.endswith(".py")]
+        for n in names:
+            if n.endswith(".py"):
+                path = Path(folder) / n
+                parts = path.relative_to(root).with_suffix("").parts
+                dotted = ".".join(("powerhead", *parts)).removesuffix(".__init__")
+                sources[dotted] = path
+    files: set[Path] = set()
+    for path in sources.values():
+        text = path.read_text(encoding="utf-8")
+        if "from powerhead.kernels import" in text:
+            files.add(path)
+            files.update(sources[m] for m in _IMPORTS.findall(text) if m in sources)
     for path in sorted(files):
         h.update(str(path.relative_to(root)).encode("utf-8") + b"\0")
         h.update(path.read_bytes())

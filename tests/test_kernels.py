@@ -85,19 +85,25 @@ def test_plain_python_kernels_give_numbas_answer() -> None:
 
 def test_numba_cache_is_named_by_the_whole_source(tmp_path: Path) -> None:
     """numba keys a cached function on its own file only; powerhead keeps the cache in a folder
-    named by a digest of every source file, so a change in a callee's module (the guard's
-    settings layout, say) can never leave a caller's old compiled code in use."""
+    named by a digest of the kernels' files and the modules they import from, so a change in a
+    callee's module (the guard's settings layout, say) can never leave a caller's old compiled
+    code in use, while a change elsewhere (the CLI) keeps the cache."""
     import os
 
     import numba
 
     from powerhead.kernels import cache_folder, source_digest, switch_on
 
-    (tmp_path / "a.py").write_text("X = 1\n")
+    (tmp_path / "a.py").write_text(
+        "from powerhead.kernels import kernel\nfrom powerhead.sub.b import Y\n"
+    )
     (tmp_path / "sub").mkdir()
     (tmp_path / "sub" / "b.py").write_text("Y = 2\n")
+    (tmp_path / "cli.py").write_text("print('hello')\n")
     first = source_digest(tmp_path)
-    (tmp_path / "sub" / "b.py").write_text("Y = 3\n")  # a callee's module changes
+    (tmp_path / "cli.py").write_text("print('hello, world')\n")  # no kernel reads it
+    assert source_digest(tmp_path) == first
+    (tmp_path / "sub" / "b.py").write_text("Y = 3\n")  # a kernel's constant changes
     assert source_digest(tmp_path) != first
     switch_on()
     if not os.environ.get("NUMBA_CACHE_DIR"):
