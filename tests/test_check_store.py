@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from powerhead.exceptions import CertificationError
+from powerhead.exceptions import CertificationError, InputError
 from powerhead.limits.checks.box import PAPER_BOX, OperatingBox
 from powerhead.limits.stores import check_store
 from powerhead.limits.stores.check_store import (
@@ -139,15 +139,15 @@ def test_a_proof_stopped_by_its_limit_is_not_cached(
 
     monkeypatch.setenv("POWERHEAD_CACHE", str(tmp_path))
     monkeypatch.setattr(check_store, "_MEMO", {})
-    quick = dataclasses.replace(settings_for(BOX), max_seconds=0.0, max_tries=1)
+    quick = dataclasses.replace(settings_for(BOX), max_seconds=0.0, max_tries=1, last_resort=False)
     real = proof.derive_certified_check
 
-    def derive(head, box, progress=None):  # type: ignore[no-untyped-def]
+    def derive(head, box, fit=None, progress=None):  # type: ignore[no-untyped-def]
         return real(head, box, quick, progress)
 
     monkeypatch.setattr("powerhead.limits.certificate.proof.derive_certified_check", derive)
     for _ in range(2):  # not "cached in": tried again each time
-        with pytest.raises(ProofStopped, match="time limit of 0 s") as again:
+        with pytest.raises(ProofStopped, match="time limit \\(0 s a try") as again:
             certified_check_for(HEAD, BOX)
         assert "cached in" not in str(again.value)
     assert not list(tmp_path.glob("certified_*.json"))
@@ -196,3 +196,35 @@ def test_verify_reproves_a_stored_check_and_refuses_an_edited_one(
     assert "is not a JSON stored check" in capsys.readouterr().err
     assert main(["export-check", "--lang", "json", "--method", "paper",
                  "--out", str(tmp_path / "p.json")]) == 2  # fmt: skip
+
+
+def test_the_derivation_keeps_its_time_budget(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    """One budget covers the whole derivation, last resort included: a head that has no check
+    yet, given 3 s, stops within a few seconds of them with ProofStopped naming the budget and
+    --max-seconds (exit 4 from the CLI), and nothing is cached, so a later call with more time
+    derives it."""
+    import time
+
+    from powerhead.app.cli import main
+    from powerhead.exceptions import ProofStopped
+    from powerhead.robot.head_file import save_head
+
+    monkeypatch.setenv("POWERHEAD_CACHE", str(tmp_path))
+    monkeypatch.setattr(check_store, "_MEMO", {})
+    other = dataclasses.replace(HEAD, name="budget", a=0.215)
+    start = time.perf_counter()
+    with pytest.raises(ProofStopped, match="budget of 3 s") as stopped:
+        certified_check_for(other, BOX, max_seconds=3.0)
+    assert time.perf_counter() - start < 3.0 + 10.0  # the budget, and one chunk of rays over it
+    assert "--max-seconds" in str(stopped.value)
+    assert not list(tmp_path.glob("certified_*.json"))
+    head_file = tmp_path / "budget.toml"
+    save_head(other, head_file)
+    status = main(["check", "--head", str(head_file), "--method", "certified",
+                   "--z-platform-range", "0.6", "0.8", "--theta-max-deg", "40",
+                   "--max-seconds", "3", "--q", "0.6", "0.6", "0.6"])  # fmt: skip
+    assert status == 4
+    with pytest.raises(InputError, match="max_seconds"):
+        certified_check_for(other, BOX, max_seconds=float("nan"))

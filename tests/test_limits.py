@@ -307,3 +307,24 @@ def test_rays_are_judged_alike_in_chunks(monkeypatch: pytest.MonkeyPatch) -> Non
     for a, b in zip(whole, chunked, strict=True):
         np.testing.assert_array_equal(a, b)
     assert np.isfinite(whole[1]).sum() > 100  # the sweep found feasible rays to compare
+
+
+def test_a_fit_the_simplex_cannot_solve_is_solved_by_the_interior_point() -> None:
+    """A valid head (the paper's with a = 0.215 m, over z 0.6-0.8 m, θ ≤ 40°) whose tables' linear
+    program HiGHS's simplex gives up on with numerical difficulties: the fit takes the interior
+    point solution instead of ending as "no check" (a failure that would be cached for good),
+    and the tables it gives reject what the sampled boundary rejects."""
+    from powerhead.limits.certificate.fit import fit_check, sample_boundary, settings_for
+
+    head = replace(Head(), name="a0.215", a=0.215)
+    box = OperatingBox(0.60, 0.80, np.radians(40.0))
+    fit = settings_for(box)
+    bd = sample_boundary(head, ExactCheck(head, box), fit)
+    check = fit_check(head, bd, np.full(bd.u.size, fit.slack))
+    assert check.table_size > 0 and check.slack == pytest.approx(fit.slack)
+    # Off every sampled ray's feasible interval the check rejects.
+    rng = np.random.default_rng(5)
+    q = rng.uniform(head.limits.q_min, head.limits.q_max, size=(20_000, 3))
+    exact = ExactCheck(head, box).inside(q)
+    accepted = check.inside(q)
+    assert accepted.any() and (accepted & ~exact).sum() <= 0.01 * accepted.sum()

@@ -17,13 +17,14 @@ where a ray has no feasible point). The fit only proposes;
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp  # type: ignore[import-untyped]
 from scipy.optimize import linprog  # type: ignore[import-untyped]
 
-from powerhead.exceptions import CertificationError
+from powerhead.exceptions import CertificationError, ProofStopped
 from powerhead.limits.checks.box import OperatingBox
 from powerhead.limits.checks.certified_check import CertifiedCheck
 from powerhead.limits.checks.exact_check import ExactCheck
@@ -48,7 +49,11 @@ class FitSettings:
         slack: the fit's margin from the sampled boundary (m, in r).
         max_tries: fits tried, the slack doubled after a failed proof.
         max_cells: the most cells the proof tests.
-        max_seconds: the proof's time limit per try (s), and the last resort's.
+        max_seconds: the proof's time limit per try (s).
+        total_seconds: the whole derivation's time budget (s): the boundary sampling, every
+            try and the last resort. The tries stop early enough to leave the last resort
+            :data:`LAST_RESORT_SHARE` of it; past it the derivation stops (ProofStopped: no
+            property of the head, never cached).
         last_resort: when no try proves, prove a smaller check (see
             :func:`~powerhead.limits.certificate.proof.derive_certified_check`).
     """
@@ -62,7 +67,12 @@ class FitSettings:
     max_tries: int = 3
     max_cells: int = 2_000_000_000
     max_seconds: float = 600.0
+    total_seconds: float = 1800.0
     last_resort: bool = True
+
+
+#: The share of a derivation's time budget kept for the last resort.
+LAST_RESORT_SHARE = 0.3
 
 
 def settings_for(box: OperatingBox) -> FitSettings:
@@ -90,13 +100,23 @@ RAY_CHUNK = 20_000
 
 
 def ray_intervals(
-    exact: ExactCheck, s: FloatArray, gamma: FloatArray, r_max: float, fit: FitSettings
+    exact: ExactCheck,
+    s: FloatArray,
+    gamma: FloatArray,
+    r_max: float,
+    fit: FitSettings,
+    deadline: float = math.inf,
 ) -> tuple[FloatArray, FloatArray]:
-    """First feasible interval [r_in, r_out] (m) of every ray (s_n, γ_n); NaN where none."""
+    """First feasible interval [r_in, r_out] (m) of every ray (s_n, γ_n); NaN where none.
+
+    Raises:
+        ProofStopped: the clock (``time.perf_counter``) passed ``deadline``.
+    """
     n = s.size
     r_grid = np.linspace(0.0, r_max, fit.n_r)
     ok = np.empty((n, fit.n_r), dtype=bool)
     for a in range(0, n, RAY_CHUNK):  # bounded memory: RAY_CHUNK rays' legs at a time
+        _in_time(deadline)
         b = min(n, a + RAY_CHUNK)
         legs = ray_legs(
             np.repeat(s[a:b], fit.n_r), np.tile(r_grid, b - a), np.repeat(gamma[a:b], fit.n_r)
@@ -110,6 +130,7 @@ def ray_intervals(
 
     def bisect(inside: FloatArray, outside: FloatArray, rows: np.ndarray) -> FloatArray:
         for _ in range(fit.bisect):
+            _in_time(deadline)
             mid = 0.5 * (inside + outside)
             m_ok = exact.inside(ray_legs(s[rows], mid, gamma[rows]))
             inside = np.where(m_ok, mid, inside)
@@ -128,6 +149,11 @@ def ray_intervals(
     if closed.size:
         r_out[closed] = bisect(r_grid[end[closed] - 1], r_grid[end[closed]], closed)
     return r_in, r_out
+
+
+def _in_time(deadline: float) -> None:
+    if time.perf_counter() > deadline:
+        raise ProofStopped("the boundary sampling passed its deadline")
 
 
 def s_range(head: Head, exact: ExactCheck, fit: FitSettings) -> tuple[float, float]:
@@ -196,7 +222,9 @@ class Boundary:
         return values.reshape(np.unique(self.u).size, -1)
 
 
-def sample_boundary(head: Head, exact: ExactCheck, fit: FitSettings) -> Boundary:
+def sample_boundary(
+    head: Head, exact: ExactCheck, fit: FitSettings, deadline: float = math.inf
+) -> Boundary:
     """The table grid over the feasible s range and the rays of its sample grid."""
     s_lo, s_hi = s_range(head, exact, fit)
     n_s = max(2, math.ceil((s_hi - s_lo) / fit.ds))
@@ -206,7 +234,7 @@ def sample_boundary(head: Head, exact: ExactCheck, fit: FitSettings) -> Boundary
     u, v = uu.ravel(), vv.ravel()
     s = s_lo + u * (s_hi - s_lo) / n_s
     c = np.clip(v * 2.0 / fit.n_c - 1.0, -1.0, 1.0)
-    r_in, r_out = ray_intervals(exact, s, np.arccos(c) / 3.0, r_limit(head), fit)
+    r_in, r_out = ray_intervals(exact, s, np.arccos(c) / 3.0, r_limit(head), fit, deadline)
     return Boundary(s_lo, s_hi, n_s, fit.n_c, u, v, r_in, r_out)
 
 
@@ -271,9 +299,15 @@ def fit_check(head: Head, bd: Boundary, slack: float | FloatArray) -> CertifiedC
     ).tocsr()
     w_out = hat[feasible].T @ (np.maximum(bd.r_out[feasible], 0.0) + 1e-6)
     w_in = hat[feasible].T @ (r_in[feasible] + 1e-6)
-    res = linprog(
-        np.concatenate([-w_out, w_in]), A_ub=a_ub, b_ub=b_ub, bounds=(-1.0, 1.0), method="highs"
-    )
+    # HiGHS's simplex first; its interior point method (with crossover) when the simplex reports
+    # numerical difficulties (status 4), as it does for some valid heads. The proof checks
+    # whatever the fit gives, so the solver cannot make the check unsound.
+    for method in ("highs", "highs-ipm"):
+        res = linprog(
+            np.concatenate([-w_out, w_in]), A_ub=a_ub, b_ub=b_ub, bounds=(-1.0, 1.0), method=method
+        )
+        if res.success or res.status != 4:
+            break
     if not res.success:
         raise CertificationError(f"head {head.name!r}: the tables' fit failed ({res.message})")
     outer, inner = res.x[:nodes], res.x[nodes:]

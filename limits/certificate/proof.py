@@ -85,6 +85,7 @@ from powerhead.limits.certificate.cell_kernel import (
     settle_cells,
 )
 from powerhead.limits.certificate.fit import (
+    LAST_RESORT_SHARE,
     Boundary,
     FitSettings,
     fit_check,
@@ -356,6 +357,7 @@ def _last_resort(
     bd: Boundary,
     open_cells: tuple[np.ndarray, np.ndarray],
     progress: Progress | None,
+    deadline: float,
 ) -> tuple[CertifiedCheck, dict[str, Any]]:
     """A proven check that accepts less: the table cells where the proof of ``check`` is stuck
     (where its open cells crowd, :func:`_hot_table_cells`) are emptied (:func:`_emptied`) and
@@ -366,12 +368,12 @@ def _last_resort(
     proven feasible does not depend on the check; one proven rejected stays rejected, since R
     only decreases), so the resumed proof completes a proof of the whole domain. It ends:
     each round empties at least one more table cell, and a check with every cell emptied
-    rejects every pose. One time limit, ``fit.max_seconds``, covers every round.
+    rejects every pose. One deadline (the derivation's budget, :attr:`FitSettings.
+    total_seconds`) covers every round.
 
     Raises:
-        ProofStopped: the rounds ran past their time limit.
+        ProofStopped: the rounds ran past the deadline.
     """
-    deadline = time.perf_counter() + fit.max_seconds
     emptied = np.zeros((check.n_s, check.n_c), dtype=bool)
     summary: dict[str, Any] = {}
     for rounds in range(1, check.n_s * check.n_c + 2):
@@ -395,8 +397,9 @@ def _last_resort(
             break
         open_cells = summary.pop("unsettled_cells")
     raise ProofStopped(
-        f"head {head.name!r}: the last resort (a smaller check) ran past its time limit of "
-        f"{fit.max_seconds:g} s with {summary.get('unsettled')} cells open"
+        f"head {head.name!r}: the last resort (a smaller check) ran past the derivation's time "
+        f"budget of {fit.total_seconds:g} s with {summary.get('unsettled')} cells open (more "
+        "time may prove it: --max-seconds)"
     )
 
 
@@ -406,8 +409,10 @@ def derive_certified_check(
     fit: FitSettings | None = None,
     progress: Progress | None = None,
 ) -> CertifiedCheck:
-    """Fit the tables for ``head`` and ``box`` and prove them; each try (fit and proof) has
-    ``fit.max_seconds`` of its own, so a repair always gets its try.
+    """Fit the tables for ``head`` and ``box`` and prove them. The whole derivation has one
+    time budget, ``fit.total_seconds``: each try (fit and proof) gets at most
+    ``fit.max_seconds`` of it, and the tries end early enough to leave the last resort
+    :data:`~powerhead.limits.certificate.fit.LAST_RESORT_SHARE` of the budget.
 
     About 1 to 5 minutes for the paper's head on 2 cores (the whole workspace is the longer).
 
@@ -417,27 +422,37 @@ def derive_certified_check(
     of the fit's feasible rays it gives up (``describe()`` states it).
 
     Raises:
-        ProofStopped: the last resort stopped at its time limit, or, without it, the last try
-            at its time, cell or memory limit (more time may prove it: not a property of the
-            head).
+        ProofStopped: the budget ran out (in the boundary sampling, or in the last resort),
+            or, without the last resort, the last try stopped at its time, cell or memory
+            limit (more time may prove it: not a property of the head).
         CertificationError: no check proven and the last resort is off.
     """
     box = box or OperatingBox()
     fit = fit or settings_for(box)
     exact = ExactCheck(head, box)
     start = time.perf_counter()
-    bd = sample_boundary(head, exact, fit)
+    budget_end = start + fit.total_seconds
+    tries_end = budget_end - (LAST_RESORT_SHARE * fit.total_seconds if fit.last_resort else 0.0)
+    try:
+        bd = sample_boundary(head, exact, fit, budget_end)
+    except ProofStopped as exc:
+        raise ProofStopped(
+            f"head {head.name!r}: the derivation's time budget of {fit.total_seconds:g} s ran "
+            "out while sampling the boundary (more time may prove it: --max-seconds)"
+        ) from exc
     slack = np.full(bd.u.size, fit.slack)
     summary: dict[str, Any] = {}
     open_cells: tuple[np.ndarray, np.ndarray] | None = None
     for attempt in range(fit.max_tries):
-        deadline = time.perf_counter() + fit.max_seconds
+        deadline = min(time.perf_counter() + fit.max_seconds, tries_end)
         check = fit_check(head, bd, slack)
         summary = prove(head, check, box, fit, progress, deadline)
         summary.update(_statement(head, box, fit, slack, attempt, start))
         if summary["proven"]:
             return replace(check, certificate=summary)
         open_cells = summary.pop("unsettled_cells")
+        if time.perf_counter() >= tries_end:
+            break  # the rest of the budget is the last resort's
         if attempt + 1 < fit.max_tries:
             slack = _repair_slack(head, check, bd, slack, open_cells[0])
     what = (
@@ -446,7 +461,7 @@ def derive_certified_check(
         f"unsettled after {summary.get('attempt')} fits and {time.perf_counter() - start:.0f} s"
     )
     limit = {
-        "time": f"each try's time limit of {fit.max_seconds:g} s",
+        "time": f"its time limit ({fit.max_seconds:g} s a try, {fit.total_seconds:g} s in all)",
         "memory": f"the bound of {MAX_OPEN_CELLS} open cells",
         "cells": f"the limit of {fit.max_cells} cells tested",
     }.get(summary.get("stopped_by", ""))
@@ -454,7 +469,7 @@ def derive_certified_check(
         if limit:  # its time, cell or memory limit: no property of the head
             raise ProofStopped(f"{what}; the last try stopped at {limit})")
         raise CertificationError(what + ")")
-    smaller, last = _last_resort(head, check, box, fit, bd, open_cells, progress)
+    smaller, last = _last_resort(head, check, box, fit, bd, open_cells, progress, budget_end)
     last.update(_statement(head, box, fit, slack, fit.max_tries - 1, start))
     last["last_resort"]["why"] = what + (f"; stopped at {limit})" if limit else ")")
     return replace(smaller, certificate=last)

@@ -22,8 +22,10 @@ in this process.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
+import math
 from collections.abc import Callable
 from functools import cache
 from importlib import resources
@@ -197,15 +199,26 @@ def certified_check_for(
     head: Head,
     box: OperatingBox | None = None,
     progress: Callable[[float, str], None] | None = None,
+    max_seconds: float | None = None,
 ) -> CertifiedCheck:
     """The certified check of ``head`` over ``box`` (default: the whole workspace): shipped,
-    cached (verified) or derived and proven now. Raises CertificationError, at once when the
-    failure is cached, when no certified check exists for them.
+    cached (verified) or derived and proven now, within ``max_seconds`` (the derivation's
+    time budget; default :attr:`~powerhead.limits.certificate.fit.FitSettings.total_seconds`).
 
     A derivation reports to ``progress`` (the fraction of the proof's domain settled, and a
-    line of text); without one it shows a progress bar on a terminal's stderr."""
+    line of text); without one it shows a progress bar on a terminal's stderr.
+
+    Raises:
+        CertificationError: no certified check exists for them (at once when that failure is
+            cached).
+        ProofStopped: the derivation ran out of its time budget (not cached: more time may
+            prove it).
+        InputError: ``max_seconds`` is not a positive number of seconds.
+    """
     from powerhead.exceptions import CertificationError
 
+    if max_seconds is not None and not (math.isfinite(max_seconds) and max_seconds > 0):
+        raise InputError("max_seconds", max_seconds, "must be a number of seconds > 0")
     box = box or OperatingBox()
     if not box.is_whole_workspace:
         from powerhead.limits.checks.thresholds import require_feasible
@@ -230,14 +243,20 @@ def certified_check_for(
         check = _verified(stored, head, box, key)
         origin = {"source": "cache", "path": str(cached)}
     if check is None:
+        from powerhead.limits.certificate.fit import settings_for
         from powerhead.limits.certificate.proof import derive_certified_check  # scipy: only here
 
+        fit = settings_for(box)
+        if max_seconds is not None:
+            fit = dataclasses.replace(
+                fit, total_seconds=max_seconds, max_seconds=min(fit.max_seconds, max_seconds)
+            )
         try:
             if progress is None:
                 with progress_bar(1000, f"proving {head.name!r}", unit="‰ of poses") as bar:
-                    check = derive_certified_check(head, box, progress=proof_progress(bar))
+                    check = derive_certified_check(head, box, fit, progress=proof_progress(bar))
             else:
-                check = derive_certified_check(head, box, progress=progress)
+                check = derive_certified_check(head, box, fit, progress=progress)
         except ProofStopped:
             raise  # its time or memory ran out: no property of the head, so not cached
         except CertificationError as exc:
@@ -286,14 +305,17 @@ def stored_form(
     return out
 
 
-def check_for(method: str, head: Head, box: OperatingBox | None = None) -> Check:
+def check_for(
+    method: str, head: Head, box: OperatingBox | None = None, max_seconds: float | None = None
+) -> Check:
     """The check called ``method`` ("exact", "paper" or "certified") for ``head`` over ``box``
-    (default: the whole Table 1 workspace; the paper's check takes the paper's box then)."""
+    (default: the whole Table 1 workspace; the paper's check takes the paper's box then); a
+    certified check that must be derived gets ``max_seconds`` (see :func:`certified_check_for`)."""
     box = box or OperatingBox()
     if method == "exact":
         return ExactCheck(head, box)
     if method == "paper":
         return PaperCheck.for_head(head, box)
     if method == "certified":
-        return certified_check_for(head, box)
+        return certified_check_for(head, box, max_seconds=max_seconds)
     raise InputError("method", method, f"must be one of {', '.join(METHODS)}")

@@ -85,9 +85,11 @@ def build_report(
     resolution: str = "default",
     step: Callable[[str], None] | None = None,
     machine: Machine | None = None,
+    max_seconds: float | None = None,
 ) -> dict[str, Any]:
     """Run every step into ``out``; returns the summary (also written as summary.json).
-    ``machine`` (the head file's [machine] table) sets the URDF's and the MJCF's leg limits."""
+    ``machine`` (the head file's [machine] table) sets the URDF's and the MJCF's leg limits;
+    ``max_seconds`` is the time budget of each certified check it must derive."""
     from powerhead.app.reports import plots
 
     def mark(name: str) -> None:
@@ -181,14 +183,17 @@ def build_report(
 
     # 5. Evaluation
     whole = OperatingBox()
-    certified = certified_check_for(head, whole)
+    certified = certified_check_for(head, whole, max_seconds=max_seconds)
     paper_check = PaperCheck.for_head(head)
     evaluation = evaluate(
         head, {"paper": paper_check, "certified": certified}, whole, n=samples, seed=0
     )
     evaluation_box = evaluate(
         head,
-        {"paper": paper_check, "certified": certified_check_for(head, PAPER_BOX)},
+        {
+            "paper": paper_check,
+            "certified": certified_check_for(head, PAPER_BOX, max_seconds=max_seconds),
+        },
         PAPER_BOX,
         n=max(10_000, samples // 4),
         seed=1,

@@ -11,6 +11,7 @@ from powerhead.app.cli.arguments import NUMBER
 from powerhead.app.cli.commands.common import (
     add_box_options,
     add_head_option,
+    add_time_budget_option,
     box_from_args,
     load_head,
     print_json,
@@ -29,6 +30,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         "(FK and every Table 1 margin), the paper's Q/Q' check or the certified check.",
     )
     add_head_option(p)
+    add_time_budget_option(p)
     add_box_options(p)
     p.add_argument("--q", type=NUMBER, nargs=3, metavar=("Q1", "Q2", "Q3"), help="leg lengths, m")
     p.add_argument(
@@ -50,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
             raise InputError("--out", None, "is required with --legs")
     elif args.q is None:
         raise InputError("--q", None, "give --q Q1 Q2 Q3 (m) or --legs IN.csv")
-    check = check_for(args.method, head, box)
+    check = check_for(args.method, head, box, max_seconds=args.max_seconds)
     # What the check judges against: the paper's check has its own box, whatever was asked.
     protected = getattr(check, "describe", box.describe)()
     if args.legs is not None:

@@ -27,6 +27,21 @@ def add_head_option(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def add_time_budget_option(parser: argparse.ArgumentParser) -> None:
+    """``--max-seconds S``: the time budget of deriving a certified check the head has none of
+    yet (shipped or cached)."""
+    from powerhead.app.cli.arguments import float_in
+
+    parser.add_argument(
+        "--max-seconds",
+        type=float_in(0.0, 7 * 86400.0, low_open=True),
+        default=None,
+        metavar="S",
+        help="time budget for deriving a certified check this head has none of yet (default "
+        "1800 s); past it the command stops with exit 4, and nothing is cached",
+    )
+
+
 def load_head(args: argparse.Namespace) -> Head:
     """The head named by ``--head``, or the paper's."""
     if args.head is None:

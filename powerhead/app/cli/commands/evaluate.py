@@ -9,6 +9,7 @@ from powerhead.app.cli.arguments import SAMPLES, SEED
 from powerhead.app.cli.commands.common import (
     add_box_options,
     add_head_option,
+    add_time_budget_option,
     box_from_args,
     load_head,
     print_json,
@@ -29,6 +30,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         "false accept, the largest θ accepted and the speed.",
     )
     add_head_option(p)
+    add_time_budget_option(p)
     add_box_options(p)
     p.add_argument("--samples", type=SAMPLES, default=1_000_000, metavar="N")
     p.add_argument("--seed", type=SEED, default=0, metavar="S")
@@ -43,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
     box = box_from_args(args)
     checks: dict[str, Check] = {
         "paper": PaperCheck.for_head(head, box),
-        "certified": certified_check_for(head, box),
+        "certified": certified_check_for(head, box, max_seconds=args.max_seconds),
     }
     report = evaluate(head, checks, box, n=args.samples, seed=args.seed)
     if args.json:

@@ -9,6 +9,7 @@ from powerhead._atomic import write_text_atomic
 from powerhead.app.cli.commands.common import (
     add_box_options,
     add_head_option,
+    add_time_budget_option,
     box_from_args,
     load_head,
 )
@@ -35,6 +36,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         "(int powerhead_check(double, double, double)) or Structured Text.",
     )
     add_head_option(p)
+    add_time_budget_option(p)
     add_box_options(p)
     p.add_argument(
         "--lang", choices=("c", "st", "json"), required=True,
@@ -51,14 +53,14 @@ def run(args: argparse.Namespace) -> int:
     if args.lang == "json":
         if args.method != "certified":
             raise InputError("--lang", "json", "goes with --method certified (a stored check)")
-        check = certified_check_for(head, box)
+        check = certified_check_for(head, box, max_seconds=args.max_seconds)
         write_text_atomic(args.out, json.dumps(stored_form(check, head, box), indent=1) + "\n")
         print(f"wrote the certified check of head {head.name!r} as JSON to {args.out}")
         return 0
     if args.method == "exact":
         text = exact_check_c(head, box) if args.lang == "c" else exact_check_st(head, box)
     elif args.method == "certified":
-        check = certified_check_for(head, box)
+        check = certified_check_for(head, box, max_seconds=args.max_seconds)
         text = certified_check_c(check) if args.lang == "c" else certified_check_st(check)
     else:
         paper = PaperCheck.for_head(head, box)

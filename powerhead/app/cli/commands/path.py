@@ -11,6 +11,7 @@ from powerhead.app.cli.arguments import float_in
 from powerhead.app.cli.commands.common import (
     add_box_options,
     add_head_option,
+    add_time_budget_option,
     box_from_args,
     load_head,
     print_json,
@@ -34,6 +35,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         "point is checked against every Table 1 limit (and the box).",
     )
     add_head_option(p)
+    add_time_budget_option(p)
     add_box_options(p)
     p.add_argument("poses", type=input_file, metavar="IN.csv")
     p.add_argument("--step-mm", type=float_in(1e-3, 1e4), default=1.0, metavar="S")
@@ -71,7 +73,11 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(
             f"row {i + 1} z_platform", float(z[i]), f"must lie in (0, {MAX_HEIGHT:g}] m"
         )
-    check = None if args.method is None else check_for(args.method, head, box)
+    check = (
+        None
+        if args.method is None
+        else check_for(args.method, head, box, max_seconds=args.max_seconds)
+    )
     result = check_path(head, z, theta, psi, step=args.step_mm * 1e-3, box=box, check=check)
     v = result.violation
     data: dict[str, object] = {

@@ -12,6 +12,7 @@ from powerhead.app.cli.arguments import float_in
 from powerhead.app.cli.commands.common import (
     add_box_options,
     add_head_option,
+    add_time_budget_option,
     box_from_args,
     load_head,
 )
@@ -34,6 +35,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         "Fig. 10-12 into --out DIR.",
     )
     add_head_option(p)
+    add_time_budget_option(p)
     add_box_options(p)
     p.add_argument("legs", type=input_file, metavar="IN.csv")
     p.add_argument("--out", type=output_dir, metavar="DIR", required=True)
@@ -88,7 +90,7 @@ def _run(args: argparse.Namespace) -> int:
             raise InputError(f"--{name.replace('_', '-')}", getattr(args, name), "must be > 0")
     cols = read_columns(args.legs, ["t", "q1", "q2", "q3"])
     q = np.stack([cols["q1"], cols["q2"], cols["q3"]], axis=1)
-    check = check_for(args.method, head, box)
+    check = check_for(args.method, head, box, max_seconds=args.max_seconds)
     config = GuardConfig(
         warn_band=args.warn_band,
         warn_band_angle=math.radians(args.warn_band_deg),

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from powerhead.app.cli.arguments import SAMPLES
-from powerhead.app.cli.commands.common import add_head_option, load_head
+from powerhead.app.cli.commands.common import add_head_option, add_time_budget_option, load_head
 from powerhead.app.cli.paths import output_dir
 from powerhead.progress import progress_bar
 from powerhead.robot.head_file import load_machine
@@ -20,6 +20,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         "plots, summary.md and index.html. Exits 1 when a cross-validation fails.",
     )
     add_head_option(p)
+    add_time_budget_option(p)
     p.add_argument("--out", type=output_dir, metavar="DIR", required=True)
     p.add_argument(
         "--samples", type=SAMPLES, default=1_000_000, metavar="N", help="evaluation poses"
@@ -47,6 +48,7 @@ def run(args: argparse.Namespace) -> int:
             resolution=args.resolution,
             step=step,
             machine=load_machine(args.head),
+            max_seconds=args.max_seconds,
         )
     print(
         (args.out / "summary.md")
