@@ -628,3 +628,30 @@ def test_a_long_program_checks_the_same_with_the_kernels_started_early(tmp_path:
     np.testing.assert_array_equal(result.samples.t, alone.samples.t)
     np.testing.assert_array_equal(result.min_margin, alone.min_margin)
     assert result.first_violation == alone.first_violation
+
+
+def test_leg_acceleration_is_right_on_uneven_steps() -> None:
+    """Legs moving at a constant 2 m/s² sampled at uneven times (steps from 1e-7 s to 20 ms, as
+    at a blend's ends): every acceleration after a move's first two samples reads 2 m/s² (the
+    difference of the step speeds over the time between the steps' middles is exact for a
+    parabola, to rounding); dividing by the last step alone reads over 100 m/s² here, and
+    reported such samples as leaving."""
+    from powerhead.limits.paths.machine_kernel import machine_rows
+
+    rng = np.random.default_rng(3)
+    steps = rng.choice([1e-7, 2e-5, 1e-3, 0.02], size=400)
+    t = np.concatenate([[0.0], np.cumsum(steps)])
+    n = t.size
+    joints = np.zeros((n, 5))
+    joints[:, 2:] = 1e3 * (0.6 + 0.5 * 2.0 * t[:, None] ** 2)  # mm
+    limits = np.array([-1.0, 1.0, -1.0, 1.0, 10.0, 2.5])
+    smallest, row = np.full(n, np.inf), np.zeros(n, dtype=np.intp)
+    col_min, col_at = np.full(10, np.inf), np.zeros(10, dtype=np.intp)
+    v, acc = np.empty((n, 3)), np.empty((n, 3))
+    machine_rows.py_func(joints, t, np.zeros(n, dtype=np.intp), limits, smallest, row, col_min,
+                         col_at, 0, v, acc)  # fmt: skip
+    # Exact but for rounding: legs of 600 mm over steps of 1e-7 s leave a few cm/s².
+    assert np.allclose(acc[2:], 2.0, rtol=0, atol=0.05), np.abs(acc[2:] - 2.0).max()
+    assert col_min[7:].min() > 0.0  # 2 m/s² is inside the 2.5 m/s² limit: no false alarm
+    last_step_only = np.diff(v[:, 0])[1:] / np.diff(t)[1:]  # the old rule, for comparison
+    assert np.abs(last_step_only).max() > 100.0

@@ -89,9 +89,13 @@ def machine_rows(joints, t, move, limits, smallest, row, col_min, col_at, offset
 
     ``limits`` = (tx_min, tx_max, ty_min, ty_max, leg_speed_max, leg_accel_max) in m, m/s, m/s².
     The speed of sample k is the backward difference over the step that ends at it (the step
-    lies in sample k's move, which starts where the previous sample is); its acceleration is
-    the backward difference of the speeds inside one move, 0 at a move's first sample (corners
-    are exact stops whose ramps are not modelled). A step of no duration has speed 0."""
+    lies in sample k's move, which starts where the previous sample is): the speed at that
+    step's middle. Its acceleration is the difference of the speeds of its step and the step
+    before, inside one move, over the time between the two steps' middles (half the two steps'
+    durations; dividing by the last step alone made a short step after a long one, as at a
+    blend's ends, read up to 10⁶ times the real acceleration); 0 at a move's first sample
+    (corners are exact stops whose ramps are not modelled). A step of no duration has speed
+    0."""
     n = joints.shape[0]
     rows = np.empty(10)
     for k in range(n):
@@ -102,7 +106,10 @@ def machine_rows(joints, t, move, limits, smallest, row, col_min, col_at, offset
             v[k, c] = vk
             ak = 0.0
             if k > 0 and move[k] == move[k - 1] and t[k] > t[k - 1]:
-                ak = (vk - v[k - 1, c]) / (t[k] - t[k - 1])
+                span = t[k] - t[k - 1]
+                if k > 1:
+                    span = 0.5 * (t[k] - t[k - 2])
+                ak = (vk - v[k - 1, c]) / span
             acc[k, c] = ak
         tx, ty = 1e-3 * joints[k, 0], 1e-3 * joints[k, 1]
         rows[0] = tx - limits[0]

@@ -346,11 +346,14 @@ class PerLine:
     constraint: np.ndarray
 
     def as_dict(self) -> dict[int, dict[str, Any]]:
-        """{line: {"margin": m, "constraint": name}}, lines in order."""
+        """{line: {"margin": m, "constraint": name}}, lines in order; a margin that is not
+        finite (an unreachable line's −inf, an unknown NaN) is None."""
+        margin = self.margin.astype(object)
+        margin[~np.isfinite(self.margin)] = None
         return {
             ln: {"margin": m, "constraint": b}
             for ln, m, b in zip(
-                self.line.tolist(), self.margin.tolist(), self.constraint.tolist(), strict=True
+                self.line.tolist(), margin.tolist(), self.constraint.tolist(), strict=True
             )
         }
 

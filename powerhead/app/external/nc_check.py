@@ -28,13 +28,15 @@ def check_nc_file(
     start: tuple[float, float, float, float, float] | None = None,
     subroutine_path: tuple[Path, ...] = (),
     tool_diameters_mm: dict[int, float] | None = None,
+    max_seconds: float | None = None,
 ) -> ProgramResult:
     """Check the G-code file ``program`` on ``head`` (default: the paper's) and ``machine``
     (default: :class:`~powerhead.robot.machine.Machine`); ``methods`` names leg-length checks
     ("paper", "certified", "exact") whose verdicts along the program are reported too; the
     first move starts at ``start`` (X, Y, Z mm, A, B deg; default the home pose, the origin);
     subroutine files are looked for in ``subroutine_path``, then beside the program; tool
-    lengths and diameters (cutter compensation) are in mm.
+    lengths and diameters (cutter compensation) are in mm; a certified check that must be
+    derived gets ``max_seconds``.
 
     Raises:
         InputError: a missing file, the interpreter stopping on an error in the program, a
@@ -53,7 +55,9 @@ def check_nc_file(
         if methods:
             from powerhead.limits.stores.check_store import check_for
 
-            checks = {m: check_for(m, head) for m in dict.fromkeys(methods)}
+            checks = {
+                m: check_for(m, head, max_seconds=max_seconds) for m in dict.fromkeys(methods)
+            }
     finally:
         if warm is not None:  # never left compiling while this process ends
             warm.join()

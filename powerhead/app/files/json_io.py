@@ -43,11 +43,38 @@ def to_jsonable(value: Any) -> Any:
 INDENT_UP_TO = 1_000_000
 
 
+def _numpy_value(value: Any) -> Any:
+    """json's ``default``: numpy scalars and arrays as plain values (json then refuses a
+    non-finite float, and :func:`dumps` takes the careful path)."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.bool_):
+        return bool(value)
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.floating):
+        return float(value)
+    raise TypeError(f"{type(value).__name__} is not JSON")
+
+
+def dumps(data: Any, indent: int | None = None) -> str:
+    """``data`` as JSON text, numpy values as plain ones and non-finite floats as null.
+
+    json's encoder runs in C over ``data`` as it is; only when it meets a non-finite float
+    does the whole document go through :func:`to_jsonable` first (walking it in Python is ten
+    times slower on a large summary)."""
+    separators = (",", ":") if indent is None else None
+    try:
+        return json.dumps(data, default=_numpy_value, allow_nan=False, indent=indent,
+                          separators=separators)  # fmt: skip
+    except ValueError:
+        return json.dumps(to_jsonable(data), indent=indent, separators=separators)
+
+
 def write_json(path: Path, data: Any) -> None:
     """Write ``data`` as JSON to ``path``, atomically: indented, or compact past
     :data:`INDENT_UP_TO` characters."""
-    plain = to_jsonable(data)
-    text = json.dumps(plain, separators=(",", ":"))
+    text = dumps(data)
     if len(text) <= INDENT_UP_TO:
-        text = json.dumps(plain, indent=2)
+        text = dumps(data, indent=2)
     write_text_atomic(Path(path), text + "\n")

@@ -35,10 +35,11 @@ FAMILY_COLORS = dict(
 )
 
 
-def save(fig: Figure, path: Path) -> None:
-    """Save a figure as PNG atomically and close it."""
+def save(fig: Figure, path: Path, tight: bool = True) -> None:
+    """Save a figure as PNG atomically and close it; ``tight`` crops it to its content (one
+    more layout pass: a figure with fixed margins saves faster without)."""
     with atomic_path(path, suffix=".png") as tmp:
-        fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight")
+        fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight" if tight else None)
     plt.close(fig)
 
 
@@ -483,5 +484,6 @@ def plot_nc_program(
     for k in starts[:: max(1, len(starts) // 20)]:
         ax_ang.annotate(f"line {int(line[k])}", (t[k], 0.0), fontsize=6, rotation=90, alpha=0.7)
     fig.suptitle("NC program: legs, their speed and acceleration, the smallest margins")
+    fig.subplots_adjust(left=0.12, right=0.97, top=0.95, bottom=0.05, hspace=0.12)
     fig.align_ylabels(axes)
-    save(fig, path)
+    save(fig, path, tight=False)

@@ -9,7 +9,12 @@ from typing import Any
 import numpy as np
 
 from powerhead.app.cli.arguments import float_in
-from powerhead.app.cli.commands.common import add_head_option, load_head, print_json
+from powerhead.app.cli.commands.common import (
+    add_head_option,
+    add_time_budget_option,
+    load_head,
+    print_json,
+)
 from powerhead.app.cli.paths import input_file, output_dir
 from powerhead.exceptions import InputError
 from powerhead.limits.checks.check import METHODS, format_margin
@@ -37,6 +42,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         "legs' speed and acceleration at the programmed feed.",
     )
     add_head_option(p)
+    add_time_budget_option(p)
     p.add_argument("program", type=input_file, metavar="PROGRAM.ngc")
     p.add_argument(
         "--out", type=output_dir, metavar="DIR", help="write samples.csv, summary.json, plots"
@@ -219,6 +225,7 @@ def run(args: argparse.Namespace) -> int:
         tool_diameters_mm=diameters,
         start=start,
         subroutine_path=tuple(_folder(d) for d in args.subroutine_path),
+        max_seconds=args.max_seconds,
     )
     summary = summary_of(result, args.program)
     if out is not None:
@@ -258,20 +265,19 @@ def run(args: argparse.Namespace) -> int:
     return {"inside": 0, "leaves": 1, "not judged": 3}[verdict_of(result)]
 
 
-def _write_view(head: Head, machine: Machine, result: Any, path: Path) -> None:
-    """The program as a static Meshcat animation (at most FRAMES poses, evenly in time)."""
-    from powerhead.app.browser.viewer import pose_frames, write_page
+def _view_poses(
+    head: Head, machine: Machine, result: Any
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The page's head poses (z_platform m, θ and ψ rad): at most FRAMES samples, evenly in
+    time, the reachable ones (the machine's IK, on the compiled kernels)."""
     from powerhead.kinematics.machine_kinematics import machine_inverse
 
     s = result.samples
     keep = np.unique(np.linspace(0, s.t.size - 1, min(FRAMES, s.t.size)).astype(int))
     pose = machine_inverse(head, machine, s.world[keep], s.tool_length[keep])
     ok = pose.reachable
-    if not ok.any():
-        return
     sol = pose.head_pose
-    frames = pose_frames(head, sol.z_platform[ok], sol.theta[ok], sol.psi[ok])
-    write_page(head, frames, None, path)
+    return sol.z_platform[ok], sol.theta[ok], sol.psi[ok]
 
 
 def _write(out: Path, head: Head, machine: Machine, result: Any, summary: dict[str, Any]) -> None:
@@ -285,46 +291,59 @@ def _write(out: Path, head: Head, machine: Machine, result: Any, summary: dict[s
 def _write_files(
     out: Path, head: Head, machine: Machine, result: Any, summary: dict[str, Any]
 ) -> None:
+    """samples.csv and summary.json here, the figure and the Meshcat page on the other core
+    (:mod:`~powerhead.app.files.beside`: a forked child, which also imports matplotlib and
+    meshcat; the page's poses, which need the compiled kernels, are computed before)."""
+    from powerhead.app.files.beside import beside
     from powerhead.app.files.json_io import write_json
     from powerhead.app.files.table_io import write_columns
-    from powerhead.app.reports import plots
 
     s, j = result.samples, result.joints
-    write_columns(
-        out / "samples.csv",
-        {
-            "t": s.t,
-            "line": s.line,
-            "X": s.world[:, 0],
-            "Y": s.world[:, 1],
-            "Z": s.world[:, 2],
-            "A": s.world[:, 3],
-            "B": s.world[:, 4],
-            "tx": j[:, 0],
-            "ty": j[:, 1],
-            "q1": j[:, 2],
-            "q2": j[:, 3],
-            "q3": j[:, 4],
-            "v1_mm_s": 1e3 * result.leg_speed[:, 0],
-            "v2_mm_s": 1e3 * result.leg_speed[:, 1],
-            "v3_mm_s": 1e3 * result.leg_speed[:, 2],
-            "min_margin": result.min_margin,
-            "binding": result.binding,
-            "state": np.where(result.inside, "inside", "outside"),
-        },
-        SAMPLE_DECIMALS,
-    )
-    plots.plot_nc_program(
-        s.t,
-        s.line,
-        j,
-        result.leg_speed,
-        result.leg_accel,
-        machine.leg_speed_max,
-        machine.leg_accel_max,
-        result.length_margin,
-        result.angle_margin,
-        out / "legs_and_margins.png",
-    )
-    _write_view(head, machine, result, out / "program.html")
-    write_json(out / "summary.json", summary)
+    poses = _view_poses(head, machine, result)
+
+    def draw() -> None:
+        from powerhead.app.browser.viewer import pose_frames, write_page
+        from powerhead.app.reports import plots
+
+        plots.plot_nc_program(
+            s.t,
+            s.line,
+            j,
+            result.leg_speed,
+            result.leg_accel,
+            machine.leg_speed_max,
+            machine.leg_accel_max,
+            result.length_margin,
+            result.angle_margin,
+            out / "legs_and_margins.png",
+        )
+        if poses[0].size:
+            z, theta, psi = poses
+            write_page(head, pose_frames(head, z, theta, psi), None, out / "program.html")
+
+    with beside("the program's figure and page", draw):
+        write_columns(
+            out / "samples.csv",
+            {
+                "t": s.t,
+                "line": s.line,
+                "X": s.world[:, 0],
+                "Y": s.world[:, 1],
+                "Z": s.world[:, 2],
+                "A": s.world[:, 3],
+                "B": s.world[:, 4],
+                "tx": j[:, 0],
+                "ty": j[:, 1],
+                "q1": j[:, 2],
+                "q2": j[:, 3],
+                "q3": j[:, 4],
+                "v1_mm_s": 1e3 * result.leg_speed[:, 0],
+                "v2_mm_s": 1e3 * result.leg_speed[:, 1],
+                "v3_mm_s": 1e3 * result.leg_speed[:, 2],
+                "min_margin": result.min_margin,
+                "binding": result.binding,
+                "state": np.where(result.inside, "inside", "outside"),
+            },
+            SAMPLE_DECIMALS,
+        )
+        write_json(out / "summary.json", summary)
