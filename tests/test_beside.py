@@ -60,3 +60,19 @@ def test_a_body_that_fails_stops_the_child(tmp_path: Path) -> None:
     with pytest.raises(ChildProcessError):
         os.waitpid(pid, os.WNOHANG)  # reaped: gone
     assert not (tmp_path / "late.txt").exists()
+
+
+def test_a_child_that_hangs_is_killed_at_its_time_limit(tmp_path: Path) -> None:
+    def hang() -> None:
+        time.sleep(60)
+
+    from powerhead.app.files.beside import Beside
+
+    start = time.perf_counter()
+    waiting = Beside("a hung child", hang)
+    pid = waiting.pid
+    with pytest.raises(InternalError, match="did not finish in time"):
+        waiting.join(timeout=1.0)
+    assert time.perf_counter() - start < 10
+    with pytest.raises(ChildProcessError):
+        os.waitpid(pid, os.WNOHANG)

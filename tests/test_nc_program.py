@@ -247,6 +247,13 @@ def test_compiled_machine_kernel_equals_numpy() -> None:
 
 
 def test_out_dir_has_samples_summary_plot_and_animation(tmp_path: Path) -> None:
+    """The files of --out, written on both cores; and after this process has talked to a
+    meshcat server (its ZeroMQ context made), which a forked child cannot use: the page is
+    written here and the child's part still ends."""
+    from powerhead.app.browser.viewer import pose_frames, write_page
+
+    write_page(HEAD, pose_frames(HEAD, np.array([0.65]), np.array([0.1]), np.array([0.0])),
+               None, tmp_path / "before.html")  # fmt: skip
     out = tmp_path / "run"
     assert main(["nc", str(NC / "helix.ngc"), "--out", str(out)]) == 0
     rows = list(csv.DictReader((out / "samples.csv").open()))

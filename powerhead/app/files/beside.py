@@ -2,8 +2,9 @@
 
 :func:`beside` forks (on POSIX; elsewhere it runs the function at once) and returns a
 :class:`Beside` to :meth:`~Beside.join`. The child runs only the function, with no numba
-kernel: the caller computes what needs the kernels first, since a forked child must not start
-their thread pool. The child reports a failure through a pipe, and :meth:`~Beside.join` raises
+kernel and no ZeroMQ (the Meshcat page): the caller does what needs them itself, since a forked
+child cannot use their threads (numba's pool, ZeroMQ's I/O thread: a child that talked to a
+meshcat server waited for ever). The child reports a failure through a pipe, and :meth:`~Beside.join` raises
 it here: an ``OSError`` (a full disk, a folder gone) as an ``OSError`` with its words, anything
 else as an :class:`~powerhead.exceptions.InternalError`. The child ends with ``os._exit``, so
 no exit handler of this process runs twice; a parent that stops early kills it.
@@ -13,12 +14,17 @@ from __future__ import annotations
 
 import contextlib
 import os
+import select
 import signal
 import sys
+import time
 import traceback
 from collections.abc import Callable, Iterator
 
 from powerhead.exceptions import InternalError, PowerheadError
+
+#: The longest a child may take, s.
+TIMEOUT = 600.0
 
 
 class Beside:
@@ -54,12 +60,22 @@ class Beside:
         os.close(write)
         self.pid, self._read = pid, read
 
-    def join(self) -> None:
-        """Wait for the child; raise its failure here."""
+    def join(self, timeout: float = TIMEOUT) -> None:
+        """Wait for the child (at most ``timeout`` s, then it is killed); raise its failure
+        here."""
         if not self.pid:
             return
         chunks = []
-        while chunk := os.read(self._read, 65536):
+        deadline = time.monotonic() + timeout
+        while True:
+            left = deadline - time.monotonic()
+            ready = select.select([self._read], [], [], max(0.0, left))[0] if left > 0 else []
+            if not ready:
+                self.kill()
+                raise InternalError(self.what, f"{timeout:g} s", "did not finish in time")
+            chunk = os.read(self._read, 65536)
+            if not chunk:
+                break
             chunks.append(chunk)
         os.close(self._read)
         _, status = os.waitpid(self.pid, 0)
