@@ -139,7 +139,10 @@ def test_a_proof_stopped_by_its_limit_is_not_cached(
 
     monkeypatch.setenv("POWERHEAD_CACHE", str(tmp_path))
     monkeypatch.setattr(check_store, "_MEMO", {})
-    quick = dataclasses.replace(settings_for(BOX), max_seconds=0.0, max_tries=1, last_resort=False)
+    # A coarse grid: the boundary sampling before the try takes well under a second.
+    quick = dataclasses.replace(
+        settings_for(BOX), ds=0.004, n_c=4, sub=2, max_seconds=0.0, max_tries=1, last_resort=False
+    )
     real = proof.derive_certified_check
 
     def derive(head, box, fit=None, progress=None):  # type: ignore[no-untyped-def]
@@ -202,7 +205,7 @@ def test_the_derivation_keeps_its_time_budget(
     monkeypatch: pytest.MonkeyPatch, tmp_path: Path
 ) -> None:
     """One budget covers the whole derivation, last resort included: a head that has no check
-    yet, given 3 s, stops within a few seconds of them with ProofStopped naming the budget and
+    yet, given 1.5 s, stops within a few seconds of them with ProofStopped naming the budget and
     --max-seconds (exit 4 from the CLI), and nothing is cached, so a later call with more time
     derives it."""
     import time
@@ -215,16 +218,16 @@ def test_the_derivation_keeps_its_time_budget(
     monkeypatch.setattr(check_store, "_MEMO", {})
     other = dataclasses.replace(HEAD, name="budget", a=0.215)
     start = time.perf_counter()
-    with pytest.raises(ProofStopped, match="budget of 3 s") as stopped:
-        certified_check_for(other, BOX, max_seconds=3.0)
-    assert time.perf_counter() - start < 3.0 + 10.0  # the budget, and one chunk of rays over it
+    with pytest.raises(ProofStopped, match=r"budget of 1\.5 s") as stopped:
+        certified_check_for(other, BOX, max_seconds=1.5)
+    assert time.perf_counter() - start < 1.5 + 10.0  # the budget, and one chunk of rays over it
     assert "--max-seconds" in str(stopped.value)
     assert not list(tmp_path.glob("certified_*.json"))
     head_file = tmp_path / "budget.toml"
     save_head(other, head_file)
     status = main(["check", "--head", str(head_file), "--method", "certified",
                    "--z-platform-range", "0.6", "0.8", "--theta-max-deg", "40",
-                   "--max-seconds", "3", "--q", "0.6", "0.6", "0.6"])  # fmt: skip
+                   "--max-seconds", "1.5", "--q", "0.6", "0.6", "0.6"])  # fmt: skip
     assert status == 4
     with pytest.raises(InputError, match="max_seconds"):
         certified_check_for(other, BOX, max_seconds=float("nan"))

@@ -34,8 +34,6 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Literal, cast
 
-import numpy as np
-
 from powerhead.exceptions import InputError, InternalError
 from powerhead.limits.checks.check import Check, MarginSummary
 from powerhead.limits.guard import guard_kernel as gk
@@ -152,7 +150,8 @@ class LimitGuard:
             cfg.stroke_tolerance,
             cfg.probe, cfg.stuck_samples, q_min, q_max,
         )  # fmt: skip
-        self._state = np.zeros(gk.N_GUARD_STATE)
+        self._g = self._g.tolist()  # plain floats: the kernels' Python reads them faster
+        self._state = [0.0] * gk.N_GUARD_STATE
         self._near = False
 
     def reset(self) -> None:
@@ -210,16 +209,17 @@ class LimitGuard:
         if v is not None and len(v) != 3:
             return self._fault(f"leg speeds {v!r}: give three, one per leg (m/s)")
         # Steps 1 and 2 of the order, as the controller's guard takes them (one definition).
-        previous = (self._state[gk.ST_T], tuple(self._state[gk.ST_Q1 : gk.ST_Q3 + 1].tolist()))
-        had_previous = self._state[gk.ST_HAVE] == 1.0
+        state = self._state
+        previous = (state[gk.ST_T], tuple(state[gk.ST_Q1 : gk.ST_Q3 + 1]))
+        had_previous = state[gk.ST_HAVE] == 1.0
         w = [0.0, 0.0, 0.0, 0.0]
         speeds = (0.0, 0.0, 0.0) if v is None else tuple(v)
-        with np.errstate(all="ignore"):
-            reason = int(
-                gk.sample_tests.py_func(
-                    self._g, self._state, t, q1, q2, q3, *speeds, 0 if v is None else 1, w
-                )
+        # Plain floats: the tests compare first and divide only by a positive time step.
+        reason = int(
+            gk.sample_tests.py_func(
+                self._g, state, t, q1, q2, q3, *speeds, 0 if v is None else 1, w
             )
+        )
         if reason != gk.R_NONE:
             return self._fault(self._fault_text(reason, t, q, v, had_previous, previous))
         if w[3] == 1.0:
@@ -247,12 +247,12 @@ class LimitGuard:
         braking = 0 if v is not None and not judged[1][-1] else 1
         near = 0 if near_row is None else 1
         reason = int(gk.judged_reason.py_func(1 if inside else 0, braking, near))
-        state = cast(State, gk.STATE_NAMES[gk.REASON_STATES[reason]])
+        verdict = cast(State, gk.STATE_NAMES[gk.REASON_STATES[reason]])
         text = ""
         if reason == gk.R_WARN and near_row is not None:
             unit = result.units[near_row]
             text = f"within {self._band(unit)} {unit} of {near_row}"
-        return GuardResult(state, text or gk.REASON_NAMES[reason], margin, margins, directions)
+        return GuardResult(verdict, text or gk.REASON_NAMES[reason], margin, margins, directions)
 
     def _band(self, unit: str) -> float:
         """The warning band of a margin in ``unit`` (m or rad)."""
@@ -270,8 +270,10 @@ class LimitGuard:
         if missing:
             raise InternalError(f"{self.check.name} check", missing, "declares no unit for them")
         bands = [self._band(units[n]) for n in names]
-        order = sorted(range(len(names)), key=lambda j: names[j] != worst)
-        for j in order:  # the smallest first, for the message
+        if gk.in_band.py_func(values, 0, bands, 0, len(names)) == 0:
+            return None
+        first = names.index(worst) if worst in names else 0
+        for j in (first, *range(len(names))):  # the smallest first, for the message
             if gk.in_band.py_func(values, j, bands, j, 1) == 1:
                 return names[j]
         return None
