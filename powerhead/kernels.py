@@ -131,6 +131,7 @@ def source_digest(root: Path = _PACKAGE) -> str:
     constants it reads), so that editing the CLI or a report does not recompile them."""
     h = hashlib.sha256()
     sources: dict[str, Path] = {}
+    texts: dict[Path, bytes] = {}
     for folder, dirs, names in os.walk(root, followlinks=True):
         dirs[:] = sorted(d for d in dirs if d != "__pycache__")
         for n in names:
@@ -139,15 +140,16 @@ def source_digest(root: Path = _PACKAGE) -> str:
                 parts = path.relative_to(root).with_suffix("").parts
                 dotted = ".".join(("powerhead", *parts)).removesuffix(".__init__")
                 sources[dotted] = path
+                texts[path] = path.read_bytes()
     files: set[Path] = set()
-    for path in sources.values():
-        text = path.read_text(encoding="utf-8")
+    for path, raw in texts.items():
+        text = raw.decode("utf-8")
         if "from powerhead.kernels import" in text:
             files.add(path)
             files.update(sources[m] for m in _IMPORTS.findall(text) if m in sources)
     for path in sorted(files):
         h.update(str(path.relative_to(root)).encode("utf-8") + b"\0")
-        h.update(path.read_bytes())
+        h.update(texts[path])
     return h.hexdigest()[:16]
 
 

@@ -43,11 +43,6 @@ class MarginTable:
                 f"one unit per row ({len(self.units)} given)",
             )  # fmt: skip
 
-    @property
-    def count(self) -> int:
-        """N, the samples."""
-        return int(self.values.shape[1])
-
     def unit_of(self) -> dict[str, Unit]:
         """Each row's unit by name."""
         return dict(zip(self.names, self.units, strict=True))

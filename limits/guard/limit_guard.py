@@ -51,15 +51,6 @@ _FROM_BITS: list[dict[str, tuple[str, ...]]] = [
 ]
 
 
-def _all_finite(t: float, q1: float, q2: float, q3: float, v: object) -> bool:
-    """Every input a finite number."""
-    values = (t, q1, q2, q3) if v is None else (t, q1, q2, q3, *v)  # type: ignore[misc]
-    for x in values:
-        if not (isinstance(x, int | float) and math.isfinite(x)):
-            return False
-    return True
-
-
 @dataclass(frozen=True)
 class GuardConfig:
     """Settings of a LimitGuard.
@@ -145,12 +136,11 @@ class LimitGuard:
         self.q_min, self.q_max = q_min, q_max
         self.config = config or GuardConfig()
         cfg = self.config
+        # Plain floats: the kernels' Python reads them faster than numpy's.
         self._g = gk.guard_vector(
             cfg.warn_band, cfg.warn_band_angle, cfg.max_leg_speed, cfg.deceleration,
-            cfg.stroke_tolerance,
-            cfg.probe, cfg.stuck_samples, q_min, q_max,
-        )  # fmt: skip
-        self._g = self._g.tolist()  # plain floats: the kernels' Python reads them faster
+            cfg.stroke_tolerance, cfg.probe, cfg.stuck_samples, q_min, q_max,
+        ).tolist()  # fmt: skip
         self._state = [0.0] * gk.N_GUARD_STATE
         self._near = False
 

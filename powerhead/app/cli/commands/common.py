@@ -42,6 +42,33 @@ def add_time_budget_option(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def add_warn_band_options(parser: argparse.ArgumentParser) -> None:
+    """``--warn-band M`` and ``--warn-band-deg DEG``: the guard's warning bands of the length
+    and of the angle margins (read back by :func:`warn_bands`)."""
+    from powerhead.app.cli.arguments import float_in
+    from powerhead.limits.guard.limit_guard import GuardConfig
+
+    parser.add_argument(
+        "--warn-band",
+        type=float_in(0.0, 1.0, low_open=True),
+        default=GuardConfig.warn_band,
+        metavar="M",
+        help="warning band of the length margins, m",
+    )
+    parser.add_argument(
+        "--warn-band-deg",
+        type=float_in(0.0, 45.0, low_open=True),
+        default=math.degrees(GuardConfig.warn_band_angle),
+        metavar="DEG",
+        help="warning band of the angle margins (revolute, alpha, beta, box tilt), deg",
+    )
+
+
+def warn_bands(args: argparse.Namespace) -> tuple[float, float]:
+    """The warning bands of :func:`add_warn_band_options`: lengths in m, angles in rad."""
+    return args.warn_band, math.radians(args.warn_band_deg)
+
+
 def load_head(args: argparse.Namespace) -> Head:
     """The head named by ``--head``, or the paper's."""
     if args.head is None:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import math
 from pathlib import Path
 
 import numpy as np
@@ -13,8 +12,10 @@ from powerhead.app.cli.commands.common import (
     add_box_options,
     add_head_option,
     add_time_budget_option,
+    add_warn_band_options,
     box_from_args,
     load_head,
+    warn_bands,
 )
 from powerhead.app.cli.paths import input_file, output_dir
 from powerhead.app.files.json_io import write_json
@@ -40,20 +41,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p.add_argument("legs", type=input_file, metavar="IN.csv")
     p.add_argument("--out", type=output_dir, metavar="DIR", required=True)
     p.add_argument("--method", choices=("certified", "exact"), default="certified")
-    p.add_argument(
-        "--warn-band",
-        type=float_in(0.0, 1.0, low_open=True),
-        default=GuardConfig.warn_band,
-        metavar="M",
-        help="warning band of the length margins, m",
-    )
-    p.add_argument(
-        "--warn-band-deg",
-        type=float_in(0.0, 45.0, low_open=True),
-        default=math.degrees(GuardConfig.warn_band_angle),
-        metavar="DEG",
-        help="warning band of the angle margins (revolute, alpha, beta, box tilt), deg",
-    )
+    add_warn_band_options(p)
     p.add_argument(
         "--max-leg-speed",
         type=float_in(0.0, 100.0, low_open=True),
@@ -91,9 +79,10 @@ def _run(args: argparse.Namespace) -> int:
     cols = read_columns(args.legs, ["t", "q1", "q2", "q3"])
     q = np.stack([cols["q1"], cols["q2"], cols["q3"]], axis=1)
     check = check_for(args.method, head, box, max_seconds=args.max_seconds)
+    band, band_angle = warn_bands(args)
     config = GuardConfig(
-        warn_band=args.warn_band,
-        warn_band_angle=math.radians(args.warn_band_deg),
+        warn_band=band,
+        warn_band_angle=band_angle,
         max_leg_speed=args.max_leg_speed,
         deceleration=args.deceleration,
     )

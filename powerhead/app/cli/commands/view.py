@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import math
 import time
 from typing import TYPE_CHECKING
 
@@ -13,16 +12,17 @@ from powerhead.app.cli.arguments import float_in, int_in
 from powerhead.app.cli.commands.common import (
     add_head_option,
     add_pose_options,
+    add_warn_band_options,
     has_pose,
     load_head,
     pose_from_args,
+    warn_bands,
 )
 from powerhead.app.cli.paths import input_dir, input_file, output_file
 from powerhead.app.files.table_io import read_columns
 from powerhead.exceptions import InputError, UnreachableError
 from powerhead.kinematics.attitude import z_platform_from_tool
 from powerhead.kinematics.forward import forward_kinematics
-from powerhead.limits.guard.limit_guard import GuardConfig
 from powerhead.limits.paths.path_check import interpolate
 from powerhead.robot.head import Head
 
@@ -55,20 +55,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         metavar="S",
         help="serve S seconds, then stop",
     )
-    p.add_argument(
-        "--warn-band",
-        type=float_in(0.0, 1.0, low_open=True),
-        default=GuardConfig.warn_band,
-        metavar="M",
-        help="warning band of the length margins, m",
-    )
-    p.add_argument(
-        "--warn-band-deg",
-        type=float_in(0.0, 45.0, low_open=True),
-        default=math.degrees(GuardConfig.warn_band_angle),
-        metavar="DEG",
-        help="warning band of the angle margins (revolute, alpha, beta, box tilt), deg",
-    )
+    add_warn_band_options(p)
     p.set_defaults(func=run)
 
 
@@ -87,8 +74,7 @@ def _frames(head: Head, args: argparse.Namespace) -> list[PoseFrame]:
     given = [has_pose(args), args.replay is not None, args.path is not None]
     if sum(given) > 1:
         raise InputError("view", None, "give one of POSE, --replay IN.csv, --path IN.csv")
-    band = args.warn_band
-    band_angle = math.radians(args.warn_band_deg)
+    band, band_angle = warn_bands(args)
     if args.replay is not None:
         cols = read_columns(args.replay, ["q1", "q2", "q3"], optional=["t"])
         q = np.stack([cols["q1"], cols["q2"], cols["q3"]], axis=1)
