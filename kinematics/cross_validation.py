@@ -7,6 +7,10 @@ For each pose (z_platform, θ, ψ):
    platform centre (parasitic x, y included), the tool point, R (with spin = −ψ) and the joint
    angles θ_i, α_i, β_i;
 2. Pinocchio's constrained FK of those leg lengths must give the pose back;
+A head as built (a reference model made by ``ReferenceModel.from_as_built``) is compared the
+same way, its IK the Newton solve of :mod:`powerhead.kinematics.as_built_model` against
+Pinocchio's IK of the tool frame (the spin, which its joints change, is compared through R).
+
 3. yourdfpy's forward kinematics of Pinocchio's joint values (its parsed joints and joint
    transforms) must put the tool frame where Pinocchio does, and close the cut joints S_2, S_3.
 
@@ -24,6 +28,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 import yourdfpy
 
+from powerhead.kinematics.as_built_model import inverse_solution
 from powerhead.kinematics.inverse import inverse_kinematics
 from powerhead.kinematics.reference import ReferenceModel, ReferenceSolution
 from powerhead.robot import urdf_writer as w
@@ -91,7 +96,15 @@ def cross_validate(
     """Run the three comparisons on ``n_poses`` seeded poses (see the module docstring)."""
     head = ref.head
     z, theta, psi = random_poses(n_poses, seed)
-    ana = inverse_kinematics(head, z_platform=z, theta=theta, psi=psi)
+    asb = ref.as_built
+    if asb is None:
+        ana = inverse_kinematics(head, z_platform=z, theta=theta, psi=psi)
+        origin = ana.platform_center
+    else:
+        # The head as built: the Newton IK on its joints; Pinocchio solves the tool frame's
+        # task, and the platform frame's origin is P − R·platform_P.
+        ana = inverse_solution(asb, z_platform=z, theta=theta, psi=psi)
+        origin = ana.tool_point - ana.static_R_platform @ asb.joints.arrays()[4]
     robot = yourdfpy.URDF.load(
         io.BytesIO(ref.urdf_xml.encode("utf-8")), load_meshes=False, build_scene_graph=False
     )
@@ -102,15 +115,16 @@ def cross_validate(
         err[key] = max(err[key], value) if math.isfinite(value) else math.inf
 
     for k in range(n_poses):
-        sol = ref.inverse(float(z[k]), float(theta[k]), float(psi[k]))
+        if asb is None:
+            sol = ref.inverse(float(z[k]), float(theta[k]), float(psi[k]))
+        else:
+            sol = ref.inverse_tool(float(ana.z_tool[k]), float(theta[k]), float(psi[k]))
         bump("max_err_q_m", float(np.abs(sol.q - ana.q[k]).max()))
-        bump(
-            "max_err_platform_m", float(np.abs(sol.platform_center - ana.platform_center[k]).max())
-        )
+        bump("max_err_platform_m", float(np.abs(sol.platform_center - origin[k]).max()))
         bump("max_err_tool_m", float(np.abs(sol.tool_point - ana.tool_point[k]).max()))
         bump("max_err_rot", float(np.abs(sol.static_R_platform - ana.static_R_platform[k]).max()))
         rot = sol.static_R_platform
-        if math.sin(theta[k]) > 0.05:  # the spin is undefined at θ = 0
+        if asb is None and math.sin(theta[k]) > 0.05:  # the spin is undefined at θ = 0
             spin = math.atan2(rot[2, 0], rot[2, 1])
             bump("max_err_spin_rad", abs(_wrap(spin + psi[k])))
         angles = np.concatenate(
@@ -123,7 +137,7 @@ def cross_validate(
         bump("max_err_joint_angles_rad", float(np.abs(angles).max()))
 
         fk = ref.forward(sol.q)
-        bump("max_err_fk_m", _pose_error(fk, ana.platform_center[k], ana.tool_point[k]))
+        bump("max_err_fk_m", _pose_error(fk, origin[k], ana.tool_point[k]))
         bump("max_err_fk_m", float(np.abs(fk.static_R_platform - ana.static_R_platform[k]).max()))
 
         gap_tool, gap_loop = _yourdfpy_errors(ref, robot, joint_names, sol)

@@ -28,6 +28,7 @@ import pinocchio as pin
 
 from powerhead.exceptions import ConvergenceError, InputError, UrdfError
 from powerhead.robot import urdf_writer as w
+from powerhead.robot.as_built import AsBuiltHead
 from powerhead.robot.head import Head
 from powerhead.robot.urdf_reader import LoopJoint, head_frame_xml, read_loop_joints
 from powerhead.types import FloatArray
@@ -75,6 +76,8 @@ class ReferenceModel:
 
     def __init__(self, urdf_xml: str, head: Head, loops: list[LoopJoint]) -> None:
         self.head = head
+        #: The head as built this model was made from (None: the drawing's, or a URDF file).
+        self.as_built: AsBuiltHead | None = None
         self.urdf_xml = urdf_xml
         self.model = pin.buildModelFromXML(head_frame_xml(urdf_xml))
         self.data = self.model.createData()
@@ -119,6 +122,16 @@ class ReferenceModel:
         """The reference model of a head description (through its generated URDF)."""
         xml = w.urdf_string(head, z_up=False)
         return cls(xml, head, read_loop_joints("<generated>", _xml_root(xml)))
+
+    @classmethod
+    def from_as_built(cls, asb: AsBuiltHead) -> ReferenceModel:
+        """The reference model of a head as built (:mod:`powerhead.robot.as_built`), through
+        its generated URDF: every joint where ``asb.joints`` puts it; the prismatic joints are
+        the leg lengths."""
+        xml = w.urdf_string(asb.head, z_up=False, joints=asb.joints)
+        ref = cls(xml, asb.head, read_loop_joints("<generated>", _xml_root(xml)))
+        ref.as_built = asb
+        return ref
 
     @classmethod
     def from_urdf(cls, path: str | Path) -> ReferenceModel:
@@ -231,7 +244,31 @@ class ReferenceModel:
         target = np.array(
             [math.sin(psi) * math.sin(theta), -math.cos(psi) * math.sin(theta), math.cos(theta)]
         )
-        task = _Task(z_platform, target)
+        task = _Task(z_platform, target, self.frame_platform)
+        q, res, it = self._gauss_newton(
+            self.home(math.hypot(z_platform, self.head.a - self.head.b)), task, None, tol, max_iter
+        )
+        return self._solution(q, res, it)
+
+    def inverse_tool(
+        self,
+        z_tool: float,
+        theta: float,
+        psi: float,
+        *,
+        tol: float = REFERENCE_TOLERANCE,
+        max_iter: int = 40,
+    ) -> ReferenceSolution:
+        """Constrained IK on the tool frame: the configuration with the tool point P at height
+        ``z_tool`` (m) and the spindle axis along w(θ, ψ) (rad); the task of the head as built."""
+        for name, value in (("z_tool", z_tool), ("theta", theta), ("psi", psi)):
+            if not math.isfinite(value):
+                raise InputError(name, value, "must be finite")
+        target = np.array(
+            [math.sin(psi) * math.sin(theta), -math.cos(psi) * math.sin(theta), math.cos(theta)]
+        )
+        task = _Task(z_tool, target, self.frame_tool)
+        z_platform = z_tool - self.head.e * math.cos(theta)
         q, res, it = self._gauss_newton(
             self.home(math.hypot(z_platform, self.head.a - self.head.b)), task, None, tol, max_iter
         )
@@ -298,15 +335,16 @@ class ReferenceModel:
 
 @dataclass(frozen=True)
 class _Task:
-    """IK task: platform-centre height (m) and tool axis (unit vector)."""
+    """IK task: a frame's height (m) and z axis (unit vector): the platform's, or the tool's."""
 
     z_platform: float
     axis: FloatArray
+    frame: int
 
     def residual(self, ref: ReferenceModel) -> tuple[FloatArray, FloatArray]:
-        static_M_platform = ref.data.oMf[ref.frame_platform]
+        static_M_platform = ref.data.oMf[self.frame]
         jac = pin.getFrameJacobian(
-            ref.model, ref.data, ref.frame_platform, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+            ref.model, ref.data, self.frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         )
         w_now = np.asarray(static_M_platform.rotation[:, 2])
         # d(w) = ω × w = −[w]× ω, with ω the platform's angular velocity in the static frame.

@@ -8,6 +8,11 @@ The file has a top-level ``name`` and three tables, every key required but
     [limits]        # q_min, q_max, delta_min, z_tool_max in m; *_deg angles in degrees
     [collision]     # radii and lengths in m; optional density in kg/m³
     [machine]       # optional: the 5-axis machine around the head (table, leg speeds, rapids)
+    [joints]        # optional: the head as built (powerhead calibrate writes it)
+
+A file with a ``[joints]`` table describes a head as built (:mod:`powerhead.robot.as_built`):
+:func:`load_as_built` reads it, and :func:`load`, whose callers work on the drawing's closed
+forms, refuses it rather than drop the joints.
 
 An angle may be given as ``<key>_deg`` or ``<key>_rad`` (never both). The writer uses degrees
 whenever they convert back to the same radians bit for bit, so ``loads(dumps(head)) == head``.
@@ -27,6 +32,7 @@ from typing import Any
 from powerhead._atomic import write_text_atomic
 from powerhead.exceptions import HeadDescriptionError, shown
 from powerhead.numbers import finite_value
+from powerhead.robot.as_built import AsBuiltHead, JointGeometry
 from powerhead.robot.head import PAPER_PHI, CollisionSizes, Head, Limits
 from powerhead.robot.machine import Machine
 
@@ -80,9 +86,17 @@ def _reject_unknown(table: dict[str, Any], section: str) -> None:
         )
 
 
-def head_from_mapping(doc: dict[str, Any]) -> Head:
-    """Build a Head from a parsed TOML document; raises HeadDescriptionError on any defect."""
+def head_from_mapping(doc: dict[str, Any], joints: bool = False) -> Head:
+    """Build a Head from a parsed TOML document; raises HeadDescriptionError on any defect,
+    and on a ``[joints]`` table unless ``joints`` (the caller reads it: a head as built)."""
     doc = dict(doc)
+    if "joints" in doc and not joints:
+        raise HeadDescriptionError(
+            "joints",
+            None,
+            "a head as built (a [joints] table) is read by load_as_built; the drawing's head has "
+            "no [joints]",
+        )
     name = doc.pop("name", None)
     if name is None:
         raise HeadDescriptionError("name", None, "missing key (a label such as 'paper')")
@@ -90,6 +104,7 @@ def head_from_mapping(doc: dict[str, Any]) -> Head:
     limits_t = _take_table(doc, "limits")
     collision_t = _take_table(doc, "collision")
     doc.pop("machine", None)  # the machine around the head: see machine_from_mapping
+    doc.pop("joints", None)  # the head as built: see joints_from_mapping
     _reject_unknown(doc, "")
 
     lengths = {k: _take_length(geometry, "geometry", k) for k in _GEOMETRY_LENGTHS}
@@ -129,6 +144,40 @@ def head_from_mapping(doc: dict[str, Any]) -> Head:
     )
 
 
+#: The keys of a ``[joints]`` table: three vectors per leg, one value per leg, two vectors.
+JOINT_KEYS = ("static_B", "static_n", "platform_A", "leg_offset", "platform_P", "platform_w")
+
+
+def joints_from_mapping(doc: dict[str, Any]) -> JointGeometry | None:
+    """The optional ``[joints]`` table of a head file (every key required), or None."""
+    if "joints" not in doc:
+        return None
+    table = _take_table(dict(doc), "joints")
+    values: dict[str, Any] = {}
+    for key in JOINT_KEYS:
+        if key not in table:
+            raise HeadDescriptionError(f"joints.{key}", None, "missing key")
+        values[key] = _numbers(f"joints.{key}", table.pop(key))
+    _reject_unknown(table, "joints")
+    return JointGeometry(**values)
+
+
+def _numbers(key: str, value: object) -> object:
+    """A TOML list of numbers (or of lists of numbers) with every number checked."""
+    if isinstance(value, list):
+        return [_numbers(f"{key}[{i}]", v) for i, v in enumerate(value)]
+    return _number(key, value)
+
+
+def as_built_from_mapping(doc: dict[str, Any]) -> AsBuiltHead:
+    """The head as built of a parsed head file: its joints, or the drawing's without them."""
+    from powerhead.robot.as_built import as_built
+
+    head = head_from_mapping(doc, joints=True)
+    joints = joints_from_mapping(doc)
+    return as_built(head) if joints is None else AsBuiltHead(head, joints)
+
+
 def machine_from_mapping(doc: dict[str, Any]) -> Machine:
     """The optional ``[machine]`` table of a head file; every key is optional (see
     :class:`~powerhead.robot.machine.Machine` for the defaults, in m, m/s and m/s²)."""
@@ -153,15 +202,21 @@ def load_machine(path: str | Path | None) -> Machine:
     path = Path(path)
     doc = _read_document(path)
     try:
-        head_from_mapping(doc)  # the whole file must be a valid head description first
+        head_from_mapping(doc, joints=True)  # the whole file must be a valid head description first
         return machine_from_mapping(doc)
     except HeadDescriptionError as exc:
         raise _in_file(path, exc) from exc
 
 
 def loads(text: str) -> Head:
-    """Parse a head description from TOML text."""
+    """Parse a head description from TOML text (a head as built is refused, see
+    :func:`loads_as_built`)."""
     return head_from_mapping(_parse_toml(text, "<toml>"))
+
+
+def loads_as_built(text: str) -> AsBuiltHead:
+    """Parse a head as built (or a drawing's head, as built to its drawing) from TOML text."""
+    return as_built_from_mapping(_parse_toml(text, "<toml>"))
 
 
 def _parse_toml(text: str, where: str) -> dict[str, Any]:
@@ -201,12 +256,34 @@ def _in_file(path: Path, exc: HeadDescriptionError) -> HeadDescriptionError:
     return HeadDescriptionError(exc.key, exc.value, f"{exc.requirement} (in {path})")
 
 
+#: The commands that take a head as built (a head file with ``[joints]``).
+AS_BUILT_COMMANDS = "calibrate, ik, fk, check --method exact, urdf and validate"
+
+
 def load(path: str | Path) -> Head:
-    """Read a head description from a TOML file."""
+    """Read a head description from a TOML file; a head as built (``[joints]``) is refused:
+    see :func:`load_as_built`."""
+    path = Path(path)
+    doc = _read_document(path)
+    if "joints" in doc:
+        raise HeadDescriptionError(
+            "joints",
+            None,
+            f"{path} describes a head as built; this takes the drawing's head only (the head "
+            f"as built is taken by {AS_BUILT_COMMANDS}): remove [joints] to use the drawing",
+        )
+    try:
+        return head_from_mapping(doc)
+    except HeadDescriptionError as exc:
+        raise _in_file(path, exc) from exc
+
+
+def load_as_built(path: str | Path) -> AsBuiltHead:
+    """Read a head as built from a TOML file (a file without ``[joints]`` is its drawing)."""
     path = Path(path)
     doc = _read_document(path)
     try:
-        return head_from_mapping(doc)
+        return as_built_from_mapping(doc)
     except HeadDescriptionError as exc:
         raise _in_file(path, exc) from exc
 
@@ -219,8 +296,27 @@ def _angle_line(key: str, value: float) -> str:
     return f"{key}_rad = {value!r}"
 
 
-def dumps(head: Head, machine: Machine | None = None) -> str:
-    """Render a head description (and its machine) as TOML; ``loads(dumps(h)) == h`` exactly."""
+def _joint_lines(joints: JointGeometry) -> list[str]:
+    def vec(v: tuple[float, ...]) -> str:
+        return "[" + ", ".join(repr(float(x)) for x in v) + "]"
+
+    lines = [
+        "[joints]  # the head as built: static frame (B, n) and platform frame (A, P, w), m;"
+        " q_i = reading_i + leg_offset_i",
+    ]
+    for key in JOINT_KEYS:
+        value = getattr(joints, key)
+        if isinstance(value[0], tuple):
+            lines.append(f"{key} = [" + ", ".join(vec(v) for v in value) + "]")
+        else:
+            lines.append(f"{key} = {vec(value)}")
+    return [*lines, ""]
+
+
+def dumps(head: Head, machine: Machine | None = None, joints: JointGeometry | None = None) -> str:
+    """Render a head description (its machine, its joints as built) as TOML;
+    ``loads(dumps(h)) == h`` exactly, and :func:`load_as_built` reads the joints back bit for
+    bit."""
     lim = head.limits
     lines = [
         "# powerhead head description. Lengths in m, angles in degrees (or *_rad in radians).",
@@ -245,6 +341,8 @@ def dumps(head: Head, machine: Machine | None = None) -> str:
             *(f"{f.name} = {getattr(machine, f.name)!r}" for f in fields(Machine)),
             "",
         ]
+    if joints is not None:
+        lines += _joint_lines(joints)
     return "\n".join(lines)
 
 
@@ -253,9 +351,14 @@ def _toml_string(text: str) -> str:
     return json.dumps(text)
 
 
-def save(head: Head, path: str | Path, machine: Machine | None = None) -> None:
-    """Write a head description (and its machine) to a TOML file, atomically."""
-    write_text_atomic(Path(path), dumps(head, machine))
+def save(
+    head: Head,
+    path: str | Path,
+    machine: Machine | None = None,
+    joints: JointGeometry | None = None,
+) -> None:
+    """Write a head description (its machine, its joints as built) to a TOML file, atomically."""
+    write_text_atomic(Path(path), dumps(head, machine, joints))
 
 
 #: The names the public API gives these (``powerhead.load_head`` and so on).

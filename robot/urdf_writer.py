@@ -40,12 +40,14 @@ with ``repr`` and reads back bit for bit.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
 from lxml import etree
 
 from powerhead._atomic import write_bytes_atomic
 from powerhead.robot import bodies
+from powerhead.robot.as_built import JointGeometry
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine
 
@@ -209,11 +211,64 @@ def home_joint_values(head: Head) -> dict[str, float]:
     return out
 
 
-def urdf_tree(head: Head, machine: Machine | None = None, z_up: bool = True) -> etree._Element:
+Matrix = tuple[tuple[float, float, float], ...]
+
+
+def rpy_of(m: Matrix) -> tuple[float, float, float]:
+    """URDF roll, pitch, yaw (rad) of a rotation matrix given by rows: R = Rz(y)·Ry(p)·Rx(r)."""
+    pitch = math.asin(max(-1.0, min(1.0, -m[2][0])))
+    return (math.atan2(m[2][1], m[2][2]), pitch, math.atan2(m[1][0], m[0][0]))
+
+
+def _cross(a: tuple[float, ...], b: tuple[float, ...]) -> tuple[float, float, float]:
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _unit(a: tuple[float, ...]) -> tuple[float, float, float]:
+    n = math.sqrt(sum(x * x for x in a))
+    return (a[0] / n, a[1] / n, a[2] / n)
+
+
+def _columns(x: tuple[float, ...], y: tuple[float, ...], z: tuple[float, ...]) -> Matrix:
+    return tuple((x[k], y[k], z[k]) for k in range(3))
+
+
+def revolute_frame(n: tuple[float, ...]) -> Matrix:
+    """The frame of a revolute joint with axis ``n`` (static frame): y along n, z along the leg
+    at θ_i = 0 (ez in the plane normal to n), x = y × z (outward). On the drawing, Rz(φ_i)."""
+    z0 = _unit(tuple(e - n[2] * c for e, c in zip((0.0, 0.0, 1.0), n, strict=True)))
+    return _columns(_cross(n, z0), n, z0)
+
+
+def axis_frame(w: tuple[float, ...]) -> Matrix:
+    """A frame whose z is the unit vector ``w``: the identity turned by the smallest rotation."""
+    c = w[2]
+    if c > 1.0 - 1e-15:
+        return ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+    k = 1.0 / (1.0 + c)
+    u, v = -w[1], w[0]  # s = ez × w
+    return (
+        (c + k * u * u, k * u * v, v),
+        (k * u * v, c + k * v * v, -u),
+        (-v, u, c),
+    )
+
+
+def urdf_tree(
+    head: Head,
+    machine: Machine | None = None,
+    z_up: bool = True,
+    joints: JointGeometry | None = None,
+) -> etree._Element:
     """The URDF of ``head`` on ``machine`` (default :class:`Machine`) as an lxml element tree
     (root ``<robot>``); rooted at ``world`` with z up, or at ``static_platform`` in the head
-    frame when ``z_up`` is false."""
+    frame when ``z_up`` is false. With ``joints`` (the head as built,
+    :mod:`powerhead.robot.as_built`), every joint sits where they put it: R_i at B_i about n_i,
+    A_i and the tool point P and spindle axis in the platform frame; the prismatic joints' values
+    are then the leg lengths q_i (readings plus offsets), and a ``<joints>`` element keeps the
+    geometry."""
     machine = machine or Machine()
+    place = _placements(head) if joints is None else _as_built_placements(head, joints)
     lim = head.limits
     density = head.collision.density
     robot = etree.Element("robot", name=head.name)
@@ -231,7 +286,7 @@ def urdf_tree(head: Head, machine: Machine | None = None, z_up: bool = True) -> 
 
     passive = (0.0, PASSIVE_JOINT_SPEED)
     leg = (machine.leg_force_max, machine.leg_speed_max)
-    for i, phi in enumerate(head.phi, start=1):
+    for i in (1, 2, 3):
         cyl = etree.SubElement(robot, "link", name=cylinder_link(i))
         _add_body(cyl, bodies.leg_cylinder(head), density, "cylinder")
         _joint(
@@ -240,8 +295,8 @@ def urdf_tree(head: Head, machine: Machine | None = None, z_up: bool = True) -> 
             "revolute",
             BASE_LINK,
             cylinder_link(i),
-            xyz=_vec(head.b * math.cos(phi), head.b * math.sin(phi), 0.0),
-            rpy=_vec(0.0, 0.0, phi),
+            xyz=place.mount_xyz[i - 1],
+            rpy=place.mount_rpy[i - 1],
             axis="0 1 0",
             limits=(lim.theta_i_min, lim.theta_i_max, *passive),
         )
@@ -273,8 +328,8 @@ def urdf_tree(head: Head, machine: Machine | None = None, z_up: bool = True) -> 
         "fixed",
         parent,
         PLATFORM_LINK,
-        xyz=_vec(-head.a, 0.0, 0.0),
-        rpy=_vec(0.0, 0.0, -head.phi[0]),
+        xyz=place.platform_xyz,
+        rpy=place.platform_rpy,
     )
     for i, phi in enumerate(head.phi, start=1):
         _frame_link(robot, anchor_link(i))
@@ -290,16 +345,30 @@ def urdf_tree(head: Head, machine: Machine | None = None, z_up: bool = True) -> 
     spindle = etree.SubElement(robot, "link", name=SPINDLE_LINK)
     _add_body(spindle, bodies.spindle(head), density, "spindle")
     _joint(
-        robot, "spindle_joint", "fixed", PLATFORM_LINK, SPINDLE_LINK, xyz=_vec(0.0, 0.0, -head.l)
+        robot,
+        "spindle_joint",
+        "fixed",
+        PLATFORM_LINK,
+        SPINDLE_LINK,
+        xyz=place.spindle_xyz,
+        rpy=place.tool_rpy,
     )
     _frame_link(robot, TOOL_LINK)
-    _joint(robot, "tool_joint", "fixed", PLATFORM_LINK, TOOL_LINK, xyz=_vec(0.0, 0.0, head.e))
+    _joint(
+        robot,
+        "tool_joint",
+        "fixed",
+        PLATFORM_LINK,
+        TOOL_LINK,
+        xyz=place.tool_xyz,
+        rpy=place.tool_rpy,
+    )
 
     for i in (2, 3):
         loop = etree.SubElement(robot, "loop_joint", name=f"S{i}", type="spherical")
         etree.SubElement(loop, "link1", link=rod_link(i), xyz="0 0 0", rpy="0 0 0")
         etree.SubElement(
-            loop, "link2", link=anchor_link(i), xyz=_vec(head.a, 0.0, 0.0), rpy="0 0 0"
+            loop, "link2", link=anchor_link(i), xyz=place.anchor_xyz[i - 1], rpy="0 0 0"
         )
 
     extra = etree.SubElement(robot, "powerhead", version=FORMAT_VERSION)
@@ -312,6 +381,21 @@ def urdf_tree(head: Head, machine: Machine | None = None, z_up: bool = True) -> 
         z_tool_max=_num(lim.z_tool_max),
     )
     etree.SubElement(extra, "bodies", density=_num(density))
+    if joints is not None:
+        built = etree.SubElement(extra, "joints")
+        for k in range(3):
+            etree.SubElement(
+                built,
+                "leg",
+                index=str(k + 1),
+                static_B=_vec(*joints.static_B[k]),
+                static_n=_vec(*joints.static_n[k]),
+                platform_A=_vec(*joints.platform_A[k]),
+                leg_offset=_num(joints.leg_offset[k]),
+            )
+        etree.SubElement(
+            built, "tool", platform_P=_vec(*joints.platform_P), platform_w=_vec(*joints.platform_w)
+        )
     home = etree.SubElement(extra, "home")
     for name, value in home_joint_values(head).items():
         etree.SubElement(home, "joint", name=name, value=_num(value))
@@ -320,13 +404,84 @@ def urdf_tree(head: Head, machine: Machine | None = None, z_up: bool = True) -> 
     return robot
 
 
-def urdf_string(head: Head, machine: Machine | None = None, z_up: bool = True) -> str:
+@dataclass(frozen=True)
+class _Placements:
+    """The joint origins (URDF ``xyz``/``rpy`` text) that the geometry sets."""
+
+    mount_xyz: tuple[str, str, str]
+    mount_rpy: tuple[str, str, str]
+    anchor_xyz: tuple[str, str, str]
+    platform_xyz: str
+    platform_rpy: str
+    spindle_xyz: str
+    tool_xyz: str
+    tool_rpy: str
+
+
+def _placements(head: Head) -> _Placements:
+    """The drawing's: R_i at b·r_i turned by φ_i, A_i at (a, 0, 0) in anchor i."""
+    mounts = [_vec(head.b * math.cos(p), head.b * math.sin(p), 0.0) for p in head.phi]
+    turns = [_vec(0.0, 0.0, p) for p in head.phi]
+    anchor = _vec(head.a, 0.0, 0.0)
+    return _Placements(
+        mount_xyz=(mounts[0], mounts[1], mounts[2]),
+        mount_rpy=(turns[0], turns[1], turns[2]),
+        anchor_xyz=(anchor, anchor, anchor),
+        platform_xyz=_vec(-head.a, 0.0, 0.0),
+        platform_rpy=_vec(0.0, 0.0, -head.phi[0]),
+        spindle_xyz=_vec(0.0, 0.0, -head.l),
+        tool_xyz=_vec(0.0, 0.0, head.e),
+        tool_rpy="0 0 0",
+    )
+
+
+def _turn_z(angle: float, x: tuple[float, ...]) -> tuple[float, float, float]:
+    c, s = math.cos(angle), math.sin(angle)
+    return (c * x[0] - s * x[1], s * x[0] + c * x[1], x[2])
+
+
+def _as_built_placements(head: Head, joints: JointGeometry) -> _Placements:
+    """The as-built head's: R_i at B_i in :func:`revolute_frame` of n_i, A_i in anchor i (the
+    platform turned by φ_i), the spindle's back end S = P − (e + l)·w and the tool at P, both
+    with z along w."""
+    mounts = tuple(_vec(*b) for b in joints.static_B)
+    turns = tuple(_vec(*rpy_of(revolute_frame(n))) for n in joints.static_n)
+    anchors = tuple(
+        _vec(*_turn_z(-phi, a)) for phi, a in zip(head.phi, joints.platform_A, strict=True)
+    )
+    # The S_1 chain ends in a frame at A_1 turned by φ_1 in the platform; the platform's origin
+    # in it is −Rz(−φ_1)·A_1.
+    back = _turn_z(-head.phi[0], joints.platform_A[0])
+    p, w = joints.platform_P, joints.platform_w
+    length = head.e + head.l
+    return _Placements(
+        mount_xyz=mounts,  # type: ignore[arg-type]
+        mount_rpy=turns,  # type: ignore[arg-type]
+        anchor_xyz=anchors,  # type: ignore[arg-type]
+        platform_xyz=_vec(-back[0], -back[1], -back[2]),
+        platform_rpy=_vec(0.0, 0.0, -head.phi[0]),
+        spindle_xyz=_vec(*(pk - length * wk for pk, wk in zip(p, w, strict=True))),
+        tool_xyz=_vec(*p),
+        tool_rpy=_vec(*rpy_of(axis_frame(w))),
+    )
+
+
+def urdf_string(
+    head: Head,
+    machine: Machine | None = None,
+    z_up: bool = True,
+    joints: JointGeometry | None = None,
+) -> str:
     """The URDF of ``head`` as text (UTF-8 XML with declaration); see :func:`urdf_tree`."""
-    return xml_text(urdf_tree(head, machine, z_up))
+    return xml_text(urdf_tree(head, machine, z_up, joints))
 
 
 def write_urdf(
-    head: Head, path: str | Path, machine: Machine | None = None, z_up: bool = True
+    head: Head,
+    path: str | Path,
+    machine: Machine | None = None,
+    z_up: bool = True,
+    joints: JointGeometry | None = None,
 ) -> None:
     """Write the URDF of ``head`` to ``path`` atomically; see :func:`urdf_tree`."""
-    write_bytes_atomic(Path(path), urdf_string(head, machine, z_up).encode("utf-8"))
+    write_bytes_atomic(Path(path), urdf_string(head, machine, z_up, joints).encode("utf-8"))

@@ -25,6 +25,7 @@ SOURCES = {
     "powerhead.collision": ROOT / "collision",
     "powerhead.constraints": ROOT / "constraints",
     "powerhead.workspace": ROOT / "workspace",
+    "powerhead.calibration": ROOT / "calibration",
     "powerhead.limits": ROOT / "limits",
 }
 
@@ -51,6 +52,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("collision", ("powerhead.collision",)),
     ("constraints", ("powerhead.constraints",)),
     ("workspace", ("powerhead.workspace",)),
+    ("calibration", ("powerhead.calibration",)),
     ("checks", ("powerhead.limits.checks",)),
     ("certificate", ("powerhead.limits.certificate",)),
     ("guard", ("powerhead.limits.guard",)),

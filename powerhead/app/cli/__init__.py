@@ -31,6 +31,7 @@ COMMANDS = {
     "urdf": "urdf",
     "mjcf": "mjcf",
     "validate": "validate",
+    "calibrate": "calibrate",
     "workspace": "workspace",
     "thresholds": "thresholds",
     "check": "check",

@@ -13,12 +13,14 @@ from powerhead.app.cli.commands.common import (
     add_head_option,
     add_time_budget_option,
     box_from_args,
-    load_head,
+    load_as_built_head,
     print_json,
 )
 from powerhead.app.cli.paths import input_file, output_file
 from powerhead.app.files.table_io import read_columns, write_columns
 from powerhead.exceptions import InputError
+from powerhead.limits.checks.as_built_check import AsBuiltExactCheck
+from powerhead.limits.checks.check import Check
 from powerhead.limits.stores.check_store import METHODS, check_for
 
 
@@ -32,7 +34,13 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     add_head_option(p)
     add_time_budget_option(p)
     add_box_options(p)
-    p.add_argument("--q", type=NUMBER, nargs=3, metavar=("Q1", "Q2", "Q3"), help="leg lengths, m")
+    p.add_argument(
+        "--q",
+        type=NUMBER,
+        nargs=3,
+        metavar=("Q1", "Q2", "Q3"),
+        help="leg lengths, m (for a head as built: the legs' readings)",
+    )
     p.add_argument(
         "--legs", type=input_file, metavar="IN.csv", help="batch input (columns q1,q2,q3)"
     )
@@ -43,7 +51,8 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
 
 def run(args: argparse.Namespace) -> int:
-    head = load_head(args)
+    asb = load_as_built_head(args)
+    head = asb.head
     box = box_from_args(args)
     if args.legs is not None:
         if args.q is not None:
@@ -52,7 +61,19 @@ def run(args: argparse.Namespace) -> int:
             raise InputError("--out", None, "is required with --legs")
     elif args.q is None:
         raise InputError("--q", None, "give --q Q1 Q2 Q3 (m) or --legs IN.csv")
-    check = check_for(args.method, head, box, max_seconds=args.max_seconds)
+    check: Check
+    if asb.is_drawing():
+        check = check_for(args.method, head, box, max_seconds=args.max_seconds)
+    elif args.method == "exact":
+        # The head as built: its own FK and margins; --q and q1..q3 are the legs' readings.
+        check = AsBuiltExactCheck(asb, box)
+    else:
+        raise InputError(
+            "--method",
+            args.method,
+            "is derived for a drawing's head; a head as built (a [joints] table) takes "
+            "--method exact",
+        )
     # What the check judges against: the paper's check has its own box, whatever was asked.
     protected = getattr(check, "describe", box.describe)()
     if args.legs is not None:

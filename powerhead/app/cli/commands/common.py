@@ -14,6 +14,7 @@ from powerhead.app.files.json_io import to_jsonable
 from powerhead.exceptions import InputError
 from powerhead.kinematics.inverse import resolve_pose
 from powerhead.robot import head_file
+from powerhead.robot.as_built import AsBuiltHead, as_built
 from powerhead.robot.head import Head
 
 
@@ -70,10 +71,19 @@ def warn_bands(args: argparse.Namespace) -> tuple[float, float]:
 
 
 def load_head(args: argparse.Namespace) -> Head:
-    """The head named by ``--head``, or the paper's."""
+    """The head named by ``--head``, or the paper's (a head as built is refused: the command
+    works on the drawing's closed forms)."""
     if args.head is None:
         return Head()
     return head_file.load(args.head)
+
+
+def load_as_built_head(args: argparse.Namespace) -> AsBuiltHead:
+    """The head as built named by ``--head`` (a head file without ``[joints]`` is its
+    drawing), or the paper's."""
+    if args.head is None:
+        return as_built(Head())
+    return head_file.load_as_built(args.head)
 
 
 def add_pose_options(parser: argparse.ArgumentParser) -> None:

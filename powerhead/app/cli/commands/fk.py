@@ -9,11 +9,14 @@ from pathlib import Path
 import numpy as np
 
 from powerhead.app.cli.arguments import NUMBER
-from powerhead.app.cli.commands.common import add_head_option, load_head, print_json
+from powerhead.app.cli.commands.common import add_head_option, load_as_built_head, print_json
 from powerhead.app.cli.paths import input_file, output_file
 from powerhead.app.files.table_io import read_columns, write_columns
 from powerhead.exceptions import InputError, UnreachableError
-from powerhead.kinematics.forward import forward_kinematics, forward_pose
+from powerhead.kinematics import as_built_model
+from powerhead.kinematics.forward import ForwardSolution, forward_kinematics, forward_pose
+from powerhead.kinematics.inverse import InverseSolution
+from powerhead.robot.as_built import AsBuiltHead
 from powerhead.robot.head import Head
 from powerhead.types import FloatArray
 
@@ -26,7 +29,13 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         "--legs IN.csv (columns q1,q2,q3, optional t).",
     )
     add_head_option(p)
-    p.add_argument("--q", type=NUMBER, nargs=3, metavar=("Q1", "Q2", "Q3"), help="leg lengths, m")
+    p.add_argument(
+        "--q",
+        type=NUMBER,
+        nargs=3,
+        metavar=("Q1", "Q2", "Q3"),
+        help="leg lengths, m (for a head as built: the legs' readings)",
+    )
     p.add_argument("--legs", type=input_file, metavar="IN.csv", help="batch input")
     p.add_argument("--out", type=output_file, metavar="OUT.csv", help="batch output")
     p.add_argument(
@@ -53,19 +62,33 @@ def check_stroke(head: Head, q: FloatArray, where: str = "") -> None:
         )
 
 
+def _as_built_pose(asb: AsBuiltHead, rho: FloatArray) -> InverseSolution:
+    """The pose of one set of readings of a head as built; UnreachableError when none."""
+    pose = as_built_model.forward_pose(asb, rho[None, :])
+    if not pose.converged[0]:
+        legs = ", ".join(f"{float(x):.6g}" for x in rho)
+        raise UnreachableError(
+            f"readings ({legs}) m have no working-mode pose of the head as built (residual "
+            f"{float(pose.residual[0]):.3g} m)"
+        )
+    return as_built_model.solution_of(asb, pose)
+
+
 def run(args: argparse.Namespace) -> int:
-    head = load_head(args)
+    asb = load_as_built_head(args)
+    head = asb.head
     if args.legs is not None:
         if args.q is not None:
             raise InputError("--q", args.q, "give --q or --legs IN.csv, not both")
         if args.out is None:
             raise InputError("--out", None, "is required with --legs")
-        return _run_batch(head, args.legs, args.out, args.allow_unreachable)
+        return _run_batch(asb, args.legs, args.out, args.allow_unreachable)
     if args.q is None:
         raise InputError("--q", None, "give --q Q1 Q2 Q3 (m) or --legs IN.csv")
     q = np.asarray(args.q, dtype=float)
-    check_stroke(head, q)
-    sol = forward_pose(head, *map(float, q))
+    offset = asb.joints.arrays()[3]
+    check_stroke(head, q + offset)
+    sol = forward_pose(head, *map(float, q)) if asb.is_drawing() else _as_built_pose(asb, q)
     data = {
         "head": head.name,
         "q": q,
@@ -92,13 +115,31 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _run_batch(head: Head, path: Path, out: Path, allow_unreachable: bool) -> int:
+def _as_built_batch(asb: AsBuiltHead, rho: FloatArray) -> tuple[ForwardSolution, InverseSolution]:
+    """The forward kinematics of readings (N, 3) of a head as built, in the drawing's shapes."""
+    pose = as_built_model.forward_pose(asb, rho)
+    sol = as_built_model.solution_of(asb, pose)
+    u, v = -sol.tool_axis[:, 1], sol.tool_axis[:, 0]
+    fk = ForwardSolution(
+        sol.z_platform, u, v, sol.theta, sol.psi, pose.converged, pose.residual, pose.iterations
+    )
+    return fk, sol
+
+
+def _run_batch(asb: AsBuiltHead, path: Path, out: Path, allow_unreachable: bool) -> int:
+    head = asb.head
     cols = read_columns(path, ["q1", "q2", "q3"], optional=["t"])
     q = np.stack([cols["q1"], cols["q2"], cols["q3"]], axis=1)
     # Rows outside the stroke (or not finite) are no legs of this head: marked, not solved.
     lim = head.limits
-    in_stroke = np.all(np.isfinite(q) & (q >= lim.q_min) & (q <= lim.q_max), axis=1)
-    fk = forward_kinematics(head, np.where(in_stroke[:, None], q, 0.5 * (lim.q_min + lim.q_max)))
+    length = q + asb.joints.arrays()[3][None, :]
+    in_stroke = np.all(np.isfinite(length) & (length >= lim.q_min) & (length <= lim.q_max), axis=1)
+    solvable = np.where(in_stroke[:, None], q, 0.5 * (lim.q_min + lim.q_max))
+    if asb.is_drawing():
+        fk = forward_kinematics(head, solvable)
+        sol = fk.inverse(head)
+    else:
+        fk, sol = _as_built_batch(asb, solvable)
     converged = fk.converged & in_stroke
     unreachable = in_stroke & ~fk.converged
     if unreachable.any() and not allow_unreachable:
@@ -113,7 +154,6 @@ def _run_batch(head: Head, path: Path, out: Path, allow_unreachable: bool) -> in
         f"outside the stroke [{lim.q_min}, {lim.q_max}] m",
         np.where(unreachable, "no working-mode pose", ""),
     )
-    sol = fk.inverse(head)
     nan = np.where(converged, 0.0, np.nan)
     table: dict[str, object] = dict(cols)
     table.update(

@@ -12,14 +12,16 @@ from powerhead.app.cli.commands.common import (
     add_head_option,
     add_pose_options,
     has_pose,
-    load_head,
+    load_as_built_head,
     pose_from_args,
     print_json,
 )
 from powerhead.app.cli.paths import input_file, output_file
 from powerhead.app.files.table_io import read_columns, write_columns
 from powerhead.exceptions import InputError
-from powerhead.kinematics.inverse import InverseSolution, inverse_kinematics
+from powerhead.kinematics.as_built_model import inverse_solution, leg_readings
+from powerhead.kinematics.inverse import InverseSolution
+from powerhead.robot.as_built import AsBuiltHead
 from powerhead.robot.head import Head
 
 
@@ -87,32 +89,45 @@ def print_solution(head: Head, sol: InverseSolution, i: int = 0) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    head = load_head(args)
+    asb = load_as_built_head(args)
+    head = asb.head
     if args.poses is not None:
         if has_pose(args):
             raise InputError("pose", None, "give a POSE or --poses IN.csv, not both")
         if args.out is None:
             raise InputError("--out", None, "is required with --poses")
-        return _run_batch(head, args.poses, args.out)
+        return _run_batch(asb, args.poses, args.out)
     if args.out is not None:
         raise InputError("--out", str(args.out), "is only used with --poses IN.csv")
     zp, th, ps = pose_from_args(head, args)
-    sol = inverse_kinematics(head, z_platform=zp, theta=th, psi=ps)
+    sol = inverse_solution(asb, z_platform=zp, theta=th, psi=ps)
+    data = solution_dict(head, sol)
+    if not asb.is_drawing():
+        data["readings"] = leg_readings(asb, sol)[0]
+        data["as_built"] = True
     if args.json:
-        print_json(solution_dict(head, sol))
+        print_json(data)
     else:
         print_solution(head, sol)
+        if not asb.is_drawing():
+            rho = leg_readings(asb, sol)[0]
+            print(
+                "as built: readings "
+                + "   ".join(f"rho{k + 1} = {rho[k]:.6f} m" for k in range(3))
+                + "  (q_i = rho_i + leg offset)"
+            )
     return 0
 
 
-def _run_batch(head: Head, path: Path, out: Path) -> int:
+def _run_batch(asb: AsBuiltHead, path: Path, out: Path) -> int:
+    head = asb.head
     cols = read_columns(path, ["theta_deg", "psi_deg"], any_of=[("z_platform", "z_tool")])
     theta = np.radians(cols["theta_deg"])
     psi = np.radians(cols["psi_deg"])
     if "z_platform" in cols:
-        sol = inverse_kinematics(head, z_platform=cols["z_platform"], theta=theta, psi=psi)
+        sol = inverse_solution(asb, z_platform=cols["z_platform"], theta=theta, psi=psi)
     else:
-        sol = inverse_kinematics(head, z_tool=cols["z_tool"], theta=theta, psi=psi)
+        sol = inverse_solution(asb, z_tool=cols["z_tool"], theta=theta, psi=psi)
     lim = head.limits
     table: dict[str, object] = dict(cols)
     table.update(
@@ -130,6 +145,9 @@ def _run_batch(head: Head, path: Path, out: Path) -> int:
             "within_stroke": ((sol.q >= lim.q_min) & (sol.q <= lim.q_max)).all(axis=1),
         }
     )
+    if not asb.is_drawing():
+        rho = leg_readings(asb, sol)
+        table.update({"rho1": rho[:, 0], "rho2": rho[:, 1], "rho3": rho[:, 2]})
     write_columns(out, table)  # type: ignore[arg-type]
     print(f"wrote {len(theta)} poses to {out}")
     return 0

@@ -6,8 +6,9 @@ import argparse
 import sys
 from collections.abc import Callable
 
-from powerhead.app.cli.commands.common import add_head_option, load_head
+from powerhead.app.cli.commands.common import add_head_option, load_as_built_head
 from powerhead.app.cli.paths import output_file
+from powerhead.exceptions import InputError
 from powerhead.robot.bodies import legs_apart
 from powerhead.robot.head import Head
 from powerhead.robot.head_file import load_machine
@@ -36,8 +37,21 @@ def add_model_options(parser: argparse.ArgumentParser, kind: str) -> None:
 def write_model(args: argparse.Namespace, writer: Callable[..., None], kind: str) -> int:
     """Write the head of ``args`` with ``writer`` (:func:`write_urdf` or its MJCF twin), with the
     head file's machine and the chosen frame, and say so."""
-    head = load_head(args)
-    writer(head, args.out, load_machine(args.head), z_up=args.frame == "z-up")
+    asb = load_as_built_head(args)
+    head = asb.head
+    if asb.is_drawing():
+        writer(head, args.out, load_machine(args.head), z_up=args.frame == "z-up")
+    elif kind == "URDF":
+        writer(
+            head, args.out, load_machine(args.head), z_up=args.frame == "z-up", joints=asb.joints
+        )
+    else:
+        raise InputError(
+            "--head",
+            str(args.head),
+            f"is a head as built: the {kind} export takes the drawing's "
+            "head only (the URDF takes the head as built)",
+        )
     note_legs(head)
     print(f"wrote the {kind} of head {head.name!r} ({args.frame} frame) to {args.out}")
     return 0

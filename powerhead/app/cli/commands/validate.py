@@ -6,7 +6,7 @@ import argparse
 from dataclasses import asdict
 
 from powerhead.app.cli.arguments import SEED, int_in
-from powerhead.app.cli.commands.common import add_head_option, load_head, print_json
+from powerhead.app.cli.commands.common import add_head_option, load_as_built_head, print_json
 from powerhead.app.cli.paths import input_file
 from powerhead.exceptions import InputError
 from powerhead.progress import progress_bar
@@ -45,7 +45,12 @@ def run(args: argparse.Namespace) -> int:
             raise InputError("--urdf", str(args.urdf), "give --urdf or --head, not both")
         ref = ReferenceModel.from_urdf(args.urdf)
     else:
-        ref = ReferenceModel.from_head(load_head(args))
+        asb = load_as_built_head(args)
+        ref = (
+            ReferenceModel.from_head(asb.head)
+            if asb.is_drawing()
+            else ReferenceModel.from_as_built(asb)
+        )
     with progress_bar(args.poses, "validate", quiet=args.quiet) as bar:
         result = cross_validate(ref, args.poses, args.seed, progress=bar.update)
     failures = result.failures()

@@ -1,0 +1,93 @@
+"""The exact check of a head as built: its own forward kinematics, then every Table 1 margin.
+
+The same decision as :class:`~powerhead.limits.checks.exact_check.ExactCheck`, on the geometry
+of :mod:`powerhead.robot.as_built`: the legs' readings ρ (what the controller measures) give the
+lengths ρ + leg_offset, the as-built forward kinematics
+(:func:`~powerhead.kinematics.as_built_model.forward_pose`) the pose, and
+:func:`~powerhead.constraints.margins.margins_of` the 22 margins, with the operating box's
+three. A sample is inside only when the forward kinematics converged in the working mode
+(θ < 75°) and every margin is >= 0; NaN or infinite readings are outside. It runs in numpy
+(vectorised over samples), not in the compiled kernels of the drawing's check.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from powerhead.chunks import CHUNK
+from powerhead.constraints.margins import margins_of
+from powerhead.kinematics.as_built_model import forward_pose, solution_of
+from powerhead.limits.checks.box import OperatingBox
+from powerhead.limits.checks.check import CheckResult, Judgement
+from powerhead.limits.checks.exact_check import (
+    EXACT_NAMES,
+    EXACT_UNIT_OF,
+    WORKING_MODE_THETA_MAX,
+    ExactMargins,
+)
+from powerhead.margin_rule import smallest_rows
+from powerhead.robot.as_built import AsBuiltHead
+
+
+@dataclass(frozen=True)
+class AsBuiltExactCheck:
+    """The exact check (readings in, see the module docstring) of a head as built."""
+
+    head: AsBuiltHead
+    box: OperatingBox = field(default_factory=OperatingBox)
+    name: str = "exact"
+
+    def margins(self, readings: ArrayLike) -> ExactMargins:
+        """Margins and decision of readings (N, 3), m; NaN rows where the FK failed."""
+        rho = np.atleast_2d(np.asarray(readings, dtype=float))
+        n = rho.shape[0]
+        values = np.full((len(EXACT_NAMES), n), np.nan)
+        conv = np.zeros(n, dtype=bool)
+        z, th, ps = (np.full(n, np.nan) for _ in range(3))
+        finite = np.isfinite(rho).all(axis=1)
+        for start in range(0, n, CHUNK):
+            sl = slice(start, min(start + CHUNK, n))
+            idx = np.flatnonzero(finite[sl]) + start
+            if idx.size == 0:
+                continue
+            pose = forward_pose(self.head, rho[idx])
+            sol = solution_of(self.head, pose)
+            ok = pose.converged & (sol.theta < WORKING_MODE_THETA_MAX)
+            rows = np.vstack(
+                [
+                    margins_of(self.head.head, sol).values,
+                    self.box.margins(sol.z_platform, sol.theta),
+                ]
+            )
+            values[:, idx] = np.where(ok, rows, np.nan)
+            conv[idx] = ok
+            z[idx], th[idx], ps[idx] = sol.z_platform, sol.theta, sol.psi
+        return ExactMargins(values, converged=conv, z_platform=z, theta=th, psi=ps)
+
+    def inside(self, q: ArrayLike) -> NDArray[np.bool_]:
+        """(N,) decision for readings ``q`` (N, 3), m."""
+        return self.margins(q).inside
+
+    def evaluate(self, q1: float, q2: float, q3: float) -> CheckResult:
+        """One sample's decision, its 25 margins (m or rad) and its pose."""
+        m = self.margins([[q1, q2, q3]])
+        if not m.converged[0]:
+            return CheckResult(False, False)
+        pose = {
+            "z_platform": float(m.z_platform[0]),
+            "theta": float(m.theta[0]),
+            "psi": float(m.psi[0]),
+        }
+        return CheckResult(bool(m.inside[0]), True, m.at(0), EXACT_UNIT_OF, pose)
+
+    def judge(
+        self, q1: float, q2: float, q3: float, rows: ArrayLike, probe: float = 0.0
+    ) -> Judgement:
+        """``evaluate`` of the sample and the summary of ``rows`` (no direction bits)."""
+        q = np.asarray(rows, dtype=float).reshape(-1, 3)
+        m = self.margins(q)
+        _, small = smallest_rows(m.values) if q.shape[0] else (None, np.empty(0))
+        return Judgement(self.evaluate(q1, q2, q3), (m.converged, m.inside, small), None)

@@ -1,0 +1,308 @@
+"""The head as built: its Newton IK and FK against the drawing's closed forms (1e-12 m) and
+against Pinocchio and yourdfpy on its own URDF, δ_i against Coal, its head file and URDF, its
+exact check, and the commands that take it."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from powerhead.app.cli import main
+from powerhead.calibration.parameters import leaned
+from powerhead.collision.coal_distance import CoalDelta
+from powerhead.constraints.margins import margins_of
+from powerhead.exceptions import HeadDescriptionError
+from powerhead.kinematics import as_built_model as abm
+from powerhead.kinematics.cross_validation import BOUNDS, cross_validate
+from powerhead.kinematics.forward import forward_kinematics
+from powerhead.kinematics.inverse import inverse_kinematics
+from powerhead.kinematics.reference import ReferenceModel
+from powerhead.limits.checks.as_built_check import AsBuiltExactCheck
+from powerhead.limits.checks.exact_check import ExactCheck
+from powerhead.robot import head_file
+from powerhead.robot.as_built import AsBuiltHead, JointGeometry, as_built, drawing_joints
+from powerhead.robot.head import Head
+from powerhead.robot.urdf_writer import urdf_string
+
+FIELDS = (
+    "q",
+    "z_platform",
+    "z_tool",
+    "theta",
+    "psi",
+    "leg_axes",
+    "a_points",
+    "b_points",
+    "platform_center",
+    "static_R_platform",
+    "tool_axis",
+    "tool_point",
+    "theta_i",
+    "alpha_i",
+    "beta_i",
+)
+
+
+def _rows(m: np.ndarray) -> tuple[tuple[float, float, float], ...]:
+    return tuple((float(x), float(y), float(z)) for x, y, z in m)
+
+
+def built(seed: int, size: float = 5e-4, turn: float = 2e-3) -> AsBuiltHead:
+    """The paper's head with every joint moved by up to ``size`` m and every axis leant by up to
+    ``turn`` rad."""
+    head = Head()
+    rng = np.random.default_rng(seed)
+    b, n, a, _, p, w = drawing_joints(head).arrays()
+    side = np.cross(n, [0.0, 0.0, 1.0])
+    up = np.cross(side, n)
+    joints = JointGeometry(
+        static_B=_rows(b + rng.uniform(-size, size, (3, 3))),  # type: ignore[arg-type]
+        static_n=_rows(leaned(n, side, up, *rng.uniform(-turn, turn, (2, 3)))),  # type: ignore[arg-type]
+        platform_A=_rows(a + rng.uniform(-size, size, (3, 3))),  # type: ignore[arg-type]
+        leg_offset=tuple(float(x) for x in rng.uniform(-3e-4, 3e-4, 3)),  # type: ignore[arg-type]
+        platform_P=tuple(float(x) for x in p + rng.uniform(-size, size, 3)),  # type: ignore[arg-type]
+        platform_w=tuple(  # type: ignore[arg-type]
+            float(x)
+            for x in leaned(
+                w[None], np.eye(3)[:1], np.eye(3)[1:2], *rng.uniform(-turn, turn, (2, 1))
+            )[0]
+        ),
+    )
+    return AsBuiltHead(head, joints)
+
+
+def poses(n: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    return (
+        rng.uniform(0.55, 0.80, n),
+        np.radians(rng.uniform(0.0, 40.0, n)),
+        rng.uniform(0.0, 2.0 * math.pi, n),
+    )
+
+
+def test_the_drawing_through_the_general_path_is_the_closed_form() -> None:
+    """The Newton IK and FK of the drawing's joints give Eq. (1)-(9) to 1e-12 m (and rad)."""
+    head = Head()
+    asb = as_built(head)
+    z, th, ps = poses(3000, 1)
+    pose = abm.inverse_pose(asb, z_platform=z, theta=th, psi=ps)
+    assert pose.converged.all()
+    general = abm.solution_of(asb, pose)
+    closed = inverse_kinematics(head, z_platform=z, theta=th, psi=ps)
+    for name in FIELDS:
+        err = np.abs(getattr(general, name) - getattr(closed, name)).max()
+        assert err <= 1e-12, (name, err)
+    fk = abm.forward_pose(asb, closed.q)
+    assert fk.converged.all()
+    assert np.abs(fk.tool_point - closed.tool_point).max() <= 1e-12
+    assert np.abs(fk.static_R_platform - closed.static_R_platform).max() <= 1e-12
+
+
+def test_the_newton_ik_solves_from_far_and_meets_the_closed_form() -> None:
+    """Started 5 mm and 2° away from the closed form, the drawing's Newton IK converges to it."""
+    head = Head()
+    asb = as_built(head)
+    z, th, ps = poses(500, 2)
+    closed = inverse_kinematics(head, z_platform=z, theta=th, psi=ps)
+    turn = abm.rotation_exp(np.full((500, 3), math.radians(2.0) / math.sqrt(3.0)))
+
+    def rows(legs: abm.LegState, p: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        f, jf = abm.plane_rows(asb, legs)
+        g, jg = abm.length_rows(legs, closed.q)
+        return np.concatenate([f, g], axis=1), np.concatenate([jf, jg], axis=1)
+
+    out = abm._newton(
+        asb, closed.tool_point + 5e-3, turn @ closed.static_R_platform, rows, np.ones(6), 1e-12
+    )
+    assert out.converged.all()
+    assert np.abs(out.tool_point - closed.tool_point).max() <= 1e-12
+
+
+@pytest.mark.parametrize("seed", [3, 4])
+def test_as_built_kinematics_match_pinocchio_and_yourdfpy(seed: int) -> None:
+    """IK, FK, joint angles and the URDF chain of a head as built against Pinocchio's
+    constrained solvers and yourdfpy, on its own URDF, to the cross-validation's bounds."""
+    asb = built(seed)
+    ref = ReferenceModel.from_as_built(asb)
+    result = cross_validate(ref, 12, seed)
+    assert result.passed, result
+    assert result.max_err_q_m <= 1e-12 and result.max_err_tool_m <= 1e-12
+    assert set(BOUNDS) <= set(vars(result))
+
+
+def test_the_as_built_ik_is_no_drawing() -> None:
+    """The head as built really differs: its legs at a pose are not the drawing's (tenths of a
+    mm), so a test that compares them can fail."""
+    asb = built(5)
+    z, th, ps = poses(50, 5)
+    general = abm.inverse_solution(asb, z_platform=z, theta=th, psi=ps)
+    closed = inverse_kinematics(asb.head, z_platform=z, theta=th, psi=ps)
+    gap = np.abs(general.q - closed.q).max()
+    assert 1e-5 < gap < 5e-3
+
+
+def test_as_built_delta_matches_coal() -> None:
+    """δ_i of the margins (segment to segment) against Coal's capsules placed by Pinocchio on
+    the as-built URDF."""
+    asb = built(6)
+    ref = ReferenceModel.from_as_built(asb)
+    coal_delta = CoalDelta(ref)
+    z, th, ps = poses(15, 6)
+    sol = abm.inverse_solution(asb, z_platform=z, theta=th, psi=ps)
+    margins = margins_of(asb.head, sol)
+    for k in range(15):
+        config = ref.inverse_tool(float(sol.z_tool[k]), float(th[k]), float(ps[k])).configuration
+        delta = coal_delta.delta(config)
+        ours = margins.values[18:21, k] + asb.head.limits.delta_min
+        assert np.abs(delta - ours).max() <= 1e-9
+
+
+def test_forward_kinematics_of_readings_adds_the_offsets() -> None:
+    asb = built(7)
+    z, th, ps = poses(40, 7)
+    sol = abm.inverse_solution(asb, z_platform=z, theta=th, psi=ps)
+    rho = abm.leg_readings(asb, sol)
+    assert np.allclose(rho + np.array(asb.joints.leg_offset), sol.q, rtol=0.0, atol=1e-15)
+    fk = abm.forward_pose(asb, rho)
+    assert fk.converged.all()
+    assert np.abs(fk.tool_point - sol.tool_point).max() <= 1e-12
+
+
+def test_unreachable_readings_are_not_converged() -> None:
+    asb = built(8)
+    fk = abm.forward_pose(asb, [[0.5, 0.9, 2.5], [0.7, 0.7, 0.7]])
+    assert not fk.converged[0] and fk.converged[1]
+
+
+def test_head_file_round_trip_and_refusals(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    asb = built(9)
+    text = head_file.dumps(asb.head, None, asb.joints)
+    assert head_file.loads_as_built(text) == asb
+    path = tmp_path / "built.toml"
+    head_file.save(asb.head, path, None, asb.joints)
+    assert head_file.load_as_built(path) == asb
+    with pytest.raises(HeadDescriptionError, match="head as built"):
+        head_file.load(path)
+    with pytest.raises(HeadDescriptionError, match="joints"):
+        head_file.loads(text)
+    # A drawing's file is its own head as built.
+    plain = head_file.dumps(Head())
+    assert head_file.loads_as_built(plain).is_drawing()
+    bad = text.replace("static_n = [[", "static_n = [[2.0, ", 1)
+    with pytest.raises(HeadDescriptionError, match=r"joints\.static_n\[0\]"):
+        head_file.loads_as_built(bad)
+    far = text.replace("leg_offset = [", "leg_offset = [0.2, ", 1).replace(", 0.2, ", ", ", 1)
+    with pytest.raises(HeadDescriptionError):
+        head_file.loads_as_built(far)
+
+
+def test_joint_geometry_refuses_what_is_no_head() -> None:
+    head = Head()
+    d = drawing_joints(head)
+    with pytest.raises(HeadDescriptionError, match="unit vector"):
+        JointGeometry(d.static_B, ((1.0, 0.1, 0.0), *d.static_n[1:]), d.platform_A)  # type: ignore[arg-type]
+    with pytest.raises(HeadDescriptionError, match="finite"):
+        JointGeometry(((math.nan, 0.0, 0.0), *d.static_B[1:]), d.static_n, d.platform_A)  # type: ignore[arg-type]
+    moved = ((0.0, -0.35, 0.0), *d.static_B[1:])
+    with pytest.raises(HeadDescriptionError, match="at most 0.05 m"):
+        AsBuiltHead(head, JointGeometry(moved, d.static_n, d.platform_A, platform_P=(0, 0, head.e)))  # type: ignore[arg-type]
+
+
+def test_as_built_urdf_keeps_the_geometry_and_the_drawing_is_unchanged() -> None:
+    asb = built(10)
+    text = urdf_string(asb.head, joints=asb.joints)
+    assert "<joints>" in text and repr(asb.joints.static_B[1][0]) in text
+    assert urdf_string(Head()) == urdf_string(Head(), joints=None)
+    assert "<joints>" not in urdf_string(Head())
+
+
+def test_as_built_exact_check_is_the_exact_check_on_the_drawing() -> None:
+    """On the drawing's joints, the as-built check decides as the compiled exact check and its
+    margins agree to 1e-9 (m, rad)."""
+    head = Head()
+    rng = np.random.default_rng(11)
+    q = rng.uniform(0.45, 0.9, (3000, 3))
+    ours = AsBuiltExactCheck(as_built(head))
+    theirs = ExactCheck(head)
+    assert (ours.inside(q) == theirs.inside(q)).all()
+    assert ours.inside(q).any() and not ours.inside(q).all()
+    m1, m2 = ours.margins(q), theirs.margins(q)
+    both = m1.converged & m2.converged
+    np.testing.assert_allclose(m1.values[:, both], m2.values[:, both], rtol=0.0, atol=1e-9)
+    assert not ours.inside([[math.nan, 0.6, 0.6]])[0]
+
+
+def test_as_built_exact_check_judges_the_head_as_built() -> None:
+    """Readings of feasible poses of the head as built are inside, their margins those of its
+    IK; the drawing's check on the same readings disagrees somewhere near the limits."""
+    asb = built(12)
+    z, th, ps = poses(2000, 12)
+    sol = abm.inverse_solution(asb, z_platform=z, theta=th, psi=ps)
+    truth = margins_of(asb.head, sol)
+    rho = abm.leg_readings(asb, sol)
+    check = AsBuiltExactCheck(asb)
+    m = check.margins(rho)
+    assert np.abs(m.values[:22] - truth.values).max() <= 1e-9
+    assert (check.inside(rho) == truth.feasible()).all()
+    assert truth.feasible().any()
+    result = check.evaluate(*rho[0])
+    assert result.converged and result.inside == bool(truth.feasible()[0])
+
+
+def test_commands_take_the_head_as_built(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    asb = built(13)
+    path = tmp_path / "built.toml"
+    head_file.save(asb.head, path, None, asb.joints)
+    sol = abm.inverse_solution(
+        asb, z_tool=np.array([1.1687]), theta=np.array([0.3]), psi=np.array([0.5])
+    )
+    rho = abm.leg_readings(asb, sol)[0]
+    assert (
+        main(
+            [
+                "ik",
+                "--head",
+                str(path),
+                "--z-tool",
+                "1.1687",
+                "--theta-deg",
+                str(math.degrees(0.3)),
+                "--psi-deg",
+                str(math.degrees(0.5)),
+                "--json",
+            ]
+        )
+        == 0
+    )
+    out = capsys.readouterr().out
+    assert f"{float(rho[0])!r}"[:10] in out and '"as_built": true' in out
+    assert main(["fk", "--head", str(path), "--q", *map(repr, rho.tolist()), "--json"]) == 0
+    fk = json.loads(capsys.readouterr().out)
+    assert abs(fk["z_tool"] - 1.1687) <= 1e-12 and fk["converged"]
+    verdict = main(["check", "--head", str(path), "--q", *map(repr, rho.tolist())])
+    assert verdict == (0 if margins_of(asb.head, sol).feasible()[0] else 1)
+    capsys.readouterr()
+    assert (
+        main(
+            ["check", "--head", str(path), "--q", *map(repr, rho.tolist()), "--method", "certified"]
+        )
+        == 2
+    )
+    assert "takes --method exact" in capsys.readouterr().err
+    assert main(["report", "--head", str(path), "--out", str(tmp_path / "r")]) == 2
+    assert "head as built" in capsys.readouterr().err
+    assert main(["urdf", "--head", str(path), "--out", str(tmp_path / "b.urdf")]) == 0
+    assert "<joints>" in (tmp_path / "b.urdf").read_text(encoding="utf-8")
+    assert main(["validate", "--head", str(path), "--poses", "5", "--quiet"]) == 0
+    assert "PASSED" in capsys.readouterr().out
+
+
+def test_drawing_fk_is_unchanged_for_a_plain_head_file(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    path = tmp_path / "plain.toml"
+    head_file.save(Head(), path)
+    assert main(["fk", "--head", str(path), "--q", "0.6269", "0.8121", "0.8123", "--json"]) == 0
+    fk = forward_kinematics(Head(), [0.6269, 0.8121, 0.8123])
+    assert f"{float(fk.z_platform[0])!r}"[:12] in capsys.readouterr().out
