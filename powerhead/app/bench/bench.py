@@ -71,6 +71,8 @@ TARGETS: list[tuple[str, str, float, str]] = [
     ("proof_s", "<=", 300.0, "s, paper box's check derived and proven (full run only)"),
     ("proof_peak_mb", "<=", 2000.0, "MB, that derivation's peak"),
     ("nc_cli_1e5_lines_out_s", "<=", 3.0, "s, `powerhead nc --out` on 1e5 lines, warm"),
+    ("calibration_40_s", "<=", 10.0, "s, calibrate from 40 measurements"),
+    ("calibration_400_s", "<=", 60.0, "s, calibrate from 400 measurements"),
 ]
 
 
@@ -353,6 +355,25 @@ def nc_cli_seconds(lines: int, out: bool, repeat: int, warm: bool = True) -> flo
     return best
 
 
+def calibration_timing(count: int, seed: int = 5) -> float:
+    """Seconds of :func:`~powerhead.calibration.identification.calibrate` on ``count``
+    simulated measurements (a head with the acceptance's build errors, 10 um noise) at feasible
+    poses of the plan's candidates."""
+    from powerhead.calibration import identification, plan, simulation
+    from powerhead.robot.as_built import as_built
+
+    head = Head()
+    rng = np.random.default_rng(seed)
+    truth, tracker = simulation.built_with_errors(head, simulation.BuildErrors(), rng)
+    machine = plan.Machine()
+    settings = plan.PlanSettings(candidates=count, seed=seed)
+    world = plan.candidate_poses(as_built(head), machine, settings)[:count]
+    z, th, ps = plan._world_poses(machine, world)
+    rho = simulation.commanded_readings(head, z, th, ps)
+    meas = simulation.simulated_measurements(truth, tracker, rho, 10e-6, rng)
+    return best_seconds(lambda: identification.calibrate(head, meas), 1)
+
+
 def run_bench(quick: bool = False, tiny: bool = False) -> dict[str, Any]:
     """Every figure of the table (see TARGETS), plus scaling."""
     head = Head()
@@ -417,6 +438,9 @@ def run_bench(quick: bool = False, tiny: bool = False) -> dict[str, Any]:
     # The program's header is 3 lines: 7 moves make a 10-line program.
     res["nc_cli_10_lines_s"] = nc_cli_seconds(7, False, 1 if tiny else 3, warm=not tiny)
     res["nc_cli_1e5_lines_out_s"] = nc_cli_seconds(100 if tiny else 100_000, True, 1, not tiny)
+
+    res["calibration_40_s"] = calibration_timing(40)
+    res["calibration_400_s"] = calibration_timing(40 if tiny else 400)
 
     # Scaling with N (IK, FK, exact) and with the workspace resolution.
     sizes = (
