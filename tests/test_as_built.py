@@ -207,7 +207,7 @@ def test_joint_geometry_refuses_what_is_no_head() -> None:
     with pytest.raises(HeadDescriptionError, match="finite"):
         JointGeometry(((math.nan, 0.0, 0.0), *d.static_B[1:]), d.static_n, d.platform_A)  # type: ignore[arg-type]
     moved = ((0.0, -0.35, 0.0), *d.static_B[1:])
-    with pytest.raises(HeadDescriptionError, match="at most 0.05 m"):
+    with pytest.raises(HeadDescriptionError, match=r"at most 0\.05 m"):
         AsBuiltHead(head, JointGeometry(moved, d.static_n, d.platform_A, platform_P=(0, 0, head.e)))  # type: ignore[arg-type]
 
 
