@@ -25,6 +25,7 @@ is left, at most ``max_outlier_share`` of them.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -61,7 +62,7 @@ from powerhead.kinematics.as_built_model import (
     rotation_exp,
     skew,
 )
-from powerhead.robot.as_built import AsBuiltHead, as_built
+from powerhead.robot.as_built import MAX_DEVIATION, AsBuiltHead, as_built
 from powerhead.robot.head import Head
 from powerhead.types import FloatArray
 
@@ -324,6 +325,7 @@ def _fit(
     assert jac is not None
     cost = float(res @ res)
     it = 0
+    done = False
     while it < settings.max_iterations:
         it += 1
         sub = jac[:, free]
@@ -352,6 +354,7 @@ def _fit(
                 break
             step_seen = 0.5 * step_seen
         if not accepted:
+            done = True  # no step lowers the cost: a minimum, to rounding
             break
         gain = cost - cost_t
         values = trial
@@ -359,7 +362,15 @@ def _fit(
         assert jac is not None
         cost = float(res @ res)
         if gain <= 1e-13 * cost + 1e-20 or float(np.abs(step_seen * norms[seen]).max()) < 1e-13:
+            done = True
             break
+    if not done:
+        raise ConvergenceError(
+            f"the calibration's least squares after {settings.max_iterations} steps (weighted "
+            "residual shown; check the measurements' units and frame)",
+            math.sqrt(cost / max(res.size, 1)) * settings.point_sigma,
+            settings.point_sigma,
+        )
     return _Fit(values, cost, it, jac, res)
 
 
@@ -420,6 +431,17 @@ def calibrate(
         raise InputError(
             "measurements", meas.count, "are too few: a calibration needs at least 9 (40 or more)"
         )
+    lim = drawing.limits
+    slop = MAX_DEVIATION  # the most a leg's offset may be
+    outside = (meas.readings < lim.q_min - slop) | (meas.readings > lim.q_max + slop)
+    if outside.any():
+        k, i = (int(x) for x in np.argwhere(outside)[0])
+        raise InputError(
+            f"measurement on line {meas.lines[k]}: rho{i + 1}",
+            round(float(meas.readings[k, i]), 6),
+            f"m is outside the stroke [{lim.q_min:g}, {lim.q_max:g}] m (±{slop:g} m for the "
+            "offsets): check the units",
+        )
     nominal = forward_pose(as_built(drawing), meas.readings)
     if not nominal.converged.all():
         k = int(np.flatnonzero(~nominal.converged)[0])
@@ -440,8 +462,18 @@ def calibrate(
         fit = _fit(drawing, meas.subset(used), values0, all_free, settings)
         residual = _point_residuals(drawing, fit.values, meas)
         new = used & _outliers(residual, used, meas.count, settings)
-        if not new.any() or int((~used).sum() + new.sum()) > limit:
+        if not new.any():
             break
+        if int((~used).sum() + new.sum()) > limit:
+            worst = np.argsort(-np.where(used, residual, -np.inf))[:3]
+            lines = ", ".join(f"{meas.lines[k]} ({residual[k] * 1e6:.0f} um)" for k in worst)
+            raise InputError(
+                "measurements",
+                int((~used).sum() + new.sum()),
+                f"look like outliers, over {100 * settings.max_outlier_share:g} % of "
+                f"{meas.count}: the data do not fit one head (the worst lines: {lines}); check "
+                "the units, the columns' order and that one instrument frame holds throughout",
+            )
         used &= ~new
     sub = meas.subset(used)
     fit = _fit(drawing, sub, values0, all_free, settings)
@@ -483,8 +515,10 @@ def calibrate(
             identified[PARAMETER_NAMES.index(name)] = False
     sigma = np.where(identified, sigma, np.nan)
     joints = joints_of(drawing, fit.values)
+    name = drawing.name if drawing.name.endswith("(calibrated)") else f"{drawing.name} (calibrated)"
+    named = dataclasses.replace(drawing, name=name) if len(name) <= 200 else drawing
     return CalibrationResult(
-        head=AsBuiltHead(drawing, joints),
+        head=AsBuiltHead(named, joints),
         static_T_tracker=tracker_of(fit.values),
         values=fit.values,
         sigma=sigma,

@@ -248,7 +248,8 @@ def _as_readings(name: str, value: ArrayLike) -> FloatArray:
 def forward_pose(
     asb: AsBuiltHead, readings: ArrayLike, *, tol: float = AS_BUILT_TOLERANCE
 ) -> AsBuiltPose:
-    """The poses of leg readings ρ (N, 3) or (3,), m: lengths q_i = ρ_i + leg_offset_i."""
+    """The poses of leg readings ρ (N, 3) or (3,), m: lengths q_i = ρ_i + leg_offset_i
+    (a length that is not positive has no pose: not converged)."""
     rho = _as_readings("readings", readings)
     q = rho + asb.joints.arrays()[3][None, :]
     drawing = forward_kinematics_numpy(asb.head, np.maximum(q, 1e-3))
@@ -273,7 +274,17 @@ def forward_pose(
             [jf, jg / (2.0 * q)[:, :, None]], axis=1
         )
 
-    return _newton(asb, p, r, rows, scale, tol)
+    pose = _newton(asb, p, r, rows, scale, tol)
+    # A leg is a positive length: |L_i|² = q_i² also holds for −q_i, which is no leg.
+    positive = (q > 0.0).all(axis=1)
+    return AsBuiltPose(
+        pose.tool_point,
+        pose.static_R_platform,
+        pose.q,
+        pose.converged & positive,
+        np.where(positive, pose.residual, np.inf),
+        pose.iterations,
+    )
 
 
 def solution_of(asb: AsBuiltHead, pose: AsBuiltPose) -> InverseSolution:
@@ -351,3 +362,8 @@ def inverse_solution(asb: AsBuiltHead, **pose: ArrayLike) -> InverseSolution:
 def leg_readings(asb: AsBuiltHead, sol: InverseSolution) -> FloatArray:
     """The readings ρ_i = q_i − leg_offset_i (N, 3), m, of a solution's leg lengths."""
     return sol.q - asb.joints.arrays()[3][None, :]
+
+
+#: The names the public API gives these (``powerhead.inverse_as_built``, ...).
+inverse_as_built = inverse_solution
+forward_as_built = forward_pose

@@ -23,6 +23,12 @@ from typing import TYPE_CHECKING, Any
 # powerhead`` and the CLI start fast.
 if TYPE_CHECKING:
     from powerhead.app.external.nc_check import check_nc_file as check_nc_file
+    from powerhead.calibration.identification import CalibrationResult as CalibrationResult
+    from powerhead.calibration.identification import calibrate as calibrate
+    from powerhead.calibration.measurements import Measurements as Measurements
+    from powerhead.calibration.measurements import read_measurements as read_measurements
+    from powerhead.calibration.plan import MeasurementPlan as MeasurementPlan
+    from powerhead.calibration.plan import plan_measurements as plan_measurements
     from powerhead.constraints.margins import MARGIN_NAMES as MARGIN_NAMES
     from powerhead.constraints.margins import Margins as Margins
     from powerhead.constraints.margins import constraint_margins as constraint_margins
@@ -37,6 +43,8 @@ if TYPE_CHECKING:
     from powerhead.exceptions import UnreachableError as UnreachableError
     from powerhead.exceptions import UrdfError as UrdfError
     from powerhead.exceptions import UserInputError as UserInputError
+    from powerhead.kinematics.as_built_model import forward_as_built as forward_as_built
+    from powerhead.kinematics.as_built_model import inverse_as_built as inverse_as_built
     from powerhead.kinematics.attitude import attitude_from_nutation as attitude_from_nutation
     from powerhead.kinematics.attitude import nutation_from_attitude as nutation_from_attitude
     from powerhead.kinematics.attitude import tool_axis as tool_axis
@@ -51,6 +59,7 @@ if TYPE_CHECKING:
     from powerhead.kinematics.jacobian import leg_jacobian as leg_jacobian
     from powerhead.kinematics.machine_kinematics import machine_forward as machine_forward
     from powerhead.kinematics.machine_kinematics import machine_inverse as machine_inverse
+    from powerhead.limits.checks.as_built_check import AsBuiltExactCheck as AsBuiltExactCheck
     from powerhead.limits.checks.box import PAPER_BOX as PAPER_BOX
     from powerhead.limits.checks.box import OperatingBox as OperatingBox
     from powerhead.limits.checks.certified_check import CertifiedCheck as CertifiedCheck
@@ -75,11 +84,14 @@ if TYPE_CHECKING:
     from powerhead.limits.paths.replay import replay as replay
     from powerhead.limits.stores.check_store import certified_check_for as certified_check_for
     from powerhead.limits.stores.check_store import check_for as check_for
+    from powerhead.robot.as_built import AsBuiltHead as AsBuiltHead
+    from powerhead.robot.as_built import JointGeometry as JointGeometry
     from powerhead.robot.bodies import CollisionSizes as CollisionSizes
     from powerhead.robot.head import Head as Head
     from powerhead.robot.head import Limits as Limits
     from powerhead.robot.head import paper_head as paper_head
     from powerhead.robot.head_file import dump_head as dump_head
+    from powerhead.robot.head_file import load_as_built as load_as_built
     from powerhead.robot.head_file import load_head as load_head
     from powerhead.robot.head_file import load_machine as load_machine
     from powerhead.robot.head_file import parse_head as parse_head

@@ -165,6 +165,12 @@ class CertificationError(UserInputError):
         super().__init__(reason)
 
 
+class FitFailed(InternalError, RuntimeError):
+    """The linear programme of a certified check's fit could not be solved (HiGHS's simplex
+    and its interior point both failed): powerhead's numerics failed, not the head, so it is
+    never cached as the head's failure."""
+
+
 class ProofStopped(CertificationError, SetupError):
     """A certified check's derivation stopped at its time or memory limit: not a property of the
     head (another try with more time may prove it), so it is never cached as a failure."""

@@ -257,7 +257,9 @@ def _in_file(path: Path, exc: HeadDescriptionError) -> HeadDescriptionError:
 
 
 #: The commands that take a head as built (a head file with ``[joints]``).
-AS_BUILT_COMMANDS = "calibrate, ik, fk, check --method exact, urdf and validate"
+AS_BUILT_COMMANDS = (
+    "calibrate, ik, fk, check --method exact, export-check --method exact, urdf and validate"
+)
 
 
 def load(path: str | Path) -> Head:

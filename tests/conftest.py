@@ -41,16 +41,17 @@ def random_poses() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return z, theta, psi
 
 
-def compile_c_check(tmp_path: Path, source: str) -> Path:
-    """Build a generated check with a main that reads (q1, q2, q3) doubles and prints 0/1."""
+def compile_c_check(tmp_path: Path, source: str, function: str = "powerhead_check") -> Path:
+    """Build a generated check with a main that reads (q1, q2, q3) doubles and prints 0/1 of
+    ``function``."""
     gcc = shutil.which("gcc")
     assert gcc, "gcc is required for the controller-code test"
     (tmp_path / "check.c").write_text(source)
     (tmp_path / "main.c").write_text(
         "#include <stdio.h>\n"
-        "int powerhead_check(double, double, double);\n"
+        f"int {function}(double, double, double);\n"
         "int main(void) { double q[3];\n"
-        "  while (fread(q, sizeof(double), 3, stdin) == 3) putchar('0' + powerhead_check(q[0], q[1], q[2]));\n"
+        f"  while (fread(q, sizeof(double), 3, stdin) == 3) putchar('0' + {function}(q[0], q[1], q[2]));\n"
         "  return 0; }\n"
     )
     exe = tmp_path / "check"

@@ -306,3 +306,93 @@ def test_drawing_fk_is_unchanged_for_a_plain_head_file(tmp_path, capsys) -> None
     assert main(["fk", "--head", str(path), "--q", "0.6269", "0.8121", "0.8123", "--json"]) == 0
     fk = forward_kinematics(Head(), [0.6269, 0.8121, 0.8123])
     assert f"{float(fk.z_platform[0])!r}"[:12] in capsys.readouterr().out
+
+
+def _readings(asb: AsBuiltHead, n: int, seed: int) -> np.ndarray:
+    """Readings of random poses, random readings over the stroke, pairs bisected to within
+    1e-10 m of the exact check's boundary, and NaN rows."""
+    rng = np.random.default_rng(seed)
+    z, th, ps = poses(n, seed)
+    rho = abm.leg_readings(asb, abm.inverse_solution(asb, z_platform=z, theta=th, psi=ps))
+    lim = asb.head.limits
+    rand = rng.uniform(lim.q_min - 0.01, lim.q_max + 0.01, (n, 3))
+    check = AsBuiltExactCheck(asb)
+    both = np.vstack([rho, rand])
+    ins = check.margins(both).inside
+    a, b = both[ins][: n // 4], both[~ins][: n // 4]
+    m = min(len(a), len(b))
+    a, b = a[:m], b[:m]
+    for _ in range(32):
+        mid = 0.5 * (a + b)
+        now = check.margins(mid).inside
+        a = np.where(now[:, None], mid, a)
+        b = np.where(now[:, None], b, mid)
+    nan = np.array([[math.nan, 0.6, 0.6], [0.6, math.inf, 0.6], [0.6, 0.6, -1.0]])
+    return np.vstack([both, a, b, nan])
+
+
+def test_compiled_as_built_check_is_the_numpy_reference() -> None:
+    """The kernel (the C export's source) against the numpy reference: margins to 1e-9 (m,
+    rad), the same FK failures, the same decisions wherever no margin is within 1e-9 of 0."""
+    asb = built(14)
+    check = AsBuiltExactCheck(asb)
+    rho = _readings(asb, 1500, 14)
+    inside, values = check.compiled_margins(rho)
+    ref = check.margins(rho)
+    solved = np.isfinite(values[0])
+    assert (solved == ref.converged).all()
+    np.testing.assert_allclose(values[:, solved], ref.values[:, solved], rtol=0.0, atol=1e-9)
+    near = np.any(np.abs(np.nan_to_num(ref.values, nan=1.0)) < 1e-9, axis=0)
+    assert (inside == ref.inside)[~near].all()
+    assert inside.any() and not inside.all()
+    assert not inside[-3:].any()
+
+
+def test_as_built_c_export_decides_as_python(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """export-check --lang c of a head as built, built with gcc -std=c99, decides as the
+    compiled Python on random readings and on readings within 1e-10 m of its boundary; Structured
+    Text, JSON and the certified check are refused."""
+    from conftest import compile_c_check, run_c_check
+
+    from powerhead.limits.controller.core_files import as_built_check_c
+
+    asb = built(15)
+    check = AsBuiltExactCheck(asb)
+    rho = _readings(asb, 1500, 15)
+    exe = compile_c_check(tmp_path, as_built_check_c(asb), "powerhead_check_as_built")
+    got = run_c_check(exe, rho)
+    want = check.inside(rho)
+    assert (got == want).all(), int((got != want).sum())
+    assert want.any() and not want.all()
+    path = tmp_path / "built.toml"
+    head_file.save(asb.head, path, None, asb.joints)
+    out = tmp_path / "check.c"
+    assert (
+        main(
+            [
+                "export-check",
+                "--head",
+                str(path),
+                "--lang",
+                "c",
+                "--method",
+                "exact",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    assert "powerhead_check_as_built" in out.read_text(encoding="utf-8")
+    base = ["export-check", "--head", str(path), "--out", str(out)]
+    assert main([*base, "--lang", "st", "--method", "exact"]) == 2
+    assert main([*base, "--lang", "json", "--method", "exact"]) == 2
+    assert main([*base, "--lang", "c", "--method", "certified"]) == 2
+
+
+def test_a_negative_length_has_no_pose() -> None:
+    """|L|² = q² holds for −q too: a reading whose length is negative is not solved."""
+    asb = built(17)
+    fk = abm.forward_pose(asb, [[0.6, 0.6, -1.0], [0.6, 0.6, 1e-300 - 2e-4]])
+    assert not fk.converged.any()
+    assert not AsBuiltExactCheck(asb).margins([[0.6, 0.6, -1.0]]).converged[0]

@@ -271,3 +271,16 @@ def test_the_shipped_data_set_is_what_its_script_makes(
         a = head_file.load_as_built(root / "calibration" / name).joints.arrays()
         b = head_file.load_as_built(tmp_path / name).joints.arrays()
         assert max(float(np.abs(x - y).max()) for x, y in zip(a, b, strict=True)) <= 1e-9
+
+
+def test_data_that_fit_no_head_are_refused() -> None:
+    """A quarter of the points off by a millimetre: no head explains them, and the calibration
+    says so instead of fitting a compromise."""
+    head = Head()
+    rng = np.random.default_rng(71)
+    truth, tracker = sim.built_with_errors(head, sim.BuildErrors(), rng)
+    meas = sim.simulated_measurements(truth, tracker, planned().readings, NOISE, rng)
+    points = meas.points.copy()
+    points[::4] += rng.normal(0.0, 1e-3, points[::4].shape)
+    with pytest.raises(InputError, match="look like outliers"):
+        idf.calibrate(head, me.Measurements(meas.readings, points))

@@ -328,3 +328,33 @@ def test_a_fit_the_simplex_cannot_solve_is_solved_by_the_interior_point() -> Non
     exact = ExactCheck(head, box).inside(q)
     accepted = check.inside(q)
     assert accepted.any() and (accepted & ~exact).sum() <= 0.01 * accepted.sum()
+
+
+def test_a_fit_no_solver_can_solve_is_a_defect_never_cached(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """When both HiGHS methods fail on the tables' programme (injected here: no head is known
+    to do it), the derivation reports powerhead's defect (exit 70), not "no check for this
+    head", and caches nothing: the next call tries again."""
+    from types import SimpleNamespace
+
+    from powerhead.exceptions import FitFailed, InternalError
+    from powerhead.limits.certificate import fit as fit_module
+    from powerhead.limits.stores.check_store import certified_check_for
+
+    calls: list[str] = []
+
+    def failing(*args: object, method: str = "highs", **kwargs: object) -> SimpleNamespace:
+        calls.append(method)
+        return SimpleNamespace(success=False, status=4, message="injected numerical failure")
+
+    monkeypatch.setattr(fit_module, "linprog", failing)
+    monkeypatch.setenv("POWERHEAD_CACHE", str(tmp_path))
+    head = replace(Head(), name="lp-fails", a=0.23)
+    box = OperatingBox(0.62, 0.76, np.radians(30.0))
+    for _ in range(2):
+        with pytest.raises(FitFailed, match="not a property of the head") as info:
+            certified_check_for(head, box, max_seconds=120.0)
+        assert isinstance(info.value, InternalError) and "cached" not in str(info.value)
+    assert calls == ["highs", "highs-ipm"] * 2
+    assert not list(tmp_path.glob("certified_*.json"))

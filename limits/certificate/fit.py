@@ -24,7 +24,7 @@ import numpy as np
 import scipy.sparse as sp  # type: ignore[import-untyped]
 from scipy.optimize import linprog  # type: ignore[import-untyped]
 
-from powerhead.exceptions import CertificationError, ProofStopped
+from powerhead.exceptions import CertificationError, FitFailed, ProofStopped
 from powerhead.limits.checks.box import OperatingBox
 from powerhead.limits.checks.certified_check import CertifiedCheck
 from powerhead.limits.checks.exact_check import ExactCheck
@@ -309,7 +309,10 @@ def fit_check(head: Head, bd: Boundary, slack: float | FloatArray) -> CertifiedC
         if res.success or res.status != 4:
             break
     if not res.success:
-        raise CertificationError(f"head {head.name!r}: the tables' fit failed ({res.message})")
+        raise FitFailed(
+            f"head {head.name!r}: the tables' linear programme failed in HiGHS's simplex and "
+            f"interior point ({res.message}): a defect to report, not a property of the head"
+        )
     outer, inner = res.x[:nodes], res.x[nodes:]
     shape = (bd.n_s + 1, bd.n_c + 1)
     lim = head.limits

@@ -6,13 +6,17 @@ lengths ρ + leg_offset, the as-built forward kinematics
 (:func:`~powerhead.kinematics.as_built_model.forward_pose`) the pose, and
 :func:`~powerhead.constraints.margins.margins_of` the 22 margins, with the operating box's
 three. A sample is inside only when the forward kinematics converged in the working mode
-(θ < 75°) and every margin is >= 0; NaN or infinite readings are outside. It runs in numpy
-(vectorised over samples), not in the compiled kernels of the drawing's check.
+(θ < 75°) and every margin is >= 0; NaN or infinite readings are outside.
+
+``margins`` is the numpy reference; ``inside``, ``evaluate`` and ``compiled_margins`` run the
+compiled kernel (:mod:`powerhead.limits.checks.as_built_kernel`, the source of the C export),
+which the tests hold to it.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -30,6 +34,7 @@ from powerhead.limits.checks.exact_check import (
 )
 from powerhead.margin_rule import smallest_rows
 from powerhead.robot.as_built import AsBuiltHead
+from powerhead.types import FloatArray
 
 
 @dataclass(frozen=True)
@@ -67,12 +72,30 @@ class AsBuiltExactCheck:
             z[idx], th[idx], ps[idx] = sol.z_platform, sol.theta, sol.psi
         return ExactMargins(values, converged=conv, z_platform=z, theta=th, psi=ps)
 
+    @cached_property
+    def _params(self) -> FloatArray:
+        from powerhead.limits.checks.as_built_kernel import as_built_params
+
+        return as_built_params(self.head, self.box, float(WORKING_MODE_THETA_MAX))
+
+    def compiled_margins(self, q: ArrayLike) -> tuple[NDArray[np.bool_], FloatArray]:
+        """(inside (N,), margins (25, N), NaN where the FK failed) of readings (N, 3), m, by
+        the compiled kernel on both cores."""
+        from powerhead.limits.checks.as_built_kernel import ab_exact_batch
+
+        rho = np.ascontiguousarray(np.atleast_2d(np.asarray(q, dtype=float)))
+        inside = np.empty(rho.shape[0], dtype=np.bool_)
+        values = np.empty((len(EXACT_NAMES), rho.shape[0]))
+        ab_exact_batch(self._params, rho, inside, values)
+        return inside, values
+
     def inside(self, q: ArrayLike) -> NDArray[np.bool_]:
-        """(N,) decision for readings ``q`` (N, 3), m."""
-        return self.margins(q).inside
+        """(N,) decision for readings ``q`` (N, 3), m, by the compiled kernel."""
+        return self.compiled_margins(q)[0]
 
     def evaluate(self, q1: float, q2: float, q3: float) -> CheckResult:
-        """One sample's decision, its 25 margins (m or rad) and its pose."""
+        """One sample's decision, its 25 margins (m or rad) and its pose (the numpy
+        reference, whose decisions the kernel's equal)."""
         m = self.margins([[q1, q2, q3]])
         if not m.converged[0]:
             return CheckResult(False, False)

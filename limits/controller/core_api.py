@@ -17,8 +17,10 @@ from __future__ import annotations
 import numpy as np
 
 from powerhead.kernels import kernel
+from powerhead.limits.checks.as_built_kernel import N_AB_STATE, ab_exact_decide
 from powerhead.limits.checks.exact_kernel import (
     N_FK,
+    N_MARGINS,
     N_OUT,
     N_WORK,
     decide_pose,
@@ -65,6 +67,16 @@ def powerhead_check_exact(p, q1, q2, q3):  # type: ignore[no-untyped-def]
     wk = np.empty(N_WORK)
     x = np.empty(N_FK)
     return exact_decide(p, q1, q2, q3, wk, x)
+
+
+@kernel(cache=True, error_model="numpy")
+def powerhead_check_as_built(p, r1, r2, r3):  # type: ignore[no-untyped-def]
+    """The exact check of a head as built (``p``: :func:`~powerhead.limits.checks.as_built_kernel.as_built_params`)
+    from the legs' readings r1..r3 (m): 1 inside, 0 outside, NaN or not converged."""
+    x = np.empty(N_FK)
+    s = np.empty(N_AB_STATE)
+    out = np.empty(N_MARGINS)
+    return ab_exact_decide(p, r1, r2, r3, x, s, out)
 
 
 @kernel(cache=True, error_model="numpy")

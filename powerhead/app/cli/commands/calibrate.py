@@ -5,12 +5,13 @@ from __future__ import annotations
 
 import argparse
 import math
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
 from powerhead._atomic import write_text_atomic
-from powerhead.app.cli.arguments import SEED, int_in
+from powerhead.app.cli.arguments import SEED, float_in, int_in
 from powerhead.app.cli.commands.common import add_head_option, load_as_built_head, print_json
 from powerhead.app.cli.paths import input_file, output_dir, output_file
 from powerhead.app.files.json_io import write_json
@@ -53,7 +54,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     )
     p.add_argument(
         "--noise-um",
-        type=float,
+        type=float_in(0.0, 1e4, low_open=True),
         default=10.0,
         metavar="UM",
         help="the instrument's standard deviation per coordinate, um (weights, and the plan's "
@@ -78,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("MEASUREMENTS.csv", None, "give the measurements, or --plan N")
     if args.out is None:
         raise InputError("--out", None, "name the calibrated head file to write (TOML)")
-    out = output_file(args.out)
+    out = _path(output_file, args.out)
     asb = load_as_built_head(args)
     meas = read_measurements(args.measurements)
     sigma = args.noise_um * 1e-6
@@ -118,10 +119,18 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _path(kind: Callable[[str], Path], text: str) -> Path:
+    """``--out`` checked as ``kind`` (a file or a folder) says; InputError when it cannot be."""
+    try:
+        return kind(text)
+    except argparse.ArgumentTypeError as exc:
+        raise InputError("--out", text, str(exc).split(": ", 1)[-1]) from None
+
+
 def _plan(args: argparse.Namespace) -> int:
     if args.out is None:
         raise InputError("--out", None, "name the folder for plan.csv and plan.ngc")
-    folder = output_dir(args.out)
+    folder = _path(output_dir, args.out)
     asb = load_as_built_head(args)
     machine = head_file.load_machine(args.head)
     settings = PlanSettings(axes=args.axes, seed=args.seed)

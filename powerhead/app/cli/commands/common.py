@@ -83,7 +83,34 @@ def load_as_built_head(args: argparse.Namespace) -> AsBuiltHead:
     drawing), or the paper's."""
     if args.head is None:
         return as_built(Head())
-    return head_file.load_as_built(args.head)
+    asb = head_file.load_as_built(args.head)
+    if not asb.is_drawing():
+        _require_assembly(asb, str(args.head))
+    return asb
+
+
+def _require_assembly(asb: AsBuiltHead, where: str) -> None:
+    """HeadDescriptionError unless the joints of a head as built assemble at the drawing's
+    home pose (level, legs near mid-stroke): joints that no pose of the head can hold are no
+    head, and every solver would fail on them later."""
+    import numpy as np
+
+    from powerhead.exceptions import HeadDescriptionError
+    from powerhead.kinematics.as_built_model import inverse_pose
+    from powerhead.robot.bodies import home_state
+
+    home = home_state(asb.head)
+    pose = inverse_pose(
+        asb, z_platform=np.array([home.z_platform]), theta=np.zeros(1), psi=np.zeros(1)
+    )
+    if not pose.converged[0]:
+        raise HeadDescriptionError(
+            "joints",
+            None,
+            f"the joints of {where} do not assemble at the home pose (level, z_platform = "
+            f"{home.z_platform:.4f} m; residual {float(pose.residual[0]):.3g} m): check the "
+            "vectors' frames and units (m)",
+        )
 
 
 def add_pose_options(parser: argparse.ArgumentParser) -> None:

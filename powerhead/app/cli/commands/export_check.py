@@ -11,12 +11,13 @@ from powerhead.app.cli.commands.common import (
     add_head_option,
     add_time_budget_option,
     box_from_args,
-    load_head,
+    load_as_built_head,
 )
 from powerhead.app.cli.paths import output_file
 from powerhead.exceptions import InputError
 from powerhead.limits.checks.paper_check import PaperCheck
 from powerhead.limits.controller.core_files import (
+    as_built_check_c,
     certified_check_c,
     certified_check_st,
     exact_check_c,
@@ -48,8 +49,21 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
 
 def run(args: argparse.Namespace) -> int:
-    head = load_head(args)
+    asb = load_as_built_head(args)
+    head = asb.head
     box = box_from_args(args)
+    if not asb.is_drawing():
+        if args.method != "exact" or args.lang != "c":
+            raise InputError(
+                "--head",
+                str(args.head),
+                "is a head as built: export-check writes its exact check in C (--method exact "
+                "--lang c); the paper's and the certified checks, and the Structured Text, are "
+                "derived for a drawing's head",
+            )
+        write_text_atomic(args.out, as_built_check_c(asb, box))
+        print(f"wrote the exact check of the head as built {head.name!r} as C to {args.out}")
+        return 0
     if args.lang == "json":
         if args.method != "certified":
             raise InputError("--lang", "json", "goes with --method certified (a stored check)")
