@@ -136,11 +136,13 @@ class ReferenceModel:
     @classmethod
     def from_urdf(cls, path: str | Path) -> ReferenceModel:
         """The reference model of a powerhead URDF file."""
-        from powerhead.robot.urdf_reader import head_from_urdf
+        from powerhead.robot.urdf_reader import as_built_from_urdf
 
         path = Path(path)
-        head = head_from_urdf(path)
-        ref = cls(path.read_text(encoding="utf-8"), head, read_loop_joints(path))
+        asb = as_built_from_urdf(path)  # a drawing's URDF gives its drawing's joints
+        ref = cls(path.read_text(encoding="utf-8"), asb.head, read_loop_joints(path))
+        if not asb.is_drawing():
+            ref.as_built = asb
         ref.check_assembly()
         return ref
 

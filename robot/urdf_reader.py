@@ -15,6 +15,7 @@ from lxml import etree
 from powerhead.exceptions import HeadDescriptionError, UrdfError
 from powerhead.numbers import parse_float
 from powerhead.robot import urdf_writer as w
+from powerhead.robot.as_built import AsBuiltHead
 from powerhead.robot.head import PAPER_PHI, CollisionSizes, Head, Limits
 
 #: Loop joint types the reference model can close.
@@ -218,6 +219,61 @@ def head_from_urdf(path: str | Path) -> Head:
             unsupported loop types) or its loops cannot close.
     """
     root = _parse(path)
+    if root.find("powerhead/joints") is not None:
+        raise UrdfError(
+            f"URDF {path}: it describes a head as built (a <powerhead><joints> element): read "
+            "it with as_built_from_urdf"
+        )
+    return _head_of(root, path)
+
+
+def as_built_from_urdf(path: str | Path) -> AsBuiltHead:
+    """The head as built a powerhead URDF was generated from (``write_urdf(..., joints=)``),
+    exactly; a drawing's URDF gives its drawing's joints."""
+    from powerhead.robot.as_built import JointGeometry, as_built
+
+    root = _parse(path)
+    built = root.find("powerhead/joints")
+    if built is None:
+        return as_built(_head_of(root, path))
+    drawing = {k: _attr(built, k, "powerhead joints") for k in ("a", "b", "e", "l")}
+    legs = sorted(built.findall("leg"), key=lambda leg: leg.get("index") or "")
+    if [leg.get("index") for leg in legs] != ["1", "2", "3"]:
+        raise UrdfError(f"URDF {path}: <powerhead><joints> needs legs 1, 2 and 3")
+    tool = built.find("tool")
+    if tool is None:
+        raise UrdfError(f"URDF {path}: <powerhead><joints> has no <tool>")
+
+    def vec(el: etree._Element, key: str) -> tuple[float, float, float]:
+        text = el.get(key)
+        parts = [] if text is None else text.split()
+        if len(parts) != 3:
+            raise UrdfError(f"URDF {path}: <powerhead><joints> {key} must be three numbers")
+        try:
+            x, y, z = (parse_float(v) for v in parts)
+        except ValueError as exc:
+            raise UrdfError(f"URDF {path}: <powerhead><joints> {key}: {exc}") from None
+        return (x, y, z)
+
+    try:
+        joints = JointGeometry(
+            static_B=tuple(vec(leg, "static_B") for leg in legs),  # type: ignore[arg-type]
+            static_n=tuple(vec(leg, "static_n") for leg in legs),  # type: ignore[arg-type]
+            platform_A=tuple(vec(leg, "platform_A") for leg in legs),  # type: ignore[arg-type]
+            leg_offset=tuple(_attr(leg, "leg_offset", "joints leg") for leg in legs),  # type: ignore[arg-type]
+            platform_P=vec(tool, "platform_P"),
+            platform_w=vec(tool, "platform_w"),
+        )
+        return AsBuiltHead(_head_of(root, path, drawing), joints)
+    except HeadDescriptionError as exc:
+        raise UrdfError(f"URDF {path}: {exc}") from exc
+
+
+def _head_of(
+    root: etree._Element, path: str | Path, drawing: dict[str, float] | None = None
+) -> Head:
+    """The head of a parsed powerhead URDF; its a, b, e, l from ``drawing`` when given (a head
+    as built), else from the joints' origins."""
     loops = read_loop_joints(path, root)
     for loop in loops:
         if loop.kind != "spherical":
@@ -245,15 +301,19 @@ def head_from_urdf(path: str | Path) -> Head:
                 f"URDF: joint {joint.get('name')} must hang from {w.BASE_LINK!r} "
                 f"(a powerhead URDF of format {w.FORMAT_VERSION})"
             )
-    b = _same([math.hypot(*_origin(j, "xyz")[:2]) for j in mounts], "b")
-    a_values = [by_name[f"S{i}"].xyz2[0] for i in (2, 3)]
-    a_values.append(-_origin(_find(root, "joint", "platform_joint"), "xyz")[0])
-    a = _same(a_values, "a")
-    e = _origin(_find(root, "joint", "tool_joint"), "xyz")[2]
-    l_back = -_origin(_find(root, "joint", "spindle_joint"), "xyz")[2]
-    phi = tuple(_origin(j, "rpy")[2] for j in mounts)
-    if all(abs(p - q) < 1e-9 for p, q in zip(phi, PAPER_PHI, strict=True)):
-        phi = PAPER_PHI
+    if drawing is not None:
+        a, b, e, l_back = drawing["a"], drawing["b"], drawing["e"], drawing["l"]
+        phi: tuple[float, ...] = PAPER_PHI
+    else:
+        b = _same([math.hypot(*_origin(j, "xyz")[:2]) for j in mounts], "b")
+        a_values = [by_name[f"S{i}"].xyz2[0] for i in (2, 3)]
+        a_values.append(-_origin(_find(root, "joint", "platform_joint"), "xyz")[0])
+        a = _same(a_values, "a")
+        e = _origin(_find(root, "joint", "tool_joint"), "xyz")[2]
+        l_back = -_origin(_find(root, "joint", "spindle_joint"), "xyz")[2]
+        phi = tuple(_origin(j, "rpy")[2] for j in mounts)
+        if all(abs(p - q) < 1e-9 for p, q in zip(phi, PAPER_PHI, strict=True)):
+            phi = PAPER_PHI
 
     def limit(joint: str, key: str) -> float:
         return _attr(_find(root, "joint", joint).find("limit"), key, f"joint {joint} limit")

@@ -382,7 +382,11 @@ def urdf_tree(
     )
     etree.SubElement(extra, "bodies", density=_num(density))
     if joints is not None:
-        built = etree.SubElement(extra, "joints")
+        # The drawing the joints were built to (its a, b, e, l): the reader needs it, since
+        # the joints' origins no longer give it.
+        built = etree.SubElement(
+            extra, "joints", a=_num(head.a), b=_num(head.b), e=_num(head.e), l=_num(head.l)
+        )
         for k in range(3):
             etree.SubElement(
                 built,

@@ -119,6 +119,21 @@ def test_subpackages_are_links_to_the_top_level_folders() -> None:
         assert link.is_symlink() and link.resolve() == folder.resolve(), link
 
 
+def test_every_package_is_in_the_built_distribution() -> None:
+    """pyproject's package list names every package (a folder with __init__.py), so that a
+    wheel, not only the editable install, holds every module."""
+    import tomllib
+
+    listed = set(
+        tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["tool"]["setuptools"][
+            "packages"
+        ]
+    )
+    found = {m for m, path in MODULES.items() if path.name == "__init__.py"}
+    # powerhead.data holds data files only (the shipped checks): listed, without a module.
+    assert found == listed - {"powerhead.data"}, (sorted(found - listed), sorted(listed - found))
+
+
 @pytest.mark.parametrize("module", sorted(MODULES))
 def test_every_module_is_where_its_name_says(module: str) -> None:
     """The file a module's dotted name names in the checkout (powerhead/limits/paths/nc_program.py

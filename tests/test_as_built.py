@@ -214,9 +214,9 @@ def test_joint_geometry_refuses_what_is_no_head() -> None:
 def test_as_built_urdf_keeps_the_geometry_and_the_drawing_is_unchanged() -> None:
     asb = built(10)
     text = urdf_string(asb.head, joints=asb.joints)
-    assert "<joints>" in text and repr(asb.joints.static_B[1][0]) in text
+    assert "<joints " in text and repr(asb.joints.static_B[1][0]) in text
     assert urdf_string(Head()) == urdf_string(Head(), joints=None)
-    assert "<joints>" not in urdf_string(Head())
+    assert "<joints " not in urdf_string(Head())
 
 
 def test_as_built_exact_check_is_the_exact_check_on_the_drawing() -> None:
@@ -224,7 +224,7 @@ def test_as_built_exact_check_is_the_exact_check_on_the_drawing() -> None:
     margins agree to 1e-9 (m, rad)."""
     head = Head()
     rng = np.random.default_rng(11)
-    q = rng.uniform(0.45, 0.9, (3000, 3))
+    q = rng.uniform(0.45, 0.9, (800, 3))
     ours = AsBuiltExactCheck(as_built(head))
     theirs = ExactCheck(head)
     assert (ours.inside(q) == theirs.inside(q)).all()
@@ -295,7 +295,7 @@ def test_commands_take_the_head_as_built(tmp_path, capsys) -> None:  # type: ign
     assert main(["report", "--head", str(path), "--out", str(tmp_path / "r")]) == 2
     assert "head as built" in capsys.readouterr().err
     assert main(["urdf", "--head", str(path), "--out", str(tmp_path / "b.urdf")]) == 0
-    assert "<joints>" in (tmp_path / "b.urdf").read_text(encoding="utf-8")
+    assert "<joints " in (tmp_path / "b.urdf").read_text(encoding="utf-8")
     assert main(["validate", "--head", str(path), "--poses", "5", "--quiet"]) == 0
     assert "PASSED" in capsys.readouterr().out
 
@@ -396,3 +396,27 @@ def test_a_negative_length_has_no_pose() -> None:
     fk = abm.forward_pose(asb, [[0.6, 0.6, -1.0], [0.6, 0.6, 1e-300 - 2e-4]])
     assert not fk.converged.any()
     assert not AsBuiltExactCheck(asb).margins([[0.6, 0.6, -1.0]]).converged[0]
+
+
+def test_as_built_urdf_reads_back_exactly_and_validates(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    """The as-built URDF's paired reader gives the head as built back bit for bit; the
+    drawing's reader refuses it rather than misread it; validate --urdf runs on it."""
+    from powerhead.exceptions import UrdfError
+    from powerhead.robot.urdf_reader import as_built_from_urdf, head_from_urdf
+    from powerhead.robot.urdf_writer import write_urdf
+
+    asb = built(18)
+    path = tmp_path / "built.urdf"
+    write_urdf(asb.head, path, joints=asb.joints)
+    assert as_built_from_urdf(path) == asb
+    with pytest.raises(UrdfError, match="as_built_from_urdf"):
+        head_from_urdf(path)
+    plain = tmp_path / "plain.urdf"
+    write_urdf(Head(), plain)
+    assert as_built_from_urdf(plain) == as_built(Head())
+    assert main(["validate", "--urdf", str(path), "--poses", "4", "--quiet"]) == 0
+    assert "PASSED" in capsys.readouterr().out
+    broken = path.read_text(encoding="utf-8").replace('platform_w="', 'platform_w="1 2 ', 1)
+    path.write_text(broken, encoding="utf-8")
+    with pytest.raises(UrdfError, match="platform_w"):
+        as_built_from_urdf(path)

@@ -9,8 +9,9 @@ import pytest
 from powerhead.app.bench.bench import TARGETS
 from powerhead.app.cli import main
 
-#: Figures that only the full run measures (minutes each).
-FULL_RUN_ONLY = {"proof_s", "proof_peak_mb"}
+#: Figures that the tiny run does not measure (the proof: minutes; 400 calibration
+#: measurements: seconds).
+FULL_RUN_ONLY = {"proof_s", "proof_peak_mb", "calibration_400_s"}
 
 
 def test_bench_smoke(capsys: pytest.CaptureFixture[str]) -> None:

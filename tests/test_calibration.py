@@ -253,24 +253,24 @@ def test_calibrate_command_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixt
     assert main(["calibrate", "--plan", "3", "--out", str(tmp_path)]) == 2
 
 
-def test_the_shipped_data_set_is_what_its_script_makes(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
-    """examples/calibration/ is examples/calibrate_head.py's output (to 1e-9 m: the plan's
-    linear algebra may round differently elsewhere)."""
+def test_the_shipped_data_set_is_what_its_script_makes() -> None:
+    """examples/calibration/measurements.csv is what examples/calibrate_head.py measures (its
+    plan, its seed, its noise; to 1e-9 m: the plan's linear algebra may round differently
+    elsewhere); the script itself runs in tests/test_docs_examples.py."""
     import runpy
 
     root = Path(__file__).resolve().parent.parent / "examples"
-    runpy.run_path(str(root / "calibrate_head.py"), run_name="calib")["main"](tmp_path)
-    capsys.readouterr()
+    script = runpy.run_path(str(root / "calibrate_head.py"), run_name="calib")
+    head = Head()
+    rng = np.random.default_rng(script["SEED"])
+    truth, tracker = sim.built_with_errors(head, sim.BuildErrors(), rng)
+    made = sim.simulated_measurements(truth, tracker, planned().readings, script["NOISE"], rng)
     shipped = me.read_measurements(root / "calibration" / "measurements.csv")
-    made = me.read_measurements(tmp_path / "measurements.csv")
     assert np.abs(shipped.readings - made.readings).max() <= 1e-9
     assert np.abs(shipped.points - made.points).max() <= 1e-9
-    for name in ("truth.toml", "calibrated.toml"):
-        a = head_file.load_as_built(root / "calibration" / name).joints.arrays()
-        b = head_file.load_as_built(tmp_path / name).joints.arrays()
-        assert max(float(np.abs(x - y).max()) for x, y in zip(a, b, strict=True)) <= 1e-9
+    joints, _ = par.canonical(truth.joints, tracker)
+    a = head_file.load_as_built(root / "calibration" / "truth.toml").joints.arrays()
+    assert max(float(np.abs(x - y).max()) for x, y in zip(a, joints.arrays(), strict=True)) <= 1e-9
 
 
 def test_data_that_fit_no_head_are_refused() -> None:

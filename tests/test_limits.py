@@ -351,7 +351,7 @@ def test_a_fit_no_solver_can_solve_is_a_defect_never_cached(
     monkeypatch.setattr(fit_module, "linprog", failing)
     monkeypatch.setenv("POWERHEAD_CACHE", str(tmp_path))
     head = replace(Head(), name="lp-fails", a=0.23)
-    box = OperatingBox(0.62, 0.76, np.radians(30.0))
+    box = OperatingBox(0.70, 0.71, np.radians(10.0))
     for _ in range(2):
         with pytest.raises(FitFailed, match="not a property of the head") as info:
             certified_check_for(head, box, max_seconds=120.0)

@@ -440,7 +440,8 @@ def run_bench(quick: bool = False, tiny: bool = False) -> dict[str, Any]:
     res["nc_cli_1e5_lines_out_s"] = nc_cli_seconds(100 if tiny else 100_000, True, 1, not tiny)
 
     res["calibration_40_s"] = calibration_timing(40)
-    res["calibration_400_s"] = calibration_timing(40 if tiny else 400)
+    # 400 measurements take seconds: measured by the quick and the full runs only.
+    res["calibration_400_s"] = math.nan if tiny else calibration_timing(400)
 
     # Scaling with N (IK, FK, exact) and with the workspace resolution.
     sizes = (
