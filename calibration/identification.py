@@ -116,6 +116,8 @@ class CalibrationResult:
             identified), in :data:`~powerhead.calibration.parameters.PARAMETER_UNITS`.
         identified: (26,) False for parameters the data do not determine.
         fixed: the combinations the data cannot identify, kept at the drawing's values.
+        weakest: the identified combination the data determine least well (the singular
+            vector of the smallest kept singular value): where more or other poses help most.
         singular_values: the equilibrated Jacobian's singular values, largest first.
         condition_number: largest over smallest identifiable singular value.
         rank: the number of identified directions.
@@ -134,6 +136,7 @@ class CalibrationResult:
     sigma: FloatArray
     identified: np.ndarray
     fixed: tuple[Combination, ...]
+    weakest: Combination
     singular_values: FloatArray
     condition_number: float
     rank: int
@@ -176,6 +179,7 @@ class CalibrationResult:
                 "translation_m": self.static_T_tracker.translation.tolist(),
             },
             "not_identifiable": [c.text() for c in self.fixed],
+            "weakest_identified": self.weakest.text(),
             "singular_values": self.singular_values.tolist(),
             "condition_number": self.condition_number,
             "rank": self.rank,
@@ -524,6 +528,12 @@ def calibrate(
         sigma=sigma,
         identified=identified,
         fixed=tuple(fixed),
+        weakest=_combination(
+            vt[keep][-1],
+            names_seen,
+            f"the least well determined direction the data identify (condition number "
+            f"{float(s[0] / s[keep][-1]):.3g})",
+        ),
         singular_values=s,
         condition_number=float(s[0] / s[keep][-1]),
         rank=rank,

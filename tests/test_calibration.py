@@ -240,6 +240,7 @@ def test_calibrate_command_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixt
     assert main(["calibrate", str(data), "--out", str(out), "--report", str(report)]) == 0
     text = capsys.readouterr().out
     assert "not identifiable: +1.00·w_x" in text and "calibrated" in text
+    assert "weakest identified: " in text
     asb = head_file.load_as_built(out)
     assert not asb.is_drawing() and report.exists()
     # The head file holds the identified joints.

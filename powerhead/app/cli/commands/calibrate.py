@@ -114,6 +114,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"    {name:<11} {value * scale:12.4f} {shown:<3}  {err}")
     for combo in result.fixed:
         print(f"  not identifiable: {combo.text()}")
+    print(f"  weakest identified: {result.weakest.text()}")
     for line, resid in result.outliers():
         print(f"  outlier: line {line}, residual {resid * 1e6:.1f} um")
     return 0
@@ -162,12 +163,18 @@ def _plan(args: argparse.Namespace) -> int:
         f"{plan.log_det_random:.2f}); {plan.rank} directions identifiable, condition number "
         f"{plan.condition_number:.3g}; wrote {folder}/plan.csv and {folder}/plan.ngc"
     )
-    worst = sorted(
-        (s, n, u)
-        for n, s, u in zip(PARAMETER_NAMES, plan.predicted_sigma, PARAMETER_UNITS, strict=True)
-        if np.isfinite(s)
-    )[-3:]
-    for s, n, u in reversed(worst):
-        scale, shown = (1e6, "um") if u == "m" else (math.degrees(1.0) * 3600.0, "arcsec")
-        print(f"  least certain: {n} +- {s * scale:.1f} {shown} at {args.noise_um:g} um noise")
+    for unit, scale, shown in (("m", 1e6, "um"), ("rad", math.degrees(1.0) * 3600.0, "arcsec")):
+        known = [
+            (float(sg), name)
+            for name, sg, u in zip(
+                PARAMETER_NAMES, plan.predicted_sigma, PARAMETER_UNITS, strict=True
+            )
+            if u == unit and np.isfinite(sg)
+        ]
+        if known:
+            sg, name = max(known)
+            print(
+                f"  least certain {'length' if unit == 'm' else 'angle'}: {name} +- "
+                f"{sg * scale:.1f} {shown} at {args.noise_um:g} um noise"
+            )
     return 0
