@@ -12,7 +12,7 @@ import dataclasses
 import math
 import multiprocessing
 import time
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import Future, ProcessPoolExecutor
 from functools import cache
 
 import numpy as np
@@ -65,14 +65,25 @@ def _timed_parse(text: str, filename: str) -> tuple[Program, float]:
     return prog, time.perf_counter() - start
 
 
+def _start_parses() -> tuple[ProcessPoolExecutor, dict[str, Future[tuple[Program, float]]]]:
+    """Every export's parse, started when pytest collects this module, two at a time in forked
+    processes (blark's parser is pure Python and takes 2 to 45 s an export), largest first:
+    most of the suite runs on one core, so the parses run on the other while the tests before
+    these run. Each parse is timed in its own process."""
+    texts = {kind: _exports()[kind][0] for kind in ("core", "certified", "exact", "paper")}
+    pool = ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("fork"))
+    jobs = {kind: pool.submit(_timed_parse, text, f"{kind}.st") for kind, text in texts.items()}
+    pool.shutdown(wait=False)  # the jobs run on; the workers end with them
+    return pool, jobs
+
+
+_POOL, _JOBS = _start_parses()
+
+
 @cache
 def _all_parsed() -> dict[str, tuple[Program, float]]:
-    """Every export parsed, two at a time in forked processes (blark's parser is pure Python
-    and takes 2 to 40 s an export), largest first; each parse timed in its own process."""
-    texts = {kind: _exports()[kind][0] for kind in ("core", "certified", "exact", "paper")}
-    with ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("fork")) as pool:
-        jobs = {kind: pool.submit(_timed_parse, text, f"{kind}.st") for kind, text in texts.items()}
-        return {kind: job.result() for kind, job in jobs.items()}
+    """The parses :func:`_start_parses` began."""
+    return {kind: job.result() for kind, job in _JOBS.items()}
 
 
 def _parsed(kind: str) -> tuple[Program, float]:
