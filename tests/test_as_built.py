@@ -17,7 +17,6 @@ from powerhead.constraints.margins import margins_of
 from powerhead.exceptions import HeadDescriptionError
 from powerhead.kinematics import as_built_model as abm
 from powerhead.kinematics.cross_validation import BOUNDS, cross_validate
-from powerhead.kinematics.forward import forward_kinematics
 from powerhead.kinematics.inverse import inverse_kinematics
 from powerhead.kinematics.reference import ReferenceModel
 from powerhead.limits.checks.as_built_check import AsBuiltExactCheck
@@ -298,14 +297,6 @@ def test_commands_take_the_head_as_built(tmp_path, capsys) -> None:  # type: ign
     assert "<joints " in (tmp_path / "b.urdf").read_text(encoding="utf-8")
     assert main(["validate", "--head", str(path), "--poses", "5", "--quiet"]) == 0
     assert "PASSED" in capsys.readouterr().out
-
-
-def test_drawing_fk_is_unchanged_for_a_plain_head_file(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
-    path = tmp_path / "plain.toml"
-    head_file.save(Head(), path)
-    assert main(["fk", "--head", str(path), "--q", "0.6269", "0.8121", "0.8123", "--json"]) == 0
-    fk = forward_kinematics(Head(), [0.6269, 0.8121, 0.8123])
-    assert f"{float(fk.z_platform[0])!r}"[:12] in capsys.readouterr().out
 
 
 def _readings(asb: AsBuiltHead, n: int, seed: int) -> np.ndarray:

@@ -285,3 +285,80 @@ def test_data_that_fit_no_head_are_refused() -> None:
     points[::4] += rng.normal(0.0, 1e-3, points[::4].shape)
     with pytest.raises(InputError, match="look like outliers"):
         idf.calibrate(head, me.Measurements(meas.readings, points))
+
+
+def _bad_inputs(tmp: Path) -> list[tuple[str, list[str]]]:
+    header = "rho1_mm,rho2_mm,rho3_mm,x_mm,y_mm,z_mm\n"
+    files = {
+        "empty": "",
+        "wrongcols": "a,b\n1,2\n",
+        "nan": header + "700,700,nan,0,0,1200\n",
+        "few": header + "700,700,700,0,0,1200\n" * 3,
+    }
+    for name, text in files.items():
+        (tmp / f"{name}.csv").write_text(text, encoding="utf-8")
+    from powerhead.robot.as_built import drawing_joints
+
+    built = head_file.dumps(Head(), None, drawing_joints(Head()))
+    heads = {
+        "text": built.replace("leg_offset = [0.0", 'leg_offset = ["a"'),
+        "far": built.replace("leg_offset = [0.0", "leg_offset = [0.3"),
+        "tilted": built.replace("platform_w = [0.0", "platform_w = [1.0"),
+        "ok": built.replace("leg_offset = [0.0", "leg_offset = [0.0001"),
+    }
+    for name, text in heads.items():
+        (tmp / f"{name}.toml").write_text(text, encoding="utf-8")
+    (tmp / "adir").mkdir()
+    (tmp / "afile").write_text("x", encoding="utf-8")
+    out = str(tmp / "out.toml")
+    plan = ["calibrate", "--plan", "40", "--out", str(tmp / "p")]
+    pose = ["--z-platform", "0.7", "--theta-deg", "10", "--psi-deg", "0"]
+    ok = str(tmp / "ok.toml")
+    cases = [(f"calibrate {k}", ["calibrate", str(tmp / f"{k}.csv"), "--out", out]) for k in files]
+    cases += [(f"ik head {k}", ["ik", "--head", str(tmp / f"{k}.toml"), *pose]) for k in heads]
+    cases.pop()  # the valid head as built: ik answers
+    return [
+        *cases,
+        ("no --out", ["calibrate", str(tmp / "few.csv")]),
+        ("--out a dir", ["calibrate", str(tmp / "few.csv"), "--out", str(tmp / "adir")]),
+        ("noise nan", [*plan, "--noise-um", "nan"]),
+        ("noise 0", [*plan, "--noise-um", "0"]),
+        ("plan 0", ["calibrate", "--plan", "0", "--out", str(tmp / "p")]),
+        ("plan 1e8", ["calibrate", "--plan", "100000000", "--out", str(tmp / "p")]),
+        ("plan into a file", ["calibrate", "--plan", "40", "--out", str(tmp / "afile")]),
+        ("plan and data", ["calibrate", str(tmp / "few.csv"), "--plan", "40", "--out", out]),
+        ("report as built", ["report", "--head", ok, "--out", str(tmp / "r")]),
+        (
+            "certified as built",
+            ["check", "--head", ok, "--q", "0.7", "0.7", "0.7", "--method", "certified"],
+        ),
+        (
+            "paper C as built",
+            [
+                "export-check",
+                "--head",
+                ok,
+                "--lang",
+                "c",
+                "--method",
+                "paper",
+                "--out",
+                str(tmp / "x.c"),
+            ],
+        ),
+    ]
+
+
+def test_bad_calibration_and_as_built_inputs_are_one_line_exit_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Each bad argument, file or head as built: exit 2, one line on stderr, no traceback,
+    nothing written (the cases that need a memory limit run in tests/test_fuzz.py)."""
+    failures = []
+    for name, argv in _bad_inputs(tmp_path):
+        code = main(argv)
+        err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+        if code != 2 or len(err) != 1 or "Traceback" in " ".join(err):
+            failures.append(f"{name}: exit {code}, stderr {err[:2]}")
+    assert not failures, "\n".join(failures)
+    assert not (tmp_path / "out.toml").exists() and not (tmp_path / "r").exists()

@@ -65,12 +65,7 @@ def _files(d: Path) -> dict[str, Path]:
         "z_zero_5": d / "z_zero_5.toml",
         "legs_max": d / "legs_max.csv",
         "legs_over": d / "legs_over.csv",
-        "meas_nan": d / "meas_nan.csv",
-        "meas_few": d / "meas_few.csv",
         "meas_mm_as_m": d / "meas_mm_as_m.csv",
-        "joints_text": d / "joints_text.toml",
-        "joints_far": d / "joints_far.toml",
-        "joints_tilted": d / "joints_tilted.toml",
         "joints_deep": d / "joints_deep.toml",
         "joints_ok": d / "joints_ok.toml",
     }
@@ -145,19 +140,14 @@ def _files(d: Path) -> dict[str, Path]:
     f["legs_over"].write_text("q1,q2,q3\n" + row * (MAX_ROWS + 5000))
     f["existing"].mkdir()
     (f["existing"] / "results.csv").write_text("id\n")
-    # Calibration: a NaN cell, too few rows, readings in mm under an _m header; heads as built
-    # whose joints are text, 0.3 m off the drawing, a leaning axis of length 1.4, nested deep.
+    # Calibration: readings in mm under an _m header; heads as built, one valid and one nested
+    # deep.
     header = "rho1_mm,rho2_mm,rho3_mm,x_mm,y_mm,z_mm\n"
-    f["meas_nan"].write_text(header + "700,700,nan,0,0,1200\n")
-    f["meas_few"].write_text(header + "700,700,700,0,0,1200\n" * 3)
     f["meas_mm_as_m"].write_text(header.replace("_mm", "_m") + "700,700,700,0,0,1200\n" * 12)
     from powerhead.robot.as_built import drawing_joints
     from powerhead.robot.head_file import dumps
 
     built = dumps(Head(), None, drawing_joints(Head()))
-    f["joints_text"].write_text(built.replace("leg_offset = [0.0", 'leg_offset = ["a"'))
-    f["joints_far"].write_text(built.replace("leg_offset = [0.0", "leg_offset = [0.3"))
-    f["joints_tilted"].write_text(built.replace("platform_w = [0.0", "platform_w = [1.0"))
     f["joints_ok"].write_text(built.replace("leg_offset = [0.0", "leg_offset = [0.0001"))
     f["joints_deep"].write_text(
         built.replace("leg_offset = [0.0", "leg_offset = [" + "[" * 50_000 + "]" * 50_000)
@@ -377,82 +367,13 @@ def _cases(f: dict[str, Path], d: Path) -> list[tuple[str, list[str], set[int]]]
         ),
         ("design over results", ["design", good, "--out", str(f["existing"])], bad),
         ("no command", [], bad),
-        # 12. calibration and heads as built
+        # 12. calibration and heads as built (the arguments' cases run in-process in
+        # tests/test_calibration.py; here the files that must be read under the limits)
         *(
             (f"calibrate {k}", ["calibrate", str(f[k]), "--out", out("c.toml")], bad)
-            for k in (
-                "empty",
-                "binary",
-                "wrongcols",
-                "fifo",
-                "meas_nan",
-                "meas_few",
-                "meas_mm_as_m",
-            )
+            for k in ("binary", "fifo", "meas_mm_as_m")
         ),
-        ("calibrate without --out", ["calibrate", str(f["meas_few"])], bad),
-        ("calibrate into a dir", ["calibrate", str(f["meas_few"]), "--out", str(f["adir"])], bad),
-        (
-            "calibrate noise nan",
-            ["calibrate", "--plan", "40", "--out", out("p"), "--noise-um", "nan"],
-            bad,
-        ),
-        (
-            "calibrate noise 0",
-            ["calibrate", "--plan", "40", "--out", out("p"), "--noise-um", "0"],
-            bad,
-        ),
-        ("calibrate plan 0", ["calibrate", "--plan", "0", "--out", out("p")], bad),
-        ("calibrate plan 1e8", ["calibrate", "--plan", "100000000", "--out", out("p")], bad),
-        (
-            "calibrate plan into a file",
-            ["calibrate", "--plan", "40", "--out", str(f["afile"])],
-            bad,
-        ),
-        (
-            "calibrate plan and data",
-            ["calibrate", str(f["meas_few"]), "--plan", "40", "--out", out("p")],
-            bad,
-        ),
-        *(
-            (f"ik head {k}", ["ik", "--head", str(f[k]), *POSE], bad)
-            for k in ("joints_text", "joints_far", "joints_tilted", "joints_deep")
-        ),
-        (
-            "report on a head as built",
-            ["report", "--head", str(f["joints_ok"]), "--out", out("r")],
-            bad,
-        ),
-        (
-            "certified check of a head as built",
-            [
-                "check",
-                "--head",
-                str(f["joints_ok"]),
-                "--q",
-                "0.7",
-                "0.7",
-                "0.7",
-                "--method",
-                "certified",
-            ],
-            bad,
-        ),
-        (
-            "certified export of a head as built",
-            [
-                "export-check",
-                "--head",
-                str(f["joints_ok"]),
-                "--lang",
-                "c",
-                "--method",
-                "certified",
-                "--out",
-                out("x.st"),
-            ],
-            bad,
-        ),
+        ("ik head joints_deep", ["ik", "--head", str(f["joints_deep"]), *POSE], bad),
         (
             "check a head as built",
             ["check", "--head", str(f["joints_ok"]), "--q", "0.6269", "0.8121", "0.8123"],
