@@ -297,6 +297,9 @@ def test_commands_take_the_head_as_built(tmp_path, capsys) -> None:  # type: ign
     assert "<joints " in (tmp_path / "b.urdf").read_text(encoding="utf-8")
     assert main(["validate", "--head", str(path), "--poses", "5", "--quiet"]) == 0
     assert "PASSED" in capsys.readouterr().out
+    copy = tmp_path / "copy.toml"
+    assert main(["head", "--head", str(path), "--out", str(copy)]) == 0
+    assert head_file.load_as_built(copy) == asb
 
 
 def _readings(asb: AsBuiltHead, n: int, seed: int) -> np.ndarray:

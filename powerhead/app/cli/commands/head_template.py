@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from powerhead.app.cli.commands.common import add_head_option, load_head
+from powerhead.app.cli.commands.common import add_head_option, load_as_built_head
 from powerhead.app.cli.paths import output_file
 from powerhead.robot import head_file
 
@@ -23,11 +23,13 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
 
 def run(args: argparse.Namespace) -> int:
-    head = load_head(args)
+    asb = load_as_built_head(args)
+    head = asb.head
+    joints = None if asb.is_drawing() else asb.joints  # a head as built keeps its [joints]
     machine = head_file.load_machine(args.head)
     if args.out is None:
-        print(head_file.dumps(head, machine), end="")
+        print(head_file.dumps(head, machine, joints), end="")
     else:
-        head_file.save(head, args.out, machine)
+        head_file.save(head, args.out, machine, joints)
         print(f"wrote head {head.name!r} to {args.out}")
     return 0
