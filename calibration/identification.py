@@ -479,11 +479,14 @@ def calibrate(
                 "the units, the columns' order and that one instrument frame holds throughout",
             )
         used &= ~new
+    else:
+        # Six rounds each set some aside: the last fit is of the set before the last round.
+        fit = _fit(drawing, meas.subset(used), values0, all_free, settings)
+        residual = _point_residuals(drawing, fit.values, meas)
     sub = meas.subset(used)
-    fit = _fit(drawing, sub, values0, all_free, settings)
     before_fit = _fit(drawing, meas, values0, tracker_only, settings)
     residual_before = _point_residuals(drawing, before_fit.values, meas)
-    residual_after = _point_residuals(drawing, fit.values, meas)
+    residual_after = residual
 
     jac = fit.jacobian
     norms = np.linalg.norm(jac, axis=0)

@@ -240,17 +240,9 @@ class ReferenceModel:
     ) -> ReferenceSolution:
         """Constrained IK: the configuration with O' at height ``z_platform`` (m) and tool axis
         w(θ, ψ) (rad). Raises ConvergenceError when the residual stays above ``tol``."""
-        for name, value in (("z_platform", z_platform), ("theta", theta), ("psi", psi)):
-            if not math.isfinite(value):
-                raise InputError(name, value, "must be finite")
-        target = np.array(
-            [math.sin(psi) * math.sin(theta), -math.cos(psi) * math.sin(theta), math.cos(theta)]
+        return self._inverse(
+            "z_platform", z_platform, theta, psi, self.frame_platform, z_platform, tol, max_iter
         )
-        task = _Task(z_platform, target, self.frame_platform)
-        q, res, it = self._gauss_newton(
-            self.home(math.hypot(z_platform, self.head.a - self.head.b)), task, None, tol, max_iter
-        )
-        return self._solution(q, res, it)
 
     def inverse_tool(
         self,
@@ -263,14 +255,31 @@ class ReferenceModel:
     ) -> ReferenceSolution:
         """Constrained IK on the tool frame: the configuration with the tool point P at height
         ``z_tool`` (m) and the spindle axis along w(θ, ψ) (rad); the task of the head as built."""
-        for name, value in (("z_tool", z_tool), ("theta", theta), ("psi", psi)):
+        z_platform = z_tool - self.head.e * math.cos(theta)
+        return self._inverse(
+            "z_tool", z_tool, theta, psi, self.frame_tool, z_platform, tol, max_iter
+        )
+
+    def _inverse(
+        self,
+        height_name: str,
+        height: float,
+        theta: float,
+        psi: float,
+        frame: int,
+        z_platform: float,
+        tol: float,
+        max_iter: int,
+    ) -> ReferenceSolution:
+        """IK with ``frame`` at ``height`` (m) and its z axis along w(θ, ψ), from the home
+        configuration with every leg at the length that puts O' at ``z_platform`` (m)."""
+        for name, value in ((height_name, height), ("theta", theta), ("psi", psi)):
             if not math.isfinite(value):
                 raise InputError(name, value, "must be finite")
         target = np.array(
             [math.sin(psi) * math.sin(theta), -math.cos(psi) * math.sin(theta), math.cos(theta)]
         )
-        task = _Task(z_tool, target, self.frame_tool)
-        z_platform = z_tool - self.head.e * math.cos(theta)
+        task = _Task(height, target, frame)
         q, res, it = self._gauss_newton(
             self.home(math.hypot(z_platform, self.head.a - self.head.b)), task, None, tol, max_iter
         )

@@ -63,10 +63,11 @@ AB_TOL, AB_E, AB_L = AB_AL + 21, AB_AL + 22, AB_AL + 23
 N_AB_PARAMS = AB_AL + 24
 
 # State: the tool point P, the rotation R (row-major), R·d_i and L_i (per leg), the residuals,
-# the Jacobian (row-major), the step.
+# the Jacobian (row-major), the step, scratch, and the tool axis w = R·platform_w of the
+# solved pose.
 S_P, S_R, S_RD, S_L = 0, 3, 12, 21
-S_RES, S_J, S_STEP, S_TMP = 30, 36, 72, 78
-N_AB_STATE = 87
+S_RES, S_J, S_STEP, S_TMP, S_W = 30, 36, 72, 78, 87
+N_AB_STATE = 90
 #: The Newton steps the as-built solve takes at most after the drawing's start.
 AB_MAX_ITER = 30
 
@@ -296,13 +297,14 @@ def ab_fk(p, q1, q2, q3, x, s):  # type: ignore[no-untyped-def]
     if converged == 0:
         return 0
     ab_legs(p, s)
-    wx = 0.0
-    wy = 0.0
-    wz = 0.0
-    for m in range(3):
-        wx = wx + s[S_R + m] * p[AB_W + m]
-        wy = wy + s[S_R + 3 + m] * p[AB_W + m]
-        wz = wz + s[S_R + 6 + m] * p[AB_W + m]
+    for j in range(3):
+        acc = 0.0
+        for m in range(3):
+            acc = acc + s[S_R + 3 * j + m] * p[AB_W + m]
+        s[S_W + j] = acc
+    wx = s[S_W]
+    wy = s[S_W + 1]
+    wz = s[S_W + 2]
     if not (wz > 0.0 and math.sqrt(wx * wx + wy * wy) <= p[AB_SINWM]):
         return 0
     for i in range(3):
@@ -313,15 +315,11 @@ def ab_fk(p, q1, q2, q3, x, s):  # type: ignore[no-untyped-def]
 
 @kernel(cache=True, error_model="numpy")
 def ab_margins_into(p, s, out):  # type: ignore[no-untyped-def]
-    """The 22 Table 1 margins and 3 box margins (m or rad) of the solved pose in s, into
-    out[0..24]; returns 1."""
-    wx = 0.0
-    wy = 0.0
-    wz = 0.0
-    for m in range(3):
-        wx = wx + s[S_R + m] * p[AB_W + m]
-        wy = wy + s[S_R + 3 + m] * p[AB_W + m]
-        wz = wz + s[S_R + 6 + m] * p[AB_W + m]
+    """The 22 Table 1 margins and 3 box margins (m or rad) of the pose :func:`ab_fk` solved
+    in s (its legs and tool axis), into out[0..24]; returns 1."""
+    wx = s[S_W]
+    wy = s[S_W + 1]
+    wz = s[S_W + 2]
     px = s[S_P]
     py = s[S_P + 1]
     pz = s[S_P + 2]

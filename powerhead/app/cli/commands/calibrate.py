@@ -88,10 +88,7 @@ def run(args: argparse.Namespace) -> int:
     head_file.save(result.head.head, out, machine, result.head.joints)
     summary = result.as_dict()
     summary["head_file"] = str(out)
-    if args.report is not None:
-        write_json(args.report, summary)
-    if args.json:
-        print_json(summary)
+    if _reported(args, summary):
         return 0
     print(
         f"calibrated head {result.head.name!r} from {meas.count} measurements "
@@ -118,6 +115,16 @@ def run(args: argparse.Namespace) -> int:
     for line, resid in result.outliers():
         print(f"  outlier: line {line}, residual {resid * 1e6:.1f} um")
     return 0
+
+
+def _reported(args: argparse.Namespace, summary: dict[str, object]) -> bool:
+    """Write ``summary`` to ``--report`` when asked; print it as JSON and say so (True) with
+    ``--json``, else the caller prints its text."""
+    if args.report is not None:
+        write_json(args.report, summary)
+    if args.json:
+        print_json(summary)
+    return bool(args.json)
 
 
 def _path(kind: Callable[[str], Path], text: str) -> Path:
@@ -153,10 +160,7 @@ def _plan(args: argparse.Namespace) -> int:
         },
         "files": [str(Path(folder) / "plan.csv"), str(Path(folder) / "plan.ngc")],
     }
-    if args.report is not None:
-        write_json(args.report, summary)
-    if args.json:
-        print_json(summary)
+    if _reported(args, summary):
         return 0
     print(
         f"planned {plan.count} poses (D-optimal: log det {plan.log_det:.2f}, random plans "
