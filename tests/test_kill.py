@@ -12,7 +12,6 @@ import shutil
 import signal
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -101,10 +100,11 @@ def _children(pid: int) -> list[int]:
 def test_killing_nc_leaves_no_interpreter_and_no_file(tmp_path: Path, sig: int) -> None:
     program = tmp_path / "forever.ngc"
     program.write_text("G21\no100 while [1]\n#1 = [#1 + 1]\no100 endwhile\nM2\n")
-    before = set(os.listdir(tempfile.gettempdir()))
+    temp = tmp_path / "temp"  # its own temporary folder: other tests run beside this one
+    temp.mkdir()
     proc = subprocess.Popen(
         [sys.executable, "-m", "powerhead.app.cli", "nc", str(program)],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env={**os.environ, "TMPDIR": str(temp)},
     )  # fmt: skip
     deadline = time.monotonic() + 60
     interpreters: list[int] = []
@@ -118,7 +118,7 @@ def test_killing_nc_leaves_no_interpreter_and_no_file(tmp_path: Path, sig: int) 
     while time.monotonic() < deadline and any(Path(f"/proc/{c}").exists() for c in interpreters):
         time.sleep(0.1)
     assert not any(_alive(c) for c in interpreters), "rs274 outlived powerhead nc"
-    assert set(os.listdir(tempfile.gettempdir())) <= before, "a temporary file was left"
+    assert not os.listdir(temp), "a temporary file was left"
 
 
 def _cmdline(pid: int) -> str:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import multiprocessing
+import os
 import time
 from concurrent.futures import Future, ProcessPoolExecutor
 from functools import cache
@@ -77,13 +78,17 @@ def _start_parses() -> tuple[ProcessPoolExecutor, dict[str, Future[tuple[Program
     return pool, jobs
 
 
-_POOL, _JOBS = _start_parses()
+# Alone, pytest runs the tests on one core, so the parses start at collection. Under
+# pytest-xdist every worker collects this module and both cores are busy: the parses start
+# when the worker that runs these tests first needs them.
+_JOBS = None if os.environ.get("PYTEST_XDIST_WORKER") else _start_parses()[1]
 
 
 @cache
 def _all_parsed() -> dict[str, tuple[Program, float]]:
-    """The parses :func:`_start_parses` began."""
-    return {kind: job.result() for kind, job in _JOBS.items()}
+    """The parses :func:`_start_parses` began (or begins now)."""
+    jobs = _JOBS if _JOBS is not None else _start_parses()[1]
+    return {kind: job.result() for kind, job in jobs.items()}
 
 
 def _parsed(kind: str) -> tuple[Program, float]:
