@@ -178,6 +178,11 @@ class ProofStopped(CertificationError, SetupError):
     acts: ClassVar[str] = "setup"
 
 
+class MemoryStopped(ProofStopped):
+    """A certified check's derivation passed its resident-memory limit (``--max-memory``):
+    the machine's set-up, not the head, so never cached."""
+
+
 class Terminated(KeyboardInterrupt):
     """SIGTERM, turned into an exception where a command must stop its helpers first (a Dask
     cluster); the CLI exits with 143, as a shell does for a process that SIGTERM ended."""

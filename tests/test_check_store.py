@@ -231,3 +231,30 @@ def test_the_derivation_keeps_its_time_budget(
     assert status == 4
     with pytest.raises(InputError, match="max_seconds"):
         certified_check_for(other, BOX, max_seconds=float("nan"))
+
+
+def test_the_derivation_keeps_its_memory_limit(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A derivation past its resident-memory limit stops with MemoryStopped naming the limit and
+    --max-memory (exit 4 from the CLI), and nothing is cached."""
+    from powerhead.app.cli import main
+    from powerhead.exceptions import MemoryStopped
+    from powerhead.robot.head_file import save_head
+
+    monkeypatch.setenv("POWERHEAD_CACHE", str(tmp_path))
+    monkeypatch.setattr(check_store, "_MEMO", {})
+    other = dataclasses.replace(HEAD, name="memory", a=0.215)
+    with pytest.raises(MemoryStopped, match="memory limit of 64 MB") as stopped:
+        certified_check_for(other, BOX, max_memory_mb=64.0)
+    assert "--max-memory" in str(stopped.value) and "cached in" not in str(stopped.value)
+    head_file = tmp_path / "memory.toml"
+    save_head(other, head_file)
+    status = main(["check", "--head", str(head_file), "--method", "certified",
+                   "--z-platform-range", "0.6", "0.8", "--theta-max-deg", "40",
+                   "--max-memory", "64", "--q", "0.6", "0.6", "0.6"])  # fmt: skip
+    assert status == 4 and "--max-memory" in capsys.readouterr().err
+    assert not list(tmp_path.glob("certified_*.json"))
+    with pytest.raises(InputError, match="max_memory_mb"):
+        certified_check_for(other, BOX, max_memory_mb=-1.0)
+    assert main(["check", "--max-memory", "10", "--q", "0.6", "0.6", "0.6"]) == 2

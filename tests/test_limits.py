@@ -167,7 +167,7 @@ def test_last_resort_proves_a_smaller_check_where_the_fit_crosses_the_boundary(
     import dataclasses
     import math
 
-    from powerhead.exceptions import CertificationError
+    from powerhead.exceptions import CertificationError, MemoryStopped
     from powerhead.limits.certificate import proof
     from powerhead.limits.checks.evaluation import draw
 
@@ -187,6 +187,16 @@ def test_last_resort_proves_a_smaller_check_where_the_fit_crosses_the_boundary(
     first = prove(head, wide, box, fit)
     assert first["proven"] is False
     cells, _ = first["unsettled_cells"]
+    # Bounded memory: the work list stops at its bound of open cells (plus one split chunk's
+    # growth), and the resident-memory limit stops the proof itself.
+    monkeypatch.setattr(proof, "MAX_OPEN_CELLS", 3000)
+    monkeypatch.setattr(proof, "PROOF_CHUNK", 1000)
+    capped = prove(head, wide, box, fit)
+    assert capped["stopped_by"] == "memory" and capped["unsettled"] <= 3000 + 1000
+    monkeypatch.undo()
+    monkeypatch.setattr(proof, "fit_check", crossing)
+    with pytest.raises(MemoryStopped, match="past the derivation's memory limit of 64 MB"):
+        prove(head, wide, box, dataclasses.replace(fit, max_memory_mb=64.0))
     stuck = leg_lengths(head, cells[:, 0], cells[:, 1], cells[:, 2])
     wrong = wide.inside(stuck) & ~exact.inside(stuck)
     assert wrong.any()  # the crossing check does accept poses outside
@@ -194,6 +204,7 @@ def test_last_resort_proves_a_smaller_check_where_the_fit_crosses_the_boundary(
     check = proof.derive_certified_check(head, box, fit)
     last = check.certificate["last_resort"]
     assert check.certificate["proven"] is True
+    assert 100.0 < check.certificate["peak_resident_mb"] <= fit.max_memory_mb
     assert 1 <= last["emptied_table_cells"] < 0.05 * last["table_cells"]
     assert 0.0 < last["feasible_rays_given_up"] < 0.05
     assert "smaller set (last resort)" in check.describe()

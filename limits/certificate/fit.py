@@ -24,10 +24,11 @@ import numpy as np
 import scipy.sparse as sp  # type: ignore[import-untyped]
 from scipy.optimize import linprog  # type: ignore[import-untyped]
 
-from powerhead.exceptions import CertificationError, FitFailed, ProofStopped
+from powerhead.exceptions import CertificationError, FitFailed, MemoryStopped, ProofStopped
 from powerhead.limits.checks.box import OperatingBox
 from powerhead.limits.checks.certified_check import CertifiedCheck
 from powerhead.limits.checks.exact_check import ExactCheck
+from powerhead.resident import resident_mb
 from powerhead.robot.head import Head
 from powerhead.types import FloatArray
 
@@ -56,6 +57,9 @@ class FitSettings:
             property of the head, never cached).
         last_resort: when no try proves, prove a smaller check (see
             :func:`~powerhead.limits.certificate.proof.derive_certified_check`).
+        max_memory_mb: the process's resident-memory limit during the derivation (MB), read
+            between chunks of the boundary sampling and of the proof; past it the derivation
+            stops (MemoryStopped: no property of the head, never cached).
     """
 
     ds: float = 0.002
@@ -69,6 +73,7 @@ class FitSettings:
     max_seconds: float = 600.0
     total_seconds: float = 1800.0
     last_resort: bool = True
+    max_memory_mb: float = 2048.0
 
 
 #: The share of a derivation's time budget kept for the last resort.
@@ -117,6 +122,7 @@ def ray_intervals(
     ok = np.empty((n, fit.n_r), dtype=bool)
     for a in range(0, n, RAY_CHUNK):  # bounded memory: RAY_CHUNK rays' legs at a time
         _in_time(deadline)
+        within_memory(fit, "the boundary sampling")
         b = min(n, a + RAY_CHUNK)
         legs = ray_legs(
             np.repeat(s[a:b], fit.n_r), np.tile(r_grid, b - a), np.repeat(gamma[a:b], fit.n_r)
@@ -154,6 +160,16 @@ def ray_intervals(
 def _in_time(deadline: float) -> None:
     if time.perf_counter() > deadline:
         raise ProofStopped("the boundary sampling passed its deadline")
+
+
+def within_memory(fit: FitSettings, where: str) -> None:
+    """MemoryStopped when this process's resident memory is past ``fit.max_memory_mb``."""
+    now = resident_mb()
+    if now is not None and now > fit.max_memory_mb:
+        raise MemoryStopped(
+            f"{where} stopped at {now:.0f} MB resident, past the derivation's memory limit of "
+            f"{fit.max_memory_mb:g} MB (more memory may prove it: --max-memory)"
+        )
 
 
 def s_range(head: Head, exact: ExactCheck, fit: FitSettings) -> tuple[float, float]:

@@ -74,7 +74,7 @@ from typing import Any
 
 import numpy as np
 
-from powerhead.exceptions import CertificationError, ProofStopped
+from powerhead.exceptions import CertificationError, MemoryStopped, ProofStopped
 from powerhead.kinematics.inverse import leg_lengths
 from powerhead.limits.certificate.cell_kernel import (
     G_A,
@@ -91,11 +91,13 @@ from powerhead.limits.certificate.fit import (
     fit_check,
     sample_boundary,
     settings_for,
+    within_memory,
 )
 from powerhead.limits.checks.box import OperatingBox
 from powerhead.limits.checks.certified_check import CertifiedCheck
 from powerhead.limits.checks.exact_check import WORKING_MODE_THETA_MAX, ExactCheck
 from powerhead.limits.checks.exact_kernel import kernel_params
+from powerhead.resident import peak_resident_mb
 from powerhead.robot.head import Head
 
 #: Largest nutation of the proof's domain, rad: the exact check's working mode.
@@ -194,6 +196,7 @@ def prove(
             )
             continue
         now = time.perf_counter()
+        within_memory(fit, f"the proof of {head.name!r}")
         if total > fit.max_cells or now > deadline or pending > MAX_OPEN_CELLS:
             work.append((c, hh))
             stopped = "cells" if total > fit.max_cells else "time" if now > deadline else "memory"
@@ -435,6 +438,8 @@ def derive_certified_check(
     tries_end = budget_end - (LAST_RESORT_SHARE * fit.total_seconds if fit.last_resort else 0.0)
     try:
         bd = sample_boundary(head, exact, fit, budget_end)
+    except MemoryStopped:
+        raise
     except ProofStopped as exc:
         raise ProofStopped(
             f"head {head.name!r}: the derivation's time budget of {fit.total_seconds:g} s ran "
@@ -485,6 +490,7 @@ def _statement(
         "largest_slack_m": float(slack.max()),
         "repaired_samples": int((slack > fit.slack).sum()),
         "seconds": time.perf_counter() - start,
+        "peak_resident_mb": round(peak_resident_mb(), 1),
         "box": box.describe(),
         "statement": "every pose (z_platform >= 0, theta <= "
         f"{math.degrees(THETA_DOMAIN):g} deg) whose legs the check accepts satisfies "

@@ -200,6 +200,7 @@ def certified_check_for(
     box: OperatingBox | None = None,
     progress: Callable[[float, str], None] | None = None,
     max_seconds: float | None = None,
+    max_memory_mb: float | None = None,
 ) -> CertifiedCheck:
     """The certified check of ``head`` over ``box`` (default: the whole workspace): shipped,
     cached (verified) or derived and proven now, within ``max_seconds`` (the derivation's
@@ -213,12 +214,17 @@ def certified_check_for(
             cached).
         ProofStopped: the derivation ran out of its time budget (not cached: more time may
             prove it).
-        InputError: ``max_seconds`` is not a positive number of seconds.
+        MemoryStopped: the derivation passed ``max_memory_mb`` of resident memory (default
+            :attr:`~powerhead.limits.certificate.fit.FitSettings.max_memory_mb`; not cached).
+        InputError: ``max_seconds`` is not a positive number of seconds, or ``max_memory_mb``
+            of MB.
     """
     from powerhead.exceptions import CertificationError
 
     if max_seconds is not None and not (math.isfinite(max_seconds) and max_seconds > 0):
         raise InputError("max_seconds", max_seconds, "must be a number of seconds > 0")
+    if max_memory_mb is not None and not (math.isfinite(max_memory_mb) and max_memory_mb > 0):
+        raise InputError("max_memory_mb", max_memory_mb, "must be a number of MB > 0")
     box = box or OperatingBox()
     if not box.is_whole_workspace:
         from powerhead.limits.checks.thresholds import require_feasible
@@ -251,6 +257,8 @@ def certified_check_for(
             fit = dataclasses.replace(
                 fit, total_seconds=max_seconds, max_seconds=min(fit.max_seconds, max_seconds)
             )
+        if max_memory_mb is not None:
+            fit = dataclasses.replace(fit, max_memory_mb=max_memory_mb)
         try:
             if progress is None:
                 with progress_bar(1000, f"proving {head.name!r}", unit="‰ of poses") as bar:
@@ -306,7 +314,11 @@ def stored_form(
 
 
 def check_for(
-    method: str, head: Head, box: OperatingBox | None = None, max_seconds: float | None = None
+    method: str,
+    head: Head,
+    box: OperatingBox | None = None,
+    max_seconds: float | None = None,
+    max_memory_mb: float | None = None,
 ) -> Check:
     """The check called ``method`` ("exact", "paper" or "certified") for ``head`` over ``box``
     (default: the whole Table 1 workspace; the paper's check takes the paper's box then); a
@@ -317,5 +329,5 @@ def check_for(
     if method == "paper":
         return PaperCheck.for_head(head, box)
     if method == "certified":
-        return certified_check_for(head, box, max_seconds=max_seconds)
+        return certified_check_for(head, box, max_seconds=max_seconds, max_memory_mb=max_memory_mb)
     raise InputError("method", method, f"must be one of {', '.join(METHODS)}")

@@ -29,6 +29,7 @@ def check_nc_file(
     subroutine_path: tuple[Path, ...] = (),
     tool_diameters_mm: dict[int, float] | None = None,
     max_seconds: float | None = None,
+    max_memory_mb: float | None = None,
 ) -> ProgramResult:
     """Check the G-code file ``program`` on ``head`` (default: the paper's) and ``machine``
     (default: :class:`~powerhead.robot.machine.Machine`); ``methods`` names leg-length checks
@@ -36,7 +37,7 @@ def check_nc_file(
     first move starts at ``start`` (X, Y, Z mm, A, B deg; default the home pose, the origin);
     subroutine files are looked for in ``subroutine_path``, then beside the program; tool
     lengths and diameters (cutter compensation) are in mm; a certified check that must be
-    derived gets ``max_seconds``.
+    derived gets ``max_seconds`` and ``max_memory_mb``.
 
     Raises:
         InputError: a missing file, the interpreter stopping on an error in the program, a
@@ -56,7 +57,8 @@ def check_nc_file(
             from powerhead.limits.stores.check_store import check_for
 
             checks = {
-                m: check_for(m, head, max_seconds=max_seconds) for m in dict.fromkeys(methods)
+                m: check_for(m, head, max_seconds=max_seconds, max_memory_mb=max_memory_mb)
+                for m in dict.fromkeys(methods)
             }
     finally:
         if warm is not None:  # never left compiling while this process ends

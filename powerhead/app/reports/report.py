@@ -86,10 +86,12 @@ def build_report(
     step: Callable[[str], None] | None = None,
     machine: Machine | None = None,
     max_seconds: float | None = None,
+    max_memory_mb: float | None = None,
 ) -> dict[str, Any]:
     """Run every step into ``out``; returns the summary (also written as summary.json).
     ``machine`` (the head file's [machine] table) sets the URDF's and the MJCF's leg limits;
-    ``max_seconds`` is the time budget of each certified check it must derive."""
+    ``max_seconds`` and ``max_memory_mb`` are the time budget and the memory limit of each
+    certified check it must derive."""
     from powerhead.app.reports import plots
 
     def mark(name: str) -> None:
@@ -183,7 +185,9 @@ def build_report(
 
     # 5. Evaluation
     whole = OperatingBox()
-    certified = certified_check_for(head, whole, max_seconds=max_seconds)
+    certified = certified_check_for(
+        head, whole, max_seconds=max_seconds, max_memory_mb=max_memory_mb
+    )
     paper_check = PaperCheck.for_head(head)
     evaluation = evaluate(
         head, {"paper": paper_check, "certified": certified}, whole, n=samples, seed=0
@@ -192,7 +196,9 @@ def build_report(
         head,
         {
             "paper": paper_check,
-            "certified": certified_check_for(head, PAPER_BOX, max_seconds=max_seconds),
+            "certified": certified_check_for(
+                head, PAPER_BOX, max_seconds=max_seconds, max_memory_mb=max_memory_mb
+            ),
         },
         PAPER_BOX,
         n=max(10_000, samples // 4),

@@ -63,7 +63,9 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("--q", None, "give --q Q1 Q2 Q3 (m) or --legs IN.csv")
     check: Check
     if asb.is_drawing():
-        check = check_for(args.method, head, box, max_seconds=args.max_seconds)
+        check = check_for(
+            args.method, head, box, max_seconds=args.max_seconds, max_memory_mb=args.max_memory_mb
+        )
     elif args.method == "exact":
         # The head as built: its own FK and margins; --q and q1..q3 are the legs' readings.
         check = AsBuiltExactCheck(asb, box)

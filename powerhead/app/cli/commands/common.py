@@ -29,8 +29,8 @@ def add_head_option(parser: argparse.ArgumentParser) -> None:
 
 
 def add_time_budget_option(parser: argparse.ArgumentParser) -> None:
-    """``--max-seconds S``: the time budget of deriving a certified check the head has none of
-    yet (shipped or cached)."""
+    """``--max-seconds S`` and ``--max-memory MB``: the time budget and the resident-memory limit
+    of deriving a certified check the head has none of yet (shipped or cached)."""
     from powerhead.app.cli.arguments import float_in
 
     parser.add_argument(
@@ -40,6 +40,15 @@ def add_time_budget_option(parser: argparse.ArgumentParser) -> None:
         metavar="S",
         help="time budget for deriving a certified check this head has none of yet (default "
         "1800 s); past it the command stops with exit 4, and nothing is cached",
+    )
+    parser.add_argument(
+        "--max-memory",
+        dest="max_memory_mb",
+        type=float_in(64.0, 1e7),
+        default=None,
+        metavar="MB",
+        help="resident-memory limit of that derivation, MB (default 2048); past it the command "
+        "stops with exit 4, and nothing is cached",
     )
 
 

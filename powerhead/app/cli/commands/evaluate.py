@@ -45,7 +45,9 @@ def run(args: argparse.Namespace) -> int:
     box = box_from_args(args)
     checks: dict[str, Check] = {
         "paper": PaperCheck.for_head(head, box),
-        "certified": certified_check_for(head, box, max_seconds=args.max_seconds),
+        "certified": certified_check_for(
+            head, box, max_seconds=args.max_seconds, max_memory_mb=args.max_memory_mb
+        ),
     }
     report = evaluate(head, checks, box, n=args.samples, seed=args.seed)
     if args.json:

@@ -67,14 +67,18 @@ def run(args: argparse.Namespace) -> int:
     if args.lang == "json":
         if args.method != "certified":
             raise InputError("--lang", "json", "goes with --method certified (a stored check)")
-        check = certified_check_for(head, box, max_seconds=args.max_seconds)
+        check = certified_check_for(
+            head, box, max_seconds=args.max_seconds, max_memory_mb=args.max_memory_mb
+        )
         write_text_atomic(args.out, json.dumps(stored_form(check, head, box), indent=1) + "\n")
         print(f"wrote the certified check of head {head.name!r} as JSON to {args.out}")
         return 0
     if args.method == "exact":
         text = exact_check_c(head, box) if args.lang == "c" else exact_check_st(head, box)
     elif args.method == "certified":
-        check = certified_check_for(head, box, max_seconds=args.max_seconds)
+        check = certified_check_for(
+            head, box, max_seconds=args.max_seconds, max_memory_mb=args.max_memory_mb
+        )
         text = certified_check_c(check) if args.lang == "c" else certified_check_st(check)
     else:
         paper = PaperCheck.for_head(head, box)

@@ -226,6 +226,7 @@ def run(args: argparse.Namespace) -> int:
         start=start,
         subroutine_path=tuple(_folder(d) for d in args.subroutine_path),
         max_seconds=args.max_seconds,
+        max_memory_mb=args.max_memory_mb,
     )
     summary = summary_of(result, args.program)
     if out is not None:

@@ -76,7 +76,9 @@ def run(args: argparse.Namespace) -> int:
     check = (
         None
         if args.method is None
-        else check_for(args.method, head, box, max_seconds=args.max_seconds)
+        else check_for(
+            args.method, head, box, max_seconds=args.max_seconds, max_memory_mb=args.max_memory_mb
+        )
     )
     result = check_path(head, z, theta, psi, step=args.step_mm * 1e-3, box=box, check=check)
     v = result.violation

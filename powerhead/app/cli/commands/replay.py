@@ -78,7 +78,9 @@ def _run(args: argparse.Namespace) -> int:
             raise InputError(f"--{name.replace('_', '-')}", getattr(args, name), "must be > 0")
     cols = read_columns(args.legs, ["t", "q1", "q2", "q3"])
     q = np.stack([cols["q1"], cols["q2"], cols["q3"]], axis=1)
-    check = check_for(args.method, head, box, max_seconds=args.max_seconds)
+    check = check_for(
+        args.method, head, box, max_seconds=args.max_seconds, max_memory_mb=args.max_memory_mb
+    )
     band, band_angle = warn_bands(args)
     config = GuardConfig(
         warn_band=band,

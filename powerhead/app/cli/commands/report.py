@@ -49,6 +49,7 @@ def run(args: argparse.Namespace) -> int:
             step=step,
             machine=load_machine(args.head),
             max_seconds=args.max_seconds,
+            max_memory_mb=args.max_memory_mb,
         )
     print(
         (args.out / "summary.md")

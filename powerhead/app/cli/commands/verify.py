@@ -28,6 +28,10 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         "--max-seconds", type=float_in(0.0, 86400.0, low_open=True), default=600.0,
         metavar="S", help="the proof's time limit (default 600 s)",
     )  # fmt: skip
+    p.add_argument(
+        "--max-memory", dest="max_memory_mb", type=float_in(64.0, 1e7), default=2048.0,
+        metavar="MB", help="the proof's resident-memory limit (default 2048 MB); past it, exit 4",
+    )  # fmt: skip
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=run)
 
@@ -70,7 +74,9 @@ def run(args: argparse.Namespace) -> int:
         outcome.update(verdict="refused", reason=exc.reason)
         _say(args, outcome)
         return 1
-    fit = dataclasses.replace(settings_for(box), max_seconds=args.max_seconds)
+    fit = dataclasses.replace(
+        settings_for(box), max_seconds=args.max_seconds, max_memory_mb=args.max_memory_mb
+    )
     start = time.perf_counter()
     with progress_bar(1000, f"re-proving {head.name!r}", unit="‰ of poses") as bar:
         summary = prove(
