@@ -91,6 +91,11 @@ def kernel(fn: Callable[..., Any] | None = None, **options: Any) -> Any:
     return wrap(fn) if fn is not None else wrap
 
 
+def is_on() -> bool:
+    """Whether numba is on in this process (its start-up is already paid)."""
+    return _numba_on
+
+
 def switch_on() -> None:
     """Import numba, give every kernel its dispatcher and rebind the modules' globals."""
     global _numba_on

@@ -45,6 +45,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
             "powerhead.progress",
             "powerhead.margin_rule",
             "powerhead.margin_table",
+            "powerhead.resident",
         ),
     ),
     ("robot", ("powerhead.robot",)),

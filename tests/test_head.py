@@ -155,7 +155,8 @@ def test_csv_fixed_decimals_are_the_values_rounded(decimals: int) -> None:
     """The character-array path (every column integers, bools, text or floats with fixed
     decimals) writes each float as Python's %.{d}f would, within one unit of the last decimal
     (the scaling by 10^d rounds once more), trailing zeros and a bare point dropped; integers,
-    bools, quoted text, NaN and infinities exactly; and it is the path taken."""
+    bools, quoted text, NaN and infinities exactly; and it is the path taken. The compiled
+    writer of large tables writes the same text."""
     import csv
     import io
 
@@ -208,6 +209,10 @@ def test_csv_fixed_decimals_are_the_values_rounded(decimals: int) -> None:
     assert [int(x) for x in got[1]] == cols["i"].tolist()
     assert [x == "1" for x in got[2]] == cols["b"].tolist()
     assert list(got[3]) == cols["s"].tolist()
+    # The compiled writer (large tables, numba on) writes the same bytes.
+    text = format_csv(cols, {"f": decimals})
+    compiled = table_io._kernel_block(list(cols.values()), list(cols), {"f": decimals})
+    assert compiled == text.split("\n", 1)[1]
 
 
 def test_json_is_indented_when_small_and_compact_when_large(

@@ -238,3 +238,42 @@ def _is_zombie(pid: int) -> bool:
         return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] == "Z"
     except OSError:
         return True
+
+
+def test_the_static_page_is_the_one_meshcats_server_writes() -> None:
+    """The page written without a server (StaticScene runs meshcat's own server handler in this
+    process) is byte for byte the page meshcat's server gives for the same commands: every
+    command goes to both."""
+    import contextlib
+    import io
+
+    import meshcat
+
+    from powerhead.app.browser.meshcat_server import LoopbackServer
+    from powerhead.app.browser.static_scene import StaticScene
+    from powerhead.app.browser.viewer import build_scene, pose_frames
+    from powerhead.exceptions import InternalError
+
+    head = Head()
+    frames = pose_frames(head, np.array([0.65, 0.7]), np.radians([10.0, 30.0]), np.zeros(2))
+    static = StaticScene()
+    with LoopbackServer() as server:
+        with contextlib.redirect_stdout(io.StringIO()):
+            served = meshcat.Visualizer(zmq_url=server.zmq_url)
+
+        class Both:
+            def send(self, command: object) -> None:
+                static.send(command)
+                served.window.send(command)
+
+        build_scene(meshcat.Visualizer(window=Both()), head, frames)
+        page = served.static_html()
+    assert static.html() == page and "handle_command_bytearray" in page
+    assert page.count("fetch(") > 20  # the scene's commands are in it
+
+    class Unknown:
+        def lower(self) -> dict[str, str]:
+            return {"type": "not_a_command", "path": "/meshcat"}
+
+    with pytest.raises(InternalError, match="not_a_command"):
+        StaticScene().send(Unknown())

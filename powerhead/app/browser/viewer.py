@@ -37,6 +37,7 @@ from meshcat.animation import Animation
 
 from powerhead._atomic import write_text_atomic
 from powerhead.app.browser.meshcat_server import LoopbackServer
+from powerhead.app.browser.static_scene import StaticScene
 from powerhead.constraints.margins import MARGIN_NAMES, MARGIN_UNITS, constraint_margins
 from powerhead.exceptions import InputError
 from powerhead.kinematics.inverse import inverse_kinematics
@@ -381,12 +382,12 @@ def write_page(
 ) -> None:
     """Write the self-contained static page of a scene to ``path`` (atomically).
 
-    meshcat renders the page from its server's scene tree, so a loopback server runs for the
-    time it takes, and is always stopped."""
-    with LoopbackServer() as server:
-        vis = open_visualizer(server)
-        build_scene(vis, head, frames, envelope)
-        page = str(vis.static_html())
+    The scene is kept in this process as meshcat's server keeps it
+    (:class:`~powerhead.app.browser.static_scene.StaticScene`): no server runs, so the page
+    can be written from any process."""
+    scene = StaticScene()
+    build_scene(meshcat.Visualizer(window=scene), head, frames, envelope)
+    page = scene.html()
     body = page.rfind("</body>")
     if body < 0:
         raise InputError("meshcat page", None, "has no </body> to put the legend before")

@@ -133,8 +133,14 @@ def csv_chunks(
         return
     yield buf.getvalue()
     n = len(columns[names[0]])
+    compiled = _kernel_worth_it(n)
     for start in range(0, n, CSV_BLOCK):
         sl = slice(start, min(start + CSV_BLOCK, n))
+        if compiled:
+            text = _kernel_block([columns[name][sl] for name in names], names, places)
+            if text is not None:
+                yield text
+                continue
         fast = [_column_chars(columns[name][sl], places.get(name)) for name in names]
         if all(f is not None for f in fast):
             yield _joined_chars(fast)  # type: ignore[arg-type]
@@ -144,6 +150,65 @@ def csv_chunks(
             for name, f in zip(names, fast, strict=True)
         ]
         yield "\n".join(map(",".join, zip(*cells, strict=True))) + "\n"
+
+
+#: Rows from which the compiled writer is worth numba's start-up when numba is still off.
+KERNEL_ROWS_COLD = 2_000_000
+
+
+def _kernel_worth_it(n: int) -> bool:
+    """Whether to write a table of ``n`` rows with the compiled writer (:mod:`~powerhead.app.
+    files.csv_kernel`): once numba is on (its start-up paid), or for a table large enough to
+    pay for it."""
+    from powerhead import kernels
+    from powerhead.app.files.csv_kernel import KERNEL_ROWS
+
+    return n >= KERNEL_ROWS and (kernels.is_on() or n >= KERNEL_ROWS_COLD)
+
+
+def _kernel_block(
+    values: list[Sequence[object] | FloatArray], names: list[str], places: Mapping[str, int]
+) -> str | None:
+    """One block's CSV text from the compiled writer, or None when a column is not of its
+    kinds (floats without fixed decimals, objects, values too large)."""
+    from powerhead.app.files.csv_kernel import NUMBER, WORD, rows_text
+
+    k = len(values)
+    n = len(values[0])
+    kinds = np.zeros(k, np.int64)
+    decimals = np.zeros(k, np.int64)
+    scaled = np.zeros((n, k), np.int64)
+    special = np.zeros((n, k), np.int8)
+    codes = np.zeros((n, k), np.int64)
+    words: list[bytes] = []
+    for c, (name, col) in enumerate(zip(names, values, strict=True)):
+        if not isinstance(col, np.ndarray) or col.ndim != 1:
+            return None
+        kind = col.dtype.kind
+        if kind == "b":
+            scaled[:, c] = col
+        elif kind in "iu":
+            if n and int(np.max(np.abs(col.astype(np.int64)))) >= _FIXED_LIMIT:
+                return None
+            scaled[:, c] = col
+        elif kind == "f" and name in places:
+            v = col.astype(float)
+            finite = np.isfinite(v)
+            s = np.rint(np.where(finite, v, 0.0) * 10.0 ** places[name])
+            if np.any(np.abs(s) >= _FIXED_LIMIT):
+                return None
+            scaled[:, c] = s
+            decimals[c] = places[name]
+            special[:, c] = np.where(finite, 0, np.where(np.isnan(v), 1, np.where(v > 0, 2, 3)))
+        elif kind == "U":
+            distinct, inverse = np.unique(col, return_inverse=True)
+            kinds[c] = WORD
+            codes[:, c] = inverse.ravel() + len(words)
+            words += [_quoted(str(w)).encode("utf-8") for w in distinct.tolist()]
+        else:
+            return None
+    assert NUMBER == 0  # the kinds' default
+    return rows_text(kinds, decimals, scaled, special, codes, words)
 
 
 #: Characters of one column of a block: (rows, width) bytes and which of them are written.

@@ -292,19 +292,36 @@ def _write(out: Path, head: Head, machine: Machine, result: Any, summary: dict[s
 def _write_files(
     out: Path, head: Head, machine: Machine, result: Any, summary: dict[str, Any]
 ) -> None:
-    """samples.csv and the figure on the other core (:mod:`~powerhead.app.files.beside`: a
-    forked child, which imports matplotlib there), summary.json and the Meshcat page here (the
-    page talks to its server over ZeroMQ, whose context a forked child cannot use)."""
-    from powerhead.app.browser.viewer import pose_frames, write_page
+    """The figure and the Meshcat page on the other core (:mod:`~powerhead.app.files.beside`:
+    a forked child, which imports matplotlib and meshcat there; the page needs no server),
+    samples.csv (written by the compiled writer once numba is on) and summary.json here."""
     from powerhead.app.files.beside import beside
     from powerhead.app.files.json_io import write_json
     from powerhead.app.files.table_io import write_columns
 
     s, j = result.samples, result.joints
+    z, theta, psi = _view_poses(head, machine, result)
 
-    def tables() -> None:
+    def figures() -> None:
+        from powerhead.app.browser.viewer import pose_frames, write_page
         from powerhead.app.reports import plots
 
+        plots.plot_nc_program(
+            s.t,
+            s.line,
+            j,
+            result.leg_speed,
+            result.leg_accel,
+            machine.leg_speed_max,
+            machine.leg_accel_max,
+            result.length_margin,
+            result.angle_margin,
+            out / "legs_and_margins.png",
+        )
+        if z.size:
+            write_page(head, pose_frames(head, z, theta, psi), None, out / "program.html")
+
+    with beside("the program's figure and page", figures):
         write_columns(
             out / "samples.csv",
             {
@@ -329,21 +346,4 @@ def _write_files(
             },
             SAMPLE_DECIMALS,
         )
-        plots.plot_nc_program(
-            s.t,
-            s.line,
-            j,
-            result.leg_speed,
-            result.leg_accel,
-            machine.leg_speed_max,
-            machine.leg_accel_max,
-            result.length_margin,
-            result.angle_margin,
-            out / "legs_and_margins.png",
-        )
-
-    z, theta, psi = _view_poses(head, machine, result)
-    with beside("samples.csv and the program's figure", tables):
         write_json(out / "summary.json", summary)
-        if z.size:
-            write_page(head, pose_frames(head, z, theta, psi), None, out / "program.html")
