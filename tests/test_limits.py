@@ -201,7 +201,18 @@ def test_last_resort_proves_a_smaller_check_where_the_fit_crosses_the_boundary(
     wrong = wide.inside(stuck) & ~exact.inside(stuck)
     assert wrong.any()  # the crossing check does accept poses outside
 
-    check = proof.derive_certified_check(head, box, fit)
+    # A try that meets a false accept stops there: the first of two stops at a centre the
+    # crossing fit accepts and the exact check rejects, well before the full try's cells.
+    early = prove(head, wide, box, fit, stop_at_counterexample=True)
+    assert early["stopped_by"] == "counterexample" and early["counterexamples"] > 0
+    assert early["cells_checked"] < first["cells_checked"]
+    centres, _ = early["counterexample_cells"]
+    legs = leg_lengths(head, centres[:, 0], centres[:, 1], centres[:, 2])
+    assert (wide.inside(legs) & ~exact.inside(legs)).all()
+
+    check = proof.derive_certified_check(head, box, dataclasses.replace(fit, max_tries=2))
+    tries = check.certificate["tries"]
+    assert [t["stopped_by"] for t in tries][:1] == ["counterexample"] and len(tries) == 2
     last = check.certificate["last_resort"]
     assert check.certificate["proven"] is True
     assert 100.0 < check.certificate["peak_resident_mb"] <= fit.max_memory_mb

@@ -139,13 +139,20 @@ def prove(
     progress: Progress | None = None,
     deadline: float = math.inf,
     open_cells: tuple[np.ndarray, np.ndarray] | None = None,
+    stop_at_counterexample: bool = False,
 ) -> dict[str, Any]:
     """Cover the domain and settle every cell (see the module docstring); returns a summary
     with ``"proven": True``, or False with the unsettled cells (centres, half-widths).
 
     ``open_cells`` (centres, half-widths) resumes a proof: only they are settled, the rest of
     the domain being settled already for a check that accepts at least what ``check``
-    accepts (see :func:`_last_resort`)."""
+    accepts (see :func:`_last_resort`).
+
+    With ``stop_at_counterexample``, the legs at the centres of the cells each split leaves
+    open are judged by the check and by the exact check; at the first that the check accepts
+    and the exact check rejects (a false accept: no proof of this check can succeed), the
+    proof stops (``"stopped_by": "counterexample"``) and the summary's
+    ``"counterexample_cells"`` are the open cells with such centres, for the slack's repair."""
     p = kernel_params(head, box, THETA_DOMAIN)
     geo = _geometry(head)
     ct = check.ct
@@ -186,6 +193,8 @@ def prove(
     largest = 0
     reported = start
     stopped = ""
+    exact = ExactCheck(head, box) if stop_at_counterexample else None
+    counterexamples: tuple[np.ndarray, np.ndarray] | None = None
     pending = len(work[0][0])
     while work:
         c, hh = work.pop()
@@ -202,6 +211,15 @@ def prove(
             stopped = "cells" if total > fit.max_cells else "time" if now > deadline else "memory"
             break
         left, left_h, tested = _split(p, geo, ct, head, c, hh)
+        if exact is not None and len(left):
+            q = leg_lengths(head, left[:, 0], left[:, 1], left[:, 2])
+            wrong = check.inside(q) & ~exact.inside(q)
+            if wrong.any():
+                work.append((left, left_h))
+                stopped = "counterexample"
+                counterexamples = (left[wrong], left_h[wrong])
+                total += tested
+                break
         pending += len(left) - len(c)
         total += tested
         open_volume -= float(np.prod(2 * hh, axis=1).sum() - np.prod(2 * left_h, axis=1).sum())
@@ -216,7 +234,7 @@ def prove(
         return {"proven": True, "cells_checked": total, "seconds": seconds}
     left = np.concatenate([w[0] for w in work])
     left_h = np.concatenate([w[1] for w in work])
-    return {
+    out = {
         "proven": False,
         "stopped_by": stopped,
         "cells_checked": total,
@@ -225,6 +243,10 @@ def prove(
         "unsettled_volume_fraction": float(np.prod(2 * left_h, axis=1).sum()) / volume,
         "unsettled_cells": (left, left_h),
     }
+    if counterexamples is not None:
+        out["counterexamples"] = len(counterexamples[0])
+        out["counterexample_cells"] = counterexamples
+    return out
 
 
 def _split(
@@ -448,18 +470,26 @@ def derive_certified_check(
     slack = np.full(bd.u.size, fit.slack)
     summary: dict[str, Any] = {}
     open_cells: tuple[np.ndarray, np.ndarray] | None = None
+    tries: list[dict[str, Any]] = []
     for attempt in range(fit.max_tries):
         deadline = min(time.perf_counter() + fit.max_seconds, tries_end)
         check = fit_check(head, bd, slack)
-        summary = prove(head, check, box, fit, progress, deadline)
+        # A try that meets a false accept stops there (no proof of it can succeed), but the
+        # last, whose open cells the last resort works from, runs to its end.
+        early = attempt + 1 < fit.max_tries
+        summary = prove(head, check, box, fit, progress, deadline, stop_at_counterexample=early)
         summary.update(_statement(head, box, fit, slack, attempt, start))
+        tries.append(_try_record(summary))
+        summary["tries"] = tries
         if summary["proven"]:
             return replace(check, certificate=summary)
         open_cells = summary.pop("unsettled_cells")
+        wrong = summary.pop("counterexample_cells", None)
         if time.perf_counter() >= tries_end:
             break  # the rest of the budget is the last resort's
         if attempt + 1 < fit.max_tries:
-            slack = _repair_slack(head, check, bd, slack, open_cells[0])
+            where = open_cells[0] if wrong is None else wrong[0]
+            slack = _repair_slack(head, check, bd, slack, where)
     what = (
         f"head {head.name!r}: no check proven at the fit's slack ({summary.get('unsettled')} "
         f"cells, {100 * summary.get('unsettled_volume_fraction', 0.0):.2g} % of the domain, "
@@ -469,6 +499,7 @@ def derive_certified_check(
         "time": f"its time limit ({fit.max_seconds:g} s a try, {fit.total_seconds:g} s in all)",
         "memory": f"the bound of {MAX_OPEN_CELLS} open cells",
         "cells": f"the limit of {fit.max_cells} cells tested",
+        "counterexample": "a false accept, with no time left in the budget to repair it",
     }.get(summary.get("stopped_by", ""))
     if not fit.last_resort or open_cells is None:
         if limit:  # its time, cell or memory limit: no property of the head
@@ -476,8 +507,15 @@ def derive_certified_check(
         raise CertificationError(what + ")")
     smaller, last = _last_resort(head, check, box, fit, bd, open_cells, progress, budget_end)
     last.update(_statement(head, box, fit, slack, fit.max_tries - 1, start))
+    last["tries"] = tries
     last["last_resort"]["why"] = what + (f"; stopped at {limit})" if limit else ")")
     return replace(smaller, certificate=last)
+
+
+def _try_record(summary: dict[str, Any]) -> dict[str, Any]:
+    """What the certificate keeps of one try: how it ended, its cells and its time."""
+    keys = ("proven", "stopped_by", "cells_checked", "seconds", "unsettled", "counterexamples")
+    return {k: summary[k] for k in keys if k in summary}
 
 
 def _statement(

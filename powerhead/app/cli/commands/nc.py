@@ -292,9 +292,9 @@ def _write(out: Path, head: Head, machine: Machine, result: Any, summary: dict[s
 def _write_files(
     out: Path, head: Head, machine: Machine, result: Any, summary: dict[str, Any]
 ) -> None:
-    """The figure and the Meshcat page on the other core (:mod:`~powerhead.app.files.beside`:
-    a forked child, which imports matplotlib and meshcat there; the page needs no server),
-    samples.csv (written by the compiled writer once numba is on) and summary.json here."""
+    """The figure and the Meshcat page each in a forked child (:mod:`~powerhead.app.files.
+    beside`, which import matplotlib and meshcat there; the page needs no server), while this
+    process writes samples.csv (by the compiled writer once numba is on) and summary.json."""
     from powerhead.app.files.beside import beside
     from powerhead.app.files.json_io import write_json
     from powerhead.app.files.table_io import write_columns
@@ -302,8 +302,7 @@ def _write_files(
     s, j = result.samples, result.joints
     z, theta, psi = _view_poses(head, machine, result)
 
-    def figures() -> None:
-        from powerhead.app.browser.viewer import pose_frames, write_page
+    def figure() -> None:
         from powerhead.app.reports import plots
 
         plots.plot_nc_program(
@@ -318,10 +317,14 @@ def _write_files(
             result.angle_margin,
             out / "legs_and_margins.png",
         )
+
+    def page() -> None:
+        from powerhead.app.browser.viewer import pose_frames, write_page
+
         if z.size:
             write_page(head, pose_frames(head, z, theta, psi), None, out / "program.html")
 
-    with beside("the program's figure and page", figures):
+    with beside("the program's figure", figure), beside("the program's page", page):
         write_columns(
             out / "samples.csv",
             {
