@@ -34,14 +34,15 @@ _L = Limits()
 _deg = math.radians
 
 #: Six heads beyond the tests' ones: a < b and a > b, long and short spindles, tight and wide
-#: revolute limits, a large δ_min, narrow α and β.
+#: revolute limits, a large δ_min, narrow α and β. (With a > b the legs lean outward by about
+#: atan((a − b)/q), which the paper's revolute limit of +3° bounds: a − b stays small.)
 HEADS: dict[str, Head] = {
     "a<b, long spindle": Head(
         a=0.22, b=0.28, e=0.56, l=0.12, limits=dataclasses.replace(_L, z_tool_max=1.35),
         name="a<b, long spindle",
     ),
     "a>b, short spindle": Head(
-        a=0.29, b=0.23, e=0.40, l=0.08, limits=dataclasses.replace(_L, q_min=0.42, q_max=0.88),
+        a=0.28, b=0.26, e=0.40, l=0.08, limits=dataclasses.replace(_L, q_min=0.42, q_max=0.88),
         name="a>b, short spindle",
     ),
     "tight revolute": Head(
@@ -74,6 +75,14 @@ print(json.dumps(check.certificate))
 """
 
 
+#: Where main() writes (the certificates go there as the derivations end).
+OUT_DIR = Path("out/bench")
+
+
+def _slug(name: str) -> str:
+    return "".join(ch if ch.isalnum() else "_" for ch in name)
+
+
 def derive(head: Head) -> tuple[float, float, dict[str, object], dict[str, object]]:
     """(wall s, peak resident MB, certificate, stored entry) of a derivation from nothing."""
     with tempfile.TemporaryDirectory() as cache:
@@ -93,7 +102,26 @@ def derive(head: Head) -> tuple[float, float, dict[str, object], dict[str, objec
         if proc.returncode != 0:
             raise RuntimeError(f"{head.name}: the derivation exited {proc.returncode}")
         stored = json.loads(next(Path(cache).glob("certified_*.json")).read_text())
+        (OUT_DIR / f"certificate_{_slug(head.name)}.json").write_text(out)
     return seconds, usage.ru_maxrss / 1024.0, json.loads(out), stored
+
+
+def _warm_numba() -> None:
+    """Fill numba's on-disk cache as any earlier use of powerhead has (the kernels of the fit
+    and the proof compile once per install, about a minute): a few seconds of proving the
+    shipped box check, in a process of its own. The derivations below then load them."""
+    code = (
+        "import time\n"
+        "from powerhead.limits.certificate.fit import FitSettings\n"
+        "from powerhead.limits.certificate.proof import prove\n"
+        "from powerhead.limits.checks.box import PAPER_BOX\n"
+        "from powerhead.limits.stores.check_store import certified_check_for\n"
+        "from powerhead.robot.head import Head\n"
+        "check = certified_check_for(Head(), PAPER_BOX)\n"
+        "prove(Head(), check, PAPER_BOX, FitSettings(), deadline=time.perf_counter() + 3.0,\n"
+        "      stop_at_counterexample=True)\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
 
 
 def main() -> None:
@@ -103,6 +131,8 @@ def main() -> None:
     parser.add_argument("--only", nargs="*", default=None, help="heads by name")
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
+    global OUT_DIR
+    OUT_DIR = args.out
     header = (
         "head,a_m,b_m,e_m,derivation_s,peak_mb,attempt,last_resort_cells,"
         "false_accepts,false_reject_feasible_percent,false_reject_clearly_inside_percent"
@@ -113,6 +143,7 @@ def main() -> None:
         "| false rejects, clearly inside |",
         "|---|---|---|---|---|---|---|",
     ]
+    _warm_numba()
     for name, head in HEADS.items():
         if args.only and name not in args.only:
             continue
