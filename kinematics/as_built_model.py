@@ -26,9 +26,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from powerhead.exceptions import ConvergenceError, InputError
+from powerhead.exceptions import ConvergenceError
 from powerhead.kinematics.attitude import nutation_from_tilt, tool_axis
-from powerhead.kinematics.forward import forward_kinematics_numpy
+from powerhead.kinematics.forward import forward_kinematics_numpy, leg_rows
 from powerhead.kinematics.inverse import InverseSolution, inverse_kinematics, resolve_pose
 from powerhead.robot.as_built import AsBuiltHead
 from powerhead.types import FloatArray
@@ -232,37 +232,26 @@ def inverse_pose(
     return _newton(asb, p, r, rows, np.ones(6), tol)
 
 
-def _as_readings(name: str, value: ArrayLike) -> FloatArray:
-    arr = np.asarray(value, dtype=float)
-    if arr.ndim == 1:
-        arr = arr[None, :]
-    if arr.ndim != 2 or arr.shape[1] != 3:
-        raise InputError(name, arr.shape, "must have shape (3,) or (N, 3): three leg values in m")
-    bad = ~np.isfinite(arr)
-    if bad.any():
-        i, k = (int(x) for x in np.argwhere(bad)[0])
-        raise InputError(f"{name}[{i}, {k}]", float(arr[i, k]), "must be finite (m)")
-    return arr
-
-
 def forward_pose(
     asb: AsBuiltHead, readings: ArrayLike, *, tol: float = AS_BUILT_TOLERANCE
 ) -> AsBuiltPose:
     """The poses of leg readings ρ (N, 3) or (3,), m: lengths q_i = ρ_i + leg_offset_i
     (a length that is not positive has no pose: not converged)."""
-    rho = _as_readings("readings", readings)
+    rho = leg_rows(readings, "readings", finite=True)
     q = rho + asb.joints.arrays()[3][None, :]
     drawing = forward_kinematics_numpy(asb.head, np.maximum(q, 1e-3))
     sol = drawing.inverse(asb.head)
-    home = inverse_kinematics(
-        asb.head,
-        z_platform=np.sqrt(np.maximum(q.mean(axis=1) ** 2 - (asb.head.a - asb.head.b) ** 2, 1e-6)),
-        theta=np.zeros(q.shape[0]),
-        psi=np.zeros(q.shape[0]),
-    )
-    ok = drawing.converged[:, None]
-    p0 = np.where(ok, sol.tool_point, home.tool_point)
-    r0 = np.where(ok[:, :, None], sol.static_R_platform, home.static_R_platform)
+    p0, r0 = sol.tool_point.copy(), sol.static_R_platform.copy()
+    miss = ~drawing.converged
+    if miss.any():  # where the drawing's FK has no pose, start from the home attitude
+        qm = q[miss].mean(axis=1)
+        home = inverse_kinematics(
+            asb.head,
+            z_platform=np.sqrt(np.maximum(qm**2 - (asb.head.a - asb.head.b) ** 2, 1e-6)),
+            theta=np.zeros(qm.size),
+            psi=np.zeros(qm.size),
+        )
+        p0[miss], r0[miss] = home.tool_point, home.static_R_platform
     p, r = _start(asb, p0, r0)
     scale = np.full(6, 1.0)
 

@@ -105,12 +105,20 @@ def initial_estimate(head: Head, q: FloatArray) -> tuple[FloatArray, FloatArray,
     return z, u, v
 
 
-def _as_legs(q: ArrayLike) -> FloatArray:
+def leg_rows(q: ArrayLike, name: str = "q", *, finite: bool = False) -> FloatArray:
+    """``q`` as (N, 3) legs (m; a (3,) row becomes one); InputError naming ``name`` for any
+    other shape, and with ``finite`` for a NaN or infinite value (the drawing's FK takes them:
+    no pose)."""
     arr = np.asarray(q, dtype=float)
     if arr.ndim == 1:
         arr = arr[None, :]
     if arr.ndim != 2 or arr.shape[1] != 3:
-        raise InputError("q", arr.shape, "must have shape (3,) or (N, 3): three leg lengths")
+        raise InputError(name, arr.shape, "must have shape (3,) or (N, 3): three leg values in m")
+    if finite:
+        bad = ~np.isfinite(arr)
+        if bad.any():
+            i, k = (int(x) for x in np.argwhere(bad)[0])
+            raise InputError(f"{name}[{i}, {k}]", float(arr[i, k]), "must be finite (m)")
     return arr
 
 
@@ -133,7 +141,7 @@ def forward_kinematics(
     ``converged = False`` (and NaN pose for non-finite or non-positive legs). Use
     :func:`forward_pose` for a raising scalar call.
     """
-    legs = np.ascontiguousarray(_as_legs(q))
+    legs = np.ascontiguousarray(leg_rows(q))
     n = legs.shape[0]
     x = np.empty((n, 7))
     converged = np.empty(n, dtype=np.bool_)
@@ -161,7 +169,7 @@ def forward_kinematics_numpy(
 ) -> ForwardSolution:
     """:func:`forward_kinematics` in numpy, processed in chunks: the reference the compiled
     kernel is held to (the same start, steps, pull-back and convergence test)."""
-    all_legs = _as_legs(q)
+    all_legs = leg_rows(q)
     if all_legs.shape[0] > CHUNK:
         parts = [
             _forward_chunk(head, all_legs[i : i + CHUNK], tol, max_iter, theta_max)

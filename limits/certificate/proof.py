@@ -253,7 +253,9 @@ def _split(
     p: np.ndarray, geo: np.ndarray, ct: np.ndarray, head: Head, cells: np.ndarray, h: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, int]:
     """Halve every cell along the coordinate whose halves settle most, weighed against how much
-    each coordinate moves the joints; returns the halves left unsettled and the cells tested."""
+    each coordinate moves the joints; returns the halves left unsettled and the cells tested.
+    (Halving along the coordinate that moves the joints most, testing two halves rather than
+    six, tests four times the cells on the paper's box and takes three times as long.)"""
     n = len(cells)
     kids, kids_h = [], []
     for dim in range(3):

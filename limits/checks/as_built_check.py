@@ -21,9 +21,8 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from powerhead.chunks import CHUNK
-from powerhead.constraints.margins import margins_of
 from powerhead.kinematics.as_built_model import forward_pose, solution_of
+from powerhead.kinematics.inverse import InverseSolution
 from powerhead.limits.checks.box import OperatingBox
 from powerhead.limits.checks.check import CheckResult, Judgement
 from powerhead.limits.checks.exact_check import (
@@ -31,6 +30,7 @@ from powerhead.limits.checks.exact_check import (
     EXACT_UNIT_OF,
     WORKING_MODE_THETA_MAX,
     ExactMargins,
+    chunked_margins,
 )
 from powerhead.margin_rule import smallest_rows
 from powerhead.robot.as_built import AsBuiltHead
@@ -47,30 +47,13 @@ class AsBuiltExactCheck:
 
     def margins(self, readings: ArrayLike) -> ExactMargins:
         """Margins and decision of readings (N, 3), m; NaN rows where the FK failed."""
-        rho = np.atleast_2d(np.asarray(readings, dtype=float))
-        n = rho.shape[0]
-        values = np.full((len(EXACT_NAMES), n), np.nan)
-        conv = np.zeros(n, dtype=bool)
-        z, th, ps = (np.full(n, np.nan) for _ in range(3))
-        finite = np.isfinite(rho).all(axis=1)
-        for start in range(0, n, CHUNK):
-            sl = slice(start, min(start + CHUNK, n))
-            idx = np.flatnonzero(finite[sl]) + start
-            if idx.size == 0:
-                continue
-            pose = forward_pose(self.head, rho[idx])
+
+        def solve(rho: FloatArray) -> tuple[InverseSolution, NDArray[np.bool_]]:
+            pose = forward_pose(self.head, rho)
             sol = solution_of(self.head, pose)
-            ok = pose.converged & (sol.theta < WORKING_MODE_THETA_MAX)
-            rows = np.vstack(
-                [
-                    margins_of(self.head.head, sol).values,
-                    self.box.margins(sol.z_platform, sol.theta),
-                ]
-            )
-            values[:, idx] = np.where(ok, rows, np.nan)
-            conv[idx] = ok
-            z[idx], th[idx], ps[idx] = sol.z_platform, sol.theta, sol.psi
-        return ExactMargins(values, converged=conv, z_platform=z, theta=th, psi=ps)
+            return sol, pose.converged & (sol.theta < WORKING_MODE_THETA_MAX)
+
+        return chunked_margins(self.head.head, self.box, readings, solve)
 
     @cached_property
     def _params(self) -> FloatArray:

@@ -8,7 +8,7 @@ an FK that does not converge is outside.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import cache, cached_property
 from typing import Any
@@ -20,6 +20,7 @@ from powerhead.chunks import CHUNK
 from powerhead.constraints.margins import MARGIN_NAMES, MARGIN_UNITS, margins_of
 from powerhead.kinematics.fk_kernel import nutation_of_tilt
 from powerhead.kinematics.forward import forward_kinematics_numpy
+from powerhead.kinematics.inverse import InverseSolution
 from powerhead.limits.checks.box import BOX_NAMES, BOX_UNITS, OperatingBox
 from powerhead.limits.checks.check import CheckResult, Judgement
 from powerhead.margin_table import MarginTable
@@ -58,6 +59,34 @@ class ExactMargins(MarginTable):
         return self.at(i)
 
 
+def chunked_margins(
+    head: Head,
+    box: OperatingBox,
+    q: ArrayLike,
+    solve: Callable[[FloatArray], tuple[InverseSolution, NDArray[np.bool_]]],
+) -> ExactMargins:
+    """The exact margins of legs (or readings) ``q`` (N, 3), m, :data:`~powerhead.chunks.CHUNK`
+    rows at a time: ``solve`` gives the finite rows' poses and which of them stand (converged
+    in the working mode); ``head``'s Table 1 limits and ``box`` give the margins. Rows that
+    do not stand, and rows with a NaN or infinite value, are NaN and not converged."""
+    q = np.atleast_2d(np.asarray(q, dtype=float))
+    n = q.shape[0]
+    values = np.full((len(EXACT_NAMES), n), np.nan)
+    conv = np.zeros(n, dtype=bool)
+    z, th, ps = (np.full(n, np.nan) for _ in range(3))
+    finite = np.isfinite(q).all(axis=1)
+    for start in range(0, n, CHUNK):
+        idx = np.flatnonzero(finite[start : start + CHUNK]) + start
+        if idx.size == 0:
+            continue
+        sol, ok = solve(q[idx])
+        rows = np.vstack([margins_of(head, sol).values, box.margins(sol.z_platform, sol.theta)])
+        values[:, idx] = np.where(ok, rows, np.nan)
+        conv[idx] = ok
+        z[idx], th[idx], ps[idx] = sol.z_platform, sol.theta, sol.psi
+    return ExactMargins(values, converged=conv, z_platform=z, theta=th, psi=ps)
+
+
 @dataclass(frozen=True)
 class ExactCheck:
     """FK + margins check of a head, optionally narrowed to an operating box.
@@ -73,23 +102,12 @@ class ExactCheck:
 
     def margins(self, q: ArrayLike) -> ExactMargins:
         """Margins and decision of legs ``q`` (N, 3) in m by numpy, processed in chunks."""
-        q = np.atleast_2d(np.asarray(q, dtype=float))
-        n = q.shape[0]
-        values = np.full((len(EXACT_NAMES), n), np.nan)
-        conv = np.zeros(n, dtype=bool)
-        z = np.full(n, np.nan)
-        th = np.full(n, np.nan)
-        ps = np.full(n, np.nan)
-        for start in range(0, n, CHUNK):
-            sl = slice(start, min(start + CHUNK, n))
-            fk = forward_kinematics_numpy(self.head, q[sl], theta_max=WORKING_MODE_THETA_MAX)
-            m = margins_of(self.head, fk.inverse(self.head)).values
-            ok = fk.converged
-            rows = np.vstack([m, self.box.margins(fk.z_platform, fk.theta)])
-            values[:, sl] = np.where(ok, rows, np.nan)
-            conv[sl] = ok
-            z[sl], th[sl], ps[sl] = fk.z_platform, fk.theta, fk.psi
-        return ExactMargins(values, converged=conv, z_platform=z, theta=th, psi=ps)
+
+        def solve(legs: FloatArray) -> tuple[InverseSolution, NDArray[np.bool_]]:
+            fk = forward_kinematics_numpy(self.head, legs, theta_max=WORKING_MODE_THETA_MAX)
+            return fk.inverse(self.head), fk.converged
+
+        return chunked_margins(self.head, self.box, q, solve)
 
     @cached_property
     def _params(self) -> FloatArray:
