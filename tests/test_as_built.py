@@ -295,6 +295,11 @@ def test_commands_take_the_head_as_built(tmp_path, capsys) -> None:  # type: ign
     assert "head as built" in capsys.readouterr().err
     assert main(["urdf", "--head", str(path), "--out", str(tmp_path / "b.urdf")]) == 0
     assert "<joints " in (tmp_path / "b.urdf").read_text(encoding="utf-8")
+    ws_dir = tmp_path / "ws"
+    assert main(["workspace", "--head", str(path), "--resolution", "coarse", "--quiet",
+                 "--out", str(ws_dir)]) == 0  # fmt: skip
+    assert json.loads((ws_dir / "summary.json").read_text())["as_built"] is True
+    assert (ws_dir / "envelope.stl").is_file() and not (ws_dir / "table2_leg_sum.png").exists()
     assert main(["validate", "--head", str(path), "--poses", "5", "--quiet"]) == 0
     assert "PASSED" in capsys.readouterr().out
     copy = tmp_path / "copy.toml"
@@ -414,3 +419,53 @@ def test_as_built_urdf_reads_back_exactly_and_validates(tmp_path, capsys) -> Non
     path.write_text(broken, encoding="utf-8")
     with pytest.raises(UrdfError, match="platform_w"):
         as_built_from_urdf(path)
+
+
+def test_the_workspace_of_a_head_as_built() -> None:
+    """On the drawing's joints the general path finds the drawing's workspace (the same grid
+    decisions and z range, boundary θ within the tolerance, the volume to 1e-6). A head as built
+    gets its own: at its boundary points Pinocchio's IK on its URDF puts the tool where the
+    workspace does (1e-9 m), and the binding limit, by the reference's joint values, is met
+    there (within 1e-5 of it, never past it by more than 1e-6)."""
+    from powerhead.constraints.margins import MARGIN_NAMES
+    from powerhead.workspace.boundary_search import compute_workspace, dexterous_volume
+
+    head = Head()
+    drawing = compute_workspace(head, "coarse")
+    general = compute_workspace(as_built(head), "coarse")
+    assert np.array_equal(drawing.feasible_grid, general.feasible_grid)
+    assert np.abs(drawing.z - general.z).max() <= 1e-12
+    assert np.abs(drawing.boundary_theta - general.boundary_theta).max() <= 2e-6
+    assert abs(general.volume_tool / drawing.volume_tool - 1.0) <= 1e-6
+    assert abs(dexterous_volume(general) / dexterous_volume(drawing) - 1.0) <= 1e-6
+
+    asb = built(14)
+    ws = compute_workspace(asb, "coarse")
+    assert ws.as_built is asb and 0.0 < abs(ws.volume_tool / drawing.volume_tool - 1.0) < 0.05
+    lim = head.limits
+    ref = ReferenceModel.from_as_built(asb)
+    rng = np.random.default_rng(14)
+    checked = 0
+    for k in rng.permutation(ws.boundary_theta.size):
+        name = MARGIN_NAMES[int(ws.boundary_binding[k])]
+        if name.startswith("delta"):  # the reference gives the joints' values, not δ
+            continue
+        z, th, ps = ws.boundary_z[k], ws.boundary_theta[k], ws.boundary_psi[k]
+        tool = ws.model.tool_points(np.array([z]), np.array([th]), np.array([ps]))[0]
+        sol = ref.inverse_tool(float(tool[2]), float(th), float(ps))  # P's height, axis w(θ, ψ)
+        assert np.abs(tool - sol.tool_point).max() <= 1e-9
+        ref_margin = {
+            "q{}_min": sol.q - lim.q_min,
+            "q{}_max": lim.q_max - sol.q,
+            "theta{}_min": sol.theta_i - lim.theta_i_min,
+            "theta{}_max": lim.theta_i_max - sol.theta_i,
+            "alpha{}": lim.alpha_max - np.abs(sol.alpha_i),
+            "beta{}": lim.beta_max - np.abs(sol.beta_i),
+        }
+        by_name = {f.format(i + 1): float(v[i]) for f, v in ref_margin.items() for i in range(3)}
+        by_name["z_tool"] = lim.z_tool_max - float(sol.tool_point[2])
+        assert -1e-6 <= by_name[name] <= 1e-5, (name, by_name[name])
+        checked += 1
+        if checked == 25:
+            break
+    assert checked == 25

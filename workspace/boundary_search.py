@@ -12,7 +12,8 @@ boundary search). A ray may have several feasible intervals: for z_platform abov
 - The **dexterous** workspace is, for each z, the largest θ feasible at every ψ (the maximum of
   the intersection over ψ of the rays' feasible sets; its minimum is reported too).
 - The **volume** of the tool-point workspace is ∫∫∫ |∂(x_P, y_P)/∂(θ, ψ)| dθ dψ dz over the
-  reachable set (∂z_P/∂z_platform = 1), by Gauss–Legendre on each feasible interval.
+  reachable set (∂z_P/∂z_platform = 1), by Gauss–Legendre on each feasible interval; for a
+  head as built, |det ∂P/∂(z_platform, θ, ψ)| (:mod:`~powerhead.workspace.pose_model`).
 
 Each boundary point records the constraint that is violated just outside it.
 """
@@ -27,11 +28,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from powerhead.chunks import map_chunks
-from powerhead.constraints.margins import MARGIN_FAMILY, MARGIN_NAMES, margins_from_tilt
+from powerhead.constraints.margins import MARGIN_FAMILY, MARGIN_NAMES
 from powerhead.exceptions import UnreachableError
 from powerhead.margin_rule import ordered, smallest_rows
+from powerhead.robot.as_built import AsBuiltHead
 from powerhead.robot.head import Head
 from powerhead.types import FloatArray
+from powerhead.workspace.pose_model import PoseModel
+from powerhead.workspace.pose_model import tool_xy_jacobian_det as tool_xy_jacobian_det
 
 IntArray = NDArray[np.intp]
 BoolArray = NDArray[np.bool_]
@@ -85,6 +89,8 @@ class Workspace:
         dexterous_binding: (n_z,) binding row at dexterous_theta_max (−1: none).
         volume_tool: volume of the tool-point workspace, m³.
         n_evaluated: poses evaluated.
+        as_built: the head as built whose workspace this is (``head`` is its drawing), or None
+            for the drawing's head.
     """
 
     head: Head
@@ -104,6 +110,13 @@ class Workspace:
     dexterous_binding: IntArray
     volume_tool: float
     n_evaluated: int
+    as_built: AsBuiltHead | None = None
+
+    @property
+    def model(self) -> PoseModel:
+        """How this workspace's poses are judged and placed (the drawing's or the head as
+        built's)."""
+        return PoseModel(self.head, self.as_built)
 
     @property
     def boundary_z(self) -> FloatArray:
@@ -127,31 +140,31 @@ class Workspace:
         return dict(sorted(out.items(), key=lambda kv: -kv[1]))
 
 
-def _min_margin_fn(head: Head) -> Callable[[FloatArray, FloatArray, FloatArray], FloatArray]:
+def _min_margin_fn(model: PoseModel) -> Callable[[FloatArray, FloatArray, FloatArray], FloatArray]:
     def fn(z: FloatArray, theta: FloatArray, psi: FloatArray) -> FloatArray:
-        s = np.sin(theta)
-        m = margins_from_tilt(head, z, s * np.cos(psi), s * np.sin(psi)).values
-        return ordered(smallest_rows(m)[1])
+        return ordered(smallest_rows(model.margins(z, theta, psi))[1])
 
     return fn
 
 
-def _binding_fn(head: Head) -> Callable[[FloatArray, FloatArray, FloatArray], FloatArray]:
+def _binding_fn(model: PoseModel) -> Callable[[FloatArray, FloatArray, FloatArray], FloatArray]:
     def fn(z: FloatArray, theta: FloatArray, psi: FloatArray) -> FloatArray:
-        s = np.sin(theta)
-        m = margins_from_tilt(head, z, s * np.cos(psi), s * np.sin(psi)).values
-        return smallest_rows(m)[0].astype(float)
+        return smallest_rows(model.margins(z, theta, psi))[0].astype(float)
 
     return fn
 
 
-def min_margin(head: Head, z: FloatArray, theta: FloatArray, psi: FloatArray) -> FloatArray:
+def min_margin(
+    head: Head | AsBuiltHead | PoseModel, z: FloatArray, theta: FloatArray, psi: FloatArray
+) -> FloatArray:
     """Smallest margin of each pose (−inf where undefined), evaluated in chunks; inputs (N,)."""
-    return map_chunks(_min_margin_fn(head), z, theta, psi, rows=0)
+    model = head if isinstance(head, PoseModel) else PoseModel.of(head)
+    return map_chunks(_min_margin_fn(model), z, theta, psi, rows=0)
 
 
-def _z_search_range(head: Head, res: Resolution) -> tuple[float, float]:
+def _z_search_range(model: PoseModel, res: Resolution) -> tuple[float, float]:
     """Feasible z_platform range, found on a probe grid and refined by bisection (m)."""
+    head = model.head
     lim = head.limits
     lo, hi = 0.02, lim.q_max + head.a + head.b
     probe_psi = np.linspace(0.0, 2.0 * math.pi, 24, endpoint=False)
@@ -160,7 +173,7 @@ def _z_search_range(head: Head, res: Resolution) -> tuple[float, float]:
     pt, pp = grid_t.ravel(), grid_p.ravel()
 
     def any_feasible(z: float) -> bool:
-        return bool((min_margin(head, np.full(pt.shape, z), pt, pp) >= 0.0).any())
+        return bool((min_margin(model, np.full(pt.shape, z), pt, pp) >= 0.0).any())
 
     zs = np.linspace(lo, hi, 241)
     ok = np.array([any_feasible(float(z)) for z in zs])
@@ -187,12 +200,13 @@ def _z_search_range(head: Head, res: Resolution) -> tuple[float, float]:
 
 
 def compute_workspace(
-    head: Head,
+    head: Head | AsBuiltHead,
     resolution: Resolution | str = "default",
     progress: Callable[[int], None] | None = None,
     z_slices: FloatArray | None = None,
 ) -> Workspace:
-    """Reachable and dexterous workspace of ``head`` (see the module docstring).
+    """Reachable and dexterous workspace of ``head``, a drawing's head or a head as built (see
+    the module docstring and :mod:`~powerhead.workspace.pose_model`).
 
     ``z_slices`` (m) replaces the slices spread over the feasible z range, e.g. to study given
     heights; the volume is then the integral between the first and the last of them.
@@ -201,8 +215,9 @@ def compute_workspace(
         UnreachableError: the limits admit no pose.
     """
     res = RESOLUTIONS[resolution] if isinstance(resolution, str) else resolution
+    model = PoseModel.of(head)
     if z_slices is None:
-        z_lo, z_hi = _z_search_range(head, res)
+        z_lo, z_hi = _z_search_range(model, res)
         z = np.linspace(z_lo, z_hi, res.n_z)
     else:
         z = np.asarray(z_slices, dtype=float)
@@ -213,13 +228,13 @@ def compute_workspace(
     theta = np.linspace(0.0, res.theta_search_max, res.n_theta)
     shape = (res.n_z, res.n_psi, res.n_theta)
     gz, gp, gt = (a.ravel() for a in np.meshgrid(z, psi, theta, indexing="ij"))
-    feasible = (min_margin(head, gz, gt, gp) >= 0.0).reshape(shape)
+    feasible = (min_margin(model, gz, gt, gp) >= 0.0).reshape(shape)
     n_eval = gz.size
     if progress is not None:
         progress(1)
     if feasible[:, :, -1].any():
         raise UnreachableError(
-            f"head {head.name!r}: poses are feasible at the search limit θ = "
+            f"head {model.head.name!r}: poses are feasible at the search limit θ = "
             f"{math.degrees(res.theta_search_max):.0f}°; raise Resolution.theta_search_max"
         )
 
@@ -231,7 +246,7 @@ def compute_workspace(
     n_iter = max(1, math.ceil(math.log2((theta[1] - theta[0]) / res.theta_tol)))
     for _ in range(n_iter):
         mid = 0.5 * (lo + hi)
-        mid_ok = min_margin(head, zc, mid, pc) >= 0.0
+        mid_ok = min_margin(model, zc, mid, pc) >= 0.0
         same = mid_ok == lo_feasible
         lo = np.where(same, mid, lo)
         hi = np.where(same, hi, mid)
@@ -241,18 +256,18 @@ def compute_workspace(
     b_theta = np.where(lo_feasible, lo, hi)
     outside = np.where(lo_feasible, hi, lo)
     kind = np.where(lo_feasible, 1, -1).astype(np.intp)
-    binding = map_chunks(_binding_fn(head), zc, outside, pc, rows=0).astype(np.intp)
+    binding = map_chunks(_binding_fn(model), zc, outside, pc, rows=0).astype(np.intp)
 
     intervals = _intervals(feasible, theta, iz, ip, b_theta, kind)
     reach_max = np.full((res.n_z, res.n_psi), np.nan)
     for (kz, kp), ivs in intervals.items():
         reach_max[kz, kp] = ivs[-1][1]
     dex_max, dex_min, dex_bind = _dexterous(res, intervals, iz, ip, b_theta, kind, binding)
-    volume = _volume(head, z, psi, intervals)
+    volume = _volume(model, z, psi, intervals)
     if progress is not None:
         progress(1)
     return Workspace(
-        head=head,
+        head=model.head,
         resolution=res,
         z=z,
         psi=psi,
@@ -269,6 +284,7 @@ def compute_workspace(
         dexterous_binding=dex_bind,
         volume_tool=volume,
         n_evaluated=int(n_eval),
+        as_built=model.as_built,
     )
 
 
@@ -341,21 +357,8 @@ def _dexterous(
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
 
 
-def tool_xy_jacobian_det(head: Head, theta: FloatArray, psi: FloatArray) -> FloatArray:
-    """|∂(x_P, y_P)/∂(θ, ψ)| of the tool point (Eq. 6), in m²/rad²."""
-    a, e = head.a, head.e
-    s, c = np.sin(theta), np.cos(theta)
-    s2, c2 = np.sin(2.0 * psi), np.cos(2.0 * psi)
-    sp, cp = np.sin(psi), np.cos(psi)
-    x_t = 0.5 * a * s * s2 + e * c * sp
-    y_t = 0.5 * a * s * c2 - e * c * cp
-    x_p = a * (1.0 - c) * c2 + e * s * cp
-    y_p = -a * (1.0 - c) * s2 + e * s * sp
-    return np.abs(x_t * y_p - x_p * y_t)
-
-
 def _volume(
-    head: Head,
+    model: PoseModel,
     z: FloatArray,
     psi: FloatArray,
     intervals: dict[tuple[int, int], list[tuple[float, float]]],
@@ -375,7 +378,8 @@ def _volume(
     mid = 0.5 * (hi + lo)
     th = mid[:, None] + half[:, None] * _GL_X[None, :]
     ps = psi[k[:, 1]][:, None] * np.ones_like(th)
-    integral = (tool_xy_jacobian_det(head, th, ps) * _GL_W[None, :]).sum(axis=1) * half
+    zs = z[k[:, 0]][:, None] * np.ones_like(th)
+    integral = (model.volume_element(zs, th, ps) * _GL_W[None, :]).sum(axis=1) * half
     area = np.zeros((z.size, psi.size))
     np.add.at(area, (k[:, 0], k[:, 1]), integral)
     per_slice = area.sum(axis=1) * (2.0 * math.pi / psi.size)
@@ -395,8 +399,10 @@ def dexterous_volume(ws: Workspace) -> float:
     half = np.where(ok, 0.5 * (hi - lo), 0.0)
     mid = np.where(ok, 0.5 * (hi + lo), 0.0)
     th = mid[:, None, None] + half[:, None, None] * _GL_X[None, None, :]
-    ps = np.broadcast_to(ws.psi[None, :, None], (ws.z.size, ws.psi.size, _GL_X.size))
-    det = tool_xy_jacobian_det(ws.head, th, ps)
+    full = (ws.z.size, ws.psi.size, _GL_X.size)
+    ps = np.broadcast_to(ws.psi[None, :, None], full)
+    zs = np.broadcast_to(ws.z[:, None, None], full)
+    det = ws.model.volume_element(zs, np.broadcast_to(th, full), ps)
     per_slice = (det * _GL_W).sum(axis=2).mean(axis=1) * 2.0 * math.pi * half
     return float(np.trapezoid(per_slice, ws.z))
 

@@ -32,7 +32,6 @@ from powerhead._atomic import atomic_path, write_bytes_atomic, write_text_atomic
 from powerhead.app.files.json_io import write_json
 from powerhead.app.files.table_io import format_csv, write_columns
 from powerhead.constraints.margins import MARGIN_FAMILY, MARGIN_NAMES
-from powerhead.kinematics.leg_model import cos_tilt, platform_center
 from powerhead.types import FloatArray
 from powerhead.workspace.boundary_search import Workspace, binding_name, min_margin
 
@@ -41,16 +40,13 @@ MAX_CLOUD_POINTS = 200_000
 
 
 def tool_point_from_tilt(ws: Workspace, z: FloatArray, u: FloatArray, v: FloatArray) -> FloatArray:
-    """P = O' + e·w for tilt coordinates, (N, 3), m."""
-    center = platform_center(ws.head, z, u, v)
-    c = cos_tilt(u, v)
-    return center + ws.head.e * np.stack([v, -u, c], axis=-1)
+    """P = O' + e·w for tilt coordinates (u, v) = sin θ·(cos ψ, sin ψ), (N, 3), m."""
+    return ws.model.tool_points_of_tilt(z, u, v)
 
 
 def tool_points(ws: Workspace, z: FloatArray, theta: FloatArray, psi: FloatArray) -> FloatArray:
     """Tool points of poses (z_platform, θ, ψ), (N, 3), m."""
-    s = np.sin(theta)
-    return tool_point_from_tilt(ws, z, s * np.cos(psi), s * np.sin(psi))
+    return ws.model.tool_points(z, theta, psi)
 
 
 def summary(ws: Workspace, seconds: float | None = None) -> dict[str, Any]:
@@ -87,6 +83,7 @@ def summary(ws: Workspace, seconds: float | None = None) -> dict[str, Any]:
             dex_fams.setdefault(fam, []).append(float(ws.z[k]))
     return {
         "head": ws.head.name,
+        "as_built": ws.as_built is not None,
         "resolution": ws.resolution.name,
         "z_platform_range": [float(ws.z[0]), float(ws.z[-1])],
         "z_tool_range": [float(tool[:, 2].min()), float(tool[:, 2].max())] if tool.size else None,
@@ -114,7 +111,6 @@ def summary(ws: Workspace, seconds: float | None = None) -> dict[str, Any]:
 
 def envelope_mesh(ws: Workspace, n_uv: int | None = None) -> trimesh.Trimesh:
     """Closed triangle mesh of the tool-point workspace envelope (m)."""
-    head = ws.head
     s_max = math.sin(
         min(math.radians(89.0), float(np.nanmax(ws.reachable_theta_max)) + math.radians(3.0))
     )
@@ -127,7 +123,7 @@ def envelope_mesh(ws: Workspace, n_uv: int | None = None) -> trimesh.Trimesh:
     inside_disc = s < 0.999
     theta = np.arcsin(np.minimum(s, 0.999))
     psi = np.arctan2(gv, gu)
-    field = min_margin(head, gz.ravel(), theta.ravel(), psi.ravel()).reshape(gz.shape)
+    field = min_margin(ws.model, gz.ravel(), theta.ravel(), psi.ravel()).reshape(gz.shape)
     field = np.where(inside_disc, field, -1.0)
     field = np.where(np.isfinite(field), field, -1.0)
     field = np.clip(field, -1.0, 1.0)
@@ -212,7 +208,8 @@ def write_workspace(ws: Workspace, out_dir: Path, seconds: float | None = None) 
 
 
 def _write_plots(ws: Workspace, mesh: trimesh.Trimesh, out_dir: Path) -> dict[str, Path]:
-    """The workspace's PNG plots, and the reproductions of the paper's Tables 2 and 3."""
+    """The workspace's PNG plots, and the reproductions of the paper's Tables 2 and 3 (for a
+    drawing's head only: they are the paper's closed forms, on which its Q/Q' check rests)."""
     from powerhead.app.files.paper_tables import reproduce_table2, reproduce_table3
     from powerhead.app.reports import plots
 
@@ -220,15 +217,16 @@ def _write_plots(ws: Workspace, mesh: trimesh.Trimesh, out_dir: Path) -> dict[st
         "plot_envelope": ("envelope.png", lambda p: plots.plot_envelope(ws, mesh, p)),
         "plot_polar": ("theta_max_polar.png", lambda p: plots.plot_polar(ws, p)),
         "plot_dexterous": ("dexterous_theta_max.png", lambda p: plots.plot_dexterous(ws, p)),
-        "plot_table2": (
+    }
+    if ws.as_built is None:
+        figures["plot_table2"] = (
             "table2_leg_sum.png",
             lambda p: plots.plot_table2(ws.head, reproduce_table2(ws.head), p),
-        ),
-        "plot_table3": (
+        )
+        figures["plot_table3"] = (
             "table3_leg_difference.png",
             lambda p: plots.plot_table3(ws.head, reproduce_table3(ws.head), p),
-        ),
-    }
+        )
     z = mesh.vertices[:, 2]
     sections = plots.envelope_sections(mesh, np.linspace(z.min(), z.max(), 8)[1:-1])
     files = {"sections": out_dir / "sections.csv"}

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from powerhead.app.cli.commands.common import add_head_option, load_head
+from powerhead.app.cli.commands.common import add_head_option, load_as_built_head
 from powerhead.app.cli.paths import output_dir
 from powerhead.progress import progress_bar
 from powerhead.workspace.boundary_search import RESOLUTIONS, compute_workspace
@@ -31,13 +31,16 @@ def run(args: argparse.Namespace) -> int:
     from powerhead.app.files.output_dir import output_directory
     from powerhead.app.files.workspace_export import summary, write_workspace
 
-    head = load_head(args)
+    asb = load_as_built_head(args)  # a head file with [joints]: the head as built's workspace
+    head = asb.head
     start = time.perf_counter()
     with (
         output_directory(args.out),
         progress_bar(4, f"workspace ({args.resolution})", quiet=args.quiet) as bar,
     ):
-        ws = compute_workspace(head, args.resolution, progress=bar.update)
+        ws = compute_workspace(
+            head if asb.is_drawing() else asb, args.resolution, progress=bar.update
+        )
         seconds = time.perf_counter() - start
         files = write_workspace(ws, args.out, seconds)
         bar.update(1)
@@ -45,7 +48,8 @@ def run(args: argparse.Namespace) -> int:
         s = summary(ws, seconds)
         rate = ws.n_evaluated / seconds
         print(
-            f"workspace of head {head.name!r} ({args.resolution}): "
+            f"workspace of head {head.name!r}{'' if asb.is_drawing() else ' as built'} "
+            f"({args.resolution}): "
             f"{ws.n_evaluated} poses in {seconds:.1f} s ({rate:.3g} poses/s)"
         )
         zr = s["z_platform_range"]
