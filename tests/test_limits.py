@@ -210,9 +210,14 @@ def test_last_resort_proves_a_smaller_check_where_the_fit_crosses_the_boundary(
     legs = leg_lengths(head, centres[:, 0], centres[:, 1], centres[:, 2])
     assert (wide.inside(legs) & ~exact.inside(legs)).all()
 
+    # Tries that stop at a false accept do not count as the fit's tries (here at most two of
+    # them): two such, then the fit's two tries, the last of which runs to its end for the
+    # last resort.
+    monkeypatch.setattr(proof, "MAX_EARLY_STOPS", 2)
     check = proof.derive_certified_check(head, box, dataclasses.replace(fit, max_tries=2))
     tries = check.certificate["tries"]
-    assert [t["stopped_by"] for t in tries][:1] == ["counterexample"] and len(tries) == 2
+    assert [t.get("stopped_by") for t in tries][:2] == ["counterexample"] * 2
+    assert len(tries) == 4 and all(t["stopped_by"] != "counterexample" for t in tries[2:])
     last = check.certificate["last_resort"]
     assert check.certificate["proven"] is True
     assert 100.0 < check.certificate["peak_resident_mb"] <= fit.max_memory_mb

@@ -106,6 +106,9 @@ THETA_DOMAIN = float(WORKING_MODE_THETA_MAX)
 PSI_DOMAIN = math.pi / 3.0
 #: Cells refined at a time.
 PROOF_CHUNK = 500_000
+#: Tries of a derivation that may stop at a false accept before the fit's own tries (each is
+#: cheap: it ends where the refinement first meets a pose the check must not accept).
+MAX_EARLY_STOPS = 8
 #: The most unsettled cells the proof keeps (48 bytes each: about 0.2 GB): past it the region
 #: does not settle at this slack, and the proof stops rather than grow without bound.
 MAX_OPEN_CELLS = 4_000_000
@@ -217,7 +220,7 @@ def prove(
             if wrong.any():
                 work.append((left, left_h))
                 stopped = "counterexample"
-                counterexamples = (left[wrong], left_h[wrong])
+                counterexamples = _false_accepts(head, check, exact, work)
                 total += tested
                 break
         pending += len(left) - len(c)
@@ -247,6 +250,26 @@ def prove(
         out["counterexamples"] = len(counterexamples[0])
         out["counterexample_cells"] = counterexamples
     return out
+
+
+def _false_accepts(
+    head: Head,
+    check: CertifiedCheck,
+    exact: ExactCheck,
+    work: list[tuple[np.ndarray, np.ndarray]],
+) -> tuple[np.ndarray, np.ndarray]:
+    """The open cells of the work list whose centres' legs ``check`` accepts and ``exact``
+    rejects (centres, half-widths), chunk by chunk: every false accept the refinement has
+    reached so far, so that one repair covers them all."""
+    found, found_h = [], []
+    for cells, h in work:
+        for k in range(0, len(cells), PROOF_CHUNK):
+            c, hh = cells[k : k + PROOF_CHUNK], h[k : k + PROOF_CHUNK]
+            q = leg_lengths(head, c[:, 0], c[:, 1], c[:, 2])
+            wrong = check.inside(q) & ~exact.inside(q)
+            found.append(c[wrong])
+            found_h.append(hh[wrong])
+    return np.concatenate(found), np.concatenate(found_h)
 
 
 def _split(
@@ -473,23 +496,32 @@ def derive_certified_check(
     summary: dict[str, Any] = {}
     open_cells: tuple[np.ndarray, np.ndarray] | None = None
     tries: list[dict[str, Any]] = []
-    for attempt in range(fit.max_tries):
+    full = 0  # tries that ran to their end (or to a limit): fit.max_tries of them at most
+    early_left = MAX_EARLY_STOPS
+    attempt = 0
+    while full < fit.max_tries:
         deadline = min(time.perf_counter() + fit.max_seconds, tries_end)
         check = fit_check(head, bd, slack)
-        # A try that meets a false accept stops there (no proof of it can succeed), but the
-        # last, whose open cells the last resort works from, runs to its end.
-        early = attempt + 1 < fit.max_tries
+        # A try that meets a false accept stops there (no proof of it can succeed) and does
+        # not count as one of the fit's tries, up to MAX_EARLY_STOPS of them; the last try,
+        # whose open cells the last resort works from, runs to its end.
+        early = full + 1 < fit.max_tries and early_left > 0
         summary = prove(head, check, box, fit, progress, deadline, stop_at_counterexample=early)
         summary.update(_statement(head, box, fit, slack, attempt, start))
         tries.append(_try_record(summary))
         summary["tries"] = tries
+        attempt += 1
         if summary["proven"]:
             return replace(check, certificate=summary)
         open_cells = summary.pop("unsettled_cells")
         wrong = summary.pop("counterexample_cells", None)
+        if wrong is None:
+            full += 1
+        else:
+            early_left -= 1
         if time.perf_counter() >= tries_end:
             break  # the rest of the budget is the last resort's
-        if attempt + 1 < fit.max_tries:
+        if full < fit.max_tries:
             where = open_cells[0] if wrong is None else wrong[0]
             slack = _repair_slack(head, check, bd, slack, where)
     what = (
@@ -508,7 +540,7 @@ def derive_certified_check(
             raise ProofStopped(f"{what}; the last try stopped at {limit})")
         raise CertificationError(what + ")")
     smaller, last = _last_resort(head, check, box, fit, bd, open_cells, progress, budget_end)
-    last.update(_statement(head, box, fit, slack, fit.max_tries - 1, start))
+    last.update(_statement(head, box, fit, slack, attempt - 1, start))
     last["tries"] = tries
     last["last_resort"]["why"] = what + (f"; stopped at {limit})" if limit else ")")
     return replace(smaller, certificate=last)
