@@ -215,9 +215,7 @@ def prove(
             break
         left, left_h, tested = _split(p, geo, ct, head, c, hh)
         if exact is not None and len(left):
-            q = leg_lengths(head, left[:, 0], left[:, 1], left[:, 2])
-            wrong = check.inside(q) & ~exact.inside(q)
-            if wrong.any():
+            if _accepted_wrongly(head, check, exact, left).any():
                 work.append((left, left_h))
                 stopped = "counterexample"
                 counterexamples = _false_accepts(head, check, exact, work)
@@ -265,11 +263,18 @@ def _false_accepts(
     for cells, h in work:
         for k in range(0, len(cells), PROOF_CHUNK):
             c, hh = cells[k : k + PROOF_CHUNK], h[k : k + PROOF_CHUNK]
-            q = leg_lengths(head, c[:, 0], c[:, 1], c[:, 2])
-            wrong = check.inside(q) & ~exact.inside(q)
+            wrong = _accepted_wrongly(head, check, exact, c)
             found.append(c[wrong])
             found_h.append(hh[wrong])
     return np.concatenate(found), np.concatenate(found_h)
+
+
+def _accepted_wrongly(
+    head: Head, check: CertifiedCheck, exact: ExactCheck, cells: np.ndarray
+) -> np.ndarray:
+    """Which cells' centres have legs that ``check`` accepts and ``exact`` rejects."""
+    q = leg_lengths(head, cells[:, 0], cells[:, 1], cells[:, 2])
+    return check.inside(q) & ~exact.inside(q)
 
 
 def _split(

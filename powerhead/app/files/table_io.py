@@ -175,7 +175,7 @@ def _kernel_block(
 
     k = len(values)
     n = len(values[0])
-    kinds = np.zeros(k, np.int64)
+    kinds = np.full(k, NUMBER, np.int64)
     decimals = np.zeros(k, np.int64)
     scaled = np.zeros((n, k), np.int64)
     special = np.zeros((n, k), np.int8)
@@ -207,7 +207,6 @@ def _kernel_block(
             words += [_quoted(str(w)).encode("utf-8") for w in distinct.tolist()]
         else:
             return None
-    assert NUMBER == 0  # the kinds' default
     return rows_text(kinds, decimals, scaled, special, codes, words)
 
 
