@@ -44,11 +44,10 @@ nc-interpreter:
 		$(SUDO) apt-get update -qq && DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq --no-install-recommends linuxcnc-uspace linuxcnc-uspace-dev; \
 	fi
 
-# Two workers, one test file each at a time (a file's fixtures are built once): the suite's
-# tests are mostly single-threaded, and this machine has two cores. The LinuxCNC runs are
-# isolated in namespaces of their own, and every test writes only below its own tmp_path.
+# One process: on two workers (pytest -n 2 --dist loadfile, about 10 minutes) rs274 once read an
+# empty tool table in two nc tests, not yet understood, so the suite stays serial for now.
 pytest: install browser nc-interpreter
-	$(BIN)/python -m pytest -n 2 --dist loadfile
+	$(BIN)/python -m pytest
 
 test: lint typecheck pytest
 
