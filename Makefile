@@ -44,10 +44,11 @@ nc-interpreter:
 		$(SUDO) apt-get update -qq && DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq --no-install-recommends linuxcnc-uspace linuxcnc-uspace-dev; \
 	fi
 
-# One process: on two workers (pytest -n 2 --dist loadfile, about 10 minutes) rs274 once read an
-# empty tool table in two nc tests, not yet understood, so the suite stays serial for now.
+# Both cores (pytest-xdist): one test file per worker at a time, so a file's fixtures are built
+# once. Side by side runs of rs274 and of the LinuxCNC machine each have a HOME of their own
+# (LinuxCNC maps its tool table to $HOME/.tool.mmap).
 pytest: install browser nc-interpreter
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n 2 --dist loadfile
 
 test: lint typecheck pytest
 

@@ -107,6 +107,9 @@ def run_machine(
         "POWERHEAD_OUTPUT": str(output),
         "RTAPI_USER": "nobody",
         "TMPDIR": str(home),
+        # The task's tool table is a file mapped into memory, $HOME/.tool.mmap: one of its own
+        # for each machine, so that machines and interpreters run side by side.
+        "HOME": str(home),
     }
     try:
         build = subprocess.run(

@@ -6,6 +6,7 @@ line."""
 
 from __future__ import annotations
 
+import os
 import re
 import shutil
 import subprocess
@@ -48,6 +49,7 @@ def _rs274(program: Path, tmp: Path) -> subprocess.CompletedProcess[str]:
         text=True,
         timeout=60,
         stdin=subprocess.DEVNULL,
+        env={**os.environ, "HOME": str(tmp)},  # its tool table's $HOME/.tool.mmap, its own
     )
 
 

@@ -582,6 +582,7 @@ def test_rs274_output_is_buffered_and_unchanged(tmp_path: Path) -> None:
     outputs, writes = [], []
     for preload in (None, str(library)):
         env = {k: v for k, v in os.environ.items() if k != "LD_PRELOAD"}
+        env["HOME"] = str(tmp_path)  # its tool table's $HOME/.tool.mmap, not another run's
         if preload:
             env["LD_PRELOAD"] = preload
         before = _write_syscalls()
@@ -614,6 +615,31 @@ def test_program_arrays_and_moves_are_one_program() -> None:
                 np.testing.assert_array_equal(other.arrays[key], value, err_msg=f"{name} {key}")
                 assert other.arrays[key].dtype == value.dtype
             assert other.unmodelled == program.unmodelled and other.units == program.units
+
+
+def test_interpreters_run_side_by_side_each_read_their_own_tool_table(tmp_path: Path) -> None:
+    """rs274 maps its tool table to $HOME/.tool.mmap and deletes it at exit: run side by side
+    with one HOME, interpreters stop without a message or find another run's table. Each run
+    of powerhead's has a HOME of its own, so eight at once each read their own tool length."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    path = tmp_path / "tool.ngc"
+    path.write_text("T1 M6\nG43 H1\nG1 X1 F100\nM2\n", encoding="utf-8")
+
+    def offset(k: int) -> str:
+        calls = interpret(path, {1: 10.0 + k})
+        return next(
+            t
+            for n, t in zip(calls.names, calls.texts, strict=True)
+            if n == "USE_TOOL_LENGTH_OFFSET"
+        )
+
+    runs = list(range(48))
+    with ThreadPoolExecutor(8) as pool:
+        offsets = list(pool.map(offset, runs))
+    assert offsets == [
+        f"0.0000 0.0000 {10.0 + k:.4f}, 0.0000 0.0000 0.0000, 0.0000 0.0000 0.0000" for k in runs
+    ]
 
 
 def test_a_long_program_checks_the_same_with_the_kernels_started_early(tmp_path: Path) -> None:
