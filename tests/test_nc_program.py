@@ -642,6 +642,26 @@ def test_interpreters_run_side_by_side_each_read_their_own_tool_table(tmp_path: 
     ]
 
 
+def test_a_home_of_its_own_is_one_no_other_run_holds(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Runs side by side take different slots of the cache; a slot is free again after its
+    run; where the cache cannot be written, a temporary folder that is removed after the run."""
+    from powerhead.app.external.rs274_home import private_home
+
+    monkeypatch.setenv("POWERHEAD_CACHE", str(tmp_path / "cache"))
+    with private_home() as first, private_home() as second:
+        assert first != second and Path(first).is_dir() and Path(second).is_dir()
+        assert Path(first).parent == Path(second).parent == tmp_path / "cache" / "rs274-home"
+    with private_home() as again:
+        assert again == first
+    (tmp_path / "not_a_folder").write_text("")
+    monkeypatch.setenv("POWERHEAD_CACHE", str(tmp_path / "not_a_folder"))
+    with private_home() as fallback:
+        assert Path(fallback).is_dir() and "rs274-home" not in fallback
+    assert not Path(fallback).exists()
+
+
 def test_a_long_program_checks_the_same_with_the_kernels_started_early(tmp_path: Path) -> None:
     """A program past WARM_UP_BYTES starts the compiled kernels while rs274 runs; the result
     is the one the check gives on its own."""

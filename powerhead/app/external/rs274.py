@@ -22,6 +22,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from powerhead.app.external.rs274_buffering import buffering_library
+from powerhead.app.external.rs274_home import private_home
 from powerhead.exceptions import InputError, ToolMissingError, ToolTimeoutError
 from powerhead.limits.paths.canonical import CanonicalCalls
 
@@ -273,12 +274,8 @@ def interpret(
         # (a 10⁵-line program's output took 2.6 s to read through one, 0.1 s from a file).
         out_file = stack.enter_context(tempfile.TemporaryFile())
         err_file = stack.enter_context(tempfile.TemporaryFile())
-        # The interpreter keeps its tool table in a file mapped into memory, $HOME/.tool.mmap,
-        # which it creates at start and deletes at exit: two interpreters with one HOME read
-        # and delete each other's table (a run then stops without a message, or finds no
-        # tool). Each run gets a HOME of its own.
-        home = stack.enter_context(tempfile.TemporaryDirectory(prefix="powerhead-rs274-"))
-        env = {**os.environ, "HOME": home}
+        # A HOME of its own: the interpreter maps its tool table to $HOME/.tool.mmap.
+        env = {**os.environ, "HOME": stack.enter_context(private_home())}
         library = buffering_library()
         if library is not None:
             env["LD_PRELOAD"] = " ".join(p for p in (str(library), env.get("LD_PRELOAD")) if p)
