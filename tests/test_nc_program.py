@@ -708,3 +708,27 @@ def test_leg_acceleration_is_right_on_uneven_steps() -> None:
     assert col_min[7:].min() > 0.0  # 2 m/s² is inside the 2.5 m/s² limit: no false alarm
     last_step_only = np.diff(v[:, 0])[1:] / np.diff(t)[1:]  # the old rule, for comparison
     assert np.abs(last_step_only).max() > 100.0
+
+
+def test_a_long_curve_is_drawn_as_the_band_of_its_samples() -> None:
+    """Past 4·ENVELOPE_BINS samples the figure draws each bin's smallest and largest sample
+    over the bin's time span: every sample lies in the band of its bin, the band's extremes
+    are the curve's, its time runs from the first sample to the last, NaN bins stay NaN."""
+    from powerhead.app.reports.nc_plot import ENVELOPE_BINS, envelope
+
+    rng = np.random.default_rng(3)
+    n = 10 * ENVELOPE_BINS + 7
+    t = np.cumsum(rng.uniform(0.0, 0.01, n))
+    y = np.sin(t * 3.0) + rng.normal(0.0, 0.1, n)
+    y[1000:1020] = np.nan  # inside a bin: ignored there
+    y[-12:] = np.nan  # the last bin: NaN throughout
+    assert envelope(t[: 4 * ENVELOPE_BINS], y[: 4 * ENVELOPE_BINS]) is None
+    band = envelope(t, y)
+    assert band is not None
+    tb, low, high = band
+    assert tb[0] == t[0] and tb[-1] == t[-1] and np.all(np.diff(tb) >= 0)
+    assert np.nanmin(low) == np.nanmin(y) and np.nanmax(high) == np.nanmax(y)
+    starts = np.searchsorted(tb[::2], t, side="right") - 1
+    ok = np.isfinite(y)
+    assert np.all(low[2 * starts[ok]] <= y[ok]) and np.all(y[ok] <= high[2 * starts[ok]])
+    assert np.isnan(low[-1]) and np.isnan(high[-1])

@@ -277,3 +277,105 @@ def test_the_static_page_is_the_one_meshcats_server_writes() -> None:
 
     with pytest.raises(InternalError, match="not_a_command"):
         StaticScene().send(Unknown())
+
+
+def _quaternion_matrix(q: np.ndarray) -> np.ndarray:
+    """(N, 3, 3) rotations of (N, 4) unit quaternions (w, x, y, z): the textbook formula."""
+    w, x, y, z = q.T
+    return np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
+        ],
+        axis=1,
+    )
+
+
+def test_the_animated_bodies_sit_where_the_kinematics_put_them() -> None:
+    """Over a path of poses, each leg's cylinder and rod lie along its leg axis from B_i and to
+    A_i, the spindle from its back end to the tool point, the markers at the joints; each
+    quaternion is its transform's rotation; the rotation onto −y (the degenerate case) is a
+    rotation too."""
+    from powerhead.app.browser.scene_animation import align_y, body_transforms, quaternions
+    from powerhead.app.browser.viewer import _poses, pose_frames
+
+    head = Head()
+    n = 40
+    z, theta, psi = (
+        np.linspace(0.62, 0.9, n),
+        np.radians(np.linspace(0, 40, n)),
+        np.linspace(0, 6, n),
+    )
+    sol = inverse_kinematics(head, z_platform=z, theta=theta, psi=psi)
+    tr = body_transforms(head, _poses(pose_frames(head, z, theta, psi)))
+    col = head.collision
+    y = np.array([0.0, 1.0, 0.0])
+    for i in range(3):
+        b, a, w = sol.b_points[:, i], sol.a_points[:, i], sol.leg_axes[:, i]
+        cyl, rod = tr[f"leg{i + 1}/cylinder"], tr[f"leg{i + 1}/rod"]
+        np.testing.assert_allclose(cyl[:, :3, :3] @ y, w, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(rod[:, :3, :3] @ y, w, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(cyl[:, :3, 3], b + 0.5 * col.leg_cylinder_length * w, atol=1e-12)
+        np.testing.assert_allclose(rod[:, :3, 3], a - 0.5 * col.leg_rod_length * w, atol=1e-12)
+        np.testing.assert_allclose(tr[f"joint_B{i + 1}"][:, :3, 3], b, rtol=0, atol=0)
+        np.testing.assert_allclose(tr[f"joint_A{i + 1}"][:, :3, 3], a, rtol=0, atol=0)
+    np.testing.assert_allclose(tr["spindle"][:, :3, :3] @ y, sol.tool_axis, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(tr["tool"][:, :3, 3], sol.tool_point, rtol=0, atol=0)
+    for path, m in tr.items():
+        r = m[:, :3, :3]
+        np.testing.assert_allclose(
+            r @ r.transpose(0, 2, 1), np.broadcast_to(np.eye(3), r.shape), atol=1e-12
+        )
+        np.testing.assert_allclose(np.linalg.det(r), 1.0, rtol=0, atol=1e-12, err_msg=path)
+        np.testing.assert_allclose(
+            _quaternion_matrix(quaternions(m)), r, rtol=0, atol=1e-12, err_msg=path
+        )
+    down = align_y(np.array([[0.0, -2.0, 0.0], [0.0, 3.0, 0.0]]))
+    np.testing.assert_allclose(down @ y, [[0.0, -1.0, 0.0], [0.0, 1.0, 0.0]], atol=0)
+    np.testing.assert_allclose(np.linalg.det(down), 1.0, atol=0)
+
+
+def test_the_animation_command_is_the_one_meshcat_builds() -> None:
+    """The animation built at once for every pose is the dictionary meshcat's own
+    ``Animation``, fed one frame at a time, lowers to: paths, tracks, times and booleans
+    equal, positions and quaternions to 1e-15."""
+    import meshcat
+    from meshcat.animation import Animation
+    from meshcat.commands import SetAnimation
+
+    from powerhead.app.browser.scene_animation import animation_command, body_transforms
+    from powerhead.app.browser.static_scene import StaticScene
+    from powerhead.app.browser.viewer import ROOT, _poses, _visible, pose_frames
+
+    head = Head()
+    z, theta = np.array([0.6, 0.7, 0.7, 0.66]), np.radians([0.0, 20.0, 46.0, 30.0])
+    frames = pose_frames(head, z, theta, np.array([0.0, 1.0, 2.0, 3.0]))
+    root = meshcat.Visualizer(window=StaticScene())[ROOT]
+    transforms, visible = body_transforms(head, _poses(frames)), _visible(frames)
+    assert any(not all(v) and any(v) for v in visible.values()), "a colour changes on the path"
+    anim = Animation(default_framerate=20)
+    for k in range(len(frames)):
+        with anim.at_frame(root, k) as frame:
+            for path, tr in transforms.items():
+                frame[path].set_transform(tr[k])
+            for path, flags in visible.items():
+                frame[path].set_property("visible", "boolean", flags[k])
+    want = SetAnimation(anim, play=True, repetitions=0).lower()
+    got = animation_command(root.path, transforms, visible, 20)
+
+    def close(a: object, b: object, where: str) -> None:
+        if isinstance(a, dict):
+            assert isinstance(b, dict) and list(a) == list(b), where
+            for key in a:
+                close(a[key], b[key], f"{where}/{key}")
+        elif isinstance(a, list):
+            assert isinstance(b, list) and len(a) == len(b), where
+            for k, (x, y) in enumerate(zip(a, b, strict=True)):
+                close(x, y, f"{where}[{k}]")
+        elif isinstance(a, bool) or not isinstance(a, float):
+            assert a == b and type(a) is type(b), (where, a, b)
+        else:
+            assert abs(a - float(b)) <= 1e-15, (where, a, b)  # type: ignore[arg-type]
+
+    close(got, want, "")

@@ -33,10 +33,16 @@ import matplotlib.pyplot as plt
 import meshcat
 import meshcat.geometry as g
 import numpy as np
-from meshcat.animation import Animation
 
 from powerhead._atomic import write_text_atomic
 from powerhead.app.browser.meshcat_server import LoopbackServer
+from powerhead.app.browser.scene_animation import (
+    Command,
+    Poses,
+    align_y,
+    animation_command,
+    body_transforms,
+)
 from powerhead.app.browser.static_scene import StaticScene
 from powerhead.constraints.margins import MARGIN_NAMES, MARGIN_UNITS, constraint_margins
 from powerhead.exceptions import InputError
@@ -152,46 +158,17 @@ def pose_frames(
     return frames
 
 
-def _align_y(axis: FloatArray) -> FloatArray:
-    """A rotation taking the local y axis (meshcat cylinders) to ``axis``."""
-    y = np.array([0.0, 1.0, 0.0])
-    a = axis / np.linalg.norm(axis)
-    v = np.cross(y, a)
-    c = float(y @ a)
-    if np.linalg.norm(v) < 1e-12:
-        return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
-    vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
-    return np.eye(3) + vx + vx @ vx / (1.0 + c)
-
-
-def _segment_transform(start: FloatArray, end: FloatArray) -> FloatArray:
-    """Transform of a unit-free cylinder placed from ``start`` to ``end`` (its length fixed)."""
-    out = np.eye(4)
-    out[:3, :3] = _align_y(end - start)
-    out[:3, 3] = 0.5 * (start + end)
-    return out
-
-
-def _body_transforms(head: Head, f: PoseFrame) -> dict[str, FloatArray]:
-    col = head.collision
-    out: dict[str, FloatArray] = {}
-    for i in range(3):
-        b, a, w = f.b_points[i], f.a_points[i], f.leg_axes[i]
-        out[f"leg{i + 1}/cylinder"] = _segment_transform(b, b + col.leg_cylinder_length * w)
-        out[f"leg{i + 1}/rod"] = _segment_transform(a - col.leg_rod_length * w, a)
-        tb, ta = np.eye(4), np.eye(4)
-        tb[:3, 3], ta[:3, 3] = b, a
-        out[f"joint_B{i + 1}"] = tb
-        out[f"joint_A{i + 1}"] = ta
-    plat = np.eye(4)
-    plat[:3, :3] = f.static_R_platform @ _align_y(np.array([0.0, 0.0, 1.0]))
-    plat[:3, 3] = f.center + f.static_R_platform[:, 2] * bodies.moving_plate(head).z_center
-    out["moving_platform"] = plat
-    out["spindle"] = _segment_transform(f.spindle_back, f.tool)
-    tool = np.eye(4)
-    tool[:3, 3] = f.tool
-    out["tool"] = tool
-    return out
+def _poses(frames: list[PoseFrame]) -> Poses:
+    """The frames' body poses, stacked (static frame, m)."""
+    return Poses(
+        a_points=np.array([f.a_points for f in frames]),
+        b_points=np.array([f.b_points for f in frames]),
+        leg_axes=np.array([f.leg_axes for f in frames]),
+        center=np.array([f.center for f in frames]),
+        static_R_platform=np.array([f.static_R_platform for f in frames]),
+        spindle_back=np.array([f.spindle_back for f in frames]),
+        tool=np.array([f.tool for f in frames]),
+    )
 
 
 def _colored(vis: meshcat.Visualizer, geometry: g.Geometry, opacity: float = 1.0) -> None:
@@ -208,6 +185,16 @@ def _states(f: PoseFrame) -> dict[str, str]:
         out[f"joint_A{i + 1}"] = f.a_state[i]
     out["tool"] = f.tool_state
     return out
+
+
+def _visible(frames: list[PoseFrame]) -> dict[str, list[bool]]:
+    """Each coloured body's visibility over the frames, by its path under the scene root."""
+    states = [_states(f) for f in frames]
+    return {
+        f"{path}/{name}": [st[path] == name for st in states]
+        for path in states[0]
+        for name in COLORS
+    }
 
 
 #: The in-scene label panel (width, height) in m, and the scale bar drawn on it, m.
@@ -270,7 +257,7 @@ def build_scene(
         g.MeshLambertMaterial(color=0x8C8F94),
     )
     t = np.eye(4)
-    t[:3, :3] = _align_y(np.array([0.0, 0.0, 1.0]))
+    t[:3, :3] = align_y(np.array([[0.0, 0.0, 1.0]]))[0]
     t[2, 3] = bodies.static_plate(head).z_center
     base.set_transform(t)
     root["moving_platform"].set_object(
@@ -299,8 +286,9 @@ def build_scene(
             g.Line(g.PointsGeometry(pts), g.LineBasicMaterial(color=0x111111))
         )
     first = frames[0]
-    for path, tr in _body_transforms(head, first).items():
-        root[path].set_transform(tr)
+    transforms = body_transforms(head, _poses(frames))
+    for path, tr in transforms.items():
+        root[path].set_transform(tr[0])
     for path, state in _states(first).items():
         for name in COLORS:
             root[path][name].set_property("visible", name == state)
@@ -314,15 +302,8 @@ def build_scene(
     # Look at the head from the side and a little from above, close enough to fill the view.
     vis["/Cameras/default/rotated/<object>"].set_property("position", list(CAMERA_POSITION))
     if len(frames) > 1:
-        anim = Animation(default_framerate=fps)
-        for k, f in enumerate(frames):
-            with anim.at_frame(root, k) as frame:
-                for path, tr in _body_transforms(head, f).items():
-                    frame[path].set_transform(tr)
-                for path, state in _states(f).items():
-                    for name in COLORS:
-                        frame[path][name].set_property("visible", "boolean", name == state)
-        vis.set_animation(anim, play=True, repetitions=0)
+        command = animation_command(root.path, transforms, _visible(frames), fps)
+        vis.window.send(Command(command))
 
 
 def label_text(frames: list[PoseFrame]) -> str:

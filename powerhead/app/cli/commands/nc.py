@@ -303,9 +303,9 @@ def _write_files(
     z, theta, psi = _view_poses(head, machine, result)
 
     def figure() -> None:
-        from powerhead.app.reports import plots
+        from powerhead.app.reports.nc_plot import plot_nc_program
 
-        plots.plot_nc_program(
+        plot_nc_program(
             s.t,
             s.line,
             j,
