@@ -469,3 +469,46 @@ def test_the_workspace_of_a_head_as_built() -> None:
         if checked == 25:
             break
     assert checked == 25
+
+
+def test_the_drawings_checks_measured_on_the_head_as_built(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    """evaluate on a head as built: on the drawing's own joints it counts what evaluate counts
+    on the drawing; on a head with build errors the drawing's exact check lets poses through
+    that break a limit of the real head (its worst false accept, re-solved by the head as
+    built's IK, is outside by the margin reported), and the command says so."""
+    from powerhead.limits.checks.box import OperatingBox
+    from powerhead.limits.checks.evaluation import evaluate, evaluate_as_built
+    from powerhead.limits.checks.paper_check import PaperCheck
+
+    head, box = Head(), OperatingBox()
+    checks = {"paper": PaperCheck.for_head(head, box), "drawing's exact": ExactCheck(head, box)}
+    same = evaluate_as_built(as_built(head), checks, box, n=20_000, seed=4, repeat=1)
+    want = evaluate(head, checks, box, n=20_000, seed=4, repeat=1)
+    keys = ("true_accepts", "false_accepts", "true_rejects", "false_rejects")
+    assert same["feasible_samples"] == want["feasible_samples"] > 1000
+    for name in checks:
+        assert [same[name][k] for k in keys] == [want[name][k] for k in keys], name
+    assert same["drawing's exact"]["false_accepts"] == same["drawing's exact"]["false_rejects"] == 0
+
+    asb = built(13, size=1e-3, turn=3e-3)
+    path = tmp_path / "built.toml"
+    head_file.save(asb.head, path, None, asb.joints)
+    assert main(["evaluate", "--head", str(path), "--samples", "20000", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["as_built"]["drawn"] == 20_000 and report["samples"] > 19_000
+    wrong = report["drawing's exact"]
+    assert wrong["false_accepts"] > 0, wrong
+    worst = wrong["worst_false_accept"]
+    sol = abm.inverse_solution(
+        asb,
+        z_platform=np.array([worst["z_platform"]]),
+        theta=np.radians([worst["theta_deg"]]),
+        psi=np.radians([worst["psi_deg"]]),
+    )
+    margins = margins_of(asb.head, sol).as_dict()
+    assert worst["margin"] < 0.0
+    assert margins[worst["constraint"]][0] == pytest.approx(worst["margin"], abs=1e-9)
+    np.testing.assert_allclose(abm.leg_readings(asb, sol)[0], worst["q"], rtol=0, atol=1e-9)
+    assert main(["evaluate", "--head", str(path), "--samples", "20000"]) == 0
+    text = capsys.readouterr().out
+    assert "the head as built:" in text and "VERDICT: on the head as built, the drawing's" in text

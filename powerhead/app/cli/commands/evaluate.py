@@ -11,12 +11,13 @@ from powerhead.app.cli.commands.common import (
     add_head_option,
     add_time_budget_option,
     box_from_args,
-    load_head,
+    load_as_built_head,
     print_json,
 )
 from powerhead.exceptions import InputError
 from powerhead.limits.checks.check import Check
-from powerhead.limits.checks.evaluation import evaluate
+from powerhead.limits.checks.evaluation import evaluate, evaluate_as_built
+from powerhead.limits.checks.exact_check import ExactCheck
 from powerhead.limits.checks.paper_check import PaperCheck
 from powerhead.limits.stores.check_store import certified_check_for
 
@@ -27,7 +28,11 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         help="measure the paper check and the certified check against the exact one",
         description="Sample poses over and around the workspace (z_platform 0.50-0.85 m, "
         "θ 0-55°, ψ 0-360°) and report, per check, true/false accepts and rejects, the worst "
-        "false accept, the largest θ accepted and the speed.",
+        "false accept, the largest θ accepted and the speed. With a head as built (a head "
+        "file with [joints], as powerhead calibrate writes), the poses are the head as built's, "
+        "the checks get its encoder readings, the truth is its own exact check, and the "
+        "checks made for its drawing (the paper's, the certified and the drawing's exact "
+        "check) are measured as they would protect the real machine.",
     )
     add_head_option(p)
     add_time_budget_option(p)
@@ -41,7 +46,8 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 def run(args: argparse.Namespace) -> int:
     if args.samples < 1000:
         raise InputError("--samples", args.samples, "must be >= 1000")
-    head = load_head(args)
+    asb = load_as_built_head(args)
+    head = asb.head
     box = box_from_args(args)
     checks: dict[str, Check] = {
         "paper": PaperCheck.for_head(head, box),
@@ -49,7 +55,11 @@ def run(args: argparse.Namespace) -> int:
             head, box, max_seconds=args.max_seconds, max_memory_mb=args.max_memory_mb
         ),
     }
-    report = evaluate(head, checks, box, n=args.samples, seed=args.seed)
+    if asb.is_drawing():
+        report = evaluate(head, checks, box, n=args.samples, seed=args.seed)
+    else:
+        checks[DRAWING_EXACT] = ExactCheck(head, box)
+        report = evaluate_as_built(asb, checks, box, n=args.samples, seed=args.seed)
     if args.json:
         print_json(report)
         return 0
@@ -57,19 +67,32 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+#: The drawing's exact check, judged on a head as built.
+DRAWING_EXACT = "drawing's exact"
+
+
 def render(report: dict[str, Any]) -> str:
-    """The evaluation as text, with a plain verdict on the paper's check."""
+    """The evaluation as text, with a plain verdict on the paper's check (and, on a head as
+    built, on every check made for its drawing)."""
+    as_built = report.get("as_built")
     lines = [
         f"{report['samples']} poses (seed {report['seed']}), {report['feasible_samples']} feasible; "
         f"protected set: {report['protected_set']}",
-        f"  exact check: {report['exact']['samples_per_s']:.3g} samples/s",
     ]
-    for name in ("paper", "certified"):
+    if as_built:
+        lines.append(
+            f"  the head as built: {as_built['drawn']} poses drawn, {as_built['not_solved']} it "
+            "cannot take; every check gets its encoder readings, the truth is its own exact check"
+        )
+    lines.append(f"  exact check: {report['exact']['samples_per_s']:.3g} samples/s")
+    names = [n for n in ("paper", "certified", DRAWING_EXACT) if n in report]
+    for name in names:
         e = report[name]
+        theta = e["max_theta_accepted_deg"]
         lines.append(
             f"  {name:<9} accepts {e['true_accepts'] + e['false_accepts']}: false accepts {e['false_accepts']}, "
             f"false rejects {e['false_rejects']} ({100 * e['false_reject_rate_of_feasible']:.2f} % of feasible), "
-            f"max θ accepted {e['max_theta_accepted_deg']:.2f}°, {e['samples_per_s']:.3g} samples/s "
+            f"max θ accepted {'-' if theta is None else f'{theta:.2f}°'}, {e['samples_per_s']:.3g} samples/s "
             f"({e['exact_cost_ratio']:.1f}x the exact check)"
         )
         worst = e.get("worst_false_accept")
@@ -84,6 +107,17 @@ def render(report: dict[str, Any]) -> str:
             f"  VERDICT: the paper's check accepts {paper['false_accepts']} poses outside the protected set; "
             "it does not by itself protect the head's limits."
         )
+    if as_built:
+        wrong = [n for n in names if n != "paper" and report[n]["false_accepts"]]
+        if wrong:
+            which = " and ".join(n.removeprefix("drawing's ") for n in wrong)
+            lines.append(
+                f"  VERDICT: on the head as built, the drawing's {which} "
+                f"{'checks accept' if len(wrong) > 1 else 'check accepts'} poses outside a "
+                "Table 1 limit: only "
+                "the head as built's own exact check (powerhead check --head with this file) "
+                "protects it."
+            )
     lines.append(
         f"  speed: the paper's check is {paper['speedup_vs_exact_percent']:.2f} % faster than the exact check here "
         f"(the paper claims {paper['paper_claim_percent']} % against its inverse-solution judgement)."
