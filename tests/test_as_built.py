@@ -384,7 +384,11 @@ def test_as_built_c_export_decides_as_python(tmp_path) -> None:  # type: ignore[
     )
     assert "powerhead_check_as_built" in out.read_text(encoding="utf-8")
     base = ["export-check", "--head", str(path), "--out", str(out)]
-    assert main([*base, "--lang", "st", "--method", "exact"]) == 2
+    st_out = tmp_path / "as_built.st"
+    st = ["export-check", "--head", str(path), "--out", str(st_out), "--lang", "st"]
+    assert main([*st, "--method", "exact"]) == 0  # decided as Python: tests/test_st_exports.py
+    assert "FUNCTION powerhead_as_built_check_as_built : DINT" in st_out.read_text("utf-8")
+    assert main([*st, "--method", "paper"]) == 2
     assert main([*base, "--lang", "json", "--method", "exact"]) == 2
     assert main([*base, "--lang", "c", "--method", "certified"]) == 2
 

@@ -1,5 +1,6 @@
 """The Structured Text exports in a PLC tool's parser: blark parses each, the parsed paper, exact
-and certified checks decide as powerhead's Python checks, and no two exports share a name.
+and certified checks, and the exact check of a head as built (on its readings), decide as
+powerhead's Python checks, and no two exports share a name.
 
 blark (the TwinCAT grammar) is the parser; :mod:`tests.st_eval` evaluates its tree. Each parse
 runs under a time limit. The certified check here is the shipped box check with every eighth
@@ -20,20 +21,35 @@ import numpy as np
 import pytest
 from st_eval import Program, parse
 
+from powerhead.limits.checks.as_built_check import AsBuiltExactCheck
 from powerhead.limits.checks.box import PAPER_BOX
 from powerhead.limits.checks.certified_check import CertifiedCheck
 from powerhead.limits.checks.exact_check import ExactCheck
 from powerhead.limits.checks.paper_check import PaperCheck
 from powerhead.limits.controller.core_files import (
+    as_built_check_st,
     certified_check_st,
     core_st,
     exact_check_st,
     paper_check_st,
 )
 from powerhead.limits.stores.check_store import certified_check_for
+from powerhead.robot.as_built import AsBuiltHead
 from powerhead.robot.head import paper_head
 
 HEAD = paper_head()
+
+
+def _as_built() -> AsBuiltHead:
+    """The example's true head as built (build errors of tenths of a millimetre)."""
+    from pathlib import Path
+
+    from powerhead.robot import head_file
+
+    examples = Path(__file__).resolve().parents[1] / "examples"
+    return head_file.load_as_built(examples / "calibration" / "truth.toml")
+
+
 #: The longest a parse of one export may take, s (the core export takes about 25 s here).
 PARSE_LIMIT_S = 120.0
 
@@ -57,6 +73,7 @@ def _exports() -> dict[str, tuple[str, object]]:
         "exact": (exact_check_st(HEAD), ExactCheck(HEAD)),
         "certified": (certified_check_st(certified), certified),
         "core": (core_st(HEAD), ExactCheck(HEAD)),
+        "as_built": (as_built_check_st(_as_built()), AsBuiltExactCheck(_as_built())),
     }
 
 
@@ -71,7 +88,8 @@ def _start_parses() -> tuple[ProcessPoolExecutor, dict[str, Future[tuple[Program
     processes (blark's parser is pure Python and takes 2 to 45 s an export), largest first:
     most of the suite runs on one core, so the parses run on the other while the tests before
     these run. Each parse is timed in its own process."""
-    texts = {kind: _exports()[kind][0] for kind in ("core", "certified", "exact", "paper")}
+    kinds = ("core", "certified", "as_built", "exact", "paper")
+    texts = {kind: _exports()[kind][0] for kind in kinds}
     pool = ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("fork"))
     jobs = {kind: pool.submit(_timed_parse, text, f"{kind}.st") for kind, text in texts.items()}
     pool.shutdown(wait=False)  # the jobs run on; the workers end with them
@@ -118,10 +136,13 @@ ROOTS = {
     "exact": "powerhead_exact_check",
     "certified": "powerhead_certified_check",
     "core": "powerhead_check_exact",
+    "as_built": "powerhead_as_built_check_as_built",
 }
+#: The legs' parameter names: the drawing's checks take lengths, the head as built readings.
+ARGS = {kind: ("r1", "r2", "r3") if kind == "as_built" else ("q1", "q2", "q3") for kind in ROOTS}
 
 
-@pytest.mark.parametrize("kind", ["paper", "exact", "certified", "core"])
+@pytest.mark.parametrize("kind", ["paper", "exact", "certified", "core", "as_built"])
 def test_blark_parses_the_export_and_it_decides_as_python(kind: str) -> None:
     prog, seconds = _parsed(kind)
     assert seconds < PARSE_LIMIT_S, f"blark took {seconds:.0f} s on the {kind} export"
@@ -129,7 +150,9 @@ def test_blark_parses_the_export_and_it_decides_as_python(kind: str) -> None:
     n = 160 if kind in ("paper", "certified") else 48
     legs = _legs(check, n)
     want = check.inside(legs)  # type: ignore[attr-defined]
-    got = np.array([prog.call(ROOTS[kind], q1=a, q2=b, q3=c) for a, b, c in legs])
+    got = np.array(
+        [prog.call(ROOTS[kind], **dict(zip(ARGS[kind], q, strict=True))) for q in legs.tolist()]
+    )
     assert set(np.unique(got)) <= {0, 1}
     assert want.any() and not want.all()
     np.testing.assert_array_equal(got == 1, want)

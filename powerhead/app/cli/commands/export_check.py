@@ -18,6 +18,7 @@ from powerhead.exceptions import InputError
 from powerhead.limits.checks.paper_check import PaperCheck
 from powerhead.limits.controller.core_files import (
     as_built_check_c,
+    as_built_check_st,
     certified_check_c,
     certified_check_st,
     exact_check_c,
@@ -53,16 +54,20 @@ def run(args: argparse.Namespace) -> int:
     head = asb.head
     box = box_from_args(args)
     if not asb.is_drawing():
-        if args.method != "exact" or args.lang != "c":
+        if args.method != "exact" or args.lang == "json":
             raise InputError(
                 "--head",
                 str(args.head),
-                "is a head as built: export-check writes its exact check in C (--method exact "
-                "--lang c); the paper's and the certified checks, and the Structured Text, are "
-                "derived for a drawing's head",
+                "is a head as built: export-check writes its exact check (--method exact, "
+                "--lang c or st); the paper's and the certified checks are derived for a "
+                "drawing's head",
             )
-        write_text_atomic(args.out, as_built_check_c(asb, box))
-        print(f"wrote the exact check of the head as built {head.name!r} as C to {args.out}")
+        text = as_built_check_c(asb, box) if args.lang == "c" else as_built_check_st(asb, box)
+        write_text_atomic(args.out, text)
+        print(
+            f"wrote the exact check of the head as built {head.name!r} as {args.lang.upper()} "
+            f"to {args.out}"
+        )
         return 0
     if args.lang == "json":
         if args.method != "certified":
