@@ -20,6 +20,7 @@ from powerhead.kinematics.cross_validation import BOUNDS, cross_validate
 from powerhead.kinematics.inverse import inverse_kinematics
 from powerhead.kinematics.reference import ReferenceModel
 from powerhead.limits.checks.as_built_check import AsBuiltExactCheck
+from powerhead.limits.checks.box import OperatingBox
 from powerhead.limits.checks.exact_check import ExactCheck
 from powerhead.robot import head_file
 from powerhead.robot.as_built import AsBuiltHead, JointGeometry, as_built, drawing_joints
@@ -291,8 +292,6 @@ def test_commands_take_the_head_as_built(tmp_path, capsys) -> None:  # type: ign
         == 2
     )
     assert "takes --method exact" in capsys.readouterr().err
-    assert main(["report", "--head", str(path), "--out", str(tmp_path / "r")]) == 2
-    assert "head as built" in capsys.readouterr().err
     assert main(["urdf", "--head", str(path), "--out", str(tmp_path / "b.urdf")]) == 0
     assert "<joints " in (tmp_path / "b.urdf").read_text(encoding="utf-8")
     ws_dir = tmp_path / "ws"
@@ -516,3 +515,80 @@ def test_the_drawings_checks_measured_on_the_head_as_built(tmp_path, capsys) -> 
     assert main(["evaluate", "--head", str(path), "--samples", "20000"]) == 0
     text = capsys.readouterr().out
     assert "the head as built:" in text and "VERDICT: on the head as built, the drawing's" in text
+
+
+def test_the_report_of_a_head_as_built(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    """report --head on a head as built: its URDF reads back with its joints, its
+    cross-validation passes, its workspace and evaluation are those of the head as built, its
+    C export compiles and decides as the Python check, and the summary says what protects it."""
+    import shutil
+    import subprocess
+
+    from powerhead.limits.checks.evaluation import evaluate_as_built
+    from powerhead.limits.checks.paper_check import PaperCheck
+    from powerhead.limits.stores.check_store import certified_check_for
+    from powerhead.robot.urdf_reader import as_built_from_urdf
+
+    asb = built(13, size=1e-3, turn=3e-3)
+    path = tmp_path / "built.toml"
+    head_file.save(asb.head, path, None, asb.joints)
+    out = tmp_path / "report"
+    argv = ["report", "--head", str(path), "--out", str(out), "--samples", "20000",
+            "--resolution", "coarse", "--quiet"]  # fmt: skip
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+    assert summary["as_built"] and summary["cross_validation_passed"]
+    assert set(summary["cross_validation"]) == {
+        "Newton IK and FK vs Pinocchio and yourdfpy",
+        "delta vs Coal",
+    }
+    assert as_built_from_urdf(out / "head.urdf").joints == asb.joints
+    ws = json.loads((out / "workspace" / "summary.json").read_text(encoding="utf-8"))
+    assert ws["as_built"] and summary["workspace"]["volume_tool_m3"] == ws["volume_tool_m3"]
+    box = OperatingBox()
+    want = evaluate_as_built(
+        asb,
+        {
+            "paper": PaperCheck.for_head(asb.head, box),
+            "certified": certified_check_for(asb.head, box),
+            "drawing's exact": ExactCheck(asb.head, box),
+        },
+        box,
+        n=20_000,
+        seed=0,
+        repeat=1,
+    )
+    for name in ("paper", "certified", "drawing's exact"):
+        for key in ("false_accepts", "false_rejects", "true_accepts"):
+            assert summary["evaluation"][name][key] == want[name][key], (name, key)
+    assert "Only the head as built's exact check" in printed
+    md = (out / "summary.md").read_text(encoding="utf-8")
+    html_page = (out / "index.html").read_text(encoding="utf-8")
+    for label, file in summary["files"].items():
+        assert (out / file).is_file(), label
+        assert f"({file})" in md and f'href="{file}"' in html_page
+    if shutil.which("gcc"):
+        harness = tmp_path / "main.c"
+        readings = abm.leg_readings(
+            asb, abm.inverse_solution(asb, z_platform=np.array([0.7, 0.7]),
+                                      theta=np.radians([10.0, 46.0]), psi=np.zeros(2)),
+        )  # fmt: skip
+        calls = " ".join(
+            f'printf("%d", powerhead_check_as_built({a!r}, {b!r}, {c!r}));'
+            for a, b, c in readings.tolist()
+        )
+        harness.write_text(
+            f"#include <stdio.h>\nint powerhead_check_as_built(double, double, double);\n"
+            f"int main(void) {{ {calls} return 0; }}\n",
+            encoding="utf-8",
+        )
+        exe = tmp_path / "check"
+        subprocess.run(
+            ["gcc", "-std=c99", "-O2", "-o", str(exe), str(harness),
+             str(out / "controller" / "check_exact_as_built.c"), "-lm"],
+            check=True, capture_output=True,
+        )  # fmt: skip
+        got = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout
+        expected = AsBuiltExactCheck(asb, box).inside(readings)
+        assert got == "".join("1" if x else "0" for x in expected) and got in ("10", "11", "01")

@@ -349,8 +349,9 @@ def _key_numbers(s: dict[str, Any]) -> list[str]:
     for label, e in (("whole Table 1 workspace", ev), ("paper's box", evb)):
         p, c = e["paper"], e["certified"]
         lines.append(
-            f"Against the {label} ({e['samples']} poses): the paper's check makes {p['false_accepts']} false "
-            f"accepts (worst: {_worst(p)}) and {100 * p['false_reject_rate_of_feasible']:.1f} % false rejects; "
+            f"Against the {label} ({e['samples']} poses): the paper's check makes "
+            f"{p['false_accepts']} false accepts (worst: {worst_false_accept_text(p)}) and "
+            f"{100 * p['false_reject_rate_of_feasible']:.1f} % false rejects; "
             f"the certified check makes {c['false_accepts']} false accepts and "
             f"{100 * c['false_reject_rate_of_feasible']:.2f} % false rejects of the feasible "
             f"poses, {100 * c['false_reject_rate_of_clearly_inside']:.3f} % of the "
@@ -422,7 +423,7 @@ def _theta_note(s: dict[str, Any]) -> str:
     )
 
 
-def _worst(entry: dict[str, Any]) -> str:
+def worst_false_accept_text(entry: dict[str, Any]) -> str:
     w = entry.get("worst_false_accept")
     if not w:
         return "none"
@@ -432,7 +433,7 @@ def _worst(entry: dict[str, Any]) -> str:
     )
 
 
-def _verdict(s: dict[str, Any]) -> str:
+def cross_validation_verdict(s: dict[str, Any]) -> str:
     if s["cross_validation_passed"]:
         return "Cross-validation passed: every comparison is within its bound."
     failed = [name for name, c in s["cross_validation"].items() if not c["passed"]]
@@ -467,12 +468,28 @@ FIGURE_CAPTIONS = {
 }
 
 
+def cross_validation_rows(s: dict[str, Any]) -> list[str]:
+    """The rows of summary.md's cross-validation table."""
+    rows = []
+    for name, c in s["cross_validation"].items():
+        result = "ok" if c["passed"] else "FAIL"
+        if "largest_errors" in c:
+            errs = c["largest_errors"]
+            worst = ", ".join(f"{k} {v:.2e}" for k, v in errs.items() if k != "n_poses")
+            rows.append(f"| {name} ({errs['n_poses']} poses) | {worst} | see docs | {result} |")
+        else:
+            rows.append(
+                f"| {name} | {c['largest_error_m']:.2e} m | {c['bound_m']:.0e} m | {result} |"
+            )
+    return rows
+
+
 def render_markdown(s: dict[str, Any]) -> str:
     """summary.md: verdict, key numbers, cross-validation table, file list."""
     lines = [
         f"# powerhead report: head {s['head']!r}",
         "",
-        f"**{_verdict(s)}**",
+        f"**{cross_validation_verdict(s)}**",
         "",
         "## Key numbers",
         "",
@@ -508,17 +525,7 @@ def render_markdown(s: dict[str, Any]) -> str:
         "| comparison | largest error | bound | result |",
         "|---|---|---|---|",
     ]
-    for name, c in s["cross_validation"].items():
-        if "largest_errors" in c:
-            errs = c["largest_errors"]
-            worst = ", ".join(f"{k} {v:.2e}" for k, v in errs.items() if k != "n_poses")
-            lines.append(
-                f"| {name} ({errs['n_poses']} poses) | {worst} | see docs | {'ok' if c['passed'] else 'FAIL'} |"
-            )
-        else:
-            lines.append(
-                f"| {name} | {c['largest_error_m']:.2e} m | {c['bound_m']:.0e} m | {'ok' if c['passed'] else 'FAIL'} |"
-            )
+    lines += cross_validation_rows(s)
     lines += ["", "## Files", ""]
     lines += [f"- [{label}]({path})" for label, path in s["files"].items()]
     lines += ["", f"Made in {s['seconds']:.1f} s.", ""]
@@ -580,7 +587,7 @@ def render_html(s: dict[str, Any]) -> str:
 <style>body{{font-family:sans-serif;max-width:960px;margin:2em auto;line-height:1.45}}
 table{{border-collapse:collapse}}td{{border:1px solid #ccc;padding:4px 8px}}</style></head>
 <body><h1>powerhead report: head {esc(s["head"])}</h1>
-<p style="color:{verdict_color};font-weight:bold">{esc(_verdict(s))}</p>
+<p style="color:{verdict_color};font-weight:bold">{esc(cross_validation_verdict(s))}</p>
 {flaw}
 <h2>Key numbers</h2><ul>{items}</ul>
 <p>{esc(_theta_note(s))}</p>

@@ -3,9 +3,15 @@
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
+from typing import Any
 
 from powerhead.app.cli.arguments import SAMPLES
-from powerhead.app.cli.commands.common import add_head_option, add_time_budget_option, load_head
+from powerhead.app.cli.commands.common import (
+    add_head_option,
+    add_time_budget_option,
+    load_as_built_head,
+)
 from powerhead.app.cli.paths import output_dir
 from powerhead.progress import progress_bar
 from powerhead.robot.head_file import load_machine
@@ -17,7 +23,9 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         help="the whole analysis of a head in one folder (the main job)",
         description="URDF, cross-validation, workspace and exports, thresholds, evaluation of "
         "the checks, replay of the paper's experiment, controller code, visual-check page, "
-        "plots, summary.md and index.html. Exits 1 when a cross-validation fails.",
+        "plots, summary.md and index.html. For a head as built (a head file with [joints]): "
+        "its URDF, its cross-validation, its workspace, the drawing's checks measured on it, "
+        "its exact check as C and Structured Text. Exits 1 when a cross-validation fails.",
     )
     add_head_option(p)
     add_time_budget_option(p)
@@ -32,25 +40,38 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
 def run(args: argparse.Namespace) -> int:
     from powerhead.app.files.output_dir import output_directory
-    from powerhead.app.reports.report import STEPS, build_report
 
-    head = load_head(args)
-    with output_directory(args.out), progress_bar(len(STEPS), "report", quiet=args.quiet) as bar:
+    asb = load_as_built_head(args)
+    if asb.is_drawing():
+        from powerhead.app.reports.report import STEPS, build_report
+
+        steps: tuple[str, ...] = STEPS
+
+        def build(step: Callable[[str], None]) -> dict[str, Any]:
+            return build_report(asb.head, args.out, step=step, **options)
+    else:
+        from powerhead.app.reports import as_built_report
+        from powerhead.app.reports.as_built_report import build_as_built_report
+
+        steps = as_built_report.STEPS
+
+        def build(step: Callable[[str], None]) -> dict[str, Any]:
+            return build_as_built_report(asb, args.out, step=step, **options)
+
+    options: dict[str, Any] = {
+        "samples": args.samples,
+        "resolution": args.resolution,
+        "machine": load_machine(args.head),
+        "max_seconds": args.max_seconds,
+        "max_memory_mb": args.max_memory_mb,
+    }
+    with output_directory(args.out), progress_bar(len(steps), "report", quiet=args.quiet) as bar:
 
         def step(name: str) -> None:
             bar.set_postfix_str(name)
             bar.update(1)
 
-        summary = build_report(
-            head,
-            args.out,
-            samples=args.samples,
-            resolution=args.resolution,
-            step=step,
-            machine=load_machine(args.head),
-            max_seconds=args.max_seconds,
-            max_memory_mb=args.max_memory_mb,
-        )
+        summary = build(step)
     print(
         (args.out / "summary.md")
         .read_text(encoding="utf-8")

@@ -1,0 +1,270 @@
+"""``powerhead report`` of a head as built (a head file with ``[joints]``): what applies to it.
+
+Steps (each writes its files atomically): the URDF with every joint where the calibration put
+it; the cross-validation (the Newton IK and FK against Pinocchio's constrained solvers and
+yourdfpy on that URDF, δ against Coal's capsules placed by Pinocchio); the workspace by the
+boundary search on the Newton IK, with its exports and plots; the evaluation of the checks
+made for the drawing (the paper's, the certified and the drawing's exact check) on the head as
+built's poses and encoder readings, its own exact check the truth
+(:func:`~powerhead.limits.checks.evaluation.evaluate_as_built`); the head as built's exact
+check as C and Structured Text; and ``summary.md`` and ``index.html``.
+
+What the drawing's report has and this one has not, and why: the paper's Tables 2 and 3 and its
+thresholds (closed forms of the drawing, on which the paper's Q/Q' check rests), the attitude
+maps of the paper's check, the replay of the paper's experiment (the paper's head's legs) and
+the visual check (the viewer draws the drawing's bodies). No certified check is derived for a
+head as built yet: its evaluation shows what the drawing's checks let through, and the
+summary says that only the exact check protects it.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import time
+from collections.abc import Callable
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from powerhead._atomic import write_text_atomic
+from powerhead.app.files.json_io import write_json
+from powerhead.app.files.workspace_export import write_workspace
+from powerhead.app.reports.report import (
+    FIGURE_CAPTIONS,
+    cross_validation_rows,
+    cross_validation_verdict,
+    worst_false_accept_text,
+)
+from powerhead.collision.coal_distance import CoalDelta
+from powerhead.constraints.margins import spindle_leg_distance
+from powerhead.kinematics.as_built_model import inverse_solution
+from powerhead.kinematics.cross_validation import cross_validate, random_poses
+from powerhead.kinematics.reference import ReferenceModel
+from powerhead.limits.checks.box import OperatingBox
+from powerhead.limits.checks.check import Check
+from powerhead.limits.checks.evaluation import evaluate_as_built
+from powerhead.limits.checks.exact_check import ExactCheck
+from powerhead.limits.checks.paper_check import PaperCheck
+from powerhead.limits.controller.core_files import as_built_check_c, as_built_check_st
+from powerhead.limits.stores.check_store import certified_check_for
+from powerhead.robot.as_built import AsBuiltHead
+from powerhead.robot.machine import Machine
+from powerhead.robot.urdf_writer import write_urdf
+from powerhead.workspace.boundary_search import compute_workspace
+
+#: The largest |Newton δ − Coal δ| the cross-validation accepts, m.
+COAL_BOUND = 1e-9
+#: The drawing's exact check, as the evaluation names it.
+DRAWING_EXACT = "drawing's exact"
+
+STEPS = ("urdf", "cross-validation", "workspace", "evaluation", "controller code", "summary")
+
+
+def _coal_check(asb: AsBuiltHead, ref: ReferenceModel, n: int) -> float:
+    """Largest |δ of the Newton IK − Coal's δ on Pinocchio's configuration| over n seeded
+    poses, m."""
+    coal = CoalDelta(ref)
+    z, theta, psi = random_poses(n, seed=5)
+    sol = inverse_solution(asb, z_platform=z, theta=theta, psi=psi)
+    fast = spindle_leg_distance(asb.head, sol)
+    worst = 0.0
+    for k in range(n):
+        conf = ref.inverse_tool(float(sol.z_tool[k]), float(theta[k]), float(psi[k]))
+        worst = max(worst, float(np.abs(coal.delta(conf.configuration) - fast[:, k]).max()))
+    return worst
+
+
+def build_as_built_report(
+    asb: AsBuiltHead,
+    out: Path,
+    *,
+    validate_poses: int = 300,
+    coal_poses: int = 200,
+    samples: int = 1_000_000,
+    resolution: str = "default",
+    step: Callable[[str], None] | None = None,
+    machine: Machine | None = None,
+    max_seconds: float | None = None,
+    max_memory_mb: float | None = None,
+) -> dict[str, Any]:
+    """Run every step (module docstring) into ``out``; returns the summary (also written as
+    summary.json). ``machine`` sets the URDF's leg limits; ``max_seconds`` and
+    ``max_memory_mb`` bound the drawing's certified check if it must be derived."""
+
+    def mark(name: str) -> None:
+        if step is not None:
+            step(name)
+
+    head = asb.head
+    out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    files: dict[str, str] = {}
+    summary: dict[str, Any] = {"head": head.name, "as_built": True}
+
+    write_urdf(head, out / "head.urdf", machine, joints=asb.joints)
+    files["URDF of the head as built"] = "head.urdf"
+    mark("urdf")
+
+    ref = ReferenceModel.from_as_built(asb)
+    cv = cross_validate(ref, n_poses=validate_poses, seed=0)
+    coal_err = _coal_check(asb, ref, coal_poses)
+    checks: dict[str, dict[str, Any]] = {
+        "Newton IK and FK vs Pinocchio and yourdfpy": {
+            "largest_errors": asdict(cv),
+            "failures": cv.failures(),
+            "passed": cv.passed,
+        },
+        "delta vs Coal": {
+            "largest_error_m": coal_err,
+            "bound_m": COAL_BOUND,
+            "passed": coal_err <= COAL_BOUND,
+        },
+    }
+    summary["cross_validation"] = checks
+    summary["cross_validation_passed"] = all(c["passed"] for c in checks.values())
+    write_json(out / "cross_validation.json", checks)
+    files["Cross-validation"] = "cross_validation.json"
+    mark("cross-validation")
+
+    t0 = time.perf_counter()
+    ws = compute_workspace(asb, resolution)
+    ws_files = write_workspace(ws, out / "workspace", time.perf_counter() - t0)
+    for path in ws_files.values():
+        files[f"workspace: {path.name}"] = f"workspace/{path.name}"
+    ws_summary = json.loads((out / "workspace" / "summary.json").read_text(encoding="utf-8"))
+    summary["workspace"] = {k: ws_summary[k] for k in (
+        "z_platform_range", "theta_max_reachable_deg", "theta_max_dexterous_deg",
+        "theta_max_dexterous_at_z_platform", "volume_tool_m3", "bounds",
+    )}  # fmt: skip
+    mark("workspace")
+
+    box = OperatingBox()
+    drawing_checks: dict[str, Check] = {
+        "paper": PaperCheck.for_head(head, box),
+        "certified": certified_check_for(
+            head, box, max_seconds=max_seconds, max_memory_mb=max_memory_mb
+        ),
+        DRAWING_EXACT: ExactCheck(head, box),
+    }
+    summary["evaluation"] = evaluate_as_built(asb, drawing_checks, box, n=samples, seed=0)
+    write_json(out / "evaluation.json", summary["evaluation"])
+    files["Evaluation of the drawing's checks on the head as built"] = "evaluation.json"
+    mark("evaluation")
+
+    cdir = out / "controller"
+    cdir.mkdir(exist_ok=True)
+    write_text_atomic(cdir / "check_exact_as_built.c", as_built_check_c(asb, box))
+    write_text_atomic(cdir / "check_exact_as_built.st", as_built_check_st(asb, box))
+    files["controller: the exact check of the head as built (C)"] = (
+        "controller/check_exact_as_built.c"
+    )
+    files["controller: the exact check of the head as built (Structured Text)"] = (
+        "controller/check_exact_as_built.st"
+    )
+    mark("controller code")
+
+    summary["seconds"] = time.perf_counter() - start
+    summary["files"] = files
+    write_json(out / "summary.json", summary)
+    write_text_atomic(out / "summary.md", render_markdown(summary))
+    write_text_atomic(out / "index.html", render_html(summary))
+    mark("summary")
+    return summary
+
+
+def _key_numbers(s: dict[str, Any]) -> list[str]:
+    ws, ev = s["workspace"], s["evaluation"]
+    lines = [
+        f"Workspace of the head as built: z_platform {ws['z_platform_range'][0]:.4f}–"
+        f"{ws['z_platform_range'][1]:.4f} m; reachable θ_max {ws['theta_max_reachable_deg']:.2f}°; "
+        f"dexterous θ_max {ws['theta_max_dexterous_deg']:.2f}° at z_platform "
+        f"{ws['theta_max_dexterous_at_z_platform']:.4f} m; tool-point volume "
+        f"{ws['volume_tool_m3'] * 1e3:.1f} L.",
+        f"The drawing's checks on {ev['samples']} poses of the head as built "
+        f"({ev['feasible_samples']} feasible; every check gets the encoder readings, the truth "
+        "is the head as built's exact check):",
+    ]
+    for name in ("paper", "certified", DRAWING_EXACT):
+        e = ev[name]
+        short = name.removeprefix("drawing's ")
+        lines.append(
+            f"the drawing's {short} check: "
+            f"{e['false_accepts']} false accepts (worst: {worst_false_accept_text(e)}), "
+            f"{100 * e['false_reject_rate_of_feasible']:.2f} % false rejects of the feasible poses."
+        )
+    wrong = [n for n in ("certified", DRAWING_EXACT) if ev[n]["false_accepts"]]
+    lines.append(
+        "Only the head as built's exact check (controller/check_exact_as_built.c and .st, "
+        "`powerhead check --head` with this file) protects it: no certified check is derived "
+        "for a head as built yet"
+        + (
+            ", and the drawing's own checks let through poses that break a limit of the real head."
+            if wrong
+            else "."
+        )
+    )
+    return lines
+
+
+def render_markdown(s: dict[str, Any]) -> str:
+    """summary.md: verdict, key numbers, cross-validation table, file list."""
+    lines = [
+        f"# powerhead report: head as built {s['head']!r}",
+        "",
+        f"**{cross_validation_verdict(s)}**",
+        "",
+        "## Key numbers",
+        "",
+        *(f"- {x}" for x in _key_numbers(s)),
+        "",
+        "## Cross-validation",
+        "",
+        "| comparison | largest error | bound | result |",
+        "|---|---|---|---|",
+        *cross_validation_rows(s),
+        "",
+        "## Files",
+        "",
+        *(f"- [{label}]({path})" for label, path in s["files"].items()),
+        "",
+        f"Made in {s['seconds']:.1f} s.",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def render_html(s: dict[str, Any]) -> str:
+    """index.html: the same content as summary.md, as a page, with the workspace's plots."""
+    esc = html.escape
+    color = "#1a7f37" if s["cross_validation_passed"] else "#b42318"
+    items = "".join(f"<li>{esc(x)}</li>" for x in _key_numbers(s))
+    rows = "".join(
+        f"<tr><td>{esc(name)}</td><td>{'ok' if c['passed'] else 'FAIL'}</td></tr>"
+        for name, c in s["cross_validation"].items()
+    )
+    links = "".join(
+        f'<li><a href="{esc(p)}">{esc(label)}</a></li>' for label, p in s["files"].items()
+    )
+    images = "".join(
+        f'<figure><img src="{esc(p)}" alt="{esc(label)}" style="max-width:900px;width:100%">'
+        f"<figcaption><b>{esc(p)}</b>: {esc(FIGURE_CAPTIONS.get(Path(p).name, label))}"
+        "</figcaption></figure>"
+        for label, p in s["files"].items()
+        if p.endswith(".png")
+    )
+    title = f"powerhead report: head as built {esc(s['head'])}"
+    return f"""<!doctype html>
+<html lang="en"><head><meta charset="utf-8"><title>{title}</title>
+<style>body{{font-family:sans-serif;max-width:960px;margin:2em auto;line-height:1.45}}
+table{{border-collapse:collapse}}td{{border:1px solid #ccc;padding:4px 8px}}</style></head>
+<body><h1>{title}</h1>
+<p style="color:{color};font-weight:bold">{esc(cross_validation_verdict(s))}</p>
+<h2>Key numbers</h2><ul>{items}</ul>
+<h2>Cross-validation</h2><table>{rows}</table>
+<h2>Files</h2><ul>{links}</ul>
+<h2>Plots</h2>{images}
+<p>Made in {s["seconds"]:.1f} s.</p></body></html>
+"""
