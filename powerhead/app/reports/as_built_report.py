@@ -19,8 +19,6 @@ summary says that only the exact check protects it.
 
 from __future__ import annotations
 
-import html
-import json
 import time
 from collections.abc import Callable
 from dataclasses import asdict
@@ -31,11 +29,11 @@ import numpy as np
 
 from powerhead._atomic import write_text_atomic
 from powerhead.app.files.json_io import write_json
-from powerhead.app.files.workspace_export import write_workspace
 from powerhead.app.reports.report import (
-    FIGURE_CAPTIONS,
     cross_validation_rows,
     cross_validation_verdict,
+    summary_page,
+    workspace_step,
     worst_false_accept_text,
 )
 from powerhead.collision.coal_distance import CoalDelta
@@ -53,7 +51,6 @@ from powerhead.limits.stores.check_store import certified_check_for
 from powerhead.robot.as_built import AsBuiltHead
 from powerhead.robot.machine import Machine
 from powerhead.robot.urdf_writer import write_urdf
-from powerhead.workspace.boundary_search import compute_workspace
 
 #: The largest |Newton δ − Coal δ| the cross-validation accepts, m.
 COAL_BOUND = 1e-9
@@ -129,16 +126,7 @@ def build_as_built_report(
     files["Cross-validation"] = "cross_validation.json"
     mark("cross-validation")
 
-    t0 = time.perf_counter()
-    ws = compute_workspace(asb, resolution)
-    ws_files = write_workspace(ws, out / "workspace", time.perf_counter() - t0)
-    for path in ws_files.values():
-        files[f"workspace: {path.name}"] = f"workspace/{path.name}"
-    ws_summary = json.loads((out / "workspace" / "summary.json").read_text(encoding="utf-8"))
-    summary["workspace"] = {k: ws_summary[k] for k in (
-        "z_platform_range", "theta_max_reachable_deg", "theta_max_dexterous_deg",
-        "theta_max_dexterous_at_z_platform", "volume_tool_m3", "bounds",
-    )}  # fmt: skip
+    summary["workspace"] = workspace_step(asb, resolution, out, files)[2]
     mark("workspace")
 
     box = OperatingBox()
@@ -238,33 +226,4 @@ def render_markdown(s: dict[str, Any]) -> str:
 
 def render_html(s: dict[str, Any]) -> str:
     """index.html: the same content as summary.md, as a page, with the workspace's plots."""
-    esc = html.escape
-    color = "#1a7f37" if s["cross_validation_passed"] else "#b42318"
-    items = "".join(f"<li>{esc(x)}</li>" for x in _key_numbers(s))
-    rows = "".join(
-        f"<tr><td>{esc(name)}</td><td>{'ok' if c['passed'] else 'FAIL'}</td></tr>"
-        for name, c in s["cross_validation"].items()
-    )
-    links = "".join(
-        f'<li><a href="{esc(p)}">{esc(label)}</a></li>' for label, p in s["files"].items()
-    )
-    images = "".join(
-        f'<figure><img src="{esc(p)}" alt="{esc(label)}" style="max-width:900px;width:100%">'
-        f"<figcaption><b>{esc(p)}</b>: {esc(FIGURE_CAPTIONS.get(Path(p).name, label))}"
-        "</figcaption></figure>"
-        for label, p in s["files"].items()
-        if p.endswith(".png")
-    )
-    title = f"powerhead report: head as built {esc(s['head'])}"
-    return f"""<!doctype html>
-<html lang="en"><head><meta charset="utf-8"><title>{title}</title>
-<style>body{{font-family:sans-serif;max-width:960px;margin:2em auto;line-height:1.45}}
-table{{border-collapse:collapse}}td{{border:1px solid #ccc;padding:4px 8px}}</style></head>
-<body><h1>{title}</h1>
-<p style="color:{color};font-weight:bold">{esc(cross_validation_verdict(s))}</p>
-<h2>Key numbers</h2><ul>{items}</ul>
-<h2>Cross-validation</h2><table>{rows}</table>
-<h2>Files</h2><ul>{links}</ul>
-<h2>Plots</h2>{images}
-<p>Made in {s["seconds"]:.1f} s.</p></body></html>
-"""
+    return summary_page(f"powerhead report: head as built {s['head']}", s, _key_numbers(s))

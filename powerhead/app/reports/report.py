@@ -50,11 +50,12 @@ from powerhead.limits.controller.core_files import (
 from powerhead.limits.guard.limit_guard import LimitGuard
 from powerhead.limits.paths.replay import replay
 from powerhead.limits.stores.check_store import certified_check_for, provenance
+from powerhead.robot.as_built import AsBuiltHead
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine
 from powerhead.robot.mjcf_writer import write_mjcf
 from powerhead.robot.urdf_writer import write_urdf
-from powerhead.workspace.boundary_search import compute_workspace
+from powerhead.workspace.boundary_search import Workspace, compute_workspace
 
 #: Bounds of the report's own checks against the paper's tables (m).
 TABLE2_BOUND = 1e-6
@@ -160,16 +161,7 @@ def build_report(
     mark("cross-validation")
 
     # 3. Workspace
-    t0 = time.perf_counter()
-    ws = compute_workspace(head, resolution)
-    ws_files = write_workspace(ws, out / "workspace", time.perf_counter() - t0)
-    for path in ws_files.values():
-        files[f"workspace: {path.name}"] = f"workspace/{path.name}"
-    ws_summary = json.loads((out / "workspace" / "summary.json").read_text())
-    summary["workspace"] = {k: ws_summary[k] for k in (
-        "z_platform_range", "theta_max_reachable_deg", "theta_max_dexterous_deg",
-        "theta_max_dexterous_at_z_platform", "volume_tool_m3", "bounds",
-    )}  # fmt: skip
+    ws, ws_files, summary["workspace"] = workspace_step(head, resolution, out, files)
     mark("workspace")
 
     # 4. Thresholds
@@ -292,6 +284,24 @@ def build_report(
     write_text_atomic(out / "index.html", render_html(summary))
     mark("summary")
     return summary
+
+
+def workspace_step(
+    head: Head | AsBuiltHead, resolution: str, out: Path, files: dict[str, str]
+) -> tuple[Workspace, dict[str, Path], dict[str, Any]]:
+    """The report's workspace: computed, written into ``out``/workspace (its files added to
+    ``files``); returns it, its files and the summary's numbers of it."""
+    t0 = time.perf_counter()
+    ws = compute_workspace(head, resolution)
+    ws_files = write_workspace(ws, out / "workspace", time.perf_counter() - t0)
+    for path in ws_files.values():
+        files[f"workspace: {path.name}"] = f"workspace/{path.name}"
+    ws_summary = json.loads((out / "workspace" / "summary.json").read_text(encoding="utf-8"))
+    numbers = {k: ws_summary[k] for k in (
+        "z_platform_range", "theta_max_reachable_deg", "theta_max_dexterous_deg",
+        "theta_max_dexterous_at_z_platform", "volume_tool_m3", "bounds",
+    )}  # fmt: skip
+    return ws, ws_files, numbers
 
 
 def _coal_check(head: Head, ref: ReferenceModel, n: int) -> float:
@@ -535,15 +545,6 @@ def render_markdown(s: dict[str, Any]) -> str:
 def render_html(s: dict[str, Any]) -> str:
     """index.html: the same content as summary.md, as a page."""
     esc = html.escape
-    verdict_color = "#1a7f37" if s["cross_validation_passed"] else "#b42318"
-    items = "".join(f"<li>{esc(x)}</li>" for x in _key_numbers(s))
-    rows = "".join(
-        f"<tr><td>{esc(name)}</td><td>{'ok' if c['passed'] else 'FAIL'}</td></tr>"
-        for name, c in s["cross_validation"].items()
-    )
-    links = "".join(
-        f'<li><a href="{esc(p)}">{esc(label)}</a></li>' for label, p in s["files"].items()
-    )
     # Shown in their own sections above: not again under "Plots".
     top = {
         "figures/attitude_maps.png",
@@ -551,13 +552,6 @@ def render_html(s: dict[str, Any]) -> str:
         "experiment/experiment.png",
         "experiment/fig5_legs_vs_psi.png",
     }
-    images = "".join(
-        f'<figure><img src="{esc(p)}" alt="{esc(label)}" style="max-width:900px;width:100%">'
-        f"<figcaption><b>{esc(p)}</b>: {esc(FIGURE_CAPTIONS.get(Path(p).name, label))}"
-        "</figcaption></figure>"
-        for label, p in s["files"].items()
-        if p.endswith(".png") and p not in top
-    )
     flaw = ""
     if "figures" in s:
         caption = "<br>".join(esc(x) for x in _flaw_caption(s))
@@ -582,17 +576,54 @@ def render_html(s: dict[str, Any]) -> str:
             '<iframe id="visual-check" src="view.html" title="Meshcat visual check" '
             'style="width:100%;height:560px;border:1px solid #ccc"></iframe>'
         )
+    return summary_page(
+        f"powerhead report: head {s['head']}",
+        s,
+        _key_numbers(s),
+        before=flaw,
+        after=f"<p>{esc(_theta_note(s))}</p>\n{experiment}\n{view}",
+        shown=top,
+    )
+
+
+def summary_page(
+    title: str,
+    s: dict[str, Any],
+    key_numbers: list[str],
+    *,
+    before: str = "",
+    after: str = "",
+    shown: set[str] | frozenset[str] = frozenset(),
+) -> str:
+    """A report's index.html: ``title``, the cross-validation's verdict, the HTML ``before``,
+    the key numbers, the HTML ``after``, the cross-validation table, the files and the plots
+    (each with its caption, except those ``shown`` already)."""
+    esc = html.escape
+    verdict_color = "#1a7f37" if s["cross_validation_passed"] else "#b42318"
+    items = "".join(f"<li>{esc(x)}</li>" for x in key_numbers)
+    rows = "".join(
+        f"<tr><td>{esc(name)}</td><td>{'ok' if c['passed'] else 'FAIL'}</td></tr>"
+        for name, c in s["cross_validation"].items()
+    )
+    links = "".join(
+        f'<li><a href="{esc(p)}">{esc(label)}</a></li>' for label, p in s["files"].items()
+    )
+    images = "".join(
+        f'<figure><img src="{esc(p)}" alt="{esc(label)}" style="max-width:900px;width:100%">'
+        f"<figcaption><b>{esc(p)}</b>: {esc(FIGURE_CAPTIONS.get(Path(p).name, label))}"
+        "</figcaption></figure>"
+        for label, p in s["files"].items()
+        if p.endswith(".png") and p not in shown
+    )
     return f"""<!doctype html>
-<html lang="en"><head><meta charset="utf-8"><title>powerhead report: {esc(s["head"])}</title>
+<html lang="en"><head><meta charset="utf-8"><title>{esc(title)}</title>
 <style>body{{font-family:sans-serif;max-width:960px;margin:2em auto;line-height:1.45}}
 table{{border-collapse:collapse}}td{{border:1px solid #ccc;padding:4px 8px}}</style></head>
-<body><h1>powerhead report: head {esc(s["head"])}</h1>
+<body><h1>{esc(title)}</h1>
 <p style="color:{verdict_color};font-weight:bold">{esc(cross_validation_verdict(s))}</p>
-{flaw}
+{before}
 <h2>Key numbers</h2><ul>{items}</ul>
-<p>{esc(_theta_note(s))}</p>
-{experiment}
-{view}
+{after}
 <h2>Cross-validation</h2><table>{rows}</table>
 <h2>Files</h2><ul>{links}</ul>
 <h2>Plots</h2>{images}
