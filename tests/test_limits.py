@@ -223,6 +223,16 @@ def test_last_resort_proves_a_smaller_check_where_the_fit_crosses_the_boundary(
     assert 100.0 < check.certificate["peak_resident_mb"] <= fit.max_memory_mb
     assert 1 <= last["emptied_table_cells"] < 0.05 * last["table_cells"]
     assert 0.0 < last["feasible_rays_given_up"] < 0.05
+
+    # A repair that leaves the very same cells open is not repeated: with the slack kept as
+    # it was, the second full try ends as the first, and the last resort follows at once
+    # (one try fewer than the three the fit allows).
+    monkeypatch.setattr(proof, "_repair_slack", lambda head_, check_, bd_, slack, at: slack)
+    again = proof.derive_certified_check(head, box, dataclasses.replace(fit, max_tries=3))
+    tries = again.certificate["tries"]
+    assert len(tries) == 4 and tries[2]["unsettled"] == tries[3]["unsettled"], tries
+    assert "left the same cells open" in again.certificate["last_resort"]["why"]
+    assert again.certificate["proven"] is True
     assert "smaller set (last resort)" in check.describe()
     from powerhead.limits.controller.core_files import certified_check_c, certified_check_st
 

@@ -501,6 +501,8 @@ def derive_certified_check(
     summary: dict[str, Any] = {}
     open_cells: tuple[np.ndarray, np.ndarray] | None = None
     tries: list[dict[str, Any]] = []
+    stuck = False  # two full tries in a row left the same cells open
+    last_full: tuple[np.ndarray, np.ndarray] | None = None  # the open cells of the last full try
     full = 0  # tries that ran to their end (or to a limit): fit.max_tries of them at most
     early_left = MAX_EARLY_STOPS
     attempt = 0
@@ -522,6 +524,12 @@ def derive_certified_check(
         wrong = summary.pop("counterexample_cells", None)
         if wrong is None:
             full += 1
+            if _same_cells(last_full, open_cells):
+                # The repair changed the tables and left the very same cells open: what keeps
+                # them open is not the slack there, and another repair would fail alike.
+                stuck = True
+                break
+            last_full = open_cells
         else:
             early_left -= 1
         if time.perf_counter() >= tries_end:
@@ -533,6 +541,7 @@ def derive_certified_check(
         f"head {head.name!r}: no check proven at the fit's slack ({summary.get('unsettled')} "
         f"cells, {100 * summary.get('unsettled_volume_fraction', 0.0):.2g} % of the domain, "
         f"unsettled after {summary.get('attempt')} fits and {time.perf_counter() - start:.0f} s"
+        + ("; a repair of the slack left the same cells open" if stuck else "")
     )
     limit = {
         "time": f"its time limit ({fit.max_seconds:g} s a try, {fit.total_seconds:g} s in all)",
@@ -549,6 +558,15 @@ def derive_certified_check(
     last["tries"] = tries
     last["last_resort"]["why"] = what + (f"; stopped at {limit})" if limit else ")")
     return replace(smaller, certificate=last)
+
+
+def _same_cells(
+    a: tuple[np.ndarray, np.ndarray] | None, b: tuple[np.ndarray, np.ndarray] | None
+) -> bool:
+    """Whether two tries left exactly the same open cells (centres and half-widths)."""
+    if a is None or b is None:
+        return False
+    return all(x.shape == y.shape and np.array_equal(x, y) for x, y in zip(a, b, strict=True))
 
 
 def _try_record(summary: dict[str, Any]) -> dict[str, Any]:
