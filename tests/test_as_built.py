@@ -592,3 +592,23 @@ def test_the_report_of_a_head_as_built(tmp_path, capsys) -> None:  # type: ignor
         got = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout
         expected = AsBuiltExactCheck(asb, box).inside(readings)
         assert got == "".join("1" if x else "0" for x in expected) and got in ("10", "11", "01")
+
+
+def test_an_evaluation_with_no_pose_of_the_head_as_built_is_refused(monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """When the head as built's IK takes none of the poses drawn, the evaluation says so
+    (InputError) rather than divide by zero or report on nothing."""
+    import dataclasses
+
+    from powerhead.exceptions import InputError
+    from powerhead.limits.checks import evaluation
+    from powerhead.limits.checks.box import OperatingBox
+
+    real = abm.inverse_pose
+
+    def none_solve(*args, **kw):  # type: ignore[no-untyped-def]
+        pose = real(*args, **kw)
+        return dataclasses.replace(pose, converged=np.zeros_like(pose.converged))
+
+    monkeypatch.setattr(abm, "inverse_pose", none_solve)
+    with pytest.raises(InputError, match="takes none of the 1000 poses"):
+        evaluation.evaluate_as_built(built(3), {}, OperatingBox(), n=1000, repeat=1)

@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from powerhead.constraints.margins import constraint_margins
+from powerhead.exceptions import InputError
 from powerhead.kinematics.inverse import leg_lengths
 from powerhead.limits.checks.box import OperatingBox
 from powerhead.limits.checks.check import Check, margin_unit
@@ -200,6 +201,10 @@ def evaluate_as_built(
         m[:, sl] = np.vstack([margins_of(asb.head, solution_of(asb, pose)).values,
                               box.margins(z, th)])  # fmt: skip
     keep = np.flatnonzero(solved)
+    if keep.size == 0:
+        raise InputError(
+            "head", asb.name, f"as built takes none of the {n} poses drawn: nothing to evaluate"
+        )
     samples = Samples(drawn.z_platform[keep], drawn.theta[keep], drawn.psi[keep],
                       q[keep] - offset)  # fmt: skip
     exact = AsBuiltExactCheck(asb, box)
