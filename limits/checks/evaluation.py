@@ -168,6 +168,10 @@ def _judged(
     return report
 
 
+#: The drawing's exact check, as :func:`evaluate_as_built`'s callers name it.
+DRAWING_EXACT = "drawing's exact"
+
+
 def evaluate_as_built(
     asb: AsBuiltHead,
     checks: dict[str, Check],

@@ -43,7 +43,7 @@ from powerhead.kinematics.cross_validation import cross_validate, random_poses
 from powerhead.kinematics.reference import ReferenceModel
 from powerhead.limits.checks.box import OperatingBox
 from powerhead.limits.checks.check import Check
-from powerhead.limits.checks.evaluation import evaluate_as_built
+from powerhead.limits.checks.evaluation import DRAWING_EXACT, evaluate_as_built
 from powerhead.limits.checks.exact_check import ExactCheck
 from powerhead.limits.checks.paper_check import PaperCheck
 from powerhead.limits.controller.core_files import as_built_check_c, as_built_check_st
@@ -54,8 +54,6 @@ from powerhead.robot.urdf_writer import write_urdf
 
 #: The largest |Newton δ − Coal δ| the cross-validation accepts, m.
 COAL_BOUND = 1e-9
-#: The drawing's exact check, as the evaluation names it.
-DRAWING_EXACT = "drawing's exact"
 
 STEPS = ("urdf", "cross-validation", "workspace", "evaluation", "controller code", "summary")
 
@@ -72,6 +70,25 @@ def _coal_check(asb: AsBuiltHead, ref: ReferenceModel, n: int) -> float:
         conf = ref.inverse_tool(float(sol.z_tool[k]), float(theta[k]), float(psi[k]))
         worst = max(worst, float(np.abs(coal.delta(conf.configuration) - fast[:, k]).max()))
     return worst
+
+
+def drawing_checks(
+    asb: AsBuiltHead,
+    box: OperatingBox,
+    max_seconds: float | None = None,
+    max_memory_mb: float | None = None,
+) -> dict[str, Check]:
+    """The checks made for the drawing of ``asb`` over ``box``, by the names the evaluation
+    of a head as built reports them under: the paper's, the certified (derived within
+    ``max_seconds`` and ``max_memory_mb`` if it is not stored) and the exact check."""
+    head = asb.head
+    return {
+        "paper": PaperCheck.for_head(head, box),
+        "certified": certified_check_for(
+            head, box, max_seconds=max_seconds, max_memory_mb=max_memory_mb
+        ),
+        DRAWING_EXACT: ExactCheck(head, box),
+    }
 
 
 def build_as_built_report(
@@ -130,14 +147,8 @@ def build_as_built_report(
     mark("workspace")
 
     box = OperatingBox()
-    drawing_checks: dict[str, Check] = {
-        "paper": PaperCheck.for_head(head, box),
-        "certified": certified_check_for(
-            head, box, max_seconds=max_seconds, max_memory_mb=max_memory_mb
-        ),
-        DRAWING_EXACT: ExactCheck(head, box),
-    }
-    summary["evaluation"] = evaluate_as_built(asb, drawing_checks, box, n=samples, seed=0)
+    checks_of_drawing = drawing_checks(asb, box, max_seconds, max_memory_mb)
+    summary["evaluation"] = evaluate_as_built(asb, checks_of_drawing, box, n=samples, seed=0)
     write_json(out / "evaluation.json", summary["evaluation"])
     files["Evaluation of the drawing's checks on the head as built"] = "evaluation.json"
     mark("evaluation")

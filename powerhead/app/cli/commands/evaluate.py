@@ -16,8 +16,7 @@ from powerhead.app.cli.commands.common import (
 )
 from powerhead.exceptions import InputError
 from powerhead.limits.checks.check import Check
-from powerhead.limits.checks.evaluation import evaluate, evaluate_as_built
-from powerhead.limits.checks.exact_check import ExactCheck
+from powerhead.limits.checks.evaluation import DRAWING_EXACT, evaluate, evaluate_as_built
 from powerhead.limits.checks.paper_check import PaperCheck
 from powerhead.limits.stores.check_store import certified_check_for
 
@@ -49,26 +48,24 @@ def run(args: argparse.Namespace) -> int:
     asb = load_as_built_head(args)
     head = asb.head
     box = box_from_args(args)
-    checks: dict[str, Check] = {
-        "paper": PaperCheck.for_head(head, box),
-        "certified": certified_check_for(
-            head, box, max_seconds=args.max_seconds, max_memory_mb=args.max_memory_mb
-        ),
-    }
     if asb.is_drawing():
+        checks: dict[str, Check] = {
+            "paper": PaperCheck.for_head(head, box),
+            "certified": certified_check_for(
+                head, box, max_seconds=args.max_seconds, max_memory_mb=args.max_memory_mb
+            ),
+        }
         report = evaluate(head, checks, box, n=args.samples, seed=args.seed)
     else:
-        checks[DRAWING_EXACT] = ExactCheck(head, box)
+        from powerhead.app.reports.as_built_report import drawing_checks
+
+        checks = drawing_checks(asb, box, args.max_seconds, args.max_memory_mb)
         report = evaluate_as_built(asb, checks, box, n=args.samples, seed=args.seed)
     if args.json:
         print_json(report)
         return 0
     print(render(report))
     return 0
-
-
-#: The drawing's exact check, judged on a head as built.
-DRAWING_EXACT = "drawing's exact"
 
 
 def render(report: dict[str, Any]) -> str:
