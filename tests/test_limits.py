@@ -193,6 +193,7 @@ def test_last_resort_proves_a_smaller_check_where_the_fit_crosses_the_boundary(
     monkeypatch.setattr(proof, "PROOF_CHUNK", 1000)
     capped = prove(head, wide, box, fit)
     assert capped["stopped_by"] == "memory" and capped["unsettled"] <= 3000 + 1000
+    assert 3000 < capped["peak_open_cells"] <= 3000 + 1000 < first["peak_open_cells"]
     monkeypatch.undo()
     monkeypatch.setattr(proof, "fit_check", crossing)
     with pytest.raises(MemoryStopped, match="past the derivation's memory limit of 64 MB"):
@@ -231,6 +232,7 @@ def test_last_resort_proves_a_smaller_check_where_the_fit_crosses_the_boundary(
     again = proof.derive_certified_check(head, box, dataclasses.replace(fit, max_tries=3))
     tries = again.certificate["tries"]
     assert len(tries) == 4 and tries[2]["unsettled"] == tries[3]["unsettled"], tries
+    assert all(t["peak_open_cells"] >= t["unsettled"] for t in tries)
     assert "left the same cells open" in again.certificate["last_resort"]["why"]
     assert again.certificate["proven"] is True
     assert "smaller set (last resort)" in check.describe()

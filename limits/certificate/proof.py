@@ -193,7 +193,7 @@ def prove(
     # A work list of unsettled chunks, refined chunk by chunk (newest first), so that memory
     # stays bounded by the refinement front of a chunk rather than of the whole domain.
     work = [(cells[code == 0], h[code == 0])]
-    largest = 0
+    peak_open = int((code == 0).sum())  # the most cells open at once
     reported = start
     stopped = ""
     exact = ExactCheck(head, box) if stop_at_counterexample else None
@@ -224,7 +224,7 @@ def prove(
         pending += len(left) - len(c)
         total += tested
         open_volume -= float(np.prod(2 * hh, axis=1).sum() - np.prod(2 * left_h, axis=1).sum())
-        largest = max(largest, len(left))
+        peak_open = max(peak_open, pending)
         if len(left):
             work.append((left, left_h))
         if progress is not None and (now - reported > 0.5 or not work):
@@ -232,7 +232,12 @@ def prove(
             progress(1.0 - open_volume / volume, f"{total} cells tested, {pending} open")
     seconds = time.perf_counter() - start
     if not work:
-        return {"proven": True, "cells_checked": total, "seconds": seconds}
+        return {
+            "proven": True,
+            "cells_checked": total,
+            "seconds": seconds,
+            "peak_open_cells": peak_open,
+        }
     left = np.concatenate([w[0] for w in work])
     left_h = np.concatenate([w[1] for w in work])
     out = {
@@ -243,6 +248,7 @@ def prove(
         "unsettled": len(left),
         "unsettled_volume_fraction": float(np.prod(2 * left_h, axis=1).sum()) / volume,
         "unsettled_cells": (left, left_h),
+        "peak_open_cells": max(peak_open, len(left)),
     }
     if counterexamples is not None:
         out["counterexamples"] = len(counterexamples[0])
@@ -571,7 +577,8 @@ def _same_cells(
 
 def _try_record(summary: dict[str, Any]) -> dict[str, Any]:
     """What the certificate keeps of one try: how it ended, its cells and its time."""
-    keys = ("proven", "stopped_by", "cells_checked", "seconds", "unsettled", "counterexamples")
+    keys = ("proven", "stopped_by", "cells_checked", "seconds", "unsettled", "counterexamples",
+            "peak_open_cells")  # fmt: skip
     return {k: summary[k] for k in keys if k in summary}
 
 
