@@ -86,7 +86,7 @@ def evaluate(
         m = np.vstack([constraint_margins(head, z, th, ps).values, box.margins(z, th)])
         row_of[sl], smallest[sl], clear[sl] = _worst_and_clear(m)
     report: dict[str, Any] = {"samples": n, "seed": seed}
-    return _judged(report, samples, truth & clear, truth, exact_rate, smallest, row_of,
+    return _judged(report, samples, clear, truth, exact_rate, smallest, row_of,
                    checks, box, repeat)  # fmt: skip
 
 
@@ -113,8 +113,10 @@ def _judged(
     repeat: int,
 ) -> dict[str, Any]:
     """``report`` with the counts of the truth and, per check, its decisions on the samples'
-    legs judged against ``truth``."""
+    legs judged against ``truth``; the clearly inside samples are the feasible ones whose
+    margins are all past the bands (``clear``)."""
     names = EXACT_NAMES
+    clear = clear & truth
     report.update(
         {
             "sample_box": SAMPLE_BOX,
@@ -224,5 +226,5 @@ def evaluate_as_built(
             "the truth is the head as built's exact check",
         },
     }
-    return _judged(report, samples, truth & clear, truth, exact_rate, smallest, row_of,
+    return _judged(report, samples, clear, truth, exact_rate, smallest, row_of,
                    checks, box, repeat)  # fmt: skip

@@ -331,3 +331,21 @@ def check_for(
     if method == "certified":
         return certified_check_for(head, box, max_seconds=max_seconds, max_memory_mb=max_memory_mb)
     raise InputError("method", method, f"must be one of {', '.join(METHODS)}")
+
+
+def drawing_checks(
+    head: Head,
+    box: OperatingBox,
+    max_seconds: float | None = None,
+    max_memory_mb: float | None = None,
+) -> dict[str, Check]:
+    """The paper's, the certified and the exact check of the drawing ``head`` over ``box``
+    (:func:`check_for`), by the names the evaluation of a head as built reports them under
+    (:func:`~powerhead.limits.checks.evaluation.evaluate_as_built`)."""
+    from powerhead.limits.checks.evaluation import DRAWING_EXACT
+
+    names = {"paper": "paper", "certified": "certified", "exact": DRAWING_EXACT}
+    return {
+        name: check_for(method, head, box, max_seconds, max_memory_mb)
+        for method, name in names.items()
+    }

@@ -285,13 +285,12 @@ def build_scene(
         root["tool_path"].set_object(
             g.Line(g.PointsGeometry(pts), g.LineBasicMaterial(color=0x111111))
         )
-    first = frames[0]
     transforms = body_transforms(head, _poses(frames))
+    visible = _visible(frames)
     for path, tr in transforms.items():
         root[path].set_transform(tr[0])
-    for path, state in _states(first).items():
-        for name in COLORS:
-            root[path][name].set_property("visible", name == state)
+    for path, flags in visible.items():
+        root[path].set_property("visible", flags[0])
     text = label_text(frames)
     label = root["label"]
     label.set_object(
@@ -302,7 +301,7 @@ def build_scene(
     # Look at the head from the side and a little from above, close enough to fill the view.
     vis["/Cameras/default/rotated/<object>"].set_property("position", list(CAMERA_POSITION))
     if len(frames) > 1:
-        command = animation_command(root.path, transforms, _visible(frames), fps)
+        command = animation_command(root.path, transforms, visible, fps)
         vis.window.send(Command(command))
 
 

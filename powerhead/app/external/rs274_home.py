@@ -33,30 +33,36 @@ MAX_SLOTS = 256
 @contextlib.contextmanager
 def private_home() -> Iterator[str]:
     """A folder that no other run of the interpreter uses while the ``with`` block lasts."""
+    with contextlib.ExitStack() as stack:
+        slot = _held_slot(stack)
+        if slot is None:
+            slot = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="powerhead-rs274-")))
+        yield str(slot)
+
+
+def _held_slot(stack: contextlib.ExitStack) -> Path | None:
+    """The first free slot of the cache, its lock held until ``stack`` closes; None when the
+    cache cannot be written or every slot is taken."""
     root = cache_dir() / "rs274-home"
     try:
         root.mkdir(parents=True, exist_ok=True)
     except OSError:
-        root = Path()
-    if root != Path():
-        for n in range(MAX_SLOTS):
-            try:
-                fd = os.open(root / f"{n}.lock", os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o600)
-            except OSError:
-                break
-            try:
-                try:
-                    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-                except BlockingIOError:
-                    continue
-                slot = root / str(n)
-                try:
-                    slot.mkdir(exist_ok=True)
-                except OSError:
-                    break
-                yield str(slot)
-                return
-            finally:
-                os.close(fd)
-    with tempfile.TemporaryDirectory(prefix="powerhead-rs274-") as folder:
-        yield folder
+        return None
+    for n in range(MAX_SLOTS):
+        try:
+            fd = os.open(root / f"{n}.lock", os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o600)
+        except OSError:
+            return None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            continue
+        stack.callback(os.close, fd)
+        slot = root / str(n)
+        try:
+            slot.mkdir(exist_ok=True)
+        except OSError:
+            return None
+        return slot
+    return None

@@ -42,12 +42,9 @@ from powerhead.kinematics.as_built_model import inverse_solution
 from powerhead.kinematics.cross_validation import cross_validate, random_poses
 from powerhead.kinematics.reference import ReferenceModel
 from powerhead.limits.checks.box import OperatingBox
-from powerhead.limits.checks.check import Check
 from powerhead.limits.checks.evaluation import DRAWING_EXACT, evaluate_as_built
-from powerhead.limits.checks.exact_check import ExactCheck
-from powerhead.limits.checks.paper_check import PaperCheck
 from powerhead.limits.controller.core_files import as_built_check_c, as_built_check_st
-from powerhead.limits.stores.check_store import certified_check_for
+from powerhead.limits.stores.check_store import drawing_checks
 from powerhead.robot.as_built import AsBuiltHead
 from powerhead.robot.machine import Machine
 from powerhead.robot.urdf_writer import write_urdf
@@ -70,25 +67,6 @@ def _coal_check(asb: AsBuiltHead, ref: ReferenceModel, n: int) -> float:
         conf = ref.inverse_tool(float(sol.z_tool[k]), float(theta[k]), float(psi[k]))
         worst = max(worst, float(np.abs(coal.delta(conf.configuration) - fast[:, k]).max()))
     return worst
-
-
-def drawing_checks(
-    asb: AsBuiltHead,
-    box: OperatingBox,
-    max_seconds: float | None = None,
-    max_memory_mb: float | None = None,
-) -> dict[str, Check]:
-    """The checks made for the drawing of ``asb`` over ``box``, by the names the evaluation
-    of a head as built reports them under: the paper's, the certified (derived within
-    ``max_seconds`` and ``max_memory_mb`` if it is not stored) and the exact check."""
-    head = asb.head
-    return {
-        "paper": PaperCheck.for_head(head, box),
-        "certified": certified_check_for(
-            head, box, max_seconds=max_seconds, max_memory_mb=max_memory_mb
-        ),
-        DRAWING_EXACT: ExactCheck(head, box),
-    }
 
 
 def build_as_built_report(
@@ -147,7 +125,7 @@ def build_as_built_report(
     mark("workspace")
 
     box = OperatingBox()
-    checks_of_drawing = drawing_checks(asb, box, max_seconds, max_memory_mb)
+    checks_of_drawing = drawing_checks(head, box, max_seconds, max_memory_mb)
     summary["evaluation"] = evaluate_as_built(asb, checks_of_drawing, box, n=samples, seed=0)
     write_json(out / "evaluation.json", summary["evaluation"])
     files["Evaluation of the drawing's checks on the head as built"] = "evaluation.json"

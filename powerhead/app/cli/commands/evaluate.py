@@ -15,10 +15,8 @@ from powerhead.app.cli.commands.common import (
     print_json,
 )
 from powerhead.exceptions import InputError
-from powerhead.limits.checks.check import Check
 from powerhead.limits.checks.evaluation import DRAWING_EXACT, evaluate, evaluate_as_built
-from powerhead.limits.checks.paper_check import PaperCheck
-from powerhead.limits.stores.check_store import certified_check_for
+from powerhead.limits.stores.check_store import check_for, drawing_checks
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -48,18 +46,12 @@ def run(args: argparse.Namespace) -> int:
     asb = load_as_built_head(args)
     head = asb.head
     box = box_from_args(args)
+    budget = (args.max_seconds, args.max_memory_mb)
     if asb.is_drawing():
-        checks: dict[str, Check] = {
-            "paper": PaperCheck.for_head(head, box),
-            "certified": certified_check_for(
-                head, box, max_seconds=args.max_seconds, max_memory_mb=args.max_memory_mb
-            ),
-        }
+        checks = {m: check_for(m, head, box, *budget) for m in ("paper", "certified")}
         report = evaluate(head, checks, box, n=args.samples, seed=args.seed)
     else:
-        from powerhead.app.reports.as_built_report import drawing_checks
-
-        checks = drawing_checks(asb, box, args.max_seconds, args.max_memory_mb)
+        checks = drawing_checks(head, box, *budget)
         report = evaluate_as_built(asb, checks, box, n=args.samples, seed=args.seed)
     if args.json:
         print_json(report)
