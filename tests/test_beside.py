@@ -76,3 +76,55 @@ def test_a_child_that_hangs_is_killed_at_its_time_limit(tmp_path: Path) -> None:
     assert time.perf_counter() - start < 10
     with pytest.raises(ChildProcessError):
         os.waitpid(pid, os.WNOHANG)
+
+
+def _write_pid_and_modules(path: Path, names: tuple[str, ...]) -> None:
+    import sys
+
+    path.write_text(f"{os.getpid()} {all(n in sys.modules for n in names)}")
+
+
+def _fail_with_disk_full() -> None:
+    raise OSError(28, "No space left on device")
+
+
+def test_a_child_forked_ahead_imports_then_runs_the_work_it_is_given(tmp_path: Path) -> None:
+    """The child imports its modules before the work is known, then runs the work (sent by
+    pickle) with them already loaded; a child given no work ends; failures come back here."""
+    from powerhead.app.files.beside import ahead
+
+    name = "xml.dom.minidom"
+    with ahead("the work", (name, "json")) as child:
+        pid = child.pid
+        assert pid and pid != os.getpid()
+        child.start(_write_pid_and_modules, tmp_path / "out.txt", (name, "json"))
+    got_pid, imported = (tmp_path / "out.txt").read_text().split()
+    assert int(got_pid) == pid and imported == "True"
+    with pytest.raises(ChildProcessError):
+        os.waitpid(pid, os.WNOHANG)  # reaped
+
+    start = time.perf_counter()
+    with ahead("no work", ("json",)) as idle:
+        idle_pid = idle.pid
+    assert time.perf_counter() - start < 10
+    with pytest.raises(ChildProcessError):
+        os.waitpid(idle_pid, os.WNOHANG)
+
+    with pytest.raises(OSError, match=r"the page: .*No space left on device"):
+        with ahead("the page", ("json",)) as failing:
+            failing.start(_fail_with_disk_full)
+    with pytest.raises(InternalError, match="ModuleNotFoundError"):
+        with ahead("the figure", ("powerhead_no_such_module",)) as broken:
+            broken.start(_write_pid_and_modules, tmp_path / "never.txt", ())
+    assert not (tmp_path / "never.txt").exists()
+
+
+def test_a_body_that_fails_stops_a_child_forked_ahead(tmp_path: Path) -> None:
+    from powerhead.app.files.beside import ahead
+
+    with pytest.raises(KeyError):
+        with ahead("the figure", ("json",)) as child:
+            pid = child.pid
+            raise KeyError("body")
+    with pytest.raises(ChildProcessError):
+        os.waitpid(pid, os.WNOHANG)

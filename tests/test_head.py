@@ -233,3 +233,30 @@ def test_json_is_indented_when_small_and_compact_when_large(
     small, large = (tmp_path / "small.json").read_text(), (tmp_path / "large.json").read_text()
     assert json.loads(small) == json.loads(large) == want
     assert "\n  " in small and large.count("\n") == 1
+
+
+def test_json_values_read_back_exactly_as_pythons_encoder_reads_them() -> None:
+    """The compiled encoder: every double reads back bit for bit and as Python's json writes
+    it; int keys become strings; numpy scalars, strided and float16 arrays go over as values;
+    an object JSON cannot hold is refused."""
+    import json
+
+    import numpy as np
+
+    from powerhead.app.files.json_io import dumps
+
+    rng = np.random.default_rng(3)
+    floats = np.concatenate([rng.normal(size=500) * 10.0 ** rng.integers(-30, 30, 500),
+                             [5e-324, 1e-5, 1e16, 1e22, -0.0, 0.1, 2.0**-1074]])  # fmt: skip
+    back = json.loads(dumps({"f": floats, 7: np.float64(0.5)}))
+    assert back["f"] == [json.loads(json.dumps(float(v))) for v in floats]
+    assert np.array_equal(np.array(back["f"]), floats) and back["7"] == 0.5
+    odd = {"s": np.arange(10.0)[::3], "h": np.array([1.5, np.nan], dtype=np.float16),
+           "b": np.bool_(False), "i": np.int32(-4)}  # fmt: skip
+    assert json.loads(dumps(odd, indent=2)) == {
+        "s": [0.0, 3.0, 6.0, 9.0], "h": [1.5, None], "b": False, "i": -4
+    }  # fmt: skip
+    with pytest.raises(TypeError, match="set"):
+        dumps({"x": {1, 2}})
+    with pytest.raises(ValueError, match="indent 4"):
+        dumps({}, indent=4)

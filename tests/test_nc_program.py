@@ -7,6 +7,7 @@ import json
 import math
 import shutil
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -662,25 +663,73 @@ def test_a_home_of_its_own_is_one_no_other_run_holds(
     assert not Path(fallback).exists()
 
 
-def test_a_long_program_checks_the_same_with_the_kernels_started_early(tmp_path: Path) -> None:
-    """A program past WARM_UP_BYTES starts the compiled kernels while rs274 runs; the result
-    is the one the check gives on its own."""
+def _long_program(path: Path) -> Path:
+    """A raster of 2600 moves, past WARM_UP_BYTES."""
     from powerhead.app.external import nc_check
 
-    k = np.arange(2600)
     body = [
         f"G1 X{50 * math.sin(i / 50):.3f} Y{(i % 200) - 100:.3f} Z{5 * math.cos(i / 30):.3f} "
         f"A{10 * math.sin(i / 400):.3f} B{10 * math.cos(i / 300):.3f}"
-        for i in k.tolist()
+        for i in range(2600)
     ]
-    path = tmp_path / "long.ngc"
     path.write_text("\n".join(["G21 G90 F3000", *body, "M2", ""]), encoding="utf-8")
     assert path.stat().st_size >= nc_check.WARM_UP_BYTES
+    return path
+
+
+def test_a_long_program_checks_the_same_with_the_kernels_started_early(tmp_path: Path) -> None:
+    """A program past WARM_UP_BYTES starts the compiled kernels while rs274 runs; the result
+    is the one the check gives on its own."""
+    path = _long_program(tmp_path / "long.ngc")
     result = check_nc_file(path, HEAD, MACHINE)
     alone = check_program(HEAD, MACHINE, program_from_calls(interpret(path)))
     np.testing.assert_array_equal(result.samples.t, alone.samples.t)
     np.testing.assert_array_equal(result.min_margin, alone.min_margin)
     assert result.first_violation == alone.first_violation
+
+
+def test_a_long_programs_files_are_those_of_children_forked_after_the_check(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Past WARM_UP_BYTES, ``nc --out`` forks the figure's and the page's children before the
+    check (they import while it runs) and hands them their work after it: the folder holds
+    the same files as when the children are forked after the check, and its manifest lists
+    every file with its digest (it is written after the children end)."""
+    import hashlib
+
+    from powerhead.app.external import nc_check
+    from powerhead.app.files.beside import Ahead
+
+    path = _long_program(tmp_path / "long.ngc")
+    handed: list[str] = []
+    start = Ahead.start
+
+    def recorded(self: Ahead, fn: Any, *args: Any) -> None:
+        handed.append(fn.__name__)
+        start(self, fn, *args)
+
+    monkeypatch.setattr(Ahead, "start", recorded)
+    folders = {}
+    for how, bytes_ in (("ahead", nc_check.WARM_UP_BYTES), ("after", 10**9)):
+        monkeypatch.setattr(nc_check, "WARM_UP_BYTES", bytes_)
+        folders[how] = tmp_path / how
+        assert main(["nc", str(path), "--out", str(folders[how])]) == 0
+        if how == "ahead":
+            assert handed == ["_figure", "_page"]
+    assert handed == ["_figure", "_page"]  # the short path forks after the check
+    capsys.readouterr()
+    names = {"legs_and_margins.png", "program.html", "samples.csv", "summary.json"}
+    for folder in folders.values():
+        files = json.loads((folder / "MANIFEST.json").read_text())["files"]
+        assert set(files) == names
+        for name, entry in files.items():
+            data = (folder / name).read_bytes()
+            assert entry["bytes"] == len(data)
+            assert entry["sha256"] == hashlib.sha256(data).hexdigest()
+    for name in ("legs_and_margins.png", "samples.csv", "summary.json"):
+        assert (folders["ahead"] / name).read_bytes() == (folders["after"] / name).read_bytes()
+    sizes = {(f / "program.html").stat().st_size for f in folders.values()}
+    assert len(sizes) == 1
 
 
 def test_leg_acceleration_is_right_on_uneven_steps() -> None:

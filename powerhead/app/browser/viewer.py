@@ -26,13 +26,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import meshcat
 import meshcat.geometry as g
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 
 from powerhead._atomic import write_text_atomic
 from powerhead.app.browser.meshcat_server import LoopbackServer
@@ -206,18 +205,18 @@ def _label_png(text: str) -> bytes:
     """The label panel's texture: the text, and under it a bar SCALE_BAR long at the panel's
     true size (the panel is LABEL_SIZE in the scene, so the bar is a ruler at its depth)."""
     width, height = LABEL_SIZE
-    fig = plt.figure(figsize=(10 * width, 10 * height), dpi=120)
+    fig = Figure(figsize=(10 * width, 10 * height), dpi=120)  # Agg, without pyplot's import
+    FigureCanvasAgg(fig)
     fig.text(0.5, 0.68, text, fontsize=34, ha="center", va="center", weight="bold")
     x0, x1, y = 0.06, 0.06 + SCALE_BAR / width, 0.24
-    fig.add_artist(plt.Line2D([x0, x1], [y, y], color="black", lw=5, transform=fig.transFigure))
+    fig.add_artist(Line2D([x0, x1], [y, y], color="black", lw=5, transform=fig.transFigure))
     for x in (x0, x1):
         fig.add_artist(
-            plt.Line2D([x, x], [y - 0.08, y + 0.08], color="black", lw=3, transform=fig.transFigure)
+            Line2D([x, x], [y - 0.08, y + 0.08], color="black", lw=3, transform=fig.transFigure)
         )
     fig.text(x1 + 0.03, y, f"{1e3 * SCALE_BAR:.0f} mm at this panel", fontsize=28, va="center")
     buf = io.BytesIO()
     fig.savefig(buf, format="png", facecolor="white")
-    plt.close(fig)
     return buf.getvalue()
 
 

@@ -118,4 +118,29 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def run() -> None:
     """Console-script entry point."""
-    sys.exit(main())
+    leave(main())
+
+
+def leave(status: int) -> NoReturn:
+    """End the process with ``status``. Once numba is on, the interpreter's own teardown of
+    the compiled kernels takes up to half a second (0.5 s after a long ``nc --out``) and does
+    nothing a user needs: so the exit handlers run (temporary folders, Dask and meshcat
+    shutdowns), the output streams are flushed, and the process ends there. Every file was
+    written and closed atomically before; a thread still running keeps the ordinary exit."""
+    import threading
+
+    from powerhead import kernels
+
+    if not kernels.is_on() or any(
+        not t.daemon for t in threading.enumerate() if t is not threading.main_thread()
+    ):
+        sys.exit(status)
+    import atexit
+
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a reader gone (a pipe), a stream closed
+            pass
+    os._exit(status)

@@ -48,7 +48,7 @@ def check_nc_file(
     head = head or Head()
     machine = machine or Machine()
     limits = axis_limits_for(head, machine)
-    warm = _warm_up(head, machine, limits) if _is_long(Path(program)) else None
+    warm = _warm_up(head, machine, limits) if is_long(Path(program)) else None
     try:
         calls = interpret(Path(program), tool_lengths_mm, subroutine_path, tool_diameters_mm)
         moves = program_from_calls(calls, start)
@@ -72,7 +72,8 @@ def check_nc_file(
 WARM_UP_BYTES = 64 * 1024
 
 
-def _is_long(program: Path) -> bool:
+def is_long(program: Path) -> bool:
+    """Whether ``program`` is long enough to start the compiled kernels early (:data:`WARM_UP_BYTES`)."""
     try:
         return program.stat().st_size >= WARM_UP_BYTES
     except OSError:

@@ -8,23 +8,49 @@ meshcat server waited for ever). The child reports a failure through a pipe, and
 it here: an ``OSError`` (a full disk, a folder gone) as an ``OSError`` with its words, anything
 else as an :class:`~powerhead.exceptions.InternalError`. The child ends with ``os._exit``, so
 no exit handler of this process runs twice; a parent that stops early kills it.
+
+:func:`ahead` forks an :class:`Ahead` child before its work is known: it imports the modules
+the work needs (matplotlib, meshcat) at a low priority while this process computes what the
+work will draw, and then gets a module-level function and its arguments by a pipe.
 """
 
 from __future__ import annotations
 
 import contextlib
+import importlib
 import os
+import pickle
 import select
 import signal
 import sys
+import threading
 import time
 import traceback
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any, NoReturn
 
 from powerhead.exceptions import InternalError, PowerheadError
 
 #: The longest a child may take, s.
 TIMEOUT = 600.0
+
+
+def _run_and_report(write: int, fn: Callable[[], None]) -> NoReturn:  # pragma: no cover
+    """In a child: run ``fn``, write its failure (if any) to the pipe ``write`` and end."""
+    status, message = 0, b""
+    try:
+        fn()
+    except BaseException as exc:  # everything: the child must end here, reported
+        kind = "oserror" if isinstance(exc, OSError) else "error"
+        words = (
+            str(exc)
+            if isinstance(exc, PowerheadError | OSError)
+            else ("".join(traceback.format_exception(exc)))
+        )
+        status, message = 1, f"{kind}\n{words}".encode("utf-8", "replace")
+    with contextlib.suppress(OSError):
+        os.write(write, message)
+    os._exit(status)
 
 
 class Beside:
@@ -43,20 +69,7 @@ class Beside:
         pid = os.fork()
         if pid == 0:  # pragma: no cover - the child; its outcome is what join() reports
             os.close(read)
-            status, message = 0, b""
-            try:
-                fn()
-            except BaseException as exc:  # everything: the child must end here, reported
-                kind = "oserror" if isinstance(exc, OSError) else "error"
-                words = (
-                    str(exc)
-                    if isinstance(exc, PowerheadError | OSError)
-                    else ("".join(traceback.format_exception(exc)))
-                )
-                status, message = 1, f"{kind}\n{words}".encode("utf-8", "replace")
-            with contextlib.suppress(OSError):
-                os.write(write, message)
-            os._exit(status)
+            _run_and_report(write, fn)
         os.close(write)
         self.pid, self._read = pid, read
 
@@ -103,6 +116,121 @@ def beside(what: str, fn: Callable[[], None]) -> Iterator[Beside]:
     """Run ``fn`` in a forked child while the body runs; at its end wait for the child and
     raise its failure (the body's own exception wins, and the child is then killed)."""
     child = Beside(what, fn)
+    try:
+        yield child
+    except BaseException:
+        child.kill()
+        raise
+    child.join()
+
+
+#: The niceness of a child forked ahead: it imports on what the machine leaves idle.
+AHEAD_NICE = 10
+
+
+class Ahead(Beside):
+    """A child forked before its work is known, so that it imports ``modules`` (matplotlib,
+    meshcat: a second or more) while this process does the work that the child's will need;
+    :meth:`start` then hands it a module-level function and its arguments (pickled), and
+    :meth:`~Beside.join` waits for it as for a :class:`Beside`. Fork it before this process
+    starts a thread. Without fork, :meth:`start` runs the function at once."""
+
+    def __init__(self, what: str, modules: Sequence[str]) -> None:
+        self.what = what
+        self.pid, self._read, self._job = 0, -1, -1
+        self._sender: threading.Thread | None = None
+        if not hasattr(os, "fork"):
+            return
+        for stream in (sys.stdout, sys.stderr):
+            stream.flush()
+        read, write = os.pipe()
+        job_read, job_write = os.pipe()
+        pid = os.fork()
+        if pid == 0:  # pragma: no cover - the child; its outcome is what join() reports
+            os.close(read)
+            os.close(job_write)
+            _wait_for_work(write, job_read, modules)
+        os.close(write)
+        os.close(job_read)
+        self.pid, self._read, self._job = pid, read, job_write
+
+    def start(self, fn: Callable[..., None], *args: Any) -> None:
+        """Give the child ``fn(*args)`` to run. The arguments go down the pipe from a thread,
+        so this process goes on while the child is still importing."""
+        if not self.pid:
+            fn(*args)
+            return
+        data = pickle.dumps((fn, args), protocol=5)
+        job, self._job = self._job, -1
+        self._sender = threading.Thread(
+            target=_send, args=(job, data), name="powerhead-ahead", daemon=True
+        )
+        self._sender.start()
+
+    def join(self, timeout: float = TIMEOUT) -> None:
+        """Wait for the child's work (see :meth:`Beside.join`); a child given none ends."""
+        self._close_job()
+        super().join(timeout)
+        if self._sender is not None:
+            self._sender.join()
+
+    def kill(self) -> None:
+        self._close_job()
+        super().kill()
+        if self._sender is not None:
+            self._sender.join()
+
+    def _close_job(self) -> None:
+        if self._job >= 0:
+            with contextlib.suppress(OSError):
+                os.close(self._job)
+            self._job = -1
+
+
+def _send(job: int, data: bytes) -> None:
+    """Write ``data`` to the pipe ``job`` and close it (the child reads to its end)."""
+    view = memoryview(data)
+    try:
+        while view:
+            view = view[os.write(job, view) :]
+    except OSError:  # the child is gone: join() reports why
+        pass
+    finally:
+        with contextlib.suppress(OSError):
+            os.close(job)
+
+
+def _wait_for_work(write: int, job: int, modules: Sequence[str]) -> NoReturn:  # pragma: no cover
+    """In a child forked ahead: import ``modules`` at a low priority, read the job to the
+    pipe's end (none: end at once) and run it."""
+    with contextlib.suppress(OSError):
+        os.nice(AHEAD_NICE)
+    failure: BaseException | None = None
+    try:
+        for name in modules:
+            importlib.import_module(name)
+    except BaseException as exc:  # reported when the work comes, as the work's failure
+        failure = exc
+    chunks = []
+    while chunk := os.read(job, 1 << 20):
+        chunks.append(chunk)
+    if not chunks:
+        os._exit(0)
+
+    def work() -> None:
+        if failure is not None:
+            raise failure
+        fn, args = pickle.loads(b"".join(chunks))
+        fn(*args)
+
+    _run_and_report(write, work)
+
+
+@contextlib.contextmanager
+def ahead(what: str, modules: Sequence[str]) -> Iterator[Ahead]:
+    """An :class:`Ahead` child for the body: at its end wait for the child's work (a child
+    given none ends at once), or kill it when the body raised."""
+    child = Ahead(what, modules)
     try:
         yield child
     except BaseException:

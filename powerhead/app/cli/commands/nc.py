@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 from pathlib import Path
 from typing import Any
 
@@ -193,10 +194,9 @@ def summary_of(result: Any, program: Path) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from powerhead.app.external.nc_check import check_nc_file
+    from powerhead.app.external.nc_check import is_long
     from powerhead.app.external.rs274 import parse_tool_table, read_tool_table_text, tool_diameters
     from powerhead.limits.controller.tool_table import TOOL_TABLE
-    from powerhead.limits.paths.nc_program import TOOL_AT_TILT, unit_of
     from powerhead.robot.head_file import load_machine
 
     head = load_head(args)
@@ -214,7 +214,36 @@ def run(args: argparse.Namespace) -> int:
     start = _start(args.start)
     if args.start_joints is not None:
         start = _start_joints(args.start_joints, head, machine)
-    result = check_nc_file(
+    with contextlib.ExitStack() as stack:
+        helpers = None
+        if out is not None and is_long(Path(args.program)):
+            from powerhead.app.files.beside import ahead
+
+            # Forked now, before check_nc_file starts its thread: the two children import
+            # matplotlib and meshcat while rs274 and the check run.
+            helpers = (
+                stack.enter_context(ahead("the program's figure", FIGURE_MODULES)),
+                stack.enter_context(ahead("the program's page", PAGE_MODULES)),
+            )
+        result = _checked(args, head, machine, start, lengths, diameters)
+        summary = summary_of(result, args.program)
+        if out is not None:
+            _write(out, head, machine, result, summary, helpers)
+    _print_outcome(args, result, summary)
+    return {"inside": 0, "leaves": 1, "not judged": 3}[verdict_of(result)]
+
+
+def _checked(
+    args: argparse.Namespace,
+    head: Head,
+    machine: Machine,
+    start: tuple[float, float, float, float, float] | None,
+    lengths: dict[int, float],
+    diameters: dict[int, float],
+) -> Any:
+    from powerhead.app.external.nc_check import check_nc_file
+
+    return check_nc_file(
         args.program,
         head,
         machine,
@@ -228,9 +257,11 @@ def run(args: argparse.Namespace) -> int:
         max_seconds=args.max_seconds,
         max_memory_mb=args.max_memory_mb,
     )
-    summary = summary_of(result, args.program)
-    if out is not None:
-        _write(out, head, machine, result, summary)
+
+
+def _print_outcome(args: argparse.Namespace, result: Any, summary: dict[str, Any]) -> None:
+    from powerhead.limits.paths.nc_program import TOOL_AT_TILT, unit_of
+
     if args.json:
         print_json(summary)
     else:
@@ -263,7 +294,6 @@ def run(args: argparse.Namespace) -> int:
         if result.unmodelled:
             listed = ", ".join(f"{k} (line {v})" for k, v in result.unmodelled.items())
             print(f"  NOT JUDGED: the program moves in ways powerhead does not model: {listed}")
-    return {"inside": 0, "leaves": 1, "not judged": 3}[verdict_of(result)]
 
 
 def _view_poses(
@@ -281,50 +311,71 @@ def _view_poses(
     return sol.z_platform[ok], sol.theta[ok], sol.psi[ok]
 
 
-def _write(out: Path, head: Head, machine: Machine, result: Any, summary: dict[str, Any]) -> None:
-
+def _write(
+    out: Path,
+    head: Head,
+    machine: Machine,
+    result: Any,
+    summary: dict[str, Any],
+    helpers: tuple[Any, Any] | None,
+) -> None:
     from powerhead.app.files.output_dir import output_directory
 
     with output_directory(out):
-        _write_files(out, head, machine, result, summary)
+        _write_files(out, head, machine, result, summary, helpers)
+
+
+#: What the figure's and the page's children import (:func:`_figure`, :func:`_page`).
+FIGURE_MODULES = ("powerhead.app.reports.nc_plot",)
+PAGE_MODULES = ("powerhead.app.browser.viewer",)
+
+
+def _figure(path: Path, machine: Machine, t: Any, line: Any, joints: Any, speed: Any,
+            accel: Any, length_margin: Any, angle_margin: Any) -> None:  # fmt: skip
+    """legs_and_margins.png (in a child)."""
+    from powerhead.app.reports.nc_plot import plot_nc_program
+
+    plot_nc_program(t, line, joints, speed, accel, machine.leg_speed_max,
+                    machine.leg_accel_max, length_margin, angle_margin, path)  # fmt: skip
+
+
+def _page(path: Path, head: Head, z: Any, theta: Any, psi: Any) -> None:
+    """program.html, the head at the program's poses (in a child; nothing without a pose)."""
+    from powerhead.app.browser.viewer import pose_frames, write_page
+
+    if z.size:
+        write_page(head, pose_frames(head, z, theta, psi), None, path)
 
 
 def _write_files(
-    out: Path, head: Head, machine: Machine, result: Any, summary: dict[str, Any]
+    out: Path,
+    head: Head,
+    machine: Machine,
+    result: Any,
+    summary: dict[str, Any],
+    helpers: tuple[Any, Any] | None,
 ) -> None:
     """The figure and the Meshcat page each in a forked child (:mod:`~powerhead.app.files.
     beside`, which import matplotlib and meshcat there; the page needs no server), while this
-    process writes samples.csv (by the compiled writer once numba is on) and summary.json."""
+    process writes samples.csv (by the compiled writer once numba is on) and summary.json.
+    ``helpers`` are the two children forked ahead (:func:`run`), already importing; without
+    them the children are forked here."""
     from powerhead.app.files.beside import beside
     from powerhead.app.files.json_io import write_json
     from powerhead.app.files.table_io import write_columns
 
     s, j = result.samples, result.joints
     z, theta, psi = _view_poses(head, machine, result)
-
-    def figure() -> None:
-        from powerhead.app.reports.nc_plot import plot_nc_program
-
-        plot_nc_program(
-            s.t,
-            s.line,
-            j,
-            result.leg_speed,
-            result.leg_accel,
-            machine.leg_speed_max,
-            machine.leg_accel_max,
-            result.length_margin,
-            result.angle_margin,
-            out / "legs_and_margins.png",
-        )
-
-    def page() -> None:
-        from powerhead.app.browser.viewer import pose_frames, write_page
-
-        if z.size:
-            write_page(head, pose_frames(head, z, theta, psi), None, out / "program.html")
-
-    with beside("the program's figure", figure), beside("the program's page", page):
+    figure_args = (out / "legs_and_margins.png", machine, s.t, s.line, j, result.leg_speed,
+                   result.leg_accel, result.length_margin, result.angle_margin)  # fmt: skip
+    page_args = (out / "program.html", head, z, theta, psi)
+    with contextlib.ExitStack() as children:
+        if helpers is not None:
+            helpers[0].start(_figure, *figure_args)
+            helpers[1].start(_page, *page_args)
+        else:
+            children.enter_context(beside("the program's figure", lambda: _figure(*figure_args)))
+            children.enter_context(beside("the program's page", lambda: _page(*page_args)))
         write_columns(
             out / "samples.csv",
             {
@@ -350,3 +401,5 @@ def _write_files(
             SAMPLE_DECIMALS,
         )
         write_json(out / "summary.json", summary)
+        for helper in helpers or ():  # inside the output folder: its manifest lists them
+            helper.join()
