@@ -135,3 +135,36 @@ def _alive(pid: int) -> bool:
     except OSError:
         return False
     return state != "Z"
+
+
+def test_the_cli_leaves_with_its_status_output_and_exit_handlers_once_numba_is_on(
+    tmp_path: Path,
+) -> None:
+    """`leave` skips the interpreter's teardown once numba is on: the status stands, what was
+    printed (unflushed) arrives whole, and the exit handlers (a temporary folder's cleanup, a
+    handler of the caller's) run first; with a thread still running it waits for it."""
+    marker, folder_file = tmp_path / "handler.txt", tmp_path / "folder.txt"
+    code = f"""
+import atexit, sys, tempfile, threading, time
+from pathlib import Path
+from powerhead import kernels
+from powerhead.app.cli import leave
+kernels.switch_on()
+atexit.register(lambda: Path({str(marker)!r}).write_text("ran"))
+folder = tempfile.TemporaryDirectory()
+Path({str(folder_file)!r}).write_text(folder.name)
+if sys.argv[1] == "thread":
+    threading.Thread(target=lambda: (time.sleep(0.5), Path({str(marker)!r} + ".t").write_text("t"))).start()
+sys.stdout.write("x" * 200000)
+leave(3)
+"""
+    for how in ("plain", "thread"):
+        done = subprocess.run(
+            [sys.executable, "-c", code, how], capture_output=True, text=True, timeout=120
+        )
+        assert done.returncode == 3, done.stderr
+        assert done.stdout == "x" * 200000
+        assert marker.read_text() == "ran"
+        assert not Path(folder_file.read_text()).exists()  # removed by its exit handler
+        marker.unlink()
+    assert Path(str(marker) + ".t").read_text() == "t"  # the thread was waited for
