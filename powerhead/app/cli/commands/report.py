@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import functools
 from collections.abc import Callable
 from typing import Any
 
@@ -42,22 +43,6 @@ def run(args: argparse.Namespace) -> int:
     from powerhead.app.files.output_dir import output_directory
 
     asb = load_as_built_head(args)
-    if asb.is_drawing():
-        from powerhead.app.reports.report import STEPS, build_report
-
-        steps: tuple[str, ...] = STEPS
-
-        def build(step: Callable[[str], None]) -> dict[str, Any]:
-            return build_report(asb.head, args.out, step=step, **options)
-    else:
-        from powerhead.app.reports import as_built_report
-        from powerhead.app.reports.as_built_report import build_as_built_report
-
-        steps = as_built_report.STEPS
-
-        def build(step: Callable[[str], None]) -> dict[str, Any]:
-            return build_as_built_report(asb, args.out, step=step, **options)
-
     options: dict[str, Any] = {
         "samples": args.samples,
         "resolution": args.resolution,
@@ -65,13 +50,24 @@ def run(args: argparse.Namespace) -> int:
         "max_seconds": args.max_seconds,
         "max_memory_mb": args.max_memory_mb,
     }
+    build: Callable[..., dict[str, Any]]
+    if asb.is_drawing():
+        from powerhead.app.reports.report import STEPS, build_report
+
+        steps: tuple[str, ...] = STEPS
+        build = functools.partial(build_report, asb.head, args.out, **options)
+    else:
+        from powerhead.app.reports import as_built_report
+
+        steps = as_built_report.STEPS
+        build = functools.partial(as_built_report.build_as_built_report, asb, args.out, **options)
     with output_directory(args.out), progress_bar(len(steps), "report", quiet=args.quiet) as bar:
 
         def step(name: str) -> None:
             bar.set_postfix_str(name)
             bar.update(1)
 
-        summary = build(step)
+        summary = build(step=step)
     print(
         (args.out / "summary.md")
         .read_text(encoding="utf-8")
