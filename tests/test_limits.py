@@ -397,3 +397,79 @@ def test_a_fit_no_solver_can_solve_is_a_defect_never_cached(
         assert isinstance(info.value, InternalError) and "cached" not in str(info.value)
     assert calls == ["highs", "highs-ipm"] * 2
     assert not list(tmp_path.glob("certified_*.json"))
+
+
+def _table(n_s: int, n_c: int, outer: np.ndarray, inner: np.ndarray) -> np.ndarray:
+    """A certified check's table vector with the given node tables ((n_s + 1) × (n_c + 1))."""
+    from powerhead.limits.checks import certified_kernel as ck
+
+    head = np.zeros(ck.CT_HEAD)
+    head[ck.CT_QMIN], head[ck.CT_QMAX], head[ck.CT_SLO] = 0.4, 0.9, 0.6
+    head[ck.CT_INVDS], head[ck.CT_NS], head[ck.CT_NC] = 1000.0, n_s, n_c
+    head[ck.CT_INVDC], head[ck.CT_INNER] = n_c / 2.0, outer.size
+    return np.concatenate([head, outer.ravel(), inner.ravel()])
+
+
+def _bilinear(ct: np.ndarray, u: np.ndarray, v: np.ndarray, inner: bool) -> np.ndarray:
+    """The check's interpolant at table coordinates (u, v), in numpy."""
+    from powerhead.limits.checks import certified_kernel as ck
+
+    n_s, n_c = int(ct[ck.CT_NS]), int(ct[ck.CT_NC])
+    first = ck.CT_HEAD + (int(ct[ck.CT_INNER]) if inner else 0)
+    nodes = ct[first : first + (n_s + 1) * (n_c + 1)].reshape(n_s + 1, n_c + 1)
+    j, k = np.minimum(u.astype(int), n_s - 1), np.minimum(v.astype(int), n_c - 1)
+    t, w = u - j, v - k
+    a0 = nodes[j, k] + w * (nodes[j, k + 1] - nodes[j, k])
+    a1 = nodes[j + 1, k] + w * (nodes[j + 1, k + 1] - nodes[j + 1, k])
+    return a0 + t * (a1 - a0)
+
+
+def test_a_rectangle_the_proof_calls_rejected_is_rejected_throughout() -> None:
+    """The proof's test of a rectangle of table coordinates and radii (few table cells: each
+    one's corners; many: the node columns interpolated in s) against the check itself on
+    20 000 points of it, for 3000 random tables and rectangles, narrow and wide: wherever
+    the test says "rejected", the check rejects every point."""
+    from powerhead.limits.certificate.cell_kernel import rect_rejected
+
+    rng = np.random.default_rng(11)
+    n_s, n_c = 6, 8
+    said = 0
+    for _ in range(3000):
+        outer = rng.uniform(0.0, 0.02, (n_s + 1, n_c + 1))
+        inner = np.where(rng.random((n_s + 1, n_c + 1)) < 0.3, -1.0,
+                         rng.uniform(-0.01, 0.015, (n_s + 1, n_c + 1)))  # fmt: skip
+        ct = _table(n_s, n_c, outer, inner)
+        u_lo, v_lo = rng.uniform(0, n_s), rng.uniform(0, n_c)
+        u_hi = min(n_s, u_lo + rng.choice([0.05, 0.5, 3.0]))
+        v_hi = min(n_c, v_lo + rng.choice([0.05, 0.5, 8.0]))
+        r_lo = rng.uniform(0.0, 0.02)
+        r_hi = r_lo + rng.choice([1e-6, 1e-3, 5e-3])
+        if not rect_rejected(ct, u_lo, u_hi, v_lo, v_hi, r_lo, r_hi):
+            continue
+        said += 1
+        u = rng.uniform(u_lo, u_hi, 20_000)
+        v = rng.uniform(v_lo, v_hi, 20_000)
+        r = rng.uniform(r_lo, r_hi, 20_000)
+        accepted = (_bilinear(ct, u, v, True) <= r) & (r <= _bilinear(ct, u, v, False))
+        assert not accepted.any()
+    assert said > 300  # the test is exercised, wide rectangles included
+
+
+def test_a_near_vertical_cell_is_rejected_where_the_inner_table_rises_steeply() -> None:
+    """Where a limit binds at the vertical pose (r = 0, c any: every column of the table), the
+    inner table rises steeply in s from "no hole" (−1 m) to a hole of 12 mm. A cell at
+    u = 1.85..1.95 with r below 1 um lies where the check's R_in is 8-12 mm: the proof now
+    calls it rejected; the nodes alone (−1 m among them) left it open, and such cells kept
+    three heads' proofs from ending."""
+    from powerhead.limits.certificate.cell_kernel import rect_rejected
+
+    n_s, n_c = 4, 32
+    outer = np.full((n_s + 1, n_c + 1), 0.13)
+    inner = np.full((n_s + 1, n_c + 1), -1.0)
+    inner[2], inner[3:] = 0.012, 0.02
+    inner[1] = -0.0079
+    ct = _table(n_s, n_c, outer, inner)
+    assert rect_rejected(ct, 1.85, 1.95, 0.0, float(n_c), 0.0, 1e-6)
+    assert _bilinear(ct, np.array([1.85]), np.array([3.0]), True)[0] > 0.0085
+    # Below where R_in crosses 0 (u < 1.4), the check accepts small r: not rejected.
+    assert not rect_rejected(ct, 1.0, 1.3, 0.0, float(n_c), 0.0, 1e-6)

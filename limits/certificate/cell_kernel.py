@@ -63,7 +63,8 @@ def rect_rejected(ct, u_lo, u_hi, v_lo, v_hi, r_lo, r_hi):  # type: ignore[no-un
     (table coordinates inside [0, n_s] × [0, n_c]) and r in [r_lo, r_hi]: in every table cell
     the rectangle touches, r > R, r < R_in or R < R_in holds throughout, by the extremes of R,
     R_in and R − R_in (bilinear on each table cell, so extreme at the clipped corners). Over
-    many table cells, the nodes bound the three instead."""
+    many table cells, one of the three must hold over all of them, by the node columns
+    interpolated in s at each table row's clipped ends."""
     n_s = int(ct[CT_NS])
     n_c = int(ct[CT_NC])
     row = n_c + 1
@@ -73,16 +74,28 @@ def rect_rejected(ct, u_lo, u_hi, v_lo, v_hi, r_lo, r_hi):  # type: ignore[no-un
     k0 = min(int(v_lo), n_c - 1)
     k1 = min(int(v_hi), n_c - 1)
     if (j1 - j0 + 1) * (k1 - k0 + 1) > 16:
+        # On a table cell, at a fixed t the bilinear value is linear in w, so between its values
+        # on the two node columns; at a fixed w it is linear in t, so extreme at the clipped
+        # ends t0, t1. So the node columns k0 .. k1 + 1, each interpolated in s at t0 and t1,
+        # bound R, R_in and R − R_in over every cell the rectangle touches. (The nodes alone
+        # bound them too, but loosely where R_in rises steeply in s: there the cells of a
+        # near-vertical pose, whose c is any, stayed open.)
         r_max = -math.inf
         i_min = math.inf
         d_max = -math.inf
-        for j in range(j0, j1 + 2):
+        for j in range(j0, j1 + 1):
+            t0 = max(u_lo - j, 0.0)
+            t1 = min(u_hi - j, 1.0)
             for k in range(k0, k1 + 2):
-                x = ct[CT_HEAD + j * row + k]
-                y = ct[inner + j * row + k]
-                r_max = max(r_max, x)
-                i_min = min(i_min, y)
-                d_max = max(d_max, x - y)
+                o = CT_HEAD + j * row + k
+                o2 = inner + j * row + k
+                for a in range(2):
+                    t = t0 if a == 0 else t1
+                    x = ct[o] + t * (ct[o + row] - ct[o])
+                    y = ct[o2] + t * (ct[o2 + row] - ct[o2])
+                    r_max = max(r_max, x)
+                    i_min = min(i_min, y)
+                    d_max = max(d_max, x - y)
         return _rejects(r_lo, r_hi, r_max, i_min, d_max)
     for j in range(j0, j1 + 1):
         t0 = max(u_lo - j, 0.0)

@@ -52,7 +52,9 @@ angle from ez); r = ρ/√(3/2) within that over √(3/2); the phase 3γ within 
 c = cos 3γ within the exact range of cos over that arc. In every table cell the (s, c)
 rectangle touches, one of r > R, r < R_in or R < R_in must hold throughout, by the exact extremes
 of R, R_in and R − R_in there (a bilinear function's extremes on a rectangle lie at its corners;
-over many table cells, the nodes bound them).
+over many table cells, one of the three must hold over all of them, bounded by the node columns
+interpolated in s at each table row's clipped ends: on a table cell the bilinear value is linear
+in c's coordinate between two node columns and linear in s's).
 
 **Rounding.** The check's arithmetic is bounded per operation (relative error u = 2⁻⁵³, legs in
 [0.4, 1] m): s and d_i within 3u; ρ within 4u·|q| ≈ 1e-15 m; c within 10u + 4e-15 m/ρ; the table
