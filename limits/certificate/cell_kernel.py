@@ -18,7 +18,19 @@ import math
 import numpy as np
 
 from powerhead.kernels import kernel, prange
-from powerhead.kinematics.fk_kernel import N_WORK, WK_LX, WK_LY, WK_LZ, WK_Q, legs_into
+from powerhead.kinematics.fk_kernel import (
+    N_WORK,
+    PG_A,
+    PG_B,
+    PG_RX,
+    PG_RY,
+    WK_LX,
+    WK_LY,
+    WK_LZ,
+    WK_Q,
+    legs_into,
+)
+from powerhead.kinematics.leg_formula import leg_xy, leg_z, tilt_x, tilt_y
 from powerhead.limits.checks.certified_kernel import (
     CT_HEAD,
     CT_INNER,
@@ -30,7 +42,9 @@ from powerhead.limits.checks.certified_kernel import (
     CT_QMIN,
     CT_SLO,
     INV_SQRT_3_2,
+    N_PIECES,
     bilerp,
+    certified_eval,
 )
 from powerhead.limits.checks.exact_kernel import N_MARGINS, margins_into
 
@@ -148,76 +162,97 @@ def cos_bounds(centre, half, out):  # type: ignore[no-untyped-def]
     return 1
 
 
+@kernel(cache=True, inline="always", error_model="numpy")
+def _leg_turn(wk, i, hz, move_a):  # type: ignore[no-untyped-def]
+    """How far leg i's direction turns over the cell (rad): the z move's part across the leg
+    (the leg is Θ_c from ez), then the rest: atan(h_z·sin Θ_c/(q − h_z)) + asin(move/(q − h_z));
+    π/2 when the leg may shrink to nothing."""
+    q = wk[WK_Q + i]
+    if not (q - hz > move_a):
+        return 0.5 * math.pi
+    lh = math.sqrt(wk[WK_LX + i] * wk[WK_LX + i] + wk[WK_LY + i] * wk[WK_LY + i])
+    return math.atan(hz * (lh / q) / (q - hz)) + math.asin(move_a / (q - hz))
+
+
 @kernel(cache=True, error_model="numpy")
-def settle_cell(p, geo, ct, z, th, ps, hz, ht, hp, wk, wk2, m, cb):  # type: ignore[no-untyped-def]
-    """1 when every pose of the cell meets every Table 1 limit and the box, 2 when the check
-    rejects the legs of every pose of the cell, 0 when neither is proven."""
-    a = geo[G_A]
-    e = geo[G_E]
-    l_back = geo[G_L]
-    t_sup = min(th + ht, 0.5 * math.pi)
-    sin_t = math.sin(t_sup)
-    cos_t = math.cos(t_sup)
-    half = math.sin(0.5 * t_sup)
-    d_theta_o = 0.5 * a * sin_t
-    d_psi_o = a * (1.0 - cos_t)
-    move_a = (d_theta_o + a) * ht + (d_psi_o + 4.0 * a * half) * hp
-    eps_a = hz + move_a
-    eps_s = hz + (d_theta_o + l_back) * ht + (d_psi_o + l_back * sin_t) * hp
-    eps_p = hz + (d_theta_o + e) * ht + (d_psi_o + e * sin_t) * hp
-    phi_r = ht + 2.0 * half * hp
-    st = math.sin(th)
-    u = st * math.cos(ps)
-    v = st * math.sin(ps)
-    legs_into(p, z, u, v, wk)
-    margins_into(p, z, u, v, wk, m)
-    # -- feasible: every non-stroke margin stays >= 0 over the cell -----------------------------
-    feas = True
-    tilt = 0.0
+def _feasible(geo, wk, m, hz, ht, move_a, eps_a, eps_s, eps_p, phi_r, sin_t):  # type: ignore[no-untyped-def]
+    """Every non-stroke margin m (at the centre) stays >= 0 over the cell."""
     for i in range(3):
         q = wk[WK_Q + i]
         if not (q - hz > move_a):
-            feas = False
-            tilt = 0.5 * math.pi
-            continue
-        # The leg direction turns by the z move's part across the leg (the leg is Θ_c from ez),
-        # then by the rest: atan(h_z·sin Θ_c/(q − h_z)) + asin(move/(q − h_z)).
-        lh = math.sqrt(wk[WK_LX + i] * wk[WK_LX + i] + wk[WK_LY + i] * wk[WK_LY + i])
-        phi_w = math.atan(hz * (lh / q) / (q - hz)) + math.asin(move_a / (q - hz))
+            return False
+        phi_w = _leg_turn(wk, i, hz, move_a)
         ang = phi_w + phi_r
-        tilt = max(tilt, math.acos(min(1.0, abs(wk[WK_LZ + i]) / q)) + phi_w)
         if m[6 + i] - phi_w < ROUND_M or m[9 + i] - phi_w < ROUND_M:
-            feas = False
+            return False
         if m[12 + i] - ang < ROUND_M:
-            feas = False
+            return False
         lat = (geo[G_AMAX] - m[12 + i]) + ang  # |α_i| + its change
         if lat >= 0.5 * math.pi - 1e-9:
-            feas = False
-        elif m[15 + i] - ang / math.cos(lat) < ROUND_M:
-            feas = False
+            return False
+        if m[15 + i] - ang / math.cos(lat) < ROUND_M:
+            return False
         # δ: the z move translates S, P and A_i alike (B_i stays), changing δ by at most h_z;
-        # the rest moves the segments' ends by the non-z parts of ε_S, ε_P and εPG_A.
+        # the rest moves the segments' ends by the non-z parts of ε_S, ε_P and ε_A.
         if m[18 + i] - (max(eps_s, eps_p) + eps_a - hz) < ROUND_M:
-            feas = False
-    if m[21] - (hz + e * sin_t * ht) < ROUND_M:
-        feas = False
+            return False
+    if m[21] - (hz + geo[G_E] * sin_t * ht) < ROUND_M:
+        return False
     if m[22] - hz < ROUND_M or m[23] - hz < ROUND_M or m[24] - ht < ROUND_M:
-        feas = False
-    if feas:
-        return 1
-    # -- rejected: the check fails for every leg triple within eps of the cell's legs ----------
+        return False
+    return True
+
+
+@kernel(cache=True, inline="always", error_model="numpy")
+def _mean_legs_at_two_heights(p, z_lo, z_hi, u, v, out):  # type: ignore[no-untyped-def]
+    """out[0], out[1] = the mean leg s (m) of the poses (z_lo, u, v) and (z_hi, u, v): the leg
+    formula of :mod:`~powerhead.kinematics.leg_formula` with L_x and L_y, which do not depend
+    on z, computed once (the same arithmetic as :func:`legs_into`, bit for bit)."""
+    a = p[PG_A]
+    b = p[PG_B]
+    c = math.sqrt(1.0 - u * u - v * v)
+    k = 1.0 / (1.0 + c)
+    s_lo = 0.0
+    s_hi = 0.0
+    for i in range(3):
+        rx = p[PG_RX + i]
+        ry = p[PG_RY + i]
+        lx = leg_xy(a, b, rx, c, k, tilt_x(rx, ry, u, v))
+        ly = leg_xy(a, b, ry, c, k, tilt_y(rx, ry, u, v))
+        flat = lx * lx + ly * ly
+        l_lo = leg_z(a, rx, ry, z_lo, u, v)
+        l_hi = leg_z(a, rx, ry, z_hi, u, v)
+        s_lo = s_lo + math.sqrt(flat + l_lo * l_lo)
+        s_hi = s_hi + math.sqrt(flat + l_hi * l_hi)
+    out[0] = s_lo / 3.0
+    out[1] = s_hi / 3.0
+    return 1
+
+
+@kernel(cache=True, error_model="numpy")
+def _rejected(p, geo, ct, z, th, ps, hz, ht, hp, wk, wk2, cb, move_a, eps_a, half):  # type: ignore[no-untyped-def]
+    """The check fails for every leg triple within eps of the legs of every pose of the cell
+    (wk: the centre's legs)."""
+    a = geo[G_A]
+    t_sup = min(th + ht, 0.5 * math.pi)
+    d_theta_o = 0.5 * a * math.sin(t_sup)
+    d_psi_o = a * (1.0 - math.cos(t_sup))
+    tilt = 0.0
+    for i in range(3):
+        q = wk[WK_Q + i]
+        tilt = max(tilt, math.acos(min(1.0, abs(wk[WK_LZ + i]) / q)) + _leg_turn(wk, i, hz, move_a))
     eps = eps_a + LEG_SLOP
     q1 = wk[WK_Q]
     q2 = wk[WK_Q + 1]
     q3 = wk[WK_Q + 2]
     if not (math.isfinite(q1) and math.isfinite(q2) and math.isfinite(q3)):
-        return 0
+        return False
     lo = ct[CT_QMIN]
     hi = ct[CT_QMAX]
     for i in range(3):
         q = wk[WK_Q + i]
         if q + eps < lo or q - eps > hi:
-            return 2
+            return True
     s = (q1 + q2 + q3) / 3.0
     # s over the cell, to second order: its extremes at the 8 corners, widened by the
     # tensor-product interpolation remainder Σ_j h_j²/2 · sup|∂²s/∂x_j²|, with
@@ -225,7 +260,7 @@ def settle_cell(p, geo, ct, z, th, ps, hz, ht, hp, wk, wk2, m, cb):  # type: ign
     # |∂²A/∂ψ²| ≤ 2a(1 − cos θ⁺) + 8a·sin(θ⁺/2).
     q_low = min(q1, q2, q3) - eps_a
     if not (q_low > 0.0):
-        return 0
+        return False
     d_t = d_theta_o + a
     d_p = d_psi_o + 4.0 * a * half
     rem = 0.5 * (
@@ -235,15 +270,13 @@ def settle_cell(p, geo, ct, z, th, ps, hz, ht, hp, wk, wk2, m, cb):  # type: ign
     )
     s_min = math.inf
     s_max = -math.inf
-    for corner in range(8):
-        zc = z + (hz if corner % 2 == 1 else -hz)
-        tc = th + (ht if (corner // 2) % 2 == 1 else -ht)
-        pc = ps + (hp if corner // 4 == 1 else -hp)
+    for corner in range(4):  # (θ, ψ) corners; both heights share each one's tilt
+        tc = th + (ht if corner % 2 == 1 else -ht)
+        pc = ps + (hp if corner // 2 == 1 else -hp)
         stc = math.sin(tc)
-        legs_into(p, zc, stc * math.cos(pc), stc * math.sin(pc), wk2)
-        sc = (wk2[WK_Q] + wk2[WK_Q + 1] + wk2[WK_Q + 2]) / 3.0
-        s_min = min(s_min, sc)
-        s_max = max(s_max, sc)
+        _mean_legs_at_two_heights(p, z - hz, z + hz, stc * math.cos(pc), stc * math.sin(pc), wk2)
+        s_min = min(s_min, wk2[0], wk2[1])
+        s_max = max(s_max, wk2[0], wk2[1])
     s_min = max(s_min - rem, s - eps) - LEG_SLOP
     s_max = min(s_max + rem, s + eps) + LEG_SLOP
     inv_ds = ct[CT_INVDS]
@@ -251,7 +284,7 @@ def settle_cell(p, geo, ct, z, th, ps, hz, ht, hp, wk, wk2, m, cb):  # type: ign
     u_lo = (s_min - 1e-12 - ct[CT_SLO]) * inv_ds
     u_hi = (s_max + 1e-12 - ct[CT_SLO]) * inv_ds
     if u_hi < 0.0 or u_lo > n_s:
-        return 2
+        return True
     u_lo = max(u_lo, 0.0)
     u_hi = min(u_hi, n_s)
     d1 = q1 - s
@@ -277,8 +310,39 @@ def settle_cell(p, geo, ct, z, th, ps, hz, ht, hp, wk, wk2, m, cb):  # type: ign
         c_hi = 1.0
     v_lo = (c_lo + 1.0) * ct[CT_INVDC]
     v_hi = (c_hi + 1.0) * ct[CT_INVDC]
-    if rect_rejected(ct, u_lo, u_hi, v_lo, v_hi, r_lo, r_hi):
-        return 2
+    return rect_rejected(ct, u_lo, u_hi, v_lo, v_hi, r_lo, r_hi)
+
+
+@kernel(cache=True, error_model="numpy")
+def settle_cell(p, geo, ct, z, th, ps, hz, ht, hp, wk, wk2, m, cb, pieces):  # type: ignore[no-untyped-def]
+    """1 when every pose of the cell meets every Table 1 limit and the box, 2 when the check
+    rejects the legs of every pose of the cell, 0 when neither is proven. The rejection is
+    tried first where the check rejects the centre's legs, and not at all where it accepts
+    them (it cannot hold there); each test is sound alone, so the order only saves time."""
+    a = geo[G_A]
+    e = geo[G_E]
+    l_back = geo[G_L]
+    t_sup = min(th + ht, 0.5 * math.pi)
+    sin_t = math.sin(t_sup)
+    cos_t = math.cos(t_sup)
+    half = math.sin(0.5 * t_sup)
+    d_theta_o = 0.5 * a * sin_t
+    d_psi_o = a * (1.0 - cos_t)
+    move_a = (d_theta_o + a) * ht + (d_psi_o + 4.0 * a * half) * hp
+    eps_a = hz + move_a
+    eps_s = hz + (d_theta_o + l_back) * ht + (d_psi_o + l_back * sin_t) * hp
+    eps_p = hz + (d_theta_o + e) * ht + (d_psi_o + e * sin_t) * hp
+    phi_r = ht + 2.0 * half * hp
+    st = math.sin(th)
+    u = st * math.cos(ps)
+    v = st * math.sin(ps)
+    legs_into(p, z, u, v, wk)
+    if certified_eval(ct, wk[WK_Q], wk[WK_Q + 1], wk[WK_Q + 2], pieces) != 1:
+        if _rejected(p, geo, ct, z, th, ps, hz, ht, hp, wk, wk2, cb, move_a, eps_a, half):
+            return 2
+    margins_into(p, z, u, v, wk, m)
+    if _feasible(geo, wk, m, hz, ht, move_a, eps_a, eps_s, eps_p, phi_r, sin_t):
+        return 1
     return 0
 
 
@@ -292,8 +356,9 @@ def settle_cells(p, geo, ct, cells, hw, code):  # type: ignore[no-untyped-def]
         wk2 = np.empty(N_WORK)
         m = np.empty(N_MARGINS)
         cb = np.empty(2)
+        pieces = np.empty(N_PIECES)
         for k in range(b * _BLOCK, min(n, (b + 1) * _BLOCK)):
             code[k] = settle_cell(
                 p, geo, ct, cells[k, 0], cells[k, 1], cells[k, 2],
-                hw[k, 0], hw[k, 1], hw[k, 2], wk, wk2, m, cb,
+                hw[k, 0], hw[k, 1], hw[k, 2], wk, wk2, m, cb, pieces,
             )  # fmt: skip
