@@ -27,7 +27,7 @@ import threading
 import time
 import traceback
 from collections.abc import Callable, Iterator, Sequence
-from typing import Any, NoReturn
+from typing import Any, NoReturn, TypeVar
 
 from powerhead.exceptions import InternalError, PowerheadError
 
@@ -111,17 +111,25 @@ class Beside:
             self.pid = 0
 
 
+_Child = TypeVar("_Child", bound=Beside)
+
+
 @contextlib.contextmanager
-def beside(what: str, fn: Callable[[], None]) -> Iterator[Beside]:
-    """Run ``fn`` in a forked child while the body runs; at its end wait for the child and
-    raise its failure (the body's own exception wins, and the child is then killed)."""
-    child = Beside(what, fn)
+def _joined(child: _Child) -> Iterator[_Child]:
+    """``child`` for the body: at its end wait for it and raise its failure (the body's own
+    exception wins, and the child is then killed)."""
     try:
         yield child
     except BaseException:
         child.kill()
         raise
     child.join()
+
+
+def beside(what: str, fn: Callable[[], None]) -> contextlib.AbstractContextManager[Beside]:
+    """Run ``fn`` in a forked child while the body runs; at its end wait for the child and
+    raise its failure (the body's own exception wins, and the child is then killed)."""
+    return _joined(Beside(what, fn))
 
 
 #: The niceness of a child forked ahead: it imports on what the machine leaves idle.
@@ -226,14 +234,7 @@ def _wait_for_work(write: int, job: int, modules: Sequence[str]) -> NoReturn:  #
     _run_and_report(write, work)
 
 
-@contextlib.contextmanager
-def ahead(what: str, modules: Sequence[str]) -> Iterator[Ahead]:
+def ahead(what: str, modules: Sequence[str]) -> contextlib.AbstractContextManager[Ahead]:
     """An :class:`Ahead` child for the body: at its end wait for the child's work (a child
     given none ends at once), or kill it when the body raised."""
-    child = Ahead(what, modules)
-    try:
-        yield child
-    except BaseException:
-        child.kill()
-        raise
-    child.join()
+    return _joined(Ahead(what, modules))

@@ -228,7 +228,7 @@ def run(args: argparse.Namespace) -> int:
         result = _checked(args, head, machine, start, lengths, diameters)
         summary = summary_of(result, args.program)
         if out is not None:
-            _write(out, head, machine, result, summary, helpers)
+            _write_files(out, head, machine, result, summary, helpers)
     _print_outcome(args, result, summary)
     return {"inside": 0, "leaves": 1, "not judged": 3}[verdict_of(result)]
 
@@ -311,20 +311,6 @@ def _view_poses(
     return sol.z_platform[ok], sol.theta[ok], sol.psi[ok]
 
 
-def _write(
-    out: Path,
-    head: Head,
-    machine: Machine,
-    result: Any,
-    summary: dict[str, Any],
-    helpers: tuple[Any, Any] | None,
-) -> None:
-    from powerhead.app.files.output_dir import output_directory
-
-    with output_directory(out):
-        _write_files(out, head, machine, result, summary, helpers)
-
-
 #: What the figure's and the page's children import (:func:`_figure`, :func:`_page`).
 FIGURE_MODULES = ("powerhead.app.reports.nc_plot",)
 PAGE_MODULES = ("powerhead.app.browser.viewer",)
@@ -359,47 +345,52 @@ def _write_files(
     beside`, which import matplotlib and meshcat there; the page needs no server), while this
     process writes samples.csv (by the compiled writer once numba is on) and summary.json.
     ``helpers`` are the two children forked ahead (:func:`run`), already importing; without
-    them the children are forked here."""
+    them the children are forked here. All of it inside the output folder's transaction: its
+    manifest is written after the children end."""
     from powerhead.app.files.beside import beside
     from powerhead.app.files.json_io import write_json
+    from powerhead.app.files.output_dir import output_directory
     from powerhead.app.files.table_io import write_columns
 
-    s, j = result.samples, result.joints
-    z, theta, psi = _view_poses(head, machine, result)
-    figure_args = (out / "legs_and_margins.png", machine, s.t, s.line, j, result.leg_speed,
-                   result.leg_accel, result.length_margin, result.angle_margin)  # fmt: skip
-    page_args = (out / "program.html", head, z, theta, psi)
-    with contextlib.ExitStack() as children:
-        if helpers is not None:
-            helpers[0].start(_figure, *figure_args)
-            helpers[1].start(_page, *page_args)
-        else:
-            children.enter_context(beside("the program's figure", lambda: _figure(*figure_args)))
-            children.enter_context(beside("the program's page", lambda: _page(*page_args)))
-        write_columns(
-            out / "samples.csv",
-            {
-                "t": s.t,
-                "line": s.line,
-                "X": s.world[:, 0],
-                "Y": s.world[:, 1],
-                "Z": s.world[:, 2],
-                "A": s.world[:, 3],
-                "B": s.world[:, 4],
-                "tx": j[:, 0],
-                "ty": j[:, 1],
-                "q1": j[:, 2],
-                "q2": j[:, 3],
-                "q3": j[:, 4],
-                "v1_mm_s": 1e3 * result.leg_speed[:, 0],
-                "v2_mm_s": 1e3 * result.leg_speed[:, 1],
-                "v3_mm_s": 1e3 * result.leg_speed[:, 2],
-                "min_margin": result.min_margin,
-                "binding": result.binding,
-                "state": np.where(result.inside, "inside", "outside"),
-            },
-            SAMPLE_DECIMALS,
-        )
-        write_json(out / "summary.json", summary)
-        for helper in helpers or ():  # inside the output folder: its manifest lists them
-            helper.join()
+    with output_directory(out):
+        s, j = result.samples, result.joints
+        z, theta, psi = _view_poses(head, machine, result)
+        figure_args = (out / "legs_and_margins.png", machine, s.t, s.line, j, result.leg_speed,
+                       result.leg_accel, result.length_margin, result.angle_margin)  # fmt: skip
+        page_args = (out / "program.html", head, z, theta, psi)
+        with contextlib.ExitStack() as children:
+            if helpers is not None:
+                helpers[0].start(_figure, *figure_args)
+                helpers[1].start(_page, *page_args)
+            else:
+                children.enter_context(
+                    beside("the program's figure", lambda: _figure(*figure_args))
+                )
+                children.enter_context(beside("the program's page", lambda: _page(*page_args)))
+            write_columns(
+                out / "samples.csv",
+                {
+                    "t": s.t,
+                    "line": s.line,
+                    "X": s.world[:, 0],
+                    "Y": s.world[:, 1],
+                    "Z": s.world[:, 2],
+                    "A": s.world[:, 3],
+                    "B": s.world[:, 4],
+                    "tx": j[:, 0],
+                    "ty": j[:, 1],
+                    "q1": j[:, 2],
+                    "q2": j[:, 3],
+                    "q3": j[:, 4],
+                    "v1_mm_s": 1e3 * result.leg_speed[:, 0],
+                    "v2_mm_s": 1e3 * result.leg_speed[:, 1],
+                    "v3_mm_s": 1e3 * result.leg_speed[:, 2],
+                    "min_margin": result.min_margin,
+                    "binding": result.binding,
+                    "state": np.where(result.inside, "inside", "outside"),
+                },
+                SAMPLE_DECIMALS,
+            )
+            write_json(out / "summary.json", summary)
+            for helper in helpers or ():  # inside the output folder: its manifest lists them
+                helper.join()
