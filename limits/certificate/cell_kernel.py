@@ -230,13 +230,12 @@ def _mean_legs_at_two_heights(p, z_lo, z_hi, u, v, out):  # type: ignore[no-unty
 
 
 @kernel(cache=True, error_model="numpy")
-def _rejected(p, geo, ct, z, th, ps, hz, ht, hp, wk, wk2, cb, move_a, eps_a, half):  # type: ignore[no-untyped-def]
+def _rejected(  # type: ignore[no-untyped-def]
+    p, geo, ct, z, th, ps, hz, ht, hp, wk, wk2, cb, move_a, eps_a, half, d_theta_o, d_psi_o
+):
     """The check fails for every leg triple within eps of the legs of every pose of the cell
-    (wk: the centre's legs)."""
+    (wk: the centre's legs; the cell's bounds as :func:`settle_cell` computes them)."""
     a = geo[G_A]
-    t_sup = min(th + ht, 0.5 * math.pi)
-    d_theta_o = 0.5 * a * math.sin(t_sup)
-    d_psi_o = a * (1.0 - math.cos(t_sup))
     tilt = 0.0
     for i in range(3):
         q = wk[WK_Q + i]
@@ -338,7 +337,8 @@ def settle_cell(p, geo, ct, z, th, ps, hz, ht, hp, wk, wk2, m, cb, pieces):  # t
     v = st * math.sin(ps)
     legs_into(p, z, u, v, wk)
     if certified_eval(ct, wk[WK_Q], wk[WK_Q + 1], wk[WK_Q + 2], pieces) != 1:
-        if _rejected(p, geo, ct, z, th, ps, hz, ht, hp, wk, wk2, cb, move_a, eps_a, half):
+        if _rejected(p, geo, ct, z, th, ps, hz, ht, hp, wk, wk2, cb, move_a, eps_a, half,
+                     d_theta_o, d_psi_o):  # fmt: skip
             return 2
     margins_into(p, z, u, v, wk, m)
     if _feasible(geo, wk, m, hz, ht, move_a, eps_a, eps_s, eps_p, phi_r, sin_t):

@@ -63,13 +63,17 @@ class Beside:
         if not hasattr(os, "fork"):
             fn()
             return
+        self._fork(lambda write: _run_and_report(write, fn))
+
+    def _fork(self, in_child: Callable[[int], NoReturn]) -> None:
+        """Fork; the child runs ``in_child`` on the write end of the pipe it reports by."""
         for stream in (sys.stdout, sys.stderr):  # nothing buffered is written twice
             stream.flush()
         read, write = os.pipe()
         pid = os.fork()
         if pid == 0:  # pragma: no cover - the child; its outcome is what join() reports
             os.close(read)
-            _run_and_report(write, fn)
+            in_child(write)
         os.close(write)
         self.pid, self._read = pid, read
 
@@ -149,18 +153,15 @@ class Ahead(Beside):
         self._sender: threading.Thread | None = None
         if not hasattr(os, "fork"):
             return
-        for stream in (sys.stdout, sys.stderr):
-            stream.flush()
-        read, write = os.pipe()
         job_read, job_write = os.pipe()
-        pid = os.fork()
-        if pid == 0:  # pragma: no cover - the child; its outcome is what join() reports
-            os.close(read)
+
+        def in_child(write: int) -> NoReturn:  # pragma: no cover - the child
             os.close(job_write)
             _wait_for_work(write, job_read, modules)
-        os.close(write)
+
+        self._fork(in_child)
         os.close(job_read)
-        self.pid, self._read, self._job = pid, read, job_write
+        self._job = job_write
 
     def start(self, fn: Callable[..., None], *args: Any) -> None:
         """Give the child ``fn(*args)`` to run. The arguments go down the pipe from a thread,
