@@ -91,6 +91,14 @@ def kernel(fn: Callable[..., Any] | None = None, **options: Any) -> Any:
     return wrap(fn) if fn is not None else wrap
 
 
+def table_predicate(fn: Callable[..., Any]) -> Callable[..., Any]:
+    """Mark a core function of one constant table (returning 0 or 1) whose value the code
+    generator takes at generation time (:mod:`powerhead.limits.controller.core`): under
+    ``if pred(p) == 1:`` it keeps only the branch the table takes. Apply it under ``@kernel``."""
+    fn._table_predicate = True  # type: ignore[attr-defined]
+    return fn
+
+
 def is_on() -> bool:
     """Whether numba is on in this process (its start-up is already paid)."""
     return _numba_on

@@ -168,3 +168,16 @@ def as_built(head: Head | AsBuiltHead) -> AsBuiltHead:
     if isinstance(head, AsBuiltHead):
         return head
     return AsBuiltHead(head, drawing_joints(head))
+
+
+def drawing_of(head: Head | AsBuiltHead) -> Head:
+    """The drawing's head: ``head`` itself, or a head as built's nominal one."""
+    return head.head if isinstance(head, AsBuiltHead) else head
+
+
+def built_only(head: Head | AsBuiltHead) -> AsBuiltHead | None:
+    """The head as built, or None for a drawing (and for a head as built on the drawing's own
+    joints, whose closed forms are the drawing's)."""
+    if isinstance(head, AsBuiltHead) and not head.is_drawing():
+        return head
+    return None

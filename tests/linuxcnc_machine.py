@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from powerhead.limits.controller.linuxcnc import SERVO_PERIOD_NS, LinuxcncFiles, linuxcnc_files
+from powerhead.robot.as_built import AsBuiltHead
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine
 
@@ -70,7 +71,7 @@ class Run:
 
 
 def run_machine(
-    head: Head,
+    head: Head | AsBuiltHead,
     commands: Sequence[str],
     *,
     machine: Machine | None = None,
@@ -147,11 +148,11 @@ def run_machine(
 #: Machines the test modules plan (tag → head, and a function that fills the programs' files
 #: and returns the commands and what the test needs to find its results).
 Plan = Callable[[dict[str, str]], tuple[list[str], dict[str, object]]]
-_PLANS: dict[str, tuple[Head, Plan]] = {}
+_PLANS: dict[str, tuple[Head | AsBuiltHead, Plan]] = {}
 _RUNS: dict[str, tuple[Run, dict[str, object]]] = {}
 
 
-def register(tag: str, head: Head, plan: Plan) -> None:
+def register(tag: str, head: Head | AsBuiltHead, plan: Plan) -> None:
     """Plan a machine run; every registered run starts at once, the first time one is asked for
     (the test modules register theirs when they are imported, before any test runs)."""
     _PLANS[tag] = (head, plan)
@@ -178,3 +179,33 @@ def runs() -> dict[str, tuple[Run, dict[str, object]]]:
         for tag, run in done.items():
             _RUNS[tag] = (run, {"where": made[tag][2], "files": made[tag][3]})
     return _RUNS
+
+
+#: The world axes, in LinuxCNC's order.
+AXES = "XYZAB"
+
+
+def g0(world: tuple[float, ...] | list[float]) -> str:
+    return "G0 " + " ".join(f"{a}{v:.4f}" for a, v in zip(AXES, world, strict=True))
+
+
+def homed_rows(run: Run) -> slice:
+    q = run.column("q1")
+    first = int(np.flatnonzero(q > 0)[0])
+    return slice(first + 1, len(q))
+
+
+def refused(result: dict, line: int | None = None) -> None:
+    """Refused before it started, naming its line; the machine still on."""
+    errors = " ".join(result["errors"])
+    assert "fails kinematicsInverse" in errors, result
+    if line is not None:
+        assert f"on line {line} fails kinematicsInverse" in errors, result
+    assert result["enabled"] and result["guard_stops"] == 0, result
+
+
+def stopped(result: dict) -> None:
+    """Stopped by the guard, in a controlled stop: no motion error, the machine on."""
+    assert result["guard_stops"] >= 1, result
+    assert not any("kinematicsInverse failed" in e for e in result["errors"]), result
+    assert result["enabled"], result

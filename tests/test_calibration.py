@@ -327,7 +327,6 @@ def _bad_inputs(tmp: Path) -> list[tuple[str, list[str]]]:
         ("plan 1e8", ["calibrate", "--plan", "100000000", "--out", str(tmp / "p")]),
         ("plan into a file", ["calibrate", "--plan", "40", "--out", str(tmp / "afile")]),
         ("plan and data", ["calibrate", str(tmp / "few.csv"), "--plan", "40", "--out", out]),
-        ("LinuxCNC as built", ["export-linuxcnc", "--head", ok, "--out", str(tmp / "r")]),
         (
             "certified as built",
             ["check", "--head", ok, "--q", "0.7", "0.7", "0.7", "--method", "certified"],

@@ -20,15 +20,28 @@ import numpy as np
 import pytest
 
 from powerhead.app.external.nc_check import check_nc_file
+from powerhead.calibration.simulation import BuildErrors, built_with_errors
 from powerhead.constraints.margins import margins_of
 from powerhead.kinematics.attitude import attitude_from_nutation, nutation_from_attitude
 from powerhead.kinematics.machine_kinematics import machine_inverse
+from powerhead.limits.checks.as_built_check import AsBuiltExactCheck
 from powerhead.limits.checks.exact_check import EXACT_NAMES, ExactCheck
 from powerhead.limits.controller.linuxcnc import LENGTH_ROWS
 from powerhead.limits.paths.axis_limits import MAX_TOOL_MM, derive_axis_limits
+from powerhead.robot.as_built import AsBuiltHead, drawing_of
 from powerhead.robot.head import Head, Limits
 from powerhead.robot.machine import Machine
-from tests.linuxcnc_machine import Run, register, runs, unavailable
+from tests.linuxcnc_machine import (
+    AXES,
+    Run,
+    g0,
+    homed_rows,
+    refused,
+    register,
+    runs,
+    stopped,
+    unavailable,
+)
 
 pytestmark = pytest.mark.skipif(unavailable() is not None, reason=str(unavailable()))
 
@@ -44,7 +57,6 @@ CLASSES = {
     "delta": range(18, 21),
     "z_tool": range(21, 22),
 }
-AXES = "XYZAB"
 #: World jogs, each from an inside start (X, Y, Z mm, A, B deg) along one axis, that leave the
 #: protected set by breaking one class first (the test checks which).
 JOGS = {
@@ -60,14 +72,17 @@ THROUGH = ((0, 0, 215.7, 27.4, 15.4), (0, 0, 258.0, -32.9, 9.8))
 FAST = 100000  # F, far above every axis limit: the planner clips it
 
 
-def _margins(head: Head, world: np.ndarray, tool: float = 0.0) -> np.ndarray:
-    """(22, N) Table 1 margins of world samples; -inf where unreachable."""
+def _margins(head: Head | AsBuiltHead, world: np.ndarray, tool: float = 0.0) -> np.ndarray:
+    """(22, N) Table 1 margins of world samples (of a head as built: its own); -inf where
+    unreachable."""
     inv = machine_inverse(head, MACHINE, world, tool)
-    m = margins_of(head, inv.head_pose).values
+    m = margins_of(drawing_of(head), inv.head_pose).values
     return np.where(inv.reachable[None], m, -np.inf)
 
 
-def _exit(head: Head, start: tuple[float, ...], axis: str, sign: int) -> tuple[str, float]:
+def _exit(
+    head: Head | AsBuiltHead, start: tuple[float, ...], axis: str, sign: int
+) -> tuple[str, float]:
     """The class broken first along the jog line and the axis value where it is broken."""
     k = AXES.index(axis)
     t = np.arange(0.0, 500.0, 0.01)
@@ -79,10 +94,6 @@ def _exit(head: Head, start: tuple[float, ...], axis: str, sign: int) -> tuple[s
     row = int(np.argmin(m[:, out[0]]))
     cls = next(c for c, rows in CLASSES.items() if row in rows)
     return cls, float(world[out[0], k])
-
-
-def _g0(world: tuple[float, ...] | list[float]) -> str:
-    return "G0 " + " ".join(f"{a}{v:.4f}" for a, v in zip(AXES, world, strict=True))
 
 
 def _circle() -> str:
@@ -98,7 +109,7 @@ def _circle() -> str:
 
 
 def _class_commands(
-    head: Head, jogs: dict[str, tuple], files: dict[str, str], first: int
+    head: Head | AsBuiltHead, jogs: dict[str, tuple], files: dict[str, str], first: int
 ) -> tuple[list[str], dict[str, dict[str, int]]]:
     """Per class: go to a start 4 units before the exit, an MDI move and a program move
     ending 1 unit past it, a jog out (to half a unit before the axis limit), and the way back; the
@@ -119,22 +130,22 @@ def _class_commands(
         assert not (_margins(head, np.array([beyond])) >= 0).all()
         far = float((limits.upper if sign > 0 else limits.lower)[k] - 0.5 * sign)
         assert sign * (far - at) > 0, "the exit must lie inside the axis travel"
-        g0 = _g0(start)
+        go = g0(start)
         files[f"{cls}.ngc"] = "\n".join(
-            ["G21 G90 G94", g0, f"G1 {axis}{end:.4f} F{FAST}", "M2", ""]
+            ["G21 G90 G94", go, f"G1 {axis}{end:.4f} F{FAST}", "M2", ""]
         )
         ix = where.setdefault(cls, {})
         ix["start"] = first + len(cmds)
-        cmds.append("mdi " + g0)
+        cmds.append("mdi " + go)
         ix["mdi"] = first + len(cmds)
         cmds.append(f"mdi G1 {axis}{end:.4f} F{FAST}")
         ix["program"] = first + len(cmds)
         cmds.append(f"program {cls}.ngc")
-        cmds.append("mdi " + g0)
+        cmds.append("mdi " + go)
         ix["jog"] = first + len(cmds)
         cmds.append(f"jog {axis} {60 * limits.velocity[k]:.4f} {far - start[k]:.4f}")
         ix["back"] = first + len(cmds)
-        cmds.append("mdi " + g0)
+        cmds.append("mdi " + go)
     return cmds, where
 
 
@@ -168,11 +179,11 @@ def _session_limits(files: dict[str, str]) -> tuple[list[str], dict[str, object]
     cmds = ["home", *cmds]
     where: dict[str, object] = {"classes": per_class}
     a, b = THROUGH
-    files["through.ngc"] = "\n".join(["G21 G90", _g0(a), f"G1 {_g0(b)[3:]} F{FAST}", "M2", ""])
+    files["through.ngc"] = "\n".join(["G21 G90", g0(a), f"G1 {g0(b)[3:]} F{FAST}", "M2", ""])
     where["through"] = len(cmds)
-    cmds += ["mdi " + _g0(a), f"mdi G1 {_g0(b)[3:]} F{FAST}", "mdi " + _g0(a)]
-    cmds += ["mdi " + _g0(b), "mdi " + _g0(a)]
-    cmds += ["program through.ngc", "mdi " + _g0(a)]
+    cmds += ["mdi " + g0(a), f"mdi G1 {g0(b)[3:]} F{FAST}", "mdi " + g0(a)]
+    cmds += ["mdi " + g0(b), "mdi " + g0(a)]
+    cmds += ["program through.ngc", "mdi " + g0(a)]
     # The moves that ran to completion on the machine powerhead exported before it protected
     # the head: z_tool, α, δ and a revolute joint.
     where["examples"] = len(cmds)
@@ -187,10 +198,63 @@ def _session_beta(files: dict[str, str]) -> tuple[list[str], dict[str, object]]:
     return ["home", *cmds], {"classes": per_class}
 
 
+#: A head as built with the issue's build errors (joints ±0.5 mm, axes ±0.1°, encoder zeros
+#: ±0.3 mm), and lines from inside along which its limits lie away from the drawing's: its
+#: own exit first ("sooner") or the drawing's first ("later"), and the class it breaks.
+AS_BUILT = built_with_errors(HEAD, BuildErrors(), np.random.default_rng(7))[0]
+AS_BUILT_LINES = {
+    "revolute sooner": ((0, 0, 156.5, 8.1, -8.1), "A", 1, "revolute"),
+    "stroke sooner": ((0, 0, 152.9, -16.1, -32.1), "Z", 1, "stroke"),
+    "revolute later": ((0, 0, 232.1, 2.9, -14.0), "B", 1, "revolute"),
+    "stroke later": ((0, 0, 156.5, 8.1, -8.1), "Z", 1, "stroke"),
+}
+AS_BUILT_INSIDE = (
+    "G1 Z-20 F600",
+    "G1 A10 B-5 F600",
+    "G0 X20 Y-10 Z40 A-15 B20",
+    "G0 X0 Y0 Z0 A0 B0",
+)
+
+
+def _session_as_built(files: dict[str, str]) -> tuple[list[str], dict[str, object]]:
+    """The head as built: inside moves; per line, a move to the point halfway between its exit
+    and the drawing's (refused where the head as built leaves first, run where the drawing
+    does), a jog out (stopped) and the way back."""
+    cmds = ["home", *(f"mdi {m}" for m in AS_BUILT_INSIDE)]
+    limits = derive_axis_limits(AS_BUILT, MACHINE, tool_length=MAX_TOOL_MM)
+    where: dict[str, object] = {"inside": 1}
+    for case, (line, axis, sign, cls) in AS_BUILT_LINES.items():
+        broken, at_built = _exit(AS_BUILT, line, axis, sign)
+        assert broken == cls, f"{case}: the head as built breaks {broken} first"
+        _, at_drawing = _exit(HEAD, line, axis, sign)
+        sooner = sign * (at_drawing - at_built) > 0
+        assert sooner == case.endswith("sooner"), (case, at_built, at_drawing)
+        assert abs(at_drawing - at_built) >= 0.1, (case, at_built, at_drawing)
+        k = AXES.index(axis)
+        start = list(line)
+        start[k] = min(at_built, at_drawing, key=lambda v: sign * v) - 4.0 * sign
+        between = list(start)
+        between[k] = 0.5 * (at_built + at_drawing)
+        built_in = (_margins(AS_BUILT, np.array([between])) >= 0).all()
+        drawing_in = (_margins(HEAD, np.array([between])) >= 0).all()
+        assert built_in != sooner and drawing_in == sooner, case
+        far = float((limits.upper if sign > 0 else limits.lower)[k] - 0.5 * sign)
+        # From the home pose, whose straight way to each start stays inside.
+        cmds.append("mdi G0 X0 Y0 Z0 A0 B0")
+        where[case] = len(cmds)
+        cmds += ["mdi " + g0(start), f"mdi G1 {axis}{between[k]:.4f} F{FAST}", "mdi " + g0(start)]
+        cmds += [
+            f"jog {axis} {60 * limits.velocity[k]:.4f} {far - start[k]:.4f}",
+            "mdi " + g0(start),
+        ]
+    return cmds, where
+
+
 SESSIONS = {
     "inside": (HEAD, _session_inside),
     "limits": (HEAD, _session_limits),
     "beta": (BETA_HEAD, _session_beta),
+    "built": (AS_BUILT, _session_as_built),
 }
 
 
@@ -205,18 +269,15 @@ def sessions() -> dict[str, tuple[Run, dict]]:
     return {tag: run for tag, run in runs().items() if tag in SESSIONS}
 
 
-def _homed_rows(run: Run) -> slice:
-    q = run.column("q1")
-    first = int(np.flatnonzero(q > 0)[0])
-    return slice(first + 1, len(q))
-
-
-def _check_samples(run: Run, head: Head) -> dict[str, float]:
-    """Every recorded sample after homing inside, no leg past its speed or acceleration."""
-    rows = _homed_rows(run)
+def _check_samples(run: Run, head: Head | AsBuiltHead) -> dict[str, float]:
+    """Every recorded sample after homing inside (by the exact check of the head the machine
+    is for: of a head as built, its own, on the legs' readings), no leg past its speed or
+    acceleration."""
+    rows = homed_rows(run)
     legs = np.column_stack([run.column(f"q{i}") for i in (1, 2, 3)])[rows]
     tool = run.column("tool")[rows]
-    res = ExactCheck(head).margins(1e-3 * legs)
+    check = AsBuiltExactCheck(head) if isinstance(head, AsBuiltHead) else ExactCheck(head)
+    res = check.margins(1e-3 * legs)
     assert res.converged.all()
     smallest = res.values.min(axis=0)
     worst = int(np.argmin(smallest))
@@ -241,22 +302,6 @@ def _check_samples(run: Run, head: Head) -> dict[str, float]:
         "speed": float(speed[steady].max()),
         "accel": float(accel[ok2].max()),
     }
-
-
-def _refused(result: dict, line: int | None = None) -> None:
-    """Refused before it started, naming its line; the machine still on."""
-    errors = " ".join(result["errors"])
-    assert "fails kinematicsInverse" in errors, result
-    if line is not None:
-        assert f"on line {line} fails kinematicsInverse" in errors, result
-    assert result["enabled"] and result["guard_stops"] == 0, result
-
-
-def _stopped(result: dict) -> None:
-    """Stopped by the guard, in a controlled stop: no motion error, the machine on."""
-    assert result["guard_stops"] >= 1, result
-    assert not any("kinematicsInverse failed" in e for e in result["errors"]), result
-    assert result["enabled"], result
 
 
 @pytest.mark.parametrize("tag", list(SESSIONS))
@@ -292,7 +337,7 @@ def test_inside_moves_and_the_section5_circle_run_with_the_machine_ik(
     joints = np.column_stack([run.column(j) for j in ("tx", "ty", "q1", "q2", "q3")])
     ik = machine_inverse(HEAD, MACHINE, world).joints
     spline = (ik[:-2] + 4.0 * ik[1:-1] + ik[2:]) / 6.0  # centred on k + 1
-    k = np.arange(_homed_rows(run).start + 10, len(world) - 4)
+    k = np.arange(homed_rows(run).start + 10, len(world) - 4)
     steady = (run.column("tool") == 0) & (run.column("enabled") == 1)
     k = k[steady[k] & steady[k + 2] & steady[k + 4]]
     assert len(k) > 50_000
@@ -320,9 +365,9 @@ def test_beta_is_refused_or_stopped_on_a_head_where_it_binds(
 
 def _class_results(run: Run, ix: dict[str, int]) -> None:
     assert run.results[ix["start"]]["ok"], run.results[ix["start"]]
-    _refused(run.results[ix["mdi"]])
-    _refused(run.results[ix["program"]], line=3)
-    _stopped(run.results[ix["jog"]])
+    refused(run.results[ix["mdi"]])
+    refused(run.results[ix["program"]], line=3)
+    stopped(run.results[ix["jog"]])
     assert run.results[ix["back"]]["ok"], run.results[ix["back"]]
 
 
@@ -366,7 +411,7 @@ def test_moves_passing_outside_stop_before_the_limit(
     k = info["where"]["through"]
     assert run.results[k]["ok"], run.results[k]
     for move in (k + 1, k + 3, k + 5):  # G1 at the highest feed, G0, the program
-        _stopped(run.results[move])
+        stopped(run.results[move])
         assert run.results[move + 1]["ok"], run.results[move + 1]
 
 
@@ -377,7 +422,7 @@ def test_the_moves_an_unprotected_machine_ran_are_refused(
     k = info["where"]["examples"]
     for j in range(4):
         assert run.results[k + 2 * j]["ok"], run.results[k + 2 * j]
-        _refused(run.results[k + 2 * j + 1])
+        refused(run.results[k + 2 * j + 1])
 
 
 def test_leg_speed_is_kept_in_moves_rapids_and_jogs(
@@ -431,3 +476,45 @@ def test_programs_the_machine_stops_are_the_ones_powerhead_nc_says_leave_on_that
             path.write_text(text)
             nc = check_nc_file(path, head, start=start)  # type: ignore[arg-type]
             assert nc.first_violation is not None and nc.first_violation["line"] == 3, name
+
+
+def test_the_machine_of_a_head_as_built_runs_its_own_kinematics(
+    sessions: dict[str, tuple[Run, dict]],
+) -> None:
+    """Inside moves end at the joints of the head as built's Newton IK (the legs: its readings),
+    and every servo period's joints are LinuxCNC's interpolation of that IK."""
+    run, _ = sessions["built"]
+    for r in run.results[: 1 + len(AS_BUILT_INSIDE)]:
+        assert r["ok"], r
+        want = machine_inverse(AS_BUILT, MACHINE, np.array([r["world"]])).joints[0]
+        np.testing.assert_allclose(r["joints"], want, rtol=0, atol=1e-6)
+        drawn = machine_inverse(HEAD, MACHINE, np.array([r["world"]])).joints[0]
+        assert np.abs(drawn - want).max() > 0.05  # the drawing's joints are not these
+    world = np.column_stack([run.column(a) for a in AXES])
+    joints = np.column_stack([run.column(j) for j in ("tx", "ty", "q1", "q2", "q3")])
+    ik = machine_inverse(AS_BUILT, MACHINE, world).joints
+    spline = (ik[:-2] + 4.0 * ik[1:-1] + ik[2:]) / 6.0
+    k = np.arange(homed_rows(run).start + 10, len(world) - 4)
+    steady = (run.column("tool") == 0) & (run.column("enabled") == 1)
+    k = k[steady[k] & steady[k + 2] & steady[k + 4]]
+    assert len(k) > 5_000
+    assert np.abs(joints[k + 4] - spline[k]).max() <= 1e-5
+
+
+@pytest.mark.parametrize("case", list(AS_BUILT_LINES))
+def test_the_machine_of_a_head_as_built_protects_its_own_limits(
+    sessions: dict[str, tuple[Run, dict]], case: str
+) -> None:
+    """Halfway between the head as built's limit and the drawing's: refused where the head as
+    built leaves first (the drawing's machine would run it), run where the drawing does; a
+    jog out is stopped by the guard, and the way back runs."""
+    run, info = sessions["built"]
+    k = info["where"][case]
+    assert run.results[k]["ok"], run.results[k]
+    if case.endswith("sooner"):
+        refused(run.results[k + 1])
+    else:
+        assert run.results[k + 1]["ok"], run.results[k + 1]
+    assert run.results[k + 2]["ok"], run.results[k + 2]
+    stopped(run.results[k + 3])
+    assert run.results[k + 4]["ok"], run.results[k + 4]

@@ -41,7 +41,13 @@ from powerhead.kinematics.fk_kernel import (
     fk_start,
 )
 from powerhead.limits.checks.box import OperatingBox
-from powerhead.limits.checks.exact_kernel import N_MARGINS, N_PARAMS, kernel_params, seg_dist2
+from powerhead.limits.checks.exact_kernel import (
+    N_MARGINS,
+    N_PARAMS,
+    P_KIND,
+    kernel_params,
+    seg_dist2,
+)
 from powerhead.robot.as_built import AsBuiltHead
 from powerhead.types import FloatArray
 
@@ -67,7 +73,9 @@ N_AB_PARAMS = AB_AL + 24
 # solved pose.
 S_P, S_R, S_RD, S_L = 0, 3, 12, 21
 S_RES, S_J, S_STEP, S_TMP, S_W = 30, 36, 72, 78, 87
-N_AB_STATE = 90
+#: The inverse kinematics' target: two unit vectors normal to the tool axis asked for.
+S_E1, S_E2 = 90, 93
+N_AB_STATE = 96
 #: The Newton steps the as-built solve takes at most after the drawing's start.
 AB_MAX_ITER = 30
 
@@ -79,6 +87,7 @@ def as_built_params(asb: AsBuiltHead, box: OperatingBox, theta_wm: float) -> Flo
     b, n, a, off, tool, w = asb.joints.arrays()
     p = np.zeros(N_AB_PARAMS)
     p[:N_PARAMS] = kernel_params(head, box, theta_wm)
+    p[P_KIND] = 1.0
     p[AB_B : AB_B + 9] = b.reshape(-1)
     p[AB_N : AB_N + 9] = n.reshape(-1)
     p[AB_D : AB_D + 9] = (a - tool[None, :]).reshape(-1)
@@ -152,35 +161,23 @@ def ab_legs(p, s):  # type: ignore[no-untyped-def]
 
 
 @kernel(cache=True, error_model="numpy")
-def ab_rows(p, q1, q2, q3, s):  # type: ignore[no-untyped-def]
-    """The six equations (L_i·n_i, then (|L_i|² − q_i²)/(2·q_i), m) and their Jacobian in
-    (δP, ω) into s; returns the largest |residual| (m)."""
+def ab_plane_rows(p, s):  # type: ignore[no-untyped-def]
+    """The three revolute-plane equations L_i·n_i (m) and their Jacobian rows in (δP, ω) into
+    rows 0..2 of s; returns the largest |residual| (m), inf when one is not finite."""
     ab_legs(p, s)
     worst = 0.0
     for i in range(3):
-        q = q1
-        if i == 1:
-            q = q2
-        elif i == 2:
-            q = q3
         nx = p[AB_N + 3 * i]
         ny = p[AB_N + 3 * i + 1]
         nz = p[AB_N + 3 * i + 2]
-        lx = s[S_L + 3 * i]
-        ly = s[S_L + 3 * i + 1]
-        lz = s[S_L + 3 * i + 2]
         rx = s[S_RD + 3 * i]
         ry = s[S_RD + 3 * i + 1]
         rz = s[S_RD + 3 * i + 2]
-        f = lx * nx + ly * ny + lz * nz
-        g = (lx * lx + ly * ly + lz * lz - q * q) / (2.0 * q)
+        f = s[S_L + 3 * i] * nx + s[S_L + 3 * i + 1] * ny + s[S_L + 3 * i + 2] * nz
         s[S_RES + i] = f
-        s[S_RES + 3 + i] = g
         if abs(f) > worst:
             worst = abs(f)
-        if abs(g) > worst:
-            worst = abs(g)
-        if not math.isfinite(f + g):
+        if not math.isfinite(f):
             worst = math.inf
         row = S_J + 6 * i
         s[row] = nx
@@ -189,6 +186,133 @@ def ab_rows(p, q1, q2, q3, s):  # type: ignore[no-untyped-def]
         s[row + 3] = ry * nz - rz * ny
         s[row + 4] = rz * nx - rx * nz
         s[row + 5] = rx * ny - ry * nx
+    return worst
+
+
+@kernel(cache=True, error_model="numpy")
+def ab_ik_rows(p, tz, s):  # type: ignore[no-untyped-def]
+    """The inverse kinematics' six equations (the revolute planes, P_z − tz in m, and w·e1,
+    w·e2 for the tool axis w = R·platform_w and the target's normals e1, e2 in s) and their
+    Jacobian in (δP, ω) into s; returns the largest |residual|."""
+    worst = ab_plane_rows(p, s)
+    for j in range(3):
+        acc = 0.0
+        for m in range(3):
+            acc = acc + s[S_R + 3 * j + m] * p[AB_W + m]
+        s[S_W + j] = acc
+    wx = s[S_W]
+    wy = s[S_W + 1]
+    wz = s[S_W + 2]
+    g = s[S_P + 2] - tz
+    s[S_RES + 3] = g
+    row = S_J + 18
+    for m in range(6):
+        s[row + m] = 0.0
+    s[row + 2] = 1.0
+    if abs(g) > worst:
+        worst = abs(g)
+    for k in range(2):
+        o = S_E1
+        if k == 1:
+            o = S_E2
+        ex = s[o]
+        ey = s[o + 1]
+        ez = s[o + 2]
+        f = wx * ex + wy * ey + wz * ez
+        s[S_RES + 4 + k] = f
+        if abs(f) > worst:
+            worst = abs(f)
+        row = S_J + 6 * (4 + k)
+        s[row] = 0.0
+        s[row + 1] = 0.0
+        s[row + 2] = 0.0
+        s[row + 3] = wy * ez - wz * ey
+        s[row + 4] = wz * ex - wx * ez
+        s[row + 5] = wx * ey - wy * ex
+    if not math.isfinite(worst):
+        worst = math.inf
+    return worst
+
+
+@kernel(cache=True, error_model="numpy")
+def ab_ik(p, tz, wx, wy, wz, x, s):  # type: ignore[no-untyped-def]
+    """The as-built inverse kinematics of the tool point's height tz (m) and the unit tool
+    axis (wx, wy, wz) into s (the pose, its legs and tool axis), by Newton from the drawing's
+    closed form (x gets the drawing's pose z, u, v): 1 when every equation holds to the
+    tolerance with every leg below the base and the axis pointing down, else 0. The parasitic
+    motions (P_x, P_y, the spin about w) come out of the solve."""
+    if not (wz > 0.0 and math.isfinite(tz + wx + wy + wz)):
+        return 0
+    u = -wy
+    v = wx
+    x[XS_Z] = tz - p[PG_E] * wz
+    x[XS_U] = u
+    x[XS_V] = v
+    ab_start(p, x, s)
+    # e1 = w × h / |w × h| for a helper h away from w, e2 = w × e1.
+    hx = 1.0
+    hy = 0.0
+    if abs(wx) >= 0.9:
+        hx = 0.0
+        hy = 1.0
+    e1x = wy * 0.0 - wz * hy
+    e1y = wz * hx - wx * 0.0
+    e1z = wx * hy - wy * hx
+    n1 = math.sqrt(e1x * e1x + e1y * e1y + e1z * e1z)
+    e1x = e1x / n1
+    e1y = e1y / n1
+    e1z = e1z / n1
+    s[S_E1] = e1x
+    s[S_E1 + 1] = e1y
+    s[S_E1 + 2] = e1z
+    s[S_E2] = wy * e1z - wz * e1y
+    s[S_E2 + 1] = wz * e1x - wx * e1z
+    s[S_E2 + 2] = wx * e1y - wy * e1x
+    if ab_newton(p, 1, tz, 0.0, 0.0, s) == 0:
+        return 0
+    if not s[S_W + 2] > 0.0:
+        return 0
+    return 1
+
+
+@kernel(cache=True, error_model="numpy")
+def ab_pose_inside(p, s, out):  # type: ignore[no-untyped-def]
+    """1 when the pose solved in s (by :func:`ab_ik` or :func:`ab_fk`) lies in the working
+    mode and meets every margin (into out[0..24]), else 0."""
+    wx = s[S_W]
+    wy = s[S_W + 1]
+    if not (s[S_W + 2] > 0.0 and math.sqrt(wx * wx + wy * wy) <= p[AB_SINWM]):
+        return 0
+    ab_margins_into(p, s, out)
+    for j in range(N_MARGINS):
+        if not out[j] >= 0.0:
+            return 0
+    return 1
+
+
+@kernel(cache=True, error_model="numpy")
+def ab_rows(p, q1, q2, q3, s):  # type: ignore[no-untyped-def]
+    """The six equations (L_i·n_i, then (|L_i|² − q_i²)/(2·q_i), m) and their Jacobian in
+    (δP, ω) into s; returns the largest |residual| (m)."""
+    worst = ab_plane_rows(p, s)
+    for i in range(3):
+        q = q1
+        if i == 1:
+            q = q2
+        elif i == 2:
+            q = q3
+        lx = s[S_L + 3 * i]
+        ly = s[S_L + 3 * i + 1]
+        lz = s[S_L + 3 * i + 2]
+        rx = s[S_RD + 3 * i]
+        ry = s[S_RD + 3 * i + 1]
+        rz = s[S_RD + 3 * i + 2]
+        g = (lx * lx + ly * ly + lz * lz - q * q) / (2.0 * q)
+        s[S_RES + 3 + i] = g
+        if abs(g) > worst:
+            worst = abs(g)
+        if not math.isfinite(g):
+            worst = math.inf
         inv = 1.0 / q
         row = S_J + 6 * (3 + i)
         s[row] = lx * inv
@@ -275,17 +399,19 @@ def ab_apply(s):  # type: ignore[no-untyped-def]
 
 
 @kernel(cache=True, error_model="numpy")
-def ab_fk(p, q1, q2, q3, x, s):  # type: ignore[no-untyped-def]
-    """The as-built FK of leg lengths q1..q3 (m) into s, from the drawing's closed-form start:
-    1 when every equation holds to the tolerance in the working mode (legs below the base, the
-    tool axis within the working-mode θ of ez), else 0. At most :data:`AB_MAX_ITER` Newton
-    steps."""
-    if fk_start(p, q1, q2, q3, x) != 0:
-        return 0
-    ab_start(p, x, s)
+def ab_newton(p, ik, a1, a2, a3, s):  # type: ignore[no-untyped-def]
+    """Newton steps from the pose in s, at most :data:`AB_MAX_ITER`, on the forward
+    kinematics' equations (ik = 0: leg lengths a1..a3, m) or the inverse kinematics' (ik = 1:
+    the tool point's height a1, m, and the target axis's normals in s): 1 when every equation
+    holds to the tolerance with every leg below the base (s then holds the legs and the tool
+    axis w = R·platform_w), else 0."""
     converged = 0
     for _ in range(AB_MAX_ITER):
-        worst = ab_rows(p, q1, q2, q3, s)
+        worst = 0.0
+        if ik == 1:
+            worst = ab_ik_rows(p, a1, s)
+        else:
+            worst = ab_rows(p, a1, a2, a3, s)
         if not math.isfinite(worst):
             break
         if worst <= p[AB_TOL]:
@@ -302,14 +428,27 @@ def ab_fk(p, q1, q2, q3, x, s):  # type: ignore[no-untyped-def]
         for m in range(3):
             acc = acc + s[S_R + 3 * j + m] * p[AB_W + m]
         s[S_W + j] = acc
-    wx = s[S_W]
-    wy = s[S_W + 1]
-    wz = s[S_W + 2]
-    if not (wz > 0.0 and math.sqrt(wx * wx + wy * wy) <= p[AB_SINWM]):
-        return 0
     for i in range(3):
         if not s[S_L + 3 * i + 2] > 0.0:
             return 0
+    return 1
+
+
+@kernel(cache=True, error_model="numpy")
+def ab_fk(p, q1, q2, q3, x, s):  # type: ignore[no-untyped-def]
+    """The as-built FK of leg lengths q1..q3 (m) into s, from the drawing's closed-form start:
+    1 when every equation holds to the tolerance in the working mode (legs below the base, the
+    tool axis within the working-mode θ of ez), else 0. At most :data:`AB_MAX_ITER` Newton
+    steps."""
+    if fk_start(p, q1, q2, q3, x) != 0:
+        return 0
+    ab_start(p, x, s)
+    if ab_newton(p, 0, q1, q2, q3, s) == 0:
+        return 0
+    wx = s[S_W]
+    wy = s[S_W + 1]
+    if not (s[S_W + 2] > 0.0 and math.sqrt(wx * wx + wy * wy) <= p[AB_SINWM]):
+        return 0
     return 1
 
 

@@ -71,7 +71,10 @@ _QMIN, _QMAX, _THMIN, _THMAX, _AMAX, _BMAX, _DMIN, _ZMAX = 10, 11, 12, 13, 14, 1
 _BZMIN, _BZMAX, _BTH, _SINWM, _TOL = 18, 19, 20, 21, 22
 # Constants of the trig-free decision.
 _TTHMIN, _TTHMAX, _SAMAX, _TBMAX, _DMIN2, _SBTH = 23, 24, 25, 26, 27, 28
-N_PARAMS = 29
+#: Which head the vector describes: 0 the drawing (this vector alone), 1 a head as built (this
+#: vector, then the joints: :func:`~powerhead.limits.checks.as_built_kernel.as_built_params`).
+P_KIND = 29
+N_PARAMS = 30
 
 
 def kernel_params(head: Head, box: OperatingBox, theta_wm: float) -> FloatArray:
@@ -98,6 +101,7 @@ def kernel_params(head: Head, box: OperatingBox, theta_wm: float) -> FloatArray:
     p[_DMIN2] = lim.delta_min * lim.delta_min
     # The box's θ ≤ θ_max as s = sin θ ≤ sin θ_max (θ_max < 90°); 2 when there is no bound.
     p[_SBTH] = 2.0 if box.theta_max is None else math.sin(box.theta_max)
+    p[P_KIND] = 0.0
     return p
 
 
@@ -296,6 +300,25 @@ def exact_directions(p, margins, h, wk, m):  # type: ignore[no-untyped-def]
         m[N_OUT + N_MARGINS + j] = m[j]
     legs_into(p, z, u, v + eps, wk)
     margins_into(p, z, u, v + eps, wk, m)
+    # Each margin's gradient in the legs, in place of its three pose rows.
+    for j in range(N_MARGINS):
+        m0 = margins[j]
+        if math.isfinite(m0):
+            gz = (m[N_OUT + j] - m0) / eps
+            gu = (m[N_OUT + N_MARGINS + j] - m0) / eps
+            gv = (m[j] - m0) / eps
+            m[N_OUT + j] = gz * k00 + gu * k10 + gv * k20
+            m[N_OUT + N_MARGINS + j] = gz * k01 + gu * k11 + gv * k21
+            m[j] = gz * k02 + gu * k12 + gv * k22
+    return direction_bits(margins, m, h)
+
+
+@kernel(cache=True, error_model="numpy")
+def direction_bits(margins, m, h):  # type: ignore[no-untyped-def]
+    """The direction bits of a sample's margins[0..24], given each margin's gradient in the
+    legs (m⁻¹ or rad/m) for leg 1 at m[N_OUT + j], leg 2 at m[N_OUT + N_MARGINS + j] and leg 3
+    at m[j]: bit 2i when a step of h (m) lengthening leg i+1 keeps, to first order, every
+    finite margin >= 0 or raises the smallest one; bit 2i+1 for shortening."""
     smallest = margins[0]
     for j in range(1, N_MARGINS):
         if margins[j] < smallest:
@@ -311,15 +334,11 @@ def exact_directions(p, margins, h, wk, m):  # type: ignore[no-untyped-def]
             for j in range(N_MARGINS):
                 m0 = margins[j]
                 if math.isfinite(m0):
-                    gz = (m[N_OUT + j] - m0) / eps
-                    gu = (m[N_OUT + N_MARGINS + j] - m0) / eps
-                    gv = (m[j] - m0) / eps
+                    gq = m[j]
                     if i == 0:
-                        gq = gz * k00 + gu * k10 + gv * k20
+                        gq = m[N_OUT + j]
                     elif i == 1:
-                        gq = gz * k01 + gu * k11 + gv * k21
-                    else:
-                        gq = gz * k02 + gu * k12 + gv * k22
+                        gq = m[N_OUT + N_MARGINS + j]
                     moved = m0 + step * gq
                     if moved < low:
                         low = moved

@@ -126,6 +126,24 @@ class _Fn:
         return CoreSubsetError(f"core function {self.name}", f"{self.where[0]}:{line}", what)
 
 
+def _names_read(node: ast.FunctionDef) -> set[str]:
+    """The names a function's body refers to."""
+    return {n.id for st in node.body for n in ast.walk(st) if isinstance(n, ast.Name)}
+
+
+def _empty_locals(node: ast.FunctionDef) -> set[str]:
+    """The locals a function makes by ``np.empty(N)``."""
+    return {
+        st.targets[0].id
+        for st in ast.walk(node)
+        if isinstance(st, ast.Assign)
+        and isinstance(st.targets[0], ast.Name)
+        and isinstance(st.value, ast.Call)
+        and isinstance(st.value.func, ast.Attribute)
+        and st.value.func.attr == "empty"
+    }
+
+
 def _py_func(obj: Any) -> Callable[..., Any] | None:
     fn = getattr(obj, "py_func", None)
     return fn if callable(fn) else None
@@ -193,6 +211,7 @@ class CoreProgram:
             tree = ast.parse(textwrap.dedent("".join(lines)))
         node = tree.body[0]
         assert isinstance(node, ast.FunctionDef)
+        self._specialise(node, fn.__globals__)
         cname = self._cname(fn, name)
         doc = ast.get_docstring(node) or ""
         where = (inspect.getsourcefile(fn) or "?", first)
@@ -206,6 +225,67 @@ class CoreProgram:
                 target = f.glb.get(sub.func.id)
                 if _py_func(target) is not None:
                     self._load(target)
+
+    def _known(self, test: ast.expr, glb: dict[str, Any]) -> bool | None:
+        """The value of ``pred(t) == k`` or ``pred(t) != k`` for a table predicate ``pred``
+        (a core function marked :func:`table_predicate`) of a constant table t, else None."""
+        if not (
+            isinstance(test, ast.Compare)
+            and len(test.ops) == 1
+            and isinstance(test.ops[0], (ast.Eq, ast.NotEq))
+            and isinstance(test.left, ast.Call)
+            and isinstance(test.left.func, ast.Name)
+            and len(test.left.args) == 1
+            and isinstance(test.left.args[0], ast.Name)
+            and test.left.args[0].id in self.tables
+            and isinstance(test.comparators[0], ast.Constant)
+        ):
+            return None
+        py = _py_func(glb.get(test.left.func.id))
+        if py is None or not getattr(py, "_table_predicate", False):
+            return None
+        value = int(py(self.tables[test.left.args[0].id])) == test.comparators[0].value
+        return value if isinstance(test.ops[0], ast.Eq) else not value
+
+    def _passed_through(self, g: _Fn, prm: str) -> bool:
+        """Whether ``g`` uses its parameter ``prm`` only as an argument of core functions (or
+        not at all, where a table predicate left its use out)."""
+        passed = {
+            id(a)
+            for sub in ast.walk(g.node)
+            if isinstance(sub, ast.Call) and self.callee(g, sub) is not None
+            for a in sub.args
+            if isinstance(a, ast.Name) and a.id == prm
+        }
+        return all(
+            id(n) in passed
+            for st in g.node.body
+            for n in ast.walk(st)
+            if isinstance(n, ast.Name) and n.id == prm
+        )
+
+    def _specialise(self, node: ast.FunctionDef, glb: dict[str, Any]) -> None:
+        """Keep only the branch a table predicate takes on this program's tables, so that a
+        head's generated code holds no function its tables never reach."""
+
+        def prune(stmts: list[ast.stmt]) -> list[ast.stmt]:
+            out: list[ast.stmt] = []
+            for st in stmts:
+                if isinstance(st, ast.If):
+                    known = self._known(st.test, glb)
+                    if known is not None:
+                        kept = prune(st.body if known else st.orelse)
+                        out += kept
+                        if kept and isinstance(kept[-1], ast.Return):
+                            return out  # what follows is never reached
+                        continue
+                    st.body, st.orelse = prune(st.body), prune(st.orelse)
+                elif isinstance(st, ast.For):
+                    st.body = prune(st.body)
+                out.append(st)
+            return out
+
+        node.body = prune(node.body)
 
     def callee(self, f: _Fn, call: ast.Call) -> _Fn | None:
         if isinstance(call.func, ast.Name):
@@ -249,6 +329,16 @@ class CoreProgram:
                             if f.kinds.get(arg.id) == "double":
                                 f.kinds[arg.id] = "array"
                                 changed = True
+                        # A parameter the (specialised) callee never reads takes the kind of
+                        # what it is given: an array stays one.
+                        elif (
+                            g.kinds[prm] == "double"
+                            and isinstance(arg, ast.Name)
+                            and self._passed_through(g, prm)
+                            and (f.kinds.get(arg.id) == "array" or arg.id in _empty_locals(f.node))
+                        ):
+                            g.kinds[prm] = "array"
+                            changed = True
 
     def const(self, f: _Fn, node: ast.expr) -> Any:
         """The value of a constant expression (module constants, literals, + − × //)."""
@@ -917,6 +1007,11 @@ class _CPrinter(_Printer):
             lines.append("    int " + ", ".join(f"{n} = 0" for n in ints) + ";")
         for n, size in f.local_arrays.items():
             lines.append(f"    double {n}[{size}];")
+        read = _names_read(f.node)
+        for n in f.params:
+            if n not in read and f.kinds[n] not in ("table", "struct"):
+                # A branch the head's tables never take was left out (a table predicate).
+                lines.append(f"    (void){self.var(n)};")
         lines += self.stmts(f.node.body, "    ")
         return lines
 

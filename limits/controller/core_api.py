@@ -23,10 +23,8 @@ from powerhead.limits.checks.exact_kernel import (
     N_MARGINS,
     N_OUT,
     N_WORK,
-    decide_pose,
-    exact_decide,
-    exact_eval,
 )
+from powerhead.limits.checks.head_kernel import head_decide, head_eval
 from powerhead.limits.controller.machine_guard_kernel import (
     N_MACHINE_OUT,
     N_MACHINE_STATE,
@@ -35,10 +33,10 @@ from powerhead.limits.controller.machine_guard_kernel import (
 )
 from powerhead.limits.guard.guard_kernel import N_GUARD_OUT, N_SCRATCH, guard_reset, guard_step
 from powerhead.limits.paths.machine_kernel import (
+    kins_inverse_into,
     machine_forward_into,
     machine_forward_tool_into,
     machine_inverse_into,
-    machine_inverse_tool_into,
 )
 
 
@@ -63,10 +61,11 @@ def powerhead_forward(p, mc, joints, world, iters):  # type: ignore[no-untyped-d
 
 @kernel(cache=True, error_model="numpy")
 def powerhead_check_exact(p, q1, q2, q3):  # type: ignore[no-untyped-def]
-    """The exact check of legs q1..q3 (m): 1 inside, 0 outside, NaN or not converged."""
+    """The exact check of legs q1..q3 (m; of a head as built, the readings): 1 inside, 0
+    outside, NaN or not converged."""
     wk = np.empty(N_WORK)
     x = np.empty(N_FK)
-    return exact_decide(p, q1, q2, q3, wk, x)
+    return head_decide(p, q1, q2, q3, wk, x)
 
 
 @kernel(cache=True, error_model="numpy")
@@ -88,10 +87,11 @@ def powerhead_check(p, q1, q2, q3):  # type: ignore[no-untyped-def]
 @kernel(cache=True, error_model="numpy")
 def powerhead_margins(p, q1, q2, q3, margins):  # type: ignore[no-untyped-def]
     """The 25 margins (m or rad) and the FK pose (z m, u, v) of legs q1..q3 (m) into
-    margins[28]: 1 inside, 0 outside, -1 FK not converged (margins NaN)."""
+    margins[28]: 1 inside, 0 outside, -1 FK not converged (margins NaN). Of a head as built,
+    q1..q3 are the readings and the pose is its O' height and tool axis."""
     wk = np.empty(N_WORK)
     x = np.empty(N_FK)
-    return exact_eval(p, q1, q2, q3, wk, x, margins)
+    return head_eval(p, q1, q2, q3, wk, x, margins)
 
 
 @kernel(cache=True, error_model="numpy")
@@ -125,11 +125,7 @@ def powerhead_kins_inverse(p, mc, world, tool_mm, joints):  # type: ignore[no-un
     for j in range(5):
         tip[j] = world[j]
     tip[2] = world[2] - tool_mm
-    if machine_inverse_tool_into(p, mc, tip, 1e-3 * tool_mm, joints, wk, x) != 0:
-        return -1
-    if decide_pose(p, wk, x) != 1:
-        return -2
-    return 0
+    return kins_inverse_into(p, mc, tip, 1e-3 * tool_mm, joints, wk, x)
 
 
 @kernel(cache=True, error_model="numpy")

@@ -26,6 +26,7 @@ import numpy as np
 from powerhead.exceptions import InputError
 from powerhead.kinematics.forward import FK_MAX_ITER
 from powerhead.kinematics.machine_kinematics import machine_inverse
+from powerhead.limits.checks.as_built_check import AsBuiltExactCheck
 from powerhead.limits.checks.box import OperatingBox
 from powerhead.limits.checks.check import margin_unit
 from powerhead.limits.checks.exact_check import EXACT_NAMES, ExactCheck
@@ -37,6 +38,7 @@ from powerhead.limits.controller.tool_table import TOOL_TABLE
 from powerhead.limits.guard.guard_kernel import N_GUARD_STATE
 from powerhead.limits.guard.limit_guard import GuardConfig
 from powerhead.limits.paths.axis_limits import AxisLimits, machine_axis_limits
+from powerhead.robot.as_built import AsBuiltHead, as_built, drawing_of
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine
 
@@ -322,10 +324,11 @@ int kinematicsHome(EmcPose *world, double *joint,
 '''
 
 
-def _home_joints(head: Head, machine: Machine, box: OperatingBox) -> np.ndarray:
+def _home_joints(head: Head | AsBuiltHead, machine: Machine, box: OperatingBox) -> np.ndarray:
     """Joints (mm) of the world origin X = Y = Z = A = B = 0, where the machine homes: it must
     be reachable, inside the protected set and within every joint's travel."""
     inv = machine_inverse(head, machine, np.zeros((1, 5)))
+    check = AsBuiltExactCheck(head, box) if isinstance(head, AsBuiltHead) else ExactCheck(head, box)
     where = (
         f"the home pose X = Y = Z = A = B = 0 (z_tool = z_zero = {machine.z_zero!r} m, tool axis "
         f"vertical) of head '{label(head.name)}'"
@@ -333,7 +336,7 @@ def _home_joints(head: Head, machine: Machine, box: OperatingBox) -> np.ndarray:
     if not inv.reachable[0]:
         raise InputError("machine.z_zero", machine.z_zero, f"{where} is unreachable")
     legs = 1e-3 * inv.joints[0, 2:]
-    if not ExactCheck(head, box).inside(legs[None])[0]:
+    if not check.inside(legs[None])[0]:
         raise InputError(
             "machine.z_zero",
             machine.z_zero,
@@ -352,17 +355,28 @@ def _home_joints(head: Head, machine: Machine, box: OperatingBox) -> np.ndarray:
     return inv.joints[0]
 
 
-def _joint_travel(head: Head, machine: Machine) -> tuple[np.ndarray, np.ndarray]:
-    lim = head.limits
-    lo = 1e3 * np.array([machine.tx_min, machine.ty_min, lim.q_min, lim.q_min, lim.q_min])
-    hi = 1e3 * np.array([machine.tx_max, machine.ty_max, lim.q_max, lim.q_max, lim.q_max])
+def _joint_travel(head: Head | AsBuiltHead, machine: Machine) -> tuple[np.ndarray, np.ndarray]:
+    """Each joint's travel (mm): the table's, and each leg's stroke as its reading (the stroke
+    less the leg's offset, on a head as built)."""
+    lim = drawing_of(head).limits
+    off = np.zeros(3)
+    if isinstance(head, AsBuiltHead):
+        off = head.joints.arrays()[3]
+    lo = 1e3 * np.array([machine.tx_min, machine.ty_min, *(lim.q_min - off)])
+    hi = 1e3 * np.array([machine.tx_max, machine.ty_max, *(lim.q_max - off)])
     return lo, hi
 
 
 def _ini(
-    head: Head, machine: Machine, axes: AxisLimits, home: np.ndarray, name: str, display: str
+    kin: Head | AsBuiltHead,
+    machine: Machine,
+    axes: AxisLimits,
+    home: np.ndarray,
+    name: str,
+    display: str,
 ) -> str:
-    lo, hi = _joint_travel(head, machine)
+    lo, hi = _joint_travel(kin, machine)
+    head = drawing_of(kin)
     joint_v = 1e3 * np.array([machine.rapid_feed] * 2 + [machine.leg_speed_max] * 3)
     joint_a = np.full(5, 1e3 * machine.leg_accel_max)
     out = [
@@ -543,8 +557,24 @@ def _hal(name: str) -> str:
     return _HAL.replace("{hal}", name.replace("_", "-"))
 
 
+def _as_built_note(kin: Head | AsBuiltHead) -> str:
+    """The README's paragraph on a head as built (empty for the drawing)."""
+    if not isinstance(kin, AsBuiltHead):
+        return ""
+    return """
+## The head as built
+
+This machine is generated for the head **as built**: every joint where the head file's
+`[joints]` table puts it (as `powerhead calibrate` identified it). Its inverse and forward
+kinematics are Newton solves of the joints' equations, the parasitic motions included; the
+legs' joints q1..q3 are the encoders' **readings** (the lengths less each leg's offset), and
+their travel is each leg's stroke as its reading. The exact check, the guard and the axis
+limits are the head as built's.
+"""
+
+
 def _readme(
-    head: Head,
+    kin: Head | AsBuiltHead,
     machine: Machine,
     box: OperatingBox,
     guard: GuardConfig,
@@ -552,6 +582,7 @@ def _readme(
     axes: AxisLimits,
     name: str,
 ) -> str:
+    head = drawing_of(kin)
     hal = name.replace("_", "-")
     rows = "\n".join(
         f"| {a} | {axes.lower[k]:.3f} | {axes.upper[k]:.3f} | {axes.velocity[k]:.4g} | "
@@ -572,6 +603,7 @@ source; regenerate it after any change to the head file instead of editing it.
 | `tool.tbl` | its tool table (T1: no tool; T2: a 50 mm example) |
 | `run.sh` | starts the machine, as root or as a user |
 
+{_as_built_note(kin)}
 ## Conventions
 
 - Joints 0-4: tx, ty (the X/Y table) and the legs q1, q2, q3, in mm.
@@ -695,35 +727,40 @@ with `-lm`; `powerhead_core.h` declares every function.
 
 
 def linuxcnc_files(
-    head: Head,
+    head: Head | AsBuiltHead,
     machine: Machine,
     box: OperatingBox | None = None,
     guard: GuardConfig | None = None,
     name: str = COMPONENT,
 ) -> LinuxcncFiles:
-    """Every file of the folder, as text; ``name`` is the component's (and module's) name."""
+    """Every file of the folder, as text; ``name`` is the component's (and module's) name. A
+    head as built (its ``[joints]``) gets its own kinematics, exact check and guard: its legs'
+    joints are the encoders' readings."""
     if not name.isidentifier() or not name.isascii():
         raise InputError("component name", name, "must be a C identifier (letters, digits, _)")
     box, guard = box or OperatingBox(), guard or GuardConfig()
-    home = _home_joints(head, machine, box)
-    axes = machine_axis_limits(head, machine, box)
+    built = as_built(head)
+    kin: Head | AsBuiltHead = head if built.is_drawing() else built
+    head = drawing_of(head)
+    home = _home_joints(kin, machine, box)
+    axes = machine_axis_limits(kin, machine, box)
     stop = StopModel(
         axis_accel=tuple(float(a) for a in axes.acceleration),  # type: ignore[arg-type]
         latency=LATENCY_PERIODS * SERVO_PERIOD_NS * 1e-9,
     )
-    core = core_files(head, box, machine, guard, stop=stop)
+    core = core_files(kin, box, machine, guard, stop=stop)
     files = {
         "powerhead_core.h": core.header,
         "powerhead_core.c": core.source,
         f"{name}.comp": _comp(head, name),
-        "powerhead.ini": _ini(head, machine, axes, home, name, "axis"),
-        "powerhead_headless.ini": _ini(head, machine, axes, home, name, "./headless.py"),
+        "powerhead.ini": _ini(kin, machine, axes, home, name, "axis"),
+        "powerhead_headless.ini": _ini(kin, machine, axes, home, name, "./headless.py"),
         "powerhead.hal": _hal(name),
         "powerhead_postgui.hal": _POSTGUI,
         "tool.tbl": TOOL_TABLE,
         "powerhead.var": "",
         "headless.py": _DISPLAY_SOURCE,
         "run.sh": _RUN.format(name=name),
-        "README.md": _readme(head, machine, box, guard, stop, axes, name),
+        "README.md": _readme(kin, machine, box, guard, stop, axes, name),
     }
     return LinuxcncFiles(files, frozenset({"headless.py", "run.sh"}))

@@ -49,9 +49,8 @@ from powerhead.limits.checks.exact_kernel import (
     N_MARGINS,
     N_OUT,
     N_WORK,
-    exact_decide_from,
-    exact_eval_from,
 )
+from powerhead.limits.checks.head_kernel import head_decide_from, head_eval_from
 from powerhead.limits.guard.guard_kernel import (
     FAULT,
     GO_DIRS,
@@ -145,7 +144,7 @@ def _way_out(p, q1, q2, q3, w, reach, m, wk, x):  # type: ignore[no-untyped-def]
     v = m[N_MARGINS + 2]
     for k in range(1, 5):
         f = 0.25 * k * reach
-        if exact_decide_from(p, q1 + w[0] * f, q2 + w[1] * f, q3 + w[2] * f, z, u, v, wk, x) != 1:
+        if head_decide_from(p, q1 + w[0] * f, q2 + w[1] * f, q3 + w[2] * f, z, u, v, wk, x) != 1:
             return 1
     return 0
 
@@ -154,7 +153,7 @@ def _way_out(p, q1, q2, q3, w, reach, m, wk, x):  # type: ignore[no-untyped-def]
 def _lowers_margin(p, q1, q2, q3, w, reach, m, wk, x, scratch):  # type: ignore[no-untyped-def]
     """1 when the legs moved on by w·reach have a smaller smallest margin than the sample's
     (or no FK), else 0."""
-    r = exact_eval_from(
+    r = head_eval_from(
         p,
         q1 + w[0] * reach,
         q2 + w[1] * reach,

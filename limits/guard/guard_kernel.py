@@ -35,12 +35,8 @@ import math
 import numpy as np
 
 from powerhead.kernels import kernel
-from powerhead.limits.checks.exact_kernel import (
-    N_MARGINS,
-    exact_decide_from,
-    exact_directions,
-    exact_eval,
-)
+from powerhead.limits.checks.exact_kernel import N_MARGINS
+from powerhead.limits.checks.head_kernel import head_decide_from, head_directions, head_eval
 from powerhead.margin_rule import smallest_of
 
 # States and reasons (the return value and out[_GO_REASON]).
@@ -248,7 +244,7 @@ def guard_judge(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out, wk, x, m, scrat
     reason = sample_tests(g, st, t, q1, q2, q3, v1, v2, v3, has_v, w)
     if reason != R_NONE:
         return set_verdict(out, FAULT, reason)
-    r = exact_eval(p, q1, q2, q3, wk, x, m)
+    r = head_eval(p, q1, q2, q3, wk, x, m)
     if r == -1:
         return set_verdict(out, FAULT, R_FK)
     margin = smallest_of(m, N_MARGINS)
@@ -258,7 +254,7 @@ def guard_judge(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out, wk, x, m, scrat
     if r == 1 and in_band(m, 0, g, G_BANDS, N_MARGINS) == 0:
         out[GO_DIRS] = ALL_DIRECTIONS
     else:
-        out[GO_DIRS] = exact_directions(p, m, g[G_PROBE], wk, scratch)
+        out[GO_DIRS] = head_directions(p, q1, q2, q3, m, g[G_PROBE], wk, scratch)
     if r == 0:
         return set_verdict(out, LIMIT, judged_reason(0, 1, 0))
     return PENDING
@@ -297,7 +293,7 @@ def guard_step(p, g, st, t, q1, q2, q3, v1, v2, v3, has_v, out, wk, x, m, scratc
         z = m[N_MARGINS]
         u = m[N_MARGINS + 1]
         v = m[N_MARGINS + 2]
-        braking = exact_decide_from(p, q1 + d1, q2 + d2, q3 + d3, z, u, v, wk, x)
+        braking = head_decide_from(p, q1 + d1, q2 + d2, q3 + d3, z, u, v, wk, x)
         if judged_reason(1, braking, 0) == R_BRAKING:
             return set_verdict(out, LIMIT, R_BRAKING)
     return guard_inside(g, out)

@@ -34,6 +34,7 @@ from powerhead.constraints.margins import margins_of
 from powerhead.exceptions import InputError
 from powerhead.kinematics.machine_kinematics import machine_inverse
 from powerhead.limits.checks.box import OperatingBox
+from powerhead.robot.as_built import AsBuiltHead, drawing_of
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine
 from powerhead.types import FloatArray
@@ -82,7 +83,9 @@ class AxisLimits:
         return float(np.max(self.velocity / (brake_fraction * self.acceleration)))
 
 
-def _feasible(head: Head, machine: Machine, box: OperatingBox, world: FloatArray) -> np.ndarray:
+def _feasible(
+    head: Head | AsBuiltHead, machine: Machine, box: OperatingBox, world: FloatArray
+) -> np.ndarray:
     """(N,) whether world samples (N, 5) lie in the protected set (Table 1 and the box)."""
     inv = machine_inverse(head, machine, world)
     ok = inv.reachable.copy()
@@ -90,7 +93,7 @@ def _feasible(head: Head, machine: Machine, box: OperatingBox, world: FloatArray
         return ok
     sol = inv.head_pose
     with np.errstate(invalid="ignore"):
-        m = margins_of(head, sol).values
+        m = margins_of(drawing_of(head), sol).values
         b = box.margins(sol.z_platform, sol.theta)
         ok &= np.all(m >= 0.0, axis=0) & np.all(b >= 0.0, axis=0)
     return ok
@@ -109,7 +112,9 @@ def _box_of(world: FloatArray, ok: np.ndarray, step: FloatArray) -> tuple[FloatA
     return pts.min(axis=0) - step, pts.max(axis=0) + step
 
 
-def _derivatives(head: Head, machine: Machine, world: FloatArray) -> tuple[FloatArray, FloatArray]:
+def _derivatives(
+    head: Head | AsBuiltHead, machine: Machine, world: FloatArray
+) -> tuple[FloatArray, FloatArray]:
     """|∂joint/∂axis| (N, 5, 3) and |∂²joint/∂axis∂axis| (N, 5, 3, 3) on (Z, A, B), by
     central differences."""
     n = len(world)
@@ -170,11 +175,16 @@ def fair_share(gain: FloatArray, budget: FloatArray) -> FloatArray:
 
 
 def derive_axis_limits(
-    head: Head, machine: Machine, box: OperatingBox | None = None, tool_length: float = 0.0
+    kin: Head | AsBuiltHead,
+    machine: Machine,
+    box: OperatingBox | None = None,
+    tool_length: float = 0.0,
 ) -> AxisLimits:
     """The axis limits of the machine (see the module docstring); ``tool_length`` (mm) is the
-    longest tool the limits hold for (a longer tool moves the tip faster at a tilt)."""
+    longest tool the limits hold for (a longer tool moves the tip faster at a tilt). A head as
+    built (``kin``) gets its own: its Newton IK, its legs' readings."""
     box = box or OperatingBox()
+    head = drawing_of(kin)
     if not (math.isfinite(tool_length) and tool_length >= 0):
         raise InputError("tool_length", tool_length, "must be a finite length >= 0 mm")
     lim = head.limits
@@ -184,14 +194,14 @@ def derive_axis_limits(
     lo = np.array([z_near, -89.0, -89.0])
     hi = np.array([z_far, 89.0, 89.0])
     world, step = _grid(lo, hi, COARSE)
-    ok = _feasible(head, machine, box, world)
+    ok = _feasible(kin, machine, box, world)
     if not ok.any():
         raise InputError("limits", head.name, "admit no pose: the protected set is empty")
     lo, hi = _box_of(world, ok, step)
     world, step = _grid(lo, hi, FINE)
-    ok = _feasible(head, machine, box, world)
+    ok = _feasible(kin, machine, box, world)
     lo, hi = _box_of(world, ok, step)
-    first, second = _derivatives(head, machine, world[ok])
+    first, second = _derivatives(kin, machine, world[ok])
     g3 = SAMPLING_MARGIN * first.max(axis=0)  # (5 joints, 3 axes: Z A B)
     h3 = SAMPLING_MARGIN * second.max(axis=0)
     gain = np.zeros((5, 5))
@@ -209,7 +219,7 @@ def derive_axis_limits(
     acc = fair_share(gain, a_budget - curv)
     # X and Y: tx = tip_x − X and ty = tip_y + Y (mm) within the table's travel, over the tip's
     # parasitic offsets (at X = Y = 0 the joints are the tip's offsets).
-    tip = machine_inverse(head, machine, world[ok]).joints
+    tip = machine_inverse(kin, machine, world[ok]).joints
     lower = np.array(
         [tip[:, 0].min() - 1e3 * machine.tx_max, 1e3 * machine.ty_min - tip[:, 1].max(), *lo]
     )
@@ -230,7 +240,7 @@ def derive_axis_limits(
 
 @lru_cache(maxsize=8)
 def machine_axis_limits(
-    head: Head, machine: Machine, box: OperatingBox | None = None
+    head: Head | AsBuiltHead, machine: Machine, box: OperatingBox | None = None
 ) -> AxisLimits:
     """The axis limits of the machine ``export-linuxcnc`` writes (tools up to
     :data:`MAX_TOOL_MM`), which ``powerhead nc`` times programs with; cached per head."""

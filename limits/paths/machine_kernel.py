@@ -15,8 +15,16 @@ import numpy as np
 
 from powerhead.kernels import kernel, prange
 from powerhead.kinematics.fk_kernel import FK_MAX_ITER, N_WORK, PG_A, PG_E, fk_solve, legs_into
+from powerhead.limits.checks.as_built_kernel import N_AB_STATE, ab_pose_inside
 from powerhead.limits.checks.box import OperatingBox
-from powerhead.limits.checks.exact_kernel import N_MARGINS, kernel_params, margins_into
+from powerhead.limits.checks.exact_kernel import (
+    N_MARGINS,
+    decide_pose,
+    kernel_params,
+    margins_into,
+)
+from powerhead.limits.checks.head_kernel import is_as_built
+from powerhead.limits.paths.as_built_machine_kernel import ab_machine_forward, ab_machine_inverse
 from powerhead.robot.head import Head
 from powerhead.types import FloatArray
 
@@ -179,7 +187,13 @@ def machine_inverse_tool_into(p, mc, world, tool, joints, wk, x):  # type: ignor
     no head pose (θ ≥ 90°, the platform above the base, or a non-finite input; joints NaN).
     ``p`` is the exact kernel's parameter vector, ``mc`` :func:`machine_vector`'s; wk gets the
     legs (m) and leg vectors of :func:`~powerhead.kinematics.fk_kernel.legs_into`, x[0..2]
-    the head pose (z_platform m, u, v) as the FK would return it."""
+    the head pose (z_platform m, u, v) as the FK would return it. For a head as built
+    (``p`` of :func:`~powerhead.limits.checks.as_built_kernel.as_built_params`) the legs are
+    the readings, by :func:`~powerhead.limits.paths.as_built_machine_kernel.ab_machine_inverse`
+    (wk is not used)."""
+    if is_as_built(p) == 1:
+        s = np.empty(N_AB_STATE)
+        return ab_machine_inverse(p, mc[_MZ0], world, tool, joints, x, s)
     alpha = world[3] * _RAD
     beta = world[4] * _RAD
     u = math.sin(alpha)
@@ -227,7 +241,14 @@ def machine_forward_tool_into(p, mc, joints, tool, world, wk, x):  # type: ignor
     """World X, Y, Z (mm), A, B (deg) of the tool tip, for joints tx, ty, q1..q3 (mm) and a
     tool of length ``tool`` (m), by the Newton FK (legs to 1e-14 m, θ < 90°): 0, or -1 when it
     did not converge or the tool length is not finite (world NaN). x gets the FK result (z, u,
-    v, residual, iterations)."""
+    v, residual, iterations). For a head as built the legs are its readings
+    (:func:`~powerhead.limits.paths.as_built_machine_kernel.ab_machine_forward`; x then gets
+    the drawing's start, and x[4] is 0: its steps are not counted)."""
+    if is_as_built(p) == 1:
+        s = np.empty(N_AB_STATE)
+        r = ab_machine_forward(p, mc[_MZ0], joints, tool, world, x, s)
+        x[4] = 0.0
+        return r
     ok = fk_solve(
         p, 1e-3 * joints[2], 1e-3 * joints[3], 1e-3 * joints[4], 1e-14, FK_MAX_ITER, 1.0, wk, x
     )
@@ -255,4 +276,25 @@ def machine_forward_tool_into(p, mc, joints, tool, world, wk, x):  # type: ignor
         su = -1.0
     world[3] = math.asin(su) * _DEG
     world[4] = math.atan2(v, c) * _DEG
+    return 0
+
+
+@kernel(cache=True, error_model="numpy")
+def kins_inverse_into(p, mc, tip, tool, joints, wk, x):  # type: ignore[no-untyped-def]
+    """Joints (mm) of the tool tip ``tip`` (X, Y, Z mm, A, B deg) with a tool ``tool`` m
+    long, and the decision: 0 inside the protected set, -1 no head pose (joints NaN), -2 a
+    pose outside the protected set (the exact check's limits and the box, on the pose
+    itself)."""
+    if is_as_built(p) == 1:
+        s = np.empty(N_AB_STATE)
+        m = np.empty(N_MARGINS)
+        if ab_machine_inverse(p, mc[_MZ0], tip, tool, joints, x, s) != 0:
+            return -1
+        if ab_pose_inside(p, s, m) != 1:
+            return -2
+        return 0
+    if machine_inverse_tool_into(p, mc, tip, tool, joints, wk, x) != 0:
+        return -1
+    if decide_pose(p, wk, x) != 1:
+        return -2
     return 0

@@ -43,7 +43,7 @@ TYPE
     END_STRUCT;
 END_TYPE
 
-(* Element i (0..28) of the constant table p: 29 values in rows of 16; -1.0E308 outside. *)
+(* Element i (0..29) of the constant table p: 30 values in rows of 16; -1.0E308 outside. *)
 FUNCTION ph_core_table_p : LREAL
 VAR_INPUT
     i : DINT;
@@ -54,13 +54,13 @@ VAR CONSTANT
         6.123233995736766E-17, 0.8660254037844387, -0.8660254037844385, -1.0,
         0.49999999999999983, 0.5000000000000003, 0.4, 0.915,
         -0.20943951023931956, 0.05235987755982989, 0.7853981633974483, 1.5707963267948966];
-    R1 : ARRAY[0..12] OF LREAL := [
+    R1 : ARRAY[0..13] OF LREAL := [
         0.15, 1.25, -1.0E308, 1.0E308,
         1.0E308, 0.9659258262890683, 1.0E-12, -0.21255656167002213,
         0.05240777928304121, 0.7071067811865475, 1.633123935319537E+16, 0.0225,
-        2.0];
+        2.0, 0.0];
 END_VAR
-IF i < 0 OR i > 28 THEN
+IF i < 0 OR i > 29 THEN
     ph_core_table_p := (-1.0E308);
     RETURN;
 END_IF;
@@ -724,7 +724,22 @@ END_VAR
     RETURN;
 END_FUNCTION
 
-(* The exact check of legs q1..q3 (m): 1 inside, 0 outside, NaN or not converged. *)
+(* ~powerhead.limits.checks.exact_kernel.exact_decide of the head p describes: 1 inside, else 0. *)
+FUNCTION ph_core_head_decide : DINT
+VAR_INPUT
+    q1 : LREAL;
+    q2 : LREAL;
+    q3 : LREAL;
+END_VAR
+VAR_IN_OUT
+    wk : ph_core_vec24;
+    x : ph_core_vec5;
+END_VAR
+    ph_core_head_decide := ph_core_exact_decide(q1 := q1, q2 := q2, q3 := q3, wk := wk, x := x);
+    RETURN;
+END_FUNCTION
+
+(* The exact check of legs q1..q3 (m; of a head as built, the readings): 1 inside, 0 outside, NaN or not converged. *)
 FUNCTION powerhead_check_exact : DINT
 VAR_INPUT
     q1 : LREAL;
@@ -735,7 +750,7 @@ VAR
     wk : ph_core_vec24;
     x : ph_core_vec5;
 END_VAR
-    powerhead_check_exact := ph_core_exact_decide(q1 := q1, q2 := q2, q3 := q3, wk := wk, x := x);
+    powerhead_check_exact := ph_core_head_decide(q1 := q1, q2 := q2, q3 := q3, wk := wk, x := x);
     RETURN;
 END_FUNCTION
 
@@ -857,7 +872,23 @@ END_VAR
     RETURN;
 END_FUNCTION
 
-(* The 25 margins (m or rad) and the FK pose (z m, u, v) of legs q1..q3 (m) into margins[28]: 1 inside, 0 outside, -1 FK not converged (margins NaN). *)
+(* ~powerhead.limits.checks.exact_kernel.exact_eval of the head p describes. *)
+FUNCTION ph_core_head_eval : DINT
+VAR_INPUT
+    q1 : LREAL;
+    q2 : LREAL;
+    q3 : LREAL;
+END_VAR
+VAR_IN_OUT
+    wk : ph_core_vec24;
+    x : ph_core_vec5;
+    out : ph_core_vec78;
+END_VAR
+    ph_core_head_eval := ph_core_exact_eval(q1 := q1, q2 := q2, q3 := q3, wk := wk, x := x, out := out);
+    RETURN;
+END_FUNCTION
+
+(* The 25 margins (m or rad) and the FK pose (z m, u, v) of legs q1..q3 (m) into margins[28]: 1 inside, 0 outside, -1 FK not converged (margins NaN). Of a head as built, q1..q3 are the readings and the pose is its O' height and tool axis. *)
 FUNCTION powerhead_margins : DINT
 VAR_INPUT
     q1 : LREAL;
@@ -876,7 +907,7 @@ END_VAR
     FOR ph_k := 0 TO 27 DO
         margins_w[ph_k] := margins[ph_k];
     END_FOR;
-    ph_ret_i := ph_core_exact_eval(q1 := q1, q2 := q2, q3 := q3, wk := wk, x := x, out := margins_w);
+    ph_ret_i := ph_core_head_eval(q1 := q1, q2 := q2, q3 := q3, wk := wk, x := x, out := margins_w);
     FOR ph_k := 0 TO 27 DO
         margins[ph_k] := margins_w[ph_k];
     END_FOR;
@@ -1050,6 +1081,59 @@ END_VAR
     RETURN;
 END_FUNCTION
 
+(* The direction bits of a sample's margins[0..24], given each margin's gradient in the legs (m⁻¹ or rad/m) for leg 1 at m[N_OUT + j], leg 2 at m[N_OUT + N_MARGINS + j] and leg 3 at m[j]: bit 2i when a step of h (m) lengthening leg i+1 keeps, to first order, every finite margin >= 0 or raises the smallest one; bit 2i+1 for shortening. *)
+FUNCTION ph_core_direction_bits : DINT
+VAR_INPUT
+    h : LREAL;
+END_VAR
+VAR_IN_OUT
+    margins : ph_core_vec78;
+    m : ph_core_vec78;
+END_VAR
+VAR
+    smallest, step_v, low, m0, gq, moved : LREAL;
+    j, bits, bit, i, sgn : DINT;
+END_VAR
+    smallest := margins[0];
+    FOR j := 1 TO 25 - 1 DO
+        IF (margins[j] < smallest) THEN
+            smallest := margins[j];
+        END_IF;
+    END_FOR;
+    bits := 0;
+    bit := 1;
+    FOR i := 0 TO 3 - 1 DO
+        FOR sgn := 0 TO 2 - 1 DO
+            step_v := h;
+            IF (sgn = 1) THEN
+                step_v := (-h);
+            END_IF;
+            low := 1.0E308;
+            FOR j := 0 TO 25 - 1 DO
+                m0 := margins[j];
+                IF (ABS(m0) < 1.0E308) THEN
+                    gq := m[j];
+                    IF (i = 0) THEN
+                        gq := m[(28 + j)];
+                    ELSIF (i = 1) THEN
+                        gq := m[((28 + 25) + j)];
+                    END_IF;
+                    moved := (m0 + (step_v * gq));
+                    IF (moved < low) THEN
+                        low := moved;
+                    END_IF;
+                END_IF;
+            END_FOR;
+            IF ((low >= 0.0) OR (low > smallest)) THEN
+                bits := (bits + bit);
+            END_IF;
+            bit := (bit * 2);
+        END_FOR;
+    END_FOR;
+    ph_core_direction_bits := bits;
+    RETURN;
+END_FUNCTION
+
 (* Direction bits of a sample that the exact check judged (margins[0..27]: its 25 margins and its FK pose z, u, v; wk: its work array), for probe steps of h (m) on each leg: bit 2i when leg i+1 may lengthen, bit 2i+1 when it may shorten. A step is free when, to first order, it keeps every margin >= 0 or raises the smallest one: each margin's gradient in the legs is its gradient in the pose (forward differences, 1e-7) times the inverse of the FK Jacobian ∂q/∂(z, u, v) at the pose. Margins that are not finite (an unbounded box) are left out. Returns 0 when the Jacobian is singular. *)
 FUNCTION ph_core_exact_directions : DINT
 VAR_INPUT
@@ -1061,8 +1145,8 @@ VAR_IN_OUT
     m : ph_core_vec78;
 END_VAR
 VAR
-    z, u, v, ja, jb, jc, jd, je, jf, jg, jh, ji, det, inv, k00, k01, k02, k10, k11, k12, k20, k21, k22, eps, smallest, step_v, low, m0, gz, gu, gv, gq, moved : LREAL;
-    j, bits, bit, i, sgn, ph_ret_i : DINT;
+    z, u, v, ja, jb, jc, jd, je, jf, jg, jh, ji, det, inv, k00, k01, k02, k10, k11, k12, k20, k21, k22, eps, m0, gz, gu, gv : LREAL;
+    j, ph_ret_i : DINT;
 END_VAR
     z := margins[25];
     u := margins[(25 + 1)];
@@ -1106,47 +1190,35 @@ END_VAR
     END_FOR;
     ph_ret_i := ph_core_legs_into(z := z, u := u, v := (v + eps), wk := wk);
     ph_ret_i := ph_core_margins_into(z := z, u := u, v := (v + eps), wk := wk, out := m);
-    smallest := margins[0];
-    FOR j := 1 TO 25 - 1 DO
-        IF (margins[j] < smallest) THEN
-            smallest := margins[j];
+    FOR j := 0 TO 25 - 1 DO
+        m0 := margins[j];
+        IF (ABS(m0) < 1.0E308) THEN
+            gz := ((m[(28 + j)] - m0) / eps);
+            gu := ((m[((28 + 25) + j)] - m0) / eps);
+            gv := ((m[j] - m0) / eps);
+            m[(28 + j)] := (((gz * k00) + (gu * k10)) + (gv * k20));
+            m[((28 + 25) + j)] := (((gz * k01) + (gu * k11)) + (gv * k21));
+            m[j] := (((gz * k02) + (gu * k12)) + (gv * k22));
         END_IF;
     END_FOR;
-    bits := 0;
-    bit := 1;
-    FOR i := 0 TO 3 - 1 DO
-        FOR sgn := 0 TO 2 - 1 DO
-            step_v := h;
-            IF (sgn = 1) THEN
-                step_v := (-h);
-            END_IF;
-            low := 1.0E308;
-            FOR j := 0 TO 25 - 1 DO
-                m0 := margins[j];
-                IF (ABS(m0) < 1.0E308) THEN
-                    gz := ((m[(28 + j)] - m0) / eps);
-                    gu := ((m[((28 + 25) + j)] - m0) / eps);
-                    gv := ((m[j] - m0) / eps);
-                    IF (i = 0) THEN
-                        gq := (((gz * k00) + (gu * k10)) + (gv * k20));
-                    ELSIF (i = 1) THEN
-                        gq := (((gz * k01) + (gu * k11)) + (gv * k21));
-                    ELSE
-                        gq := (((gz * k02) + (gu * k12)) + (gv * k22));
-                    END_IF;
-                    moved := (m0 + (step_v * gq));
-                    IF (moved < low) THEN
-                        low := moved;
-                    END_IF;
-                END_IF;
-            END_FOR;
-            IF ((low >= 0.0) OR (low > smallest)) THEN
-                bits := (bits + bit);
-            END_IF;
-            bit := (bit * 2);
-        END_FOR;
-    END_FOR;
-    ph_core_exact_directions := bits;
+    ph_core_exact_directions := ph_core_direction_bits(margins := margins, m := m, h := h);
+    RETURN;
+END_FUNCTION
+
+(* ~powerhead.limits.checks.exact_kernel.exact_directions of the head p describes, for the sample q1..q3 (m) whose margins are margins: bit 2i when leg i+1 may lengthen by h (m), bit 2i+1 when it may shorten, by the same first-order rule. On a head as built the gradients are forward differences in the readings; returns 0 when one of the three evaluations did not converge. m: N_OUT + 2·N_MARGINS doubles of scratch. *)
+FUNCTION ph_core_head_directions : DINT
+VAR_INPUT
+    q1 : LREAL;
+    q2 : LREAL;
+    q3 : LREAL;
+    h : LREAL;
+END_VAR
+VAR_IN_OUT
+    margins : ph_core_vec78;
+    wk : ph_core_vec24;
+    m : ph_core_vec78;
+END_VAR
+    ph_core_head_directions := ph_core_exact_directions(margins := margins, h := h, wk := wk, m := m);
     RETURN;
 END_FUNCTION
 
@@ -1231,7 +1303,7 @@ END_VAR
         ph_core_guard_judge := ph_core_set_verdict(out := out, state := 3, reason := reason);
         RETURN;
     END_IF;
-    r := ph_core_exact_eval(q1 := q1, q2 := q2, q3 := q3, wk := wk, x := x, out := m);
+    r := ph_core_head_eval(q1 := q1, q2 := q2, q3 := q3, wk := wk, x := x, out := m);
     IF (r = (-1)) THEN
         ph_core_guard_judge := ph_core_set_verdict(out := out, state := 3, reason := 7);
         RETURN;
@@ -1244,7 +1316,7 @@ END_VAR
     IF ((r = 1) AND (ph_core_in_band(m := m, first_row := 0, first_band := 9, count := 25) = 0)) THEN
         out[3] := DINT_TO_LREAL(63);
     ELSE
-        out[3] := DINT_TO_LREAL(ph_core_exact_directions(margins := m, h := ph_core_table_g(5), wk := wk, m := scratch));
+        out[3] := DINT_TO_LREAL(ph_core_head_directions(q1 := q1, q2 := q2, q3 := q3, margins := m, h := ph_core_table_g(5), wk := wk, m := scratch));
     END_IF;
     IF (r = 0) THEN
         ph_core_guard_judge := ph_core_set_verdict(out := out, state := 2, reason := ph_core_judged_reason(inside := DINT_TO_LREAL(0), braking_inside := DINT_TO_LREAL(1), near := DINT_TO_LREAL(0)));
@@ -1334,6 +1406,24 @@ END_VAR
     RETURN;
 END_FUNCTION
 
+(* ~powerhead.limits.checks.exact_kernel.exact_decide_from of the head p describes: 1 inside, else 0. *)
+FUNCTION ph_core_head_decide_from : DINT
+VAR_INPUT
+    q1 : LREAL;
+    q2 : LREAL;
+    q3 : LREAL;
+    z : LREAL;
+    u : LREAL;
+    v : LREAL;
+END_VAR
+VAR_IN_OUT
+    wk : ph_core_vec24;
+    x : ph_core_vec5;
+END_VAR
+    ph_core_head_decide_from := ph_core_exact_decide_from(q1 := q1, q2 := q2, q3 := q3, z := z, u := u, v := v, wk := wk, x := x);
+    RETURN;
+END_FUNCTION
+
 (* Judge one sample at time t (s) with legs q (m) and, when has_v is 1, leg speeds v (m/s): returns the state (0 OK, 1 WARN, 2 LIMIT, 3 FAULT); out gets the state, the reason, the smallest margin, the direction bits and the 25 margins (NaN when not judged). m holds the sample's margins and pose (N_OUT doubles), scratch N_OUT + 50 doubles. *)
 FUNCTION ph_core_guard_step : DINT
 VAR_INPUT
@@ -1381,7 +1471,7 @@ END_VAR
         z := m[25];
         u := m[(25 + 1)];
         v := m[(25 + 2)];
-        braking := ph_core_exact_decide_from(q1 := (q1 + d1), q2 := (q2 + d2), q3 := (q3 + d3), z := z, u := u, v := v, wk := wk, x := x);
+        braking := ph_core_head_decide_from(q1 := (q1 + d1), q2 := (q2 + d2), q3 := (q3 + d3), z := z, u := u, v := v, wk := wk, x := x);
         IF (ph_core_judged_reason(inside := DINT_TO_LREAL(1), braking_inside := DINT_TO_LREAL(braking), near := DINT_TO_LREAL(0)) = 9) THEN
             ph_core_guard_step := ph_core_set_verdict(out := out, state := 2, reason := 9);
             RETURN;

@@ -10,7 +10,7 @@ from powerhead.app.cli.commands.common import (
     add_box_options,
     add_head_option,
     box_from_args,
-    load_head,
+    load_as_built_head,
 )
 from powerhead.app.cli.paths import output_dir
 from powerhead.app.files.output_dir import output_directory
@@ -29,7 +29,9 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         "protected set, and a HAL guard that stops the head before a limit), a simulated "
         "machine (INI with AXIS or headless, HAL, tool table, axis limits derived from the "
         "head), run.sh and a README into DIR. The head, its [machine] table and the box are "
-        "compiled in.",
+        "compiled in. A head file with [joints] (powerhead calibrate's) gives the machine of the "
+        "head as built: its Newton kinematics, exact check and guard, the legs as the encoders' "
+        "readings.",
     )
     add_head_option(p)
     add_box_options(p)
@@ -38,20 +40,22 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
 
 def run(args: argparse.Namespace) -> int:
-    head = load_head(args)
+    asb = load_as_built_head(args)  # a head file with [joints]: the machine of the head as built
+    head = asb.head
     box = box_from_args(args)
     lim = head.limits
     # As for every check: no controller code for limits (or a box) that admit no pose.
     span = (0.5 * lim.q_min, lim.q_max, float(WORKING_MODE_THETA_MAX))
     require_feasible(head, span if box.is_whole_workspace else box)
-    files = linuxcnc_files(head, load_machine(args.head), box)
+    files = linuxcnc_files(asb, load_machine(args.head), box)
     with output_directory(args.out) as folder:
         for name, text in files.files.items():
             write_text_atomic(folder / name, text)
             if name in files.executable:
                 (folder / name).chmod(0o755)
     print(
-        f"wrote the LinuxCNC machine of head {head.name!r} to {args.out} "
+        f"wrote the LinuxCNC machine of head {head.name!r}"
+        f"{'' if asb.is_drawing() else ' as built (legs: the encoders readings)'} to {args.out} "
         f"({len(files.files)} files); install and run with: cd {shlex.quote(str(args.out))} && "
         f"halcompile --install {COMPONENT}.comp && ./run.sh --headless"
     )
