@@ -181,3 +181,15 @@ def built_only(head: Head | AsBuiltHead) -> AsBuiltHead | None:
     if isinstance(head, AsBuiltHead) and not head.is_drawing():
         return head
     return None
+
+
+def reading_stroke(head: Head | AsBuiltHead) -> tuple[float, float]:
+    """The range (m) every leg's reading lies in when its length is within the stroke: the
+    stroke itself on the drawing, less each leg's offset on a head as built (the widest over
+    the legs; the exact check then tests each leg's own)."""
+    lim = drawing_of(head).limits
+    asb = built_only(head)
+    if asb is None:
+        return lim.q_min, lim.q_max
+    off = asb.joints.arrays()[3]
+    return lim.q_min - float(off.max()), lim.q_max - float(off.min())

@@ -258,8 +258,8 @@ def _in_file(path: Path, exc: HeadDescriptionError) -> HeadDescriptionError:
 
 #: The commands that take a head as built (a head file with ``[joints]``).
 AS_BUILT_COMMANDS = (
-    "calibrate, head, ik, fk, check --method exact, export-check --method exact --lang c, urdf, "
-    "validate and workspace"
+    "calibrate, head, ik, fk, check --method exact, export-check --method exact, "
+    "export-linuxcnc, nc, evaluate, report, urdf, validate and workspace"
 )
 
 

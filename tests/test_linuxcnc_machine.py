@@ -232,21 +232,38 @@ def _session_as_built(files: dict[str, str]) -> tuple[list[str], dict[str, objec
         assert abs(at_drawing - at_built) >= 0.1, (case, at_built, at_drawing)
         k = AXES.index(axis)
         start = list(line)
-        start[k] = min(at_built, at_drawing, key=lambda v: sign * v) - 4.0 * sign
+        start[k] = min(at_built, at_drawing, key=lambda v: sign * v) - 8.0 * sign
+        pre = list(start)
+        pre[k] = start[k] - 12.0 * sign
         between = list(start)
         between[k] = 0.5 * (at_built + at_drawing)
         built_in = (_margins(AS_BUILT, np.array([between])) >= 0).all()
         drawing_in = (_margins(HEAD, np.array([between])) >= 0).all()
         assert built_in != sooner and drawing_in == sooner, case
         far = float((limits.upper if sign > 0 else limits.lower)[k] - 0.5 * sign)
-        # From the home pose, whose straight way to each start stays inside.
+        # From the home pose, at a rapid to 20 units before the exit and at F1200 on (G61: no
+        # corner arrives moving), whose straight ways stay inside; then the move to halfway at
+        # F120, slow enough that the guard's braking way stays short of the nearer limit.
+        for a_pt, b_pt in (([0.0] * 5, pre), (pre, start)):
+            seg = (
+                np.array(a_pt)
+                + (np.array(b_pt) - np.array(a_pt)) * np.linspace(0, 1, 2001)[:, None]
+            )
+            assert (_margins(AS_BUILT, seg) > 0).all(), (case, a_pt, b_pt)
+        to_start = "G1 " + g0(start)[3:] + " F1200"
         cmds.append("mdi G0 X0 Y0 Z0 A0 B0")
         where[case] = len(cmds)
-        cmds += ["mdi " + g0(start), f"mdi G1 {axis}{between[k]:.4f} F{FAST}", "mdi " + g0(start)]
+        cmds += ["mdi " + g0(pre), "mdi " + to_start, f"mdi G1 {axis}{between[k]:.4f} F120"]
         cmds += [
+            "mdi " + to_start,
             f"jog {axis} {60 * limits.velocity[k]:.4f} {far - start[k]:.4f}",
-            "mdi " + g0(start),
+            "mdi " + to_start,
         ]
+        name = case.replace(" ", "_") + ".ngc"
+        files[name] = "\n".join(
+            ["G21 G90 G94 G61", g0(pre), to_start, f"G1 {axis}{between[k]:.4f} F120", "M2", ""]
+        )
+        cmds += ["mdi G0 X0 Y0 Z0 A0 B0", f"program {name}"]
     return cmds, where
 
 
@@ -510,11 +527,35 @@ def test_the_machine_of_a_head_as_built_protects_its_own_limits(
     jog out is stopped by the guard, and the way back runs."""
     run, info = sessions["built"]
     k = info["where"][case]
-    assert run.results[k]["ok"], run.results[k]
+    for j in (k, k + 1, k + 3, k + 5):  # to the start, and back to it
+        assert run.results[j]["ok"], run.results[j]
     if case.endswith("sooner"):
-        refused(run.results[k + 1])
+        refused(run.results[k + 2])
     else:
-        assert run.results[k + 1]["ok"], run.results[k + 1]
-    assert run.results[k + 2]["ok"], run.results[k + 2]
-    stopped(run.results[k + 3])
-    assert run.results[k + 4]["ok"], run.results[k + 4]
+        assert run.results[k + 2]["ok"], run.results[k + 2]
+    stopped(run.results[k + 4])
+
+
+def test_powerhead_nc_on_the_head_as_built_says_what_its_machine_did(
+    sessions: dict[str, tuple[Run, dict]], tmp_path: Path
+) -> None:
+    """Each line's program, from the home pose: refused on line 4 where the head as built
+    leaves first, run to its end where the drawing does; ``powerhead nc`` on the head as built
+    says "leaves on line 4" for the first and "inside" for the second, and on the drawing the
+    opposite."""
+    run, info = sessions["built"]
+    for case in AS_BUILT_LINES:
+        name = case.replace(" ", "_") + ".ngc"
+        done = next(r for r in run.results if r["command"] == f"program {name}")
+        path = tmp_path / name
+        path.write_text(info["files"][name])
+        built = check_nc_file(path, AS_BUILT)
+        drawn = check_nc_file(path, HEAD)
+        if case.endswith("sooner"):
+            assert "on line 4 fails kinematicsInverse" in " ".join(done["errors"]), done
+            assert built.first_violation is not None and built.first_violation["line"] == 4
+            assert drawn.first_violation is None, drawn.first_violation
+        else:
+            assert done["ok"], done
+            assert built.first_violation is None, built.first_violation
+            assert drawn.first_violation is not None and drawn.first_violation["line"] == 4

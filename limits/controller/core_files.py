@@ -47,7 +47,7 @@ from powerhead.limits.guard.guard_kernel import (
 )
 from powerhead.limits.guard.limit_guard import GuardConfig
 from powerhead.limits.paths.machine_kernel import machine_vector
-from powerhead.robot.as_built import AsBuiltHead, built_only, drawing_of
+from powerhead.robot.as_built import AsBuiltHead, built_only, drawing_of, reading_stroke
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine
 from powerhead.types import FloatArray
@@ -81,18 +81,6 @@ def head_vector(head: Head | AsBuiltHead, box: OperatingBox) -> FloatArray:
     if asb is None:
         return kernel_params(drawing_of(head), box, float(WORKING_MODE_THETA_MAX))
     return as_built_params(asb, box, float(WORKING_MODE_THETA_MAX))
-
-
-def reading_stroke(head: Head | AsBuiltHead) -> tuple[float, float]:
-    """The range (m) every leg's reading lies in when its length is within the stroke: the
-    stroke itself on the drawing, less each leg's offset on a head as built (the widest over
-    the legs; the exact check then tests each leg's own)."""
-    lim = drawing_of(head).limits
-    asb = built_only(head)
-    if asb is None:
-        return lim.q_min, lim.q_max
-    off = asb.joints.arrays()[3]
-    return lim.q_min - float(off.max()), lim.q_max - float(off.min())
 
 
 def _tables(

@@ -14,8 +14,21 @@ import math
 import numpy as np
 
 from powerhead.kernels import kernel, prange
-from powerhead.kinematics.fk_kernel import FK_MAX_ITER, N_WORK, PG_A, PG_E, fk_solve, legs_into
-from powerhead.limits.checks.as_built_kernel import N_AB_STATE, ab_pose_inside
+from powerhead.kinematics.fk_kernel import (
+    FK_MAX_ITER,
+    N_FK,
+    N_WORK,
+    PG_A,
+    PG_E,
+    fk_solve,
+    legs_into,
+)
+from powerhead.limits.checks.as_built_kernel import (
+    N_AB_STATE,
+    ab_margins_into,
+    ab_pose_inside,
+    as_built_params,
+)
 from powerhead.limits.checks.box import OperatingBox
 from powerhead.limits.checks.exact_kernel import (
     N_MARGINS,
@@ -25,6 +38,7 @@ from powerhead.limits.checks.exact_kernel import (
 )
 from powerhead.limits.checks.head_kernel import is_as_built
 from powerhead.limits.paths.as_built_machine_kernel import ab_machine_forward, ab_machine_inverse
+from powerhead.robot.as_built import AsBuiltHead, built_only, drawing_of
 from powerhead.robot.head import Head
 from powerhead.types import FloatArray
 
@@ -32,9 +46,31 @@ from powerhead.types import FloatArray
 N_TABLE1 = 22
 
 
-def machine_params(head: Head) -> FloatArray:
-    """The exact kernel's parameter vector for a head, with no box and no working-mode bound."""
-    return kernel_params(head, OperatingBox(), 0.5 * math.pi)
+def machine_params(head: Head | AsBuiltHead) -> FloatArray:
+    """The exact kernel's parameter vector for a head (the drawing, or a head as built), with
+    no box and no working-mode bound."""
+    built = built_only(head)
+    if built is not None:
+        return as_built_params(built, OperatingBox(), 0.5 * math.pi)
+    return kernel_params(drawing_of(head), OperatingBox(), 0.5 * math.pi)
+
+
+@kernel(cache=True, error_model="numpy")
+def _as_built_sample(p, z_zero, world, tool_mm, joints, k, out):  # type: ignore[no-untyped-def]
+    """Sample k of :func:`machine_batch` on a head as built: its joints (the legs' readings)
+    and margins into out[0..24]; 1 when it has a pose, else 0."""
+    x = np.empty(N_FK)
+    s = np.empty(N_AB_STATE)
+    w = np.empty(5)
+    j5 = np.empty(5)
+    for j in range(5):
+        w[j] = world[k, j]
+    if ab_machine_inverse(p, z_zero, w, 1e-3 * tool_mm[k], j5, x, s) != 0:
+        return 0
+    for j in range(5):
+        joints[k, j] = j5[j]
+    ab_margins_into(p, s, out)
+    return 1
 
 
 @kernel(cache=True, parallel=True, error_model="numpy")
@@ -46,7 +82,9 @@ def machine_batch(  # type: ignore[no-untyped-def]
     ``smallest`` margin (N,) and its ``row`` (N,). Where the pose has no head pose (θ ≥ 90°, the
     platform above the base, or a non-finite input) the joints are NaN and the margins −inf:
     nothing there is known to hold. A NaN margin also counts as −inf. ``p`` is
-    :func:`machine_params`; a, e (m) and q_min (m) are the head's."""
+    :func:`machine_params`; a, e (m) and q_min (m) are the head's. For a head as built the
+    pose is its Newton IK's and the joints q1..q3 are the legs' readings."""
+    built = is_as_built(p) == 1
     for k in prange(world.shape[0]):
         out_k = np.empty(N_MARGINS)
         wk = np.empty(N_WORK)
@@ -61,6 +99,8 @@ def machine_batch(  # type: ignore[no-untyped-def]
         # take B = 90°, c = 6e-17, for a pose).
         ok = math.atan2(math.sqrt(u * u + v * v), c) < 0.5 * math.pi and zp > 0.0
         ok = ok and math.isfinite(zp + u + v + world[k, 0] + world[k, 1])
+        if built:
+            ok = _as_built_sample(p, z_zero, world, tool_mm, joints, k, out_k) == 1
         reachable[k] = ok
         if not ok:
             for j in range(5):
@@ -70,15 +110,16 @@ def machine_batch(  # type: ignore[no-untyped-def]
             smallest[k] = -math.inf
             row[k] = 0
             continue
-        legs_into(p, zp, u, v, wk)
-        margins_into(p, zp, u, v, wk, out_k)
-        kk = 1.0 / (1.0 + c)
-        tip_x = a * kk * u * v + reach * v
-        tip_y = 0.5 * a * kk * (u * u - v * v) - reach * u
-        joints[k, 0] = 1e3 * tip_x - world[k, 0]
-        joints[k, 1] = 1e3 * tip_y + world[k, 1]
-        for i in range(3):
-            joints[k, 2 + i] = 1e3 * (out_k[i] + q_min)
+        if not built:
+            legs_into(p, zp, u, v, wk)
+            margins_into(p, zp, u, v, wk, out_k)
+            kk = 1.0 / (1.0 + c)
+            tip_x = a * kk * u * v + reach * v
+            tip_y = 0.5 * a * kk * (u * u - v * v) - reach * u
+            joints[k, 0] = 1e3 * tip_x - world[k, 0]
+            joints[k, 1] = 1e3 * tip_y + world[k, 1]
+            for i in range(3):
+                joints[k, 2 + i] = 1e3 * (out_k[i] + q_min)
         best, at = math.inf, 0
         for j in range(N_TABLE1):
             m = out_k[j] if out_k[j] == out_k[j] else -math.inf

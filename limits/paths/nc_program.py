@@ -44,6 +44,7 @@ from powerhead.limits.paths.machine_kernel import (
 )
 from powerhead.limits.paths.planner import MIN_DISPLACEMENT, move_profile
 from powerhead.margin_rule import smallest_rows
+from powerhead.robot.as_built import AsBuiltHead, drawing_of
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine
 from powerhead.types import FloatArray
@@ -397,7 +398,7 @@ class ProgramResult:
 
 
 def check_program(
-    head: Head,
+    head: Head | AsBuiltHead,
     machine: Machine,
     program: Program,
     step_mm: float = 1.0,
@@ -406,7 +407,8 @@ def check_program(
     limits: AxisLimits | None = None,
 ) -> ProgramResult:
     """Check every sample of ``program`` (see the module docstring), timed with the world
-    axes' ``limits`` (default: the exported machine's, :func:`machine_axis_limits`)."""
+    axes' ``limits`` (default: the exported machine's, :func:`machine_axis_limits`). A head as
+    built is checked by its own kinematics and margins (the legs: its readings)."""
     smp = sample_program(program, limits or machine_axis_limits(head, machine), step_mm, step_deg)
     n = smp.t.size
     joints = np.empty((n, 5))
@@ -436,9 +438,9 @@ def check_program(
             machine_batch,
             small,
             params,
-            head.a,
-            head.e,
-            head.limits.q_min,
+            drawing_of(head).a,
+            drawing_of(head).e,
+            drawing_of(head).limits.q_min,
             machine.z_zero,
             np.ascontiguousarray(smp.world[sl]),
             np.ascontiguousarray(smp.tool_length[sl]),

@@ -22,6 +22,7 @@ from powerhead.limits.checks.box import OperatingBox
 from powerhead.limits.paths import axis_limits
 from powerhead.limits.paths.axis_limits import MAX_TOOL_MM, AxisLimits, machine_axis_limits
 from powerhead.robot import head_file
+from powerhead.robot.as_built import AsBuiltHead, built_only, drawing_of
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine
 from powerhead.user_cache import cache_dir
@@ -34,8 +35,11 @@ def _source_digest() -> str:
     return hashlib.sha256(Path(str(axis_limits.__file__)).read_bytes()).hexdigest()[:16]
 
 
-def _key(head: Head, machine: Machine, box: OperatingBox | None) -> str:
-    text = head_file.dumps(head) + repr(machine) + repr(box) + repr(MAX_TOOL_MM) + _source_digest()
+def _key(head: Head | AsBuiltHead, machine: Machine, box: OperatingBox | None) -> str:
+    built = built_only(head)
+    joints = None if built is None else built.joints
+    text = head_file.dumps(drawing_of(head), joints=joints)
+    text += repr(machine) + repr(box) + repr(MAX_TOOL_MM) + _source_digest()
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:20]
 
 
@@ -57,8 +61,11 @@ def _valid(entry: object, key: str) -> AxisLimits | None:
     return AxisLimits(gain=gain, samples=samples, **arrays)
 
 
-def axis_limits_for(head: Head, machine: Machine, box: OperatingBox | None = None) -> AxisLimits:
-    """The exported machine's axis limits of ``head``, from the cache or derived (and kept)."""
+def axis_limits_for(
+    head: Head | AsBuiltHead, machine: Machine, box: OperatingBox | None = None
+) -> AxisLimits:
+    """The exported machine's axis limits of ``head`` (the drawing, or a head as built), from
+    the cache or derived (and kept)."""
     key = _key(head, machine, box)
     path = cache_dir() / f"axis_limits_{key}.json"
     try:

@@ -7,18 +7,20 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from powerhead.app.external.rs274 import interpret
+from powerhead.limits.checks.as_built_check import AsBuiltExactCheck
 from powerhead.limits.checks.check import Check
 from powerhead.limits.paths.axis_limits import AxisLimits
 from powerhead.limits.paths.canonical import CanonicalCalls, program_from_calls
 from powerhead.limits.paths.nc_program import ProgramResult, check_program
 from powerhead.limits.stores.axis_store import axis_limits_for
+from powerhead.robot.as_built import AsBuiltHead, built_only, drawing_of
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine
 
 
 def check_nc_file(
     program: str | Path,
-    head: Head | None = None,
+    head: Head | AsBuiltHead | None = None,
     machine: Machine | None = None,
     *,
     step_mm: float = 1.0,
@@ -37,7 +39,9 @@ def check_nc_file(
     first move starts at ``start`` (X, Y, Z mm, A, B deg; default the home pose, the origin);
     subroutine files are looked for in ``subroutine_path``, then beside the program; tool
     lengths and diameters (cutter compensation) are in mm; a certified check that must be
-    derived gets ``max_seconds`` and ``max_memory_mb``.
+    derived gets ``max_seconds`` and ``max_memory_mb``. A head as built (``head``) is checked
+    by its own kinematics and exact check; the paper's and the certified check named in
+    ``methods`` are the drawing's, given the legs' readings as a controller would give them.
 
     Raises:
         InputError: a missing file, the interpreter stopping on an error in the program, a
@@ -56,8 +60,13 @@ def check_nc_file(
         if methods:
             from powerhead.limits.stores.check_store import check_for
 
+            built = built_only(head)
             checks = {
-                m: check_for(m, head, max_seconds=max_seconds, max_memory_mb=max_memory_mb)
+                m: AsBuiltExactCheck(built)
+                if built is not None and m == "exact"
+                else check_for(
+                    m, drawing_of(head), max_seconds=max_seconds, max_memory_mb=max_memory_mb
+                )
                 for m in dict.fromkeys(methods)
             }
     finally:
@@ -80,7 +89,7 @@ def is_long(program: Path) -> bool:
         return False  # interpret() reports the file
 
 
-def _warm_up(head: Head, machine: Machine, limits: AxisLimits) -> threading.Thread:
+def _warm_up(head: Head | AsBuiltHead, machine: Machine, limits: AxisLimits) -> threading.Thread:
     """A thread that switches numba on and loads the check's kernels, by checking a two-move
     program, while this process waits for the interpreter (another process, on another core)."""
     from powerhead.kernels import switch_on

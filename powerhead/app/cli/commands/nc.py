@@ -13,13 +13,14 @@ from powerhead.app.cli.arguments import float_in
 from powerhead.app.cli.commands.common import (
     add_head_option,
     add_time_budget_option,
-    load_head,
+    load_as_built_head,
     print_json,
 )
 from powerhead.app.cli.paths import input_file, output_dir
 from powerhead.exceptions import InputError
 from powerhead.limits.checks.check import METHODS, format_margin
 from powerhead.numbers import parse_float, parse_int
+from powerhead.robot.as_built import AsBuiltHead, drawing_of, reading_stroke
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine
 
@@ -136,13 +137,14 @@ def _start(spec: str | None) -> tuple[float, float, float, float, float] | None:
 
 
 def _start_joints(
-    spec: str, head: Head, machine: Machine
+    spec: str, head: Head | AsBuiltHead, machine: Machine
 ) -> tuple[float, float, float, float, float]:
-    """The world pose (mm, deg) of the joints ``spec`` = tx,ty,q1,q2,q3 (mm)."""
+    """The world pose (mm, deg) of the joints ``spec`` = tx,ty,q1,q2,q3 (mm; of a head as
+    built, the legs' readings)."""
     from powerhead.kinematics.machine_kinematics import machine_forward
 
     values = _five("--from-joints", spec, "TX,TY,Q1,Q2,Q3 (mm)")
-    lo, hi = head.limits.q_min * 1e3, head.limits.q_max * 1e3
+    lo, hi = (1e3 * v for v in reading_stroke(head))
     if not all(lo <= q <= hi for q in values[2:]):
         raise InputError(
             "--from-joints", spec, f"needs leg lengths within [{lo:g}, {hi:g}] mm (the strokes)"
@@ -199,7 +201,8 @@ def run(args: argparse.Namespace) -> int:
     from powerhead.limits.controller.tool_table import TOOL_TABLE
     from powerhead.robot.head_file import load_machine
 
-    head = load_head(args)
+    asb = load_as_built_head(args)  # a head file with [joints]: the head as built's machine
+    head: Head | AsBuiltHead = asb.head if asb.is_drawing() else asb
     machine = load_machine(args.head)
     out: Path | None = args.out
     if out is not None and out.exists() and not out.is_dir():
@@ -235,7 +238,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _checked(
     args: argparse.Namespace,
-    head: Head,
+    head: Head | AsBuiltHead,
     machine: Machine,
     start: tuple[float, float, float, float, float] | None,
     lengths: dict[int, float],
@@ -297,7 +300,7 @@ def _print_outcome(args: argparse.Namespace, result: Any, summary: dict[str, Any
 
 
 def _view_poses(
-    head: Head, machine: Machine, result: Any
+    head: Head | AsBuiltHead, machine: Machine, result: Any
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The page's head poses (z_platform m, θ and ψ rad): at most FRAMES samples, evenly in
     time, the reachable ones (the machine's IK, on the compiled kernels)."""
@@ -335,7 +338,7 @@ def _page(path: Path, head: Head, z: Any, theta: Any, psi: Any) -> None:
 
 def _write_files(
     out: Path,
-    head: Head,
+    head: Head | AsBuiltHead,
     machine: Machine,
     result: Any,
     summary: dict[str, Any],
@@ -357,7 +360,7 @@ def _write_files(
         z, theta, psi = _view_poses(head, machine, result)
         figure_args = (out / "legs_and_margins.png", machine, s.t, s.line, j, result.leg_speed,
                        result.leg_accel, result.length_margin, result.angle_margin)  # fmt: skip
-        page_args = (out / "program.html", head, z, theta, psi)
+        page_args = (out / "program.html", drawing_of(head), z, theta, psi)
         with contextlib.ExitStack() as children:
             if helpers is not None:
                 helpers[0].start(_figure, *figure_args)
