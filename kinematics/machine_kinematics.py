@@ -28,7 +28,7 @@ from powerhead.kinematics.attitude import (
 )
 from powerhead.kinematics.forward import forward_kinematics, forward_kinematics_numpy
 from powerhead.kinematics.inverse import InverseSolution, solution_from_tilt
-from powerhead.robot.as_built import AsBuiltHead, built_only
+from powerhead.robot.as_built import AsBuiltHead, built_only, drawing_of
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine
 from powerhead.types import FloatArray
@@ -96,7 +96,7 @@ def machine_inverse(
     asb = built_only(head)
     if asb is not None:
         return _inverse_as_built(asb, machine, w, length)
-    assert isinstance(head, Head)
+    head = drawing_of(head)
     theta, psi = nutation_from_attitude(np.radians(w[:, 3]), np.radians(w[:, 4]))
     u, v = tilt_from_nutation(theta, psi)
     c = np.cos(theta)
@@ -133,7 +133,7 @@ def machine_forward(
         sol = solution_of(asb, pose)
         converged = pose.converged
     else:
-        assert isinstance(head, Head)
+        head = drawing_of(head)
         # Legs to 1e-14 m, so that the world comes back to 1e-9 mm after the lever arms.
         solve = forward_kinematics_numpy if reference else forward_kinematics
         fk = solve(head, j[:, 2:] * 1e-3, tol=1e-14)

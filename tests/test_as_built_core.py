@@ -199,3 +199,12 @@ def test_export_linuxcnc_takes_the_head_as_built(tmp_path) -> None:  # type: ign
         section = ini.split(f"[JOINT_{2 + i}]")[1].split("[")[0]
         want = 1e3 * (HEAD.limits.q_min - off[i])
         assert f"MIN_LIMIT = {want:.6f}" in section, section
+
+
+def test_export_linuxcnc_of_the_drawing_has_no_as_built_part(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from powerhead.app.cli import main
+
+    out = tmp_path / "machine"
+    assert main(["export-linuxcnc", "--out", str(out)]) == 0
+    assert "The head as built" not in (out / "README.md").read_text()
+    assert "ph_ab_" not in (out / "powerhead_core.c").read_text()

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from powerhead.app.cli.commands.nc import verdict_of
 from powerhead.app.external.nc_check import check_nc_file
 from powerhead.calibration.simulation import BuildErrors, built_with_errors
 from powerhead.constraints.margins import margins_of
@@ -264,6 +265,14 @@ def _session_as_built(files: dict[str, str]) -> tuple[list[str], dict[str, objec
             ["G21 G90 G94 G61", g0(pre), to_start, f"G1 {axis}{between[k]:.4f} F120", "M2", ""]
         )
         cmds += ["mdi G0 X0 Y0 Z0 A0 B0", f"program {name}"]
+        if case == "stroke later":
+            # A rapid to 1 mm before the limit: the guard stops it on its way.
+            near = list(line)
+            near[k] = at_built - 1.0 * sign
+            files["rapid_near.ngc"] = "\n".join(
+                ["G21 G90 G94", "G0 X0 Y0 Z0 A0 B0", g0(near), "M2", ""]
+            )
+            cmds += ["mdi G0 X0 Y0 Z0 A0 B0", "program rapid_near.ngc", "mdi G0 X0 Y0 Z0 A0 B0"]
     return cmds, where
 
 
@@ -559,3 +568,21 @@ def test_powerhead_nc_on_the_head_as_built_says_what_its_machine_did(
             assert done["ok"], done
             assert built.first_violation is None, built.first_violation
             assert drawn.first_violation is not None and drawn.first_violation["line"] == 4
+
+
+def test_powerhead_nc_says_where_the_machine_s_guard_stops_a_program(
+    sessions: dict[str, tuple[Run, dict]], tmp_path: Path
+) -> None:
+    """A rapid to 1 mm before a limit: inside all the way, but the guard stops it on line 3,
+    since the legs would leave within their braking way; ``powerhead nc`` says it is stopped
+    there, by the guard, on that line."""
+    run, info = sessions["built"]
+    done = next(r for r in run.results if r["command"] == "program rapid_near.ngc")
+    stopped(done)
+    assert done["motion_line"] == 3, done
+    path = tmp_path / "rapid_near.ngc"
+    path.write_text(info["files"]["rapid_near.ngc"])
+    nc = check_nc_file(path, AS_BUILT)
+    assert nc.first_violation is None, nc.first_violation  # inside all the way
+    assert nc.guard_stop is not None and nc.guard_stop["line"] == 3, nc.guard_stop
+    assert verdict_of(nc) == "stopped"

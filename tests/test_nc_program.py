@@ -781,3 +781,55 @@ def test_a_long_curve_is_drawn_as_the_band_of_its_samples() -> None:
     ok = np.isfinite(y)
     assert np.all(low[2 * starts[ok]] <= y[ok]) and np.all(y[ok] <= high[2 * starts[ok]])
     assert np.isnan(low[-1]) and np.isnan(high[-1])
+
+
+def test_the_guard_stop_nc_predicts_is_the_machine_guard_s_own_rule(tmp_path: Path) -> None:
+    """The program check's guard stop, replayed into the machine guard's own step (numba, the
+    C core's source) sample by sample: the guard requests its first stop at the very sample
+    nc names; the same move at a tenth of the feed is not stopped, nor by the guard."""
+    from powerhead.app.cli.commands.nc import verdict_of
+    from powerhead.limits.checks.box import OperatingBox
+    from powerhead.limits.controller import core_api
+    from powerhead.limits.controller.core_files import _tables
+    from powerhead.limits.controller.linuxcnc import machine_stop_model
+    from powerhead.limits.controller.machine_guard_kernel import (
+        N_MACHINE_OUT,
+        N_MACHINE_STATE,
+        OUT_STOP,
+    )
+    from powerhead.limits.guard.guard_kernel import N_GUARD_STATE
+    from powerhead.limits.guard.limit_guard import GuardConfig
+
+    limits = machine_axis_limits(HEAD, MACHINE)
+    tables = _tables(HEAD, OperatingBox(), MACHINE, GuardConfig(), 0.0, machine_stop_model(limits))
+
+    def first_guard_stop(res: Any) -> int | None:
+        st, ms, out = np.zeros(N_GUARD_STATE), np.zeros(N_MACHINE_STATE), np.zeros(N_MACHINE_OUT)
+        legs = 1e-3 * res.joints[:, 2:]
+        for k in range(res.samples.t.size):
+            core_api.powerhead_machine_guard_step(
+                tables["p"], tables["g"], tables["mc"], st, ms, float(res.samples.t[k]),
+                *legs[k], res.samples.world[k], 1, out,
+            )  # fmt: skip
+            if out[OUT_STOP] == 1.0:
+                return k
+        return None
+
+    fast = check_nc_file(NC / "tilt_paper_accepts.ngc")
+    assert fast.guard_stop is not None and fast.first_violation is not None
+    assert fast.guard_stop["line"] == fast.first_violation["line"] == 6
+    assert fast.guard_stop["t"] < fast.first_violation["t"]  # it stops before the limit
+    k = first_guard_stop(fast)
+    assert k is not None and fast.samples.t[k] == fast.guard_stop["t"]
+    # The same line, but slowly near the limit (F30: 0.5°/s of A and B): up to within a tenth
+    # of a degree of it, inside, and nothing stops it.
+    a, b = -21.654, -44.329  # line 6's end
+    near = tmp_path / "near.ngc"
+    near.write_text(
+        "G21 G90 G94 G61\nG0 X0 Y0 Z218.612 A0 B0\n"
+        f"G1 A{0.80 * a:.4f} B{0.80 * b:.4f} F600\nG1 A{0.827 * a:.4f} B{0.827 * b:.4f} F30\nM2\n"
+    )
+    slow = check_nc_file(near)
+    assert slow.first_violation is None and slow.guard_stop is None and verdict_of(slow) == "inside"
+    assert 0 < slow.worst["theta3_min"]["margin"] < math.radians(0.1)
+    assert first_guard_stop(slow) is None

@@ -324,6 +324,15 @@ int kinematicsHome(EmcPose *world, double *joint,
 '''
 
 
+def machine_stop_model(axes: AxisLimits) -> StopModel:
+    """The stop model of the exported machine's guard: its axes' accelerations, and
+    LATENCY_PERIODS servo periods from a sample to the planner braking."""
+    return StopModel(
+        axis_accel=tuple(float(a) for a in axes.acceleration),  # type: ignore[arg-type]
+        latency=LATENCY_PERIODS * SERVO_PERIOD_NS * 1e-9,
+    )
+
+
 def _home_joints(head: Head | AsBuiltHead, machine: Machine, box: OperatingBox) -> np.ndarray:
     """Joints (mm) of the world origin X = Y = Z = A = B = 0, where the machine homes: it must
     be reachable, inside the protected set and within every joint's travel."""
@@ -740,14 +749,11 @@ def linuxcnc_files(
         raise InputError("component name", name, "must be a C identifier (letters, digits, _)")
     box, guard = box or OperatingBox(), guard or GuardConfig()
     built = as_built(head)
-    kin: Head | AsBuiltHead = head if built.is_drawing() else built
+    kin: Head | AsBuiltHead = built.head if built.is_drawing() else built
     head = drawing_of(head)
     home = _home_joints(kin, machine, box)
     axes = machine_axis_limits(kin, machine, box)
-    stop = StopModel(
-        axis_accel=tuple(float(a) for a in axes.acceleration),  # type: ignore[arg-type]
-        latency=LATENCY_PERIODS * SERVO_PERIOD_NS * 1e-9,
-    )
+    stop = machine_stop_model(axes)
     core = core_files(kin, box, machine, guard, stop=stop)
     files = {
         "powerhead_core.h": core.header,

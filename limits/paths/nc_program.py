@@ -64,6 +64,87 @@ _LENGTH_ROWS = [k for k, name in enumerate(MARGIN_NAMES) if margin_unit(name) ==
 _ANGLE_ROWS = [k for k, name in enumerate(MARGIN_NAMES) if margin_unit(name) == "rad"]
 #: The verdict on a tool-length change (G43, G49) with the tool axis tilted.
 TOOL_AT_TILT = "tool length changed at a tilt"
+#: The fractions of the braking way at which the guard tests the legs.
+_WAY_FRACTIONS = (0.25, 0.5, 0.75, 1.0)
+
+
+@dataclass(frozen=True)
+class Braking:
+    """The stop rule of the exported machine's guard
+    (:mod:`~powerhead.limits.controller.machine_guard_kernel`), for the check to predict where
+    it stops a program.
+
+    Attributes:
+        axis_accel: the world axes' MAX_ACCELERATION, X, Y, Z in mm/s², A, B in deg/s².
+        latency: s from a sample to the planner braking.
+        brake_fraction: the fraction of an axis's acceleration the planner brakes with.
+        still_speed: leg speed below which a leg is at rest, m/s.
+    """
+
+    axis_accel: tuple[float, float, float, float, float]
+    latency: float
+    brake_fraction: float
+    still_speed: float
+
+
+@dataclass(frozen=True)
+class MachineGuard:
+    """The exported machine's guard, for the check to predict where it stops a program.
+
+    Attributes:
+        exact: the head's exact check (a head as built's own: on the readings), the guard's.
+        braking: its stop rule.
+        sound: a check that never accepts a leg triple outside the protected set (the head's
+            certified check), asked first: what it accepts the exact check accepts too, so
+            only the rest goes to the exact check's forward kinematics. None: ask the exact
+            check alone.
+    """
+
+    exact: Check
+    braking: Braking
+    sound: Check | None = None
+
+    def inside(self, legs: FloatArray) -> np.ndarray:
+        """(N,) the guard's decision on legs (N, 3), m."""
+        if self.sound is None:
+            return self.exact.inside(legs)
+        ok = self.sound.inside(legs)
+        rest = np.flatnonzero(~ok)
+        if rest.size:
+            ok[rest] = self.exact.inside(np.ascontiguousarray(legs[rest]))
+        return ok
+
+
+def guard_stops(
+    guard: MachineGuard, t: FloatArray, world: FloatArray, legs: FloatArray, speed: FloatArray,
+    inside: np.ndarray,
+) -> np.ndarray:  # fmt: skip
+    """(N,) where the machine's guard stops: an inside sample whose legs ``legs`` (N, 3; m)
+    move (``speed``, m/s, faster than at rest) and, moved on by speed·(latency + T/2)·f for
+    f = 1/4 … 1, leave the protected set by ``guard``'s decision (the head's exact check), with
+    T = max_j |ẋ_j| / (κ·A_j) the planner's time to stop the world axes ``world`` (N, 5) moving
+    at their backward differences over ``t`` (s): the guard's own rule, at the samples."""
+    n = t.size
+    stops = np.zeros(n, dtype=bool)
+    if n < 2:
+        return stops
+    dt = np.diff(t)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rate = np.abs(np.diff(world, axis=0)) / dt[:, None]
+    accel = guard.braking.brake_fraction * np.asarray(guard.braking.axis_accel, dtype=float)
+    stop_time = np.concatenate([[0.0], np.where(dt > 0, (rate / accel).max(axis=1), 0.0)])
+    moving = inside & (np.abs(speed) > guard.braking.still_speed).any(axis=1)
+    moving[0] = False
+    idx = np.flatnonzero(moving & np.isfinite(stop_time))
+    if idx.size == 0:
+        return stops
+    reach = guard.braking.latency + 0.5 * stop_time[idx]
+    way = np.concatenate([legs[idx] + speed[idx] * (f * reach)[:, None] for f in _WAY_FRACTIONS])
+    ok = guard.inside(np.ascontiguousarray(way)).reshape(len(_WAY_FRACTIONS), idx.size)
+    stops[idx[~ok.all(axis=0)]] = True
+    return stops
+
+
 #: Smallest step accepted (mm and deg) and most samples in one program.
 MIN_STEP_MM = 1e-3
 MIN_STEP_DEG = 1e-3
@@ -378,6 +459,10 @@ class ProgramResult:
         duration: the program's time, s.
         checks: what the leg-length checks said, by name: accepted, rejected, false accepts.
         unmodelled: canonical calls not modelled, with their first line.
+        guard_stop: where the exported machine's guard stops the program first (line, t,
+            world), up to its first sample outside: inside, but moving so fast toward a limit
+            that the legs would leave within their braking way; None when it does not, or
+            when the check was not given the guard.
     """
 
     samples: Samples
@@ -395,6 +480,7 @@ class ProgramResult:
     unmodelled: dict[str, int] = field(default_factory=dict)
     length_margin: FloatArray = field(default_factory=lambda: np.empty(0))
     angle_margin: FloatArray = field(default_factory=lambda: np.empty(0))
+    guard_stop: dict[str, Any] | None = None
 
 
 def check_program(
@@ -405,10 +491,13 @@ def check_program(
     step_deg: float = 0.5,
     checks: dict[str, Check] | None = None,
     limits: AxisLimits | None = None,
+    guard: MachineGuard | None = None,
 ) -> ProgramResult:
     """Check every sample of ``program`` (see the module docstring), timed with the world
     axes' ``limits`` (default: the exported machine's, :func:`machine_axis_limits`). A head as
-    built is checked by its own kinematics and margins (the legs: its readings)."""
+    built is checked by its own kinematics and margins (the legs: its readings). With
+    ``guard`` (the head's exact check and the machine guard's stop rule), where the exported
+    machine's guard stops the program first (``guard_stop``, :func:`guard_stops`)."""
     smp = sample_program(program, limits or machine_axis_limits(head, machine), step_mm, step_deg)
     n = smp.t.size
     joints = np.empty((n, 5))
@@ -493,6 +582,7 @@ def check_program(
         inside[refused] = False
         binding = binding.astype(f"<U{max(len(TOOL_AT_TILT), binding.dtype.itemsize // 4)}")
         binding[refused] = TOOL_AT_TILT
+
     worst = {
         name: {
             "margin": float(col_min[c]),
@@ -519,6 +609,19 @@ def check_program(
             if reachable[k] and binding[k] != TOOL_AT_TILT
             else None,
         }
+    stop = None
+    if guard is not None:
+        # Where the machine's guard stops the program first, up to the first sample outside.
+        upto = n if first is None else int(bad[0]) + 1
+        stopped = guard_stops(guard, smp.t[:upto], smp.world[:upto], q[:upto], v[:upto],
+                              inside[:upto])  # fmt: skip
+        if stopped.any():
+            k = int(np.flatnonzero(stopped)[0])
+            stop = {
+                "line": int(smp.line[k]),
+                "t": float(smp.t[k]),
+                "world": dict(zip(("X", "Y", "Z", "A", "B"), smp.world[k].tolist(), strict=True)),
+            }
     check_counts: dict[str, dict[str, int]] = {}
     for name, check in (checks or {}).items():
         accepted = check.inside(np.ascontiguousarray(q))
@@ -544,4 +647,5 @@ def check_program(
         dict(program.unmodelled),
         length_margin,
         angle_margin,
+        stop,
     )

@@ -6,12 +6,19 @@ import threading
 from collections.abc import Sequence
 from pathlib import Path
 
+import numpy as np
+
 from powerhead.app.external.rs274 import interpret
 from powerhead.limits.checks.as_built_check import AsBuiltExactCheck
 from powerhead.limits.checks.check import Check
 from powerhead.limits.paths.axis_limits import AxisLimits
 from powerhead.limits.paths.canonical import CanonicalCalls, program_from_calls
-from powerhead.limits.paths.nc_program import ProgramResult, check_program
+from powerhead.limits.paths.nc_program import (
+    Braking,
+    MachineGuard,
+    ProgramResult,
+    check_program,
+)
 from powerhead.limits.stores.axis_store import axis_limits_for
 from powerhead.robot.as_built import AsBuiltHead, built_only, drawing_of
 from powerhead.robot.head import Head
@@ -72,7 +79,26 @@ def check_nc_file(
     finally:
         if warm is not None:  # never left compiling while this process ends
             warm.join()
-    return check_program(head, machine, moves, step_mm, step_deg, checks, limits)
+    return check_program(
+        head, machine, moves, step_mm, step_deg, checks, limits, guard=machine_guard(head, limits)
+    )
+
+
+def machine_guard(head: Head | AsBuiltHead, limits: AxisLimits) -> MachineGuard:
+    """The exported machine's guard, for the program check to predict where it stops: the
+    head's exact check (a head as built's own), the guard's stop rule, and the drawing's
+    certified check first where one is stored (shipped or cached; none is derived for this)."""
+    from powerhead.limits.checks.exact_check import ExactCheck
+    from powerhead.limits.controller.linuxcnc import machine_stop_model
+    from powerhead.limits.stores.check_store import stored_certified_check
+
+    stop = machine_stop_model(limits)
+    braking = Braking(stop.axis_accel, stop.latency, stop.brake_fraction, stop.still_speed)
+    built = built_only(head)
+    if built is not None:
+        return MachineGuard(AsBuiltExactCheck(built), braking)
+    drawing = drawing_of(head)
+    return MachineGuard(ExactCheck(drawing), braking, stored_certified_check(drawing))
 
 
 #: Programs of at least this many bytes (about 2 000 lines) start the compiled kernels while
@@ -103,7 +129,9 @@ def _warm_up(head: Head | AsBuiltHead, machine: Machine, limits: AxisLimits) -> 
     def run() -> None:
         try:
             switch_on()
-            check_program(head, machine, program_from_calls(calls), limits=limits)
+            guard = machine_guard(head, limits)
+            check_program(head, machine, program_from_calls(calls), limits=limits, guard=guard)
+            guard.inside(np.full((1, 3), 0.7))  # the guard's kernels too
         except Exception:  # only a head start: the real check reports its errors
             pass
 

@@ -157,10 +157,13 @@ def _start_joints(
 
 
 def verdict_of(result: Any) -> str:
-    """ "leaves" when a sample is outside, "not judged" when the program has motion powerhead
-    does not model (and no sample before it leaves), else "inside"."""
+    """ "leaves" when a sample is outside, "stopped" when none is but the machine's guard
+    stops the program, "not judged" when the program has motion powerhead does not model
+    (and no sample before it leaves), else "inside"."""
     if result.first_violation is not None:
         return "leaves"
+    if result.guard_stop is not None:
+        return "stopped"
     return "not judged" if result.unmodelled else "inside"
 
 
@@ -170,10 +173,11 @@ def summary_of(result: Any, program: Path) -> dict[str, Any]:
     return {
         "program": str(program),
         "verdict": verdict_of(result),
-        "inside": first is None and not result.unmodelled,
+        "inside": first is None and result.guard_stop is None and not result.unmodelled,
         "samples": int(result.samples.t.size),
         "duration_s": result.duration,
         "first_violation": first,
+        "guard_stop": result.guard_stop,
         "worst": result.worst,
         "per_line": {str(k): v for k, v in result.per_line.as_dict().items()},
         "checks": result.checks,
@@ -233,7 +237,7 @@ def run(args: argparse.Namespace) -> int:
         if out is not None:
             _write_files(out, head, machine, result, summary, helpers)
     _print_outcome(args, result, summary)
-    return {"inside": 0, "leaves": 1, "not judged": 3}[verdict_of(result)]
+    return {"inside": 0, "leaves": 1, "stopped": 1, "not judged": 3}[verdict_of(result)]
 
 
 def _checked(
@@ -269,7 +273,8 @@ def _print_outcome(args: argparse.Namespace, result: Any, summary: dict[str, Any
         print_json(summary)
     else:
         first = result.first_violation
-        if first is None:
+        stop = result.guard_stop
+        if first is None and stop is None:
             worst = min(result.worst.items(), key=lambda kv: kv[1]["margin"])
             label = "every modelled sample inside" if result.unmodelled else "inside"
             print(
@@ -277,7 +282,7 @@ def _print_outcome(args: argparse.Namespace, result: Any, summary: dict[str, Any
                 f"margin {worst[0]} = {format_margin(worst[1]['margin'], unit_of(worst[0]))} on line "
                 f"{worst[1]['line']}"
             )
-        else:
+        elif first is not None:
             where = ", ".join(f"{k} {v:.4g}" for k, v in first["world"].items())
             how = (
                 first["constraint"]
@@ -288,6 +293,19 @@ def _print_outcome(args: argparse.Namespace, result: Any, summary: dict[str, Any
             )
             print(
                 f"LEAVES the workspace on line {first['line']} at t = {first['t']:.3f} s ({where}): {how}"
+            )
+        if stop is not None:
+            where = ", ".join(f"{k} {v:.4g}" for k, v in stop["world"].items())
+            who = (
+                "STOPPED by the machine's guard"
+                if first is None
+                else "  the machine's guard stops it first"
+            )
+            print(
+                f"{who} on line {stop['line']} at t = {stop['t']:.3f} s ({where}): every sample "
+                f"{'is ' if first is None else 'up to there is '}inside, but the head moves so fast "
+                "toward a limit that the legs would leave within their braking way; slow the feed "
+                "near it"
             )
         for name, c in result.checks.items():
             print(
