@@ -16,13 +16,14 @@ from powerhead.kinematics.machine_kinematics import machine_inverse
 from powerhead.limits.checks.box import OperatingBox
 from powerhead.limits.controller import core_api
 from powerhead.limits.controller.core_files import _tables, core_files
-from powerhead.limits.controller.linuxcnc import LATENCY_PERIODS, SERVO_PERIOD_NS
 from powerhead.limits.controller.machine_guard_kernel import (
+    LATENCY_PERIODS,
     N_MACHINE_OUT,
     N_MACHINE_STATE,
     OUT_ABORT,
     OUT_DIST,
     OUT_STOP,
+    SERVO_PERIOD_NS,
     StopModel,
 )
 from powerhead.limits.guard.guard_kernel import (

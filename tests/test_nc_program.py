@@ -791,17 +791,19 @@ def test_the_guard_stop_nc_predicts_is_the_machine_guard_s_own_rule(tmp_path: Pa
     from powerhead.limits.checks.box import OperatingBox
     from powerhead.limits.controller import core_api
     from powerhead.limits.controller.core_files import _tables
-    from powerhead.limits.controller.linuxcnc import machine_stop_model
     from powerhead.limits.controller.machine_guard_kernel import (
         N_MACHINE_OUT,
         N_MACHINE_STATE,
         OUT_STOP,
+        machine_stop_model,
     )
     from powerhead.limits.guard.guard_kernel import N_GUARD_STATE
     from powerhead.limits.guard.limit_guard import GuardConfig
 
     limits = machine_axis_limits(HEAD, MACHINE)
-    tables = _tables(HEAD, OperatingBox(), MACHINE, GuardConfig(), 0.0, machine_stop_model(limits))
+    tables = _tables(
+        HEAD, OperatingBox(), MACHINE, GuardConfig(), 0.0, machine_stop_model(limits.acceleration)
+    )
 
     def first_guard_stop(res: Any) -> int | None:
         st, ms, out = np.zeros(N_GUARD_STATE), np.zeros(N_MACHINE_STATE), np.zeros(N_MACHINE_OUT)

@@ -18,15 +18,18 @@ import math
 
 import numpy as np
 
-from powerhead.kernels import kernel, table_predicate
-from powerhead.kinematics.fk_kernel import N_FK
+from powerhead.kernels import kernel, prange, table_predicate
+from powerhead.kinematics.fk_kernel import N_FK, N_WORK
 from powerhead.limits.checks.as_built_kernel import (
     AB_E,
     N_AB_STATE,
     S_P,
     S_W,
     ab_exact_eval,
+    as_built_params,
 )
+from powerhead.limits.checks.box import OperatingBox
+from powerhead.limits.checks.certified_kernel import certified_decide
 from powerhead.limits.checks.exact_kernel import (
     N_MARGINS,
     N_OUT,
@@ -37,10 +40,25 @@ from powerhead.limits.checks.exact_kernel import (
     exact_directions,
     exact_eval,
     exact_eval_from,
+    kernel_params,
 )
+from powerhead.robot.as_built import AsBuiltHead, built_only, drawing_of
+from powerhead.robot.head import Head
+from powerhead.types import FloatArray
 
 #: Forward-difference step of the as-built margins' gradients in the readings, m.
 AB_GRADIENT_STEP = 1e-7
+
+
+def head_params(head: Head | AsBuiltHead, box: OperatingBox) -> FloatArray:
+    """The check's parameter vector p of a drawing or of a head as built (its legs are then
+    the encoders' readings)."""
+    from powerhead.limits.checks.exact_check import WORKING_MODE_THETA_MAX
+
+    asb = built_only(head)
+    if asb is None:
+        return kernel_params(drawing_of(head), box, float(WORKING_MODE_THETA_MAX))
+    return as_built_params(asb, box, float(WORKING_MODE_THETA_MAX))
 
 
 @kernel(cache=True, inline="always", error_model="numpy")
@@ -139,3 +157,22 @@ def head_directions(p, q1, q2, q3, margins, h, wk, m):  # type: ignore[no-untype
             m[N_OUT + N_MARGINS + j] = (m[N_OUT + N_MARGINS + j] - m0) / eps
             m[j] = (m[j] - m0) / eps
     return direction_bits(margins, m, h)
+
+
+# -- the batch form (numba only, not part of the controller core) ------------------------------
+
+
+@kernel(cache=True, parallel=True, error_model="numpy")
+def head_decide_batch(p, ct, q, inside):  # type: ignore[no-untyped-def]
+    """Decisions (N,) of legs (N, 3), m, by :func:`head_decide`, in parallel; with a certified
+    table ``ct`` (length > 0), what the certified check accepts is inside without the forward
+    kinematics (it never accepts a leg triple outside the protected set)."""
+    for k in prange(q.shape[0]):
+        wk = np.empty(N_WORK)
+        x = np.empty(N_FK)
+        ok = 0
+        if ct.shape[0] > 0:
+            ok = certified_decide(ct, q[k, 0], q[k, 1], q[k, 2])
+        if ok == 0:
+            ok = head_decide(p, q[k, 0], q[k, 1], q[k, 2], wk, x)
+        inside[k] = ok == 1

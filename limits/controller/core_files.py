@@ -19,6 +19,7 @@ from powerhead.limits.checks.box import OperatingBox
 from powerhead.limits.checks.certified_check import CertifiedCheck
 from powerhead.limits.checks.exact_check import WORKING_MODE_THETA_MAX
 from powerhead.limits.checks.exact_kernel import kernel_params
+from powerhead.limits.checks.head_kernel import head_params
 from powerhead.limits.checks.paper_check import PaperCheck
 from powerhead.limits.controller import core_api
 from powerhead.limits.controller.core import (
@@ -50,7 +51,6 @@ from powerhead.limits.paths.machine_kernel import machine_vector
 from powerhead.robot.as_built import AsBuiltHead, built_only, drawing_of, reading_stroke
 from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine
-from powerhead.types import FloatArray
 
 ROOTS = (
     core_api.powerhead_inverse,
@@ -74,15 +74,6 @@ class CoreFiles:
     source: str
 
 
-def head_vector(head: Head | AsBuiltHead, box: OperatingBox) -> FloatArray:
-    """The check's parameter vector p of a drawing or of a head as built (its legs are then
-    the encoders' readings)."""
-    asb = built_only(head)
-    if asb is None:
-        return kernel_params(drawing_of(head), box, float(WORKING_MODE_THETA_MAX))
-    return as_built_params(asb, box, float(WORKING_MODE_THETA_MAX))
-
-
 def _tables(
     head: Head | AsBuiltHead,
     box: OperatingBox,
@@ -94,7 +85,7 @@ def _tables(
     q_lo, q_hi = reading_stroke(head)
     stop_kw = {} if stop is None else dataclasses.asdict(stop)
     return {
-        "p": head_vector(head, box),
+        "p": head_params(head, box),
         "mc": machine_vector(machine.z_zero, tool_length, **stop_kw),
         "g": guard_vector(
             guard.warn_band,

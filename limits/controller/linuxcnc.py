@@ -33,7 +33,12 @@ from powerhead.limits.checks.exact_check import EXACT_NAMES, ExactCheck
 from powerhead.limits.checks.exact_kernel import N_MARGINS
 from powerhead.limits.controller.core import label
 from powerhead.limits.controller.core_files import core_files
-from powerhead.limits.controller.machine_guard_kernel import N_MACHINE_STATE, StopModel
+from powerhead.limits.controller.machine_guard_kernel import (
+    N_MACHINE_STATE,
+    SERVO_PERIOD_NS,
+    StopModel,
+    machine_stop_model,
+)
 from powerhead.limits.controller.tool_table import TOOL_TABLE
 from powerhead.limits.guard.guard_kernel import N_GUARD_STATE
 from powerhead.limits.guard.limit_guard import GuardConfig
@@ -47,11 +52,6 @@ COMPONENT = "powerhead_kins"
 #: :func:`~powerhead.limits.checks.check.margin_unit`: the stroke, δ, z_tool and the box's z.
 LENGTH_ROWS = tuple(k for k, name in enumerate(EXACT_NAMES) if margin_unit(name) == "m")
 _LENGTH_ROWS = ", ".join("1" if j in LENGTH_ROWS else "0" for j in range(N_MARGINS))
-#: The servo period of the example configuration, ns (1 kHz).
-SERVO_PERIOD_NS = 1_000_000
-#: Servo periods from a sample of the legs to the planner braking: the feedback's lag, the
-#: feed-inhibit read in the next period, the planner's period, and one to spare.
-LATENCY_PERIODS = 4
 #: The display program of powerhead_headless.ini.
 _DISPLAY_SOURCE = (Path(__file__).parent / "linuxcnc_display.py").read_text(encoding="utf-8")
 AXES = ("X", "Y", "Z", "A", "B")
@@ -322,15 +322,6 @@ int kinematicsHome(EmcPose *world, double *joint,
     return kinematicsInverse(world, joint, iflags, fflags);
 }}
 '''
-
-
-def machine_stop_model(axes: AxisLimits) -> StopModel:
-    """The stop model of the exported machine's guard: its axes' accelerations, and
-    LATENCY_PERIODS servo periods from a sample to the planner braking."""
-    return StopModel(
-        axis_accel=tuple(float(a) for a in axes.acceleration),  # type: ignore[arg-type]
-        latency=LATENCY_PERIODS * SERVO_PERIOD_NS * 1e-9,
-    )
 
 
 def _home_joints(head: Head | AsBuiltHead, machine: Machine, box: OperatingBox) -> np.ndarray:
@@ -753,7 +744,7 @@ def linuxcnc_files(
     head = drawing_of(head)
     home = _home_joints(kin, machine, box)
     axes = machine_axis_limits(kin, machine, box)
-    stop = machine_stop_model(axes)
+    stop = machine_stop_model(axes.acceleration)
     core = core_files(kin, box, machine, guard, stop=stop)
     files = {
         "powerhead_core.h": core.header,

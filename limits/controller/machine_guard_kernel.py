@@ -39,6 +39,7 @@ The settings are the machine vector ``mc`` of
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -106,6 +107,23 @@ class StopModel:
     brake_fraction: float = 0.45
     still_speed: float = 1e-5
     hold_time: float = 0.25
+
+
+#: The servo period of the exported machine, ns (1 kHz).
+SERVO_PERIOD_NS = 1_000_000
+#: Servo periods from a sample of the legs to the planner braking: the feedback's lag, the
+#: feed-inhibit read in the next period, the planner's period, and one to spare.
+LATENCY_PERIODS = 4
+
+
+def machine_stop_model(axis_accel: Iterable[float]) -> StopModel:
+    """The stop model of the exported machine's guard: its axes' MAX_ACCELERATION (X, Y, Z
+    mm/s², A, B deg/s²), and LATENCY_PERIODS servo periods from a sample to the planner
+    braking."""
+    return StopModel(
+        axis_accel=tuple(float(a) for a in axis_accel),  # type: ignore[arg-type]
+        latency=LATENCY_PERIODS * SERVO_PERIOD_NS * 1e-9,
+    )
 
 
 @kernel(cache=True, error_model="numpy")

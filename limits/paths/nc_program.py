@@ -66,6 +66,8 @@ _ANGLE_ROWS = [k for k, name in enumerate(MARGIN_NAMES) if margin_unit(name) == 
 TOOL_AT_TILT = "tool length changed at a tilt"
 #: The fractions of the braking way at which the guard tests the legs.
 _WAY_FRACTIONS = (0.25, 0.5, 0.75, 1.0)
+#: Up to this many of the guard's leg triples are judged by numpy while numba is off.
+PYTHON_WAY_POINTS = 4 * 8192  # four per sample, up to PYTHON_SAMPLES
 
 
 @dataclass(frozen=True)
@@ -92,27 +94,33 @@ class MachineGuard:
     """The exported machine's guard, for the check to predict where it stops a program.
 
     Attributes:
-        exact: the head's exact check (a head as built's own: on the readings), the guard's.
+        p: the head's exact-check vector (the drawing's, or a head as built's: on the legs'
+            readings; :func:`~powerhead.limits.checks.head_kernel.head_decide`), the guard's.
         braking: its stop rule.
-        sound: a check that never accepts a leg triple outside the protected set (the head's
-            certified check), asked first: what it accepts the exact check accepts too, so
-            only the rest goes to the exact check's forward kinematics. None: ask the exact
-            check alone.
+        reference: the same exact check's numpy form (its ``margins``), which decides as the
+            kernel does: it judges a few leg triples while numba is off (numba's start-up
+            would cost more than the kernel saves).
+        ct: the head's certified table, asked first (it never accepts a leg triple outside the
+            protected set, so what it accepts needs no forward kinematics); empty: none.
     """
 
-    exact: Check
+    p: FloatArray
     braking: Braking
-    sound: Check | None = None
+    reference: Any
+    ct: FloatArray = field(default_factory=lambda: np.empty(0))
 
     def inside(self, legs: FloatArray) -> np.ndarray:
-        """(N,) the guard's decision on legs (N, 3), m."""
-        if self.sound is None:
-            return self.exact.inside(legs)
-        ok = self.sound.inside(legs)
-        rest = np.flatnonzero(~ok)
-        if rest.size:
-            ok[rest] = self.exact.inside(np.ascontiguousarray(legs[rest]))
-        return ok
+        """(N,) the guard's decision on legs (N, 3), m: by numpy for a few while numba is off,
+        else compiled, on both cores."""
+        from powerhead.kernels import is_on
+        from powerhead.limits.checks.head_kernel import head_decide_batch
+
+        legs = np.ascontiguousarray(legs, dtype=float)
+        if not is_on() and legs.shape[0] <= PYTHON_WAY_POINTS:
+            return np.asarray(self.reference.margins(legs).inside, dtype=bool)
+        out = np.empty(legs.shape[0], dtype=np.bool_)
+        head_decide_batch(self.p, self.ct, legs, out)
+        return out
 
 
 def guard_stops(

@@ -80,25 +80,46 @@ def check_nc_file(
         if warm is not None:  # never left compiling while this process ends
             warm.join()
     return check_program(
-        head, machine, moves, step_mm, step_deg, checks, limits, guard=machine_guard(head, limits)
+        head,
+        machine,
+        moves,
+        step_mm,
+        step_deg,
+        checks,
+        limits,
+        guard=machine_guard(head, limits, certified=warm is not None),
     )
 
 
-def machine_guard(head: Head | AsBuiltHead, limits: AxisLimits) -> MachineGuard:
+def machine_guard(
+    head: Head | AsBuiltHead, limits: AxisLimits, certified: bool = False
+) -> MachineGuard:
     """The exported machine's guard, for the program check to predict where it stops: the
-    head's exact check (a head as built's own), the guard's stop rule, and the drawing's
-    certified check first where one is stored (shipped or cached; none is derived for this)."""
+    head's exact check (a head as built's own), the guard's stop rule, and with ``certified``
+    the drawing's certified check first where one is stored (shipped or cached; none is
+    derived for this; loading one verifies it on compiled kernels, which a long program
+    starts anyway)."""
+    from powerhead.limits.checks.box import OperatingBox
     from powerhead.limits.checks.exact_check import ExactCheck
-    from powerhead.limits.controller.linuxcnc import machine_stop_model
-    from powerhead.limits.stores.check_store import stored_certified_check
+    from powerhead.limits.checks.head_kernel import head_params
+    from powerhead.limits.controller.machine_guard_kernel import machine_stop_model
 
-    stop = machine_stop_model(limits)
+    stop = machine_stop_model(limits.acceleration)
     braking = Braking(stop.axis_accel, stop.latency, stop.brake_fraction, stop.still_speed)
+    p = head_params(head, OperatingBox())
     built = built_only(head)
     if built is not None:
-        return MachineGuard(AsBuiltExactCheck(built), braking)
+        return MachineGuard(p, braking, AsBuiltExactCheck(built))
     drawing = drawing_of(head)
-    return MachineGuard(ExactCheck(drawing), braking, stored_certified_check(drawing))
+    reference = ExactCheck(drawing)
+    stored = None
+    if certified:
+        from powerhead.limits.stores.check_store import stored_certified_check
+
+        stored = stored_certified_check(drawing)
+    if stored is None:
+        return MachineGuard(p, braking, reference)
+    return MachineGuard(p, braking, reference, stored.ct)
 
 
 #: Programs of at least this many bytes (about 2 000 lines) start the compiled kernels while
@@ -129,7 +150,7 @@ def _warm_up(head: Head | AsBuiltHead, machine: Machine, limits: AxisLimits) -> 
     def run() -> None:
         try:
             switch_on()
-            guard = machine_guard(head, limits)
+            guard = machine_guard(head, limits, certified=True)
             check_program(head, machine, program_from_calls(calls), limits=limits, guard=guard)
             guard.inside(np.full((1, 3), 0.7))  # the guard's kernels too
         except Exception:  # only a head start: the real check reports its errors
