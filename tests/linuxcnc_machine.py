@@ -33,7 +33,7 @@ MODULES = Path("/usr/lib/linuxcnc/modules")
 
 def component_name(tag: str) -> str:
     """The component's name for the run ``tag``: unique to this process and run."""
-    return f"powerhead_kins_t{os.getpid()}{tag}"
+    return f"phk_t{os.getpid()}{tag}"
 
 
 def unavailable() -> str | None:

@@ -206,3 +206,23 @@ def test_loads_in_a_userspace_hal_session(tmp_path: Path) -> None:
     finally:
         installed.unlink(missing_ok=True)
         shutil.rmtree(fifo, ignore_errors=True)
+
+
+def test_a_component_name_whose_pins_hal_refuses_is_refused() -> None:
+    """HAL takes names of at most HAL_NAME_LEN characters (hal.h): a component name that makes
+    a longer pin would build and then load nothing, so it is refused, saying how long a name
+    may be; the longest allowed one makes pins of exactly that length."""
+    import re
+
+    from powerhead.exceptions import InputError
+    from powerhead.limits.controller.linuxcnc import HAL_NAME_LEN
+
+    header = Path("/usr/include/linuxcnc/hal.h")
+    if header.is_file():
+        found = re.search(r"#define HAL_NAME_LEN\s+(\d+)", header.read_text(errors="replace"))
+        assert found and int(found.group(1)) == HAL_NAME_LEN
+    with pytest.raises(InputError, match=r"use at most 28 characters"):
+        linuxcnc_files(Head(), Machine(), name="k" * 29)
+    files = linuxcnc_files(Head(), Machine(), name="k" * 28).files["k" * 28 + ".comp"]
+    pins = re.findall(r"^pin (?:in|out|io) \w+ (\w+)", files, flags=re.M)
+    assert max(len(f"{'k' * 28}.0.{p}") for p in pins) == HAL_NAME_LEN

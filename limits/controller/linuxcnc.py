@@ -18,6 +18,7 @@ length along the tool axis.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -48,6 +49,8 @@ from powerhead.robot.head import Head
 from powerhead.robot.machine import Machine
 
 COMPONENT = "powerhead_kins"
+#: The longest name HAL takes for a pin or a function (HAL_NAME_LEN of hal.h, LinuxCNC 2.9).
+HAL_NAME_LEN = 47
 #: The exact check's margins in metres (the others are in radians), by the one unit rule of
 #: :func:`~powerhead.limits.checks.check.margin_unit`: the stroke, δ, z_tool and the box's z.
 LENGTH_ROWS = tuple(k for k, name in enumerate(EXACT_NAMES) if margin_unit(name) == "m")
@@ -322,6 +325,22 @@ int kinematicsHome(EmcPose *world, double *joint,
     return kinematicsInverse(world, joint, iflags, fflags);
 }}
 '''
+
+
+def _require_hal_names(name: str) -> None:
+    """InputError unless every HAL name the component makes (``<name>.0.<pin>``, ``_`` as
+    ``-``) fits HAL's :data:`HAL_NAME_LEN`: HAL refuses a longer one, and the machine would not
+    load."""
+    pins = re.findall(r"^pin (?:in|out|io) \w+ (\w+)", _comp(Head(), name), flags=re.M)
+    longest = max(pins, key=len).replace("_", "-")
+    most = HAL_NAME_LEN - len(f".0.{longest}")
+    if len(name) > most:
+        raise InputError(
+            "component name",
+            name,
+            f"is {len(name)} characters: its HAL pin {name.replace('_', '-')}.0.{longest} would "
+            f"pass HAL's {HAL_NAME_LEN}; use at most {most} characters",
+        )
 
 
 def _home_joints(head: Head | AsBuiltHead, machine: Machine, box: OperatingBox) -> np.ndarray:
@@ -738,6 +757,7 @@ def linuxcnc_files(
     joints are the encoders' readings."""
     if not name.isidentifier() or not name.isascii():
         raise InputError("component name", name, "must be a C identifier (letters, digits, _)")
+    _require_hal_names(name)
     box, guard = box or OperatingBox(), guard or GuardConfig()
     built = as_built(head)
     kin: Head | AsBuiltHead = built.head if built.is_drawing() else built
