@@ -68,6 +68,8 @@ TOOL_AT_TILT = "tool length changed at a tilt"
 _WAY_FRACTIONS = (0.25, 0.5, 0.75, 1.0)
 #: Up to this many of the guard's leg triples are judged by numpy while numba is off.
 PYTHON_WAY_POINTS = 4 * 8192  # four per sample, up to PYTHON_SAMPLES
+#: No certified table: the guard's prediction asks the exact kernel alone.
+_NO_TABLE = np.empty(0)
 
 
 @dataclass(frozen=True)
@@ -100,14 +102,11 @@ class MachineGuard:
         reference: the same exact check's numpy form (its ``margins``), which decides as the
             kernel does: it judges a few leg triples while numba is off (numba's start-up
             would cost more than the kernel saves).
-        ct: the head's certified table, asked first (it never accepts a leg triple outside the
-            protected set, so what it accepts needs no forward kinematics); empty: none.
     """
 
     p: FloatArray
     braking: Braking
     reference: Any
-    ct: FloatArray = field(default_factory=lambda: np.empty(0))
 
     def inside(self, legs: FloatArray) -> np.ndarray:
         """(N,) the guard's decision on legs (N, 3), m: by numpy for a few while numba is off,
@@ -119,7 +118,7 @@ class MachineGuard:
         if not is_on() and legs.shape[0] <= PYTHON_WAY_POINTS:
             return np.asarray(self.reference.margins(legs).inside, dtype=bool)
         out = np.empty(legs.shape[0], dtype=np.bool_)
-        head_decide_batch(self.p, self.ct, legs, out)
+        head_decide_batch(self.p, _NO_TABLE, legs, out)
         return out
 
 

@@ -195,23 +195,6 @@ def _read(path: Path) -> object:
         return None
 
 
-def stored_certified_check(head: Head, box: OperatingBox | None = None) -> CertifiedCheck | None:
-    """The certified check of ``head`` over ``box`` when one is shipped or cached (and
-    verified), without deriving one; None otherwise (or when it cannot be had)."""
-    box = box or OperatingBox()
-    key = cache_key(head, box)
-    if key in _MEMO:
-        return _MEMO[key]
-    name = shipped_name(head, box)
-    cached = cache_dir() / f"certified_{key}.json"
-    if name is None and not cached.is_file():
-        return None
-    try:
-        return certified_check_for(head, box, progress=lambda _f, _s: None, max_seconds=1e-3)
-    except PowerheadError:
-        return None
-
-
 def certified_check_for(
     head: Head,
     box: OperatingBox | None = None,

@@ -87,18 +87,15 @@ def check_nc_file(
         step_deg,
         checks,
         limits,
-        guard=machine_guard(head, limits, certified=warm is not None),
+        guard=machine_guard(head, limits),
     )
 
 
-def machine_guard(
-    head: Head | AsBuiltHead, limits: AxisLimits, certified: bool = False
-) -> MachineGuard:
+def machine_guard(head: Head | AsBuiltHead, limits: AxisLimits) -> MachineGuard:
     """The exported machine's guard, for the program check to predict where it stops: the
-    head's exact check (a head as built's own), the guard's stop rule, and with ``certified``
-    the drawing's certified check first where one is stored (shipped or cached; none is
-    derived for this; loading one verifies it on compiled kernels, which a long program
-    starts anyway)."""
+    head's exact check (a head as built's own) and the guard's stop rule. The exact kernel
+    alone decides the 3·10⁵ samples of a 10⁵-line program in 0.1 s on both cores; loading a
+    stored certified check to ask first would cost ten times that."""
     from powerhead.limits.checks.box import OperatingBox
     from powerhead.limits.checks.exact_check import ExactCheck
     from powerhead.limits.checks.head_kernel import head_params
@@ -110,16 +107,7 @@ def machine_guard(
     built = built_only(head)
     if built is not None:
         return MachineGuard(p, braking, AsBuiltExactCheck(built))
-    drawing = drawing_of(head)
-    reference = ExactCheck(drawing)
-    stored = None
-    if certified:
-        from powerhead.limits.stores.check_store import stored_certified_check
-
-        stored = stored_certified_check(drawing)
-    if stored is None:
-        return MachineGuard(p, braking, reference)
-    return MachineGuard(p, braking, reference, stored.ct)
+    return MachineGuard(p, braking, ExactCheck(drawing_of(head)))
 
 
 #: Programs of at least this many bytes (about 2 000 lines) start the compiled kernels while
@@ -150,7 +138,7 @@ def _warm_up(head: Head | AsBuiltHead, machine: Machine, limits: AxisLimits) -> 
     def run() -> None:
         try:
             switch_on()
-            guard = machine_guard(head, limits, certified=True)
+            guard = machine_guard(head, limits)
             check_program(head, machine, program_from_calls(calls), limits=limits, guard=guard)
             guard.inside(np.full((1, 3), 0.7))  # the guard's kernels too
         except Exception:  # only a head start: the real check reports its errors
