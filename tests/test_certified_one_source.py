@@ -20,7 +20,7 @@ from powerhead.limits.checks.certified_check import CertifiedCheck
 from powerhead.limits.checks.exact_kernel import kernel_params
 from powerhead.limits.controller.core_files import certified_check_c
 from powerhead.limits.stores.check_store import certified_check_for
-from powerhead.robot.head import Head
+from powerhead.robot.head import Head, Limits
 
 N = 1_000_000
 
@@ -153,3 +153,69 @@ def test_the_head_is_d3_symmetric_as_the_proof_assumes() -> None:
     gamma3 = 3.0 * np.arctan2((d[:, 1] - d[:, 2]) / np.sqrt(2.0), np.sqrt(1.5) * d[:, 0])
     c = 3.0 * np.sqrt(6.0) * d[:, 0] * d[:, 1] * d[:, 2] / rho**3
     assert np.abs(c - np.cos(gamma3)).max() <= 1e-10
+
+
+@pytest.mark.parametrize(
+    "head",
+    [
+        Head(),
+        Head(a=0.22, b=0.28, e=0.56, l=0.12),
+        Head(a=0.27, b=0.26, e=0.50, limits=Limits(delta_min=0.19)),
+    ],
+    ids=["paper", "a<b long spindle", "large delta_min"],
+)
+def test_a_cell_the_proof_calls_feasible_is_feasible_throughout(head: Head) -> None:
+    """Cells of every size from 10 µm to 10 mm (and 0.001° to 1°) around poses near the
+    limits, δ's among them: where the cell test says feasible (code 1), every margin the proof
+    bounds (all but the stroke, which the check tests itself) is ≥ 0 at the cell's corners and
+    at random poses inside it, by the exact check's own margins; and the closest-point bound of
+    δ settles cells the endpoint bound alone cannot (so this test covers it)."""
+    from powerhead.limits.checks.exact_check import ExactCheck
+
+    rng = np.random.default_rng(12)
+    box = OperatingBox()
+    exact = ExactCheck(head, box)
+    m = 60_000
+    pool = np.column_stack(
+        [rng.uniform(0.45, 0.85, m), np.radians(rng.uniform(15, 60, m)), rng.uniform(0, 7, m)]
+    )
+    pool_values = np.asarray(
+        exact.margins(leg_lengths(head, pool[:, 0], pool[:, 1], pool[:, 2])).values
+    )
+    # Two thirds of the cells where δ is within 3 mm of its limit (and nothing else is over).
+    near = (pool_values[18:21].min(axis=0) < 3e-3) & (pool_values[6:24].min(axis=0) > 0)
+    n = 6000
+    take = np.concatenate(
+        [rng.choice(np.flatnonzero(near), 4000), rng.choice(m, n - 4000, replace=False)]
+    )
+    centres = pool[take]
+    scale = 10.0 ** rng.uniform(-5, -2, n)
+    h = np.column_stack([scale, scale * rng.uniform(0.5, 3.0, n), scale * rng.uniform(0.5, 3, n)])
+    p, geo = kernel_params(head, box, THETA_DOMAIN), _geometry(head)
+    code = np.empty(n, dtype=np.int64)
+    # Any table will do: only the feasible verdict is judged here.
+    settle_cells(p, geo, certified_check_for(Head()).ct, centres, h, code)
+    feasible = np.flatnonzero(code == 1)
+    assert feasible.size > 200
+    corners = np.array(np.meshgrid(*[[-1.0, 1.0]] * 3, indexing="ij")).reshape(3, -1).T
+    k = 24
+    offsets = np.vstack([corners, rng.uniform(-1, 1, (k - 8, 3))])  # (k, 3)
+    poses = (centres[feasible, None, :] + h[feasible, None, :] * offsets[None]).reshape(-1, 3)
+    q = leg_lengths(head, poses[:, 0], poses[:, 1], poses[:, 2])
+    values = np.asarray(exact.margins(q).values)[6:24]
+    assert values.min() >= -1e-12, values.min()
+    # Some of these cells are feasible by the closest-point bound of δ alone: their centre's δ
+    # margin is below the endpoint bound max(ε_S, ε_P) + ε_A − h_z (cell_kernel's words).
+    c, hh = centres[feasible], h[feasible]
+    t_sup = np.minimum(c[:, 1] + hh[:, 1], 0.5 * np.pi)
+    sin_t, half = np.sin(t_sup), np.sin(0.5 * t_sup)
+    d_t, d_p = 0.5 * head.a * sin_t, head.a * (1.0 - np.cos(t_sup))
+    eps = [
+        hh[:, 0] + (d_t + lever) * hh[:, 1] + (d_p + lever * sin_t) * hh[:, 2]
+        for lever in (head.l, head.e)
+    ]
+    eps_a = hh[:, 0] + (d_t + head.a) * hh[:, 1] + (d_p + 4.0 * head.a * half) * hh[:, 2]
+    endpoint = np.maximum(*eps) + eps_a - hh[:, 0]
+    q_c = leg_lengths(head, c[:, 0], c[:, 1], c[:, 2])
+    delta_c = np.asarray(exact.margins(q_c).values)[18:21].min(axis=0)
+    assert (delta_c < endpoint).sum() > 200

@@ -22,6 +22,8 @@ from powerhead.kinematics.fk_kernel import (
     N_WORK,
     PG_A,
     PG_B,
+    PG_E,
+    PG_L,
     PG_RX,
     PG_RY,
     WK_LX,
@@ -174,8 +176,83 @@ def _leg_turn(wk, i, hz, move_a):  # type: ignore[no-untyped-def]
     return math.atan(hz * (lh / q) / (q - hz)) + math.asin(move_a / (q - hz))
 
 
+@kernel(cache=True, inline="always", error_model="numpy")
+def _delta_change(p, wk, i, z, u, v, hz, ht, hp, eps_o, sin_t, half):  # type: ignore[no-untyped-def]
+    """How much δ_i (m) may fall over the cell, from the centre's closest points.
+
+    X(μ) = S + μ(P − S) on the spindle and Y(t) = B_i + t(A_i − B_i) on leg i, p = (μ, t) in
+    [0, 1]², D(p) = |X − Y|. Over the cell, X(μ) − Y(t) moves by (1 − t)ΔO' + s_μ·Δw − t·Δ(R a_i)
+    (s_μ = −l + μ(l + e) the point's place on the axis; B_i is fixed), so by at most
+    E(p) = (1 − t)·ε_O + |s_μ|·(h_θ + sin θ⁺·h_ψ) + t·a·(h_θ + 4 sin(θ⁺/2)·h_ψ), which is
+    Lipschitz in p with constant g. D² is a quadratic in p with Hessian 2MᵀM, M = [P − S,
+    −(A_i − B_i)], so at its minimiser p* over the square D² ≥ δ_c² + λ|p − p*|² (λ = MᵀM's
+    smallest eigenvalue; the first-order term is ≥ 0 at a constrained minimum). Hence for every
+    pose of the cell δ ≥ min_p D(p) − E(p) ≥ δ_c·sqrt(1 − g²/λ) − E(p*) when g² < λ. Returns
+    δ_c − that bound, or inf where the bound does not apply (near-parallel segments)."""
+    a = p[PG_A]
+    b = p[PG_B]
+    e = p[PG_E]
+    l_back = p[PG_L]
+    c = math.sqrt(1.0 - u * u - v * v)
+    k = 1.0 / (1.0 + c)
+    ox = a * k * u * v
+    oy = 0.5 * a * k * (u * u - v * v)
+    sx = ox - l_back * v
+    sy = oy + l_back * u
+    sz = z - l_back * c
+    d1x = (ox + e * v) - sx
+    d1y = (oy - e * u) - sy
+    d1z = (z + e * c) - sz
+    bx = b * p[PG_RX + i]
+    by = b * p[PG_RY + i]
+    d2x = wk[WK_LX + i]
+    d2y = wk[WK_LY + i]
+    d2z = wk[WK_LZ + i]
+    rx = sx - bx
+    ry = sy - by
+    rz = sz
+    aa = d1x * d1x + d1y * d1y + d1z * d1z
+    ee = d2x * d2x + d2y * d2y + d2z * d2z
+    f = d2x * rx + d2y * ry + d2z * rz
+    cc = d1x * rx + d1y * ry + d1z * rz
+    bb = d1x * d2x + d1y * d2y + d1z * d2z
+    # |d1 × d2|² = aa·ee − bb², without the cancellation.
+    cx = d1y * d2z - d1z * d2y
+    cy = d1z * d2x - d1x * d2z
+    cz = d1x * d2y - d1y * d2x
+    det = cx * cx + cy * cy + cz * cz
+    tr = aa + ee
+    lam = det / (0.5 * (tr + math.sqrt(max(tr * tr - 4.0 * det, 0.0))))
+    # The minimiser, as seg_dist2 finds it (the same steps).
+    mu = 0.0
+    if aa * ee - bb * bb > 1e-14 * aa * ee:
+        mu = min(max((bb * f - cc * ee) / (aa * ee - bb * bb), 0.0), 1.0)
+    t = (bb * mu + f) / ee
+    if t < 0.0:
+        mu = min(max(-cc / aa, 0.0), 1.0)
+    elif t > 1.0:
+        mu = min(max((bb - cc) / aa, 0.0), 1.0)
+    t = min(max(t, 0.0), 1.0)
+    dx = rx + mu * d1x - t * d2x
+    dy = ry + mu * d1y - t * d2y
+    dz = rz + mu * d1z - t * d2z
+    delta_c = math.sqrt(dx * dx + dy * dy + dz * dz)
+    turn_w = ht + sin_t * hp
+    turn_a = a * (ht + 4.0 * half * hp)
+    s_mu = abs(-l_back + mu * (l_back + e))
+    moved = (1.0 - t) * eps_o + s_mu * turn_w + t * turn_a
+    g_mu = (l_back + e) * turn_w
+    g_t = eps_o + turn_a
+    g2 = g_mu * g_mu + g_t * g_t
+    if not (g2 < 0.25 * lam):
+        return math.inf
+    return delta_c - delta_c * math.sqrt(1.0 - g2 / lam) + moved
+
+
 @kernel(cache=True, error_model="numpy")
-def _feasible(geo, wk, m, hz, ht, move_a, eps_a, eps_s, eps_p, phi_r, sin_t):  # type: ignore[no-untyped-def]
+def _feasible(
+    p, geo, wk, m, z, u, v, hz, ht, hp, move_a, eps_a, eps_s, eps_p, eps_o, phi_r, sin_t, half
+):  # type: ignore[no-untyped-def]
     """Every non-stroke margin m (at the centre) stays >= 0 over the cell."""
     for i in range(3):
         q = wk[WK_Q + i]
@@ -193,9 +270,13 @@ def _feasible(geo, wk, m, hz, ht, move_a, eps_a, eps_s, eps_p, phi_r, sin_t):  #
         if m[15 + i] - ang / math.cos(lat) < ROUND_M:
             return False
         # δ: the z move translates S, P and A_i alike (B_i stays), changing δ by at most h_z;
-        # the rest moves the segments' ends by the non-z parts of ε_S, ε_P and ε_A.
-        if m[18 + i] - (max(eps_s, eps_p) + eps_a - hz) < ROUND_M:
-            return False
+        # the rest moves the segments' ends by the non-z parts of ε_S, ε_P and ε_A; or, from
+        # the closest points, by _delta_change (the smaller of the two bounds holds).
+        fall = max(eps_s, eps_p) + eps_a - hz
+        if m[18 + i] - fall < ROUND_M:
+            fall = min(fall, _delta_change(p, wk, i, z, u, v, hz, ht, hp, eps_o, sin_t, half))
+            if m[18 + i] - fall < ROUND_M:
+                return False
     if m[21] - (hz + geo[G_E] * sin_t * ht) < ROUND_M:
         return False
     if m[22] - hz < ROUND_M or m[23] - hz < ROUND_M or m[24] - ht < ROUND_M:
@@ -341,7 +422,9 @@ def settle_cell(p, geo, ct, z, th, ps, hz, ht, hp, wk, wk2, m, cb, pieces):  # t
                      d_theta_o, d_psi_o):  # fmt: skip
             return 2
     margins_into(p, z, u, v, wk, m)
-    if _feasible(geo, wk, m, hz, ht, move_a, eps_a, eps_s, eps_p, phi_r, sin_t):
+    eps_o = hz + d_theta_o * ht + d_psi_o * hp
+    if _feasible(p, geo, wk, m, z, u, v, hz, ht, hp, move_a, eps_a, eps_s, eps_p, eps_o, phi_r,
+                 sin_t, half):  # fmt: skip
         return 1
     return 0
 

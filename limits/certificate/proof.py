@@ -40,7 +40,15 @@ the cell, so the mean-value theorem makes it a bound of the change):
   φ_w; α_i (a latitude) by φ_w + φ_R; β_i (a longitude) by (φ_w + φ_R)/cos(|α_i| + φ_w + φ_R);
   δ_i (a distance between segments) by h_z (a z move translates S, P and A_i alike and leaves
   B_i: as if B_i alone moved by h_z) plus the θ, ψ displacements of the ends,
-  max(ε_S, ε_P) − h_z + ε_A − h_z; z_tool by h_z + e·sin θ⁺·h_θ.
+  max(ε_S, ε_P) − h_z + ε_A − h_z; or, where that does not settle the cell, from the centre's
+  closest points p* = (μ*, t*) of the spindle X(μ) and the leg Y(t) = B_i + t(A_i − B_i):
+  X − Y moves by (1 − t)ΔO' + s_μ·Δw − t·Δ(R a_i), at most E(p) = (1 − t)ε_O + |s_μ|φ_w' +
+  t·a·φ_a' (s_μ the point's place on the axis, ε_O the platform centre's move, φ_w' and φ_a'
+  the turns of w and of R a_i per unit length), Lipschitz in p with constant g; D² is
+  quadratic in p, so D² ≥ δ_c² + λ|p − p*|² (λ the smallest eigenvalue of its Hessian's half),
+  and δ ≥ δ_c·sqrt(1 − g²/λ) − E(p*) when 4g² < λ (about 2.2 times tighter at the cells that
+  bounded the paper head's proof, which take a third of the cells and of the time);
+  z_tool by h_z + e·sin θ⁺·h_θ.
 
 On the check's side, with ε = ε_A + LEG_SLOP: each leg within ε; s by its extremes at the
 cell's 8 corners widened by the tensor-product interpolation remainder Σ_j h_j²/2·sup|∂²s/∂x_j²|
