@@ -1,10 +1,12 @@
 """Re-derive and prove the paper's head's shipped certified checks after a deliberate change to
 the fit, the proof or the check: ``python tests/regenerate_shipped.py`` (a few minutes on 2
-cores); review the diff of powerhead/data before committing."""
+cores; ``python tests/regenerate_shipped.py paper_box`` for one of them); review the diff of
+powerhead/data before committing."""
 
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 from powerhead.limits.certificate.proof import derive_certified_check
@@ -16,7 +18,10 @@ DATA = Path(__file__).resolve().parents[1] / "powerhead" / "data"
 
 
 def main() -> None:
+    only = set(sys.argv[1:])
     for name, box in (("whole", OperatingBox()), ("paper_box", PAPER_BOX)):
+        if only and name not in only:
+            continue
         check = derive_certified_check(Head(), box, progress=lambda f, m: print(f"  {m}", end="\r"))
         (DATA / SHIPPED[name]).write_text(
             json.dumps(stored_form(check, Head(), box), indent=1) + "\n"

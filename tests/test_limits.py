@@ -126,8 +126,9 @@ def test_shipped_box_check_is_the_current_fit() -> None:
     shipped = _shipped("paper_box")
     cert = shipped.certificate
     assert cert["proven"] is True and cert["attempt"] == 1 and cert["repaired_samples"] == 0
-    boundary = sample_boundary(Head(), ExactCheck(Head(), PAPER_BOX), settings_for(PAPER_BOX))
-    assert fit_check(Head(), boundary, cert["slack_m"]) == shipped
+    settings = settings_for(PAPER_BOX)
+    boundary = sample_boundary(Head(), ExactCheck(Head(), PAPER_BOX), settings)
+    assert fit_check(Head(), boundary, cert["slack_m"], settings.outer_envelope) == shipped
     assert json.loads(json.dumps(stored_form(shipped, Head(), PAPER_BOX)))["check"]["outer"] == [
         list(c) for c in shipped.outer
     ]
@@ -176,14 +177,14 @@ def test_last_resort_proves_a_smaller_check_where_the_fit_crosses_the_boundary(
     fit = dataclasses.replace(settings_for(box), max_tries=1, max_cells=3_000_000)
     real = proof.fit_check
 
-    def crossing(head_, bd, slack):  # type: ignore[no-untyped-def]
+    def crossing(head_, bd, slack, envelope=False):  # type: ignore[no-untyped-def]
         across = (np.abs(bd.u - 0.5 * bd.n_s) < 2) & (bd.v < 2)
-        return real(head_, bd, np.where(across, -0.002, slack))
+        return real(head_, bd, np.where(across, -0.002, slack), envelope)
 
     monkeypatch.setattr(proof, "fit_check", crossing)
     exact = ExactCheck(head, box)
     bd = sample_boundary(head, exact, fit)
-    wide = crossing(head, bd, np.full(bd.u.size, fit.slack))
+    wide = crossing(head, bd, np.full(bd.u.size, fit.slack), fit.outer_envelope)
     first = prove(head, wide, box, fit)
     assert first["proven"] is False
     cells, _ = first["unsettled_cells"]

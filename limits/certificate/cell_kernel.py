@@ -250,9 +250,9 @@ def _delta_change(p, wk, i, z, u, v, hz, ht, hp, eps_o, sin_t, half):  # type: i
 
 
 @kernel(cache=True, error_model="numpy")
-def _feasible(
+def _feasible(  # type: ignore[no-untyped-def]
     p, geo, wk, m, z, u, v, hz, ht, hp, move_a, eps_a, eps_s, eps_p, eps_o, phi_r, sin_t, half
-):  # type: ignore[no-untyped-def]
+):
     """Every non-stroke margin m (at the centre) stays >= 0 over the cell."""
     for i in range(3):
         q = wk[WK_Q + i]

@@ -60,6 +60,8 @@ class FitSettings:
         max_memory_mb: the process's resident-memory limit during the derivation (MB), read
             between chunks of the boundary sampling and of the proof; past it the derivation
             stops (MemoryStopped: no property of the head, never cached).
+        outer_envelope: fit the outer table below each sample's and its neighbours' r_out in
+            s (see :func:`fit_check`): a box's z faces are steep in s.
     """
 
     ds: float = 0.002
@@ -74,6 +76,7 @@ class FitSettings:
     total_seconds: float = 1800.0
     last_resort: bool = True
     max_memory_mb: float = 2048.0
+    outer_envelope: bool = False
 
 
 #: The share of a derivation's time budget kept for the last resort.
@@ -86,7 +89,7 @@ def settings_for(box: OperatingBox) -> FitSettings:
     (measured, docs/certified_check.md)."""
     if box.z_min is None:
         return FitSettings(ds=0.001, n_c=32)
-    return FitSettings(ds=0.0005, n_c=8)
+    return FitSettings(ds=0.0005, n_c=8, outer_envelope=True)
 
 
 def ray_legs(s: FloatArray, r: FloatArray, gamma: FloatArray) -> FloatArray:
@@ -269,9 +272,25 @@ def _empty_kinds(
     return ~feasible & near_hole, ~feasible & ~near_hole
 
 
-def fit_check(head: Head, bd: Boundary, slack: float | FloatArray) -> CertifiedCheck:
+def _outer_envelope(bd: Boundary) -> FloatArray:
+    """r_out at each sample, lowered to the smallest r_out of it and its feasible neighbours
+    in s (one sample step, ds/sub, away). Near a box's z_min face r_out grows like a square
+    root of s (a tilt at a fixed height raises the legs' mean only to second order), so steeply
+    that a slack in r alone left the paper box's check 10-20 µm above the face at θ = 26-37°,
+    and the proof halved the cells there down to 5 µm: 40 % of its 1.16·10⁸ cells."""
+    grid = bd.grid(bd.r_out)
+    env = grid.copy()
+    env[1:] = np.fmin(env[1:], grid[:-1])
+    env[:-1] = np.fmin(env[:-1], grid[1:])
+    return env.ravel()
+
+
+def fit_check(
+    head: Head, bd: Boundary, slack: float | FloatArray, envelope: bool = False
+) -> CertifiedCheck:
     """The outer and inner node tables for ``slack`` (m; one value, or one per sample), by one
-    linear programme.
+    linear programme; with ``envelope``, each sample's r_out is first lowered to its
+    neighbours' in s (:func:`_outer_envelope`, :attr:`FitSettings.outer_envelope`).
 
     Variables: the outer nodes V and the inner nodes W. At a sample whose ray is feasible,
     R ≤ r_out − slack and, where its first feasible point is off the axis, R_in ≥ r_in + slack;
@@ -296,12 +315,13 @@ def fit_check(head: Head, bd: Boundary, slack: float | FloatArray) -> CertifiedC
     # A hole opening between two samples: the feasible sample before it takes its neighbour's
     # hole too (a sliver of feasible poses lost, rather than a chord under the hole's edge).
     hole = hole | (feasible & (r_in > 0.0))
+    r_out = _outer_envelope(bd) if envelope else bd.r_out
     sl = np.broadcast_to(np.asarray(slack, dtype=float), bd.u.shape)
     rows_out = [hat[feasible], hat[empty]]
     rows_in = [hat[hole], hat[empty], hat[pinch]]
     b_ub = np.concatenate(
         [
-            bd.r_out[feasible] - sl[feasible],
+            r_out[feasible] - sl[feasible],
             -sl[empty],
             -(r_in[hole] + sl[hole]),
             -sl[empty],

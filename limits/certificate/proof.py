@@ -524,7 +524,7 @@ def derive_certified_check(
     attempt = 0
     while full < fit.max_tries:
         deadline = min(time.perf_counter() + fit.max_seconds, tries_end)
-        check = fit_check(head, bd, slack)
+        check = fit_check(head, bd, slack, fit.outer_envelope)
         # A try that meets a false accept stops there (no proof of it can succeed) and does
         # not count as one of the fit's tries, up to MAX_EARLY_STOPS of them; the last try,
         # whose open cells the last resort works from, runs to its end.
