@@ -50,8 +50,10 @@ def _as_built() -> AsBuiltHead:
     return head_file.load_as_built(examples / "calibration" / "truth.toml")
 
 
-#: The longest a parse of one export may take, s (the core export takes about 25 s here).
-PARSE_LIMIT_S = 120.0
+#: The longest a parse of one export may take, s: a guard against a parse that blows up, not a
+#: speed measurement (the core export takes about 25 s here alone, and 148 s was seen with the
+#: machine's two cores busy with other work, which a 120 s limit failed).
+PARSE_LIMIT_S = 600.0
 
 
 def _coarse_certified() -> CertifiedCheck:
