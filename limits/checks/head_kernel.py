@@ -25,6 +25,7 @@ from powerhead.limits.checks.as_built_kernel import (
     N_AB_STATE,
     S_P,
     S_W,
+    ab_exact_decide,
     ab_exact_eval,
     as_built_params,
 )
@@ -105,14 +106,20 @@ def head_eval_from(p, q1, q2, q3, z, u, v, wk, x, out):  # type: ignore[no-untyp
 
 
 @kernel(cache=True, error_model="numpy")
+def as_built_decide(p, r1, r2, r3, x):  # type: ignore[no-untyped-def]
+    """The as-built exact check's decision alone (:func:`~powerhead.limits.checks.
+    as_built_kernel.ab_exact_decide`) on readings r1..r3 (m): 1 inside, else 0."""
+    s = np.empty(N_AB_STATE)
+    out = np.empty(N_MARGINS)
+    return ab_exact_decide(p, r1, r2, r3, x, s, out)
+
+
+@kernel(cache=True, error_model="numpy")
 def head_decide(p, q1, q2, q3, wk, x):  # type: ignore[no-untyped-def]
     """:func:`~powerhead.limits.checks.exact_kernel.exact_decide` of the head ``p``
     describes: 1 inside, else 0."""
     if is_as_built(p) == 1:
-        out = np.empty(N_OUT)
-        if as_built_eval(p, q1, q2, q3, x, out) == 1:
-            return 1
-        return 0
+        return as_built_decide(p, q1, q2, q3, x)
     return exact_decide(p, q1, q2, q3, wk, x)
 
 
@@ -121,10 +128,7 @@ def head_decide_from(p, q1, q2, q3, z, u, v, wk, x):  # type: ignore[no-untyped-
     """:func:`~powerhead.limits.checks.exact_kernel.exact_decide_from` of the head ``p``
     describes: 1 inside, else 0."""
     if is_as_built(p) == 1:
-        out = np.empty(N_OUT)
-        if as_built_eval(p, q1, q2, q3, x, out) == 1:
-            return 1
-        return 0
+        return as_built_decide(p, q1, q2, q3, x)
     return exact_decide_from(p, q1, q2, q3, z, u, v, wk, x)
 
 
