@@ -286,12 +286,10 @@ def test_commands_take_the_head_as_built(tmp_path, capsys) -> None:  # type: ign
     assert verdict == (0 if margins_of(asb.head, sol).feasible()[0] else 1)
     capsys.readouterr()
     assert (
-        main(
-            ["check", "--head", str(path), "--q", *map(repr, rho.tolist()), "--method", "certified"]
-        )
+        main(["check", "--head", str(path), "--q", *map(repr, rho.tolist()), "--method", "paper"])
         == 2
     )
-    assert "takes --method exact" in capsys.readouterr().err
+    assert "takes --method exact or certified" in capsys.readouterr().err
     assert main(["urdf", "--head", str(path), "--out", str(tmp_path / "b.urdf")]) == 0
     assert "<joints " in (tmp_path / "b.urdf").read_text(encoding="utf-8")
     ws_dir = tmp_path / "ws"

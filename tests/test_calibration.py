@@ -328,8 +328,8 @@ def _bad_inputs(tmp: Path) -> list[tuple[str, list[str]]]:
         ("plan into a file", ["calibrate", "--plan", "40", "--out", str(tmp / "afile")]),
         ("plan and data", ["calibrate", str(tmp / "few.csv"), "--plan", "40", "--out", out]),
         (
-            "certified as built",
-            ["check", "--head", ok, "--q", "0.7", "0.7", "0.7", "--method", "certified"],
+            "paper as built",
+            ["check", "--head", ok, "--q", "0.7", "0.7", "0.7", "--method", "paper"],
         ),
         (
             "paper C as built",

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from powerhead.app.cli.arguments import NUMBER
+from powerhead.app.cli.arguments import NUMBER, int_in
 from powerhead.app.cli.commands.common import (
     add_box_options,
     add_head_option,
@@ -19,6 +19,7 @@ from powerhead.app.cli.commands.common import (
 from powerhead.app.cli.paths import input_file, output_file
 from powerhead.app.files.table_io import read_columns, write_columns
 from powerhead.exceptions import InputError
+from powerhead.limits.certificate.as_built_proof import LEVELS
 from powerhead.limits.checks.as_built_check import AsBuiltExactCheck
 from powerhead.limits.checks.check import Check
 from powerhead.limits.stores.check_store import METHODS, check_for
@@ -47,6 +48,15 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p.add_argument("--out", type=output_file, metavar="OUT.csv", help="batch output")
     p.add_argument("--method", choices=METHODS, default="exact")
     p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument(
+        "--as-built-levels",
+        type=int_in(1, 8),
+        default=LEVELS,
+        metavar="L",
+        help="a head as built's certified check: halvings of its cubes of readings (the "
+        f"finest is the stroke / (8·2^L); default {LEVELS}, about 1 mm; each one more about "
+        "2.5 times the proof's time)",
+    )
     p.set_defaults(func=run)
 
 
@@ -69,12 +79,17 @@ def run(args: argparse.Namespace) -> int:
     elif args.method == "exact":
         # The head as built: its own FK and margins; --q and q1..q3 are the legs' readings.
         check = AsBuiltExactCheck(asb, box)
+    elif args.method == "certified":
+        # Its own certificate: cubes of readings proven (cached; about a minute to prove).
+        from powerhead.limits.checks.as_built_certified_check import as_built_certified_check
+
+        check = as_built_certified_check(asb, box, levels=args.as_built_levels)
     else:
         raise InputError(
             "--method",
             args.method,
-            "is derived for a drawing's head; a head as built (a [joints] table) takes "
-            "--method exact",
+            "is the paper's Q/Q' check of a drawing's head; a head as built (a [joints] "
+            "table) takes --method exact or certified",
         )
     # What the check judges against: the paper's check has its own box, whatever was asked.
     protected = getattr(check, "describe", box.describe)()

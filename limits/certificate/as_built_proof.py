@@ -1,0 +1,177 @@
+"""The certified check of a head as built: the readings' space cut into cubes, each proven.
+
+The drawing's certified check is a closed form proven over cells of poses; a head as built has
+no closed forms (its parasitic motions are solved by Newton), so its certificate is the proof
+itself. The readings' box (each leg's stroke as its reading, :func:`reading_box`) is cut into
+``n0``³ cubes; :func:`~powerhead.limits.certificate.as_built_cell_kernel.ab_cell` decides each
+(proven inside, proven outside, or open, by a Krawczyk enclosure of the pose and bounds of every
+margin over it: the argument is in that module's docstring), and an open cube is cut into its
+eight halves, down to ``levels`` halvings. What is still open at the last level is rejected.
+The check accepts a reading exactly when it lies in a cube proven inside.
+
+So the check never accepts a reading the exact check of the head as built rejects (the proof
+speaks of the pose that the exact check solves: the centre's, continued over the cube), and its
+false rejects are the open cubes of the last level (a band of about one cube along the
+boundary) and what the enclosure cannot reach. Stored: the cubes proven inside, per level, as
+sorted keys i + n·(j + n·k) (n = n0·2^level); a reading's cube at each level is found by
+``searchsorted``, on every reading at once.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from powerhead.limits.checks.box import OperatingBox
+from powerhead.robot.as_built import AsBuiltHead
+from powerhead.types import FloatArray
+
+#: Cubes per axis at level 0, and the halvings after it: the last level's cube is the
+#: stroke / (n0·2^levels), 0.515 m / 512 ≈ 1 mm on the paper's head.
+N0 = 8
+LEVELS = 6
+#: A cube whose centre has no pose (the exact check's FK fails there) is rejected without
+#: more splitting once its half-width is this small (m): the Table 1 limits lie far inside the
+#: readings where the head assembles in its working mode.
+NO_POSE_HALF = 2.5e-3
+#: Cubes decided per call of the kernel (memory: about 100 bytes each).
+CHUNK = 1 << 19
+#: The cube's half-width the proof speaks of is this much wider than the cube (relative and
+#: m), so that a reading on a face, or rounded into a cube by the lookup, is inside it.
+_WIDEN_REL, _WIDEN_ABS = 1e-9, 1e-12
+
+
+@dataclass(frozen=True)
+class AsBuiltCertificate:
+    """The proven cubes of a head as built's readings.
+
+    Attributes:
+        lo: (3,) the readings' box's low corner, per leg, m.
+        size: the box's edge, m (the same for the three legs: the stroke).
+        n0: cubes per axis at level 0.
+        inside: per level, the sorted keys of its cubes proven inside.
+        cells: cubes decided, per level.
+        open_fraction: the fraction of the box's volume still open at the end (rejected).
+        seconds: the proof's wall time, s.
+    """
+
+    lo: FloatArray
+    size: float
+    n0: int
+    inside: tuple[NDArray[np.int64], ...]
+    cells: tuple[int, ...]
+    open_fraction: float
+    seconds: float
+
+    @property
+    def levels(self) -> int:
+        """The levels of cubes (level 0 included)."""
+        return len(self.inside)
+
+    @property
+    def finest_mm(self) -> float:
+        """The last level's cube edge, mm."""
+        return 1e3 * self.size / (self.n0 * 2 ** (self.levels - 1))
+
+    def accepts(self, readings: ArrayLike) -> NDArray[np.bool_]:
+        """(N,) whether each reading (N, 3), m, lies in a cube proven inside (NaN: no)."""
+        rho = np.atleast_2d(np.asarray(readings, dtype=float))
+        u = (rho - self.lo[None, :]) / self.size  # in [0, 1] inside the box
+        ok = np.all((u >= 0.0) & (u <= 1.0), axis=1)  # NaN is not
+        out = np.zeros(rho.shape[0], dtype=bool)
+        u = np.where(ok[:, None], u, 0.0)
+        for level, keys in enumerate(self.inside):
+            if keys.size == 0:
+                continue
+            n = self.n0 << level
+            idx = np.minimum((u * n).astype(np.int64), n - 1)
+            key = idx[:, 0] + n * (idx[:, 1] + n * idx[:, 2])
+            pos = np.minimum(np.searchsorted(keys, key), keys.size - 1)
+            out |= keys[pos] == key
+        return out & ok
+
+
+def reading_box(asb: AsBuiltHead) -> tuple[FloatArray, float]:
+    """(lo (3,), edge) of the readings' box: each leg's reading from q_min − offset_i, the
+    stroke q_max − q_min wide, m."""
+    lim = asb.head.limits
+    off = np.asarray(asb.joints.arrays()[3], dtype=float)
+    return lim.q_min - off, float(lim.q_max - lim.q_min)
+
+
+def scale_length(asb: AsBuiltHead) -> float:
+    """The length (m) that scales the platform's rotation in the enclosure: the largest
+    distance of a spherical joint from the joints' centre."""
+    _, _, a, _, _, _ = asb.joints.arrays()
+    return float(np.max(np.linalg.norm(a - a.mean(axis=0)[None, :], axis=1)))
+
+
+def prove_as_built(
+    asb: AsBuiltHead,
+    box: OperatingBox | None = None,
+    n0: int = N0,
+    levels: int = LEVELS,
+    progress: Any = None,
+) -> AsBuiltCertificate:
+    """The certificate of ``asb`` over ``box`` (default: the whole Table 1 workspace): ``n0``³
+    cubes, halved ``levels`` times where open; ``progress`` (a callable of the level, the
+    cubes decided so far and the open fraction) is told after each level."""
+    from powerhead.limits.certificate.as_built_cell_kernel import (
+        INSIDE,
+        N_DIAG,
+        NO_POSE,
+        OPEN,
+        OUTSIDE,
+        ab_cells,
+    )
+    from powerhead.limits.checks.as_built_kernel import as_built_params
+    from powerhead.limits.checks.exact_check import WORKING_MODE_THETA_MAX
+
+    start = time.perf_counter()
+    box = box or OperatingBox()
+    p = as_built_params(asb, box, float(WORKING_MODE_THETA_MAX))
+    c = scale_length(asb)
+    lo, size = reading_box(asb)
+    g = np.arange(n0)
+    idx = np.stack(np.meshgrid(g, g, g, indexing="ij"), axis=-1).reshape(-1, 3).astype(np.int32)
+    inside: list[NDArray[np.int64]] = []
+    cells: list[int] = []
+    open_volume = 1.0
+    for level in range(levels + 1):
+        n = n0 << level
+        edge = size / n
+        half = 0.5 * edge * (1.0 + _WIDEN_REL) + _WIDEN_ABS
+        codes = np.empty(idx.shape[0], dtype=np.int8)
+        for a in range(0, idx.shape[0], CHUNK):
+            part = idx[a : a + CHUNK]
+            centre = np.ascontiguousarray(lo[None, :] + (part + 0.5) * edge)
+            diag = np.empty((part.shape[0], N_DIAG))
+            out = np.empty(part.shape[0], dtype=np.int8)
+            ab_cells(p, c, centre, half, out, diag)
+            if half <= NO_POSE_HALF:
+                out[(out == OPEN) & (diag[:, 1] == NO_POSE)] = OUTSIDE
+            codes[a : a + CHUNK] = out
+        accepted = idx[codes == INSIDE].astype(np.int64)
+        inside.append(np.sort(accepted[:, 0] + n * (accepted[:, 1] + n * accepted[:, 2])))
+        cells.append(int(idx.shape[0]))
+        still = idx[codes == OPEN]
+        open_volume = still.shape[0] / float(n) ** 3
+        if progress is not None:
+            progress(level, sum(cells), open_volume)
+        if level == levels or still.shape[0] == 0:
+            break
+        d = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)], dtype=np.int32)
+        idx = (2 * still[:, None, :] + d[None, :, :]).reshape(-1, 3)
+    return AsBuiltCertificate(
+        lo=lo,
+        size=size,
+        n0=n0,
+        inside=tuple(inside),
+        cells=tuple(cells),
+        open_fraction=open_volume,
+        seconds=time.perf_counter() - start,
+    )
