@@ -560,7 +560,9 @@ def test_the_report_of_a_head_as_built(tmp_path, capsys) -> None:  # type: ignor
     for name in ("paper", "certified", "drawing's exact"):
         for key in ("false_accepts", "false_rejects", "true_accepts"):
             assert summary["evaluation"][name][key] == want[name][key], (name, key)
-    assert "Only the head as built's exact check" in printed
+    own = summary["evaluation"]["certified (as built)"]
+    assert own["false_accepts"] == 0 and own["true_accepts"] > 1000
+    assert "The head as built's own checks protect it" in printed
     md = (out / "summary.md").read_text(encoding="utf-8")
     html_page = (out / "index.html").read_text(encoding="utf-8")
     for label, file in summary["files"].items():

@@ -23,11 +23,12 @@ from powerhead.limits.certificate.as_built_proof import (
     reading_box,
     scale_length,
 )
-from powerhead.limits.checks import as_built_certified_check as store
+from powerhead.limits.checks.as_built_certified_check import AsBuiltCertificate
 from powerhead.limits.checks.as_built_check import AsBuiltExactCheck
 from powerhead.limits.checks.as_built_kernel import as_built_params
 from powerhead.limits.checks.box import OperatingBox
 from powerhead.limits.checks.exact_check import WORKING_MODE_THETA_MAX
+from powerhead.limits.stores import as_built_check_store as store
 from powerhead.robot import head_file
 from powerhead.robot.head import Head
 
@@ -142,7 +143,7 @@ def test_the_cache_binds_key_and_tables(cert, tmp_path) -> None:  # type: ignore
     # An edited table without its hash is refused; with its hash recomputed, the spot check
     # refuses it (every cube of the box accepted).
     n = cert.n0
-    forged = store.AsBuiltCertificate(
+    forged = AsBuiltCertificate(
         cert.lo, cert.size, n, (np.arange(n**3, dtype=np.int64),), (n**3,), 0.0, 0.0
     )
     store.save_certificate(tmp_path / "f.npz", key, forged)

@@ -20,12 +20,12 @@ sorted keys i + n·(j + n·k) (n = n0·2^level); a reading's cube at each level 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
+from powerhead.limits.checks.as_built_certified_check import AsBuiltCertificate
 from powerhead.limits.checks.box import OperatingBox
 from powerhead.robot.as_built import AsBuiltHead
 from powerhead.types import FloatArray
@@ -43,56 +43,6 @@ CHUNK = 1 << 19
 #: The cube's half-width the proof speaks of is this much wider than the cube (relative and
 #: m), so that a reading on a face, or rounded into a cube by the lookup, is inside it.
 _WIDEN_REL, _WIDEN_ABS = 1e-9, 1e-12
-
-
-@dataclass(frozen=True)
-class AsBuiltCertificate:
-    """The proven cubes of a head as built's readings.
-
-    Attributes:
-        lo: (3,) the readings' box's low corner, per leg, m.
-        size: the box's edge, m (the same for the three legs: the stroke).
-        n0: cubes per axis at level 0.
-        inside: per level, the sorted keys of its cubes proven inside.
-        cells: cubes decided, per level.
-        open_fraction: the fraction of the box's volume still open at the end (rejected).
-        seconds: the proof's wall time, s.
-    """
-
-    lo: FloatArray
-    size: float
-    n0: int
-    inside: tuple[NDArray[np.int64], ...]
-    cells: tuple[int, ...]
-    open_fraction: float
-    seconds: float
-
-    @property
-    def levels(self) -> int:
-        """The levels of cubes (level 0 included)."""
-        return len(self.inside)
-
-    @property
-    def finest_mm(self) -> float:
-        """The last level's cube edge, mm."""
-        return 1e3 * self.size / (self.n0 * 2 ** (self.levels - 1))
-
-    def accepts(self, readings: ArrayLike) -> NDArray[np.bool_]:
-        """(N,) whether each reading (N, 3), m, lies in a cube proven inside (NaN: no)."""
-        rho = np.atleast_2d(np.asarray(readings, dtype=float))
-        u = (rho - self.lo[None, :]) / self.size  # in [0, 1] inside the box
-        ok = np.all((u >= 0.0) & (u <= 1.0), axis=1)  # NaN is not
-        out = np.zeros(rho.shape[0], dtype=bool)
-        u = np.where(ok[:, None], u, 0.0)
-        for level, keys in enumerate(self.inside):
-            if keys.size == 0:
-                continue
-            n = self.n0 << level
-            idx = np.minimum((u * n).astype(np.int64), n - 1)
-            key = idx[:, 0] + n * (idx[:, 1] + n * idx[:, 2])
-            pos = np.minimum(np.searchsorted(keys, key), keys.size - 1)
-            out |= keys[pos] == key
-        return out & ok
 
 
 def reading_box(asb: AsBuiltHead) -> tuple[FloatArray, float]:

@@ -12,9 +12,10 @@ check as C and Structured Text; and ``summary.md`` and ``index.html``.
 What the drawing's report has and this one has not, and why: the paper's Tables 2 and 3 and its
 thresholds (closed forms of the drawing, on which the paper's Q/Q' check rests), the attitude
 maps of the paper's check, the replay of the paper's experiment (the paper's head's legs) and
-the visual check (the viewer draws the drawing's bodies). No certified check is derived for a
-head as built yet: its evaluation shows what the drawing's checks let through, and the
-summary says that only the exact check protects it.
+the visual check (the viewer draws the drawing's bodies). The head as built's own certified check
+(its proven cubes of readings, :mod:`~powerhead.limits.certificate.as_built_proof`, halved
+:data:`CERTIFIED_LEVELS` times at the report's resolution) is evaluated beside the drawing's
+checks, on the same poses.
 """
 
 from __future__ import annotations
@@ -42,13 +43,20 @@ from powerhead.kinematics.as_built_model import inverse_solution
 from powerhead.kinematics.cross_validation import cross_validate, random_poses
 from powerhead.kinematics.reference import ReferenceModel
 from powerhead.limits.checks.box import OperatingBox
+from powerhead.limits.checks.check import Check
 from powerhead.limits.checks.evaluation import DRAWING_EXACT, evaluate_as_built
 from powerhead.limits.controller.core_files import as_built_check_c, as_built_check_st
+from powerhead.limits.stores.as_built_check_store import as_built_certified_check
 from powerhead.limits.stores.check_store import drawing_checks
 from powerhead.robot.as_built import AsBuiltHead
 from powerhead.robot.machine import Machine
 from powerhead.robot.urdf_writer import write_urdf
 
+#: The evaluation's name of the head as built's own certified check.
+AS_BUILT_CERTIFIED = "certified (as built)"
+#: Its cubes' halvings at each of the report's resolutions (the finest cube is the stroke /
+#: (8·2^levels): 4 mm, 1 mm, 0.5 mm on the paper's stroke).
+CERTIFIED_LEVELS = {"coarse": 4, "default": 6, "fine": 7}
 #: The largest |Newton δ − Coal δ| the cross-validation accepts, m.
 COAL_BOUND = 1e-9
 
@@ -125,10 +133,13 @@ def build_as_built_report(
     mark("workspace")
 
     box = OperatingBox()
-    checks_of_drawing = drawing_checks(head, box, max_seconds, max_memory_mb)
-    summary["evaluation"] = evaluate_as_built(asb, checks_of_drawing, box, n=samples, seed=0)
+    judged: dict[str, Check] = dict(drawing_checks(head, box, max_seconds, max_memory_mb))
+    own = as_built_certified_check(asb, box, levels=CERTIFIED_LEVELS[resolution], progress=False)
+    judged[AS_BUILT_CERTIFIED] = own
+    summary["evaluation"] = evaluate_as_built(asb, judged, box, n=samples, seed=0)
+    summary["evaluation"][AS_BUILT_CERTIFIED]["protected_set"] = own.describe()
     write_json(out / "evaluation.json", summary["evaluation"])
-    files["Evaluation of the drawing's checks on the head as built"] = "evaluation.json"
+    files["Evaluation of the checks on the head as built"] = "evaluation.json"
     mark("evaluation")
 
     cdir = out / "controller"
@@ -172,13 +183,19 @@ def _key_numbers(s: dict[str, Any]) -> list[str]:
             f"{e['false_accepts']} false accepts (worst: {worst_false_accept_text(e)}), "
             f"{100 * e['false_reject_rate_of_feasible']:.2f} % false rejects of the feasible poses."
         )
+    own = ev[AS_BUILT_CERTIFIED]
+    lines.append(
+        f"The head as built's own certified check ({own['protected_set']}): "
+        f"{own['false_accepts']} false accepts, {100 * own['false_reject_rate_of_feasible']:.2f} % "
+        "false rejects of the feasible poses."
+    )
     wrong = [n for n in ("certified", DRAWING_EXACT) if ev[n]["false_accepts"]]
     lines.append(
-        "Only the head as built's exact check (controller/check_exact_as_built.c and .st, "
-        "`powerhead check --head` with this file) protects it: no certified check is derived "
-        "for a head as built yet"
+        "The head as built's own checks protect it: its exact check (controller/"
+        "check_exact_as_built.c and .st, `powerhead check --head` with this file) and its "
+        "certified check (`powerhead check --head` with this file `--method certified`)"
         + (
-            ", and the drawing's own checks let through poses that break a limit of the real head."
+            "; the drawing's own checks let through poses that break a limit of the real head."
             if wrong
             else "."
         )

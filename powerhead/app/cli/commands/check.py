@@ -81,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
         check = AsBuiltExactCheck(asb, box)
     elif args.method == "certified":
         # Its own certificate: cubes of readings proven (cached; about a minute to prove).
-        from powerhead.limits.checks.as_built_certified_check import as_built_certified_check
+        from powerhead.limits.stores.as_built_check_store import as_built_certified_check
 
         check = as_built_certified_check(asb, box, levels=args.as_built_levels)
     else:
