@@ -1,7 +1,8 @@
 """The certified check of a head as built: cubes of readings proven inside by a Krawczyk
 enclosure of its Newton pose and bounds of every margin over it, held to its exact check.
 
-Small sizes here (4 halvings: 4 mm cubes, seconds); the full size (1 mm cubes, 10⁶ poses) is
+Small sizes here (3 halvings and one more inside: 4 mm cubes, seconds); the full size (0.5 mm
+cubes, 10⁶ poses) is
 ``benchmarks/bench_as_built_certified.py``.
 """
 
@@ -34,7 +35,7 @@ from powerhead.robot.head import Head
 
 HEAD = Head()
 ASB = built_with_errors(HEAD, BuildErrors(), np.random.default_rng(11))[0]
-LEVELS = 4
+LEVELS = 3
 
 
 @pytest.fixture(scope="module")
@@ -49,6 +50,11 @@ def _in_cubes(cert, level: int, count: int, rng) -> np.ndarray:  # type: ignore[
     pick = keys[rng.integers(0, keys.size, count)]
     ijk = np.stack([pick % n, (pick // n) % n, pick // (n * n)], axis=1)
     return cert.lo[None, :] + (ijk + rng.random((count, 3))) * (cert.size / n)
+
+
+def _busiest(cert) -> int:  # type: ignore[no-untyped-def]
+    """The level with the most cubes proven inside."""
+    return int(np.argmax([k.size for k in cert.inside]))
 
 
 def test_every_accepted_reading_is_inside_by_the_exact_check(cert) -> None:  # type: ignore[no-untyped-def]
@@ -116,7 +122,7 @@ def test_the_drawing_through_the_general_path_is_certified_soundly() -> None:
     cert = prove_as_built(asb, levels=LEVELS)
     rng = np.random.default_rng(9)
     rho = np.vstack([cert.lo[None, :] + cert.size * rng.random((50_000, 3)),
-                     _in_cubes(cert, LEVELS, 20_000, rng)])  # fmt: skip
+                     _in_cubes(cert, _busiest(cert), 20_000, rng)])  # fmt: skip
     accepted = cert.accepts(rho)
     assert accepted.sum() > 20_000
     assert not np.any(accepted & ~AsBuiltExactCheck(asb).inside(rho))
@@ -155,14 +161,20 @@ def test_the_cache_binds_key_and_tables(cert, tmp_path) -> None:  # type: ignore
     assert refused is not None and not store.spot_check_holds(ASB, box, refused)
 
 
-def test_check_takes_the_head_as_built_certified(tmp_path, monkeypatch, capsys) -> None:  # type: ignore[no-untyped-def]
-    monkeypatch.setenv("POWERHEAD_CACHE", str(tmp_path / "cache"))
+def test_check_takes_the_head_as_built_certified(cert, tmp_path, monkeypatch, capsys) -> None:  # type: ignore[no-untyped-def]
+    """``check --method certified`` on a head as built: its cached certificate (the module's,
+    stored under its key) decides; an entry for another key is not used."""
+    cache = tmp_path / "cache"
+    monkeypatch.setenv("POWERHEAD_CACHE", str(cache))
     path = tmp_path / "built.toml"
     path.write_text(head_file.dumps(HEAD, joints=ASB.joints), encoding="utf-8")
-    cert = store.as_built_certified_check(ASB, levels=LEVELS, progress=False).certificate
+    key = store.certificate_key(ASB, OperatingBox(), cert.n0, LEVELS)
+    store.save_certificate(cache / f"as_built_certified_{key}.npz", key, cert)
+    got = store.as_built_certified_check(ASB, levels=LEVELS, progress=False).certificate
+    assert all(np.array_equal(a, b) for a, b in zip(got.inside, cert.inside, strict=True))
     rng = np.random.default_rng(3)
-    inside = _in_cubes(cert, LEVELS, 1, rng)[0]
-    argv = ["check", "--head", str(path), "--method", "certified", "--as-built-levels", "4"]
+    inside = _in_cubes(cert, _busiest(cert), 1, rng)[0]
+    argv = ["check", "--head", str(path), "--method", "certified", "--as-built-levels", "3"]
     assert main([*argv, "--q", *map(repr, inside.tolist()), "--json"]) == 0
     assert '"inside": true' in capsys.readouterr().out
     outside = reading_box(ASB)[0] + 1e-4  # every leg at its shortest: the head is not there

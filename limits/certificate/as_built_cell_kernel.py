@@ -91,8 +91,9 @@ OPEN, INSIDE, OUTSIDE = 0, 1, 2
 _TRIES = 5
 #: Per cell, the diagnostics: the smallest margin's lower bound over the cell (m or rad; −inf
 #: when the enclosure failed), its row (25: the working mode; −1 no enclosure, :data:`NO_POSE`
-#: the centre has no pose), the enclosure radius ε (m).
-N_DIAG = 3
+#: the centre has no pose), the enclosure radius ε (m), the centre's smallest margin (m or rad;
+#: NaN without a pose).
+N_DIAG = 4
 NO_POSE = -2.0
 
 
@@ -255,6 +256,7 @@ def ab_cell(p, c, rho, h, jc, a, y, x, s, m, nrm, diag):  # type: ignore[no-unty
     diag[0] = -math.inf
     diag[1] = -1.0
     diag[2] = math.nan
+    diag[3] = math.nan
     q1 = rho[0] + p[AB_OFF]
     q2 = rho[1] + p[AB_OFF + 1]
     q3 = rho[2] + p[AB_OFF + 2]
@@ -264,6 +266,11 @@ def ab_cell(p, c, rho, h, jc, a, y, x, s, m, nrm, diag):  # type: ignore[no-unty
         diag[1] = NO_POSE
         return OPEN
     ab_margins_into(p, s, m)
+    smallest = math.inf
+    for j in range(N_MARGINS):
+        if m[j] < smallest:
+            smallest = m[j]
+    diag[3] = smallest
     # The platform's centre O (the spherical joints' mean), from the tool point P; the
     # unknowns are O's move δ and c·ω, the joints' offsets a_i from O.
     ox = (s[S_RD] + s[S_RD + 3] + s[S_RD + 6]) / 3.0

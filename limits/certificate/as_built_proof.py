@@ -6,7 +6,8 @@ itself. The readings' box (each leg's stroke as its reading, :func:`reading_box`
 ``n0``³ cubes; :func:`~powerhead.limits.certificate.as_built_cell_kernel.ab_cell` decides each
 (proven inside, proven outside, or open, by a Krawczyk enclosure of the pose and bounds of every
 margin over it: the argument is in that module's docstring), and an open cube is cut into its
-eight halves, down to ``levels`` halvings. What is still open at the last level is rejected.
+eight halves, down to ``levels`` halvings; then the open cubes whose centre is inside are halved
+once more (most of the open cubes' inside volume is there). What is still open is rejected.
 The check accepts a reading exactly when it lies in a cube proven inside.
 
 So the check never accepts a reading the exact check of the head as built rejects (the proof
@@ -30,8 +31,9 @@ from powerhead.limits.checks.box import OperatingBox
 from powerhead.robot.as_built import AsBuiltHead
 from powerhead.types import FloatArray
 
-#: Cubes per axis at level 0, and the halvings after it: the last level's cube is the
-#: stroke / (n0·2^levels), 0.515 m / 512 ≈ 1 mm on the paper's head.
+#: Cubes per axis at level 0, and the halvings after it: the last full level's cube is the
+#: stroke / (n0·2^levels), 0.515 m / 512 ≈ 1 mm on the paper's head, and 0.5 mm after the
+#: last halving of the open cubes with an inside centre.
 N0 = 8
 LEVELS = 6
 #: A cube whose centre has no pose (the exact check's FK fails there) is rejected without
@@ -66,10 +68,13 @@ def prove_as_built(
     n0: int = N0,
     levels: int = LEVELS,
     progress: Any = None,
+    finish: bool = True,
 ) -> AsBuiltCertificate:
     """The certificate of ``asb`` over ``box`` (default: the whole Table 1 workspace): ``n0``³
-    cubes, halved ``levels`` times where open; ``progress`` (a callable of the level, the
-    cubes decided so far and the open fraction) is told after each level."""
+    cubes, halved ``levels`` times where open, and with ``finish`` once more where open with an
+    inside centre (there most of the inside volume of the open cubes lies; the others are
+    rejected); ``progress`` (a callable of the level, the cubes decided so far and the open
+    fraction) is told after each level."""
     from powerhead.limits.certificate.as_built_cell_kernel import (
         INSIDE,
         N_DIAG,
@@ -91,11 +96,13 @@ def prove_as_built(
     inside: list[NDArray[np.int64]] = []
     cells: list[int] = []
     open_volume = 1.0
-    for level in range(levels + 1):
+    given_up = 0.0  # the open cubes of the last full level left unsplit, as volume
+    for level in range(levels + 2):
         n = n0 << level
         edge = size / n
         half = 0.5 * edge * (1.0 + _WIDEN_REL) + _WIDEN_ABS
         codes = np.empty(idx.shape[0], dtype=np.int8)
+        centre_inside = np.empty(idx.shape[0], dtype=bool)
         for a in range(0, idx.shape[0], CHUNK):
             part = idx[a : a + CHUNK]
             centre = np.ascontiguousarray(lo[None, :] + (part + 0.5) * edge)
@@ -105,15 +112,21 @@ def prove_as_built(
             if half <= NO_POSE_HALF:
                 out[(out == OPEN) & (diag[:, 1] == NO_POSE)] = OUTSIDE
             codes[a : a + CHUNK] = out
+            centre_inside[a : a + CHUNK] = diag[:, 3] >= 0.0
         accepted = idx[codes == INSIDE].astype(np.int64)
         inside.append(np.sort(accepted[:, 0] + n * (accepted[:, 1] + n * accepted[:, 2])))
         cells.append(int(idx.shape[0]))
-        still = idx[codes == OPEN]
-        open_volume = still.shape[0] / float(n) ** 3
+        is_open = codes == OPEN
+        still = idx[is_open]
+        open_volume = given_up + still.shape[0] / float(n) ** 3
         if progress is not None:
             progress(level, sum(cells), open_volume)
-        if level == levels or still.shape[0] == 0:
+        if level == levels + 1 or (level == levels and not finish) or still.shape[0] == 0:
             break
+        if level == levels:
+            keep = centre_inside[is_open]
+            given_up = float((~keep).sum()) / float(n) ** 3
+            still = still[keep]
         d = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)], dtype=np.int32)
         idx = (2 * still[:, None, :] + d[None, :, :]).reshape(-1, 3)
     return AsBuiltCertificate(

@@ -1,6 +1,6 @@
 """Where a head as built's certified check comes from: the user cache, or a fresh proof.
 
-A certificate takes about a minute to prove at the default resolution (1 mm cubes on the paper's
+A certificate takes about 90 s to prove at the default resolution (0.5 mm cubes on the paper's
 stroke), so it is kept in the user cache (:func:`as_built_certified_check`), keyed by the head
 as built's parameter vector, the box, the resolution and the source of the proof, and bound to
 that key by a hash. An entry is used only when the hash and key hold and a spot check on
@@ -133,8 +133,8 @@ def as_built_certified_check(
     progress: bool = True,
 ) -> AsBuiltCertifiedCheck:
     """The certified check of the head as built ``asb`` over ``box`` (default: the whole
-    Table 1 workspace): from the user cache when a valid entry is there, else proven (about a
-    minute at the default resolution) and cached."""
+    Table 1 workspace): from the user cache when a valid entry is there, else proven (about
+    90 s at the default resolution) and cached."""
     from powerhead.user_cache import cache_dir
 
     box = box or OperatingBox()

@@ -55,8 +55,8 @@ from powerhead.robot.urdf_writer import write_urdf
 #: The evaluation's name of the head as built's own certified check.
 AS_BUILT_CERTIFIED = "certified (as built)"
 #: Its cubes' halvings at each of the report's resolutions (the finest cube is the stroke /
-#: (8·2^levels): 4 mm, 1 mm, 0.5 mm on the paper's stroke).
-CERTIFIED_LEVELS = {"coarse": 4, "default": 6, "fine": 7}
+#: (8·2^(levels + 1)) where its centre is inside: 4, 0.5 and 0.25 mm on the paper's stroke).
+CERTIFIED_LEVELS = {"coarse": 3, "default": 6, "fine": 7}
 #: The largest |Newton δ − Coal δ| the cross-validation accepts, m.
 COAL_BOUND = 1e-9
 

@@ -50,12 +50,13 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument(
         "--as-built-levels",
-        type=int_in(1, 8),
+        type=int_in(1, 7),
         default=LEVELS,
         metavar="L",
-        help="a head as built's certified check: halvings of its cubes of readings (the "
-        f"finest is the stroke / (8·2^L); default {LEVELS}, about 1 mm; each one more about "
-        "2.5 times the proof's time)",
+        help="a head as built's certified check: halvings of its cubes of readings (then one "
+        "more where a cube's centre is inside: the finest cube is the stroke / (8·2^(L+1)); "
+        f"default {LEVELS}, 0.5 mm on the paper's stroke; each one more about 2.5 times the "
+        "proof's time)",
     )
     p.set_defaults(func=run)
 
