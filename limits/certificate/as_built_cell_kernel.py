@@ -43,7 +43,11 @@ enclosure (:mod:`powerhead.limits.certificate.as_built_proof` cuts the readings 
      working mode's by θ, a leg's height above its base (the working mode) by its end's move.
 
 A cell whose margins all stay >= :data:`TAU` (and whose working mode holds) is proven inside
-(code 1): the exact check decides inside on every reading of it. A cell with one margin below
+(code 1): every reading of it has a pose in the enclosure (the one continued from the centre's,
+which the exact check solves), and that pose meets every limit in the working mode. That the
+exact check's Newton, started from the drawing's closed form at that reading, converges to that
+pose is not part of the proof (the benchmark's 10⁶ poses found no reading where it did not). A
+cell with one margin below
 −TAU all over (with the enclosure proven) is proven outside (code 2). Else it is open (0), and
 the proof splits it. Rounding: every bound is a few operations of magnitude ≤ 1 m or rad, so
 its rounding is below 1e-14, far inside TAU (1e-8), which also covers the exact check's

@@ -10,9 +10,10 @@ eight halves, down to ``levels`` halvings; then the open cubes whose centre is i
 once more (most of the open cubes' inside volume is there). What is still open is rejected.
 The check accepts a reading exactly when it lies in a cube proven inside.
 
-So the check never accepts a reading the exact check of the head as built rejects (the proof
-speaks of the pose that the exact check solves: the centre's, continued over the cube), and its
-false rejects are the open cubes of the last level (a band of about one cube along the
+So every reading the check accepts has a pose of the head as built, the one the exact check
+solves at the cube's centre continued over the cube, that meets every limit (whether the exact
+check's Newton reaches that pose from its start is tested, not proven: see the cell test), and
+its false rejects are the open cubes of the last level (a band of about one cube along the
 boundary) and what the enclosure cannot reach. Stored: the cubes proven inside, per level, as
 sorted keys i + n·(j + n·k) (n = n0·2^level); a reading's cube at each level is found by
 ``searchsorted``, on every reading at once.

@@ -1,11 +1,11 @@
 """The certified check of a head as built: accept exactly the readings of proven cubes.
 
 Its certificate (:mod:`powerhead.limits.certificate.as_built_proof`) cuts the legs' readings
-into cubes and proves, cube by cube, that the exact check of the head as built decides inside
-on every reading of a cube it keeps (a Krawczyk enclosure of the pose the Newton FK solves, and
-bounds of every margin over it). A reading outside every kept cube is rejected, NaN too. So the
-check never accepts what the head as built's exact check rejects; what it gives up (its false
-rejects) is a band of about one cube of the last level along the boundary.
+into cubes and proves, cube by cube, that every reading of a cube it keeps has a pose of the
+head as built that meets every limit (a Krawczyk enclosure of the pose the Newton FK solves at
+the cube's centre, and bounds of every margin over it). A reading outside every kept cube is
+rejected, NaN too. What it gives up (its false rejects) is a band of about one cube of the last
+level along the boundary.
 
 The certificate (:class:`AsBuiltCertificate`, the cubes and their lookup) is proven by
 :func:`~powerhead.limits.certificate.as_built_proof.prove_as_built` and kept in the user cache
