@@ -181,3 +181,26 @@ def test_check_takes_the_head_as_built_certified(cert, tmp_path, monkeypatch, ca
     assert main([*argv, "--q", *map(repr, outside.tolist())]) == 1
     assert "OUTSIDE (certified check" in capsys.readouterr().out
     assert len(list((tmp_path / "cache").glob("as_built_certified_*.npz"))) == 1
+
+
+def test_nc_names_the_head_as_builts_own_certified_check(
+    cert, tmp_path, monkeypatch, capsys
+) -> None:  # type: ignore[no-untyped-def]
+    """``nc --method certified`` on a head as built asks its own certificate (here the module's,
+    cached under the default resolution's key), and no sample it accepts is outside."""
+    from powerhead.limits.certificate.as_built_proof import LEVELS as DEFAULT_LEVELS
+
+    cache = tmp_path / "cache"
+    monkeypatch.setenv("POWERHEAD_CACHE", str(cache))
+    key = store.certificate_key(ASB, OperatingBox(), cert.n0, DEFAULT_LEVELS)
+    store.save_certificate(cache / f"as_built_certified_{key}.npz", key, cert)
+    path = tmp_path / "built.toml"
+    path.write_text(head_file.dumps(HEAD, joints=ASB.joints), encoding="utf-8")
+    program = tmp_path / "p.ngc"
+    program.write_text("G21 G90 G94\nG1 X20 Y-10 Z-5 A8 B-6 F2000\nG1 X0 Y0 Z0 A0 B0\nM2\n")
+    argv = ["nc", str(program), "--head", str(path), "--method", "certified", "--json"]
+    assert main(argv) in (0, 1)
+    import json
+
+    checks = json.loads(capsys.readouterr().out)["checks"]["certified"]
+    assert checks["accepted"] > 0 and checks["false_accepts"] == 0

@@ -47,8 +47,9 @@ def check_nc_file(
     subroutine files are looked for in ``subroutine_path``, then beside the program; tool
     lengths and diameters (cutter compensation) are in mm; a certified check that must be
     derived gets ``max_seconds`` and ``max_memory_mb``. A head as built (``head``) is checked
-    by its own kinematics and exact check; the paper's and the certified check named in
-    ``methods`` are the drawing's, given the legs' readings as a controller would give them.
+    by its own kinematics and exact check, and so are the exact and certified checks named in
+    ``methods`` (its own certified check: its proven cubes of readings); the paper's check is
+    the drawing's, given the legs' readings as a controller would give them.
 
     Raises:
         InputError: a missing file, the interpreter stopping on an error in the program, a
@@ -65,16 +66,8 @@ def check_nc_file(
         moves = program_from_calls(calls, start)
         checks: dict[str, Check] = {}
         if methods:
-            from powerhead.limits.stores.check_store import check_for
-
-            built = built_only(head)
             checks = {
-                m: AsBuiltExactCheck(built)
-                if built is not None and m == "exact"
-                else check_for(
-                    m, drawing_of(head), max_seconds=max_seconds, max_memory_mb=max_memory_mb
-                )
-                for m in dict.fromkeys(methods)
+                m: _named_check(m, head, max_seconds, max_memory_mb) for m in dict.fromkeys(methods)
             }
     finally:
         if warm is not None:  # never left compiling while this process ends
@@ -89,6 +82,26 @@ def check_nc_file(
         limits,
         guard=machine_guard(head, limits),
     )
+
+
+def _named_check(
+    method: str,
+    head: Head | AsBuiltHead,
+    max_seconds: float | None,
+    max_memory_mb: float | None,
+) -> Check:
+    """The check ``method`` of ``head``: a head as built's own exact and certified checks, the
+    paper's check of its drawing (on the legs' readings, as a controller would give them)."""
+    from powerhead.limits.stores.check_store import check_for
+
+    built = built_only(head)
+    if built is not None and method == "exact":
+        return AsBuiltExactCheck(built)
+    if built is not None and method == "certified":
+        from powerhead.limits.stores.as_built_check_store import as_built_certified_check
+
+        return as_built_certified_check(built)
+    return check_for(method, drawing_of(head), max_seconds=max_seconds, max_memory_mb=max_memory_mb)
 
 
 def machine_guard(head: Head | AsBuiltHead, limits: AxisLimits) -> MachineGuard:

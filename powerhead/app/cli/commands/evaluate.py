@@ -104,8 +104,8 @@ def render(report: dict[str, Any]) -> str:
                 f"  VERDICT: on the head as built, the drawing's {which} "
                 f"{'checks accept' if len(wrong) > 1 else 'check accepts'} poses outside a "
                 "Table 1 limit: only "
-                "the head as built's own exact check (powerhead check --head with this file) "
-                "protects it."
+                "the head as built's own checks protect it (powerhead check --head with this "
+                "file, --method exact or certified)."
             )
     lines.append(
         f"  speed: the paper's check is {paper['speedup_vs_exact_percent']:.2f} % faster than the exact check here "
