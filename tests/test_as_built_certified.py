@@ -13,6 +13,7 @@ import pytest
 
 from powerhead.app.cli import main
 from powerhead.calibration.simulation import BuildErrors, built_with_errors
+from powerhead.exceptions import MemoryStopped
 from powerhead.limits.certificate.as_built_cell_kernel import (
     INSIDE,
     N_DIAG,
@@ -190,10 +191,10 @@ def test_nc_names_the_head_as_builts_own_certified_check(
     cached under the default resolution's key), and no sample it accepts is outside."""
     from powerhead.limits.certificate.as_built_proof import LEVELS as DEFAULT_LEVELS
 
-    cache = tmp_path / "cache"
-    monkeypatch.setenv("POWERHEAD_CACHE", str(cache))
+    cache = tmp_path / "cache"  # the certificates' (the axis limits' stay in the user cache)
+    monkeypatch.setattr(store, "certificate_path", lambda key: cache / f"{key}.npz")
     key = store.certificate_key(ASB, OperatingBox(), cert.n0, DEFAULT_LEVELS)
-    store.save_certificate(cache / f"as_built_certified_{key}.npz", key, cert)
+    store.save_certificate(store.certificate_path(key), key, cert)
     path = tmp_path / "built.toml"
     path.write_text(head_file.dumps(HEAD, joints=ASB.joints), encoding="utf-8")
     program = tmp_path / "p.ngc"
@@ -204,3 +205,18 @@ def test_nc_names_the_head_as_builts_own_certified_check(
 
     checks = json.loads(capsys.readouterr().out)["checks"]["certified"]
     assert checks["accepted"] > 0 and checks["false_accepts"] == 0
+
+
+def test_a_proof_past_its_time_says_so_and_caches_nothing(tmp_path, monkeypatch, capsys) -> None:  # type: ignore[no-untyped-def]
+    cache = tmp_path / "cache"
+    monkeypatch.setenv("POWERHEAD_CACHE", str(cache))
+    path = tmp_path / "built.toml"
+    path.write_text(head_file.dumps(HEAD, joints=ASB.joints), encoding="utf-8")
+    argv = ["check", "--head", str(path), "--method", "certified", "--as-built-levels", "5",
+            "--max-seconds", "0.5", "--q", "0.6", "0.6", "0.6"]  # fmt: skip
+    assert main(argv) == 4
+    err = capsys.readouterr().err
+    assert "--max-seconds 0.5" in err and "no property of the head" in err
+    assert not list(cache.glob("as_built_certified_*"))
+    with pytest.raises(MemoryStopped, match="--max-memory-mb 1"):
+        prove_as_built(ASB, levels=2, max_memory_mb=1.0)

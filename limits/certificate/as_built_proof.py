@@ -70,12 +70,20 @@ def prove_as_built(
     levels: int = LEVELS,
     progress: Any = None,
     finish: bool = True,
+    max_seconds: float | None = None,
+    max_memory_mb: float | None = None,
 ) -> AsBuiltCertificate:
     """The certificate of ``asb`` over ``box`` (default: the whole Table 1 workspace): ``n0``³
     cubes, halved ``levels`` times where open, and with ``finish`` once more where open with an
     inside centre (there most of the inside volume of the open cubes lies; the others are
     rejected); ``progress`` (a callable of the level, the cubes decided so far and the open
-    fraction) is told after each level."""
+    fraction) is told after each level.
+
+    Raises:
+        ProofStopped: the proof ran past ``max_seconds`` (s of wall time).
+        MemoryStopped: its resident memory passed ``max_memory_mb`` (MB).
+    """
+    from powerhead.exceptions import MemoryStopped, ProofStopped
     from powerhead.limits.certificate.as_built_cell_kernel import (
         INSIDE,
         N_DIAG,
@@ -86,6 +94,7 @@ def prove_as_built(
     )
     from powerhead.limits.checks.as_built_kernel import as_built_params
     from powerhead.limits.checks.exact_check import WORKING_MODE_THETA_MAX
+    from powerhead.resident import resident_mb
 
     start = time.perf_counter()
     box = box or OperatingBox()
@@ -110,6 +119,20 @@ def prove_as_built(
             diag = np.empty((part.shape[0], N_DIAG))
             out = np.empty(part.shape[0], dtype=np.int8)
             ab_cells(p, c, centre, half, out, diag)
+            elapsed = time.perf_counter() - start
+            if max_seconds is not None and elapsed > max_seconds:
+                raise ProofStopped(
+                    f"head {asb.name!r} as built: its certificate's proof ran past "
+                    f"--max-seconds {max_seconds:g} at level {level} of {levels + 1} (more time "
+                    "proves it: the time is no property of the head)"
+                )
+            rss = resident_mb()
+            if max_memory_mb is not None and rss is not None and rss > max_memory_mb:
+                raise MemoryStopped(
+                    f"head {asb.name!r} as built: its certificate's proof passed --max-memory-mb "
+                    f"{max_memory_mb:g} ({rss:.0f} MB resident at level {level}; fewer "
+                    "--as-built-levels need less)"
+                )
             if half <= NO_POSE_HALF:
                 out[(out == OPEN) & (diag[:, 1] == NO_POSE)] = OUTSIDE
             codes[a : a + CHUNK] = out

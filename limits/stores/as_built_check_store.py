@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from powerhead.limits.certificate.as_built_proof import LEVELS, N0, prove_as_built
+from powerhead.limits.certificate.fit import FitSettings
 from powerhead.limits.checks.as_built_certified_check import (
     AsBuiltCertificate,
     AsBuiltCertifiedCheck,
@@ -125,42 +126,63 @@ def spot_check_holds(asb: AsBuiltHead, box: OperatingBox, cert: AsBuiltCertifica
     return bool(AsBuiltExactCheck(asb, box).inside(rho[accepted]).all())
 
 
+def certificate_path(key: str) -> Path:
+    """Where the certificate of ``key`` is kept: the user cache."""
+    from powerhead.user_cache import cache_dir
+
+    return cache_dir() / f"as_built_certified_{key}.npz"
+
+
 def as_built_certified_check(
     asb: AsBuiltHead,
     box: OperatingBox | None = None,
     n0: int = N0,
     levels: int = LEVELS,
     progress: bool = True,
+    max_seconds: float | None = None,
+    max_memory_mb: float | None = None,
 ) -> AsBuiltCertifiedCheck:
     """The certified check of the head as built ``asb`` over ``box`` (default: the whole
     Table 1 workspace): from the user cache when a valid entry is there, else proven (about
-    90 s at the default resolution) and cached."""
-    from powerhead.user_cache import cache_dir
-
+    90 s at the default resolution) and cached; a proof stopped by ``max_seconds`` or
+    ``max_memory_mb`` raises (:func:`~powerhead.limits.certificate.as_built_proof.
+    prove_as_built`) and caches nothing."""
     box = box or OperatingBox()
     key = certificate_key(asb, box, n0, levels)
-    path = cache_dir() / f"as_built_certified_{key}.npz"
+    path = certificate_path(key)
     cert = load_certificate(path, key) if path.exists() else None
     if cert is not None and not spot_check_holds(asb, box, cert):
         cert = None
     if cert is None:
-        cert = _prove_with_bar(asb, box, n0, levels, progress)
+        if max_memory_mb is None:  # the derivations' default limit
+            max_memory_mb = FitSettings().max_memory_mb
+        cert = _prove_with_bar(asb, box, n0, levels, progress, max_seconds, max_memory_mb)
         path.parent.mkdir(parents=True, exist_ok=True)
         save_certificate(path, key, cert)
     return AsBuiltCertifiedCheck(asb, cert, box)
 
 
 def _prove_with_bar(
-    asb: AsBuiltHead, box: OperatingBox, n0: int, levels: int, progress: bool
+    asb: AsBuiltHead,
+    box: OperatingBox,
+    n0: int,
+    levels: int,
+    progress: bool,
+    max_seconds: float | None,
+    max_memory_mb: float | None,
 ) -> AsBuiltCertificate:
     if not progress:
-        return prove_as_built(asb, box, n0, levels)
+        return prove_as_built(
+            asb, box, n0, levels, max_seconds=max_seconds, max_memory_mb=max_memory_mb
+        )
     from powerhead.progress import progress_bar
 
-    with progress_bar(levels + 1, "proving the head as built's cubes", unit="level") as bar:
+    with progress_bar(levels + 2, "proving the head as built's cubes", unit="level") as bar:
 
         def tell(level: int, cells: int, open_fraction: float) -> None:
             bar.set_postfix(cubes=cells, open=f"{100 * open_fraction:.3g}%")
             bar.update(1)
 
-        return prove_as_built(asb, box, n0, levels, tell)
+        return prove_as_built(
+            asb, box, n0, levels, tell, max_seconds=max_seconds, max_memory_mb=max_memory_mb
+        )

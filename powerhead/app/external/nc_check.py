@@ -100,7 +100,7 @@ def _named_check(
     if built is not None and method == "certified":
         from powerhead.limits.stores.as_built_check_store import as_built_certified_check
 
-        return as_built_certified_check(built)
+        return as_built_certified_check(built, max_seconds=max_seconds, max_memory_mb=max_memory_mb)
     return check_for(method, drawing_of(head), max_seconds=max_seconds, max_memory_mb=max_memory_mb)
 
 

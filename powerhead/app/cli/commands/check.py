@@ -84,7 +84,13 @@ def run(args: argparse.Namespace) -> int:
         # Its own certificate: cubes of readings proven (cached; about a minute to prove).
         from powerhead.limits.stores.as_built_check_store import as_built_certified_check
 
-        check = as_built_certified_check(asb, box, levels=args.as_built_levels)
+        check = as_built_certified_check(
+            asb,
+            box,
+            levels=args.as_built_levels,
+            max_seconds=args.max_seconds,
+            max_memory_mb=args.max_memory_mb,
+        )
     else:
         raise InputError(
             "--method",
