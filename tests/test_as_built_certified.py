@@ -218,5 +218,5 @@ def test_a_proof_past_its_time_says_so_and_caches_nothing(tmp_path, monkeypatch,
     err = capsys.readouterr().err
     assert "--max-seconds 0.5" in err and "no property of the head" in err
     assert not list(cache.glob("as_built_certified_*"))
-    with pytest.raises(MemoryStopped, match="--max-memory-mb 1"):
+    with pytest.raises(MemoryStopped, match="--max-memory 1 "):
         prove_as_built(ASB, levels=2, max_memory_mb=1.0)

@@ -129,7 +129,7 @@ def prove_as_built(
             rss = resident_mb()
             if max_memory_mb is not None and rss is not None and rss > max_memory_mb:
                 raise MemoryStopped(
-                    f"head {asb.name!r} as built: its certificate's proof passed --max-memory-mb "
+                    f"head {asb.name!r} as built: its certificate's proof passed --max-memory "
                     f"{max_memory_mb:g} ({rss:.0f} MB resident at level {level}; fewer "
                     "--as-built-levels need less)"
                 )
