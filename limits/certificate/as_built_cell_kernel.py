@@ -32,7 +32,7 @@ enclosure (:mod:`powerhead.limits.certificate.as_built_proof` cuts the readings 
    - its revolute angle by atan(s/(|L_i,plane| − |ΔL_i|)), s the leg end's move along n_i × e_i
      (the angle of a vector in its plane turns with its move along the plane's normal to it);
    - α_i by atan(s⊥/(|L_i| − |ΔL_i|)) + θ (s⊥ the move normal to e_i);
-   - β_i, the angle of (e·R r_i, e·R n), by asin((|Δe_i| + √2·θ)/|(e·R r_i, e·R n)|);
+   - β_i, the angle of (e·R r_i, e·R n), by asin((|Δe_i| + √2·θ)/|(e·R r_i, e·R n)|), that length being cos α_i;
    - δ_i: with n the unit vector between the segments' closest points at the centre,
      n·(X_spindle(t) − X_leg(u)) bounds the distance below for every t, u; after the move it is
      affine in (t, u), so its least value over the segments is at one of the four end pairs,
@@ -63,6 +63,7 @@ import numpy as np
 from powerhead.kernels import kernel, prange
 from powerhead.kinematics.fk_kernel import N_FK
 from powerhead.limits.checks.as_built_kernel import (
+    AB_AMAX,
     AB_B,
     AB_BTH,
     AB_DMIN,
@@ -72,12 +73,10 @@ from powerhead.limits.checks.as_built_kernel import (
     AB_OFF,
     AB_OUT,
     AB_SINWM,
-    AB_SR,
     AB_Z0,
     N_AB_STATE,
     S_L,
     S_P,
-    S_R,
     S_RD,
     S_W,
     ab_fk,
@@ -185,11 +184,10 @@ def _turn_bound(move_normal, move, radius):  # type: ignore[no-untyped-def]
 
 @kernel(cache=True, error_model="numpy")
 def _separation(sx, sy, sz, px, py, pz, bx, by, bz, ax, ay, az, nrm):  # type: ignore[no-untyped-def]
-    """A lower bound (m) of the distance between the segments S–P and B–A, with the unit
-    vector n it holds along, into nrm: n from the segments' closest points (clamped
-    parameters), and the bound min over the four end pairs of n·(X_spindle − X_leg), which
-    bounds n·(x − y) below for every x on S–P and y on B–A (it is affine in each segment's
-    parameter), so for the closest points exact or not. −inf when the segments meet."""
+    """The unit vector n from the closest point of B–A to that of S–P (clamped parameters)
+    into nrm: 1, or 0 when the segments meet. Any unit n gives a sound bound (the caller
+    bounds n·(x − y) over the segments by their end pairs); the closest points' makes it
+    tight."""
     d1x = px - sx
     d1y = py - sy
     d1z = pz - sz
@@ -221,25 +219,23 @@ def _separation(sx, sy, sz, px, py, pz, bx, by, bz, ax, ay, az, nrm):  # type: i
     gz = sz + t * d1z - (bz + u * d2z)
     gn = math.sqrt(gx * gx + gy * gy + gz * gz)
     if not gn > 0.0:
-        return -math.inf
-    nx = gx / gn
-    ny = gy / gn
-    nz = gz / gn
-    nrm[0] = nx
-    nrm[1] = ny
-    nrm[2] = nz
-    low = math.inf
-    for js in range(2):
-        xs = sx * nx + sy * ny + sz * nz
-        if js == 1:
-            xs = px * nx + py * ny + pz * nz
-        for jl in range(2):
-            xl = bx * nx + by * ny + bz * nz
-            if jl == 1:
-                xl = ax * nx + ay * ny + az * nz
-            if xs - xl < low:
-                low = xs - xl
-    return low
+        return 0
+    nrm[0] = gx / gn
+    nrm[1] = gy / gn
+    nrm[2] = gz / gn
+    return 1
+
+
+@kernel(cache=True, inline="always", error_model="numpy")
+def _fold(acc, low, high, row):  # type: ignore[no-untyped-def]
+    """Fold one row's bounds over the cell into acc: acc[0] the smallest lower bound and acc[1]
+    its row, acc[2] the largest upper bound below −TAU (−inf while none is)."""
+    if low < acc[0]:
+        acc[0] = low
+        acc[1] = row
+    if high < -TAU and high > acc[2]:
+        acc[2] = high
+    return 1
 
 
 @kernel(cache=True, error_model="numpy")
@@ -252,11 +248,12 @@ def _asin_bound(move, radius):  # type: ignore[no-untyped-def]
 
 
 @kernel(cache=True, error_model="numpy")
-def ab_cell(p, c, rho, h, jc, a, y, x, s, m, nrm, diag):  # type: ignore[no-untyped-def]
+def ab_cell(p, c, rho, h, jc, a, y, x, s, m, nrm, fold, diag):  # type: ignore[no-untyped-def]
     """The code (:data:`OPEN`, :data:`INSIDE`, :data:`OUTSIDE`) of the cell of readings
     |ρ − rho| ≤ h (m) of the head as built ``p`` (:func:`~powerhead.limits.checks.
     as_built_kernel.as_built_params`), the unknowns scaled by the length ``c`` (m); jc, a, y
-    are 6×6 scratch, x, s, m the kernels' vectors, nrm (3,) scratch, diag (N_DIAG,) the diagnostics."""
+    are 6×6 scratch, x, s, m the kernels' vectors, nrm and fold (3,) scratch, diag (N_DIAG,)
+    the diagnostics."""
     diag[0] = -math.inf
     diag[1] = -1.0
     diag[2] = math.nan
@@ -401,24 +398,17 @@ def ab_cell(p, c, rho, h, jc, a, y, x, s, m, nrm, diag):  # type: ignore[no-unty
         y, -ox - back * wx, -oy - back * wy, -oz - back * wz, c, h, r, theta, 0.0, 0.0, 0.0, 2
     )
     e = p[AB_E]
-    move_zp = _point_move_dir(
-        y, -ox - e * wx, -oy - e * wy, -oz - e * wz, c, h, r, theta, 0.0, 0.0, 0.0, 2
-    )
     # Heights: the points' moves along ez alone.
     rise_p = _point_move_dir(y, -ox, -oy, -oz, c, h, r, theta, 0.0, 0.0, 1.0, 0)
     rise_zp = _point_move_dir(
         y, -ox - e * wx, -oy - e * wy, -oz - e * wz, c, h, r, theta, 0.0, 0.0, 1.0, 0
     )
-    if rise_p > move_p:
-        rise_p = move_p
-    if rise_zp > move_zp:
-        rise_zp = move_zp
     spindle = move_p
     if move_s > spindle:
         spindle = move_s
-    low = math.inf
-    high = -math.inf
-    row = -1
+    fold[0] = math.inf
+    fold[1] = -1.0
+    fold[2] = -math.inf
     for i in range(3):
         ax = s[S_RD + 3 * i] - ox
         ay = s[S_RD + 3 * i + 1] - oy
@@ -443,27 +433,12 @@ def ab_cell(p, c, rho, h, jc, a, y, x, s, m, nrm, diag):  # type: ignore[no-unty
         tn = math.sqrt(tx * tx + ty * ty + tz * tz)
         side = _point_move_dir(y, ax, ay, az, c, h, r, theta, tx / tn, ty / tn, tz / tn, 0)
         normal = _point_move_dir(y, ax, ay, az, c, h, r, theta, ex, ey, ez, 1)
-        if side > move_a:
-            side = move_a
-        if normal > move_a:
-            normal = move_a
         turn_plane = _turn_bound(side, move_a, math.sqrt(lo_ * lo_ + lz0 * lz0))
         turn = _turn_bound(normal, move_a, ln)
-        # β_i's vector (e·R r_i, e·R n).
-        dot_r = 0.0
-        for j in range(3):
-            rr = 0.0
-            for k in range(3):
-                rr = rr + s[S_R + 3 * j + k] * p[AB_SR + 3 * i + k]
-            comp = lx
-            if j == 1:
-                comp = ly
-            elif j == 2:
-                comp = lz
-            dot_r = dot_r + comp * rr / ln
-        dot_n = (lx * s[S_R + 2] + ly * s[S_R + 5] + lz * s[S_R + 8]) / ln
+        # β_i's vector (e·R r_i, e·R n) is e's part normal to R t_i (R r_i, R t_i, R n are
+        # orthonormal), of length cos α_i, and |α_i| = α_max − its margin.
         turn_beta = _asin_bound(2.0 * math.sin(0.5 * min(turn, 3.0)) + math.sqrt(2.0) * theta,
-                                math.sqrt(dot_r * dot_r + dot_n * dot_n))  # fmt: skip
+                                math.cos(p[AB_AMAX] - m[12 + i]))  # fmt: skip
         if turn == math.inf:
             turn_beta = math.inf
         # δ_i along the segments' separating direction n: the spindle's ends and the leg's
@@ -474,12 +449,12 @@ def ab_cell(p, c, rho, h, jc, a, y, x, s, m, nrm, diag):  # type: ignore[no-unty
         bx = p[AB_B + 3 * i]
         by = p[AB_B + 3 * i + 1]
         bz = p[AB_B + 3 * i + 2]
-        sep = _separation(px - back * wx, py - back * wy, pz - back * wz, px, py, pz, bx, by, bz,
-                          bx + lx, by + ly, bz + lz, nrm)  # fmt: skip
+        found = _separation(px - back * wx, py - back * wy, pz - back * wz, px, py, pz, bx, by,
+                            bz, bx + lx, by + ly, bz + lz, nrm)  # fmt: skip
         # n·(X_spindle(t) − X_leg(u)) after the move is affine in (t, u): its least value
         # over the segments is at one of the four end pairs, each bounded by its own move.
         sep_low = -math.inf
-        if sep > -math.inf:
+        if found == 1:
             n0 = nrm[0]
             n1 = nrm[1]
             n2 = nrm[2]
@@ -519,21 +494,11 @@ def ab_cell(p, c, rho, h, jc, a, y, x, s, m, nrm, diag):  # type: ignore[no-unty
                 idx = 18 + i
                 change = spindle + move_a
             lb = m[idx] - change
-            if k == 6:
-                lb2 = sep_low - p[AB_DMIN]
-                if lb2 > lb:
-                    lb = lb2
-            if lb < low:
-                low = lb
-                row = idx
-            ub = m[idx] + change
-            if ub < -TAU and ub > high:
-                high = ub
+            if k == 6 and sep_low - p[AB_DMIN] > lb:
+                lb = sep_low - p[AB_DMIN]
+            _fold(fold, lb, m[idx] + change, idx)
         # The working mode: the leg below the base.
-        lb = lz - move_a
-        if lb < low:
-            low = lb
-            row = N_MARGINS
+        _fold(fold, lz - move_a, math.inf, N_MARGINS)
     for k in range(4):
         idx = 21 + k
         change = rise_p
@@ -543,26 +508,18 @@ def ab_cell(p, c, rho, h, jc, a, y, x, s, m, nrm, diag):  # type: ignore[no-unty
             change = theta
             if not p[AB_BTH] < math.inf:
                 continue
-        lb = m[idx] - change
-        if lb < low:
-            low = lb
-            row = idx
-        ub = m[idx] + change
-        if ub < -TAU and ub > high:
-            high = ub
+        _fold(fold, m[idx] - change, m[idx] + change, idx)
     # The working mode: the tool axis within its tilt (the kernel's sin bound) and down.
     tilt = math.atan2(math.sqrt(wx * wx + wy * wy), wz)
     lb = math.asin(p[AB_SINWM]) - tilt - theta
     if p[AB_SINWM] >= 1.0:
         lb = 0.5 * math.pi - tilt - theta
-    if lb < low:
-        low = lb
-        row = N_MARGINS
-    diag[0] = low
-    diag[1] = row
-    if low >= TAU:
+    _fold(fold, lb, math.inf, N_MARGINS)
+    diag[0] = fold[0]
+    diag[1] = fold[1]
+    if fold[0] >= TAU:
         return INSIDE
-    if high > -math.inf:
+    if fold[2] > -math.inf:
         return OUTSIDE
     return OPEN
 
@@ -581,6 +538,7 @@ def ab_cells(p, c, rho, h, codes, diag):  # type: ignore[no-untyped-def]
         m = np.empty(N_MARGINS)
         d = np.empty(N_DIAG)
         nrm = np.empty(3)
-        codes[k] = ab_cell(p, c, rho[k], h, jc, a, y, x, s, m, nrm, d)
+        fold = np.empty(3)
+        codes[k] = ab_cell(p, c, rho[k], h, jc, a, y, x, s, m, nrm, fold, d)
         for j in range(N_DIAG):
             diag[k, j] = d[j]
