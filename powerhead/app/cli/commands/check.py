@@ -55,7 +55,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         metavar="L",
         help="a head as built's certified check: halvings of its cubes of readings (then one "
         "more where a cube's centre is inside: the finest cube is the stroke / (8·2^(L+1)); "
-        f"default {LEVELS}, 0.5 mm on the paper's stroke; each one more about 2.5 times the "
+        f"default {LEVELS}, 0.5 mm on the paper's stroke; each one more about three times the "
         "proof's time)",
     )
     p.set_defaults(func=run)
@@ -81,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
         # The head as built: its own FK and margins; --q and q1..q3 are the legs' readings.
         check = AsBuiltExactCheck(asb, box)
     elif args.method == "certified":
-        # Its own certificate: cubes of readings proven (cached; about a minute to prove).
+        # Its own certificate: cubes of readings proven (cached; about 90 s to prove).
         from powerhead.limits.stores.as_built_check_store import as_built_certified_check
 
         check = as_built_certified_check(
