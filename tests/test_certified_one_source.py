@@ -219,3 +219,91 @@ def test_a_cell_the_proof_calls_feasible_is_feasible_throughout(head: Head) -> N
     q_c = leg_lengths(head, c[:, 0], c[:, 1], c[:, 2])
     delta_c = np.asarray(exact.margins(q_c).values)[18:21].min(axis=0)
     assert (delta_c < endpoint).sum() > 200
+
+
+def test_the_revolute_angles_corner_bound_holds_and_settles_cells() -> None:
+    """On the a > b head, where θ_max binds along much of the boundary: cells of 10 µm to 10 mm
+    (and 0.001° to 2°) around poses within 0.5° of a revolute limit. Where the cell test says
+    feasible, every revolute margin is ≥ 0 at the corners and at random poses inside, by the
+    exact check's own margins; and many of those cells are feasible only by the bound from the
+    cell's corners and θ_i's curvature (their centre's margin is below the turn bound φ_w), so
+    this test covers it. (With the corners' changes halved in the kernel, this test fails; the
+    curvature remainder is a few µrad on these cells and no sample catches its absence.)"""
+    from powerhead.limits.checks.exact_check import ExactCheck
+
+    head = Head(a=0.28, b=0.26, e=0.40, l=0.08, limits=Limits(q_min=0.42, q_max=0.88))
+    rng = np.random.default_rng(31)
+    box = OperatingBox()
+    exact = ExactCheck(head, box)
+    m = 80_000
+    pool = np.column_stack(
+        [rng.uniform(0.45, 0.85, m), np.radians(rng.uniform(2, 60, m)), rng.uniform(0, 7, m)]
+    )
+    values = np.asarray(exact.margins(leg_lengths(head, pool[:, 0], pool[:, 1], pool[:, 2])).values)
+    near = (values[6:12].min(axis=0) < np.radians(0.5)) & (values[6:24].min(axis=0) > 0)
+    n = 6000
+    centres = pool[rng.choice(np.flatnonzero(near), n)]
+    scale = 10.0 ** rng.uniform(-5, -2, n)
+    h = np.column_stack([scale, scale * rng.uniform(0.5, 3.5, n), scale * rng.uniform(0.5, 3.5, n)])
+    p, geo = kernel_params(head, box, THETA_DOMAIN), _geometry(head)
+    code = np.empty(n, dtype=np.int64)
+    settle_cells(p, geo, certified_check_for(Head()).ct, centres, h, code)
+    feasible = np.flatnonzero(code == 1)
+    assert feasible.size > 300
+    corners = np.array(np.meshgrid(*[[-1.0, 1.0]] * 3, indexing="ij")).reshape(3, -1).T
+    offsets = np.vstack([corners, rng.uniform(-1, 1, (24, 3)), corners * 0.999])
+    poses = (centres[feasible, None, :] + h[feasible, None, :] * offsets[None]).reshape(-1, 3)
+    q = leg_lengths(head, poses[:, 0], poses[:, 1], poses[:, 2])
+    inside = np.asarray(exact.margins(q).values)[6:12]
+    assert inside.min() >= -1e-12, inside.min()
+    # The turn bound φ_w of each leg (cell_kernel._leg_turn), which alone would leave them open.
+    c, hh = centres[feasible], h[feasible]
+    t_sup = np.minimum(c[:, 1] + hh[:, 1], 0.5 * np.pi)
+    move_a = (0.5 * head.a * np.sin(t_sup) + head.a) * hh[:, 1] + (
+        head.a * (1.0 - np.cos(t_sup)) + 4.0 * head.a * np.sin(0.5 * t_sup)
+    ) * hh[:, 2]
+    q_c = leg_lengths(head, c[:, 0], c[:, 1], c[:, 2])
+    turn = np.arcsin(np.minimum(1.0, move_a[:, None] / (q_c - hh[:, :1])))
+    centre = np.asarray(exact.margins(q_c).values)[6:12]
+    below = (centre < np.concatenate([turn, turn], axis=1).T).any(axis=0)
+    assert below.sum() > 100, below.sum()
+
+
+def test_the_checks_warped_phase_is_within_its_rounding_budget() -> None:
+    """The kernel's w = 3√6·d1d2d3/(ρ³ + √2·|Π|) against the same formula in 40-digit decimal
+    arithmetic on the same legs: within 20u + 2e-15 m/ρ (the proof's docstring), which is below
+    the proof's ROUND_W for ρ ≥ RHO_C; half the legs have phases within 1e-6 rad of c = ±1."""
+    from decimal import Decimal, localcontext
+
+    from powerhead.limits.certificate.cell_kernel import RHO_C, ROUND_W
+
+    rng = np.random.default_rng(8)
+    n = 1500
+    rho = 10.0 ** rng.uniform(-5, -0.6, n)
+    ends = rng.choice([0.0, np.pi / 3], n) + rng.normal(0.0, 1e-6, n)
+    gamma = np.where(rng.random(n) < 0.5, rng.uniform(0.0, 2.0 * np.pi, n), ends)
+    q = ray_legs(rng.uniform(0.45, 0.85, n), rho / np.sqrt(1.5), gamma)
+    _, pieces = CertifiedCheck(
+        0.0, 2.0, 0.0, 1.0, ((0.0, 0.0), (0.0, 0.0)), ((0.0, 0.0),) * 2, 0.0
+    ).pieces(q)
+    worst = 0.0
+    with localcontext() as ctx:
+        ctx.prec = 40
+        for legs, w in zip(q, pieces[:, 2], strict=True):
+            exact = [Decimal(float(x)) for x in legs]
+            mean = sum(exact) / 3
+            d = [x - mean for x in exact]
+            r2 = sum(x * x for x in d)
+            spread = (d[0] - d[1]) * (d[1] - d[2]) * (d[2] - d[0])
+            true = (
+                3
+                * Decimal(6).sqrt()
+                * d[0]
+                * d[1]
+                * d[2]
+                / (r2 * r2.sqrt() + Decimal(2).sqrt() * abs(spread))
+            )
+            budget = 20 * 2.0**-53 + 2e-15 / float(r2.sqrt())
+            worst = max(worst, abs(float(Decimal(float(w)) - true)) / budget)
+    assert worst <= 1.0, worst
+    assert 20 * 2.0**-53 + 2e-15 / RHO_C < ROUND_W

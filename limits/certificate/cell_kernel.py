@@ -61,6 +61,10 @@ LEG_SLOP = 1e-11
 #: Rounding budget of the check's arithmetic on R, R_in and r (m), and on c where ρ ≥ RHO_C.
 ROUND_R = 1e-9
 ROUND_C = 1e-9
+#: Rounding budget of the check's warped phase w where ρ ≥ RHO_C (and of the proof's own w of
+#: its bounds of c): w = 3√6·d1d2d3/(ρ³ + √2·|Π|) is within 20u + 2e-15 m/ρ of the w of the
+#: legs (tests/test_certified_one_source.py measures it against 40-digit arithmetic).
+ROUND_W = 1e-9
 RHO_C = 1e-5
 #: Rounding budget of the proof's own centre margins (m or rad).
 ROUND_M = 1e-12
@@ -71,6 +75,12 @@ _BLOCK = 256
 def _rejects(r_lo, r_hi, r_max, i_min, d_max):  # type: ignore[no-untyped-def]
     """r > R, r < R_in or R < R_in throughout, from the extremes of R, R_in and R − R_in."""
     return r_lo > r_max + ROUND_R or r_hi < i_min - ROUND_R or d_max < -2.0 * ROUND_R
+
+
+@kernel(cache=True, inline="always", error_model="numpy")
+def _warped(c):  # type: ignore[no-untyped-def]
+    """The check's warped phase w = c/(1 + √(1 − c²)) of c = cos 3γ ∈ [−1, 1]."""
+    return c / (1.0 + math.sqrt(max(1.0 - c * c, 0.0)))
 
 
 @kernel(cache=True, error_model="numpy")
@@ -250,10 +260,71 @@ def _delta_change(p, wk, i, z, u, v, hz, ht, hp, eps_o, sin_t, half):  # type: i
 
 
 @kernel(cache=True, error_model="numpy")
+def _theta_turns(p, wk, z, th, ps, hz, ht, hp, wk2, tb):  # type: ignore[no-untyped-def]
+    """Each leg's smallest (tb[i]) and largest (tb[3 + i]) change of its revolute angle θ_i =
+    atan2(l·r_i, l_z) from the centre's (whose legs are in wk) to the cell's 8 corners (rad)."""
+    for i in range(3):
+        tb[i] = math.inf
+        tb[3 + i] = -math.inf
+    for a in range(2):
+        zc = z - hz if a == 0 else z + hz
+        for b in range(2):
+            st = math.sin(th - ht if b == 0 else th + ht)
+            for c in range(2):
+                pc = ps - hp if c == 0 else ps + hp
+                legs_into(p, zc, st * math.cos(pc), st * math.sin(pc), wk2)
+                for i in range(3):
+                    rx = p[PG_RX + i]
+                    ry = p[PG_RY + i]
+                    t0 = math.atan2(wk[WK_LX + i] * rx + wk[WK_LY + i] * ry, wk[WK_LZ + i])
+                    t1 = math.atan2(wk2[WK_LX + i] * rx + wk2[WK_LY + i] * ry, wk2[WK_LZ + i])
+                    tb[i] = min(tb[i], t1 - t0)
+                    tb[3 + i] = max(tb[3 + i], t1 - t0)
+    return 1
+
+
+@kernel(cache=True, inline="always", error_model="numpy")
+def _theta_curvature(a, q_lo, hz, ht, hp, cos_t, half, sin_t):  # type: ignore[no-untyped-def]
+    """Σ_j h_j²/2 · sup|∂²θ_i/∂x_j²| over the cell (rad), the multilinear interpolation
+    remainder of θ_i from the cell's corners: θ_i is the angle of the leg vector d in the leg's
+    plane, so |∂²θ_i| ≤ |∂²d|/|d| + 2|∂d|²/|d|², with |d| ≥ q_lo, |∂d/∂z| = 1, ∂²d/∂z² = 0 and
+    the bounds of |∂A/∂θ|, |∂A/∂ψ|, |∂²A/∂θ²| and |∂²A/∂ψ²| of the module docstring."""
+    d_t = 0.5 * a * sin_t + a
+    d_p = a * (1.0 - cos_t) + 4.0 * a * half
+    c_z = 2.0 / (q_lo * q_lo)
+    c_t = 1.5 * a / q_lo + 2.0 * d_t * d_t / (q_lo * q_lo)
+    c_p = 2.0 * d_p / q_lo + 2.0 * d_p * d_p / (q_lo * q_lo)
+    return 0.5 * (hz * hz * c_z + ht * ht * c_t + hp * hp * c_p)
+
+
+@kernel(cache=True, error_model="numpy")
 def _feasible(  # type: ignore[no-untyped-def]
-    p, geo, wk, m, z, u, v, hz, ht, hp, move_a, eps_a, eps_s, eps_p, eps_o, phi_r, sin_t, half
+    p,
+    geo,
+    wk,
+    m,
+    z,
+    u,
+    v,
+    hz,
+    ht,
+    hp,
+    move_a,
+    eps_a,
+    eps_s,
+    eps_p,
+    eps_o,
+    phi_r,
+    sin_t,
+    half,
+    th,
+    ps,
+    wk2,
+    tb,
+    cos_t,
 ):
     """Every non-stroke margin m (at the centre) stays >= 0 over the cell."""
+    corners = False
     for i in range(3):
         q = wk[WK_Q + i]
         if not (q - hz > move_a):
@@ -261,7 +332,16 @@ def _feasible(  # type: ignore[no-untyped-def]
         phi_w = _leg_turn(wk, i, hz, move_a)
         ang = phi_w + phi_r
         if m[6 + i] - phi_w < ROUND_M or m[9 + i] - phi_w < ROUND_M:
-            return False
+            # θ_i from the cell's corners and its curvature (a turn bound is 9 to 17 times the
+            # real change where θ_max binds on the a > b head of benchmarks/bench_heads.py).
+            rem = _theta_curvature(geo[G_A], q - eps_a, hz, ht, hp, cos_t, half, sin_t)
+            if min(m[6 + i], m[9 + i]) - rem < ROUND_M:
+                return False  # the corners' changes only lower it
+            if not corners:
+                _theta_turns(p, wk, z, th, ps, hz, ht, hp, wk2, tb)
+                corners = True
+            if m[6 + i] + tb[i] - rem < ROUND_M or m[9 + i] - tb[3 + i] - rem < ROUND_M:
+                return False
         if m[12 + i] - ang < ROUND_M:
             return False
         lat = (geo[G_AMAX] - m[12 + i]) + ang  # |α_i| + its change
@@ -388,13 +468,15 @@ def _rejected(  # type: ignore[no-untyped-def]
     else:
         c_lo = -1.0
         c_hi = 1.0
-    v_lo = (c_lo + 1.0) * ct[CT_INVDC]
-    v_hi = (c_hi + 1.0) * ct[CT_INVDC]
+    # w = c/(1 + √(1 − c²)) is monotone in c, so w at c's ends bounds the w of every c
+    # between; widened by the check's rounding of w (ROUND_W).
+    v_lo = max((_warped(c_lo) - ROUND_W + 1.0) * ct[CT_INVDC], 0.0)
+    v_hi = min((_warped(c_hi) + ROUND_W + 1.0) * ct[CT_INVDC], ct[CT_NC])
     return rect_rejected(ct, u_lo, u_hi, v_lo, v_hi, r_lo, r_hi)
 
 
 @kernel(cache=True, error_model="numpy")
-def settle_cell(p, geo, ct, z, th, ps, hz, ht, hp, wk, wk2, m, cb, pieces):  # type: ignore[no-untyped-def]
+def settle_cell(p, geo, ct, z, th, ps, hz, ht, hp, wk, wk2, m, cb, pieces, tb):  # type: ignore[no-untyped-def]
     """1 when every pose of the cell meets every Table 1 limit and the box, 2 when the check
     rejects the legs of every pose of the cell, 0 when neither is proven. The rejection is
     tried first where the check rejects the centre's legs, and not at all where it accepts
@@ -424,7 +506,7 @@ def settle_cell(p, geo, ct, z, th, ps, hz, ht, hp, wk, wk2, m, cb, pieces):  # t
     margins_into(p, z, u, v, wk, m)
     eps_o = hz + d_theta_o * ht + d_psi_o * hp
     if _feasible(p, geo, wk, m, z, u, v, hz, ht, hp, move_a, eps_a, eps_s, eps_p, eps_o, phi_r,
-                 sin_t, half):  # fmt: skip
+                 sin_t, half, th, ps, wk2, tb, cos_t):  # fmt: skip
         return 1
     return 0
 
@@ -440,8 +522,9 @@ def settle_cells(p, geo, ct, cells, hw, code):  # type: ignore[no-untyped-def]
         m = np.empty(N_MARGINS)
         cb = np.empty(2)
         pieces = np.empty(N_PIECES)
+        tb = np.empty(6)
         for k in range(b * _BLOCK, min(n, (b + 1) * _BLOCK)):
             code[k] = settle_cell(
                 p, geo, ct, cells[k, 0], cells[k, 1], cells[k, 2],
-                hw[k, 0], hw[k, 1], hw[k, 2], wk, wk2, m, cb, pieces,
+                hw[k, 0], hw[k, 1], hw[k, 2], wk, wk2, m, cb, pieces, tb,
             )  # fmt: skip

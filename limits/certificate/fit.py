@@ -1,7 +1,8 @@
 """The fit of the certified check's tables (:mod:`powerhead.limits.checks.certified_check`).
 
-Leg space is swept by rays: at samples (s, c) of a grid four times finer than the table's, the
-legs q_i = s + r·cos(γ − 2π(i−1)/3), γ = acos(c)/3, are judged by the exact check (FK, then every
+Leg space is swept by rays: at samples (s, w) of a grid four times finer than the table's (w the
+check's warped phase, c = cos 3γ = 2w/(1 + w²)), the legs q_i = s + r·cos(γ − 2π(i−1)/3),
+γ = acos(c)/3, are judged by the exact check (FK, then every
 margin, and the box) along r, and the first feasible interval [r_in, r_out] of each ray is found
 on a radial grid and refined by bisection. The table's s range is where any ray is feasible,
 found by bisection in s, so that the grid's first and last knots sit at the ends of the
@@ -9,8 +10,8 @@ workspace (of the box, for a box check).
 
 The two node tables come from one linear programme (:func:`fit_check`): the outer table's
 interpolant is made as large, and the inner one's as small, as the constraints at the samples
-allow (R ≤ r_out − slack; R_in ≥ r_in + slack where a hole opens; the accepted interval empty
-where a ray has no feasible point). The fit only proposes;
+allow (R ≤ r_out − slack − chord allowance; R_in ≥ r_in + slack + chord allowance where a hole
+opens; the accepted interval empty where a ray has no feasible point). The fit only proposes;
 :mod:`powerhead.limits.certificate.proof` decides, and locally doubles the slack where it cannot.
 """
 
@@ -26,7 +27,7 @@ from scipy.optimize import linprog  # type: ignore[import-untyped]
 
 from powerhead.exceptions import CertificationError, FitFailed, MemoryStopped, ProofStopped
 from powerhead.limits.checks.box import OperatingBox
-from powerhead.limits.checks.certified_check import CertifiedCheck
+from powerhead.limits.checks.certified_check import CertifiedCheck, c_of_columns
 from powerhead.limits.checks.exact_check import ExactCheck
 from powerhead.resident import resident_mb
 from powerhead.robot.head import Head
@@ -252,7 +253,7 @@ def sample_boundary(
     uu, vv = np.meshgrid(u1, v1, indexing="ij")
     u, v = uu.ravel(), vv.ravel()
     s = s_lo + u * (s_hi - s_lo) / n_s
-    c = np.clip(v * 2.0 / fit.n_c - 1.0, -1.0, 1.0)
+    c = c_of_columns(v, fit.n_c)  # uniform in the check's warped phase w
     r_in, r_out = ray_intervals(exact, s, np.arccos(c) / 3.0, r_limit(head), fit, deadline)
     return Boundary(s_lo, s_hi, n_s, fit.n_c, u, v, r_in, r_out)
 
@@ -285,6 +286,38 @@ def _outer_envelope(bd: Boundary) -> FloatArray:
     return env.ravel()
 
 
+def chord_allowance(bd: Boundary, values: FloatArray, sign: float = 1.0) -> FloatArray:
+    """How far the tables' bilinear interpolant between the samples may pass the sampled
+    boundary ``values`` (m, one per sample) on its curved side ``sign`` (+1: a convex r_out,
+    which a chord overshoots; −1: a concave r_in, which a chord undershoots), per sample: in s
+    and in the warped phase w, f''·h²/8, with f'' the largest positive second divided
+    difference at the sample and its two neighbours and h its longer sample step. A function of
+    curvature f'' is passed by its chord over a step h by f''·h²/8, and the LP bounds the
+    interpolant at the samples only (in the earlier tables in c = cos 3γ, a chord over one
+    sample step passed r_out by 0.65 mm, twice the slack, near c = 1 on the a > b head of
+    benchmarks/bench_heads.py). Samples with an undefined neighbour get nothing from that
+    direction."""
+    grid = sign * bd.grid(values)
+    coords = (np.unique(bd.u), np.unique(bd.v))
+    out = np.zeros(grid.shape)
+    for axis in (0, 1):
+        g = np.moveaxis(grid, axis, 0)
+        x = coords[axis]
+        h = np.diff(x)
+        curv = np.zeros(g.shape)
+        shape = (-1,) + (1,) * (g.ndim - 1)
+        h1, h2 = h[:-1].reshape(shape), h[1:].reshape(shape)
+        with np.errstate(invalid="ignore"):
+            curv[1:-1] = 2.0 * ((g[2:] - g[1:-1]) / h2 - (g[1:-1] - g[:-2]) / h1) / (h1 + h2)
+        curv = np.where(np.isfinite(curv) & (curv > 0.0), curv, 0.0)
+        worst = curv.copy()
+        worst[1:] = np.maximum(worst[1:], curv[:-1])
+        worst[:-1] = np.maximum(worst[:-1], curv[1:])
+        step = np.maximum(np.append(h, 0.0), np.insert(h, 0, 0.0)).reshape(shape)
+        out += np.moveaxis(worst * step**2 / 8.0, 0, axis)
+    return out.ravel()
+
+
 def fit_check(
     head: Head, bd: Boundary, slack: float | FloatArray, envelope: bool = False
 ) -> CertifiedCheck:
@@ -293,7 +326,8 @@ def fit_check(
     neighbours' in s (:func:`_outer_envelope`, :attr:`FitSettings.outer_envelope`).
 
     Variables: the outer nodes V and the inner nodes W. At a sample whose ray is feasible,
-    R ≤ r_out − slack and, where its first feasible point is off the axis, R_in ≥ r_in + slack;
+    R ≤ r_out − slack − a and, where its first feasible point is off the axis,
+    R_in ≥ r_in + slack + a (a its :func:`chord_allowance`);
     at a sample whose ray has no feasible point, R ≤ −slack and R_in ≥ slack, or, next to a
     sample with a hole (where an annulus pinches off), R_in ≥ r_limit + slack: the accepted
     interval is empty, and it excludes r = 0 between such a sample and a hole too (legs with
@@ -317,13 +351,15 @@ def fit_check(
     hole = hole | (feasible & (r_in > 0.0))
     r_out = _outer_envelope(bd) if envelope else bd.r_out
     sl = np.broadcast_to(np.asarray(slack, dtype=float), bd.u.shape)
+    chord_out = chord_allowance(bd, r_out)
+    chord_in = chord_allowance(bd, np.where(hole, r_in, np.nan), -1.0)
     rows_out = [hat[feasible], hat[empty]]
     rows_in = [hat[hole], hat[empty], hat[pinch]]
     b_ub = np.concatenate(
         [
-            r_out[feasible] - sl[feasible],
+            r_out[feasible] - sl[feasible] - chord_out[feasible],
             -sl[empty],
-            -(r_in[hole] + sl[hole]),
+            -(r_in[hole] + sl[hole] + chord_in[hole]),
             -sl[empty],
             -(r_limit(head) + sl[pinch]),
         ]

@@ -37,7 +37,12 @@ the cell, so the mean-value theorem makes it a bound of the change):
   direction turns by at most φ_w = atan(h_z·sin Θ_i/(q_i − h_z)) + asin(m_A/(q_i − h_z)) (the z
   move first, of which only the part across the leg, Θ_i its angle from ez at the centre, turns
   it; then the rest, from a leg at least q_i − h_z long); θ_i (an angle in the leg's plane) by
-  φ_w; α_i (a latitude) by φ_w + φ_R; β_i (a longitude) by (φ_w + φ_R)/cos(|α_i| + φ_w + φ_R);
+  φ_w, or, where that does not settle the cell, from its values at the cell's 8 corners less
+  the multilinear interpolation remainder Σ_j h_j²/2·sup|∂²θ_i/∂x_j²| (θ_i is the angle of the
+  leg vector d in its plane, so |∂²θ_i| ≤ |∂²d|/|d| + 2|∂d|²/|d|², with |d| ≥ q_i − ε_A and the
+  bounds of ∂A and ∂²A above and below; the turn bound was 9 to 17 times θ_i's real change where
+  θ_max binds on the a > b head of benchmarks/bench_heads.py); α_i (a latitude) by
+  φ_w + φ_R; β_i (a longitude) by (φ_w + φ_R)/cos(|α_i| + φ_w + φ_R);
   δ_i (a distance between segments) by h_z (a z move translates S, P and A_i alike and leaves
   B_i: as if B_i alone moved by h_z) plus the θ, ψ displacements of the ends,
   max(ε_S, ε_P) − h_z + ε_A − h_z; or, where that does not settle the cell, from the centre's
@@ -57,15 +62,18 @@ cell's 8 corners widened by the tensor-product interpolation remainder Σ_j h_j�
 vector d (|d| = ρ) within √(8/3)·(ε_A − h_z + LEG_SLOP) + (√3/2)·h_z·(1 − cos Θ), where the
 common z motion enters only through the spread of ∂q_i/∂z ∈ [cos Θ, 1] (Θ bounds the legs'
 angle from ez); r = ρ/√(3/2) within that over √(3/2); the phase 3γ within 3·asin(|Δd|/ρ), and
-c = cos 3γ within the exact range of cos over that arc. In every table cell the (s, c)
-rectangle touches, one of r > R, r < R_in or R < R_in must hold throughout, by the exact extremes
-of R, R_in and R − R_in there (a bilinear function's extremes on a rectangle lie at its corners;
+c = cos 3γ within the exact range of cos over that arc, and the check's warped phase
+w = c/(1 + √(1 − c²)) between its values at c's ends (it is monotone in c), widened by ROUND_W =
+1e-9 for the check's rounding of w. In every table cell the (s, w) rectangle touches, one of
+r > R, r < R_in or R < R_in must hold throughout, by the exact extremes of R, R_in and R − R_in
+there (a bilinear function's extremes on a rectangle lie at its corners;
 over many table cells, one of the three must hold over all of them, bounded by the node columns
 interpolated in s at each table row's clipped ends: on a table cell the bilinear value is linear
 in c's coordinate between two node columns and linear in s's).
 
 **Rounding.** The check's arithmetic is bounded per operation (relative error u = 2⁻⁵³, legs in
-[0.4, 1] m): s and d_i within 3u; ρ within 4u·|q| ≈ 1e-15 m; c within 10u + 4e-15 m/ρ; the table
+[0.4, 1] m): s and d_i within 3u; ρ within 4u·|q| ≈ 1e-15 m; c within 10u + 4e-15 m/ρ, and w
+within 20u + 2e-15 m/ρ (measured against 40-digit arithmetic by the tests); the table
 coordinate within 1e-13 and the bilinear value within 1e-14 m. The proof widens r, R and R_in by
 ROUND_R = 1e-9 m, c by ROUND_C = 1e-9 where ρ ≥ 1e-5 m (elsewhere c may be anything in
 [−1, 1]), and s by 1e-12 m; its own centre margins are required ≥ ROUND_M = 1e-12.
@@ -333,11 +341,11 @@ def _table_indices(
     for start in range(0, len(cells), PROOF_CHUNK):
         part = cells[start : start + PROOF_CHUNK]
         _, pieces = check.pieces(leg_lengths(head, part[:, 0], part[:, 1], part[:, 2]))
-        u, c = pieces[:, 5], pieces[:, 2]
-        ok = np.isfinite(u) & np.isfinite(c)
+        u, w = pieces[:, 5], pieces[:, 2]
+        ok = np.isfinite(u) & np.isfinite(w)
         j = np.clip(np.floor(u[ok]).astype(int), 0, n_s - 1)
-        k = np.clip(np.floor((c[ok] + 1.0) * 0.5 * n_c).astype(int), 0, n_c - 1)
-        rows = np.clip(np.floor(u[np.isfinite(u) & ~np.isfinite(c)]).astype(int), 0, n_s - 1)
+        k = np.clip(np.floor((w[ok] + 1.0) * 0.5 * n_c).astype(int), 0, n_c - 1)
+        rows = np.clip(np.floor(u[np.isfinite(u) & ~np.isfinite(w)]).astype(int), 0, n_s - 1)
         yield j, k, rows
 
 

@@ -9,8 +9,10 @@ trigonometry. The check accepts when
 1. q_min ≤ q_i ≤ q_max for every leg (Table 1's stroke, tested on the legs themselves);
 2. s lies in the table's range [s_lo, s_hi] (the workspace's, or the box's, ends in s);
 3. R_in(s, c) ≤ r ≤ R(s, c), where R and R_in are bilinear interpolants of two node tables on a
-   uniform grid in (s, c): R follows the outer boundary, R_in the hole the table limit cuts
-   around θ = 0 at large s and the box's top face (R_in ≤ 0 where there is no hole).
+   uniform grid in (s, w), w = c/(1 + |sin 3γ|) = tan(45° − 3γ/2) (nearly uniform in γ, where c
+   itself compresses γ near c = ±1): R follows the outer boundary,
+   R_in the hole the table limit cuts around θ = 0 at large s and the box's top face (R_in ≤ 0
+   where there is no hole).
 
 The arithmetic is :mod:`powerhead.limits.checks.certified_kernel`, written once: numba runs it
 here, the proof scores it, and the controller code generator translates it into C and
@@ -44,6 +46,25 @@ def _kernels() -> Any:
     return certified_kernel
 
 
+#: The check's form, in its stored dict: bilinear tables in (s, w(cos 3γ)).
+FORM = "bilinear-s-warped-cos3gamma"
+
+
+def warped(c: FloatArray) -> FloatArray:
+    """The table coordinate w = c/(1 + √(1 − c²)) = tan(45° − 3γ/2) of c = cos 3γ ∈ [−1, 1]
+    (monotone; NaN stays NaN), as the kernel computes it from the legs
+    (:mod:`~powerhead.limits.checks.certified_kernel`)."""
+    c = np.clip(np.asarray(c, dtype=float), -1.0, 1.0)
+    return c / (1.0 + np.sqrt(1.0 - c * c))
+
+
+def c_of_columns(v: FloatArray, n_c: int) -> FloatArray:
+    """c = cos 3γ = 2w/(1 + w²) at table coordinates v ∈ [0, n_c] (w = 2v/n_c − 1): the
+    inverse of :func:`warped` on the table's grid."""
+    w = np.clip(np.asarray(v, dtype=float) * 2.0 / n_c - 1.0, -1.0, 1.0)
+    return 2.0 * w / (1.0 + w * w)
+
+
 @dataclass(frozen=True)
 class CertifiedCheck:
     """Parameters of the closed form (lengths in m).
@@ -51,7 +72,8 @@ class CertifiedCheck:
     Attributes:
         q_min, q_max: the stroke the check tests (Table 1's, narrowed by 1e-9 m).
         s_lo: the table's first knot in s; ds: its step; s_hi = s_lo + n_s·ds.
-        outer: (n_s + 1) rows of (n_c + 1) nodes of R at (s_lo + j·ds, −1 + 2k/n_c).
+        outer: (n_s + 1) rows of (n_c + 1) nodes of R at s = s_lo + j·ds and w = −1 + 2k/n_c
+            (w = tan(45° − 3γ/2), the warped phase, :mod:`~powerhead.limits.checks.certified_kernel`).
         inner: the same grid's nodes of R_in.
         slack: the margin (m, in r) the fit kept from the sampled boundary.
         certificate: summary of the proof (cells, rounds, seconds, statement).
@@ -131,7 +153,8 @@ class CertifiedCheck:
         return Judgement(result, (np.ones(n, dtype=np.bool_), ins, small), bits)
 
     def pieces(self, q: ArrayLike) -> tuple[NDArray[np.bool_], FloatArray]:
-        """Decisions (N,) and pieces (N, 6): s, r, c, R, R_in, u, by the kernel."""
+        """Decisions (N,) and pieces (N, 6): s, r, w (the warped phase), R, R_in, u, by the
+        kernel."""
         q = np.ascontiguousarray(np.atleast_2d(np.asarray(q, dtype=float)))
         inside = np.empty(q.shape[0], dtype=np.bool_)
         out = np.empty((q.shape[0], 6))
@@ -162,14 +185,14 @@ class CertifiedCheck:
     def layout(self) -> str:
         """The table's grid, range, size and slack, for people."""
         return (
-            f"{self.n_s + 1} x {self.n_c + 1} nodes in (s, cos 3gamma) over s "
+            f"{self.n_s + 1} x {self.n_c + 1} nodes in (s, tan(45deg - 3gamma/2)) over s "
             f"{self.s_lo:.4f}..{self.s_hi:.4f} m, {self.table_size} doubles, "
             f"slack {self.slack * 1000:g} mm"
         )
 
     def to_dict(self) -> dict[str, Any]:
         return {
-            "form": "bilinear-s-cos3gamma",
+            "form": FORM,
             "q_min": self.q_min,
             "q_max": self.q_max,
             "s_lo": self.s_lo,
@@ -182,6 +205,13 @@ class CertifiedCheck:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> CertifiedCheck:
+        """The check of :meth:`to_dict`'s form; ValueError for another form (a check of an
+        older powerhead, whose tables are in another coordinate)."""
+        if data.get("form") != FORM:
+            raise ValueError(
+                f"form {data.get('form')!r} is not {FORM!r} (made by another powerhead version: "
+                "derive it again)"
+            )
         return cls(
             q_min=float(data["q_min"]),
             q_max=float(data["q_max"]),

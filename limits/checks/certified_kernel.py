@@ -11,14 +11,26 @@ in the controller are one source.
 The check, on legs q1, q2, q3 (m):
 
 1. q_min ≤ q_i ≤ q_max for every leg (a NaN leg fails here);
-2. s = (q1 + q2 + q3)/3, d_i = q_i − s, ρ² = Σ d_i², r = ρ/√(3/2);
-   c = cos 3γ = 3√6·d1·d2·d3/ρ³ (0 at ρ = 0), clamped to [−1, 1];
-3. u = (s − s_lo)/Δs must lie in [0, n_s]; v = (c + 1)/Δc ∈ [0, n_c];
-4. R(s, c) and R_in(s, c) are the bilinear interpolants of two node tables on the uniform
-   (n_s + 1) × (n_c + 1) grid; the check accepts when R_in ≤ r ≤ R.
+2. s = (q1 + q2 + q3)/3, d_i = q_i − s, ρ² = Σ d_i², r = ρ/√(3/2); the phase γ of the
+   deviations, through c = cos 3γ = 3√6·d1·d2·d3/ρ³;
+3. u = (s − s_lo)/Δs must lie in [0, n_s]; v = (w + 1)/Δc ∈ [0, n_c], with the warped
+   coordinate w = cos 3γ/(1 + |sin 3γ|) = 3√6·d1·d2·d3/(ρ³ + √2·|(d1 − d2)(d2 − d3)(d3 − d1)|)
+   (0 at ρ = 0), clamped to [−1, 1];
+4. R and R_in are the bilinear interpolants of two node tables on the uniform
+   (n_s + 1) × (n_c + 1) grid in (s, w); the check accepts when R_in ≤ r ≤ R.
 
-Operations: +, −, ×, ÷ (two: s by 3 and c by ρ³; the grid steps are stored inverted), one
-square root, comparisons, two truncations to an index and eight table look-ups; no iteration and
+Why w: near c = cos 3γ = ±1 the phase is γ ≈ √(2(1 ∓ c))/3 (or 60° less), so a boundary smooth
+in γ, and one with a kink at γ = 0 where the binding leg changes (legs 2 and 3 swap under the
+mirror), rises like √(1 − c) in c: no line over a table interval in c follows it, and a table
+uniform in c rejected up to 35 mm inside the boundary there (0.2 % of the clearly inside poses of
+the a > b head of benchmarks/bench_heads.py). w = tan(45° − 3γ/2) falls from 1 to −1 as 3γ goes
+from 0 to 180°, at a rate between 1/2 and 1 per radian of 3γ: a table uniform in w is nearly
+uniform in the phase. It is a monotone function of c alone, w = c/(1 + √(1 − c²)) (the proof
+maps its bounds of c through it), and (d1 − d2)(d2 − d3)(d3 − d1) = −ρ³·sin 3γ/√2 gives it
+with the one division that c took.
+
+Operations: +, −, ×, ÷ (two: s by 3 and w by its denominator; the grid steps are stored
+inverted), one square root, comparisons, two truncations to an index and eight table look-ups; no iteration and
 no trigonometry. ``int`` truncates toward zero (a C cast; ST ``TRUNC``), which is the floor here
 since u, v ≥ 0 where it is taken.
 
@@ -40,7 +52,8 @@ CT_HEAD = 8
 #: cos 3γ = C3 · d1·d2·d3 / ρ³ (Σ d_i = 0 makes Σ d_i³ = 3·d1·d2·d3).
 C3 = 3.0 * math.sqrt(6.0)
 INV_SQRT_3_2 = 1.0 / math.sqrt(1.5)
-#: The pieces certified_eval writes: s (m), r (m), c, R (m), R_in (m), u.
+SQRT_2 = math.sqrt(2.0)
+#: The pieces certified_eval writes: s (m), r (m), w, R (m), R_in (m), u.
 N_PIECES = 6
 #: The margins certified_margins writes: stroke, s range, outer, inner (m).
 N_MARGINS = 4
@@ -58,7 +71,7 @@ def bilerp(ct, node, stride, t, w):  # type: ignore[no-untyped-def]
 
 @kernel(cache=True, error_model="numpy")
 def certified_eval(ct, q1, q2, q3, out):  # type: ignore[no-untyped-def]
-    """The certified check of legs q1..q3 (m): 1 inside, 0 outside; out[0..5] get s, r, c,
+    """The certified check of legs q1..q3 (m): 1 inside, 0 outside; out[0..5] get s, r, w,
     R, R_in and u (NaN where a step is not reached: a leg outside the stroke leaves all NaN,
     s outside the table leaves R and R_in NaN)."""
     for i in range(N_PIECES):
@@ -73,18 +86,19 @@ def certified_eval(ct, q1, q2, q3, out):  # type: ignore[no-untyped-def]
     d3 = q3 - s
     rho2 = d1 * d1 + d2 * d2 + d3 * d3
     rho = math.sqrt(rho2)
-    c = 0.0
+    w = 0.0
     if rho2 > 0.0:
-        c = C3 * (d1 * d2 * d3) / (rho2 * rho)
-    if c > 1.0:
-        c = 1.0
-    if c < -1.0:
-        c = -1.0
+        spread = (d1 - d2) * (d2 - d3) * (d3 - d1)
+        w = C3 * (d1 * d2 * d3) / (rho2 * rho + SQRT_2 * abs(spread))
+    if w > 1.0:
+        w = 1.0
+    if w < -1.0:
+        w = -1.0
     r = rho * INV_SQRT_3_2
     u = (s - ct[CT_SLO]) * ct[CT_INVDS]
     out[0] = s
     out[1] = r
-    out[2] = c
+    out[2] = w
     out[5] = u
     if not (u >= 0.0 and u <= ct[CT_NS]):
         return 0
@@ -93,16 +107,16 @@ def certified_eval(ct, q1, q2, q3, out):  # type: ignore[no-untyped-def]
     j = int(u)
     if j > n_s - 1:
         j = n_s - 1
-    v = (c + 1.0) * ct[CT_INVDC]
+    v = (w + 1.0) * ct[CT_INVDC]
     k = int(v)
     if k > n_c - 1:
         k = n_c - 1
     row = n_c + 1
     o = CT_HEAD + j * row + k
     t = u - j
-    w = v - k
-    outer = bilerp(ct, o, row, t, w)
-    inner = bilerp(ct, o + int(ct[CT_INNER]), row, t, w)
+    f = v - k
+    outer = bilerp(ct, o, row, t, f)
+    inner = bilerp(ct, o + int(ct[CT_INNER]), row, t, f)
     out[3] = outer
     out[4] = inner
     if r > outer:

@@ -46,7 +46,7 @@ from powerhead.robot.head import Head
 from powerhead.user_cache import cache_dir
 
 #: Bump when the stored form changes; the code hash below covers the fit and the proof.
-CHECK_VERSION = "4"
+CHECK_VERSION = "5"
 #: Seeded poses on which a loaded check must accept nothing that the exact check rejects.
 SPOT_SAMPLES = 20_000
 
