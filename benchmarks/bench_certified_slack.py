@@ -2,7 +2,7 @@
 
 Run: .venv/bin/python benchmarks/bench_certified_slack.py [--samples N] [--out DIR]
 (about 8 minutes at 2·10⁶ samples on 2 cores). For each slack the tables are fitted (not proven:
-the proof only ever accepts or refuses a fitted table, and at 0.3 mm it accepts the fit as it is)
+the proof only ever accepts or refuses a fitted table, and at the default 0.2 mm it accepts the fit as it is)
 and judged against the exact check on seeded random poses (powerhead.limits.checks.evaluation):
 the false rejects of the feasible poses and of the clearly inside ones (every margin above 5 mm
 or 0.3°), over the whole workspace and the paper's box. Writes slack_curve.csv and

@@ -70,7 +70,7 @@ class FitSettings:
     sub: int = 4
     n_r: int = 128
     bisect: int = 32
-    slack: float = 0.0003
+    slack: float = 0.0002
     max_tries: int = 3
     max_cells: int = 2_000_000_000
     max_seconds: float = 600.0
