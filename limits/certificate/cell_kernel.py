@@ -276,10 +276,15 @@ def _theta_turns(p, wk, z, th, ps, hz, ht, hp, wk2, tb):  # type: ignore[no-unty
                 for i in range(3):
                     rx = p[PG_RX + i]
                     ry = p[PG_RY + i]
-                    t0 = math.atan2(wk[WK_LX + i] * rx + wk[WK_LY + i] * ry, wk[WK_LZ + i])
                     t1 = math.atan2(wk2[WK_LX + i] * rx + wk2[WK_LY + i] * ry, wk2[WK_LZ + i])
-                    tb[i] = min(tb[i], t1 - t0)
-                    tb[3 + i] = max(tb[3 + i], t1 - t0)
+                    tb[i] = min(tb[i], t1)
+                    tb[3 + i] = max(tb[3 + i], t1)
+    # Less the centre's angle, once: rounding a difference is monotone, so this is the corners'
+    # extreme change as the corners' changes would give it.
+    for i in range(3):
+        t0 = math.atan2(wk[WK_LX + i] * p[PG_RX + i] + wk[WK_LY + i] * p[PG_RY + i], wk[WK_LZ + i])
+        tb[i] = tb[i] - t0
+        tb[3 + i] = tb[3 + i] - t0
     return 1
 
 

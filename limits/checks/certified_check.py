@@ -50,17 +50,9 @@ def _kernels() -> Any:
 FORM = "bilinear-s-warped-cos3gamma"
 
 
-def warped(c: FloatArray) -> FloatArray:
-    """The table coordinate w = c/(1 + √(1 − c²)) = tan(45° − 3γ/2) of c = cos 3γ ∈ [−1, 1]
-    (monotone; NaN stays NaN), as the kernel computes it from the legs
-    (:mod:`~powerhead.limits.checks.certified_kernel`)."""
-    c = np.clip(np.asarray(c, dtype=float), -1.0, 1.0)
-    return c / (1.0 + np.sqrt(1.0 - c * c))
-
-
 def c_of_columns(v: FloatArray, n_c: int) -> FloatArray:
-    """c = cos 3γ = 2w/(1 + w²) at table coordinates v ∈ [0, n_c] (w = 2v/n_c − 1): the
-    inverse of :func:`warped` on the table's grid."""
+    """c = cos 3γ = 2w/(1 + w²) at table coordinates v ∈ [0, n_c], w = 2v/n_c − 1 being the
+    check's warped phase w = c/(1 + √(1 − c²)) (:mod:`~powerhead.limits.checks.certified_kernel`)."""
     w = np.clip(np.asarray(v, dtype=float) * 2.0 / n_c - 1.0, -1.0, 1.0)
     return 2.0 * w / (1.0 + w * w)
 
