@@ -155,6 +155,57 @@ def test_the_head_is_d3_symmetric_as_the_proof_assumes() -> None:
     assert np.abs(c - np.cos(gamma3)).max() <= 1e-10
 
 
+def _pose_pool(
+    head: Head, rng: np.random.Generator, m: int, theta_lo_deg: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """``m`` random poses (z 0.45-0.85 m, θ from ``theta_lo_deg`` to 60°, ψ 0-7 rad) and their
+    exact margins (rows, m)."""
+    from powerhead.limits.checks.exact_check import ExactCheck
+
+    pool = np.column_stack(
+        [
+            rng.uniform(0.45, 0.85, m),
+            np.radians(rng.uniform(theta_lo_deg, 60, m)),
+            rng.uniform(0, 7, m),
+        ]
+    )
+    exact = ExactCheck(head, OperatingBox())
+    return pool, np.asarray(
+        exact.margins(leg_lengths(head, pool[:, 0], pool[:, 1], pool[:, 2])).values
+    )
+
+
+def _half_widths(rng: np.random.Generator, n: int, spread: float) -> np.ndarray:
+    """(n, 3) cell half-widths of 10 µm to 10 mm in z, ``spread`` times that at most in θ, ψ."""
+    scale = 10.0 ** rng.uniform(-5, -2, n)
+    return np.column_stack(
+        [scale, scale * rng.uniform(0.5, spread, n), scale * rng.uniform(0.5, spread, n)]
+    )
+
+
+def _feasible_cells(head: Head, centres: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """The cells the proof's cell test calls feasible (code 1); any table will do, since only
+    the feasible verdict is judged."""
+    p, geo = kernel_params(head, OperatingBox(), THETA_DOMAIN), _geometry(head)
+    code = np.empty(len(centres), dtype=np.int64)
+    settle_cells(p, geo, certified_check_for(Head()).ct, centres, h, code)
+    return np.flatnonzero(code == 1)
+
+
+def _margins_at(head: Head, centres: np.ndarray, h: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """The exact margins (rows, cells·k) at centre + h·offset for each cell and each of the k
+    ``offsets`` (in half-widths)."""
+    from powerhead.limits.checks.exact_check import ExactCheck
+
+    poses = (centres[:, None, :] + h[:, None, :] * offsets[None]).reshape(-1, 3)
+    q = leg_lengths(head, poses[:, 0], poses[:, 1], poses[:, 2])
+    return np.asarray(ExactCheck(head, OperatingBox()).margins(q).values)
+
+
+#: The 8 corners of a cell, in half-widths.
+_CORNERS = np.array(np.meshgrid(*[[-1.0, 1.0]] * 3, indexing="ij")).reshape(3, -1).T
+
+
 @pytest.mark.parametrize(
     "head",
     [
@@ -173,15 +224,9 @@ def test_a_cell_the_proof_calls_feasible_is_feasible_throughout(head: Head) -> N
     from powerhead.limits.checks.exact_check import ExactCheck
 
     rng = np.random.default_rng(12)
-    box = OperatingBox()
-    exact = ExactCheck(head, box)
+    exact = ExactCheck(head, OperatingBox())
     m = 60_000
-    pool = np.column_stack(
-        [rng.uniform(0.45, 0.85, m), np.radians(rng.uniform(15, 60, m)), rng.uniform(0, 7, m)]
-    )
-    pool_values = np.asarray(
-        exact.margins(leg_lengths(head, pool[:, 0], pool[:, 1], pool[:, 2])).values
-    )
+    pool, pool_values = _pose_pool(head, rng, m, 15)
     # Two thirds of the cells where δ is within 3 mm of its limit (and nothing else is over).
     near = (pool_values[18:21].min(axis=0) < 3e-3) & (pool_values[6:24].min(axis=0) > 0)
     n = 6000
@@ -189,20 +234,11 @@ def test_a_cell_the_proof_calls_feasible_is_feasible_throughout(head: Head) -> N
         [rng.choice(np.flatnonzero(near), 4000), rng.choice(m, n - 4000, replace=False)]
     )
     centres = pool[take]
-    scale = 10.0 ** rng.uniform(-5, -2, n)
-    h = np.column_stack([scale, scale * rng.uniform(0.5, 3.0, n), scale * rng.uniform(0.5, 3, n)])
-    p, geo = kernel_params(head, box, THETA_DOMAIN), _geometry(head)
-    code = np.empty(n, dtype=np.int64)
-    # Any table will do: only the feasible verdict is judged here.
-    settle_cells(p, geo, certified_check_for(Head()).ct, centres, h, code)
-    feasible = np.flatnonzero(code == 1)
+    h = _half_widths(rng, n, 3.0)
+    feasible = _feasible_cells(head, centres, h)
     assert feasible.size > 200
-    corners = np.array(np.meshgrid(*[[-1.0, 1.0]] * 3, indexing="ij")).reshape(3, -1).T
-    k = 24
-    offsets = np.vstack([corners, rng.uniform(-1, 1, (k - 8, 3))])  # (k, 3)
-    poses = (centres[feasible, None, :] + h[feasible, None, :] * offsets[None]).reshape(-1, 3)
-    q = leg_lengths(head, poses[:, 0], poses[:, 1], poses[:, 2])
-    values = np.asarray(exact.margins(q).values)[6:24]
+    offsets = np.vstack([_CORNERS, rng.uniform(-1, 1, (16, 3))])
+    values = _margins_at(head, centres[feasible], h[feasible], offsets)[6:24]
     assert values.min() >= -1e-12, values.min()
     # Some of these cells are feasible by the closest-point bound of δ alone: their centre's δ
     # margin is below the endpoint bound max(ε_S, ε_P) + ε_A − h_z (cell_kernel's words).
@@ -233,28 +269,16 @@ def test_the_revolute_angles_corner_bound_holds_and_settles_cells() -> None:
 
     head = Head(a=0.28, b=0.26, e=0.40, l=0.08, limits=Limits(q_min=0.42, q_max=0.88))
     rng = np.random.default_rng(31)
-    box = OperatingBox()
-    exact = ExactCheck(head, box)
-    m = 80_000
-    pool = np.column_stack(
-        [rng.uniform(0.45, 0.85, m), np.radians(rng.uniform(2, 60, m)), rng.uniform(0, 7, m)]
-    )
-    values = np.asarray(exact.margins(leg_lengths(head, pool[:, 0], pool[:, 1], pool[:, 2])).values)
+    exact = ExactCheck(head, OperatingBox())
+    pool, values = _pose_pool(head, rng, 80_000, 2)
     near = (values[6:12].min(axis=0) < np.radians(0.5)) & (values[6:24].min(axis=0) > 0)
     n = 6000
     centres = pool[rng.choice(np.flatnonzero(near), n)]
-    scale = 10.0 ** rng.uniform(-5, -2, n)
-    h = np.column_stack([scale, scale * rng.uniform(0.5, 3.5, n), scale * rng.uniform(0.5, 3.5, n)])
-    p, geo = kernel_params(head, box, THETA_DOMAIN), _geometry(head)
-    code = np.empty(n, dtype=np.int64)
-    settle_cells(p, geo, certified_check_for(Head()).ct, centres, h, code)
-    feasible = np.flatnonzero(code == 1)
+    h = _half_widths(rng, n, 3.5)
+    feasible = _feasible_cells(head, centres, h)
     assert feasible.size > 300
-    corners = np.array(np.meshgrid(*[[-1.0, 1.0]] * 3, indexing="ij")).reshape(3, -1).T
-    offsets = np.vstack([corners, rng.uniform(-1, 1, (24, 3)), corners * 0.999])
-    poses = (centres[feasible, None, :] + h[feasible, None, :] * offsets[None]).reshape(-1, 3)
-    q = leg_lengths(head, poses[:, 0], poses[:, 1], poses[:, 2])
-    inside = np.asarray(exact.margins(q).values)[6:12]
+    offsets = np.vstack([_CORNERS, rng.uniform(-1, 1, (24, 3)), _CORNERS * 0.999])
+    inside = _margins_at(head, centres[feasible], h[feasible], offsets)[6:12]
     assert inside.min() >= -1e-12, inside.min()
     # The turn bound φ_w of each leg (cell_kernel._leg_turn), which alone would leave them open.
     c, hh = centres[feasible], h[feasible]
