@@ -763,7 +763,7 @@ def test_a_long_curve_is_drawn_as_the_band_of_its_samples() -> None:
     """Past 4·ENVELOPE_BINS samples the figure draws each bin's smallest and largest sample
     over the bin's time span: every sample lies in the band of its bin, the band's extremes
     are the curve's, its time runs from the first sample to the last, NaN bins stay NaN."""
-    from powerhead.app.reports.nc_plot import ENVELOPE_BINS, envelope
+    from powerhead.app.reports.nc_figure_data import ENVELOPE_BINS, envelope
 
     rng = np.random.default_rng(3)
     n = 10 * ENVELOPE_BINS + 7

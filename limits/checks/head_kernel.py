@@ -180,3 +180,24 @@ def head_decide_batch(p, ct, q, inside):  # type: ignore[no-untyped-def]
         if ok == 0:
             ok = head_decide(p, q[k, 0], q[k, 1], q[k, 2], wk, x)
         inside[k] = ok == 1
+
+
+@kernel(cache=True, parallel=True, error_model="numpy")
+def head_way_stops(p, legs, speed, reach, fractions, stops):  # type: ignore[no-untyped-def]
+    """Whether each of N leg triples ``legs`` (N, 3), m, moved on by ``speed`` (N, 3), m/s,
+    for f·``reach`` (N,), s, leaves what :func:`head_decide` accepts at some fraction f of
+    ``fractions`` (the machine guard's way ahead), into ``stops`` (N,), in parallel; the way's
+    legs are legs + speed·(f·reach), as numpy computes them."""
+    for k in prange(legs.shape[0]):
+        wk = np.empty(N_WORK)
+        x = np.empty(N_FK)
+        out = False
+        for i in range(fractions.shape[0]):
+            t = fractions[i] * reach[k]
+            q1 = legs[k, 0] + speed[k, 0] * t
+            q2 = legs[k, 1] + speed[k, 1] * t
+            q3 = legs[k, 2] + speed[k, 2] * t
+            if head_decide(p, q1, q2, q3, wk, x) != 1:
+                out = True
+                break
+        stops[k] = out

@@ -28,6 +28,7 @@ Every other call is listed in :attr:`Program.unmodelled`, never dropped silently
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
@@ -114,11 +115,18 @@ def split_args(text: str) -> tuple[str, ...]:
 class CanonicalCalls:
     """The canonical calls of a program as columns, as an adapter yields them: per call its
     source line (0 for the interpreter's set-up), its name and the text of its arguments.
-    Iterating gives :class:`CanonicalCall` values."""
+    Iterating gives :class:`CanonicalCall` values.
+
+    ``numbers`` (N, W) and ``counts`` (N,) are what an adapter has already parsed of the
+    texts, or None: call r's text is ``counts[r]`` comma-separated numbers, ``numbers[r,
+    :counts[r]]``; a count of −1 is a text not parsed (:func:`program_from_calls` reads it).
+    """
 
     lines: tuple[int, ...]
     names: tuple[str, ...]
     texts: tuple[str, ...]
+    numbers: FloatArray | None = field(default=None, compare=False, repr=False)
+    counts: np.ndarray | None = field(default=None, compare=False, repr=False)
 
     def __len__(self) -> int:
         return len(self.names)
@@ -309,11 +317,23 @@ def program_from_calls(
     """The moves of canonical calls (see the module docstring), the first from ``start`` (X, Y,
     Z mm, A, B deg; default the world origin).
 
-    The calls are read once, in order, for the state they set (units, offsets, feeds, modes,
-    the tool, the plane); each move records the state it runs in, and the moves' numbers are
-    parsed and turned into world coordinates for all moves at once.
+    The calls other than motion are read once, in order, for the state they set (units,
+    offsets, feeds, modes, the tool, the plane); each move runs in the state that the calls
+    before it left, and the moves' numbers are parsed and turned into world coordinates for
+    all moves at once.
     """
     columns = calls if isinstance(calls, CanonicalCalls) else CanonicalCalls.of(calls)
+    names = columns.names
+    n = len(names)
+    kinds = np.fromiter(map(_MOTION.get, names, itertools.repeat(-1)), dtype=np.int64, count=n)
+    others = np.flatnonzero(kinds < 0)
+    motions = np.flatnonzero(kinds >= 0)
+    # an other call right after a move starts a new gap (no dwell, no stop yet); one right
+    # before a move hands it the state, the dwell and the stop
+    after_move = (others == 0) | (kinds[others - 1] >= 0)
+    before_move = np.zeros(others.size, dtype=bool)
+    inner = others + 1 < n
+    before_move[inner] = kinds[others[inner] + 1] >= 0
     scale = 1.0  # mm per program unit
     units = "mm"
     g5x = [0.0] * 5  # mm and deg
@@ -330,25 +350,26 @@ def program_from_calls(
     tool = 0.0  # mm
     plane = _PLANES["CANON_PLANE_XY"]
     unmodelled: dict[str, int] = {}
+    # per move that follows an other call (and a first call that moves): its state, dwell, stop
     states: list[tuple[float, ...]] = []
-    changed = True  # the state differs from states[-1]
-    moves: list[tuple[int, int, str, int, float, bool]] = []  # line, kind, text, state, dwell, stop
+    gaps: list[tuple[float, bool]] = []
 
-    for line, name, text in zip(columns.lines, columns.names, columns.texts, strict=True):
-        kind = _MOTION.get(name)
-        if kind is not None:
-            if changed:
-                off = [g5x[k] + g92[k] for k in range(5)]
-                states.append(
-                    (scale, *off, feed, feed_angular, exact_stop, tolerance, tool, *plane,
-                     per_rev, spindle_on, rpm, css)
-                )  # fmt: skip
-                changed = False
-            moves.append((line, kind, text, len(states) - 1, dwell, stop))
+    def state() -> tuple[float, ...]:
+        off = [g5x[k] + g92[k] for k in range(5)]
+        return (scale, *off, feed, feed_angular, exact_stop, tolerance, tool, *plane,
+                per_rev, spindle_on, rpm, css)  # fmt: skip
+
+    if n and kinds[0] >= 0:
+        states.append(state())
+        gaps.append((0.0, False))
+    lines, texts = columns.lines, columns.texts
+    for i, fresh, handing in zip(
+        others.tolist(), after_move.tolist(), before_move.tolist(), strict=True
+    ):
+        if fresh:
             dwell, stop = 0.0, False
-            continue
-        changed = True
-        call = CanonicalCall(line, name, split_args(text))
+        name = names[i]
+        call = CanonicalCall(lines[i], name, split_args(texts[i]))
         if name == "USE_LENGTH_UNITS":
             inch = call.args and "INCH" in call.args[0]
             scale, units = (_INCH, "inch") if inch else (1.0, "mm")
@@ -395,29 +416,40 @@ def program_from_calls(
             unmodelled.setdefault(name, call.line)
         if name not in _NO_STOP:
             stop = True
+        if handing:
+            states.append(state())
+            gaps.append((dwell, stop))
     begin = tuple(start) if start is not None else (0.0,) * 5
-    arrays = _move_arrays(moves, np.array(states, dtype=float).reshape(-1, 18), begin, unmodelled)
+    arrays = _move_arrays(columns, motions, kinds[motions], states, gaps, begin, unmodelled)
     ordered = dict(sorted(unmodelled.items(), key=lambda kv: kv[1]))
     return Program(arrays, ordered, units, tuple(float(v) for v in begin))
 
 
 def _move_arrays(
-    moves: list[tuple[int, int, str, int, float, bool]],
-    states: FloatArray,
+    columns: CanonicalCalls,
+    motions: np.ndarray,
+    kind: np.ndarray,
+    states: list[tuple[float, ...]],
+    gaps: list[tuple[float, bool]],
     begin: tuple[float, ...],
     unmodelled: dict[str, int],
 ) -> dict[str, np.ndarray]:
-    """:attr:`Program.arrays` of the moves recorded by :func:`program_from_calls`, each with
-    the state it runs in; notes on unmodelled motion go into ``unmodelled``."""
-    m = len(moves)
+    """:attr:`Program.arrays` of the moves, the calls ``motions`` of ``columns`` (of kinds
+    ``kind``): a move that follows another runs in its state, and one that follows other calls
+    in the next of ``states``, with the next of ``gaps`` (the dwell before it, s, and whether
+    the machine stops); notes on unmodelled motion go into ``unmodelled``."""
+    m = motions.size
+    fresh = np.ones(m, dtype=bool)
+    fresh[1:] = motions[1:] != motions[:-1] + 1
+    sids = np.cumsum(fresh) - 1
+    line = np.fromiter(map(columns.lines.__getitem__, motions.tolist()), np.int64, count=m)
+    st = np.array(states, dtype=float).reshape(-1, 18)[sids] if m else np.zeros((0, 18))
+    dwells = np.zeros(m)
+    stops = np.zeros(m, dtype=bool)
     if m:
-        lines_t, kinds_t, texts, sids_t, dwells, stops = zip(*moves, strict=True)
-    else:
-        lines_t, kinds_t, texts, sids_t, dwells, stops = (), (), (), (), (), ()
-    line = np.array(lines_t, dtype=np.int64)
-    kind = np.array(kinds_t, dtype=np.int64)
-    st = states[np.array(sids_t, dtype=np.intp)] if m else np.zeros((0, 18))
-    names = ["ARC_FEED" if k == _ARC else "STRAIGHT_FEED" for k in kinds_t]
+        dwells[fresh], stops[fresh] = np.array(gaps, dtype=float).reshape(-1, 2).T
+    names = columns.names
+    texts = columns.texts
     prog = np.zeros((m, 5))
     c_axis = np.zeros(m)
     arc = np.full((m, 5), np.nan)
@@ -426,8 +458,17 @@ def _move_arrays(
     arcs = np.flatnonzero(kind == _ARC)
 
     def pick(rows: np.ndarray, n: int) -> FloatArray:
+        calls = motions[rows]
+        if columns.numbers is not None and columns.counts is not None and calls.size:
+            counts = columns.counts[calls]
+            if counts[0] >= n and np.all(counts == counts[0]):
+                return columns.numbers[calls, :n]
+        listed = calls.tolist()
         return _numbers(
-            [lines_t[r] for r in rows], [names[r] for r in rows], [texts[r] for r in rows], n
+            [columns.lines[r] for r in listed],
+            ["ARC_FEED" if names[r] == "ARC_FEED" else "STRAIGHT_FEED" for r in listed],
+            [texts[r] for r in listed],
+            n,
         )
 
     v = pick(straight, 6)
@@ -458,8 +499,8 @@ def _move_arrays(
         if np.any(turns == 0):
             bad = int(np.argmax(turns == 0))
             raise InputError(
-                f"line {lines_t[arcs[bad]]} ARC_FEED",
-                split_args(texts[arcs[bad]]),
+                f"line {line[arcs[bad]]} ARC_FEED",
+                split_args(texts[motions[arcs[bad]]]),
                 "rotation must not be 0",
             )
         two_pi = 2 * math.pi
@@ -499,8 +540,8 @@ def _move_arrays(
         "feed_angular": feed_angular,
         "exact_stop": st[:, _EXACT] != 0,
         "tolerance": st[:, _TOL].copy(),
-        "dwell": np.array(dwells, dtype=float),
-        "stop_before": np.array(stops, dtype=bool),
+        "dwell": dwells,
+        "stop_before": stops,
         "tool": st[:, _TOOL].copy(),
         "line": line,
         "plane": np.where(kind[:, None] == _ARC, plane, 0).astype(np.intp),

@@ -66,6 +66,7 @@ _ANGLE_ROWS = [k for k, name in enumerate(MARGIN_NAMES) if margin_unit(name) == 
 TOOL_AT_TILT = "tool length changed at a tilt"
 #: The fractions of the braking way at which the guard tests the legs.
 _WAY_FRACTIONS = (0.25, 0.5, 0.75, 1.0)
+_FRACTIONS = np.array(_WAY_FRACTIONS)
 #: Up to this many of the guard's leg triples are judged by numpy while numba is off.
 PYTHON_WAY_POINTS = 4 * 8192  # four per sample, up to PYTHON_SAMPLES
 #: No certified table: the guard's prediction asks the exact kernel alone.
@@ -121,6 +122,24 @@ class MachineGuard:
         head_decide_batch(self.p, _NO_TABLE, legs, out)
         return out
 
+    def stops_on_way(self, legs: FloatArray, speed: FloatArray, reach: FloatArray) -> np.ndarray:
+        """(N,) whether legs (N, 3), m, moving at ``speed`` (N, 3), m/s, leave the guard's
+        protected set at legs + speed·(f·``reach``), ``reach`` (N,) s, for some f of the way
+        fractions: by numpy and :meth:`inside` for a few while numba is off, else by one
+        compiled pass that tests the fractions in turn."""
+        from powerhead.kernels import is_on
+        from powerhead.limits.checks.head_kernel import head_way_stops
+
+        if not is_on() and legs.shape[0] * len(_WAY_FRACTIONS) <= PYTHON_WAY_POINTS:
+            way = [legs + speed * (f * reach)[:, None] for f in _WAY_FRACTIONS]
+            ok = self.inside(np.concatenate(way)).reshape(len(_WAY_FRACTIONS), legs.shape[0])
+            return np.asarray(~ok.all(axis=0))
+        out = np.empty(legs.shape[0], dtype=np.bool_)
+        head_way_stops(self.p, np.ascontiguousarray(legs, dtype=float),
+                       np.ascontiguousarray(speed, dtype=float),
+                       np.ascontiguousarray(reach, dtype=float), _FRACTIONS, out)  # fmt: skip
+        return out
+
 
 def guard_stops(
     guard: MachineGuard, t: FloatArray, world: FloatArray, legs: FloatArray, speed: FloatArray,
@@ -146,9 +165,7 @@ def guard_stops(
     if idx.size == 0:
         return stops
     reach = guard.braking.latency + 0.5 * stop_time[idx]
-    way = np.concatenate([legs[idx] + speed[idx] * (f * reach)[:, None] for f in _WAY_FRACTIONS])
-    ok = guard.inside(np.ascontiguousarray(way)).reshape(len(_WAY_FRACTIONS), idx.size)
-    stops[idx[~ok.all(axis=0)]] = True
+    stops[idx[guard.stops_on_way(legs[idx], speed[idx], reach)]] = True
     return stops
 
 

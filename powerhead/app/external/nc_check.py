@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from powerhead.app.external.rs274 import interpret
+from powerhead.app.external.rs274 import interpret, scanned_calls
 from powerhead.limits.checks.as_built_check import AsBuiltExactCheck
 from powerhead.limits.checks.check import Check
 from powerhead.limits.paths.axis_limits import AxisLimits
@@ -137,9 +137,14 @@ def is_long(program: Path) -> bool:
         return False  # interpret() reports the file
 
 
+#: A line of the interpreter's output, for the warm-up to load the compiled scan.
+_SCAN_SAMPLE = b"   1 N1     STRAIGHT_FEED(1.0000, 0.0000, 0.0000, 0.0000, 0.0000, 0.0000)\n"
+
+
 def _warm_up(head: Head | AsBuiltHead, machine: Machine, limits: AxisLimits) -> threading.Thread:
     """A thread that switches numba on and loads the check's kernels, by checking a two-move
-    program, while this process waits for the interpreter (another process, on another core)."""
+    program, and the scan of the interpreter's output, while this process waits for the
+    interpreter (another process, on another core)."""
     from powerhead.kernels import switch_on
 
     calls = CanonicalCalls(
@@ -153,7 +158,8 @@ def _warm_up(head: Head | AsBuiltHead, machine: Machine, limits: AxisLimits) -> 
             switch_on()
             guard = machine_guard(head, limits)
             check_program(head, machine, program_from_calls(calls), limits=limits, guard=guard)
-            guard.inside(np.full((1, 3), 0.7))  # the guard's kernels too
+            guard.stops_on_way(np.full((1, 3), 0.7), np.zeros((1, 3)), np.zeros(1))
+            scanned_calls(_SCAN_SAMPLE)  # the output's scan, for when the interpreter ends
         except Exception:  # only a head start: the real check reports its errors
             pass
 

@@ -21,6 +21,8 @@ import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
+
 from powerhead.app.external.rs274_buffering import buffering_library
 from powerhead.app.external.rs274_home import private_home
 from powerhead.exceptions import InputError, ToolMissingError, ToolTimeoutError
@@ -117,6 +119,32 @@ def numbered(text: str, blocks: list[tuple[int, str, bool, str | None]] | None =
     return "\n".join(out) + "\n"
 
 
+#: A line that :func:`_blocks` must look at: one that starts (after whitespace) with an N word,
+#: an O-word, a slash or a percent sign; the first line, and any other after its newline (a
+#: search for the newline is far faster than one for each line's start). Whitespace may span
+#: lines here: a hit only sends the program to :func:`_blocks`.
+_FIRST_NEEDS_LOOK = re.compile(r"\s*[NnOo/%]")
+_NEXT_NEEDS_LOOK = re.compile(r"\n\s*[NnOo/%]")
+
+
+def plain_numbered(text: str) -> str | None:
+    """:func:`numbered` of a program that needs no look at its lines, at once: no carriage
+    return, no line that starts with what :func:`_blocks` looks at, every line short enough to carry its
+    number; None for any other program (:func:`numbered` then reads it line by line)."""
+    if "\r" in text or _FIRST_NEEDS_LOOK.match(text) or _NEXT_NEEDS_LOOK.search(text):
+        return None
+    lines = text.split("\n")
+    if lines and lines[-1] == "":
+        lines.pop()
+    if not lines or max(map(len, lines)) + len(str(len(lines))) + 2 > MAX_LINE:
+        return None
+    out = [
+        f"N{k} {body}" if body else line
+        for k, (line, body) in enumerate(zip(lines, map(str.lstrip, lines), strict=True), 1)
+    ]
+    return "\n".join(out) + "\n"
+
+
 def too_long(
     text: str, blocks: list[tuple[int, str, bool, str | None]] | None = None
 ) -> int | None:
@@ -208,13 +236,77 @@ def parse_calls(stdout: str) -> CanonicalCalls:
     without a block number (``N.....``) is the last numbered line's (a subroutine's; 0 before
     the first)."""
     found = _CALLS.findall(stdout)
-    lines, last = [], 0
-    for number, _, _ in found:
-        if number.isdigit():
-            last = int(number)
-        lines.append(last)
+    numbered = [int(number) if _is_number(number) else -1 for number, _, _ in found]
     names = tuple(name for _, name, _ in found)
-    return CanonicalCalls(tuple(lines), names, tuple(text for _, _, text in found))
+    lines = _carried(np.array(numbered, dtype=np.int64))
+    return CanonicalCalls(lines, names, tuple(text for _, _, text in found))
+
+
+def _is_number(field: str) -> bool:
+    """Whether a call's block number field is a number (at most 18 ASCII digits), not
+    ``N.....``."""
+    return field.isascii() and field.isdigit() and len(field) <= 18
+
+
+def _carried(numbered: np.ndarray) -> tuple[int, ...]:
+    """Each call's source line from the calls' block numbers ``numbered`` (N,): its own, or
+    for −1 (none) the last one before it (0 before the first)."""
+    at = np.where(numbered >= 0, np.arange(numbered.size), -1)
+    np.maximum.accumulate(at, out=at)
+    return tuple(np.where(at >= 0, numbered[np.maximum(at, 0)], 0).tolist())
+
+
+#: Output from which the compiled scan reads the motion calls, once numba is on, bytes.
+SCAN_BYTES = 256 * 1024
+
+
+def parse_output(raw: bytes) -> CanonicalCalls:
+    """:func:`parse_calls` of the interpreter's output ``raw`` (UTF-8, bad bytes replaced):
+    for a long output once numba is on, with the motion calls and their numbers read by the
+    compiled scan (:mod:`~powerhead.app.external.rs274_scan`) and only the other lines by the
+    regular expression; the same calls either way."""
+    from powerhead import kernels
+
+    if len(raw) < SCAN_BYTES or not kernels.is_on():
+        return parse_calls(raw.decode("utf-8", errors="replace"))
+    return scanned_calls(raw)
+
+
+def scanned_calls(raw: bytes) -> CanonicalCalls:
+    """:func:`parse_output` by the compiled scan, whatever the output's length."""
+    from powerhead.app.external.rs274_scan import MOTION_NAMES, OTHER, scan
+
+    rows = scan(raw)
+    kind = rows["kind"]
+    motion = kind != OTHER
+    number = rows["number"].copy()
+    found: dict[int, tuple[str, str]] = {}  # row → name, text of the other lines' calls
+    for r in np.flatnonzero(~motion).tolist():
+        m = _CALLS.match(raw[rows["begin"][r] : rows["end"][r]].decode("utf-8", "replace"))
+        if m:
+            field, name, text = m.groups()
+            number[r] = int(field) if _is_number(field) else -1
+            found[r] = (name, text)
+    is_call = motion.copy()
+    is_call[list(found)] = True
+    calls = np.flatnonzero(is_call)
+    names = np.array(MOTION_NAMES, dtype=object)[np.maximum(kind[calls], 0)]
+    text = raw.decode("ascii") if raw.isascii() else None
+    spans = map(slice, rows["arg_begin"][calls].tolist(), rows["arg_end"][calls].tolist())
+    if text is not None:
+        texts = list(map(text.__getitem__, spans))
+    else:  # the motion lines are ASCII: each is decoded alone
+        texts = [raw[span].decode("ascii") for span in spans]
+    for k in np.flatnonzero(~motion[calls]).tolist():
+        names[k], texts[k] = found[int(calls[k])]
+    counts = np.where(motion[calls], rows["count"][calls], -1)
+    return CanonicalCalls(
+        _carried(number[calls]),
+        tuple(names.tolist()),
+        tuple(texts),
+        rows["values"][calls],
+        counts,
+    )
 
 
 def interpret(
@@ -232,6 +324,19 @@ def interpret(
         InputError: the file is missing or unreadable, the interpreter is missing, or the
             interpreter stops on an error (its message and line are in the error).
     """
+    return parse_output(
+        interpreter_output(program, tool_lengths_mm, subroutine_path, tool_diameters_mm)
+    )
+
+
+def interpreter_output(
+    program: Path,
+    tool_lengths_mm: dict[int, float] | None = None,
+    subroutine_path: tuple[Path, ...] = (),
+    tool_diameters_mm: dict[int, float] | None = None,
+) -> bytes:
+    """What the interpreter prints of ``program`` (:func:`interpret`'s arguments), its
+    standard output as bytes; InputError as :func:`interpret` raises it."""
     exe = find_rs274()
     program = Path(program)
     if not program.is_file():
@@ -242,21 +347,24 @@ def interpret(
         text = program.read_text(encoding="utf-8")
     except UnicodeDecodeError as exc:
         raise InputError(str(program), None, "is not UTF-8 text") from exc
-    blocks = _blocks(text)
-    long_line = too_long(text, blocks)
-    if long_line is not None:
-        raise InputError(
-            f"{program} line {long_line}",
-            None,
-            f"interpreter error: Command too long (LinuxCNC reads at most {MAX_LINE} characters "
-            "a line)",
-        )
+    source = plain_numbered(text)
+    if source is None:
+        blocks = _blocks(text)
+        long_line = too_long(text, blocks)
+        if long_line is not None:
+            raise InputError(
+                f"{program} line {long_line}",
+                None,
+                f"interpreter error: Command too long (LinuxCNC reads at most {MAX_LINE} "
+                "characters a line)",
+            )
+        source = numbered(text, blocks)
     folders = [str(Path(d).resolve()) for d in (*subroutine_path, program.parent)]
     # The interpreter's inputs are files without a name (deleted when the last descriptor
     # closes, whatever ends this process), handed over as /dev/fd/N; and the interpreter dies
     # with this process (a program may loop forever).
     inputs = {
-        "program": numbered(text, blocks),
+        "program": source,
         "tools": tool_table(tool_lengths_mm or {}, tool_diameters_mm),
         "params": "",
         "ini": "[RS274NGC]\nSUBROUTINE_PATH = " + ":".join(folders) + "\n",
@@ -295,14 +403,14 @@ def interpret(
             raise ToolTimeoutError(f"{program}: the interpreter", TIMEOUT) from exc
         out_file.seek(0)
         err_file.seek(0)
-        stdout = out_file.read().decode("utf-8", errors="replace")
+        raw = out_file.read()
         stderr = err_file.read().decode("utf-8", errors="replace")
         program_path = path["program"]
-    calls = parse_calls(stdout)
     if returncode != 0:
+        stdout = raw.decode("utf-8", errors="replace")
         message = _error_line(stdout + stderr, text)
         raise InputError(str(program), None, message.replace(program_path, program.name))
-    return calls
+    return raw
 
 
 def _error_line(output: str, source: str) -> str:

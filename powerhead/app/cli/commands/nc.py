@@ -233,9 +233,10 @@ def run(args: argparse.Namespace) -> int:
                 stack.enter_context(ahead("the program's page", PAGE_MODULES)),
             )
         result = _checked(args, head, machine, start, lengths, diameters)
-        summary = summary_of(result, args.program)
         if out is not None:
-            _write_files(out, head, machine, result, summary, helpers)
+            summary = _write_files(out, head, machine, result, args.program, helpers)
+        else:
+            summary = summary_of(result, args.program)
     _print_outcome(args, result, summary)
     return {"inside": 0, "leaves": 1, "stopped": 1, "not judged": 3}[verdict_of(result)]
 
@@ -337,13 +338,12 @@ FIGURE_MODULES = ("powerhead.app.reports.nc_plot",)
 PAGE_MODULES = ("powerhead.app.browser.viewer",)
 
 
-def _figure(path: Path, machine: Machine, t: Any, line: Any, joints: Any, speed: Any,
-            accel: Any, length_margin: Any, angle_margin: Any) -> None:  # fmt: skip
-    """legs_and_margins.png (in a child)."""
+def _figure(path: Path, data: Any) -> None:
+    """legs_and_margins.png (in a child), of :func:`~powerhead.app.reports.nc_figure_data.
+    nc_figure_data`."""
     from powerhead.app.reports.nc_plot import plot_nc_program
 
-    plot_nc_program(t, line, joints, speed, accel, machine.leg_speed_max,
-                    machine.leg_accel_max, length_margin, angle_margin, path)  # fmt: skip
+    plot_nc_program(data, path)
 
 
 def _page(path: Path, head: Head, z: Any, theta: Any, psi: Any) -> None:
@@ -359,35 +359,43 @@ def _write_files(
     head: Head | AsBuiltHead,
     machine: Machine,
     result: Any,
-    summary: dict[str, Any],
+    program: Path,
     helpers: tuple[Any, Any] | None,
-) -> None:
+) -> dict[str, Any]:
     """The figure and the Meshcat page each in a forked child (:mod:`~powerhead.app.files.
-    beside`, which import matplotlib and meshcat there; the page needs no server), while this
-    process writes samples.csv (by the compiled writer once numba is on) and summary.json.
-    ``helpers`` are the two children forked ahead (:func:`run`), already importing; without
-    them the children are forked here. All of it inside the output folder's transaction: its
-    manifest is written after the children end."""
+    beside`, which import matplotlib and meshcat there; the page needs no server), started
+    first, while this process writes samples.csv (by the compiled writer once numba is on)
+    and summary.json; returns the summary. The figure gets its curves already reduced to
+    what it draws (:mod:`~powerhead.app.reports.nc_figure_data`). ``helpers`` are the two
+    children forked ahead (:func:`run`), already importing; without them the children are
+    forked here. All of it inside the output folder's transaction: its manifest is written
+    after the children end."""
     from powerhead.app.files.beside import beside
     from powerhead.app.files.json_io import write_json
     from powerhead.app.files.output_dir import output_directory
     from powerhead.app.files.table_io import write_columns
+    from powerhead.app.reports.nc_figure_data import nc_figure_data
 
     with output_directory(out):
         s, j = result.samples, result.joints
-        z, theta, psi = _view_poses(head, machine, result)
-        figure_args = (out / "legs_and_margins.png", machine, s.t, s.line, j, result.leg_speed,
-                       result.leg_accel, result.length_margin, result.angle_margin)  # fmt: skip
-        page_args = (out / "program.html", drawing_of(head), z, theta, psi)
+        data = nc_figure_data(s.t, s.line, j, result.leg_speed, result.leg_accel,
+                              machine.leg_speed_max, machine.leg_accel_max,
+                              result.length_margin, result.angle_margin)  # fmt: skip
+        figure_args = (out / "legs_and_margins.png", data)
         with contextlib.ExitStack() as children:
             if helpers is not None:
                 helpers[0].start(_figure, *figure_args)
-                helpers[1].start(_page, *page_args)
             else:
                 children.enter_context(
                     beside("the program's figure", lambda: _figure(*figure_args))
                 )
+            z, theta, psi = _view_poses(head, machine, result)
+            page_args = (out / "program.html", drawing_of(head), z, theta, psi)
+            if helpers is not None:
+                helpers[1].start(_page, *page_args)
+            else:
                 children.enter_context(beside("the program's page", lambda: _page(*page_args)))
+            summary = summary_of(result, program)
             write_columns(
                 out / "samples.csv",
                 {
@@ -415,3 +423,4 @@ def _write_files(
             write_json(out / "summary.json", summary)
             for helper in helpers or ():  # inside the output folder: its manifest lists them
                 helper.join()
+    return summary
