@@ -119,6 +119,39 @@ def test_a_child_forked_ahead_imports_then_runs_the_work_it_is_given(tmp_path: P
     assert not (tmp_path / "never.txt").exists()
 
 
+def test_a_child_forked_ahead_runs_its_job_while_a_later_one_still_waits(tmp_path: Path) -> None:
+    """Two children forked ahead, the first given its work: it runs it at once, while the
+    second, given none yet, still waits (the second holds no copy of the first's job pipe);
+    then the second gets its own."""
+    from powerhead.app.files.beside import ahead
+
+    first_out, second_out = tmp_path / "first.txt", tmp_path / "second.txt"
+    with ahead("the figure", ("json",)) as first, ahead("the page", ("json",)) as second:
+        first.start(_write_pid_and_modules, first_out, ("json",))
+        deadline = time.monotonic() + 20.0
+        while not first_out.exists() and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert first_out.exists(), "the first child waited for the second"
+        second_pid = second.pid
+        assert os.waitpid(second_pid, os.WNOHANG) == (0, 0)  # still waiting for its work
+        second.start(_write_pid_and_modules, second_out, ("json",))
+    assert int(second_out.read_text().split()[0]) == second_pid
+
+
+def _write_size(path: Path, payload: bytes) -> None:
+    path.write_text(str(len(payload)))
+
+
+def test_a_child_forked_ahead_takes_a_large_job_whole(tmp_path: Path) -> None:
+    """A job of 0.9 MB (the figure's reduced samples are about 0.5 MB) goes down to the child
+    whole."""
+    from powerhead.app.files.beside import ahead
+
+    with ahead("the figure", ("json",)) as child:
+        child.start(_write_size, tmp_path / "out.txt", b"x" * 900_000)
+    assert (tmp_path / "out.txt").read_text() == "900000"
+
+
 def test_a_body_that_fails_stops_a_child_forked_ahead(tmp_path: Path) -> None:
     from powerhead.app.files.beside import ahead
 

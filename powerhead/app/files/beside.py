@@ -18,6 +18,11 @@ from __future__ import annotations
 
 import contextlib
 import importlib
+
+try:
+    import fcntl
+except ImportError:  # not POSIX: no fork, no pipe to widen
+    fcntl = None  # type: ignore[assignment]
 import os
 import pickle
 import select
@@ -73,6 +78,9 @@ class Beside:
         pid = os.fork()
         if pid == 0:  # pragma: no cover - the child; its outcome is what join() reports
             os.close(read)
+            for job in list(_JOB_ENDS):  # other children's jobs: theirs to end, not ours
+                with contextlib.suppress(OSError):
+                    os.close(job)
             in_child(write)
         os.close(write)
         self.pid, self._read = pid, read
@@ -154,9 +162,10 @@ class Ahead(Beside):
         if not hasattr(os, "fork"):
             return
         job_read, job_write = os.pipe()
+        _widen(job_write)
+        _JOB_ENDS.add(job_write)  # the child closes it, and so does any child forked later
 
         def in_child(write: int) -> NoReturn:  # pragma: no cover - the child
-            os.close(job_write)
             _wait_for_work(write, job_read, modules)
 
         self._fork(in_child)
@@ -191,9 +200,31 @@ class Ahead(Beside):
 
     def _close_job(self) -> None:
         if self._job >= 0:
+            _JOB_ENDS.discard(self._job)
             with contextlib.suppress(OSError):
                 os.close(self._job)
             self._job = -1
+
+
+#: The write ends of the job pipes that this process holds for its children forked ahead. A
+#: child forked after one closes them all: a child forked ahead reads its job to the pipe's
+#: end, which comes only when every copy of the write end is closed, so a copy held by another
+#: child (the page's, say) would keep it waiting until that child ended.
+_JOB_ENDS: set[int] = set()
+
+
+#: The job pipe's buffer, bytes: a figure's reduced samples (about 0.5 MB) go down it in one
+#: write, not in 64 KB pieces that each wait for the sending thread to get the GIL again.
+JOB_PIPE_BYTES = 1 << 20
+
+
+def _widen(pipe: int) -> None:
+    """Give ``pipe`` a buffer of JOB_PIPE_BYTES where the system allows it (Linux's
+    F_SETPIPE_SZ, up to /proc/sys/fs/pipe-max-size); elsewhere it keeps its own."""
+    setpipe = getattr(fcntl, "F_SETPIPE_SZ", None) if fcntl is not None else None
+    if setpipe is not None:
+        with contextlib.suppress(OSError):
+            fcntl.fcntl(pipe, setpipe, JOB_PIPE_BYTES)
 
 
 def _send(job: int, data: bytes) -> None:
@@ -205,6 +236,7 @@ def _send(job: int, data: bytes) -> None:
     except OSError:  # the child is gone: join() reports why
         pass
     finally:
+        _JOB_ENDS.discard(job)
         with contextlib.suppress(OSError):
             os.close(job)
 
