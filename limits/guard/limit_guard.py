@@ -37,7 +37,7 @@ from typing import Literal, cast
 from powerhead.exceptions import InputError, InternalError
 from powerhead.limits.checks.check import Check, MarginSummary
 from powerhead.limits.guard import guard_kernel as gk
-from powerhead.margin_rule import smallest_item
+from powerhead.margin_rule import smallest_index
 
 State = Literal["OK", "WARN", "LIMIT", "FAULT"]
 _ALL_FREE: dict[str, tuple[str, ...]] = {f"q{i}": ("+", "-") for i in (1, 2, 3)}
@@ -121,6 +121,16 @@ class GuardResult:
     directions: dict[str, tuple[str, ...]] = field(default_factory=dict)
 
 
+def smallest_named(names: list[str], values: list[float]) -> tuple[str, float]:
+    """(name, value) of the smallest of the margins ``values`` named ``names`` by the margin
+    rule (:func:`~powerhead.margin_rule.smallest_item` of them as a mapping, without building
+    its lists again); ("", NaN) when there are none."""
+    if not names:
+        return "", math.nan
+    j = int(smallest_index.py_func(values, len(values)))
+    return names[j], values[j]
+
+
 class LimitGuard:
     """Stateful guard around any :class:`~powerhead.limits.checks.check.Check` (see the module
     docstring); the certified or the exact check protects a machine, the paper's does not."""
@@ -143,6 +153,8 @@ class LimitGuard:
         ).tolist()  # fmt: skip
         self._state = [0.0] * gk.N_GUARD_STATE
         self._near = False
+        #: The last margins' units and names, and their warning bands (:meth:`_bands_of`).
+        self._bands_key: tuple[Mapping[str, str], list[str], list[float]] | None = None
 
     def reset(self) -> None:
         """Forget the previous sample (e.g. after a deliberate stop)."""
@@ -221,9 +233,10 @@ class LimitGuard:
         if not result.converged:
             return self._fault("forward kinematics did not converge")
         margins, inside = result.margins, result.inside
-        worst, margin = smallest_item(margins)
+        names, values = list(margins), list(map(float, margins.values()))
+        worst, margin = smallest_named(names, values)
         # Beyond the warning band (far wider than the probe) every motion keeps it inside.
-        near_row = self._near_row(margins, result.units, worst)
+        near_row = self._near_row(names, values, result.units, worst)
         free = inside and near_row is None
         self._near = not free
         if free:
@@ -249,17 +262,12 @@ class LimitGuard:
         return self.config.warn_band_angle if unit == "rad" else self.config.warn_band
 
     def _near_row(
-        self, margins: Mapping[str, float], units: Mapping[str, str], worst: str
+        self, names: list[str], values: list[float], units: Mapping[str, str], worst: str
     ) -> str | None:
-        """A margin within its unit's warning band (the controller's
+        """A margin (``names``, ``values``) within its unit's warning band (the controller's
         :func:`~.guard_kernel.in_band`): the smallest, ``worst``, when it is, else the first
         that is; None when none is."""
-        names = list(margins)
-        values = [float(margins[n]) for n in names]
-        missing = [n for n in names if n not in units]
-        if missing:
-            raise InternalError(f"{self.check.name} check", missing, "declares no unit for them")
-        bands = [self._band(units[n]) for n in names]
+        bands = self._bands_of(names, units)
         if gk.in_band.py_func(values, 0, bands, 0, len(names)) == 0:
             return None
         first = names.index(worst) if worst in names else 0
@@ -267,6 +275,20 @@ class LimitGuard:
             if gk.in_band.py_func(values, j, bands, j, 1) == 1:
                 return names[j]
         return None
+
+    def _bands_of(self, names: list[str], units: Mapping[str, str]) -> list[float]:
+        """The warning band of each margin of ``names`` by its unit in ``units``: kept for the
+        next sample, whose check gives the same names and units (each step would otherwise
+        look up 25 units again)."""
+        key = self._bands_key
+        if key is not None and key[0] is units and key[1] == names:
+            return key[2]
+        missing = [n for n in names if n not in units]
+        if missing:
+            raise InternalError(f"{self.check.name} check", missing, "declares no unit for them")
+        bands = [self._band(units[n]) for n in names]
+        self._bands_key = (units, names, bands)
+        return bands
 
     def _ahead(
         self, q: tuple[float, float, float], v: tuple[float, float, float] | None
