@@ -42,14 +42,28 @@ def smallest_of(m, count):  # type: ignore[no-untyped-def]
     return m[smallest_index(m, count)]
 
 
-def smallest_item(margins: Mapping[str, float]) -> tuple[str, float]:
+def smallest_item(
+    margins: Mapping[str, float],
+    names: list[str] | None = None,
+    values: list[float] | None = None,
+) -> tuple[str, float]:
     """(name, value) of the smallest of named margins by the rule; ("", NaN) when there are
-    none (nothing is known)."""
+    none (nothing is known). ``names`` and ``values`` are the mapping's names and its values
+    as floats when the caller has them already (the guard, at every step).
+
+    Without a NaN among the values, the rule's index is the first of the least, which is what
+    ``values.index(min(values))`` finds at C speed (a test holds the two to the same index);
+    a sum that is NaN (a NaN, or +inf and −inf) leaves the index to :func:`smallest_index`."""
     if not margins:
         return "", math.nan
-    names = list(margins)
-    values = [float(margins[n]) for n in names]
-    j = int(smallest_index.py_func(values, len(values)))
+    if names is None or values is None:
+        names = list(margins)
+        values = [float(margins[n]) for n in names]
+    total = sum(values)
+    if total == total:
+        j = values.index(min(values))
+    else:
+        j = int(smallest_index.py_func(values, len(values)))
     return names[j], values[j]
 
 

@@ -35,6 +35,24 @@ def test_the_rule_in_python_and_under_numba(values: list[float], index: int) -> 
     assert name == f"r{index}"
 
 
+def test_the_fast_smallest_item_is_the_rule() -> None:
+    """smallest_item's C-speed path (the first of the least, without a NaN) picks the rule's
+    index on 20 000 random lists of margins drawn from few values (ties), ±0, ±inf and NaN."""
+    rng = np.random.default_rng(8)
+    pool = [0.0, -0.0, 1.0, -1.0, 0.5, math.inf, -math.inf, math.nan, 1e-300, -2.5]
+    for _ in range(20_000):
+        values = [pool[k] for k in rng.integers(0, len(pool), rng.integers(1, 30))]
+        if rng.random() < 0.5:  # half of them without a NaN: the fast path
+            values = [v if v == v else 0.25 for v in values]
+        names = [f"r{i}" for i in range(len(values))]
+        index = smallest_index.py_func(values, len(values))
+        for given in ((), (names, values)):
+            name, value = smallest_item(dict(zip(names, values, strict=True)), *given)
+            assert name == f"r{index}", (values, name, index)
+            assert value == values[index] or (math.isnan(value) and math.isnan(values[index]))
+            assert math.copysign(1.0, value) == math.copysign(1.0, values[index])
+
+
 def test_no_margin_is_unknown() -> None:
     name, value = smallest_item({})
     assert name == "" and math.isnan(value)

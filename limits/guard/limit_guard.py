@@ -30,6 +30,7 @@ check; the smallest margin is :mod:`powerhead.margin_rule`'s.
 from __future__ import annotations
 
 import math
+import operator
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Literal, cast
@@ -37,7 +38,7 @@ from typing import Literal, cast
 from powerhead.exceptions import InputError, InternalError
 from powerhead.limits.checks.check import Check, MarginSummary
 from powerhead.limits.guard import guard_kernel as gk
-from powerhead.margin_rule import smallest_index
+from powerhead.margin_rule import smallest_item
 
 State = Literal["OK", "WARN", "LIMIT", "FAULT"]
 _ALL_FREE: dict[str, tuple[str, ...]] = {f"q{i}": ("+", "-") for i in (1, 2, 3)}
@@ -119,16 +120,6 @@ class GuardResult:
     margin: float
     margins: Mapping[str, float] = field(default_factory=dict)
     directions: dict[str, tuple[str, ...]] = field(default_factory=dict)
-
-
-def smallest_named(names: list[str], values: list[float]) -> tuple[str, float]:
-    """(name, value) of the smallest of the margins ``values`` named ``names`` by the margin
-    rule (:func:`~powerhead.margin_rule.smallest_item` of them as a mapping, without building
-    its lists again); ("", NaN) when there are none."""
-    if not names:
-        return "", math.nan
-    j = int(smallest_index.py_func(values, len(values)))
-    return names[j], values[j]
 
 
 class LimitGuard:
@@ -234,7 +225,7 @@ class LimitGuard:
             return self._fault("forward kinematics did not converge")
         margins, inside = result.margins, result.inside
         names, values = list(margins), list(map(float, margins.values()))
-        worst, margin = smallest_named(names, values)
+        worst, margin = smallest_item(margins, names, values)
         # Beyond the warning band (far wider than the probe) every motion keeps it inside.
         near_row = self._near_row(names, values, result.units, worst)
         free = inside and near_row is None
@@ -265,16 +256,15 @@ class LimitGuard:
         self, names: list[str], values: list[float], units: Mapping[str, str], worst: str
     ) -> str | None:
         """A margin (``names``, ``values``) within its unit's warning band (the controller's
-        :func:`~.guard_kernel.in_band`): the smallest, ``worst``, when it is, else the first
-        that is; None when none is."""
+        :func:`~.guard_kernel.in_band` decides): the smallest, ``worst``, when it is, else
+        the first that is; None when none is. Which one is found by the same comparison
+        (m < band) of every row at once."""
         bands = self._bands_of(names, units)
         if gk.in_band.py_func(values, 0, bands, 0, len(names)) == 0:
             return None
+        below = list(map(operator.lt, values, bands))
         first = names.index(worst) if worst in names else 0
-        for j in (first, *range(len(names))):  # the smallest first, for the message
-            if gk.in_band.py_func(values, j, bands, j, 1) == 1:
-                return names[j]
-        return None
+        return names[first] if below[first] else names[below.index(True)]
 
     def _bands_of(self, names: list[str], units: Mapping[str, str]) -> list[float]:
         """The warning band of each margin of ``names`` by its unit in ``units``: kept for the
