@@ -30,7 +30,6 @@ from powerhead.limits.checks.as_built_kernel import (
     as_built_params,
 )
 from powerhead.limits.checks.box import OperatingBox
-from powerhead.limits.checks.certified_kernel import certified_decide
 from powerhead.limits.checks.exact_kernel import (
     N_MARGINS,
     N_OUT,
@@ -164,22 +163,6 @@ def head_directions(p, q1, q2, q3, margins, h, wk, m):  # type: ignore[no-untype
 
 
 # -- the batch form (numba only, not part of the controller core) ------------------------------
-
-
-@kernel(cache=True, parallel=True, error_model="numpy")
-def head_decide_batch(p, ct, q, inside):  # type: ignore[no-untyped-def]
-    """Decisions (N,) of legs (N, 3), m, by :func:`head_decide`, in parallel; with a certified
-    table ``ct`` (length > 0), what the certified check accepts is inside without the forward
-    kinematics (it never accepts a leg triple outside the protected set)."""
-    for k in prange(q.shape[0]):
-        wk = np.empty(N_WORK)
-        x = np.empty(N_FK)
-        ok = 0
-        if ct.shape[0] > 0:
-            ok = certified_decide(ct, q[k, 0], q[k, 1], q[k, 2])
-        if ok == 0:
-            ok = head_decide(p, q[k, 0], q[k, 1], q[k, 2], wk, x)
-        inside[k] = ok == 1
 
 
 @kernel(cache=True, parallel=True, error_model="numpy")

@@ -65,12 +65,9 @@ _ANGLE_ROWS = [k for k, name in enumerate(MARGIN_NAMES) if margin_unit(name) == 
 #: The verdict on a tool-length change (G43, G49) with the tool axis tilted.
 TOOL_AT_TILT = "tool length changed at a tilt"
 #: The fractions of the braking way at which the guard tests the legs.
-_WAY_FRACTIONS = (0.25, 0.5, 0.75, 1.0)
-_FRACTIONS = np.array(_WAY_FRACTIONS)
+_WAY_FRACTIONS = np.array([0.25, 0.5, 0.75, 1.0])
 #: Up to this many of the guard's leg triples are judged by numpy while numba is off.
 PYTHON_WAY_POINTS = 4 * 8192  # four per sample, up to PYTHON_SAMPLES
-#: No certified table: the guard's prediction asks the exact kernel alone.
-_NO_TABLE = np.empty(0)
 
 
 @dataclass(frozen=True)
@@ -109,19 +106,6 @@ class MachineGuard:
     braking: Braking
     reference: Any
 
-    def inside(self, legs: FloatArray) -> np.ndarray:
-        """(N,) the guard's decision on legs (N, 3), m: by numpy for a few while numba is off,
-        else compiled, on both cores."""
-        from powerhead.kernels import is_on
-        from powerhead.limits.checks.head_kernel import head_decide_batch
-
-        legs = np.ascontiguousarray(legs, dtype=float)
-        if not is_on() and legs.shape[0] <= PYTHON_WAY_POINTS:
-            return np.asarray(self.reference.margins(legs).inside, dtype=bool)
-        out = np.empty(legs.shape[0], dtype=np.bool_)
-        head_decide_batch(self.p, _NO_TABLE, legs, out)
-        return out
-
     def stops_on_way(self, legs: FloatArray, speed: FloatArray, reach: FloatArray) -> np.ndarray:
         """(N,) whether legs (N, 3), m, moving at ``speed`` (N, 3), m/s, leave the guard's
         protected set at legs + speed·(f·``reach``), ``reach`` (N,) s, for some f of the way
@@ -130,14 +114,14 @@ class MachineGuard:
         from powerhead.kernels import is_on
         from powerhead.limits.checks.head_kernel import head_way_stops
 
-        if not is_on() and legs.shape[0] * len(_WAY_FRACTIONS) <= PYTHON_WAY_POINTS:
-            way = [legs + speed * (f * reach)[:, None] for f in _WAY_FRACTIONS]
-            ok = self.inside(np.concatenate(way)).reshape(len(_WAY_FRACTIONS), legs.shape[0])
-            return np.asarray(~ok.all(axis=0))
+        if not is_on() and legs.shape[0] * _WAY_FRACTIONS.size <= PYTHON_WAY_POINTS:
+            way = np.concatenate([legs + speed * (f * reach)[:, None] for f in _WAY_FRACTIONS])
+            ok = np.asarray(self.reference.margins(way).inside, dtype=bool)
+            return np.asarray(~ok.reshape(_WAY_FRACTIONS.size, legs.shape[0]).all(axis=0))
         out = np.empty(legs.shape[0], dtype=np.bool_)
         head_way_stops(self.p, np.ascontiguousarray(legs, dtype=float),
                        np.ascontiguousarray(speed, dtype=float),
-                       np.ascontiguousarray(reach, dtype=float), _FRACTIONS, out)  # fmt: skip
+                       np.ascontiguousarray(reach, dtype=float), _WAY_FRACTIONS, out)  # fmt: skip
         return out
 
 
