@@ -25,6 +25,7 @@ import numpy as np
 
 from powerhead.app.external.rs274_buffering import buffering_library
 from powerhead.app.external.rs274_home import private_home
+from powerhead.app.external.rs274_scan import MAX_BLOCK_DIGITS, MOTION_NAMES, OTHER, scan
 from powerhead.exceptions import InputError, ToolMissingError, ToolTimeoutError
 from powerhead.limits.paths.canonical import CanonicalCalls
 
@@ -129,8 +130,9 @@ _NEXT_NEEDS_LOOK = re.compile(r"\n\s*[NnOo/%]")
 
 def plain_numbered(text: str) -> str | None:
     """:func:`numbered` of a program that needs no look at its lines, at once: no carriage
-    return, no line that starts with what :func:`_blocks` looks at, every line short enough to carry its
-    number; None for any other program (:func:`numbered` then reads it line by line)."""
+    return, no line that starts with what :func:`_blocks` looks at, every line short enough
+    to carry its number; None for any other program (:func:`numbered` then reads it line by
+    line)."""
     if "\r" in text or _FIRST_NEEDS_LOOK.match(text) or _NEXT_NEEDS_LOOK.search(text):
         return None
     lines = text.split("\n")
@@ -243,9 +245,9 @@ def parse_calls(stdout: str) -> CanonicalCalls:
 
 
 def _is_number(field: str) -> bool:
-    """Whether a call's block number field is a number (at most 18 ASCII digits), not
-    ``N.....``."""
-    return field.isascii() and field.isdigit() and len(field) <= 18
+    """Whether a call's block number field is a number (ASCII digits, as many as the scan
+    reads: :data:`~powerhead.app.external.rs274_scan.MAX_BLOCK_DIGITS`), not ``N.....``."""
+    return field.isascii() and field.isdigit() and len(field) <= MAX_BLOCK_DIGITS
 
 
 def _carried(numbered: np.ndarray) -> tuple[int, ...]:
@@ -274,12 +276,10 @@ def parse_output(raw: bytes) -> CanonicalCalls:
 
 def scanned_calls(raw: bytes) -> CanonicalCalls:
     """:func:`parse_output` by the compiled scan, whatever the output's length."""
-    from powerhead.app.external.rs274_scan import MOTION_NAMES, OTHER, scan
-
     rows = scan(raw)
     kind = rows["kind"]
     motion = kind != OTHER
-    number = rows["number"].copy()
+    number = rows["number"]  # the scan's own array: the regular expression's numbers go in
     found: dict[int, tuple[str, str]] = {}  # row → name, text of the other lines' calls
     for r in np.flatnonzero(~motion).tolist():
         m = _CALLS.match(raw[rows["begin"][r] : rows["end"][r]].decode("utf-8", "replace"))

@@ -158,7 +158,7 @@ def _scan_lines(  # type: ignore[no-untyped-def]
     buf, names, starts, p10, kinds, begins, ends, numbers, arg_begin, arg_end, values, counts
 ):
     """Every line of ``buf`` (split at newlines; row r the r-th): its span, its motion code or
-    OTHER, and what :func:`_scan_line` reads of a motion call."""
+    OTHER, and what :func:`_scan_line` reads of a motion call (``counts`` comes in zero)."""
     n = buf.shape[0]
     a = 0
     for r in range(kinds.shape[0]):
@@ -173,14 +173,11 @@ def _scan_lines(  # type: ignore[no-untyped-def]
             e += 1
         begins[r] = a
         ends[r] = e
-        counts[r] = 0
-        if not plain:
-            kinds[r] = OTHER
-            a = e + 1
-            continue
-        kinds[r] = _scan_line(
-            buf, a, e, names, starts, p10, values, counts, numbers, arg_begin, arg_end, r
-        )
+        kinds[r] = OTHER
+        if plain:
+            kinds[r] = _scan_line(
+                buf, a, e, names, starts, p10, values, counts, numbers, arg_begin, arg_end, r
+            )
         a = e + 1
 
 

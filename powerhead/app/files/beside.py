@@ -18,11 +18,6 @@ from __future__ import annotations
 
 import contextlib
 import importlib
-
-try:
-    import fcntl
-except ImportError:  # not POSIX: no fork, no pipe to widen
-    fcntl = None  # type: ignore[assignment]
 import os
 import pickle
 import select
@@ -220,8 +215,11 @@ JOB_PIPE_BYTES = 1 << 20
 
 def _widen(pipe: int) -> None:
     """Give ``pipe`` a buffer of JOB_PIPE_BYTES where the system allows it (Linux's
-    F_SETPIPE_SZ, up to /proc/sys/fs/pipe-max-size); elsewhere it keeps its own."""
-    setpipe = getattr(fcntl, "F_SETPIPE_SZ", None) if fcntl is not None else None
+    F_SETPIPE_SZ, up to /proc/sys/fs/pipe-max-size); elsewhere it keeps its own. Called
+    only where there is fork, so on POSIX, which has fcntl."""
+    import fcntl
+
+    setpipe = getattr(fcntl, "F_SETPIPE_SZ", None)
     if setpipe is not None:
         with contextlib.suppress(OSError):
             fcntl.fcntl(pipe, setpipe, JOB_PIPE_BYTES)

@@ -94,6 +94,11 @@ def _outside(t: np.ndarray, values: np.ndarray, shown: np.ndarray) -> tuple[np.n
     return t[bad], np.nan_to_num(shown[bad], nan=0.0)
 
 
+def _per_leg(t: np.ndarray, columns: np.ndarray) -> tuple[Curve, Curve, Curve]:
+    """The curves of the three legs' columns (N, 3) over ``t``."""
+    return curve(t, columns[:, 0]), curve(t, columns[:, 1]), curve(t, columns[:, 2])
+
+
 def nc_figure_data(
     t: np.ndarray,
     line: np.ndarray,
@@ -116,9 +121,9 @@ def nc_figure_data(
     starts = np.flatnonzero(np.concatenate([[True], line[1:] != line[:-1]]))
     marks = starts[:: max(1, len(starts) // LINE_MARKS)]
     return NcFigureData(
-        legs=(curve(t, joints[:, 2]), curve(t, joints[:, 3]), curve(t, joints[:, 4])),
-        speeds=tuple(curve(t, 1e3 * leg_speed[:, i]) for i in range(3)),  # type: ignore[arg-type]
-        accels=tuple(curve(t, 1e3 * leg_accel[:, i]) for i in range(3)),  # type: ignore[arg-type]
+        legs=_per_leg(t, joints[:, 2:5]),
+        speeds=_per_leg(t, 1e3 * leg_speed),
+        accels=_per_leg(t, 1e3 * leg_accel),
         speed_max=1e3 * speed_max,
         accel_max=1e3 * accel_max,
         length_margin=curve(t, length_shown),

@@ -381,20 +381,19 @@ def _write_files(
         data = nc_figure_data(s.t, s.line, j, result.leg_speed, result.leg_accel,
                               machine.leg_speed_max, machine.leg_accel_max,
                               result.length_margin, result.angle_margin)  # fmt: skip
-        figure_args = (out / "legs_and_margins.png", data)
         with contextlib.ExitStack() as children:
-            if helpers is not None:
-                helpers[0].start(_figure, *figure_args)
-            else:
-                children.enter_context(
-                    beside("the program's figure", lambda: _figure(*figure_args))
-                )
+
+            def launch(k: int, what: str, fn: Any, *args: Any) -> None:
+                """``fn(*args)`` in helper ``k``, or in a child forked now."""
+                if helpers is not None:
+                    helpers[k].start(fn, *args)
+                else:
+                    children.enter_context(beside(what, lambda: fn(*args)))
+
+            launch(0, "the program's figure", _figure, out / "legs_and_margins.png", data)
             z, theta, psi = _view_poses(head, machine, result)
-            page_args = (out / "program.html", drawing_of(head), z, theta, psi)
-            if helpers is not None:
-                helpers[1].start(_page, *page_args)
-            else:
-                children.enter_context(beside("the program's page", lambda: _page(*page_args)))
+            launch(1, "the program's page", _page, out / "program.html", drawing_of(head),
+                   z, theta, psi)  # fmt: skip
             summary = summary_of(result, program)
             write_columns(
                 out / "samples.csv",
